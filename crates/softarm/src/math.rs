@@ -1,0 +1,269 @@
+//! The scalar type of the model and the AD-safe special functions it needs.
+//!
+//! Every energy, map and residual is written once, generic over [`Scalar`]: with `f64` it gives
+//! values, with num-dual's `DualVec`/`Dual2Vec` exact gradients and Hessians from the same code.
+//! The straight pose (θ = 0) is the rest state, so nothing here may divide by θ: the kinematics uses
+//! entire functions of `s = θ²` whose Taylor series are used below a threshold (ECOSYSTEM.md).
+
+use nalgebra::{Matrix3, Vector3};
+use num_dual::DualNum;
+
+/// A real number or a (hyper-)dual number over `f64`.
+pub trait Scalar: DualNum<Primitive = f64> + nalgebra::RealField + Copy + Send + Sync {}
+impl<T: DualNum<Primitive = f64> + nalgebra::RealField + Copy + Send + Sync> Scalar for T {}
+
+/// 3-vector of scalars.
+pub type Vec3<S> = Vector3<S>;
+/// 3×3 matrix of scalars.
+pub type Mat3<S> = Matrix3<S>;
+
+/// Lift an `f64` constant into the scalar type.
+#[inline(always)]
+pub fn c<S: Scalar>(x: f64) -> S {
+    S::from(x)
+}
+
+/// Real part (value) of a scalar.
+#[inline(always)]
+pub fn re<S: Scalar>(x: S) -> f64 {
+    x.re()
+}
+
+// Below this s = θ² the Taylor series are used. At s = 0.01 the first omitted term of each series is
+// < 1e-22 relative: the series and the closed forms agree to rounding across the threshold.
+const SERIES_BELOW: f64 = 1e-2;
+
+/// Evaluates `Σ_k (−s)^k / (2k + a)!`-type series `Σ_k coef[k] s^k` by Horner's rule.
+#[inline(always)]
+fn horner<S: Scalar>(s: S, coef: &[f64]) -> S {
+    let mut acc = c::<S>(coef[coef.len() - 1]);
+    for &a in coef[..coef.len() - 1].iter().rev() {
+        acc = acc * s + c::<S>(a);
+    }
+    acc
+}
+
+/// Inverse factorials with alternating sign: `(−1)^k / (2k + off)!` for k = 0..8.
+const fn alt_inv_fact(off: usize) -> [f64; 8] {
+    let mut out = [0.0; 8];
+    let mut k = 0;
+    while k < 8 {
+        let n = 2 * k + off;
+        let mut f = 1.0;
+        let mut i = 2;
+        while i <= n {
+            f *= i as f64;
+            i += 1;
+        }
+        out[k] = if k % 2 == 0 { 1.0 / f } else { -1.0 / f };
+        k += 1;
+    }
+    out
+}
+const SIN_SERIES: [f64; 8] = alt_inv_fact(1); // sin√s/√s = Σ (−s)^k/(2k+1)!
+const COS_SERIES: [f64; 8] = alt_inv_fact(2); // (1−cos√s)/s = Σ (−s)^k/(2k+2)!
+const D_SERIES: [f64; 8] = alt_inv_fact(3); // (1 − S(s))/s = Σ (−s)^k/(2k+3)!
+
+/// `S(s) = sin√s / √s` (= sin θ / θ with s = θ²), entire; `S(0) = 1`.
+pub fn sin_c<S: Scalar>(s: S) -> S {
+    if s.re() < SERIES_BELOW {
+        horner(s, &SIN_SERIES)
+    } else {
+        let t = s.sqrt();
+        t.sin() / t
+    }
+}
+
+/// `C(s) = (1 − cos√s) / s` (= (1 − cos θ)/θ²), entire; `C(0) = 1/2`.
+pub fn cos_c<S: Scalar>(s: S) -> S {
+    if s.re() < SERIES_BELOW {
+        horner(s, &COS_SERIES)
+    } else {
+        let t = s.sqrt();
+        (S::one() - t.cos()) / s
+    }
+}
+
+/// `D(s) = (1 − S(s)) / s` (= (θ − sin θ)/θ³), entire; `D(0) = 1/6`.
+pub fn d_c<S: Scalar>(s: S) -> S {
+    if s.re() < SERIES_BELOW {
+        horner(s, &D_SERIES)
+    } else {
+        let t = s.sqrt();
+        (S::one() - t.sin() / t) / s
+    }
+}
+
+/// `L(x) = ln(1 + x) / x`, analytic at 0 (`L(0) = 1`), for x > −1.
+pub fn ln1p_over<S: Scalar>(x: S) -> S {
+    if x.re().abs() < 1e-3 {
+        // Σ (−x)^k/(k+1); 7 terms leave < 1e-21 at |x| = 1e-3.
+        horner(x, &[1.0, -0.5, 1.0 / 3.0, -0.25, 0.2, -1.0 / 6.0, 1.0 / 7.0, -0.125])
+    } else {
+        x.ln_1p() / x
+    }
+}
+
+/// The cross-product matrix `[v]×`.
+pub fn skew<S: Scalar>(v: &Vec3<S>) -> Mat3<S> {
+    let z = S::zero();
+    Mat3::new(z, -v[2], v[1], v[2], z, -v[0], -v[1], v[0], z)
+}
+
+/// `Ry(a)`: rotation by `a` about +y (x towards −z), MODEL.md §1.
+pub fn rot_y<S: Scalar>(a: S) -> Mat3<S> {
+    let (s, co) = a.sin_cos();
+    let z = S::zero();
+    let o = S::one();
+    Mat3::new(co, z, s, z, o, z, -s, z, co)
+}
+
+/// Gauss–Legendre nodes and weights on [−1, 1].
+///
+/// Written here (Newton on the three-term recurrence, ~20 lines) because the quadrature crates
+/// either pull another nalgebra version or give no control over accuracy; nodes are accurate to
+/// rounding for the orders used (≤ 128).
+pub fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
+    let mut out = vec![(0.0, 0.0); n];
+    let nf = n as f64;
+    for i in 0..n.div_ceil(2) {
+        // Tricomi's initial guess, then Newton.
+        let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (nf + 0.5)).cos();
+        let mut dp = 1.0;
+        for _ in 0..100 {
+            let (mut p0, mut p1) = (1.0, x);
+            for k in 2..=n {
+                let kf = k as f64;
+                let p2 = ((2.0 * kf - 1.0) * x * p1 - (kf - 1.0) * p0) / kf;
+                p0 = p1;
+                p1 = p2;
+            }
+            let pn = if n == 0 { 1.0 } else { p1 };
+            let pm = if n == 0 { 0.0 } else { p0 };
+            dp = nf * (x * pn - pm) / (x * x - 1.0);
+            let dx = pn / dp;
+            x -= dx;
+            if dx.abs() < 1e-16 {
+                break;
+            }
+        }
+        let w = 2.0 / ((1.0 - x * x) * dp * dp);
+        out[i] = (-x, w);
+        out[n - 1 - i] = (x, w);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use num_dual::{hessian, Dual2SVec64};
+    use nalgebra::SVector;
+
+    #[test]
+    fn series_and_closed_forms_agree_at_the_threshold() {
+        for s in [SERIES_BELOW * (1.0 - 1e-12), SERIES_BELOW * (1.0 + 1e-12)] {
+            let t = f64::sqrt(s);
+            assert!((sin_c(s) - t.sin() / t).abs() < 4e-16);
+            assert!((cos_c(s) - (1.0 - t.cos()) / s).abs() < 1e-13);
+            assert!((d_c(s) - (1.0 - t.sin() / t) / s).abs() < 1e-11);
+        }
+        assert_eq!(sin_c(0.0), 1.0);
+        assert_eq!(cos_c(0.0), 0.5);
+        assert!((d_c(0.0f64) - 1.0 / 6.0).abs() < 1e-17);
+    }
+
+    #[test]
+    fn derivatives_of_entire_functions_are_exact_at_zero() {
+        // d/ds S = −1/6, d²/ds² S = 2/120 at s = 0; d/ds C = −1/24.
+        let (v, g, h) = hessian(
+            |x: SVector<Dual2SVec64<1>, 1>| sin_c(x[0]),
+            &SVector::from([0.0]),
+        );
+        assert_eq!(v, 1.0);
+        assert!((g[0] + 1.0 / 6.0).abs() < 1e-17);
+        assert!((h[(0, 0)] - 2.0 / 120.0).abs() < 1e-17);
+        let (_, g, _) = hessian(
+            |x: SVector<Dual2SVec64<1>, 1>| cos_c(x[0]),
+            &SVector::from([0.0]),
+        );
+        assert!((g[0] + 1.0 / 24.0).abs() < 1e-17);
+    }
+
+    #[test]
+    fn ln1p_over_is_continuous() {
+        for x in [-1e-3 * (1.0 + 1e-9), -1e-3 * (1.0 - 1e-9), 1e-3 * (1.0 - 1e-9), 1e-3 * (1.0 + 1e-9)] {
+            assert!((ln1p_over(x) - f64::ln_1p(x) / x).abs() < 1e-13);
+        }
+        assert_eq!(ln1p_over(0.0), 1.0);
+    }
+
+    #[test]
+    fn gauss_legendre_integrates_polynomials_exactly() {
+        for n in [1, 2, 5, 16, 31, 64] {
+            let rule = gauss_legendre(n);
+            assert!((rule.iter().map(|&(_, w)| w).sum::<f64>() - 2.0).abs() < 1e-13);
+            // ∫_{-1}^{1} x^(2n−2) = 2/(2n−1)
+            let k = 2 * n as i32 - 2;
+            let got: f64 = rule.iter().map(|&(x, w)| w * x.powi(k)).sum();
+            assert!((got - 2.0 / (k as f64 + 1.0)).abs() < 1e-13, "n = {n}");
+        }
+    }
+}
+
+/// `T(e2) = atanh(√e2)/√e2 = Σ e2^k/(2k+1)`, analytic for `e2 < 1` (also for `e2 < 0`, where it is
+/// `atan(√−e2)/√−e2`); `T(0) = 1`.
+pub fn atanh_c<S: Scalar>(e2: S) -> S {
+    let x = e2.re();
+    if x.abs() < 0.02 {
+        // 11 terms: the first omitted one is 0.02^11/23 < 1e-20.
+        horner(e2, &ATANH_SERIES[..11])
+    } else if x > 0.0 {
+        let t = e2.sqrt();
+        t.atanh() / t
+    } else {
+        let t = (-e2).sqrt();
+        t.atan() / t
+    }
+}
+
+/// `(T(e2) − 1 − e2/3)/e2² = Σ_{k≥2} e2^(k−2)/(2k+1)`, analytic for `e2 < 1`; value 1/5 at 0.
+pub fn atanh_c_rest<S: Scalar>(e2: S) -> S {
+    if e2.re().abs() < 0.1 {
+        // 20 terms: 0.1^20/45 < 1e-21.
+        horner(e2, &ATANH_SERIES[2..22])
+    } else {
+        (atanh_c(e2) - S::one() - e2 / c::<S>(3.0)) / (e2 * e2)
+    }
+}
+
+const ATANH_SERIES: [f64; 22] = {
+    let mut a = [0.0; 22];
+    let mut k = 0;
+    while k < 22 {
+        a[k] = 1.0 / (2 * k + 1) as f64;
+        k += 1;
+    }
+    a
+};
+
+#[cfg(test)]
+mod atanh_tests {
+    use super::*;
+
+    #[test]
+    fn atanh_c_matches_its_definition_on_both_sides_of_the_thresholds() {
+        for e2 in [0.019_999, 0.020_001, 0.099_999, 0.100_001, 0.5, -0.019_999, -0.3] {
+            let want = if e2 > 0.0 {
+                f64::atanh(e2.sqrt()) / e2.sqrt()
+            } else {
+                f64::atan((-e2).sqrt()) / (-e2).sqrt()
+            };
+            assert!((atanh_c(e2) - want).abs() < 1e-15, "e2 = {e2}");
+            let rest = (want - 1.0 - e2 / 3.0) / (e2 * e2);
+            assert!((atanh_c_rest(e2) - rest).abs() < 1e-11 / e2.abs().max(1e-3), "e2 = {e2}");
+        }
+        assert_eq!(atanh_c(0.0), 1.0);
+        assert_eq!(atanh_c_rest(0.0), 0.2);
+    }
+}
