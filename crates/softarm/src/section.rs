@@ -26,9 +26,10 @@ pub struct Disc {
     pub radius_m: f64,
 }
 
-/// Gauss points per piece of the chord quadrature. 24 points reproduce the closed section to
-/// ≤ 1e-14 relative on the built-in robots and the reference arms (tested in `body`).
-pub const CHORD_POINTS_PER_PIECE: usize = 24;
+/// Gauss points per piece of the chord quadrature. Pieces are bisected until the rule agrees with
+/// its bisection to ~1e-16 on probe integrals (`chord_stations`); the closed and chord sections
+/// then agree to ≤ 1e-14 relative (tested in `body`).
+pub const CHORD_POINTS_PER_PIECE: usize = 16;
 
 /// One X-station of the chord quadrature: weight (dX-measure), abscissa, and the Z-intervals of Ω.
 #[derive(Debug, Clone, PartialEq)]
@@ -227,21 +228,60 @@ fn chord_stations(ro: f64, ri: f64, holes: &[Disc], n: usize) -> Vec<Station> {
 
     let rule = gauss_legendre(n);
     let mut out = Vec::with_capacity(n * breaks.len());
+    // A chord's square-root branch point just beyond a piece end (the far extent of a circle that
+    // spans the piece) slows Gauss convergence; such pieces are bisected until the rule agrees with
+    // its bisection on probe integrands (area and second moments of Ω).
+    let scale = ro.powi(2);
     for w in breaks.windows(2) {
-        let (a, b) = (w[0], w[1]);
-        let (m, h) = (0.5 * (a + b), 0.5 * (b - a));
-        if h <= 0.0 {
-            continue;
-        }
-        for &(u, wu) in &rule {
-            // t ∈ (0, π): X = m − h cos t, dX = h sin t dt, dt = (π/2) du.
-            let t = 0.5 * std::f64::consts::PI * (u + 1.0);
-            let x = m - h * t.cos();
-            let weight = wu * 0.5 * std::f64::consts::PI * h * t.sin();
-            let intervals = slice_intervals(x, ro, ri, holes);
-            if !intervals.is_empty() {
-                out.push(Station { x, weight, intervals });
+        let mut todo = vec![(w[0], w[1], 0u32)];
+        while let Some((a, b, depth)) = todo.pop() {
+            if b - a <= 0.0 {
+                continue;
             }
+            let whole = piece_stations(a, b, ro, ri, holes, &rule);
+            let mid = 0.5 * (a + b);
+            let halves: Vec<Station> = piece_stations(a, mid, ro, ri, holes, &rule)
+                .into_iter()
+                .chain(piece_stations(mid, b, ro, ri, holes, &rule))
+                .collect();
+            let (pw, ph) = (probe(&whole, scale), probe(&halves, scale));
+            let err = pw.iter().zip(&ph).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+            if err <= 1e-16 * scale || depth >= 20 {
+                out.extend(whole);
+            } else {
+                todo.push((a, mid, depth + 1));
+                todo.push((mid, b, depth + 1));
+            }
+        }
+    }
+    out
+}
+
+/// Probe integrals of a set of stations: `∫dA`, `∫X² dA / r_So²`, `∫Z² dA / r_So²`.
+fn probe(stations: &[Station], scale: f64) -> [f64; 3] {
+    let mut p = [0.0; 3];
+    for s in stations {
+        for &(m, h) in &s.intervals {
+            p[0] += s.weight * 2.0 * h;
+            p[1] += s.weight * 2.0 * h * s.x * s.x / scale;
+            p[2] += s.weight * (2.0 * h * m * m + 2.0 * h.powi(3) / 3.0) / scale;
+        }
+    }
+    p
+}
+
+/// Stations of one piece `[a, b]` with the substitution `X = m − h cos t`.
+fn piece_stations(a: f64, b: f64, ro: f64, ri: f64, holes: &[Disc], rule: &[(f64, f64)]) -> Vec<Station> {
+    let (m, h) = (0.5 * (a + b), 0.5 * (b - a));
+    let mut out = Vec::with_capacity(rule.len());
+    for &(u, wu) in rule {
+        // t ∈ (0, π): X = m − h cos t, dX = h sin t dt, dt = (π/2) du.
+        let t = 0.5 * std::f64::consts::PI * (u + 1.0);
+        let x = m - h * t.cos();
+        let weight = wu * 0.5 * std::f64::consts::PI * h * t.sin();
+        let intervals = slice_intervals(x, ro, ri, holes);
+        if !intervals.is_empty() {
+            out.push(Station { x, weight, intervals });
         }
     }
     out

@@ -1,0 +1,195 @@
+//! Braided fluidic chamber: strain energy of its wall, enclosed volume and the free-chamber
+//! actuator law (MODEL.md §4; errata E9, E10).
+//!
+//! The chamber is a neo-Hookean annulus `r_ii ≤ r ≤ r_oi` stretched axially by `λ1 = l_j / l_i`;
+//! an inextensible braid of angle γ0 ties the outer-radius stretch to it,
+//! `λ2² = (1 − λ1² cos²γ0) / sin²γ0` (`λ2 = 1` for the simplified chamber). With
+//! `c = r_oi² (λ1 λ2² − 1)` (incompressibility: `r² ↦ (r² + c)/λ1` … per unit initial area):
+//!
+//! * `W_C = (E/6) l_i π [ (λ1² − 3 + 2/λ1)(r_oi² − r_ii²) + (c/λ1) ln( r_oi²(r_ii² + c) / (r_ii²(r_oi² + c)) ) ]`
+//! * `v_C = π l_i [ r_ii² − r_oi² + λ1 λ2² r_oi² ]`, `dv_C/dλ1 = π l_i r_oi² (1 − 3 λ1² cos²γ0)/sin²γ0`.
+
+use crate::error::DomainError;
+use crate::math::{c, Scalar};
+use crate::robot::{Chamber, ChamberModel};
+use std::f64::consts::PI;
+
+/// Parameters of one chamber as the energy needs them (SI).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChamberGeometry {
+    /// `l_i` [m]: initial length of the module (and of the chamber).
+    pub initial_length_m: f64,
+    /// `r_ii` [m].
+    pub inner_radius_m: f64,
+    /// `r_oi` [m].
+    pub outer_radius_m: f64,
+    /// `γ0` [rad].
+    pub braid_angle_rad: f64,
+    /// `E` [Pa].
+    pub youngs_modulus_pa: f64,
+    /// Braided or simplified (λ2 = 1).
+    pub model: ChamberModel,
+}
+
+impl ChamberGeometry {
+    /// The geometry of `chamber` in a module of initial length `l_i` and modulus `E`.
+    pub fn new(chamber: &Chamber, initial_length_m: f64, youngs_modulus_pa: f64, model: ChamberModel) -> Self {
+        ChamberGeometry {
+            initial_length_m,
+            inner_radius_m: chamber.inner_radius_m,
+            outer_radius_m: chamber.outer_radius_m,
+            braid_angle_rad: chamber.braid_angle_rad,
+            youngs_modulus_pa,
+            model,
+        }
+    }
+
+    /// `λ2²` at axial stretch `λ1`.
+    pub fn lambda2_sq<S: Scalar>(&self, lambda1: S) -> S {
+        match self.model {
+            ChamberModel::Simplified => S::one(),
+            ChamberModel::Braided => {
+                let (s, co) = self.braid_angle_rad.sin_cos();
+                (S::one() - lambda1 * lambda1 * c::<S>(co * co)) / c::<S>(s * s)
+            }
+        }
+    }
+
+    /// Checks the chamber's domain at stretch `λ1` (MODEL.md §7): `λ1 > 0`, `λ2² > 0` (braid not
+    /// fully extended), lumen open (`r_ii² + c > 0`), `dv_C/dl > 0`.
+    pub fn check(&self, lambda1: f64) -> Result<(), DomainError> {
+        if !(lambda1 > 0.0) || !lambda1.is_finite() {
+            return Err(DomainError::new("chamber stretch λ1", lambda1, "must be positive"));
+        }
+        let l2 = self.lambda2_sq(lambda1);
+        if !(l2 > 0.0) {
+            return Err(DomainError::new(
+                "λ2² (braid)",
+                l2,
+                "must be positive: the braid is fully extended at this chamber stretch",
+            ));
+        }
+        let cc = self.c_coef(lambda1);
+        if !(self.inner_radius_m.powi(2) + cc > 0.0) {
+            return Err(DomainError::new("chamber lumen r_ii² + c", self.inner_radius_m.powi(2) + cc, "must be positive: the lumen has collapsed"));
+        }
+        let dv = self.dvolume_dlength(lambda1);
+        if !(dv > 0.0) {
+            return Err(DomainError::new("dv_C/dl", dv, "must be positive: beyond this stretch pressure would shorten the chamber"));
+        }
+        Ok(())
+    }
+
+    fn c_coef<S: Scalar>(&self, lambda1: S) -> S {
+        c::<S>(self.outer_radius_m.powi(2)) * (lambda1 * self.lambda2_sq(lambda1) - S::one())
+    }
+
+    /// `W_C` [J] at axial stretch `λ1` (unchecked; call [`check`](Self::check) on the value).
+    pub fn energy<S: Scalar>(&self, lambda1: S) -> S {
+        let (ri2, ro2) = (self.inner_radius_m.powi(2), self.outer_radius_m.powi(2));
+        let cc = self.c_coef(lambda1);
+        // ln(r_oi²(r_ii² + c)/(r_ii²(r_oi² + c))) = ln1p(c/r_ii²) − ln1p(c/r_oi²): no cancellation near rest.
+        let log = (cc / c::<S>(ri2)).ln_1p() - (cc / c::<S>(ro2)).ln_1p();
+        let axial = (lambda1 * lambda1 - c::<S>(3.0) + c::<S>(2.0) / lambda1) * c::<S>(ro2 - ri2);
+        (axial + cc / lambda1 * log) * c::<S>(self.youngs_modulus_pa / 6.0 * self.initial_length_m * PI)
+    }
+
+    /// `v_C` [m³]: volume enclosed by the chamber at stretch `λ1`.
+    pub fn volume<S: Scalar>(&self, lambda1: S) -> S {
+        let (ri2, ro2) = (self.inner_radius_m.powi(2), self.outer_radius_m.powi(2));
+        (c::<S>(ri2 - ro2) + lambda1 * self.lambda2_sq(lambda1) * c::<S>(ro2)) * c::<S>(PI * self.initial_length_m)
+    }
+
+    /// `dv_C/dl_j` [m²] = `(1/l_i) dv_C/dλ1`.
+    pub fn dvolume_dlength<S: Scalar>(&self, lambda1: S) -> S {
+        let ro2 = self.outer_radius_m.powi(2);
+        match self.model {
+            ChamberModel::Simplified => c::<S>(PI * ro2),
+            ChamberModel::Braided => {
+                let (s, co) = self.braid_angle_rad.sin_cos();
+                (S::one() - lambda1 * lambda1 * c::<S>(3.0 * co * co)) * c::<S>(PI * ro2 / (s * s))
+            }
+        }
+    }
+
+    /// Free-chamber actuator law `p(λ1) = (dW_C/dλ1)/(dv_C/dλ1)` [Pa]: the pressure that holds an
+    /// unconstrained chamber at stretch `λ1`.
+    pub fn free_pressure(&self, lambda1: f64) -> Result<f64, DomainError> {
+        self.check(lambda1)?;
+        let (_, dw) = num_dual::first_derivative(|x| self.energy(x), lambda1);
+        Ok(dw / (self.dvolume_dlength(lambda1) * self.initial_length_m))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table1_module1(model: ChamberModel) -> ChamberGeometry {
+        ChamberGeometry {
+            initial_length_m: 0.02,
+            inner_radius_m: 0.006,
+            outer_radius_m: 0.0092,
+            braid_angle_rad: 89.9f64.to_radians(),
+            youngs_modulus_pa: 17324.0,
+            model,
+        }
+    }
+
+    /// MODEL.md §4: p = 0.7961, 1.4453, 2.4535, 4.3786 kPa at λ1 = 1.05, 1.1, 1.2, 1.5.
+    #[test]
+    fn actuator_curve_of_table1_module1() {
+        let g = table1_module1(ChamberModel::Braided);
+        for (l, p_kpa) in [(1.05, 0.7961), (1.1, 1.4453), (1.2, 2.4535), (1.5, 4.3786)] {
+            let p = g.free_pressure(l).unwrap() / 1e3;
+            assert!((p - p_kpa).abs() < 5e-5, "λ1 = {l}: {p} kPa vs {p_kpa}");
+        }
+        assert!(g.free_pressure(1.0).unwrap().abs() < 1e-12);
+    }
+
+    /// W_C against a radial Gauss quadrature of the neo-Hookean density over the wall annulus:
+    /// a material ring at radius R moves to r² = (R² + c)/λ1 … with λ_θ = r/R, λ_r = 1/(λ1 λ_θ).
+    #[test]
+    fn wall_energy_matches_radial_quadrature() {
+        for model in [ChamberModel::Braided, ChamberModel::Simplified] {
+            let g = ChamberGeometry { braid_angle_rad: 80.7f64.to_radians(), ..table1_module1(model) };
+            for l1 in [0.9, 1.0, 1.03, 1.2, 1.45] {
+                let cc = g.outer_radius_m.powi(2) * (l1 * g.lambda2_sq(l1) - 1.0);
+                let (a, b) = (g.inner_radius_m, g.outer_radius_m);
+                let rule = crate::math::gauss_legendre(60);
+                let mut integral = 0.0;
+                for &(u, w) in &rule {
+                    let r0 = 0.5 * (a + b) + 0.5 * (b - a) * u;
+                    let lt2 = (r0 * r0 + cc) / (l1 * r0 * r0);
+                    let lr2 = 1.0 / (l1 * l1 * lt2);
+                    let i1 = l1 * l1 + lt2 + lr2;
+                    integral += 0.5 * (b - a) * w * (i1 - 3.0) * 2.0 * PI * r0;
+                }
+                let want = g.youngs_modulus_pa / 6.0 * g.initial_length_m * integral;
+                let got = g.energy(l1);
+                assert!((got - want).abs() <= 1e-12 * want.abs() + 1e-25, "{model:?} λ1 = {l1}: {got} vs {want}");
+            }
+        }
+    }
+
+    #[test]
+    fn volume_derivative_matches_ad() {
+        let g = table1_module1(ChamberModel::Braided);
+        for l1 in [0.95, 1.0, 1.3] {
+            let (_, dv) = num_dual::first_derivative(|x| g.volume(x), l1);
+            assert!((dv / g.initial_length_m - g.dvolume_dlength(l1)).abs() < 1e-15);
+        }
+        assert!((g.volume(1.0) - PI * 0.02 * 0.006f64.powi(2)).abs() < 1e-20);
+    }
+
+    #[test]
+    fn over_extended_braid_is_a_domain_error() {
+        let g = ChamberGeometry { braid_angle_rad: 60f64.to_radians(), ..table1_module1(ChamberModel::Braided) };
+        // λ2² = 0 at λ1 = 1/cos γ0 = 2; dv/dl = 0 already at λ1 = 1/(√3 cos γ0) ≈ 1.155.
+        let e = g.check(1.2).unwrap_err();
+        assert!(e.quantity.contains("dv_C/dl"), "{e}");
+        let e = g.check(2.1).unwrap_err();
+        assert!(e.quantity.contains("λ2²"), "{e}");
+        assert!(g.check(-0.1).is_err());
+    }
+}

@@ -1,0 +1,363 @@
+//! Constant-curvature kinematics of a module and the chain of modules (MODEL.md §2).
+//!
+//! A module's configuration is **q = (Θx, Θz, l)**: the bending vector `Θ = κ l (cos φ, sin φ)`
+//! [rad] and the arc length `l` [m]. Unlike (κ, φ, l) these coordinates are regular at the
+//! straight pose; every map below is an entire function of `s = θ² = Θx² + Θz²`, so values and
+//! all derivatives are exact at θ = 0.
+//!
+//! Frames: a module's base frame has its axis along local +y; the world frame is module 1's base
+//! frame before its twist. `F_1 = Ry(φb_1)`, `F_{n+1} = F_n · T_n(q_n) · Ry(φb_{n+1})`.
+
+use crate::error::DomainError;
+use crate::math::{atanh_c, c, cos_c, d_c, rot_y, sin_c, skew, Mat3, Scalar, Vec3};
+use crate::robot::Chamber;
+use std::f64::consts::PI;
+
+/// A rigid transform `x ↦ R x + p` (rotation, translation [m]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transform<S: Scalar> {
+    /// Rotation (columns: the frame's axes in the parent frame).
+    pub rotation: Mat3<S>,
+    /// Origin of the frame in the parent frame [m].
+    pub translation: Vec3<S>,
+}
+
+impl<S: Scalar> Transform<S> {
+    /// The identity.
+    pub fn identity() -> Self {
+        Transform { rotation: Mat3::identity(), translation: Vec3::zeros() }
+    }
+
+    /// A pure rotation `Ry(a)` about +y by `a` [rad].
+    pub fn rot_y(a: S) -> Self {
+        Transform { rotation: rot_y(a), translation: Vec3::zeros() }
+    }
+
+    /// `self · other` (apply `other` first).
+    pub fn compose(&self, other: &Transform<S>) -> Transform<S> {
+        Transform {
+            rotation: self.rotation * other.rotation,
+            translation: self.rotation * other.translation + self.translation,
+        }
+    }
+
+    /// Maps a point given in this frame to the parent frame.
+    pub fn apply(&self, point: &Vec3<S>) -> Vec3<S> {
+        self.rotation * point + self.translation
+    }
+
+    /// Maps a point of the parent frame into this frame.
+    pub fn apply_inverse(&self, point: &Vec3<S>) -> Vec3<S> {
+        self.rotation.transpose() * (point - self.translation)
+    }
+
+    /// The value part (drops derivatives).
+    pub fn re(&self) -> Transform<f64> {
+        Transform { rotation: self.rotation.map(|x| x.re()), translation: self.translation.map(|x| x.re()) }
+    }
+}
+
+/// Rotation vector of the tip frame, `ω = (−Θz, 0, −Θx)`: `R = exp([ω]×)`.
+pub fn rotation_vector<S: Scalar>(q: &Vec3<S>) -> Vec3<S> {
+    Vec3::new(-q[1], S::zero(), -q[0])
+}
+
+/// Tip frame of a module in its base frame:
+/// `p = l (Θx C, S, −Θz C)`, `R = Ry(φ) Rz(−θ) Ry(−φ) = I + S [ω]× + C [ω]×²` (MODEL.md §2, erratum E1).
+pub fn tip_transform<S: Scalar>(q: &Vec3<S>) -> Transform<S> {
+    let s = q[0] * q[0] + q[1] * q[1];
+    let (sc, cc) = (sin_c(s), cos_c(s));
+    let l = q[2];
+    let w = skew(&rotation_vector(q));
+    Transform {
+        rotation: Mat3::identity() + w * sc + w * w * cc,
+        translation: Vec3::new(l * q[0] * cc, l * sc, -(l * q[1] * cc)),
+    }
+}
+
+/// Frame at the fraction `f = t/l ∈ [0, 1]` of the arc: the tip transform of `f·q`.
+pub fn arc_transform<S: Scalar>(q: &Vec3<S>, fraction: f64) -> Transform<S> {
+    tip_transform(&(q * c::<S>(fraction)))
+}
+
+/// Angular velocity Jacobian of the tip frame, in the module base frame: column i is `ω_i` with
+/// `[ω_i]× = (∂R/∂q_i) Rᵀ`. `J_l(ω) ∂ω/∂q` with the left Jacobian `J_l = I + C [ω]× + D [ω]×²`.
+pub fn tip_angular_jacobian<S: Scalar>(q: &Vec3<S>) -> Mat3<S> {
+    let s = q[0] * q[0] + q[1] * q[1];
+    let w = skew(&rotation_vector(q));
+    let jl = Mat3::identity() + w * cos_c(s) + w * w * d_c(s);
+    // ∂ω/∂Θx = (0, 0, −1), ∂ω/∂Θz = (−1, 0, 0), ∂ω/∂l = 0.
+    let z = S::zero();
+    let dw = Mat3::new(z, -S::one(), z, z, z, z, -S::one(), z, z);
+    jl * dw
+}
+
+/// Arc length of a chamber [m]: `l_j = l − r_Cj (Θx cos ψ_j + Θz sin ψ_j)` (linear in q).
+pub fn chamber_length<S: Scalar>(q: &Vec3<S>, chamber: &Chamber) -> S {
+    let g = chamber_length_gradient(chamber);
+    q[0] * c::<S>(g[0]) + q[1] * c::<S>(g[1]) + q[2]
+}
+
+/// `∂l_j/∂q` = `(−r_C cos ψ, −r_C sin ψ, 1)`.
+pub fn chamber_length_gradient(chamber: &Chamber) -> [f64; 3] {
+    let r = chamber.axis_radius_m;
+    [-r * chamber.angle_rad.cos(), -r * chamber.angle_rad.sin(), 1.0]
+}
+
+/// The (κ, φ, l) view of a configuration, for output only (singular at the straight pose, E14).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Arc {
+    /// Curvature κ [1/m] (≥ 0).
+    pub kappa_per_m: f64,
+    /// Bending direction φ [rad] in (−π, π]; 0 when straight.
+    pub phi_rad: f64,
+    /// Arc length l [m].
+    pub length_m: f64,
+}
+
+impl Arc {
+    /// From q = (Θx, Θz, l).
+    pub fn from_q(q: &Vec3<f64>) -> Arc {
+        let theta = q[0].hypot(q[1]);
+        Arc {
+            kappa_per_m: theta / q[2],
+            phi_rad: if theta == 0.0 { 0.0 } else { q[1].atan2(q[0]) },
+            length_m: q[2],
+        }
+    }
+
+    /// To q = (Θx, Θz, l): `Θ = κ l (cos φ, sin φ)`.
+    pub fn to_q(&self) -> Vec3<f64> {
+        let theta = self.kappa_per_m * self.length_m;
+        Vec3::new(theta * self.phi_rad.cos(), theta * self.phi_rad.sin(), self.length_m)
+    }
+}
+
+/// Inverse kinematics of one module: q from the tip position `(x, y, z)` [m] in its base frame.
+///
+/// `ρ = √(x² + z²)`, `θ = 2 atan2(ρ, y)`, `Θ = θ (x, −z)/ρ`, `l = (ρ² + y²) θ/(2ρ)`; the ratio θ/ρ
+/// is evaluated as `(2/y)·atan(ρ/y)/(ρ/y)` for y > 0, which is regular at ρ = 0 (errata E2, E3).
+pub fn q_from_local_tip<S: Scalar>(p: &Vec3<S>) -> Result<Vec3<S>, DomainError> {
+    let (x, y, z) = (p[0], p[1], p[2]);
+    let rho2 = x * x + z * z;
+    let r2 = rho2 + y * y;
+    if !(r2.re() > 0.0) || !r2.re().is_finite() {
+        return Err(DomainError::new("tip distance from the base", r2.re().sqrt(), "must be positive and finite"));
+    }
+    let theta_over_rho = if y.re() > 0.0 {
+        atanh_c(-(rho2 / (y * y))) * c::<S>(2.0) / y
+    } else {
+        let rho = rho2.sqrt();
+        if rho.re() == 0.0 {
+            return Err(DomainError::new(
+                "θ",
+                2.0 * PI,
+                "a tip on the module axis below its base needs θ = 2π; the model requires θ < 2π",
+            ));
+        }
+        rho.atan2(y) * c::<S>(2.0) / rho
+    };
+    let theta = theta_over_rho.re() * rho2.re().sqrt();
+    if theta >= 2.0 * PI {
+        return Err(DomainError::new("θ", theta, "the model requires θ < 2π"));
+    }
+    Ok(Vec3::new(theta_over_rho * x, -(theta_over_rho * z), r2 * theta_over_rho * c::<S>(0.5)))
+}
+
+/// Base frames of every module and the arm tip frame: `F_1 = Ry(φb_1)`,
+/// `F_{n+1} = F_n · T_n(q_n) · Ry(φb_{n+1})`. Returns `N + 1` frames: the base frames of modules
+/// 1..N and, last, the tip frame of module N (`F_N · T_N`, no twist).
+pub fn chain<S: Scalar>(twists_rad: &[f64], qs: &[Vec3<S>]) -> Vec<Transform<S>> {
+    debug_assert_eq!(twists_rad.len(), qs.len());
+    let mut out = Vec::with_capacity(qs.len() + 1);
+    let mut f = Transform::rot_y(c::<S>(twists_rad[0]));
+    for (n, q) in qs.iter().enumerate() {
+        out.push(f);
+        let tip = f.compose(&tip_transform(q));
+        f = match twists_rad.get(n + 1) {
+            Some(&tw) => tip.compose(&Transform::rot_y(c::<S>(tw))),
+            None => tip,
+        };
+    }
+    out.push(f);
+    out
+}
+
+/// Tip frame (world) of module n from its base frame: `F_n · T_n`.
+pub fn tip_frame<S: Scalar>(base: &Transform<S>, q: &Vec3<S>) -> Transform<S> {
+    base.compose(&tip_transform(q))
+}
+
+/// Configurations of every module from the world positions of their tracked points [m]
+/// (MODEL.md §2): for n = 1..N, `P_loc = F_n⁻¹ P_n`, invert, then `F_{n+1}`. `markers_m[n]` is the
+/// tracked point in module n's tip frame; a non-zero marker is solved by Newton on `T_n(q)·o = P_loc`
+/// from the closed-form guess.
+pub fn q_from_world_points(
+    twists_rad: &[f64],
+    markers_m: &[[f64; 3]],
+    points_world_m: &[Vec3<f64>],
+) -> Result<Vec<Vec3<f64>>, DomainError> {
+    let mut qs = Vec::with_capacity(points_world_m.len());
+    let mut f = Transform::rot_y(twists_rad[0]);
+    for (n, p) in points_world_m.iter().enumerate() {
+        if !p.iter().all(|v| v.is_finite()) {
+            return Err(DomainError::new("tip position", f64::NAN, "must be finite").in_module(n));
+        }
+        let local = f.apply_inverse(p);
+        let marker = Vec3::from(markers_m[n]);
+        let q = if marker == Vec3::zeros() {
+            q_from_local_tip(&local).map_err(|e| e.in_module(n))?
+        } else {
+            q_from_local_marker(&local, &marker).map_err(|e| e.in_module(n))?
+        };
+        let tip = f.compose(&tip_transform(&q));
+        f = match twists_rad.get(n + 1) {
+            Some(&tw) => tip.compose(&Transform::rot_y(tw)),
+            None => tip,
+        };
+        qs.push(q);
+    }
+    Ok(qs)
+}
+
+/// Solves `T(q)·o = p` for q by Newton (exact Jacobian from dual numbers), starting from the
+/// closed-form inverse of `p − o` rotated back by the guess' tip rotation.
+pub fn q_from_local_marker(p: &Vec3<f64>, marker: &Vec3<f64>) -> Result<Vec3<f64>, DomainError> {
+    use num_dual::{jacobian, DualSVec64};
+    let mut q = q_from_local_tip(&(p - marker))?;
+    // One fixed-point refinement of the guess: the marker is rotated with the tip.
+    if let Ok(q1) = q_from_local_tip(&(p - tip_transform(&q).rotation * marker)) {
+        q = q1;
+    }
+    for _ in 0..50 {
+        let (f, jac) = jacobian(
+            |q: Vec3<DualSVec64<3>>| {
+                let t = tip_transform(&q);
+                t.apply(&marker.map(DualSVec64::from)) - p.map(DualSVec64::from)
+            },
+            &q,
+        );
+        if f.norm() <= 1e-15 * (1.0 + p.norm()) {
+            return Ok(q);
+        }
+        let step = jac.lu().solve(&f).ok_or_else(|| {
+            DomainError::new("marker Jacobian determinant", 0.0, "the marker position does not determine the pose here")
+        })?;
+        q -= step;
+        if !q.iter().all(|v| v.is_finite()) || q[2] <= 0.0 {
+            break;
+        }
+    }
+    Err(DomainError::new(
+        "marker position residual",
+        f64::NAN,
+        "Newton did not converge: no module pose puts the tracked point there",
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use num_dual::{jacobian, DualSVec64};
+    use proptest::prelude::*;
+
+    fn q_of(theta: f64, phi: f64, l: f64) -> Vec3<f64> {
+        Arc { kappa_per_m: theta / l, phi_rad: phi, length_m: l }.to_q()
+    }
+
+    #[test]
+    fn tip_in_the_bending_plane_matches_the_kappa_phi_formula() {
+        // T = Ry(φ) [Rz(−κl), ((1 − cos κl)/κ, sin κl/κ, 0)] Ry(−φ)
+        let (theta, phi, l) = (0.7, 0.4, 0.02);
+        let k = theta / l;
+        let t = tip_transform(&q_of(theta, phi, l));
+        let local = Vec3::new((1.0 - theta.cos()) / k, theta.sin() / k, 0.0);
+        let want = rot_y(phi) * local;
+        assert!((t.translation - want).norm() < 1e-17);
+        let rz = Mat3::new(theta.cos(), theta.sin(), 0.0, -theta.sin(), theta.cos(), 0.0, 0.0, 0.0, 1.0);
+        let want_r = rot_y(phi) * rz * rot_y(-phi);
+        assert!((t.rotation - want_r).norm() < 1e-15);
+    }
+
+    #[test]
+    fn straight_pose_is_ordinary() {
+        let q = Vec3::new(0.0, 0.0, 0.03);
+        let t = tip_transform(&q);
+        assert_eq!(t.translation, Vec3::new(0.0, 0.03, 0.0));
+        assert_eq!(t.rotation, Mat3::identity());
+        // The Jacobian of the tip position at θ = 0: ∂p/∂Θx = (l/2, 0, 0), ∂p/∂Θz = (0, 0, −l/2).
+        let (_, j) = jacobian(|q: Vec3<DualSVec64<3>>| tip_transform(&q).translation, &q);
+        let want = nalgebra::Matrix3::new(0.015, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -0.015, 0.0);
+        assert!((j - want).norm() < 1e-17, "{j}");
+        assert!((q_from_local_tip(&t.translation).unwrap() - q).norm() < 1e-17);
+    }
+
+    #[test]
+    fn a_tip_needing_a_full_turn_is_refused() {
+        let e = q_from_local_tip(&Vec3::new(0.0, -0.01, 0.0)).unwrap_err();
+        assert!(e.to_string().contains("2π"), "{e}");
+        assert!(q_from_local_tip(&Vec3::new(0.0, 0.0, 0.0)).is_err());
+    }
+
+    #[test]
+    fn angular_jacobian_matches_the_derivative_of_the_rotation() {
+        for q in [Vec3::new(0.0, 0.0, 0.02), Vec3::new(0.3, -0.8, 0.025), Vec3::new(2.0, 1.5, 0.02)] {
+            let jw = tip_angular_jacobian(&q);
+            let r = tip_transform(&q).rotation;
+            for i in 0..3 {
+                let h = 1e-6;
+                let mut qp = q;
+                qp[i] += h;
+                let mut qm = q;
+                qm[i] -= h;
+                let dr = (tip_transform(&qp).rotation - tip_transform(&qm).rotation) / (2.0 * h);
+                let w = dr * r.transpose();
+                let got = Vec3::new(w[(2, 1)], w[(0, 2)], w[(1, 0)]);
+                assert!((got - jw.column(i)).norm() < 1e-8, "q = {q}, i = {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn chain_places_module_two_on_module_one_tip_with_the_twist() {
+        let q1 = q_of(0.4, 1.0, 0.022);
+        let q2 = q_of(0.3, -2.0, 0.03);
+        let frames = chain(&[-0.5, 0.04], &[q1, q2]);
+        let f2 = Transform::rot_y(-0.5).compose(&tip_transform(&q1)).compose(&Transform::rot_y(0.04));
+        assert!((frames[1].translation - f2.translation).norm() < 1e-17);
+        assert!((frames[1].rotation - f2.rotation).norm() < 1e-15);
+        let tips = [tip_frame(&frames[0], &q1).translation, frames[2].translation];
+        let back = q_from_world_points(&[-0.5, 0.04], &[[0.0; 3]; 2], &tips).unwrap();
+        assert!((back[0] - q1).norm() < 1e-14 && (back[1] - q2).norm() < 1e-14);
+    }
+
+    #[test]
+    fn marker_offset_inverse_closes() {
+        let q = q_of(0.9, 0.7, 0.044);
+        let marker = Vec3::new(0.0145, 0.0145, -0.003);
+        let p = tip_transform(&q).apply(&marker);
+        let back = q_from_local_marker(&p, &marker).unwrap();
+        assert!((back - q).norm() < 1e-13, "{back} vs {q}");
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+        #[test]
+        fn inverse_of_forward_is_identity(theta in prop_oneof![0.0..1e-7, 1e-7..1e-3, 1e-3..6.2], phi in -3.14..3.14f64, l in 0.005..0.1f64) {
+            let q = q_of(theta, phi, l);
+            let t = tip_transform(&q);
+            // Orthonormal rotation with determinant +1.
+            prop_assert!((t.rotation.transpose() * t.rotation - Mat3::identity()).norm() < 1e-14);
+            prop_assert!((t.rotation.determinant() - 1.0).abs() < 1e-14);
+            let back = q_from_local_tip(&t.translation).unwrap();
+            prop_assert!((back - q).norm() < 1e-12 * (1.0 + q.norm()), "{} vs {}", back, q);
+        }
+
+        #[test]
+        fn chamber_lengths_match_the_kappa_phi_formula(theta in 0.0..3.0f64, phi in -3.14..3.14f64, l in 0.01..0.05f64, psi in -3.14..3.14f64, rc in 0.001..0.02f64) {
+            let ch = Chamber { angle_rad: psi, axis_radius_m: rc, inner_radius_m: 1e-3, outer_radius_m: 2e-3, braid_angle_rad: 1.5, channel: 0 };
+            let want = l * (1.0 - theta / l * rc * (psi - phi).cos());
+            prop_assert!((chamber_length(&q_of(theta, phi, l), &ch) - want).abs() < 1e-15);
+        }
+    }
+}
