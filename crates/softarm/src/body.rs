@@ -33,7 +33,9 @@ pub fn disc_integral_per_area<S: Scalar>(lambda1: S, kappa_sq: S, eta0: S, radiu
     let two = c::<S>(2.0);
     let beta1 = S::one() + two * eta0 / lambda1;
     let g2 = c::<S>(4.0 * radius_m * radius_m) * kappa_sq / (lambda1 * lambda1);
-    lambda1 * lambda1 - two + two * lambda1 * eta0 + two / (lambda1 * lambda1 * (beta1 + (beta1 * beta1 - g2).sqrt()))
+    lambda1 * lambda1 - two
+        + two * lambda1 * eta0
+        + two / (lambda1 * lambda1 * (beta1 + (beta1 * beta1 - g2).sqrt()))
 }
 
 impl Body<'_> {
@@ -41,7 +43,11 @@ impl Body<'_> {
     pub fn check(&self, q: &Vec3<f64>) -> Result<(), DomainError> {
         let l = q[2];
         if !(l > 0.0) || !l.is_finite() {
-            return Err(DomainError::new("module length l [m]", l, "must be positive"));
+            return Err(DomainError::new(
+                "module length l [m]",
+                l,
+                "must be positive",
+            ));
         }
         let lambda1 = l / self.initial_length_m;
         let kr = q[0].hypot(q[1]) / l * self.section.outer_radius_m;
@@ -73,7 +79,9 @@ impl Body<'_> {
         match sec.mode {
             SectionMode::Closed | SectionMode::Auto => {
                 let kappa_sq = a[0] * a[0] + a[1] * a[1];
-                let disc = |eta0: S, r: f64| disc_integral_per_area(lambda1, kappa_sq, eta0, r) * c::<S>(PI * r * r);
+                let disc = |eta0: S, r: f64| {
+                    disc_integral_per_area(lambda1, kappa_sq, eta0, r) * c::<S>(PI * r * r)
+                };
                 let mut total = disc(S::zero(), sec.outer_radius_m);
                 if sec.passage_radius_m > 0.0 {
                     total -= disc(S::zero(), sec.passage_radius_m);
@@ -129,7 +137,8 @@ pub fn paper_printed_w(youngs_modulus_pa: f64, lambda1: f64, kappa_per_m: f64, r
     let a1 = (rb * lambda1 / 2.0 - r).ln();
     let a2 = (rb * lambda1 / 2.0 + r).ln();
     youngs_modulus_pa / 6.0
-        * ((12.0 * rb * rb * r + 80.0 * r.powi(3) * (1.0 + lambda1 * lambda1) - 3.0 * rb.powi(3) * lambda1 * a2
+        * ((12.0 * rb * rb * r + 80.0 * r.powi(3) * (1.0 + lambda1 * lambda1)
+            - 3.0 * rb.powi(3) * lambda1 * a2
             + 3.0 * rb.powi(3) * lambda1 * a1)
             / (24.0 * r)
             + rb * r * (a2 - a1) / lambda1)
@@ -148,19 +157,29 @@ mod tests {
         (0..3)
             .map(|j| {
                 let psi = first + 2.0 * PI * [0.0, 1.0, -1.0][j] / 3.0;
-                Disc { centre_m: [rc * psi.cos(), -rc * psi.sin()], radius_m: r }
+                Disc {
+                    centre_m: [rc * psi.cos(), -rc * psi.sin()],
+                    radius_m: r,
+                }
             })
             .collect()
     }
 
     fn sections(ro: f64, ri: f64, holes: Vec<Disc>) -> (Section, Section) {
-        let closed = Section::new(ro, ri, holes.clone(), SectionMode::Closed).0.unwrap();
+        let closed = Section::new(ro, ri, holes.clone(), SectionMode::Closed)
+            .0
+            .unwrap();
         let chord = Section::new(ro, ri, holes, SectionMode::Chord).0.unwrap();
         (closed, chord)
     }
 
     fn body(section: &Section) -> Body<'_> {
-        Body { section, initial_length_m: 0.02, youngs_modulus_pa: 17324.0, form: BodyEnergyForm::Exact }
+        Body {
+            section,
+            initial_length_m: 0.02,
+            youngs_modulus_pa: 17324.0,
+            form: BodyEnergyForm::Exact,
+        }
     }
 
     fn q_of(theta: f64, phi: f64, l: f64) -> Vec3<f64> {
@@ -177,7 +196,9 @@ mod tests {
                 let t = PI * (v + 1.0);
                 let (x, z) = (centre[0] + rho * t.cos(), centre[1] + rho * t.sin());
                 let eta = a[0] * x + a[1] * z;
-                let f = lambda1 * lambda1 - 2.0 + 2.0 * lambda1 * eta + 1.0 / (lambda1 * (lambda1 + 2.0 * eta));
+                let f = lambda1 * lambda1 - 2.0
+                    + 2.0 * lambda1 * eta
+                    + 1.0 / (lambda1 * (lambda1 + 2.0 * eta));
                 total += 0.5 * r * wu * PI * wv * rho * f;
             }
         }
@@ -191,7 +212,7 @@ mod tests {
         #[test]
         fn disc_closed_form_matches_polar_quadrature(
             lambda1 in 0.7..1.6f64, k_frac in prop_oneof![Just(0.0), 0.0..1e-6, 0.0..0.45],
-            dir in -3.14..3.14f64, cx in -0.01..0.01f64, cz in -0.01..0.01f64, r in 0.001..0.005f64,
+            dir in -PI..PI, cx in -0.01..0.01f64, cz in -0.01..0.01f64, r in 0.001..0.005f64,
         ) {
             // κ chosen so that λ1 + 2η > 0 on the disc: κ (|c| + r) < λ1/2 · 0.9·2 ...
             let reach = cx.hypot(cz) + r;
@@ -208,8 +229,8 @@ mod tests {
         /// quadrature loses digits: ~1e-10 at 97 %, see `chord_accuracy_near_the_fold_limit`).
         #[test]
         fn closed_and_chord_sections_agree(
-            fold in prop_oneof![Just(0.0), 0.0..1e-6, 0.0..0.8], phi in -3.14..3.14f64,
-            lambda1 in 0.8..1.5f64, rc in 0.006..0.009f64, first in -3.14..3.14f64,
+            fold in prop_oneof![Just(0.0), 0.0..1e-6, 0.0..0.8], phi in -PI..PI,
+            lambda1 in 0.8..1.5f64, rc in 0.006..0.009f64, first in -PI..PI,
         ) {
             let (closed, chord) = sections(0.0141, 0.0025, triad(rc, 0.003, first));
             let l = 0.02 * lambda1;
@@ -231,7 +252,11 @@ mod tests {
         for (fold, tol) in [(0.9, 1e-11), (0.97, 1e-9)] {
             let q = q_of(fold * 0.5 / 0.0141 * 0.02, 0.0, 0.02);
             let (wc, wh) = (body(&closed).energy(&q), body(&chord).energy(&q));
-            assert!((wc - wh).abs() <= tol * wc, "fold {fold}: rel {:e}", (wc - wh).abs() / wc);
+            assert!(
+                (wc - wh).abs() <= tol * wc,
+                "fold {fold}: rel {:e}",
+                (wc - wh).abs() / wc
+            );
         }
     }
 
@@ -239,10 +264,18 @@ mod tests {
     fn closed_and_chord_agree_to_rounding_on_the_reference_geometry() {
         // Arm G of vectors/public.json, module 2 (rSi = 3 mm, rC = 9 mm, holes 3.5 mm).
         let (closed, chord) = sections(0.0148, 0.003, triad(0.009, 0.0035, 0.0));
-        for (theta, phi, lambda1) in [(0.0, 0.0, 1.0), (0.0, 0.0, 1.1), (0.3, 0.7, 1.05), (0.6, -2.5, 1.2)] {
+        for (theta, phi, lambda1) in [
+            (0.0, 0.0, 1.0),
+            (0.0, 0.0, 1.1),
+            (0.3, 0.7, 1.05),
+            (0.6, -2.5, 1.2),
+        ] {
             let q = q_of(theta, phi, 0.02 * lambda1);
             let (wc, wh) = (body(&closed).energy(&q), body(&chord).energy(&q));
-            assert!((wc - wh).abs() <= 1e-14 * wc.abs().max(1e-20), "θ = {theta}: {wc} vs {wh}");
+            assert!(
+                (wc - wh).abs() <= 1e-14 * wc.abs().max(1e-20),
+                "θ = {theta}: {wc} vs {wh}"
+            );
         }
     }
 
@@ -253,14 +286,23 @@ mod tests {
     fn chord_section_with_protruding_holes_matches_clipped_polar_quadrature() {
         let (ro, ri) = (0.0141, 0.0025);
         let holes = triad(0.0122, 0.0092, 0.0); // Table 1 module 1: holes protrude (E13)
-        let chord = Section::new(ro, ri, holes.clone(), SectionMode::Chord).0.unwrap();
-        for (theta, phi, lambda1) in [(0.0, 0.0, 1.0), (0.0, 0.0, 1.2), (0.25, -0.6, 1.12), (0.6, 2.0, 1.1)] {
+        let chord = Section::new(ro, ri, holes.clone(), SectionMode::Chord)
+            .0
+            .unwrap();
+        for (theta, phi, lambda1) in [
+            (0.0, 0.0, 1.0),
+            (0.0, 0.0, 1.2),
+            (0.25, -0.6, 1.12),
+            (0.6, 2.0, 1.1),
+        ] {
             let q = q_of(theta, phi, 0.02 * lambda1);
             let a = [-q[0] / q[2], q[1] / q[2]];
             let kappa_sq = a[0] * a[0] + a[1] * a[1];
             let f = |x: f64, z: f64| {
                 let eta = a[0] * x + a[1] * z;
-                lambda1 * lambda1 - 2.0 + 2.0 * lambda1 * eta + 1.0 / (lambda1 * (lambda1 + 2.0 * eta))
+                lambda1 * lambda1 - 2.0
+                    + 2.0 * lambda1 * eta
+                    + 1.0 / (lambda1 * (lambda1 + 2.0 * eta))
             };
             let mut want = disc_integral_per_area(lambda1, kappa_sq, 0.0, ro) * PI * ro * ro
                 - disc_integral_per_area(lambda1, kappa_sq, 0.0, ri) * PI * ri * ri;
@@ -269,26 +311,45 @@ mod tests {
                 // Ray from the hole centre at angle t leaves the outer circle at s(t).
                 let d = cx.hypot(cz);
                 let t0 = cz.atan2(cx); // direction to the outside
-                let half = ((ro * ro - d * d - r * r) / (2.0 * d * r)).clamp(-1.0, 1.0).acos();
+                let half = ((ro * ro - d * d - r * r) / (2.0 * d * r))
+                    .clamp(-1.0, 1.0)
+                    .acos();
                 // Angles within `half` of t0 are clipped; split there.
-                let pieces = [(t0 - half, t0 + half, true), (t0 + half, t0 + 2.0 * PI - half, false)];
+                let pieces = [
+                    (t0 - half, t0 + half, true),
+                    (t0 + half, t0 + 2.0 * PI - half, false),
+                ];
                 let (ang, rad) = (gauss_legendre(60), gauss_legendre(40));
                 for (lo, hi, clipped) in pieces {
                     for &(v, wv) in &ang {
                         let t = 0.5 * (lo + hi) + 0.5 * (hi - lo) * v;
                         let (ux, uz) = (t.cos(), t.sin());
                         let b = cx * ux + cz * uz;
-                        let smax = if clipped { -b + (b * b - d * d + ro * ro).sqrt() } else { r };
+                        let smax = if clipped {
+                            -b + (b * b - d * d + ro * ro).sqrt()
+                        } else {
+                            r
+                        };
                         let smax = smax.min(r);
                         for &(u, wu) in &rad {
                             let s = 0.5 * smax * (u + 1.0);
-                            want -= 0.5 * (hi - lo) * wv * 0.5 * smax * wu * s * f(cx + s * ux, cz + s * uz);
+                            want -= 0.5
+                                * (hi - lo)
+                                * wv
+                                * 0.5
+                                * smax
+                                * wu
+                                * s
+                                * f(cx + s * ux, cz + s * uz);
                         }
                     }
                 }
             }
             let got = body(&chord).section_integral(&q);
-            assert!((got - want).abs() <= 1e-11 * want.abs().max(1e-7), "θ = {theta}: {got} vs {want}");
+            assert!(
+                (got - want).abs() <= 1e-11 * want.abs().max(1e-7),
+                "θ = {theta}: {got} vs {want}"
+            );
         }
     }
 
@@ -300,7 +361,8 @@ mod tests {
         let li = 0.02;
         let area = PI * (ro * ro - ri * ri - 3.0 * r * r);
         // I about the bending axis (isotropic for the triad): Σ over discs of π r⁴/4 + π r² d², d² averaged = rc²/2.
-        let inertia = PI / 4.0 * (ro.powi(4) - ri.powi(4)) - 3.0 * (PI * r.powi(4) / 4.0 + PI * r * r * rc * rc / 2.0);
+        let inertia = PI / 4.0 * (ro.powi(4) - ri.powi(4))
+            - 3.0 * (PI * r.powi(4) / 4.0 + PI * r * r * rc * rc / 2.0);
         for s in [&closed, &chord] {
             let b = body(s);
             let (_, g, h) = hessian(
@@ -309,10 +371,18 @@ mod tests {
             );
             assert!(g.norm() < 1e-13 * h.norm() * li, "rest is stress-free: {g}");
             let want_bend = 4.0 / 3.0 * e * inertia / li;
-            assert!((h[(0, 0)] - want_bend).abs() < 1e-12 * want_bend, "{} vs {want_bend}", h[(0, 0)]);
+            assert!(
+                (h[(0, 0)] - want_bend).abs() < 1e-12 * want_bend,
+                "{} vs {want_bend}",
+                h[(0, 0)]
+            );
             assert!((h[(1, 1)] - want_bend).abs() < 1e-12 * want_bend);
             let want_axial = 4.0 / 3.0 * e * area / li;
-            assert!((h[(2, 2)] - want_axial).abs() < 1e-12 * want_axial, "{} vs {want_axial}", h[(2, 2)]);
+            assert!(
+                (h[(2, 2)] - want_axial).abs() < 1e-12 * want_axial,
+                "{} vs {want_axial}",
+                h[(2, 2)]
+            );
             assert!(h[(0, 1)].abs() < 1e-9 * want_bend && h[(0, 2)].abs() < 1e-9 * want_bend);
         }
     }
@@ -320,14 +390,28 @@ mod tests {
     #[test]
     fn ad_derivatives_match_central_differences() {
         let (closed, chord) = sections(0.0141, 0.0025, triad(0.008, 0.003, 0.0));
-        let protruding = Section::new(0.0141, 0.0025, triad(0.0122, 0.0092, 0.0), SectionMode::Chord).0.unwrap();
+        let protruding = Section::new(
+            0.0141,
+            0.0025,
+            triad(0.0122, 0.0092, 0.0),
+            SectionMode::Chord,
+        )
+        .0
+        .unwrap();
         for s in [&closed, &chord, &protruding] {
             for form in [BodyEnergyForm::Exact, BodyEnergyForm::Paper] {
                 let b = Body { form, ..body(s) };
-                for q0 in [q_of(0.0, 0.0, 0.02), q_of(0.3, 0.8, 0.022), q_of(0.5, -2.2, 0.019)] {
+                for q0 in [
+                    q_of(0.0, 0.0, 0.02),
+                    q_of(0.3, 0.8, 0.022),
+                    q_of(0.5, -2.2, 0.019),
+                ] {
                     let (_, g, h) = hessian(|q: SVector<Dual2SVec64<3>, 3>| b.energy(&q), &q0);
                     let (_, g1) = gradient(|q: SVector<DualSVec64<3>, 3>| b.energy(&q), &q0);
-                    assert!((g - g1).norm() <= 1e-12 * g.norm().max(1e-12), "{g} vs {g1}");
+                    assert!(
+                        (g - g1).norm() <= 1e-12 * g.norm().max(1e-12),
+                        "{g} vs {g1}"
+                    );
                     for i in 0..3 {
                         let step = if i == 2 { 1e-6 } else { 1e-5 };
                         let mut qp = q0;
@@ -336,11 +420,18 @@ mod tests {
                         qm[i] -= step;
                         let fd = (b.energy(&qp) - b.energy(&qm)) / (2.0 * step);
                         let scale = g.norm().max(h.norm() * 1e-3);
-                        assert!((fd - g[i]).abs() <= 1e-6 * scale, "{form:?} q = {q0} ∂{i}: {fd} vs {}", g[i]);
+                        assert!(
+                            (fd - g[i]).abs() <= 1e-6 * scale,
+                            "{form:?} q = {q0} ∂{i}: {fd} vs {}",
+                            g[i]
+                        );
                         let (_, gp) = gradient(|q: SVector<DualSVec64<3>, 3>| b.energy(&q), &qp);
                         let (_, gm) = gradient(|q: SVector<DualSVec64<3>, 3>| b.energy(&q), &qm);
                         let fdh = (gp - gm) / (2.0 * step);
-                        assert!((fdh - h.column(i)).norm() <= 1e-6 * h.norm(), "{form:?} Hessian column {i}");
+                        assert!(
+                            (fdh - h.column(i)).norm() <= 1e-6 * h.norm(),
+                            "{form:?} Hessian column {i}"
+                        );
                     }
                 }
             }
@@ -351,17 +442,31 @@ mod tests {
     fn paper_form_matches_the_printed_equation_and_overstates_bending_by_18_8_percent() {
         let (ro, ri) = (0.0141, 0.0025);
         let s = Section::new(ro, ri, vec![], SectionMode::Closed).0.unwrap();
-        let b = Body { form: BodyEnergyForm::Paper, ..body(&s) };
+        let b = Body {
+            form: BodyEnergyForm::Paper,
+            ..body(&s)
+        };
         for (theta, lambda1) in [(0.05, 1.0), (0.4, 1.1), (0.5, 0.95)] {
             let l = 0.02 * lambda1;
             let kappa = theta / l;
-            let printed = 0.02 * (paper_printed_w(17324.0, lambda1, kappa, ro) - paper_printed_w(17324.0, lambda1, kappa, ri));
+            let printed = 0.02
+                * (paper_printed_w(17324.0, lambda1, kappa, ro)
+                    - paper_printed_w(17324.0, lambda1, kappa, ri));
             let got = b.energy(&q_of(theta, 0.3, l));
-            assert!((got - printed).abs() < 1e-7 * printed.abs(), "{got} vs {printed}");
+            assert!(
+                (got - printed).abs() < 1e-7 * printed.abs(),
+                "{got} vs {printed}"
+            );
         }
-        let exact = Body { form: BodyEnergyForm::Exact, ..b };
+        let exact = Body {
+            form: BodyEnergyForm::Exact,
+            ..b
+        };
         let stiffness = |b: &Body| {
-            let (_, _, h) = hessian(|q: SVector<Dual2SVec64<3>, 3>| b.energy(&q), &SVector::from([0.0, 0.0, 0.02]));
+            let (_, _, h) = hessian(
+                |q: SVector<Dual2SVec64<3>, 3>| b.energy(&q),
+                &SVector::from([0.0, 0.0, 0.02]),
+            );
             h[(0, 0)]
         };
         let ratio = stiffness(&b) / stiffness(&exact);
@@ -371,11 +476,15 @@ mod tests {
 
     #[test]
     fn folding_the_section_is_a_domain_error() {
-        let s = Section::new(0.0141, 0.0025, vec![], SectionMode::Closed).0.unwrap();
+        let s = Section::new(0.0141, 0.0025, vec![], SectionMode::Closed)
+            .0
+            .unwrap();
         let b = body(&s);
         // κ r_So = λ1/2 exactly at θ = l/(2 r_So)
         let l = 0.02;
-        let e = b.check(&q_of(l / (2.0 * 0.0141) * 1.0001, 0.0, l)).unwrap_err();
+        let e = b
+            .check(&q_of(l / (2.0 * 0.0141) * 1.0001, 0.0, l))
+            .unwrap_err();
         assert!(e.quantity.contains("κ·r_So"), "{e}");
         assert!(b.check(&q_of(l / (2.0 * 0.0141) * 0.999, 0.0, l)).is_ok());
         assert!(b.check(&q_of(0.0, 0.0, -0.01)).is_err());

@@ -33,7 +33,12 @@ pub struct ChamberGeometry {
 
 impl ChamberGeometry {
     /// The geometry of `chamber` in a module of initial length `l_i` and modulus `E`.
-    pub fn new(chamber: &Chamber, initial_length_m: f64, youngs_modulus_pa: f64, model: ChamberModel) -> Self {
+    pub fn new(
+        chamber: &Chamber,
+        initial_length_m: f64,
+        youngs_modulus_pa: f64,
+        model: ChamberModel,
+    ) -> Self {
         ChamberGeometry {
             initial_length_m,
             inner_radius_m: chamber.inner_radius_m,
@@ -59,7 +64,11 @@ impl ChamberGeometry {
     /// fully extended), lumen open (`r_ii² + c > 0`), `dv_C/dl > 0`.
     pub fn check(&self, lambda1: f64) -> Result<(), DomainError> {
         if !(lambda1 > 0.0) || !lambda1.is_finite() {
-            return Err(DomainError::new("chamber stretch λ1", lambda1, "must be positive"));
+            return Err(DomainError::new(
+                "chamber stretch λ1",
+                lambda1,
+                "must be positive",
+            ));
         }
         let l2 = self.lambda2_sq(lambda1);
         if !(l2 > 0.0) {
@@ -71,11 +80,19 @@ impl ChamberGeometry {
         }
         let cc = self.c_coef(lambda1);
         if !(self.inner_radius_m.powi(2) + cc > 0.0) {
-            return Err(DomainError::new("chamber lumen r_ii² + c", self.inner_radius_m.powi(2) + cc, "must be positive: the lumen has collapsed"));
+            return Err(DomainError::new(
+                "chamber lumen r_ii² + c",
+                self.inner_radius_m.powi(2) + cc,
+                "must be positive: the lumen has collapsed",
+            ));
         }
         let dv = self.dvolume_dlength(lambda1);
         if !(dv > 0.0) {
-            return Err(DomainError::new("dv_C/dl", dv, "must be positive: beyond this stretch pressure would shorten the chamber"));
+            return Err(DomainError::new(
+                "dv_C/dl",
+                dv,
+                "must be positive: beyond this stretch pressure would shorten the chamber",
+            ));
         }
         Ok(())
     }
@@ -91,13 +108,15 @@ impl ChamberGeometry {
         // ln(r_oi²(r_ii² + c)/(r_ii²(r_oi² + c))) = ln1p(c/r_ii²) − ln1p(c/r_oi²): no cancellation near rest.
         let log = (cc / c::<S>(ri2)).ln_1p() - (cc / c::<S>(ro2)).ln_1p();
         let axial = (lambda1 * lambda1 - c::<S>(3.0) + c::<S>(2.0) / lambda1) * c::<S>(ro2 - ri2);
-        (axial + cc / lambda1 * log) * c::<S>(self.youngs_modulus_pa / 6.0 * self.initial_length_m * PI)
+        (axial + cc / lambda1 * log)
+            * c::<S>(self.youngs_modulus_pa / 6.0 * self.initial_length_m * PI)
     }
 
     /// `v_C` [m³]: volume enclosed by the chamber at stretch `λ1`.
     pub fn volume<S: Scalar>(&self, lambda1: S) -> S {
         let (ri2, ro2) = (self.inner_radius_m.powi(2), self.outer_radius_m.powi(2));
-        (c::<S>(ri2 - ro2) + lambda1 * self.lambda2_sq(lambda1) * c::<S>(ro2)) * c::<S>(PI * self.initial_length_m)
+        (c::<S>(ri2 - ro2) + lambda1 * self.lambda2_sq(lambda1) * c::<S>(ro2))
+            * c::<S>(PI * self.initial_length_m)
     }
 
     /// `dv_C/dl_j` [m²] = `(1/l_i) dv_C/dλ1`.
@@ -152,7 +171,10 @@ mod tests {
     #[test]
     fn wall_energy_matches_radial_quadrature() {
         for model in [ChamberModel::Braided, ChamberModel::Simplified] {
-            let g = ChamberGeometry { braid_angle_rad: 80.7f64.to_radians(), ..table1_module1(model) };
+            let g = ChamberGeometry {
+                braid_angle_rad: 80.7f64.to_radians(),
+                ..table1_module1(model)
+            };
             for l1 in [0.9, 1.0, 1.03, 1.2, 1.45] {
                 let cc = g.outer_radius_m.powi(2) * (l1 * g.lambda2_sq(l1) - 1.0);
                 let (a, b) = (g.inner_radius_m, g.outer_radius_m);
@@ -167,7 +189,10 @@ mod tests {
                 }
                 let want = g.youngs_modulus_pa / 6.0 * g.initial_length_m * integral;
                 let got = g.energy(l1);
-                assert!((got - want).abs() <= 1e-12 * want.abs() + 1e-25, "{model:?} λ1 = {l1}: {got} vs {want}");
+                assert!(
+                    (got - want).abs() <= 1e-12 * want.abs() + 1e-25,
+                    "{model:?} λ1 = {l1}: {got} vs {want}"
+                );
             }
         }
     }
@@ -184,7 +209,10 @@ mod tests {
 
     #[test]
     fn over_extended_braid_is_a_domain_error() {
-        let g = ChamberGeometry { braid_angle_rad: 60f64.to_radians(), ..table1_module1(ChamberModel::Braided) };
+        let g = ChamberGeometry {
+            braid_angle_rad: 60f64.to_radians(),
+            ..table1_module1(ChamberModel::Braided)
+        };
         // λ2² = 0 at λ1 = 1/cos γ0 = 2; dv/dl = 0 already at λ1 = 1/(√3 cos γ0) ≈ 1.155.
         let e = g.check(1.2).unwrap_err();
         assert!(e.quantity.contains("dv_C/dl"), "{e}");

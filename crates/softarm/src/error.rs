@@ -54,7 +54,12 @@ pub struct DomainError {
 impl DomainError {
     /// A domain error without a module attached yet.
     pub fn new(quantity: impl Into<String>, value: f64, requirement: impl Into<String>) -> Self {
-        DomainError { module: None, quantity: quantity.into(), value, requirement: requirement.into() }
+        DomainError {
+            module: None,
+            quantity: quantity.into(),
+            value,
+            requirement: requirement.into(),
+        }
     }
 
     /// Attach the module index (0-based) if none is attached yet.

@@ -25,12 +25,18 @@ pub struct Transform<S: Scalar> {
 impl<S: Scalar> Transform<S> {
     /// The identity.
     pub fn identity() -> Self {
-        Transform { rotation: Mat3::identity(), translation: Vec3::zeros() }
+        Transform {
+            rotation: Mat3::identity(),
+            translation: Vec3::zeros(),
+        }
     }
 
     /// A pure rotation `Ry(a)` about +y by `a` [rad].
     pub fn rot_y(a: S) -> Self {
-        Transform { rotation: rot_y(a), translation: Vec3::zeros() }
+        Transform {
+            rotation: rot_y(a),
+            translation: Vec3::zeros(),
+        }
     }
 
     /// `self · other` (apply `other` first).
@@ -53,7 +59,10 @@ impl<S: Scalar> Transform<S> {
 
     /// The value part (drops derivatives).
     pub fn re(&self) -> Transform<f64> {
-        Transform { rotation: self.rotation.map(|x| x.re()), translation: self.translation.map(|x| x.re()) }
+        Transform {
+            rotation: self.rotation.map(|x| x.re()),
+            translation: self.translation.map(|x| x.re()),
+        }
     }
 }
 
@@ -101,7 +110,11 @@ pub fn chamber_length<S: Scalar>(q: &Vec3<S>, chamber: &Chamber) -> S {
 /// `∂l_j/∂q` = `(−r_C cos ψ, −r_C sin ψ, 1)`.
 pub fn chamber_length_gradient(chamber: &Chamber) -> [f64; 3] {
     let r = chamber.axis_radius_m;
-    [-r * chamber.angle_rad.cos(), -r * chamber.angle_rad.sin(), 1.0]
+    [
+        -r * chamber.angle_rad.cos(),
+        -r * chamber.angle_rad.sin(),
+        1.0,
+    ]
 }
 
 /// The (κ, φ, l) view of a configuration, for output only (singular at the straight pose, E14).
@@ -129,7 +142,11 @@ impl Arc {
     /// To q = (Θx, Θz, l): `Θ = κ l (cos φ, sin φ)`.
     pub fn to_q(&self) -> Vec3<f64> {
         let theta = self.kappa_per_m * self.length_m;
-        Vec3::new(theta * self.phi_rad.cos(), theta * self.phi_rad.sin(), self.length_m)
+        Vec3::new(
+            theta * self.phi_rad.cos(),
+            theta * self.phi_rad.sin(),
+            self.length_m,
+        )
     }
 }
 
@@ -142,7 +159,11 @@ pub fn q_from_local_tip<S: Scalar>(p: &Vec3<S>) -> Result<Vec3<S>, DomainError> 
     let rho2 = x * x + z * z;
     let r2 = rho2 + y * y;
     if !(r2.re() > 0.0) || !r2.re().is_finite() {
-        return Err(DomainError::new("tip distance from the base", r2.re().sqrt(), "must be positive and finite"));
+        return Err(DomainError::new(
+            "tip distance from the base",
+            r2.re().sqrt(),
+            "must be positive and finite",
+        ));
     }
     let theta_over_rho = if y.re() > 0.0 {
         atanh_c(-(rho2 / (y * y))) * c::<S>(2.0) / y
@@ -161,7 +182,11 @@ pub fn q_from_local_tip<S: Scalar>(p: &Vec3<S>) -> Result<Vec3<S>, DomainError> 
     if theta >= 2.0 * PI {
         return Err(DomainError::new("θ", theta, "the model requires θ < 2π"));
     }
-    Ok(Vec3::new(theta_over_rho * x, -(theta_over_rho * z), r2 * theta_over_rho * c::<S>(0.5)))
+    Ok(Vec3::new(
+        theta_over_rho * x,
+        -(theta_over_rho * z),
+        r2 * theta_over_rho * c::<S>(0.5),
+    ))
 }
 
 /// Base frames of every module and the arm tip frame: `F_1 = Ry(φb_1)`,
@@ -241,7 +266,11 @@ pub fn q_from_local_marker(p: &Vec3<f64>, marker: &Vec3<f64>) -> Result<Vec3<f64
             return Ok(q);
         }
         let step = jac.lu().solve(&f).ok_or_else(|| {
-            DomainError::new("marker Jacobian determinant", 0.0, "the marker position does not determine the pose here")
+            DomainError::new(
+                "marker Jacobian determinant",
+                0.0,
+                "the marker position does not determine the pose here",
+            )
         })?;
         q -= step;
         if !q.iter().all(|v| v.is_finite()) || q[2] <= 0.0 {
@@ -262,7 +291,12 @@ mod tests {
     use proptest::prelude::*;
 
     fn q_of(theta: f64, phi: f64, l: f64) -> Vec3<f64> {
-        Arc { kappa_per_m: theta / l, phi_rad: phi, length_m: l }.to_q()
+        Arc {
+            kappa_per_m: theta / l,
+            phi_rad: phi,
+            length_m: l,
+        }
+        .to_q()
     }
 
     #[test]
@@ -274,7 +308,17 @@ mod tests {
         let local = Vec3::new((1.0 - theta.cos()) / k, theta.sin() / k, 0.0);
         let want = rot_y(phi) * local;
         assert!((t.translation - want).norm() < 1e-17);
-        let rz = Mat3::new(theta.cos(), theta.sin(), 0.0, -theta.sin(), theta.cos(), 0.0, 0.0, 0.0, 1.0);
+        let rz = Mat3::new(
+            theta.cos(),
+            theta.sin(),
+            0.0,
+            -theta.sin(),
+            theta.cos(),
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+        );
         let want_r = rot_y(phi) * rz * rot_y(-phi);
         assert!((t.rotation - want_r).norm() < 1e-15);
     }
@@ -301,7 +345,11 @@ mod tests {
 
     #[test]
     fn angular_jacobian_matches_the_derivative_of_the_rotation() {
-        for q in [Vec3::new(0.0, 0.0, 0.02), Vec3::new(0.3, -0.8, 0.025), Vec3::new(2.0, 1.5, 0.02)] {
+        for q in [
+            Vec3::new(0.0, 0.0, 0.02),
+            Vec3::new(0.3, -0.8, 0.025),
+            Vec3::new(2.0, 1.5, 0.02),
+        ] {
             let jw = tip_angular_jacobian(&q);
             let r = tip_transform(&q).rotation;
             for i in 0..3 {
@@ -323,10 +371,15 @@ mod tests {
         let q1 = q_of(0.4, 1.0, 0.022);
         let q2 = q_of(0.3, -2.0, 0.03);
         let frames = chain(&[-0.5, 0.04], &[q1, q2]);
-        let f2 = Transform::rot_y(-0.5).compose(&tip_transform(&q1)).compose(&Transform::rot_y(0.04));
+        let f2 = Transform::rot_y(-0.5)
+            .compose(&tip_transform(&q1))
+            .compose(&Transform::rot_y(0.04));
         assert!((frames[1].translation - f2.translation).norm() < 1e-17);
         assert!((frames[1].rotation - f2.rotation).norm() < 1e-15);
-        let tips = [tip_frame(&frames[0], &q1).translation, frames[2].translation];
+        let tips = [
+            tip_frame(&frames[0], &q1).translation,
+            frames[2].translation,
+        ];
         let back = q_from_world_points(&[-0.5, 0.04], &[[0.0; 3]; 2], &tips).unwrap();
         assert!((back[0] - q1).norm() < 1e-14 && (back[1] - q2).norm() < 1e-14);
     }
@@ -343,7 +396,7 @@ mod tests {
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(256))]
         #[test]
-        fn inverse_of_forward_is_identity(theta in prop_oneof![0.0..1e-7, 1e-7..1e-3, 1e-3..6.2], phi in -3.14..3.14f64, l in 0.005..0.1f64) {
+        fn inverse_of_forward_is_identity(theta in prop_oneof![0.0..1e-7, 1e-7..1e-3, 1e-3..6.2], phi in -PI..PI, l in 0.005..0.1f64) {
             let q = q_of(theta, phi, l);
             let t = tip_transform(&q);
             // Orthonormal rotation with determinant +1.
@@ -354,7 +407,7 @@ mod tests {
         }
 
         #[test]
-        fn chamber_lengths_match_the_kappa_phi_formula(theta in 0.0..3.0f64, phi in -3.14..3.14f64, l in 0.01..0.05f64, psi in -3.14..3.14f64, rc in 0.001..0.02f64) {
+        fn chamber_lengths_match_the_kappa_phi_formula(theta in 0.0..3.0f64, phi in -PI..PI, l in 0.01..0.05f64, psi in -PI..PI, rc in 0.001..0.02f64) {
             let ch = Chamber { angle_rad: psi, axis_radius_m: rc, inner_radius_m: 1e-3, outer_radius_m: 2e-3, braid_angle_rad: 1.5, channel: 0 };
             let want = l * (1.0 - theta / l * rc * (psi - phi).cos());
             prop_assert!((chamber_length(&q_of(theta, phi, l), &ch) - want).abs() < 1e-15);

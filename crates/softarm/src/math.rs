@@ -98,7 +98,19 @@ pub fn d_c<S: Scalar>(s: S) -> S {
 pub fn ln1p_over<S: Scalar>(x: S) -> S {
     if x.re().abs() < 1e-3 {
         // Σ (−x)^k/(k+1); 7 terms leave < 1e-21 at |x| = 1e-3.
-        horner(x, &[1.0, -0.5, 1.0 / 3.0, -0.25, 0.2, -1.0 / 6.0, 1.0 / 7.0, -0.125])
+        horner(
+            x,
+            &[
+                1.0,
+                -0.5,
+                1.0 / 3.0,
+                -0.25,
+                0.2,
+                -1.0 / 6.0,
+                1.0 / 7.0,
+                -0.125,
+            ],
+        )
     } else {
         x.ln_1p() / x
     }
@@ -157,8 +169,8 @@ pub fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use num_dual::{hessian, Dual2SVec64};
     use nalgebra::SVector;
+    use num_dual::{hessian, Dual2SVec64};
 
     #[test]
     fn series_and_closed_forms_agree_at_the_threshold() {
@@ -192,7 +204,12 @@ mod tests {
 
     #[test]
     fn ln1p_over_is_continuous() {
-        for x in [-1e-3 * (1.0 + 1e-9), -1e-3 * (1.0 - 1e-9), 1e-3 * (1.0 - 1e-9), 1e-3 * (1.0 + 1e-9)] {
+        for x in [
+            -1e-3 * (1.0 + 1e-9),
+            -1e-3 * (1.0 - 1e-9),
+            1e-3 * (1.0 - 1e-9),
+            1e-3 * (1.0 + 1e-9),
+        ] {
             assert!((ln1p_over(x) - f64::ln_1p(x) / x).abs() < 1e-13);
         }
         assert_eq!(ln1p_over(0.0), 1.0);
@@ -253,7 +270,9 @@ mod atanh_tests {
 
     #[test]
     fn atanh_c_matches_its_definition_on_both_sides_of_the_thresholds() {
-        for e2 in [0.019_999, 0.020_001, 0.099_999, 0.100_001, 0.5, -0.019_999, -0.3] {
+        for e2 in [
+            0.019_999, 0.020_001, 0.099_999, 0.100_001, 0.5, -0.019_999, -0.3,
+        ] {
             let want = if e2 > 0.0 {
                 f64::atanh(e2.sqrt()) / e2.sqrt()
             } else {
@@ -261,7 +280,10 @@ mod atanh_tests {
             };
             assert!((atanh_c(e2) - want).abs() < 1e-15, "e2 = {e2}");
             let rest = (want - 1.0 - e2 / 3.0) / (e2 * e2);
-            assert!((atanh_c_rest(e2) - rest).abs() < 1e-11 / e2.abs().max(1e-3), "e2 = {e2}");
+            assert!(
+                (atanh_c_rest(e2) - rest).abs() < 1e-11 / e2.abs().max(1e-3),
+                "e2 = {e2}"
+            );
         }
         assert_eq!(atanh_c(0.0), 1.0);
         assert_eq!(atanh_c_rest(0.0), 0.2);

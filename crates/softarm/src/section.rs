@@ -102,7 +102,9 @@ impl Section {
                     (d + r - ro) * 1e3, (d + r) * 1e3, ro * 1e3
                 ));
             } else if d + r > ro * (1.0 - TOUCH_TOL) {
-                f.warnings.push(format!("{name}: the chamber disc touches the body's outer surface"));
+                f.warnings.push(format!(
+                    "{name}: the chamber disc touches the body's outer surface"
+                ));
             }
             if ri > 0.0 {
                 if d - r < ri * (1.0 - TOUCH_TOL) {
@@ -112,11 +114,14 @@ impl Section {
                         (d - r) * 1e3, ri * 1e3
                     ));
                 } else if d - r < ri * (1.0 + TOUCH_TOL) {
-                    f.warnings.push(format!("{name}: the chamber disc touches the central passage"));
+                    f.warnings.push(format!(
+                        "{name}: the chamber disc touches the central passage"
+                    ));
                 }
             } else if d < r {
                 closed_ok = false;
-                f.warnings.push(format!("{name}: the chamber disc covers the module axis"));
+                f.warnings
+                    .push(format!("{name}: the chamber disc covers the module axis"));
             }
             for (k, g) in holes.iter().enumerate().skip(j + 1) {
                 let dist = (h.centre_m[0] - g.centre_m[0]).hypot(h.centre_m[1] - g.centre_m[1]);
@@ -128,7 +133,8 @@ impl Section {
                         j + 1, k + 1, dist * 1e3, sum * 1e3
                     ));
                 } else if dist < sum * (1.0 + TOUCH_TOL) {
-                    f.warnings.push(format!("chambers {} and {}: the discs touch", j + 1, k + 1));
+                    f.warnings
+                        .push(format!("chambers {} and {}: the discs touch", j + 1, k + 1));
                 }
             }
         }
@@ -205,9 +211,15 @@ impl Section {
 /// Builds the X-stations of the chord quadrature with `n` Gauss points per piece.
 fn chord_stations(ro: f64, ri: f64, holes: &[Disc], n: usize) -> Vec<Station> {
     // All circles: outer, passage, holes.
-    let mut circles: Vec<Disc> = vec![Disc { centre_m: [0.0, 0.0], radius_m: ro }];
+    let mut circles: Vec<Disc> = vec![Disc {
+        centre_m: [0.0, 0.0],
+        radius_m: ro,
+    }];
     if ri > 0.0 {
-        circles.push(Disc { centre_m: [0.0, 0.0], radius_m: ri });
+        circles.push(Disc {
+            centre_m: [0.0, 0.0],
+            radius_m: ri,
+        });
     }
     circles.extend_from_slice(holes);
     let mut breaks: Vec<f64> = vec![-ro, ro];
@@ -245,7 +257,11 @@ fn chord_stations(ro: f64, ri: f64, holes: &[Disc], n: usize) -> Vec<Station> {
                 .chain(piece_stations(mid, b, ro, ri, holes, &rule))
                 .collect();
             let (pw, ph) = (probe(&whole, scale), probe(&halves, scale));
-            let err = pw.iter().zip(&ph).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+            let err = pw
+                .iter()
+                .zip(&ph)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
             if err <= 1e-16 * scale || depth >= 20 {
                 out.extend(whole);
             } else {
@@ -271,7 +287,14 @@ fn probe(stations: &[Station], scale: f64) -> [f64; 3] {
 }
 
 /// Stations of one piece `[a, b]` with the substitution `X = m − h cos t`.
-fn piece_stations(a: f64, b: f64, ro: f64, ri: f64, holes: &[Disc], rule: &[(f64, f64)]) -> Vec<Station> {
+fn piece_stations(
+    a: f64,
+    b: f64,
+    ro: f64,
+    ri: f64,
+    holes: &[Disc],
+    rule: &[(f64, f64)],
+) -> Vec<Station> {
     let (m, h) = (0.5 * (a + b), 0.5 * (b - a));
     let mut out = Vec::with_capacity(rule.len());
     for &(u, wu) in rule {
@@ -281,7 +304,11 @@ fn piece_stations(a: f64, b: f64, ro: f64, ri: f64, holes: &[Disc], rule: &[(f64
         let weight = wu * 0.5 * std::f64::consts::PI * h * t.sin();
         let intervals = slice_intervals(x, ro, ri, holes);
         if !intervals.is_empty() {
-            out.push(Station { x, weight, intervals });
+            out.push(Station {
+                x,
+                weight,
+                intervals,
+            });
         }
     }
     out
@@ -356,7 +383,10 @@ mod tests {
         (0..3)
             .map(|j| {
                 let psi = 2.0 * PI * j as f64 / 3.0;
-                Disc { centre_m: [rc * psi.cos(), -rc * psi.sin()], radius_m: r }
+                Disc {
+                    centre_m: [rc * psi.cos(), -rc * psi.sin()],
+                    radius_m: r,
+                }
             })
             .collect()
     }
@@ -368,7 +398,11 @@ mod tests {
         assert!(f.errors.is_empty() && f.warnings.is_empty(), "{f:?}");
         assert_eq!(s.mode, SectionMode::Closed);
         let want = PI * (0.0141f64.powi(2) - 0.0025f64.powi(2) - 3.0 * 0.003f64.powi(2));
-        assert!((s.area_m2 - want).abs() < 1e-14 * want, "{} vs {want}", s.area_m2);
+        assert!(
+            (s.area_m2 - want).abs() < 1e-14 * want,
+            "{} vs {want}",
+            s.area_m2
+        );
         assert!(s.first_moment_m3[0].abs() < 1e-18 && s.first_moment_m3[1].abs() < 1e-18);
     }
 
@@ -388,7 +422,10 @@ mod tests {
         // One disc of radius r centred on the outer circle (d = R): the lens inside the body has area
         // R²(θ1 − sinθ1 cosθ1)... use the classic two-circle lens formula.
         let (ro, r) = (0.01, 0.004);
-        let holes = vec![Disc { centre_m: [ro, 0.0], radius_m: r }];
+        let holes = vec![Disc {
+            centre_m: [ro, 0.0],
+            radius_m: r,
+        }];
         let (s, _) = Section::new(ro, 0.0, holes, SectionMode::Chord);
         let d = ro;
         let lens = r * r * ((d * d + r * r - ro * ro) / (2.0 * d * r)).acos()
@@ -401,7 +438,10 @@ mod tests {
 
     #[test]
     fn a_disc_outside_the_body_is_an_error() {
-        let holes = vec![Disc { centre_m: [0.03, 0.0], radius_m: 0.002 }];
+        let holes = vec![Disc {
+            centre_m: [0.03, 0.0],
+            radius_m: 0.002,
+        }];
         let (s, f) = Section::new(0.01, 0.0, holes, SectionMode::Auto);
         assert!(s.is_none());
         assert!(f.errors[0].contains("outside the body"));

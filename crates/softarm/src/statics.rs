@@ -1,0 +1,778 @@
+//! Statics by the principle of virtual work (MODEL.md §6).
+//!
+//! Total potential `Π(Q; p) = Σ_n [ W_S,n + Σ_j W_C,nj − Σ_j p_(channel of j) v_C,nj ] + V(Q)`, with
+//! `Q = (q_1, …, q_N)`; equilibrium `∂Π/∂Q − Q_M = 0` (`Q_M`: tip moments).
+//!
+//! * **Inverse statics** (poses → pressures): per module `A p_n = b_n`, `A_ik = Σ_(j ∈ channel k)
+//!   dv_C,j/dl_j ∂l_j/∂q_i`, `b = ∂(U + V)/∂q_n − Q_M,n`.
+//! * **Forward statics** (pressures → pose): Newton on the equilibrium equations with the exact
+//!   Jacobian (AD Hessian of Π minus ∂Q_M/∂Q), a backtracking line search on the residual norm and a
+//!   domain guard (the step is halved while a validity check fails).
+//!
+//! Derivatives are taken module block by module block (3-dimensional dual numbers), so an arm of N
+//! modules never needs 3N-dimensional duals: elastic and gas terms are block-diagonal, only V and
+//! the moments couple modules.
+
+use crate::body::Body;
+use crate::chamber::ChamberGeometry;
+use crate::error::DomainError;
+use crate::kinematics::{
+    chamber_length, chamber_length_gradient, q_from_world_points, Arc, Transform,
+};
+use crate::loads::{loads_potential, moment_forces, ArmFrames, Loads};
+use crate::math::{Scalar, Vec3};
+use crate::robot::{Robot, CHANNELS};
+use nalgebra::{DMatrix, DVector, Matrix3, SVector};
+use num_dual::{
+    gradient, hessian, jacobian, partial_hessian, Dual2SVec64, DualSVec64, HyperDualVec64,
+};
+
+type M3 = Matrix3<f64>;
+/// Hyper-dual numbers for a mixed block ∂²V/∂q_n∂q_m.
+type Hd33 = HyperDualVec64<nalgebra::Const<3>, nalgebra::Const<3>>;
+
+/// Problems with the inputs of a statics call (an honest non-convergence is not an error: it is
+/// reported in [`ForwardSolution`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StaticsError {
+    /// Wrong number of modules in the input.
+    #[error("the robot has {expected} modules, the input gives {got}")]
+    ModuleCount {
+        /// Modules of the robot.
+        expected: usize,
+        /// Modules given.
+        got: usize,
+    },
+    /// A non-finite number in the input.
+    #[error("module {module}: {what} is not a finite number")]
+    NotFinite {
+        /// Module (from 1).
+        module: usize,
+        /// Which input.
+        what: &'static str,
+    },
+    /// Invalid loads.
+    #[error("loads: {0}")]
+    Loads(String),
+    /// The pose is outside the model's domain.
+    #[error(transparent)]
+    Domain(#[from] DomainError),
+    /// The channel layout of a module cannot be inverted (A singular).
+    #[error("module {module}: the chamber layout gives a singular pressure matrix A (the channels cannot hold this pose)")]
+    SingularLayout {
+        /// Module (from 1).
+        module: usize,
+    },
+}
+
+/// Model of a robot ready for statics: the validated [`Robot`] plus per-module derived data.
+#[derive(Debug, Clone)]
+pub struct Arm {
+    robot: Robot,
+    chambers: Vec<Vec<ChamberGeometry>>,
+    /// Per module: `∂l_j/∂q` for each chamber.
+    length_gradients: Vec<Vec<[f64; 3]>>,
+    /// Per module: channel-length map `L = G q` (`L_k` = mean length of channel k's chambers) and
+    /// its inverse, for chamber-length-coordinate outputs.
+    channel_map: Vec<(M3, M3)>,
+}
+
+/// Energies and volumes of one module at a configuration (f64 outputs of `softarm energy`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ModuleEnergies {
+    /// Chamber arc lengths `l_j` [m].
+    pub chamber_lengths_m: Vec<f64>,
+    /// Chamber stretches `λ_j = l_j/l_i`.
+    pub stretches: Vec<f64>,
+    /// Body energy `W_S` [J].
+    pub w_s_j: f64,
+    /// Chamber wall energies `W_C` [J].
+    pub w_c_j: Vec<f64>,
+    /// Chamber volumes `v_C` [m³].
+    pub v_c_m3: Vec<f64>,
+    /// `dv_C/dl_j` [m²].
+    pub dvc_dl_m2: Vec<f64>,
+    /// Gradient of the module's elastic energy `W_S + Σ W_C` with respect to the channel lengths
+    /// (the chamber lengths for one chamber per channel) [J/m = N].
+    pub grad_elastic_j_per_m: Vec<f64>,
+    /// Gradient of the elastic energy with respect to q = (Θx, Θz, l) [J/rad, J/rad, J/m].
+    pub grad_elastic_q: [f64; 3],
+}
+
+/// Result of inverse statics for one module.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ModuleInverse {
+    /// Channel pressures [Pa] (gauge), channel 1..3.
+    pub pressures_pa: [f64; CHANNELS],
+    /// q = (Θx [rad], Θz [rad], l [m]).
+    pub q: [f64; 3],
+    /// (κ, φ, l) view.
+    pub arc: Arc,
+    /// Tip frame in the world: rotation (row-major) and origin [m].
+    pub tip_rotation: [[f64; 3]; 3],
+    /// Tip origin in the world [m].
+    pub tip_world_m: [f64; 3],
+    /// All pressures within `0 ≤ p ≤ max_pressure`.
+    pub feasible: bool,
+    /// Why not feasible (empty when feasible).
+    pub status: String,
+}
+
+/// Result of inverse statics for a pose of the arm.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct InverseSolution {
+    /// Per module, from the base.
+    pub modules: Vec<ModuleInverse>,
+}
+
+impl InverseSolution {
+    /// Every module feasible.
+    pub fn feasible(&self) -> bool {
+        self.modules.iter().all(|m| m.feasible)
+    }
+}
+
+/// Why the forward solver stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Termination {
+    /// Residual and step below tolerance.
+    Converged,
+    /// Iteration limit reached.
+    MaxIterations,
+    /// No step length reduced the residual (or stayed in the domain).
+    LineSearchFailed,
+    /// The Jacobian was singular.
+    SingularJacobian,
+}
+
+impl std::fmt::Display for Termination {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Termination::Converged => "converged",
+            Termination::MaxIterations => "iteration limit reached",
+            Termination::LineSearchFailed => {
+                "line search failed (no admissible step reduces the residual)"
+            }
+            Termination::SingularJacobian => "singular Jacobian",
+        })
+    }
+}
+
+/// Options of forward statics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ForwardOptions {
+    /// Maximum Newton iterations.
+    pub max_iterations: usize,
+    /// Convergence: residual ∞-norm below `tolerance ×` the arm's force scale `E·A` [N].
+    pub tolerance: f64,
+    /// Start configuration (warm start); `None` = the straight unstretched pose.
+    pub start: Option<Vec<[f64; 3]>>,
+}
+
+impl Default for ForwardOptions {
+    fn default() -> Self {
+        ForwardOptions {
+            max_iterations: 100,
+            tolerance: 1e-13,
+            start: None,
+        }
+    }
+}
+
+/// Result of forward statics.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ForwardSolution {
+    /// q per module (Θx [rad], Θz [rad], l [m]).
+    pub q: Vec<[f64; 3]>,
+    /// (κ, φ, l) per module.
+    pub arcs: Vec<Arc>,
+    /// Tip origin of each module in the world [m].
+    pub tips_world_m: Vec<[f64; 3]>,
+    /// Tracked point of each module in the world [m] (= tip when no marker).
+    pub tracked_world_m: Vec<[f64; 3]>,
+    /// Converged to tolerance.
+    pub converged: bool,
+    /// Why it stopped.
+    pub termination: Termination,
+    /// Newton iterations taken.
+    pub iterations: usize,
+    /// Final residual ∞-norm (generalised forces: N·m per rad and N).
+    pub residual: f64,
+    /// Smallest eigenvalue of the (symmetrised) stiffness in channel-length coordinates [N/m];
+    /// negative = unstable equilibrium.
+    pub min_eigenvalue: f64,
+}
+
+impl ForwardSolution {
+    /// Converged with a positive-definite stiffness.
+    pub fn stable(&self) -> bool {
+        self.converged && self.min_eigenvalue > 0.0
+    }
+}
+
+impl Arm {
+    /// Prepares a validated robot for statics.
+    pub fn from_description(robot: Robot) -> Result<Arm, StaticsError> {
+        let mut chambers = Vec::new();
+        let mut length_gradients = Vec::new();
+        let mut channel_map = Vec::new();
+        for (n, m) in robot.modules.iter().enumerate() {
+            chambers.push(
+                m.chambers
+                    .iter()
+                    .map(|ch| {
+                        ChamberGeometry::new(
+                            ch,
+                            m.length_m,
+                            m.youngs_modulus_pa,
+                            robot.options.chamber_model,
+                        )
+                    })
+                    .collect(),
+            );
+            let grads: Vec<[f64; 3]> = m.chambers.iter().map(chamber_length_gradient).collect();
+            let mut g = M3::zeros();
+            for k in 0..CHANNELS {
+                let members: Vec<&[f64; 3]> = grads
+                    .iter()
+                    .zip(&m.chambers)
+                    .filter(|(_, ch)| ch.channel == k)
+                    .map(|(g, _)| g)
+                    .collect();
+                for i in 0..3 {
+                    g[(k, i)] =
+                        members.iter().map(|gr| gr[i]).sum::<f64>() / members.len().max(1) as f64;
+                }
+            }
+            let inv = g
+                .try_inverse()
+                .ok_or(StaticsError::SingularLayout { module: n + 1 })?;
+            channel_map.push((g, inv));
+            length_gradients.push(grads);
+        }
+        Ok(Arm {
+            robot,
+            chambers,
+            length_gradients,
+            channel_map,
+        })
+    }
+
+    /// The robot.
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+
+    /// Number of modules.
+    pub fn module_count(&self) -> usize {
+        self.robot.modules.len()
+    }
+
+    fn body(&self, n: usize) -> Body<'_> {
+        let m = &self.robot.modules[n];
+        Body {
+            section: &m.section,
+            initial_length_m: m.length_m,
+            youngs_modulus_pa: m.youngs_modulus_pa,
+            form: self.robot.options.body_energy,
+        }
+    }
+
+    /// Channel-length map of module n: `L = G q` and `G⁻¹`.
+    pub fn channel_map(&self, n: usize) -> (M3, M3) {
+        self.channel_map[n]
+    }
+
+    /// Checks module n's configuration against the model's domain (MODEL.md §7).
+    pub fn check_module(&self, n: usize, q: &Vec3<f64>) -> Result<(), DomainError> {
+        let fail = |e: DomainError| e.in_module(n);
+        if !q.iter().all(|v| v.is_finite()) {
+            return Err(fail(DomainError::new("q", f64::NAN, "must be finite")));
+        }
+        let theta = q[0].hypot(q[1]);
+        if theta >= 2.0 * std::f64::consts::PI {
+            return Err(fail(DomainError::new(
+                "θ",
+                theta,
+                "the model requires θ < 2π",
+            )));
+        }
+        self.body(n).check(q).map_err(fail)?;
+        let m = &self.robot.modules[n];
+        for (j, (ch, geo)) in m.chambers.iter().zip(&self.chambers[n]).enumerate() {
+            let lambda = chamber_length(q, ch) / m.length_m;
+            geo.check(lambda).map_err(|mut e| {
+                e.quantity = format!("{} of chamber {}", e.quantity, j + 1);
+                fail(e)
+            })?;
+        }
+        Ok(())
+    }
+
+    /// Elastic energy of module n, `W_S + Σ_j W_C,j` [J] (unchecked).
+    pub fn elastic_energy<S: Scalar>(&self, n: usize, q: &Vec3<S>) -> S {
+        let m = &self.robot.modules[n];
+        let mut u = self.body(n).energy(q);
+        let inv_li = S::from(1.0 / m.length_m);
+        for (ch, geo) in m.chambers.iter().zip(&self.chambers[n]) {
+            u += geo.energy(chamber_length(q, ch) * inv_li);
+        }
+        u
+    }
+
+    /// Gas volume of each channel of module n, `Σ_(j ∈ k) v_C,j` [m³] (unchecked).
+    pub fn channel_volumes<S: Scalar>(&self, n: usize, q: &Vec3<S>) -> [S; CHANNELS] {
+        let m = &self.robot.modules[n];
+        let inv_li = S::from(1.0 / m.length_m);
+        let mut v = [S::zero(); CHANNELS];
+        for (ch, geo) in m.chambers.iter().zip(&self.chambers[n]) {
+            v[ch.channel] += geo.volume(chamber_length(q, ch) * inv_li);
+        }
+        v
+    }
+
+    /// Module-local part of Π: elastic energy minus gas work `Σ_k p_k v_k` [J].
+    pub fn module_potential<S: Scalar>(
+        &self,
+        n: usize,
+        q: &Vec3<S>,
+        pressures_pa: &[f64; CHANNELS],
+    ) -> S {
+        let v = self.channel_volumes(n, q);
+        let mut pi = self.elastic_energy(n, q);
+        for k in 0..CHANNELS {
+            pi -= v[k] * S::from(pressures_pa[k]);
+        }
+        pi
+    }
+
+    /// Total potential Π(Q; p) [J] (without the non-potential moments), unchecked.
+    pub fn potential<S: Scalar>(
+        &self,
+        qs: &[Vec3<S>],
+        pressures_pa: &[[f64; CHANNELS]],
+        loads: &Loads,
+    ) -> S {
+        let mut pi = loads_potential(&self.robot, qs, loads);
+        for (n, q) in qs.iter().enumerate() {
+            pi += self.module_potential(n, q, &pressures_pa[n]);
+        }
+        pi
+    }
+
+    /// Potential of gravity, tip bodies and point forces, V(Q) [J].
+    pub fn loads_potential<S: Scalar>(&self, qs: &[Vec3<S>], loads: &Loads) -> S {
+        loads_potential(&self.robot, qs, loads)
+    }
+
+    /// Energies and volumes of module n at q (checked), for reports and the CLI.
+    pub fn module_energies(&self, n: usize, q: &Vec3<f64>) -> Result<ModuleEnergies, DomainError> {
+        self.check_module(n, q)?;
+        let m = &self.robot.modules[n];
+        let lengths: Vec<f64> = m.chambers.iter().map(|ch| chamber_length(q, ch)).collect();
+        let stretches: Vec<f64> = lengths.iter().map(|l| l / m.length_m).collect();
+        let geo = &self.chambers[n];
+        let (_, grad_q) = gradient(|q: SVector<DualSVec64<3>, 3>| self.elastic_energy(n, &q), q);
+        let grad_l = self.channel_map[n].1.transpose() * grad_q;
+        Ok(ModuleEnergies {
+            w_s_j: self.body(n).energy(q),
+            w_c_j: stretches
+                .iter()
+                .zip(geo)
+                .map(|(l, g)| g.energy(*l))
+                .collect(),
+            v_c_m3: stretches
+                .iter()
+                .zip(geo)
+                .map(|(l, g)| g.volume(*l))
+                .collect(),
+            dvc_dl_m2: stretches
+                .iter()
+                .zip(geo)
+                .map(|(l, g)| g.dvolume_dlength(*l))
+                .collect(),
+            chamber_lengths_m: lengths,
+            stretches,
+            grad_elastic_j_per_m: grad_l.iter().copied().collect(),
+            grad_elastic_q: [grad_q[0], grad_q[1], grad_q[2]],
+        })
+    }
+
+    fn check_pose(&self, qs: &[Vec3<f64>]) -> Result<(), DomainError> {
+        qs.iter()
+            .enumerate()
+            .try_for_each(|(n, q)| self.check_module(n, q))
+    }
+
+    /// `A` of module n at q: `A_ik = Σ_(j ∈ channel k) dv_C,j/dl_j ∂l_j/∂q_i` [m²].
+    pub fn pressure_matrix(&self, n: usize, q: &Vec3<f64>) -> M3 {
+        let m = &self.robot.modules[n];
+        let mut a = M3::zeros();
+        for ((ch, geo), g) in m
+            .chambers
+            .iter()
+            .zip(&self.chambers[n])
+            .zip(&self.length_gradients[n])
+        {
+            let dv = geo.dvolume_dlength(chamber_length(q, ch) / m.length_m);
+            for i in 0..3 {
+                a[(i, ch.channel)] += dv * g[i];
+            }
+        }
+        a
+    }
+
+    /// Gradient of `U + V` minus the moment forces at Q: `b` of every module.
+    fn equilibrium_rhs(&self, qs: &[Vec3<f64>], loads: &Loads) -> Vec<Vec3<f64>> {
+        let nmod = qs.len();
+        let moments = moment_forces(&self.robot, qs, loads);
+        (0..nmod)
+            .map(|n| {
+                let (_, gu) = gradient(
+                    |q: SVector<DualSVec64<3>, 3>| self.elastic_energy(n, &q),
+                    &qs[n],
+                );
+                let gv = self.loads_gradient_block(qs, loads, n);
+                gu + gv - moments[n]
+            })
+            .collect()
+    }
+
+    /// `∂V/∂q_n`.
+    fn loads_gradient_block(&self, qs: &[Vec3<f64>], loads: &Loads, n: usize) -> Vec3<f64> {
+        let (_, g) = gradient(
+            |qn: SVector<DualSVec64<3>, 3>| {
+                let lifted: Vec<Vec3<DualSVec64<3>>> = qs
+                    .iter()
+                    .enumerate()
+                    .map(|(k, q)| if k == n { qn } else { q.map(DualSVec64::from) })
+                    .collect();
+                loads_potential(&self.robot, &lifted, loads)
+            },
+            &qs[n],
+        );
+        g
+    }
+
+    fn validate_inputs(&self, n_given: usize, loads: &Loads) -> Result<(), StaticsError> {
+        if n_given != self.module_count() {
+            return Err(StaticsError::ModuleCount {
+                expected: self.module_count(),
+                got: n_given,
+            });
+        }
+        loads
+            .check(self.module_count())
+            .map_err(StaticsError::Loads)
+    }
+
+    /// Inverse statics: the channel pressures that hold each module's tracked point at the given
+    /// world position [m] (module tips when no marker is set), under gravity, tip bodies and `loads`.
+    pub fn inverse_statics(
+        &self,
+        points_world_m: &[[f64; 3]],
+        loads: &Loads,
+    ) -> Result<InverseSolution, StaticsError> {
+        self.validate_inputs(points_world_m.len(), loads)?;
+        for (n, p) in points_world_m.iter().enumerate() {
+            if !p.iter().all(|v| v.is_finite()) {
+                return Err(StaticsError::NotFinite {
+                    module: n + 1,
+                    what: "tip position",
+                });
+            }
+        }
+        let twists: Vec<f64> = self.robot.modules.iter().map(|m| m.twist_rad).collect();
+        let markers: Vec<[f64; 3]> = self
+            .robot
+            .modules
+            .iter()
+            .map(|m| m.tracked_point_m)
+            .collect();
+        let pts: Vec<Vec3<f64>> = points_world_m.iter().map(|p| Vec3::from(*p)).collect();
+        let qs = q_from_world_points(&twists, &markers, &pts)?;
+        self.inverse_statics_q(&qs, loads)
+    }
+
+    /// Inverse statics at a given configuration Q (one q per module).
+    pub fn inverse_statics_q(
+        &self,
+        qs: &[Vec3<f64>],
+        loads: &Loads,
+    ) -> Result<InverseSolution, StaticsError> {
+        self.validate_inputs(qs.len(), loads)?;
+        self.check_pose(qs)?;
+        let b = self.equilibrium_rhs(qs, loads);
+        let frames = ArmFrames::new(&self.robot, qs);
+        let mut modules = Vec::with_capacity(qs.len());
+        for (n, q) in qs.iter().enumerate() {
+            let a = self.pressure_matrix(n, q);
+            let p = a
+                .lu()
+                .solve(&b[n])
+                .ok_or(StaticsError::SingularLayout { module: n + 1 })?;
+            let pmax = self.robot.modules[n].max_pressure_pa;
+            let mut status = Vec::new();
+            for (k, pk) in p.iter().enumerate() {
+                if *pk < 0.0 {
+                    status.push(format!("channel {} needs {:.4} kPa < 0", k + 1, pk / 1e3));
+                } else if *pk > pmax {
+                    status.push(format!(
+                        "channel {} needs {:.4} kPa > max {:.4} kPa",
+                        k + 1,
+                        pk / 1e3,
+                        pmax / 1e3
+                    ));
+                }
+            }
+            let tip: &Transform<f64> = &frames.tips[n];
+            let r = tip.rotation;
+            modules.push(ModuleInverse {
+                pressures_pa: [p[0], p[1], p[2]],
+                q: [q[0], q[1], q[2]],
+                arc: Arc::from_q(q),
+                tip_rotation: [
+                    [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
+                    [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
+                    [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+                ],
+                tip_world_m: [tip.translation[0], tip.translation[1], tip.translation[2]],
+                feasible: status.is_empty(),
+                status: status.join("; "),
+            });
+        }
+        Ok(InverseSolution { modules })
+    }
+
+    /// Residual `∂Π/∂Q − Q_M` at Q, stacked (3N).
+    pub fn residual(
+        &self,
+        qs: &[Vec3<f64>],
+        pressures_pa: &[[f64; CHANNELS]],
+        loads: &Loads,
+    ) -> DVector<f64> {
+        let b = self.equilibrium_rhs(qs, loads);
+        let mut r = DVector::zeros(3 * qs.len());
+        for (n, q) in qs.iter().enumerate() {
+            let a = self.pressure_matrix(n, q);
+            let rn = b[n] - a * Vec3::from(pressures_pa[n]);
+            r.fixed_rows_mut::<3>(3 * n).copy_from(&rn);
+        }
+        r
+    }
+
+    /// Jacobian of the residual: the Hessian of Π minus `∂Q_M/∂Q` (3N × 3N).
+    pub fn residual_jacobian(
+        &self,
+        qs: &[Vec3<f64>],
+        pressures_pa: &[[f64; CHANNELS]],
+        loads: &Loads,
+    ) -> DMatrix<f64> {
+        let nmod = qs.len();
+        let mut k = DMatrix::zeros(3 * nmod, 3 * nmod);
+        for n in 0..nmod {
+            let (_, _, h) = hessian(
+                |q: SVector<Dual2SVec64<3>, 3>| self.module_potential(n, &q, &pressures_pa[n]),
+                &qs[n],
+            );
+            let (_, _, hv) = hessian(
+                |qn: SVector<Dual2SVec64<3>, 3>| {
+                    let lifted: Vec<Vec3<Dual2SVec64<3>>> = qs
+                        .iter()
+                        .enumerate()
+                        .map(|(j, q)| if j == n { qn } else { q.map(Dual2SVec64::from) })
+                        .collect();
+                    loads_potential(&self.robot, &lifted, loads)
+                },
+                &qs[n],
+            );
+            k.fixed_view_mut::<3, 3>(3 * n, 3 * n).copy_from(&(h + hv));
+            for m in n + 1..nmod {
+                let (_, _, _, hnm) = partial_hessian(
+                    |(qa, qb): (SVector<Hd33, 3>, SVector<Hd33, 3>)| {
+                        let lifted: Vec<Vec3<_>> = qs
+                            .iter()
+                            .enumerate()
+                            .map(|(j, q)| {
+                                if j == n {
+                                    qa
+                                } else if j == m {
+                                    qb
+                                } else {
+                                    q.map(Hd33::from)
+                                }
+                            })
+                            .collect();
+                        loads_potential(&self.robot, &lifted, loads)
+                    },
+                    (&qs[n], &qs[m]),
+                );
+                k.fixed_view_mut::<3, 3>(3 * n, 3 * m).copy_from(&hnm);
+                k.fixed_view_mut::<3, 3>(3 * m, 3 * n)
+                    .copy_from(&hnm.transpose());
+            }
+        }
+        if loads.has_moments() {
+            for m in 0..nmod {
+                let (_, jm) = jacobian(
+                    |qm: SVector<DualSVec64<3>, 3>| {
+                        let lifted: Vec<Vec3<DualSVec64<3>>> = qs
+                            .iter()
+                            .enumerate()
+                            .map(|(j, q)| if j == m { qm } else { q.map(DualSVec64::from) })
+                            .collect();
+                        let f = moment_forces(&self.robot, &lifted, loads);
+                        // Stack the moment forces of every module (3N outputs) as a vector.
+                        nalgebra::DVector::from_iterator(
+                            3 * nmod,
+                            f.iter().flat_map(|v| v.iter().copied()),
+                        )
+                    },
+                    &qs[m],
+                );
+                let mut block = k.columns_mut(3 * m, 3);
+                block -= jm;
+            }
+        }
+        k
+    }
+
+    /// Smallest eigenvalue of the symmetrised stiffness `K` in channel-length coordinates [N/m].
+    pub fn min_stiffness_eigenvalue(&self, k: &DMatrix<f64>) -> f64 {
+        let n = self.module_count();
+        let mut ginv = DMatrix::zeros(3 * n, 3 * n);
+        for m in 0..n {
+            ginv.fixed_view_mut::<3, 3>(3 * m, 3 * m)
+                .copy_from(&self.channel_map[m].1);
+        }
+        let kl = ginv.transpose() * k * &ginv;
+        let sym = (&kl + kl.transpose()) * 0.5;
+        sym.symmetric_eigenvalues().min()
+    }
+
+    /// Forward statics: the equilibrium pose under channel pressures [Pa] (one triple per module),
+    /// gravity, tip bodies and `loads`.
+    pub fn forward_statics(
+        &self,
+        pressures_pa: &[[f64; CHANNELS]],
+        loads: &Loads,
+        options: &ForwardOptions,
+    ) -> Result<ForwardSolution, StaticsError> {
+        let nmod = self.module_count();
+        self.validate_inputs(pressures_pa.len(), loads)?;
+        for (n, p) in pressures_pa.iter().enumerate() {
+            if !p.iter().all(|v| v.is_finite()) {
+                return Err(StaticsError::NotFinite {
+                    module: n + 1,
+                    what: "pressure",
+                });
+            }
+        }
+        let mut qs: Vec<Vec3<f64>> = match &options.start {
+            Some(s) => {
+                if s.len() != nmod {
+                    return Err(StaticsError::ModuleCount {
+                        expected: nmod,
+                        got: s.len(),
+                    });
+                }
+                s.iter().map(|q| Vec3::from(*q)).collect()
+            }
+            None => self
+                .robot
+                .modules
+                .iter()
+                .map(|m| Vec3::new(0.0, 0.0, m.length_m))
+                .collect(),
+        };
+        self.check_pose(&qs)?;
+        // Force scale for the tolerance: E·A of the stiffest module [N].
+        let force_scale = self
+            .robot
+            .modules
+            .iter()
+            .map(|m| m.youngs_modulus_pa * m.section.area_m2)
+            .fold(0.0, f64::max)
+            .max(1e-12);
+        let tol = options.tolerance * force_scale;
+        let mut r = self.residual(&qs, pressures_pa, loads);
+        let mut iterations = 0;
+        let mut termination = Termination::MaxIterations;
+        let mut last_k = None;
+        while iterations < options.max_iterations {
+            let k = self.residual_jacobian(&qs, pressures_pa, loads);
+            let norm0 = r.amax();
+            if norm0 <= tol {
+                termination = Termination::Converged;
+                last_k = Some(k);
+                break;
+            }
+            iterations += 1;
+            let Some(step) = k.clone().lu().solve(&(-&r)) else {
+                termination = Termination::SingularJacobian;
+                last_k = Some(k);
+                break;
+            };
+            // Backtracking: stay in the domain, then require a decrease of |r|.
+            let mut alpha = 1.0;
+            let mut accepted = None;
+            for _ in 0..60 {
+                let trial: Vec<Vec3<f64>> = qs
+                    .iter()
+                    .enumerate()
+                    .map(|(n, q)| q + step.fixed_rows::<3>(3 * n) * alpha)
+                    .collect();
+                if self.check_pose(&trial).is_ok() {
+                    let rt = self.residual(&trial, pressures_pa, loads);
+                    if rt.norm() <= (1.0 - 1e-4 * alpha) * r.norm() || rt.amax() <= tol {
+                        accepted = Some((trial, rt));
+                        break;
+                    }
+                }
+                alpha *= 0.5;
+            }
+            match accepted {
+                Some((trial, rt)) => {
+                    qs = trial;
+                    r = rt;
+                }
+                None => {
+                    termination = Termination::LineSearchFailed;
+                    last_k = Some(k);
+                    break;
+                }
+            }
+        }
+        let k = match last_k {
+            Some(k) => k,
+            None => self.residual_jacobian(&qs, pressures_pa, loads),
+        };
+        if termination == Termination::MaxIterations && r.amax() <= tol {
+            termination = Termination::Converged;
+        }
+        let frames = ArmFrames::new(&self.robot, &qs);
+        Ok(ForwardSolution {
+            tips_world_m: frames
+                .tips
+                .iter()
+                .map(|t| [t.translation[0], t.translation[1], t.translation[2]])
+                .collect(),
+            tracked_world_m: frames
+                .tips
+                .iter()
+                .zip(&self.robot.modules)
+                .map(|(t, m)| {
+                    let p = t.apply(&Vec3::from(m.tracked_point_m));
+                    [p[0], p[1], p[2]]
+                })
+                .collect(),
+            arcs: qs.iter().map(Arc::from_q).collect(),
+            q: qs.iter().map(|q| [q[0], q[1], q[2]]).collect(),
+            converged: termination == Termination::Converged,
+            termination,
+            iterations,
+            residual: r.amax(),
+            min_eigenvalue: self.min_stiffness_eigenvalue(&k),
+        })
+    }
+}
