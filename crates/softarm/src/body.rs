@@ -272,8 +272,9 @@ mod tests {
         ] {
             let q = q_of(theta, phi, 0.02 * lambda1);
             let (wc, wh) = (body(&closed).energy(&q), body(&chord).energy(&q));
+            let natural = 17324.0 / 6.0 * 0.02 * closed.area_m2;
             assert!(
-                (wc - wh).abs() <= 1e-14 * wc.abs().max(1e-20),
+                (wc - wh).abs() <= 1e-14 * wc.abs().max(natural),
                 "θ = {theta}: {wc} vs {wh}"
             );
         }

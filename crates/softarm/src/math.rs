@@ -94,6 +94,47 @@ pub fn d_c<S: Scalar>(s: S) -> S {
     }
 }
 
+/// `dS/ds = (cos θ − S)/(2s)`, entire (series below the threshold); `S'(0) = −1/6`.
+pub fn sin_c_d<S: Scalar>(s: S) -> S {
+    if s.re() < SERIES_BELOW {
+        horner(s, &derivative_series(&SIN_SERIES))
+    } else {
+        let t = s.sqrt();
+        (t.cos() - t.sin() / t) / (s * c::<S>(2.0))
+    }
+}
+
+/// `dC/ds = (S/2 − C)/s`, entire (series below the threshold); `C'(0) = −1/24`.
+pub fn cos_c_d<S: Scalar>(s: S) -> S {
+    if s.re() < SERIES_BELOW {
+        horner(s, &derivative_series(&COS_SERIES))
+    } else {
+        (sin_c(s) * c::<S>(0.5) - cos_c(s)) / s
+    }
+}
+
+/// Coefficients of the derivative of a power series `Σ a_k s^k`.
+const fn derivative_series(a: &[f64; 8]) -> [f64; 7] {
+    let mut d = [0.0; 7];
+    let mut k = 0;
+    while k < 7 {
+        d[k] = (k + 1) as f64 * a[k + 1];
+        k += 1;
+    }
+    d
+}
+
+/// Evaluates `f(x)` for a scalar `x` from `f`, `f′`, `f″` at `x.re()` by the second-order Taylor
+/// lift `f0 + δ f1 + δ² f2/2` with `δ = x − x.re()` (zero value part). Exact for every scalar type
+/// that carries derivatives up to second order (f64, dual, hyper-dual, Dual2), which is what the
+/// model uses; it replaces a long chain of dual operations by three.
+#[inline(always)]
+pub fn lift2<S: Scalar>(x: S, f0: f64, f1: f64, f2: f64) -> S {
+    debug_assert!(S::NDERIV <= 2, "lift2 is exact only to second order");
+    let d = x - c::<S>(x.re());
+    d * (d * c::<S>(0.5 * f2) + c::<S>(f1)) + c::<S>(f0)
+}
+
 /// `L(x) = ln(1 + x) / x`, analytic at 0 (`L(0) = 1`), for x > −1.
 pub fn ln1p_over<S: Scalar>(x: S) -> S {
     if x.re().abs() < 1e-3 {
@@ -229,8 +270,98 @@ mod tests {
 }
 
 /// `T(e2) = atanh(√e2)/√e2 = Σ e2^k/(2k+1)`, analytic for `e2 < 1` (also for `e2 < 0`, where it is
-/// `atan(√−e2)/√−e2`); `T(0) = 1`.
+/// `atan(√−e2)/√−e2`); `T(0) = 1`. Evaluated in f64 with its first two derivatives and lifted
+/// ([`lift2`]): this sits in the innermost loop of the chord section.
 pub fn atanh_c<S: Scalar>(e2: S) -> S {
+    match S::NDERIV {
+        0 => atanh_c_direct(e2),
+        1 => {
+            let (t0, t1) = atanh_c_taylor1(e2.re());
+            lift2(e2, t0, t1, 0.0)
+        }
+        2 => {
+            let (t0, t1, t2) = atanh_c_taylor(e2.re());
+            lift2(e2, t0, t1, t2)
+        }
+        _ => atanh_c_direct(e2),
+    }
+}
+
+/// `T` and `T′` at `e` (f64).
+#[inline]
+pub fn atanh_c_taylor1(e: f64) -> (f64, f64) {
+    if e.abs() < ATANH_SERIES_BELOW {
+        (
+            horner_f64(e, &first::<11, 22>(&ATANH_SERIES)),
+            horner_f64(e, &first::<11, 21>(&ATANH_D1)),
+        )
+    } else {
+        let t0 = atanh_c_direct(e);
+        (t0, (1.0 / (1.0 - e) - t0) / (2.0 * e))
+    }
+}
+
+/// Below this |e| the series are used (11 terms: 0.01^11 < 1e-22; the closed-form derivatives
+/// lose ~log10(1/e) and 2·log10(1/e) digits above it, i.e. at most 2 and 4).
+const ATANH_SERIES_BELOW: f64 = 0.01;
+
+const fn first<const M: usize, const N: usize>(a: &[f64; N]) -> [f64; M] {
+    let mut out = [0.0; M];
+    let mut k = 0;
+    while k < M {
+        out[k] = a[k];
+        k += 1;
+    }
+    out
+}
+
+#[inline(always)]
+fn horner_f64<const N: usize>(x: f64, coef: &[f64; N]) -> f64 {
+    let mut acc = coef[N - 1];
+    for k in (0..N - 1).rev() {
+        acc = acc * x + coef[k];
+    }
+    acc
+}
+
+/// `T`, `T′`, `T″` at `e` (f64).
+pub fn atanh_c_taylor(e: f64) -> (f64, f64, f64) {
+    if e.abs() < ATANH_SERIES_BELOW {
+        (
+            horner_f64(e, &first::<11, 22>(&ATANH_SERIES)),
+            horner_f64(e, &first::<11, 21>(&ATANH_D1)),
+            horner_f64(e, &first::<11, 20>(&ATANH_D2)),
+        )
+    } else {
+        let t0 = atanh_c_direct(e);
+        let w = 1.0 / (1.0 - e);
+        let t1 = (w - t0) / (2.0 * e);
+        let t2 = (w * w - 3.0 * t1) / (2.0 * e);
+        (t0, t1, t2)
+    }
+}
+
+const ATANH_D1: [f64; 21] = {
+    let mut a = [0.0; 21];
+    let mut k = 0;
+    while k < 21 {
+        a[k] = (k + 1) as f64 / (2 * k + 3) as f64;
+        k += 1;
+    }
+    a
+};
+
+const ATANH_D2: [f64; 20] = {
+    let mut a = [0.0; 20];
+    let mut k = 0;
+    while k < 20 {
+        a[k] = ((k + 1) * (k + 2)) as f64 / (2 * k + 5) as f64;
+        k += 1;
+    }
+    a
+};
+
+fn atanh_c_direct<S: Scalar>(e2: S) -> S {
     let x = e2.re();
     if x.abs() < 0.02 {
         // 11 terms: the first omitted one is 0.02^11/23 < 1e-20.
@@ -267,6 +398,39 @@ const ATANH_SERIES: [f64; 22] = {
 #[cfg(test)]
 mod atanh_tests {
     use super::*;
+
+    #[test]
+    fn lifted_atanh_c_has_exact_derivatives() {
+        use nalgebra::SVector;
+        use num_dual::{hessian, Dual2SVec64};
+        for e in [0.0, 0.05, -0.05, 0.099, 0.101, 0.4, -0.4, 0.9] {
+            let (v, g, h) = hessian(
+                |x: SVector<Dual2SVec64<1>, 1>| atanh_c(x[0]),
+                &SVector::from([e]),
+            );
+            let (v2, g2, h2) = hessian(
+                |x: SVector<Dual2SVec64<1>, 1>| atanh_c_direct(x[0]),
+                &SVector::from([e]),
+            );
+            assert!((v - v2).abs() < 1e-15 && (g[0] - g2[0]).abs() < 1e-13 * g2[0].abs().max(1.0));
+            assert!(
+                (h[(0, 0)] - h2[(0, 0)]).abs() < 1e-11 * h2[(0, 0)].abs().max(1.0),
+                "e = {e}: {} vs {}",
+                h[(0, 0)],
+                h2[(0, 0)]
+            );
+        }
+    }
+
+    #[test]
+    fn derivatives_of_sin_c_and_cos_c() {
+        for s in [0.0f64, 0.005, 0.0099999, 0.0100001, 0.3, 4.0, 30.0] {
+            let (_, ds) = num_dual::first_derivative(|x| sin_c(x), s);
+            let (_, dc) = num_dual::first_derivative(|x| cos_c(x), s);
+            assert!((sin_c_d(s) - ds).abs() < 1e-13, "s = {s}");
+            assert!((cos_c_d(s) - dc).abs() < 1e-13, "s = {s}");
+        }
+    }
 
     #[test]
     fn atanh_c_matches_its_definition_on_both_sides_of_the_thresholds() {
