@@ -9,7 +9,9 @@
 //! frame before its twist. `F_1 = Ry(φb_1)`, `F_{n+1} = F_n · T_n(q_n) · Ry(φb_{n+1})`.
 
 use crate::error::DomainError;
-use crate::math::{atanh_c, c, cos_c, d_c, rot_y, sin_c, skew, Mat3, Scalar, Vec3};
+use crate::math::{
+    atanh_c, c, cos_c, cos_c_d, d_c, rot_y, sin_c, sin_c_d, skew, Mat3, Scalar, Vec3,
+};
 use crate::robot::Chamber;
 use std::f64::consts::PI;
 
@@ -99,6 +101,26 @@ pub fn tip_angular_jacobian<S: Scalar>(q: &Vec3<S>) -> Mat3<S> {
     let z = S::zero();
     let dw = Mat3::new(z, -S::one(), z, z, z, z, -S::one(), z, z);
     jl * dw
+}
+
+/// Jacobian of the tip position `p = l (Θx C, S, −Θz C)` with respect to q (columns Θx, Θz, l),
+/// in the module base frame; analytic in the entire functions C, S and their derivatives.
+pub fn tip_position_jacobian<S: Scalar>(q: &Vec3<S>) -> Mat3<S> {
+    let (tx, tz, l) = (q[0], q[1], q[2]);
+    let s = tx * tx + tz * tz;
+    let (sc, cc, dsc, dcc) = (sin_c(s), cos_c(s), sin_c_d(s), cos_c_d(s));
+    let two = c::<S>(2.0);
+    Mat3::new(
+        l * (cc + two * tx * tx * dcc),
+        l * two * tx * tz * dcc,
+        tx * cc,
+        l * two * tx * dsc,
+        l * two * tz * dsc,
+        sc,
+        -(l * two * tz * tx * dcc),
+        -(l * (cc + two * tz * tz * dcc)),
+        -(tz * cc),
+    )
 }
 
 /// Arc length of a chamber [m]: `l_j = l − r_Cj (Θx cos ψ_j + Θz sin ψ_j)` (linear in q).
@@ -363,6 +385,19 @@ mod tests {
                 let got = Vec3::new(w[(2, 1)], w[(0, 2)], w[(1, 0)]);
                 assert!((got - jw.column(i)).norm() < 1e-8, "q = {q}, i = {i}");
             }
+        }
+    }
+
+    #[test]
+    fn tip_position_jacobian_matches_ad() {
+        for q in [
+            Vec3::new(0.0, 0.0, 0.02),
+            Vec3::new(1e-4, -2e-4, 0.02),
+            Vec3::new(0.3, -0.8, 0.025),
+            Vec3::new(2.0, 1.5, 0.02),
+        ] {
+            let (_, j) = jacobian(|q: Vec3<DualSVec64<3>>| tip_transform(&q).translation, &q);
+            assert!((tip_position_jacobian(&q) - j).norm() < 1e-15, "q = {q}");
         }
     }
 

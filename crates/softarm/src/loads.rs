@@ -7,7 +7,9 @@
 //!   `Q_i = M·ω_i` with `[ω_i]× = (∂R/∂q_i) Rᵀ`. A rotation of module m moves every frame distal
 //!   to it rigidly, so `Q_m = (Σ_{n ≥ m} M_n) · A_m J_ω(q_m)`, `A_m` = rotation of module m's base frame.
 
-use crate::kinematics::{arc_transform, chain, tip_angular_jacobian, tip_transform, Transform};
+use crate::kinematics::{
+    arc_transform, chain, tip_angular_jacobian, tip_position_jacobian, tip_transform, Transform,
+};
 use crate::math::{c, Scalar, Vec3};
 use crate::robot::Robot;
 
@@ -176,4 +178,151 @@ pub fn moment_forces<S: Scalar>(robot: &Robot, qs: &[Vec3<S>], loads: &Loads) ->
         out[m] = jw.transpose() * distal[m];
     }
     out
+}
+
+/// Generalised forces of every load on every module, `Q_n = −∂V/∂q_n + Q_M,n` (units of ∂Π/∂q).
+///
+/// By virtual work through the chain instead of differentiating V: a sweep from the tip gathers,
+/// for each module, the resultant force `F` and moment `M` (about its tip) of everything distal to
+/// its tip (later modules' weights, tip bodies, point forces, tip moments); then
+/// `Q_n,i = F·v_i + M·ω_i + F_com·(∂r_com/∂q_i)`, with `v_i`, `ω_i` the world velocities of the tip
+/// frame (analytic Jacobians). Equal to `−∇V + Q_M` (tested), without nested dual numbers.
+pub fn generalized_forces<S: Scalar>(robot: &Robot, qs: &[Vec3<S>], loads: &Loads) -> Vec<Vec3<S>> {
+    let n = robot.modules.len();
+    let frames = ArmFrames::new(robot, qs);
+    let g = Vec3::from(robot.gravity_m_s2).map(c::<S>);
+    // Per module: loads attached to its tip frame (force, moment about the world origin).
+    let mut tip_force = vec![Vec3::<S>::zeros(); n];
+    let mut tip_moment = vec![Vec3::<S>::zeros(); n];
+    let mut add = |k: usize, r: Vec3<S>, f: Vec3<S>| {
+        tip_force[k] += f;
+        tip_moment[k] += r.cross(&f);
+    };
+    for (k, m) in robot.modules.iter().enumerate() {
+        for b in &m.tip_bodies {
+            let r = frames.tips[k].apply(&Vec3::from(b.offset_m).map(c::<S>));
+            add(k, r, g * c::<S>(b.mass_kg));
+        }
+    }
+    for f in &loads.forces {
+        let r = frames.tips[f.module].apply(&Vec3::from(f.point_tip_m).map(c::<S>));
+        add(f.module, r, Vec3::from(f.force_world_n).map(c::<S>));
+    }
+    for mo in &loads.moments {
+        tip_moment[mo.module] += Vec3::from(mo.moment_world_nm).map(c::<S>);
+    }
+    // Weight of each module at its mid-arc point and the local Jacobian of that point.
+    let coms: Vec<(Vec3<S>, Vec3<S>)> = robot
+        .modules
+        .iter()
+        .enumerate()
+        .map(|(k, m)| {
+            let r = frames.bases[k].apply(&arc_transform(&qs[k], 0.5).translation);
+            (r, g * c::<S>(m.mass_kg))
+        })
+        .collect();
+    let mut out = vec![Vec3::zeros(); n];
+    // Resultant distal to the tip of module k: force F and moment about the world origin Mo.
+    let (mut f_d, mut mo_d) = (Vec3::<S>::zeros(), Vec3::<S>::zeros());
+    for k in (0..n).rev() {
+        f_d += tip_force[k];
+        mo_d += tip_moment[k];
+        let p_tip = frames.tips[k].translation;
+        let m_tip = mo_d - p_tip.cross(&f_d);
+        let rb = frames.bases[k].rotation;
+        let v = rb * tip_position_jacobian(&qs[k]);
+        let w = rb * tip_angular_jacobian(&qs[k]);
+        let jcom = rb * tip_position_jacobian(&(qs[k] * c::<S>(0.5))) * c::<S>(0.5);
+        let (r_com, f_com) = coms[k];
+        out[k] = v.transpose() * f_d + w.transpose() * m_tip + jcom.transpose() * f_com;
+        // Module k's own weight is distal to module k − 1's tip.
+        f_d += f_com;
+        mo_d += r_com.cross(&f_com);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::Arc;
+    use nalgebra::SVector;
+    use num_dual::{gradient, DualSVec64};
+
+    /// The virtual-work sweep equals −∇V (AD through the chain) plus the moment forces, on a
+    /// three-module arm with tip bodies, point forces off the tip and moments.
+    #[test]
+    fn generalized_forces_equal_minus_the_gradient_of_v_plus_moments() {
+        let text = crate::description::builtin_toml("stiff-flop-2016")
+            .unwrap()
+            .replace(
+                "gravity_m_s2 = [0.0, -9.81, 0.0]",
+                "gravity_m_s2 = [1.0, -9.81, 0.5]",
+            );
+        let mut robot = Robot::from_toml_str(&text, "test").unwrap();
+        let mut third = robot.modules[1].clone();
+        third.tip_bodies.push(crate::robot::TipBody {
+            mass_kg: 0.02,
+            offset_m: [0.003, 0.01, -0.002],
+        });
+        third.twist_rad = 0.7;
+        robot.modules.push(third);
+        let qs: Vec<Vec3<f64>> = [(0.3, 1.0, 0.021), (0.0, 0.0, 0.03), (0.5, -2.0, 0.027)]
+            .iter()
+            .map(|&(t, p, l)| {
+                Arc {
+                    kappa_per_m: t / l,
+                    phi_rad: p,
+                    length_m: l,
+                }
+                .to_q()
+            })
+            .collect();
+        let loads = Loads {
+            forces: vec![
+                PointForce {
+                    module: 0,
+                    point_tip_m: [0.001, 0.002, 0.0],
+                    force_world_n: [0.1, -0.2, 0.3],
+                },
+                PointForce {
+                    module: 2,
+                    point_tip_m: [0.0, 0.0, 0.0],
+                    force_world_n: [-0.05, 0.0, 0.2],
+                },
+            ],
+            moments: vec![
+                TipMoment {
+                    module: 1,
+                    moment_world_nm: [0.001, 0.002, -0.003],
+                },
+                TipMoment {
+                    module: 2,
+                    moment_world_nm: [-0.002, 0.0, 0.001],
+                },
+            ],
+        };
+        let got = generalized_forces(&robot, &qs, &loads);
+        let moments = moment_forces(&robot, &qs, &loads);
+        for n in 0..3 {
+            let (_, g) = gradient(
+                |qn: SVector<DualSVec64<3>, 3>| {
+                    let lifted: Vec<Vec3<DualSVec64<3>>> = qs
+                        .iter()
+                        .enumerate()
+                        .map(|(k, q)| if k == n { qn } else { q.map(DualSVec64::from) })
+                        .collect();
+                    loads_potential(&robot, &lifted, &loads)
+                },
+                &qs[n],
+            );
+            let want = -g + moments[n];
+            assert!(
+                (got[n] - want).norm() <= 1e-13 * want.norm(),
+                "module {n}: {} vs {}",
+                got[n],
+                want
+            );
+        }
+    }
 }

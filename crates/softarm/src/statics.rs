@@ -19,17 +19,13 @@ use crate::error::DomainError;
 use crate::kinematics::{
     chamber_length, chamber_length_gradient, q_from_world_points, Arc, Transform,
 };
-use crate::loads::{loads_potential, moment_forces, ArmFrames, Loads};
+use crate::loads::{generalized_forces, loads_potential, ArmFrames, Loads};
 use crate::math::{Scalar, Vec3};
 use crate::robot::{Robot, CHANNELS};
 use nalgebra::{DMatrix, DVector, Matrix3, SVector};
-use num_dual::{
-    gradient, hessian, jacobian, partial_hessian, Dual2SVec64, DualSVec64, HyperDualVec64,
-};
+use num_dual::{gradient, hessian, jacobian, Dual2SVec64, DualSVec64};
 
 type M3 = Matrix3<f64>;
-/// Hyper-dual numbers for a mixed block ∂²V/∂q_n∂q_m.
-type Hd33 = HyperDualVec64<nalgebra::Const<3>, nalgebra::Const<3>>;
 
 /// Problems with the inputs of a statics call (an honest non-convergence is not an error: it is
 /// reported in [`ForwardSolution`]).
@@ -424,34 +420,16 @@ impl Arm {
 
     /// Gradient of `U + V` minus the moment forces at Q: `b` of every module.
     fn equilibrium_rhs(&self, qs: &[Vec3<f64>], loads: &Loads) -> Vec<Vec3<f64>> {
-        let nmod = qs.len();
-        let moments = moment_forces(&self.robot, qs, loads);
-        (0..nmod)
+        let forces = generalized_forces(&self.robot, qs, loads);
+        (0..qs.len())
             .map(|n| {
                 let (_, gu) = gradient(
                     |q: SVector<DualSVec64<3>, 3>| self.elastic_energy(n, &q),
                     &qs[n],
                 );
-                let gv = self.loads_gradient_block(qs, loads, n);
-                gu + gv - moments[n]
+                gu - forces[n]
             })
             .collect()
-    }
-
-    /// `∂V/∂q_n`.
-    fn loads_gradient_block(&self, qs: &[Vec3<f64>], loads: &Loads, n: usize) -> Vec3<f64> {
-        let (_, g) = gradient(
-            |qn: SVector<DualSVec64<3>, 3>| {
-                let lifted: Vec<Vec3<DualSVec64<3>>> = qs
-                    .iter()
-                    .enumerate()
-                    .map(|(k, q)| if k == n { qn } else { q.map(DualSVec64::from) })
-                    .collect();
-                loads_potential(&self.robot, &lifted, loads)
-            },
-            &qs[n],
-        );
-        g
     }
 
     fn validate_inputs(&self, n_given: usize, loads: &Loads) -> Result<(), StaticsError> {
@@ -561,7 +539,9 @@ impl Arm {
         r
     }
 
-    /// Jacobian of the residual: the Hessian of Π minus `∂Q_M/∂Q` (3N × 3N).
+    /// Jacobian of the residual: the Hessian of Π minus `∂Q_M/∂Q` (3N × 3N). The elastic and gas
+    /// blocks are AD Hessians per module; the load part is the AD Jacobian of the generalised
+    /// forces, one module's q seeded at a time.
     pub fn residual_jacobian(
         &self,
         qs: &[Vec3<f64>],
@@ -575,64 +555,23 @@ impl Arm {
                 |q: SVector<Dual2SVec64<3>, 3>| self.module_potential(n, &q, &pressures_pa[n]),
                 &qs[n],
             );
-            let (_, _, hv) = hessian(
-                |qn: SVector<Dual2SVec64<3>, 3>| {
-                    let lifted: Vec<Vec3<Dual2SVec64<3>>> = qs
+            k.fixed_view_mut::<3, 3>(3 * n, 3 * n).copy_from(&h);
+        }
+        for m in 0..nmod {
+            let (_, jm) = jacobian(
+                |qm: SVector<DualSVec64<3>, 3>| {
+                    let lifted: Vec<Vec3<DualSVec64<3>>> = qs
                         .iter()
                         .enumerate()
-                        .map(|(j, q)| if j == n { qn } else { q.map(Dual2SVec64::from) })
+                        .map(|(j, q)| if j == m { qm } else { q.map(DualSVec64::from) })
                         .collect();
-                    loads_potential(&self.robot, &lifted, loads)
+                    let f = generalized_forces(&self.robot, &lifted, loads);
+                    DVector::from_iterator(3 * nmod, f.iter().flat_map(|v| v.iter().copied()))
                 },
-                &qs[n],
+                &qs[m],
             );
-            k.fixed_view_mut::<3, 3>(3 * n, 3 * n).copy_from(&(h + hv));
-            for m in n + 1..nmod {
-                let (_, _, _, hnm) = partial_hessian(
-                    |(qa, qb): (SVector<Hd33, 3>, SVector<Hd33, 3>)| {
-                        let lifted: Vec<Vec3<_>> = qs
-                            .iter()
-                            .enumerate()
-                            .map(|(j, q)| {
-                                if j == n {
-                                    qa
-                                } else if j == m {
-                                    qb
-                                } else {
-                                    q.map(Hd33::from)
-                                }
-                            })
-                            .collect();
-                        loads_potential(&self.robot, &lifted, loads)
-                    },
-                    (&qs[n], &qs[m]),
-                );
-                k.fixed_view_mut::<3, 3>(3 * n, 3 * m).copy_from(&hnm);
-                k.fixed_view_mut::<3, 3>(3 * m, 3 * n)
-                    .copy_from(&hnm.transpose());
-            }
-        }
-        if loads.has_moments() {
-            for m in 0..nmod {
-                let (_, jm) = jacobian(
-                    |qm: SVector<DualSVec64<3>, 3>| {
-                        let lifted: Vec<Vec3<DualSVec64<3>>> = qs
-                            .iter()
-                            .enumerate()
-                            .map(|(j, q)| if j == m { qm } else { q.map(DualSVec64::from) })
-                            .collect();
-                        let f = moment_forces(&self.robot, &lifted, loads);
-                        // Stack the moment forces of every module (3N outputs) as a vector.
-                        nalgebra::DVector::from_iterator(
-                            3 * nmod,
-                            f.iter().flat_map(|v| v.iter().copied()),
-                        )
-                    },
-                    &qs[m],
-                );
-                let mut block = k.columns_mut(3 * m, 3);
-                block -= jm;
-            }
+            let mut block = k.columns_mut(3 * m, 3);
+            block -= jm;
         }
         k
     }
