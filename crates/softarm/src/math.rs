@@ -425,8 +425,8 @@ mod atanh_tests {
     #[test]
     fn derivatives_of_sin_c_and_cos_c() {
         for s in [0.0f64, 0.005, 0.0099999, 0.0100001, 0.3, 4.0, 30.0] {
-            let (_, ds) = num_dual::first_derivative(|x| sin_c(x), s);
-            let (_, dc) = num_dual::first_derivative(|x| cos_c(x), s);
+            let (_, ds) = num_dual::first_derivative(sin_c, s);
+            let (_, dc) = num_dual::first_derivative(cos_c, s);
             assert!((sin_c_d(s) - ds).abs() < 1e-13, "s = {s}");
             assert!((cos_c_d(s) - dc).abs() < 1e-13, "s = {s}");
         }
