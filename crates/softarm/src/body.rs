@@ -1,12 +1,12 @@
 //! Strain energy of the silicone body from Rivlin's flexure map (MODEL.md §3; errata E4–E9, E13).
 //!
 //! A section point P = (X, 0, Z) has Rivlin abscissa `x = −P·d` (away from the centre of
-//! curvature) and `η = κ x = a·P` with `a = (−Θx/l, Θz/l)` [1/m]. With `λ1 = l/l_i`, plane strain:
+//! curvature) and `η = κ x = a·P` with `a = (−Θx/l, Θz/l)` \[1/m\]. With `λ1 = l/l_i`, plane strain:
 //! `I1 − 3 = λ1² − 2 + 2 λ1 η + 1/(λ1 (λ1 + 2η))`, valid while `λ1 + 2η > 0` on the section, and
 //! `W_S = (E/6) l_i ∫_Ω (I1 − 3) dA`.
 //!
 //! A disc of radius R whose centre has `η0 = κ x0` integrates in closed form (cancellation-free):
-//! `J(η0, R) = π R² [λ1² − 2 + 2 λ1 η0 + 2 / (λ1² (1 + β + √((1 + β)² − g²)))]`,
+//! `J(η0, R) = π R² \[λ1² − 2 + 2 λ1 η0 + 2 / (λ1² (1 + β + √((1 + β)² − g²)))\]`,
 //! `β = 2η0/λ1`, `g² = 4κ²R²/λ1²`. Only `κ² = θ²/l²` appears, so J is regular at θ = 0.
 
 use crate::error::DomainError;
@@ -20,9 +20,9 @@ use std::f64::consts::PI;
 pub struct Body<'a> {
     /// Cross-section (geometry, resolved integration mode, quadrature).
     pub section: &'a Section,
-    /// `l_i` [m].
+    /// `l_i` \[m\].
     pub initial_length_m: f64,
-    /// `E` [Pa].
+    /// `E` \[Pa\].
     pub youngs_modulus_pa: f64,
     /// Exact Rivlin integral or the paper's binomial form.
     pub form: BodyEnergyForm,
@@ -61,7 +61,7 @@ impl Body<'_> {
         Ok(())
     }
 
-    /// `W_S` [J] at q = (Θx, Θz, l); unchecked (call [`check`](Self::check) on the value first).
+    /// `W_S` \[J\] at q = (Θx, Θz, l); unchecked (call [`check`](Self::check) on the value first).
     pub fn energy<S: Scalar>(&self, q: &Vec3<S>) -> S {
         let prefactor = c::<S>(self.youngs_modulus_pa / 6.0 * self.initial_length_m);
         match self.form {
@@ -70,7 +70,7 @@ impl Body<'_> {
         }
     }
 
-    /// `∫_Ω (I1 − 3) dA` [m²] by the section's resolved mode.
+    /// `∫_Ω (I1 − 3) dA` \[m²\] by the section's resolved mode.
     pub fn section_integral<S: Scalar>(&self, q: &Vec3<S>) -> S {
         let sec = self.section;
         let l = q[2];
@@ -105,9 +105,9 @@ impl Body<'_> {
     /// The paper's binomial form (Eq. 26 with errata E6–E8), for a hollow cylinder `r_Si..r_So`
     /// without chamber holes and with `I1` instead of `I1 − 3` (as printed):
     /// `W = l_i (w(r_So) − w(r_Si))`,
-    /// `w(r) = (E/6)[(12 r_b² r + 80 r³(1 + λ1²) − 3 r_b³ λ1 A2 + 3 r_b³ λ1 A1)/(24 r) + r_b r (A2 − A1)/λ1]`.
+    /// `w(r) = (E/6)\[(12 r_b² r + 80 r³(1 + λ1²) − 3 r_b³ λ1 A2 + 3 r_b³ λ1 A1)/(24 r) + r_b r (A2 − A1)/λ1\]`.
     /// Rewritten with `ε = 2 r κ/λ1`, `A2 − A1 = 2 atanh ε`, as the entire function
-    /// `w(r) = (E/6) r² [ (80(1 + λ1²) − 16/λ1²)/24 + 4 T(ε²)/λ1² − 8 r² κ² T₂(ε²)/λ1⁴ ]`
+    /// `w(r) = (E/6) r² \[ (80(1 + λ1²) − 16/λ1²)/24 + 4 T(ε²)/λ1² − 8 r² κ² T₂(ε²)/λ1⁴ \]`
     /// (`T = atanh(ε)/ε`, `T₂ = (T − 1 − ε²/3)/ε⁴`), which equals the printed form for κ > 0 and is
     /// its limit at κ = 0, where the printed form is 0·∞.
     pub fn paper_energy<S: Scalar>(&self, q: &Vec3<S>) -> S {
@@ -131,7 +131,7 @@ impl Body<'_> {
 }
 
 /// The paper's printed Eq. 26 (with errata E6–E8) evaluated literally, for κ > 0 — used to test
-/// [`Body::paper_energy`] and in the docs' comparison. `w_S(r)` [J/m] per unit initial length.
+/// [`Body::paper_energy`] and in the docs' comparison. `w_S(r)` \[J/m\] per unit initial length.
 pub fn paper_printed_w(youngs_modulus_pa: f64, lambda1: f64, kappa_per_m: f64, r: f64) -> f64 {
     let rb = 1.0 / kappa_per_m;
     let a1 = (rb * lambda1 / 2.0 - r).ln();

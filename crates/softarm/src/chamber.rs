@@ -6,8 +6,8 @@
 //! `λ2² = (1 − λ1² cos²γ0) / sin²γ0` (`λ2 = 1` for the simplified chamber). With
 //! `c = r_oi² (λ1 λ2² − 1)` (incompressibility: `r² ↦ (r² + c)/λ1` … per unit initial area):
 //!
-//! * `W_C = (E/6) l_i π [ (λ1² − 3 + 2/λ1)(r_oi² − r_ii²) + (c/λ1) ln( r_oi²(r_ii² + c) / (r_ii²(r_oi² + c)) ) ]`
-//! * `v_C = π l_i [ r_ii² − r_oi² + λ1 λ2² r_oi² ]`, `dv_C/dλ1 = π l_i r_oi² (1 − 3 λ1² cos²γ0)/sin²γ0`.
+//! * `W_C = (E/6) l_i π \[ (λ1² − 3 + 2/λ1)(r_oi² − r_ii²) + (c/λ1) ln( r_oi²(r_ii² + c) / (r_ii²(r_oi² + c)) ) \]`
+//! * `v_C = π l_i \[ r_ii² − r_oi² + λ1 λ2² r_oi² \]`, `dv_C/dλ1 = π l_i r_oi² (1 − 3 λ1² cos²γ0)/sin²γ0`.
 
 use crate::error::DomainError;
 use crate::math::{c, Scalar};
@@ -17,15 +17,15 @@ use std::f64::consts::PI;
 /// Parameters of one chamber as the energy needs them (SI).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ChamberGeometry {
-    /// `l_i` [m]: initial length of the module (and of the chamber).
+    /// `l_i` \[m\]: initial length of the module (and of the chamber).
     pub initial_length_m: f64,
-    /// `r_ii` [m].
+    /// `r_ii` \[m\].
     pub inner_radius_m: f64,
-    /// `r_oi` [m].
+    /// `r_oi` \[m\].
     pub outer_radius_m: f64,
-    /// `γ0` [rad].
+    /// `γ0` \[rad\].
     pub braid_angle_rad: f64,
-    /// `E` [Pa].
+    /// `E` \[Pa\].
     pub youngs_modulus_pa: f64,
     /// Braided or simplified (λ2 = 1).
     pub model: ChamberModel,
@@ -101,7 +101,7 @@ impl ChamberGeometry {
         c::<S>(self.outer_radius_m.powi(2)) * (lambda1 * self.lambda2_sq(lambda1) - S::one())
     }
 
-    /// `W_C` [J] at axial stretch `λ1` (unchecked; call [`check`](Self::check) on the value).
+    /// `W_C` \[J\] at axial stretch `λ1` (unchecked; call [`check`](Self::check) on the value).
     pub fn energy<S: Scalar>(&self, lambda1: S) -> S {
         let (ri2, ro2) = (self.inner_radius_m.powi(2), self.outer_radius_m.powi(2));
         let cc = self.c_coef(lambda1);
@@ -112,14 +112,14 @@ impl ChamberGeometry {
             * c::<S>(self.youngs_modulus_pa / 6.0 * self.initial_length_m * PI)
     }
 
-    /// `v_C` [m³]: volume enclosed by the chamber at stretch `λ1`.
+    /// `v_C` \[m³\]: volume enclosed by the chamber at stretch `λ1`.
     pub fn volume<S: Scalar>(&self, lambda1: S) -> S {
         let (ri2, ro2) = (self.inner_radius_m.powi(2), self.outer_radius_m.powi(2));
         (c::<S>(ri2 - ro2) + lambda1 * self.lambda2_sq(lambda1) * c::<S>(ro2))
             * c::<S>(PI * self.initial_length_m)
     }
 
-    /// `dv_C/dl_j` [m²] = `(1/l_i) dv_C/dλ1`.
+    /// `dv_C/dl_j` \[m²\] = `(1/l_i) dv_C/dλ1`.
     pub fn dvolume_dlength<S: Scalar>(&self, lambda1: S) -> S {
         let ro2 = self.outer_radius_m.powi(2);
         match self.model {
@@ -131,7 +131,7 @@ impl ChamberGeometry {
         }
     }
 
-    /// Free-chamber actuator law `p(λ1) = (dW_C/dλ1)/(dv_C/dλ1)` [Pa]: the pressure that holds an
+    /// Free-chamber actuator law `p(λ1) = (dW_C/dλ1)/(dv_C/dλ1)` \[Pa\]: the pressure that holds an
     /// unconstrained chamber at stretch `λ1`.
     pub fn free_pressure(&self, lambda1: f64) -> Result<f64, DomainError> {
         self.check(lambda1)?;

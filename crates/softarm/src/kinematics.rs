@@ -1,7 +1,7 @@
 //! Constant-curvature kinematics of a module and the chain of modules (MODEL.md §2).
 //!
 //! A module's configuration is **q = (Θx, Θz, l)**: the bending vector `Θ = κ l (cos φ, sin φ)`
-//! [rad] and the arc length `l` [m]. Unlike (κ, φ, l) these coordinates are regular at the
+//! \[rad\] and the arc length `l` \[m\]. Unlike (κ, φ, l) these coordinates are regular at the
 //! straight pose; every map below is an entire function of `s = θ² = Θx² + Θz²`, so values and
 //! all derivatives are exact at θ = 0.
 //!
@@ -15,12 +15,12 @@ use crate::math::{
 use crate::robot::Chamber;
 use std::f64::consts::PI;
 
-/// A rigid transform `x ↦ R x + p` (rotation, translation [m]).
+/// A rigid transform `x ↦ R x + p` (rotation, translation \[m\]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Transform<S: Scalar> {
     /// Rotation (columns: the frame's axes in the parent frame).
     pub rotation: Mat3<S>,
-    /// Origin of the frame in the parent frame [m].
+    /// Origin of the frame in the parent frame \[m\].
     pub translation: Vec3<S>,
 }
 
@@ -33,7 +33,7 @@ impl<S: Scalar> Transform<S> {
         }
     }
 
-    /// A pure rotation `Ry(a)` about +y by `a` [rad].
+    /// A pure rotation `Ry(a)` about +y by `a` \[rad\].
     pub fn rot_y(a: S) -> Self {
         Transform {
             rotation: rot_y(a),
@@ -68,13 +68,13 @@ impl<S: Scalar> Transform<S> {
     }
 }
 
-/// Rotation vector of the tip frame, `ω = (−Θz, 0, −Θx)`: `R = exp([ω]×)`.
+/// Rotation vector of the tip frame, `ω = (−Θz, 0, −Θx)`: `R = exp(\[ω\]×)`.
 pub fn rotation_vector<S: Scalar>(q: &Vec3<S>) -> Vec3<S> {
     Vec3::new(-q[1], S::zero(), -q[0])
 }
 
 /// Tip frame of a module in its base frame:
-/// `p = l (Θx C, S, −Θz C)`, `R = Ry(φ) Rz(−θ) Ry(−φ) = I + S [ω]× + C [ω]×²` (MODEL.md §2, erratum E1).
+/// `p = l (Θx C, S, −Θz C)`, `R = Ry(φ) Rz(−θ) Ry(−φ) = I + S \[ω\]× + C \[ω\]×²` (MODEL.md §2, erratum E1).
 pub fn tip_transform<S: Scalar>(q: &Vec3<S>) -> Transform<S> {
     let s = q[0] * q[0] + q[1] * q[1];
     let (sc, cc) = (sin_c(s), cos_c(s));
@@ -86,13 +86,13 @@ pub fn tip_transform<S: Scalar>(q: &Vec3<S>) -> Transform<S> {
     }
 }
 
-/// Frame at the fraction `f = t/l ∈ [0, 1]` of the arc: the tip transform of `f·q`.
+/// Frame at the fraction `f = t/l ∈ \[0, 1\]` of the arc: the tip transform of `f·q`.
 pub fn arc_transform<S: Scalar>(q: &Vec3<S>, fraction: f64) -> Transform<S> {
     tip_transform(&(q * c::<S>(fraction)))
 }
 
 /// Angular velocity Jacobian of the tip frame, in the module base frame: column i is `ω_i` with
-/// `[ω_i]× = (∂R/∂q_i) Rᵀ`. `J_l(ω) ∂ω/∂q` with the left Jacobian `J_l = I + C [ω]× + D [ω]×²`.
+/// `\[ω_i\]× = (∂R/∂q_i) Rᵀ`. `J_l(ω) ∂ω/∂q` with the left Jacobian `J_l = I + C \[ω\]× + D \[ω\]×²`.
 pub fn tip_angular_jacobian<S: Scalar>(q: &Vec3<S>) -> Mat3<S> {
     let s = q[0] * q[0] + q[1] * q[1];
     let w = skew(&rotation_vector(q));
@@ -123,7 +123,7 @@ pub fn tip_position_jacobian<S: Scalar>(q: &Vec3<S>) -> Mat3<S> {
     )
 }
 
-/// Arc length of a chamber [m]: `l_j = l − r_Cj (Θx cos ψ_j + Θz sin ψ_j)` (linear in q).
+/// Arc length of a chamber \[m\]: `l_j = l − r_Cj (Θx cos ψ_j + Θz sin ψ_j)` (linear in q).
 pub fn chamber_length<S: Scalar>(q: &Vec3<S>, chamber: &Chamber) -> S {
     let g = chamber_length_gradient(chamber);
     q[0] * c::<S>(g[0]) + q[1] * c::<S>(g[1]) + q[2]
@@ -142,11 +142,11 @@ pub fn chamber_length_gradient(chamber: &Chamber) -> [f64; 3] {
 /// The (κ, φ, l) view of a configuration, for output only (singular at the straight pose, E14).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Arc {
-    /// Curvature κ [1/m] (≥ 0).
+    /// Curvature κ \[1/m\] (≥ 0).
     pub kappa_per_m: f64,
-    /// Bending direction φ [rad] in (−π, π]; 0 when straight.
+    /// Bending direction φ \[rad\] in (−π, π]; 0 when straight.
     pub phi_rad: f64,
-    /// Arc length l [m].
+    /// Arc length l \[m\].
     pub length_m: f64,
 }
 
@@ -172,7 +172,7 @@ impl Arc {
     }
 }
 
-/// Inverse kinematics of one module: q from the tip position `(x, y, z)` [m] in its base frame.
+/// Inverse kinematics of one module: q from the tip position `(x, y, z)` \[m\] in its base frame.
 ///
 /// `ρ = √(x² + z²)`, `θ = 2 atan2(ρ, y)`, `Θ = θ (x, −z)/ρ`, `l = (ρ² + y²) θ/(2ρ)`; the ratio θ/ρ
 /// is evaluated as `(2/y)·atan(ρ/y)/(ρ/y)` for y > 0, which is regular at ρ = 0 (errata E2, E3).
@@ -235,8 +235,8 @@ pub fn tip_frame<S: Scalar>(base: &Transform<S>, q: &Vec3<S>) -> Transform<S> {
     base.compose(&tip_transform(q))
 }
 
-/// Configurations of every module from the world positions of their tracked points [m]
-/// (MODEL.md §2): for n = 1..N, `P_loc = F_n⁻¹ P_n`, invert, then `F_{n+1}`. `markers_m[n]` is the
+/// Configurations of every module from the world positions of their tracked points \[m\]
+/// (MODEL.md §2): for n = 1..N, `P_loc = F_n⁻¹ P_n`, invert, then `F_{n+1}`. `markers_m\[n\]` is the
 /// tracked point in module n's tip frame; a non-zero marker is solved by Newton on `T_n(q)·o = P_loc`
 /// from the closed-form guess.
 pub fn q_from_world_points(

@@ -4,7 +4,7 @@
 //!   mass: `V_g = −Σ m g·r` (world frame).
 //! * A point force `f` (world frame) at a point given in a module's tip frame: `V_f = −f·r`.
 //! * A moment `M` (world frame) on a module's tip is not a potential load; its generalised force is
-//!   `Q_i = M·ω_i` with `[ω_i]× = (∂R/∂q_i) Rᵀ`. A rotation of module m moves every frame distal
+//!   `Q_i = M·ω_i` with `\[ω_i\]× = (∂R/∂q_i) Rᵀ`. A rotation of module m moves every frame distal
 //!   to it rigidly, so `Q_m = (Σ_{n ≥ m} M_n) · A_m J_ω(q_m)`, `A_m` = rotation of module m's base frame.
 
 use crate::kinematics::{
@@ -18,9 +18,9 @@ use crate::robot::Robot;
 pub struct PointForce {
     /// Module index, 0-based.
     pub module: usize,
-    /// Point of application in the module's tip frame [m].
+    /// Point of application in the module's tip frame \[m\].
     pub point_tip_m: [f64; 3],
-    /// Force in the world frame [N].
+    /// Force in the world frame \[N\].
     pub force_world_n: [f64; 3],
 }
 
@@ -29,7 +29,7 @@ pub struct PointForce {
 pub struct TipMoment {
     /// Module index, 0-based.
     pub module: usize,
-    /// Moment in the world frame [N·m].
+    /// Moment in the world frame \[N·m\].
     pub moment_world_nm: [f64; 3],
 }
 
@@ -48,7 +48,7 @@ impl Loads {
         Loads::default()
     }
 
-    /// A force [N] and a moment [N·m] (world frame) on the tip of each module; zero entries are
+    /// A force \[N\] and a moment \[N·m\] (world frame) on the tip of each module; zero entries are
     /// dropped.
     pub fn at_tips(per_module: &[([f64; 3], [f64; 3])]) -> Loads {
         let mut l = Loads::default();
@@ -134,7 +134,7 @@ impl<S: Scalar> ArmFrames<S> {
     }
 }
 
-/// Potential of gravity (modules and tip bodies) and of the point forces, `V` [J].
+/// Potential of gravity (modules and tip bodies) and of the point forces, `V` \[J\].
 pub fn loads_potential<S: Scalar>(robot: &Robot, qs: &[Vec3<S>], loads: &Loads) -> S {
     let frames = ArmFrames::new(robot, qs);
     let g = Vec3::from(robot.gravity_m_s2).map(c::<S>);

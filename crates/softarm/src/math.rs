@@ -33,7 +33,7 @@ pub fn re<S: Scalar>(x: S) -> f64 {
 // < 1e-22 relative: the series and the closed forms agree to rounding across the threshold.
 const SERIES_BELOW: f64 = 1e-2;
 
-/// Evaluates `Σ_k (−s)^k / (2k + a)!`-type series `Σ_k coef[k] s^k` by Horner's rule.
+/// Evaluates `Σ_k (−s)^k / (2k + a)!`-type series `Σ_k coef\[k\] s^k` by Horner's rule.
 #[inline(always)]
 fn horner<S: Scalar>(s: S, coef: &[f64]) -> S {
     let mut acc = c::<S>(coef[coef.len() - 1]);
@@ -157,7 +157,7 @@ pub fn ln1p_over<S: Scalar>(x: S) -> S {
     }
 }
 
-/// The cross-product matrix `[v]×`.
+/// The cross-product matrix `\[v\]×`.
 pub fn skew<S: Scalar>(v: &Vec3<S>) -> Mat3<S> {
     let z = S::zero();
     Mat3::new(z, -v[2], v[1], v[2], z, -v[0], -v[1], v[0], z)
@@ -171,7 +171,7 @@ pub fn rot_y<S: Scalar>(a: S) -> Mat3<S> {
     Mat3::new(co, z, s, z, o, z, -s, z, co)
 }
 
-/// Gauss–Legendre nodes and weights on [−1, 1].
+/// Gauss–Legendre nodes and weights on \[−1, 1\].
 ///
 /// Written here (Newton on the three-term recurrence, ~20 lines) because the quadrature crates
 /// either pull another nalgebra version or give no control over accuracy; nodes are accurate to

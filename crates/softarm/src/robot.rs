@@ -56,22 +56,22 @@ pub struct ModelOptions {
 /// One braided fluidic chamber of a module (MODEL.md §1, §4).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Chamber {
-    /// `ψ_j` [rad]: position angle about the module's +y axis (x towards −z).
+    /// `ψ_j` \[rad\]: position angle about the module's +y axis (x towards −z).
     pub angle_rad: f64,
-    /// `r_Cj` [m]: distance of the chamber axis from the module axis.
+    /// `r_Cj` \[m\]: distance of the chamber axis from the module axis.
     pub axis_radius_m: f64,
-    /// `r_ii` [m]: lumen (inner) radius.
+    /// `r_ii` \[m\]: lumen (inner) radius.
     pub inner_radius_m: f64,
-    /// `r_oi` [m]: outer radius of the chamber wall (the braid).
+    /// `r_oi` \[m\]: outer radius of the chamber wall (the braid).
     pub outer_radius_m: f64,
-    /// `γ0` [rad]: braid angle, in (0, π/2]; π/2 = thread purely circumferential.
+    /// `γ0` \[rad\]: braid angle, in (0, π/2]; π/2 = thread purely circumferential.
     pub braid_angle_rad: f64,
     /// Pressure channel, 0-based (files and the CLI count from 1).
     pub channel: usize,
 }
 
 impl Chamber {
-    /// Chamber axis in the section plane, module frame [m]: `c_j = r_Cj (cos ψ, 0, −sin ψ)`.
+    /// Chamber axis in the section plane, module frame \[m\]: `c_j = r_Cj (cos ψ, 0, −sin ψ)`.
     pub fn centre_m(&self) -> [f64; 3] {
         [
             self.axis_radius_m * self.angle_rad.cos(),
@@ -84,9 +84,9 @@ impl Chamber {
 /// A rigid body fixed to a module's tip (a force sensor, a gripper).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TipBody {
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass_kg: f64,
-    /// Centre of mass in the module's tip frame [m].
+    /// Centre of mass in the module's tip frame \[m\].
     pub offset_m: [f64; 3],
 }
 
@@ -96,26 +96,26 @@ pub const CHANNELS: usize = 3;
 /// One module of the arm, validated, SI.
 #[derive(Debug, Clone)]
 pub struct Module {
-    /// `l_i` [m]: initial (unpressurised, unloaded) length.
+    /// `l_i` \[m\]: initial (unpressurised, unloaded) length.
     pub length_m: f64,
-    /// `r_So` [m]: outer radius of the silicone body.
+    /// `r_So` \[m\]: outer radius of the silicone body.
     pub outer_radius_m: f64,
-    /// `r_Si` [m]: radius of the central passage (0 = solid).
+    /// `r_Si` \[m\]: radius of the central passage (0 = solid).
     pub passage_radius_m: f64,
-    /// `E` [Pa]: Young's modulus (incompressible neo-Hookean, shear modulus E/3).
+    /// `E` \[Pa\]: Young's modulus (incompressible neo-Hookean, shear modulus E/3).
     pub youngs_modulus_pa: f64,
-    /// Mass of the module body and chamber walls [kg].
+    /// Mass of the module body and chamber walls \[kg\].
     pub mass_kg: f64,
-    /// `φb` [rad]: twist of this module's base frame about its own +y axis relative to the
+    /// `φb` \[rad\]: twist of this module's base frame about its own +y axis relative to the
     /// previous module's tip frame (for module 1: relative to the world frame).
     pub twist_rad: f64,
-    /// Largest admissible channel pressure [Pa] (gauge).
+    /// Largest admissible channel pressure \[Pa\] (gauge).
     pub max_pressure_pa: f64,
     /// The chambers; each belongs to one of the [`CHANNELS`] channels.
     pub chambers: Vec<Chamber>,
     /// Rigid bodies fixed to the tip.
     pub tip_bodies: Vec<TipBody>,
-    /// Point tracked on this module (a marker), tip frame [m]; `[0, 0, 0]` = the tip itself.
+    /// Point tracked on this module (a marker), tip frame \[m\]; `\[0, 0, 0\]` = the tip itself.
     pub tracked_point_m: [f64; 3],
     /// Cross-section geometry and the section integral chosen for it (`auto` resolved).
     pub section: Section,
@@ -126,7 +126,7 @@ pub struct Module {
 pub struct Robot {
     /// Name (from the description).
     pub name: String,
-    /// Gravity vector in the world frame [m/s²]; upright arm `(0, −9.81, 0)`.
+    /// Gravity vector in the world frame \[m/s²\]; upright arm `(0, −9.81, 0)`.
     pub gravity_m_s2: [f64; 3],
     /// Model options.
     pub options: ModelOptions,

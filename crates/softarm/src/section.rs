@@ -17,12 +17,12 @@
 use crate::math::{atanh_c, atanh_c_taylor, gauss_legendre, Scalar};
 use crate::robot::SectionMode;
 
-/// A disc in the section plane: centre `(X, Z)` [m] in the module frame, radius [m].
+/// A disc in the section plane: centre `(X, Z)` \[m\] in the module frame, radius \[m\].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Disc {
-    /// Centre `(X, Z)` [m].
+    /// Centre `(X, Z)` \[m\].
     pub centre_m: [f64; 2],
-    /// Radius [m].
+    /// Radius \[m\].
     pub radius_m: f64,
 }
 
@@ -43,17 +43,17 @@ struct Station {
 /// The cross-section of one module: geometry and the resolved integration mode.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Section {
-    /// `r_So` [m].
+    /// `r_So` \[m\].
     pub outer_radius_m: f64,
-    /// `r_Si` [m] (0 = solid).
+    /// `r_Si` \[m\] (0 = solid).
     pub passage_radius_m: f64,
     /// Chamber discs (radius `r_oi`, centre `c_j`).
     pub holes: Vec<Disc>,
     /// `Closed` or `Chord` (never `Auto`).
     pub mode: SectionMode,
-    /// True area of Ω [m²].
+    /// True area of Ω \[m²\].
     pub area_m2: f64,
-    /// First moment `∫_Ω (X, Z) dA` [m³].
+    /// First moment `∫_Ω (X, Z) dA` \[m³\].
     pub first_moment_m3: [f64; 2],
     stations: Vec<Station>,
 }
@@ -181,7 +181,7 @@ impl Section {
     }
 
     /// `∫_Ω dA / (λ1 + 2 a·P)` by the chord quadrature (exact in Z, Gauss in X), where
-    /// `a = (a_X, a_Z)` [1/m] is the gradient of η = κx over the section.
+    /// `a = (a_X, a_Z)` \[1/m\] is the gradient of η = κx over the section.
     ///
     /// The integral is a function of the three numbers `y = (λ1, a_X, a_Z)`: its value, gradient
     /// and Hessian in y are accumulated in f64 over the stations (closed-form derivatives of each
@@ -362,7 +362,7 @@ fn probe(stations: &[Station], scale: f64) -> [f64; 3] {
     p
 }
 
-/// Stations of one piece `[a, b]` with the substitution `X = m − h cos t`.
+/// Stations of one piece `\[a, b\]` with the substitution `X = m − h cos t`.
 fn piece_stations(
     a: f64,
     b: f64,

@@ -1,6 +1,6 @@
 //! Statics by the principle of virtual work (MODEL.md §6).
 //!
-//! Total potential `Π(Q; p) = Σ_n [ W_S,n + Σ_j W_C,nj − Σ_j p_(channel of j) v_C,nj ] + V(Q)`, with
+//! Total potential `Π(Q; p) = Σ_n \[ W_S,n + Σ_j W_C,nj − Σ_j p_(channel of j) v_C,nj \] + V(Q)`, with
 //! `Q = (q_1, …, q_N)`; equilibrium `∂Π/∂Q − Q_M = 0` (`Q_M`: tip moments).
 //!
 //! * **Inverse statics** (poses → pressures): per module `A p_n = b_n`, `A_ik = Σ_(j ∈ channel k)
@@ -76,37 +76,37 @@ pub struct Arm {
 /// Energies and volumes of one module at a configuration (f64 outputs of `softarm energy`).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ModuleEnergies {
-    /// Chamber arc lengths `l_j` [m].
+    /// Chamber arc lengths `l_j` \[m\].
     pub chamber_lengths_m: Vec<f64>,
     /// Chamber stretches `λ_j = l_j/l_i`.
     pub stretches: Vec<f64>,
-    /// Body energy `W_S` [J].
+    /// Body energy `W_S` \[J\].
     pub w_s_j: f64,
-    /// Chamber wall energies `W_C` [J].
+    /// Chamber wall energies `W_C` \[J\].
     pub w_c_j: Vec<f64>,
-    /// Chamber volumes `v_C` [m³].
+    /// Chamber volumes `v_C` \[m³\].
     pub v_c_m3: Vec<f64>,
-    /// `dv_C/dl_j` [m²].
+    /// `dv_C/dl_j` \[m²\].
     pub dvc_dl_m2: Vec<f64>,
     /// Gradient of the module's elastic energy `W_S + Σ W_C` with respect to the channel lengths
-    /// (the chamber lengths for one chamber per channel) [J/m = N].
+    /// (the chamber lengths for one chamber per channel) \[J/m = N\].
     pub grad_elastic_j_per_m: Vec<f64>,
-    /// Gradient of the elastic energy with respect to q = (Θx, Θz, l) [J/rad, J/rad, J/m].
+    /// Gradient of the elastic energy with respect to q = (Θx, Θz, l) \[J/rad, J/rad, J/m\].
     pub grad_elastic_q: [f64; 3],
 }
 
 /// Result of inverse statics for one module.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ModuleInverse {
-    /// Channel pressures [Pa] (gauge), channel 1..3.
+    /// Channel pressures \[Pa\] (gauge), channel 1..3.
     pub pressures_pa: [f64; CHANNELS],
-    /// q = (Θx [rad], Θz [rad], l [m]).
+    /// q = (Θx \[rad\], Θz \[rad\], l \[m\]).
     pub q: [f64; 3],
     /// (κ, φ, l) view.
     pub arc: Arc,
-    /// Tip frame in the world: rotation (row-major) and origin [m].
+    /// Tip frame in the world: rotation (row-major) and origin \[m\].
     pub tip_rotation: [[f64; 3]; 3],
-    /// Tip origin in the world [m].
+    /// Tip origin in the world \[m\].
     pub tip_world_m: [f64; 3],
     /// All pressures within `0 ≤ p ≤ max_pressure`.
     pub feasible: bool,
@@ -159,7 +159,7 @@ impl std::fmt::Display for Termination {
 pub struct ForwardOptions {
     /// Maximum Newton iterations.
     pub max_iterations: usize,
-    /// Convergence: residual ∞-norm below `tolerance ×` the arm's force scale `E·A` [N].
+    /// Convergence: residual ∞-norm below `tolerance ×` the arm's force scale `E·A` \[N\].
     pub tolerance: f64,
     /// Start configuration (warm start); `None` = the straight unstretched pose.
     pub start: Option<Vec<[f64; 3]>>,
@@ -178,13 +178,13 @@ impl Default for ForwardOptions {
 /// Result of forward statics.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ForwardSolution {
-    /// q per module (Θx [rad], Θz [rad], l [m]).
+    /// q per module (Θx \[rad\], Θz \[rad\], l \[m\]).
     pub q: Vec<[f64; 3]>,
     /// (κ, φ, l) per module.
     pub arcs: Vec<Arc>,
-    /// Tip origin of each module in the world [m].
+    /// Tip origin of each module in the world \[m\].
     pub tips_world_m: Vec<[f64; 3]>,
-    /// Tracked point of each module in the world [m] (= tip when no marker).
+    /// Tracked point of each module in the world \[m\] (= tip when no marker).
     pub tracked_world_m: Vec<[f64; 3]>,
     /// Converged to tolerance.
     pub converged: bool,
@@ -194,7 +194,7 @@ pub struct ForwardSolution {
     pub iterations: usize,
     /// Final residual ∞-norm (generalised forces: N·m per rad and N).
     pub residual: f64,
-    /// Smallest eigenvalue of the (symmetrised) stiffness in channel-length coordinates [N/m];
+    /// Smallest eigenvalue of the (symmetrised) stiffness in channel-length coordinates \[N/m\];
     /// negative = unstable equilibrium.
     pub min_eigenvalue: f64,
 }
@@ -305,7 +305,7 @@ impl Arm {
         Ok(())
     }
 
-    /// Elastic energy of module n, `W_S + Σ_j W_C,j` [J] (unchecked).
+    /// Elastic energy of module n, `W_S + Σ_j W_C,j` \[J\] (unchecked).
     pub fn elastic_energy<S: Scalar>(&self, n: usize, q: &Vec3<S>) -> S {
         let m = &self.robot.modules[n];
         let mut u = self.body(n).energy(q);
@@ -316,7 +316,7 @@ impl Arm {
         u
     }
 
-    /// Gas volume of each channel of module n, `Σ_(j ∈ k) v_C,j` [m³] (unchecked).
+    /// Gas volume of each channel of module n, `Σ_(j ∈ k) v_C,j` \[m³\] (unchecked).
     pub fn channel_volumes<S: Scalar>(&self, n: usize, q: &Vec3<S>) -> [S; CHANNELS] {
         let m = &self.robot.modules[n];
         let inv_li = S::from(1.0 / m.length_m);
@@ -327,7 +327,7 @@ impl Arm {
         v
     }
 
-    /// Module-local part of Π: elastic energy minus gas work `Σ_k p_k v_k` [J].
+    /// Module-local part of Π: elastic energy minus gas work `Σ_k p_k v_k` \[J\].
     pub fn module_potential<S: Scalar>(
         &self,
         n: usize,
@@ -342,7 +342,7 @@ impl Arm {
         pi
     }
 
-    /// Total potential Π(Q; p) [J] (without the non-potential moments), unchecked.
+    /// Total potential Π(Q; p) \[J\] (without the non-potential moments), unchecked.
     pub fn potential<S: Scalar>(
         &self,
         qs: &[Vec3<S>],
@@ -356,7 +356,7 @@ impl Arm {
         pi
     }
 
-    /// Potential of gravity, tip bodies and point forces, V(Q) [J].
+    /// Potential of gravity, tip bodies and point forces, V(Q) \[J\].
     pub fn loads_potential<S: Scalar>(&self, qs: &[Vec3<S>], loads: &Loads) -> S {
         loads_potential(&self.robot, qs, loads)
     }
@@ -400,7 +400,7 @@ impl Arm {
             .try_for_each(|(n, q)| self.check_module(n, q))
     }
 
-    /// `A` of module n at q: `A_ik = Σ_(j ∈ channel k) dv_C,j/dl_j ∂l_j/∂q_i` [m²].
+    /// `A` of module n at q: `A_ik = Σ_(j ∈ channel k) dv_C,j/dl_j ∂l_j/∂q_i` \[m²\].
     pub fn pressure_matrix(&self, n: usize, q: &Vec3<f64>) -> M3 {
         let m = &self.robot.modules[n];
         let mut a = M3::zeros();
@@ -445,7 +445,7 @@ impl Arm {
     }
 
     /// Inverse statics: the channel pressures that hold each module's tracked point at the given
-    /// world position [m] (module tips when no marker is set), under gravity, tip bodies and `loads`.
+    /// world position \[m\] (module tips when no marker is set), under gravity, tip bodies and `loads`.
     pub fn inverse_statics(
         &self,
         points_world_m: &[[f64; 3]],
@@ -576,7 +576,7 @@ impl Arm {
         k
     }
 
-    /// Smallest eigenvalue of the symmetrised stiffness `K` in channel-length coordinates [N/m].
+    /// Smallest eigenvalue of the symmetrised stiffness `K` in channel-length coordinates \[N/m\].
     pub fn min_stiffness_eigenvalue(&self, k: &DMatrix<f64>) -> f64 {
         let n = self.module_count();
         let mut ginv = DMatrix::zeros(3 * n, 3 * n);
@@ -589,7 +589,7 @@ impl Arm {
         sym.symmetric_eigenvalues().min()
     }
 
-    /// Forward statics: the equilibrium pose under channel pressures [Pa] (one triple per module),
+    /// Forward statics: the equilibrium pose under channel pressures \[Pa\] (one triple per module),
     /// gravity, tip bodies and `loads`.
     pub fn forward_statics(
         &self,
