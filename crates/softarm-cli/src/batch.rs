@@ -1,0 +1,715 @@
+//! The CSV streaming engine of `softarm inverse` and `softarm forward`.
+//!
+//! # Input
+//! A CSV file with a header row; columns are found by header name (any order, unknown columns
+//! ignored): `pose`, `module`, three value columns chosen by the command, and the optional load
+//! columns [`LOAD_COLUMNS`] (force on the module's tip [N] and moment [N·mm], world frame; a
+//! missing column or an empty cell in one means 0). Cells are trimmed.
+//!
+//! * `pose` is any non-empty text; the rows of one pose are contiguous and give every module of
+//!   the robot exactly once (`module` = 1 … N from the base, any order within the pose).
+//! * Malformed input — a missing column, a non-numeric, NaN or infinite cell, a duplicate
+//!   `(pose, module)`, a module the robot does not have, a pose missing a module, a pose id that
+//!   reappears after other poses — stops the run with a [`Malformed`] error naming the file, the
+//!   line and the column.
+//!
+//! # Streaming
+//! A reader thread parses poses in chunks of [`CHUNK_POSES`] and hands them over a channel of
+//! [`CHANNEL_CHUNKS`] chunks; each chunk is computed in parallel with rayon (`par_iter`, order
+//! kept), rendered and written before the next one, so memory is bounded by a few chunks and does
+//! not grow with the file — except for one set of seen pose ids, kept as 64-bit hashes (8 bytes
+//! per pose plus the hash table's overhead, about 16 bytes per pose in all: 16 MB for 10⁶
+//! poses) to detect a pose id that reappears in a later block. Two different ids with the same
+//! hash would be reported as a reappearing pose: the chance is about n²/2⁶⁵ (3·10⁻⁸ for 10⁶
+//! poses).
+//!
+//! # Output
+//! CSV (header `pose,module,…`) or, with `--json`, a JSON array of row objects with the same keys
+//! (`pose` as a string, empty cells as `null`), streamed. Numbers are shortest round-trip
+//! ([`crate::fmt`]). A progress spinner is drawn on stderr only when stderr is a terminal.
+
+use std::collections::{BTreeMap, HashSet};
+use std::fs::File;
+use std::hash::{BuildHasherDefault, Hash, Hasher};
+use std::io::{BufWriter, IsTerminal, Read, Write};
+use std::path::Path;
+use std::process::ExitCode;
+use std::sync::mpsc::sync_channel;
+
+use anyhow::Context;
+use csv::ByteRecord;
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use softarm::loads::Loads;
+
+use crate::fmt::{push_csv_text, push_f64, push_json_f64, push_json_text};
+use crate::input::{malformed, Malformed};
+
+/// Poses read, computed and written at a time.
+pub const CHUNK_POSES: usize = 4096;
+
+/// Chunks that may wait between the reader thread and the computation.
+pub const CHANNEL_CHUNKS: usize = 2;
+
+/// Optional load columns: force [N] and moment [N·mm] on the module's tip, world frame.
+pub const LOAD_COLUMNS: [&str; 6] = ["fx_n", "fy_n", "fz_n", "mx_nmm", "my_nmm", "mz_nmm"];
+
+/// One input row (one module of one pose), SI loads.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModuleRow {
+    /// The command's three value columns, as written (mm or kPa).
+    pub values: [f64; 3],
+    /// Force on the module's tip, world frame [N].
+    pub force_n: [f64; 3],
+    /// Moment on the module's tip, world frame [N·m] (converted from N·mm).
+    pub moment_nm: [f64; 3],
+}
+
+/// One pose: every module's row, from the base.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PoseIn {
+    /// The pose id as written.
+    pub id: String,
+    /// One row per module, index 0 = module 1.
+    pub modules: Vec<ModuleRow>,
+}
+
+impl PoseIn {
+    /// The loads of the pose: `Loads::at_tips`, one (force, moment) per module.
+    pub fn loads(&self) -> Loads {
+        let per_module: Vec<([f64; 3], [f64; 3])> = self
+            .modules
+            .iter()
+            .map(|m| (m.force_n, m.moment_nm))
+            .collect();
+        Loads::at_tips(&per_module)
+    }
+}
+
+/// One output cell.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Cell {
+    /// A number (shortest round-trip).
+    Num(f64),
+    /// A count.
+    Int(u64),
+    /// `true` / `false`.
+    Bool(bool),
+    /// Text (quoted as needed).
+    Text(String),
+    /// Nothing (CSV empty, JSON `null`).
+    Empty,
+}
+
+/// The result of one pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PoseOut {
+    /// One row of cells per module (the columns after `pose,module`).
+    pub rows: Vec<Vec<Cell>>,
+    /// Why the computation failed (the category counted in the summary), if it did.
+    pub failure: Option<String>,
+    /// A noteworthy but successful outcome (e.g. infeasible pressures), counted apart.
+    pub note: Option<&'static str>,
+}
+
+/// A batch computation: what it reads, what it writes, how it computes one pose.
+pub trait Job: Sync {
+    /// The three per-module value columns of the input (after `pose`, `module`).
+    fn input_columns(&self) -> [&'static str; 3];
+    /// Output columns after `pose,module`.
+    fn output_columns(&self) -> &'static [&'static str];
+    /// Number of modules of the robot.
+    fn module_count(&self) -> usize;
+    /// Computes one pose (never fails: a failure is a row with a status).
+    fn compute(&self, pose: &PoseIn) -> PoseOut;
+}
+
+/// Counts of a finished run.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Summary {
+    /// Poses computed.
+    pub poses: u64,
+    /// Failed poses per reason.
+    pub failures: BTreeMap<String, u64>,
+    /// Noteworthy poses per note.
+    pub notes: BTreeMap<&'static str, u64>,
+}
+
+impl Summary {
+    /// Number of failed poses.
+    pub fn failed(&self) -> u64 {
+        self.failures.values().sum()
+    }
+
+    /// Prints the counts on stderr (last line: `N of M poses failed…`); status 1 when any failed.
+    pub fn report(&self) -> ExitCode {
+        for (note, count) in &self.notes {
+            eprintln!("{count} of {} poses {note} (not a failure)", self.poses);
+        }
+        let failed = self.failed();
+        if failed == 0 {
+            eprintln!("0 of {} poses failed", self.poses);
+            ExitCode::SUCCESS
+        } else {
+            let reasons: Vec<String> = self
+                .failures
+                .iter()
+                .map(|(reason, n)| format!("{n} {reason}"))
+                .collect();
+            eprintln!(
+                "{failed} of {} poses failed: {}",
+                self.poses,
+                reasons.join(", ")
+            );
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Passes a u64 (already a hash) through unchanged.
+#[derive(Default)]
+struct PassThrough(u64);
+
+impl Hasher for PassThrough {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = self.0.rotate_left(8) ^ u64::from(b);
+        }
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = v;
+    }
+}
+
+type PoseIdSet = HashSet<u64, BuildHasherDefault<PassThrough>>;
+
+fn id_hash(id: &[u8]) -> u64 {
+    let mut h = std::hash::DefaultHasher::new();
+    id.hash(&mut h);
+    h.finish()
+}
+
+/// Column indices of an input file.
+struct Layout {
+    pose: usize,
+    module: usize,
+    values: [(usize, &'static str); 3],
+    loads: [Option<usize>; 6],
+}
+
+fn layout(
+    file: &str,
+    headers: &ByteRecord,
+    value_cols: [&'static str; 3],
+) -> Result<Layout, Malformed> {
+    let names: Vec<String> = headers
+        .iter()
+        .map(|h| String::from_utf8_lossy(h).into_owned())
+        .collect();
+    let find = |col: &str| -> Result<Option<usize>, Malformed> {
+        let hits: Vec<usize> = (0..names.len()).filter(|&i| names[i] == col).collect();
+        match hits[..] {
+            [] => Ok(None),
+            [i] => Ok(Some(i)),
+            _ => Err(malformed!(
+                "{file}: line 1: column {col} appears {} times in the header",
+                hits.len()
+            )),
+        }
+    };
+    let mut required = vec!["pose", "module"];
+    required.extend(value_cols);
+    let mut found = Vec::new();
+    let mut missing = Vec::new();
+    for col in &required {
+        match find(col)? {
+            Some(i) => found.push(i),
+            None => missing.push(*col),
+        }
+    }
+    if !missing.is_empty() {
+        return Err(malformed!(
+            "{file}: line 1: missing column{} {} (required: {}; optional: {}; found: {})",
+            if missing.len() == 1 { "" } else { "s" },
+            missing.join(", "),
+            required.join(","),
+            LOAD_COLUMNS.join(","),
+            if names.is_empty() {
+                "no header".to_string()
+            } else {
+                names.join(",")
+            }
+        ));
+    }
+    let mut loads = [None; 6];
+    for (k, col) in LOAD_COLUMNS.iter().enumerate() {
+        loads[k] = find(col)?;
+    }
+    Ok(Layout {
+        pose: found[0],
+        module: found[1],
+        values: [
+            (found[2], value_cols[0]),
+            (found[3], value_cols[1]),
+            (found[4], value_cols[2]),
+        ],
+        loads,
+    })
+}
+
+/// A pose whose rows are being read.
+struct Building {
+    id: String,
+    last_line: u64,
+    rows: Vec<Option<ModuleRow>>,
+}
+
+/// Reads poses from a CSV, checking every rule of the [module docs](self).
+struct PoseReader<R: Read> {
+    rdr: csv::Reader<R>,
+    file: String,
+    layout: Layout,
+    modules: usize,
+    seen: PoseIdSet,
+    record: ByteRecord,
+    pending: Option<Building>,
+}
+
+impl<R: Read> PoseReader<R> {
+    fn open(
+        src: R,
+        file: &str,
+        value_cols: [&'static str; 3],
+        modules: usize,
+    ) -> Result<Self, Malformed> {
+        let mut rdr = csv::ReaderBuilder::new()
+            .has_headers(true)
+            .trim(csv::Trim::All)
+            .from_reader(src);
+        let headers = rdr.byte_headers().map_err(|e| csv_error(file, &e))?.clone();
+        let layout = layout(file, &headers, value_cols)?;
+        Ok(PoseReader {
+            rdr,
+            file: file.to_string(),
+            layout,
+            modules,
+            seen: PoseIdSet::default(),
+            record: ByteRecord::new(),
+            pending: None,
+        })
+    }
+
+    fn cell_error(&self, line: u64, col: &str, msg: impl std::fmt::Display) -> Malformed {
+        malformed!("{}: line {line}, column {col}: {msg}", self.file)
+    }
+
+    fn text(&self, line: u64, idx: usize, col: &str) -> Result<&str, Malformed> {
+        let bytes = self.record.get(idx).unwrap_or_default();
+        std::str::from_utf8(bytes).map_err(|_| self.cell_error(line, col, "not valid UTF-8"))
+    }
+
+    fn number(&self, line: u64, idx: usize, col: &str, optional: bool) -> Result<f64, Malformed> {
+        let s = self.text(line, idx, col)?;
+        if s.is_empty() {
+            return if optional {
+                Ok(0.0)
+            } else {
+                Err(self.cell_error(line, col, "empty cell (a number is required)"))
+            };
+        }
+        match s.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            Ok(_) => Err(self.cell_error(line, col, format!("{s:?} is not a finite number"))),
+            Err(_) => Err(self.cell_error(line, col, format!("{s:?} is not a number"))),
+        }
+    }
+
+    fn finish(&self, b: Building) -> Result<PoseIn, Malformed> {
+        if b.rows.iter().any(Option::is_none) {
+            let given: Vec<String> = (0..self.modules)
+                .filter(|&m| b.rows[m].is_some())
+                .map(|m| (m + 1).to_string())
+                .collect();
+            let missing: Vec<String> = (0..self.modules)
+                .filter(|&m| b.rows[m].is_none())
+                .map(|m| (m + 1).to_string())
+                .collect();
+            return Err(self.cell_error(
+                b.last_line,
+                "module",
+                format!(
+                    "pose {:?} gives module(s) {} but not {} (every pose needs one row for each module 1 to {}, in contiguous rows)",
+                    b.id,
+                    given.join(", "),
+                    missing.join(", "),
+                    self.modules
+                ),
+            ));
+        }
+        Ok(PoseIn {
+            id: b.id,
+            modules: b.rows.into_iter().flatten().collect(),
+        })
+    }
+
+    /// The next chunk of at most `max` poses; `None` at the end of the file.
+    fn next_chunk(&mut self, max: usize) -> Result<Option<Vec<PoseIn>>, Malformed> {
+        let mut chunk = Vec::with_capacity(max);
+        loop {
+            let more = self
+                .rdr
+                .read_byte_record(&mut self.record)
+                .map_err(|e| csv_error(&self.file, &e))?;
+            if !more {
+                if let Some(b) = self.pending.take() {
+                    chunk.push(self.finish(b)?);
+                }
+                return Ok((!chunk.is_empty()).then_some(chunk));
+            }
+            let line = self.record.position().map_or(0, |p| p.line());
+            let id = self.text(line, self.layout.pose, "pose")?;
+            if id.is_empty() {
+                return Err(self.cell_error(line, "pose", "empty pose id"));
+            }
+            if self.pending.as_ref().is_none_or(|b| b.id != id) {
+                let id = id.to_string();
+                if !self.seen.insert(id_hash(id.as_bytes())) {
+                    return Err(self.cell_error(
+                        line,
+                        "pose",
+                        format!("pose {id:?} appears again after other poses (the rows of a pose must be contiguous)"),
+                    ));
+                }
+                let new = Building {
+                    id,
+                    last_line: line,
+                    rows: vec![None; self.modules],
+                };
+                if let Some(done) = self.pending.replace(new) {
+                    chunk.push(self.finish(done)?);
+                }
+            }
+            let module = self.module(line)?;
+            let mut row = ModuleRow {
+                values: [0.0; 3],
+                force_n: [0.0; 3],
+                moment_nm: [0.0; 3],
+            };
+            for (k, (idx, col)) in self.layout.values.iter().enumerate() {
+                row.values[k] = self.number(line, *idx, col, false)?;
+            }
+            for (k, idx) in self.layout.loads.iter().enumerate() {
+                if let Some(idx) = idx {
+                    let v = self.number(line, *idx, LOAD_COLUMNS[k], true)?;
+                    if k < 3 {
+                        row.force_n[k] = v;
+                    } else {
+                        row.moment_nm[k - 3] = v / 1e3;
+                    }
+                }
+            }
+            let b = self.pending.as_mut().ok_or_else(|| malformed!("no pose"))?;
+            if b.rows[module].is_some() {
+                let id = b.id.clone();
+                return Err(self.cell_error(
+                    line,
+                    "module",
+                    format!("duplicate row for pose {id:?}, module {}", module + 1),
+                ));
+            }
+            b.rows[module] = Some(row);
+            b.last_line = line;
+            if chunk.len() >= max {
+                return Ok(Some(chunk));
+            }
+        }
+    }
+
+    /// The 0-based module index of the current record.
+    fn module(&self, line: u64) -> Result<usize, Malformed> {
+        let s = self.text(line, self.layout.module, "module")?;
+        let n = self.modules;
+        match s.parse::<usize>() {
+            Ok(m) if (1..=n).contains(&m) => Ok(m - 1),
+            Ok(m) => Err(self.cell_error(
+                line,
+                "module",
+                format!("module {m}: the robot has {n} module(s), numbered 1 to {n} from the base"),
+            )),
+            Err(_) => Err(self.cell_error(
+                line,
+                "module",
+                format!("{s:?} is not a module number (a whole number from 1 to {n})"),
+            )),
+        }
+    }
+}
+
+fn csv_error(file: &str, e: &csv::Error) -> Malformed {
+    match e.kind() {
+        csv::ErrorKind::UnequalLengths {
+            pos,
+            expected_len,
+            len,
+        } => malformed!(
+            "{file}: line {}: {len} field(s), but the header has {expected_len}",
+            pos.as_ref().map_or(0, |p| p.line())
+        ),
+        _ => match e.position() {
+            Some(p) => malformed!("{file}: line {}: {e}", p.line()),
+            None => malformed!("{file}: {e}"),
+        },
+    }
+}
+
+/// Renders one pose's rows as CSV lines or JSON objects (no separator before the first).
+fn render(pose: &PoseIn, out: &PoseOut, columns: &[&str], json: bool) -> String {
+    let mut s = String::with_capacity(256 * out.rows.len());
+    for (m, cells) in out.rows.iter().enumerate() {
+        if json {
+            if m > 0 {
+                s.push_str(",\n");
+            }
+            s.push_str("{\"pose\": ");
+            push_json_text(&mut s, &pose.id);
+            s.push_str(&format!(", \"module\": {}", m + 1));
+            for (col, cell) in columns.iter().zip(cells) {
+                s.push_str(", \"");
+                s.push_str(col);
+                s.push_str("\": ");
+                match cell {
+                    Cell::Num(x) => push_json_f64(&mut s, *x),
+                    Cell::Int(i) => s.push_str(&i.to_string()),
+                    Cell::Bool(b) => s.push_str(if *b { "true" } else { "false" }),
+                    Cell::Text(t) => push_json_text(&mut s, t),
+                    Cell::Empty => s.push_str("null"),
+                }
+            }
+            s.push('}');
+        } else {
+            push_csv_text(&mut s, &pose.id);
+            s.push(',');
+            s.push_str(&(m + 1).to_string());
+            for cell in cells {
+                s.push(',');
+                match cell {
+                    Cell::Num(x) => push_f64(&mut s, *x),
+                    Cell::Int(i) => s.push_str(&i.to_string()),
+                    Cell::Bool(b) => s.push_str(if *b { "true" } else { "false" }),
+                    Cell::Text(t) => push_csv_text(&mut s, t),
+                    Cell::Empty => {}
+                }
+            }
+            s.push('\n');
+        }
+    }
+    s
+}
+
+/// Computes one pose, turning a panic of the library into a failed row instead of an abort.
+fn compute_guarded<J: Job>(job: &J, pose: &PoseIn) -> PoseOut {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job.compute(pose))) {
+        Ok(out) => out,
+        Err(_) => {
+            let n = job.output_columns().len();
+            let mut row = vec![Cell::Empty; n];
+            row[n - 1] = Cell::Text("internal error: the library panicked on this pose".into());
+            PoseOut {
+                rows: vec![row; job.module_count()],
+                failure: Some("internal errors".into()),
+                note: None,
+            }
+        }
+    }
+}
+
+fn progress_bar() -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new_spinner();
+    if let Ok(style) =
+        ProgressStyle::with_template("{spinner} {human_pos} poses  {per_sec}  {elapsed}")
+    {
+        pb.set_style(style);
+    }
+    pb.enable_steady_tick(std::time::Duration::from_millis(120));
+    pb
+}
+
+/// Runs `job` over the CSV `input` (a path, or `-` for stdin), writing to `out` (or stdout).
+///
+/// # Errors
+/// [`Malformed`] for bad input (the results of the chunks before it are written); I/O errors
+/// while writing.
+pub fn run<J: Job>(
+    job: &J,
+    input: &str,
+    out: Option<&Path>,
+    json: bool,
+) -> anyhow::Result<Summary> {
+    let src: Box<dyn Read + Send> = if input == "-" {
+        Box::new(std::io::stdin())
+    } else {
+        Box::new(File::open(input).map_err(|e| malformed!("cannot read {input}: {e}"))?)
+    };
+    let name = if input == "-" { "<stdin>" } else { input };
+    let mut reader = PoseReader::open(src, name, job.input_columns(), job.module_count())?;
+
+    let sink: Box<dyn Write> = match out {
+        Some(p) => {
+            Box::new(File::create(p).with_context(|| format!("cannot create {}", p.display()))?)
+        }
+        None => Box::new(std::io::stdout().lock()),
+    };
+    let mut w = BufWriter::with_capacity(1 << 20, sink);
+    let columns = job.output_columns();
+    if json {
+        w.write_all(b"[\n")?;
+    } else {
+        w.write_all(format!("pose,module,{}\n", columns.join(",")).as_bytes())?;
+    }
+
+    let pb = progress_bar();
+    let mut summary = Summary::default();
+    let mut input_error = None;
+    std::thread::scope(|s| -> anyhow::Result<()> {
+        let (tx, rx) = sync_channel::<Result<Vec<PoseIn>, Malformed>>(CHANNEL_CHUNKS);
+        s.spawn(move || loop {
+            let msg = match reader.next_chunk(CHUNK_POSES) {
+                Ok(Some(chunk)) => Ok(chunk),
+                Ok(None) => return,
+                Err(e) => Err(e),
+            };
+            let stop = msg.is_err();
+            if tx.send(msg).is_err() || stop {
+                return;
+            }
+        });
+        for msg in rx {
+            let chunk = match msg {
+                Ok(chunk) => chunk,
+                Err(e) => {
+                    input_error = Some(e);
+                    break;
+                }
+            };
+            let results: Vec<(String, Option<String>, Option<&'static str>)> = chunk
+                .par_iter()
+                .map(|pose| {
+                    let o = compute_guarded(job, pose);
+                    (render(pose, &o, columns, json), o.failure, o.note)
+                })
+                .collect();
+            for (text, failure, note) in results {
+                if json && summary.poses > 0 {
+                    w.write_all(b",\n")?;
+                }
+                w.write_all(text.as_bytes())?;
+                summary.poses += 1;
+                if let Some(f) = failure {
+                    *summary.failures.entry(f).or_default() += 1;
+                }
+                if let Some(n) = note {
+                    *summary.notes.entry(n).or_default() += 1;
+                }
+            }
+            pb.inc(chunk.len() as u64);
+        }
+        Ok(())
+    })
+    .context("writing the results")?;
+    pb.finish_and_clear();
+    if json {
+        w.write_all(if summary.poses > 0 { b"\n]\n" } else { b"]\n" })?;
+    }
+    w.flush().context("writing the results")?;
+    match input_error {
+        Some(e) => Err(e.into()),
+        None => Ok(summary),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read_all(text: &str, modules: usize) -> Result<Vec<PoseIn>, Malformed> {
+        let mut r = PoseReader::open(text.as_bytes(), "t.csv", ["x_mm", "y_mm", "z_mm"], modules)?;
+        let mut all = Vec::new();
+        while let Some(c) = r.next_chunk(2)? {
+            all.extend(c);
+        }
+        Ok(all)
+    }
+
+    #[test]
+    fn poses_are_grouped_and_chunked() {
+        let text = "junk,module,z_mm,y_mm,x_mm,pose,mz_nmm\n\
+                    a,2,3,2,1,p1,1000\n\
+                    a,1,3,2,1,p1,\n\
+                    a,1,6,5,4,p2,0\n\
+                    a,2,6,5,4,p2,0\n\
+                    a,1,1,1,1,p3,0\n\
+                    a,2,1,1,1,p3,0\n";
+        let poses = read_all(text, 2).unwrap();
+        assert_eq!(poses.len(), 3);
+        assert_eq!(poses[0].id, "p1");
+        assert_eq!(poses[0].modules[1].values, [1.0, 2.0, 3.0]);
+        assert_eq!(poses[0].modules[1].moment_nm, [0.0, 0.0, 1.0]);
+        assert_eq!(poses[0].modules[0].moment_nm, [0.0; 3]);
+        assert_eq!(poses[1].modules[0].values, [4.0, 5.0, 6.0]);
+    }
+
+    #[test]
+    fn malformed_rows_name_line_and_column() {
+        let head = "pose,module,x_mm,y_mm,z_mm\n";
+        for (body, want) in [
+            (
+                "1,1,0,20,0\n1,1,0,20,0\n",
+                "line 3, column module: duplicate",
+            ),
+            (
+                "1,1,0,20,0\n1,3,0,20,0\n",
+                "line 3, column module: module 3",
+            ),
+            (
+                "1,1,0,20,0\n2,1,0,20,0\n2,2,0,1,0\n",
+                "line 2, column module: pose \"1\" gives",
+            ),
+            ("1,1,0,x,0\n", "line 2, column y_mm: \"x\" is not a number"),
+            (
+                "1,1,0,NaN,0\n",
+                "line 2, column y_mm: \"NaN\" is not a finite",
+            ),
+            ("1,1,0,,0\n", "line 2, column y_mm: empty cell"),
+            ("1,1.5,0,1,0\n", "line 2, column module"),
+            ("1,1,0,1\n", "line 2: 4 field(s), but the header has 5"),
+            (
+                "1,1,0,1,0\n1,2,0,1,0\n2,1,0,1,0\n2,2,0,1,0\n1,1,0,1,0\n1,2,0,1,0\n",
+                "line 6, column pose: pose \"1\" appears again",
+            ),
+        ] {
+            let e = read_all(&format!("{head}{body}"), 2).unwrap_err();
+            assert!(e.0.contains(want), "{body:?}: {e}");
+            assert!(e.0.starts_with("t.csv: line "), "{e}");
+        }
+        let e = read_all("pose,module,x_mm,z_mm\n", 1).unwrap_err();
+        assert!(e.0.contains("missing column y_mm"), "{e}");
+        let e = read_all("", 1).unwrap_err();
+        assert!(e.0.contains("missing columns pose, module"), "{e}");
+        let e = read_all("pose,module,x_mm,y_mm,z_mm,x_mm\n", 1).unwrap_err();
+        assert!(e.0.contains("x_mm appears 2 times"), "{e}");
+    }
+
+    #[test]
+    fn pass_through_hasher_keeps_the_hash() {
+        let mut h = PassThrough::default();
+        h.write_u64(42);
+        assert_eq!(h.finish(), 42);
+        assert_ne!(id_hash(b"1"), id_hash(b"2"));
+    }
+}
