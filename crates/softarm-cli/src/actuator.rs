@@ -1,6 +1,7 @@
 //! `softarm actuator`: the free-chamber actuator law `p(λ1) = (dW_C/dλ1)/(dv_C/dλ1)` of one chamber
 //! (MODEL.md §4), braided and simplified (λ2 = 1) side by side.
 
+use std::io::Write;
 use std::process::ExitCode;
 
 use softarm::chamber::ChamberGeometry;
@@ -94,27 +95,27 @@ pub fn run(
         (l, p(&braided), p(&simplified))
     });
     if json {
-        let mut out = String::from("[\n");
+        let mut out = b"[\n".to_vec();
         for (i, (l, pb, ps)) in rows.enumerate() {
             if i > 0 {
-                out.push_str(",\n");
+                out.extend_from_slice(b",\n");
             }
-            out.push_str("  {\"stretch\": ");
+            out.extend_from_slice(b"  {\"stretch\": ");
             push_json_f64(&mut out, l);
             for (key, p) in [("braided", pb), ("simplified", ps)] {
-                out.push_str(&format!(", \"p_{key}_kpa\": "));
+                out.extend_from_slice(format!(", \"p_{key}_kpa\": ").as_bytes());
                 match p {
                     Ok(v) => push_json_f64(&mut out, v),
                     Err(e) => {
-                        out.push_str(&format!("null, \"{key}_error\": "));
+                        out.extend_from_slice(format!("null, \"{key}_error\": ").as_bytes());
                         push_json_text(&mut out, &format!("out of domain: {e}"));
                     }
                 }
             }
-            out.push('}');
+            out.push(b'}');
         }
-        out.push_str("\n]");
-        println!("{out}");
+        out.extend_from_slice(b"\n]\n");
+        std::io::stdout().write_all(&out)?;
         return Ok(ExitCode::SUCCESS);
     }
     println!(

@@ -17,11 +17,12 @@
 //! A reader thread parses poses in chunks of [`CHUNK_POSES`] and hands them over a channel of
 //! [`CHANNEL_CHUNKS`] chunks; each chunk is computed in parallel with rayon (`par_iter`, order
 //! kept), rendered and written before the next one, so memory is bounded by a few chunks and does
-//! not grow with the file — except for one set of seen pose ids, kept as 64-bit hashes (8 bytes
-//! per pose plus the hash table's overhead, about 16 bytes per pose in all: 16 MB for 10⁶
-//! poses) to detect a pose id that reappears in a later block. Two different ids with the same
-//! hash would be reported as a reappearing pose: the chance is about n²/2⁶⁵ (3·10⁻⁸ for 10⁶
-//! poses).
+//! not grow with the file — except for one set of seen pose ids, kept as 64-bit hashes to detect
+//! a pose id that reappears in a later block: 8 bytes per pose id, in a hash table that holds
+//! them at 44–88 % load (9 bytes per slot), so 10–20 bytes per pose, and twice that for a moment
+//! while the table doubles (measured: 41 MB peak for 10⁶ poses against 14 MB for 10⁵). Two
+//! different ids with the same hash would be reported as a reappearing pose: the chance is about
+//! n²/2⁶⁵ (3·10⁻⁸ for 10⁶ poses).
 //!
 //! # Output
 //! CSV (header `pose,module,…`) or, with `--json`, a JSON array of row objects with the same keys
@@ -47,6 +48,9 @@ use crate::input::{malformed, Malformed};
 
 /// Poses read, computed and written at a time.
 pub const CHUNK_POSES: usize = 4096;
+
+/// Poses computed and rendered by one rayon task (fewer, larger output buffers).
+pub const POSES_PER_TASK: usize = 64;
 
 /// Chunks that may wait between the reader thread and the computation.
 pub const CHANNEL_CHUNKS: usize = 2;
@@ -465,48 +469,79 @@ fn csv_error(file: &str, e: &csv::Error) -> Malformed {
     }
 }
 
-/// Renders one pose's rows as CSV lines or JSON objects (no separator before the first).
-fn render(pose: &PoseIn, out: &PoseOut, columns: &[&str], json: bool) -> String {
-    let mut s = String::with_capacity(256 * out.rows.len());
+/// Appends one pose's rows as CSV lines or JSON objects (JSON: `,\n` between rows, none before
+/// the first).
+fn render(s: &mut Vec<u8>, pose: &PoseIn, out: &PoseOut, columns: &[&str], json: bool) {
     for (m, cells) in out.rows.iter().enumerate() {
         if json {
             if m > 0 {
-                s.push_str(",\n");
+                s.extend_from_slice(b",\n");
             }
-            s.push_str("{\"pose\": ");
-            push_json_text(&mut s, &pose.id);
-            s.push_str(&format!(", \"module\": {}", m + 1));
+            s.extend_from_slice(b"{\"pose\": ");
+            push_json_text(s, &pose.id);
+            s.extend_from_slice(format!(", \"module\": {}", m + 1).as_bytes());
             for (col, cell) in columns.iter().zip(cells) {
-                s.push_str(", \"");
-                s.push_str(col);
-                s.push_str("\": ");
+                s.extend_from_slice(b", \"");
+                s.extend_from_slice(col.as_bytes());
+                s.extend_from_slice(b"\": ");
                 match cell {
-                    Cell::Num(x) => push_json_f64(&mut s, *x),
-                    Cell::Int(i) => s.push_str(&i.to_string()),
-                    Cell::Bool(b) => s.push_str(if *b { "true" } else { "false" }),
-                    Cell::Text(t) => push_json_text(&mut s, t),
-                    Cell::Empty => s.push_str("null"),
+                    Cell::Num(x) => push_json_f64(s, *x),
+                    Cell::Int(i) => s.extend_from_slice(i.to_string().as_bytes()),
+                    Cell::Bool(b) => s.extend_from_slice(if *b { b"true" } else { b"false" }),
+                    Cell::Text(t) => push_json_text(s, t),
+                    Cell::Empty => s.extend_from_slice(b"null"),
                 }
             }
-            s.push('}');
+            s.push(b'}');
         } else {
-            push_csv_text(&mut s, &pose.id);
-            s.push(',');
-            s.push_str(&(m + 1).to_string());
+            push_csv_text(s, &pose.id);
+            s.push(b',');
+            s.extend_from_slice((m + 1).to_string().as_bytes());
             for cell in cells {
-                s.push(',');
+                s.push(b',');
                 match cell {
-                    Cell::Num(x) => push_f64(&mut s, *x),
-                    Cell::Int(i) => s.push_str(&i.to_string()),
-                    Cell::Bool(b) => s.push_str(if *b { "true" } else { "false" }),
-                    Cell::Text(t) => push_csv_text(&mut s, t),
+                    Cell::Num(x) => push_f64(s, *x),
+                    Cell::Int(i) => s.extend_from_slice(i.to_string().as_bytes()),
+                    Cell::Bool(b) => s.extend_from_slice(if *b { b"true" } else { b"false" }),
+                    Cell::Text(t) => push_csv_text(s, t),
                     Cell::Empty => {}
                 }
             }
-            s.push('\n');
+            s.push(b'\n');
         }
     }
-    s
+}
+
+/// Rendered output and counts of a slice of poses.
+#[derive(Default)]
+struct Piece {
+    text: Vec<u8>,
+    poses: u64,
+    failures: BTreeMap<String, u64>,
+    notes: BTreeMap<&'static str, u64>,
+}
+
+/// Computes and renders a few consecutive poses (one rayon task).
+fn compute_piece<J: Job>(job: &J, poses: &[PoseIn], json: bool) -> Piece {
+    let mut piece = Piece {
+        text: Vec::with_capacity(poses.len() * job.module_count() * 200),
+        ..Piece::default()
+    };
+    for pose in poses {
+        let o = compute_guarded(job, pose);
+        if json && piece.poses > 0 {
+            piece.text.extend_from_slice(b",\n");
+        }
+        render(&mut piece.text, pose, &o, job.output_columns(), json);
+        piece.poses += 1;
+        if let Some(f) = o.failure {
+            *piece.failures.entry(f).or_default() += 1;
+        }
+        if let Some(n) = o.note {
+            *piece.notes.entry(n).or_default() += 1;
+        }
+    }
+    piece
 }
 
 /// Computes one pose, turning a panic of the library into a failed row instead of an abort.
@@ -566,11 +601,10 @@ pub fn run<J: Job>(
         None => Box::new(std::io::stdout().lock()),
     };
     let mut w = BufWriter::with_capacity(1 << 20, sink);
-    let columns = job.output_columns();
     if json {
         w.write_all(b"[\n")?;
     } else {
-        w.write_all(format!("pose,module,{}\n", columns.join(",")).as_bytes())?;
+        w.write_all(format!("pose,module,{}\n", job.output_columns().join(",")).as_bytes())?;
     }
 
     let pb = progress_bar();
@@ -597,24 +631,21 @@ pub fn run<J: Job>(
                     break;
                 }
             };
-            let results: Vec<(String, Option<String>, Option<&'static str>)> = chunk
-                .par_iter()
-                .map(|pose| {
-                    let o = compute_guarded(job, pose);
-                    (render(pose, &o, columns, json), o.failure, o.note)
-                })
+            let pieces: Vec<Piece> = chunk
+                .par_chunks(POSES_PER_TASK)
+                .map(|poses| compute_piece(job, poses, json))
                 .collect();
-            for (text, failure, note) in results {
+            for piece in pieces {
                 if json && summary.poses > 0 {
                     w.write_all(b",\n")?;
                 }
-                w.write_all(text.as_bytes())?;
-                summary.poses += 1;
-                if let Some(f) = failure {
-                    *summary.failures.entry(f).or_default() += 1;
+                w.write_all(&piece.text)?;
+                summary.poses += piece.poses;
+                for (f, n) in piece.failures {
+                    *summary.failures.entry(f).or_default() += n;
                 }
-                if let Some(n) = note {
-                    *summary.notes.entry(n).or_default() += 1;
+                for (note, n) in piece.notes {
+                    *summary.notes.entry(note).or_default() += n;
                 }
             }
             pb.inc(chunk.len() as u64);

@@ -1,67 +1,52 @@
 //! Number and text formatting shared by every command.
 //!
-//! Numbers are written with the shortest decimal form that parses back to the same `f64`
-//! (Rust's `{}` / `{:e}`, both shortest round-trip): plain notation for magnitudes in
-//! [1e-5, 1e16), exponent notation otherwise, so that nothing is ever truncated and no line holds
-//! hundreds of zeros.
-
-use std::fmt::Write;
+//! Numbers are written with the shortest decimal form that parses back to the same `f64` (the
+//! Ryū algorithm, through serde_json, which already depends on it): plain notation for moderate
+//! magnitudes, exponent notation (`1.2345e-7`) otherwise, so nothing is ever truncated and no
+//! line holds hundreds of zeros. Ryū is about three times faster than `{}` here, which matters
+//! when a batch writes ten numbers per row for millions of rows.
 
 /// Appends `x` in shortest round-trip form (`NaN`, `inf`, `-inf` for non-finite values).
-pub fn push_f64(out: &mut String, x: f64) {
-    let a = x.abs();
-    // Writing into a String cannot fail.
-    let _ = if x == 0.0 || !x.is_finite() || (1e-5..1e16).contains(&a) {
-        write!(out, "{x}")
+pub fn push_f64(out: &mut Vec<u8>, x: f64) {
+    if x.is_finite() {
+        // Writing a finite f64 into a Vec cannot fail.
+        let _ = serde_json::to_writer(&mut *out, &x);
     } else {
-        write!(out, "{x:e}")
-    };
+        out.extend_from_slice(x.to_string().as_bytes());
+    }
 }
 
 /// `x` in shortest round-trip form.
 pub fn f64_str(x: f64) -> String {
-    let mut s = String::new();
-    push_f64(&mut s, x);
-    s
+    let mut v = Vec::with_capacity(24);
+    push_f64(&mut v, x);
+    String::from_utf8_lossy(&v).into_owned()
 }
 
 /// Appends `x` as a JSON number (`null` when not finite: JSON has no NaN or infinity).
-pub fn push_json_f64(out: &mut String, x: f64) {
+pub fn push_json_f64(out: &mut Vec<u8>, x: f64) {
     if x.is_finite() {
         push_f64(out, x);
     } else {
-        out.push_str("null");
+        out.extend_from_slice(b"null");
     }
 }
 
 /// Appends a CSV field, quoted (RFC 4180) when it holds a comma, a quote or a line break.
-pub fn push_csv_text(out: &mut String, s: &str) {
+pub fn push_csv_text(out: &mut Vec<u8>, s: &str) {
     if s.contains([',', '"', '\n', '\r']) {
-        out.push('"');
-        out.push_str(&s.replace('"', "\"\""));
-        out.push('"');
+        out.push(b'"');
+        out.extend_from_slice(s.replace('"', "\"\"").as_bytes());
+        out.push(b'"');
     } else {
-        out.push_str(s);
+        out.extend_from_slice(s.as_bytes());
     }
 }
 
 /// Appends a JSON string literal.
-pub fn push_json_text(out: &mut String, s: &str) {
-    out.push('"');
-    for ch in s.chars() {
-        match ch {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            '\n' => out.push_str("\\n"),
-            '\r' => out.push_str("\\r"),
-            '\t' => out.push_str("\\t"),
-            c if (c as u32) < 0x20 => {
-                let _ = write!(out, "\\u{:04x}", c as u32);
-            }
-            c => out.push(c),
-        }
-    }
-    out.push('"');
+pub fn push_json_text(out: &mut Vec<u8>, s: &str) {
+    // Serialising a &str into a Vec cannot fail.
+    let _ = serde_json::to_writer(&mut *out, s);
 }
 
 #[cfg(test)]
@@ -87,19 +72,21 @@ mod tests {
             let s = f64_str(x);
             assert_eq!(s.parse::<f64>().unwrap().to_bits(), x.to_bits(), "{s}");
             assert!(s.len() <= 24, "{s}");
+            assert!(!s.contains("0.000000") && !s.contains("000000000."), "{s}");
         }
     }
 
     #[test]
     fn csv_and_json_text_are_escaped() {
-        let mut s = String::new();
+        let mut s = Vec::new();
         push_csv_text(&mut s, "a, \"b\"");
-        assert_eq!(s, "\"a, \"\"b\"\"\"");
-        let mut j = String::new();
+        assert_eq!(s, b"\"a, \"\"b\"\"\"");
+        let mut j = Vec::new();
         push_json_text(&mut j, "x\"y\\\n\u{1}");
-        assert_eq!(j, "\"x\\\"y\\\\\\n\\u0001\"");
-        let mut n = String::new();
+        assert_eq!(j, b"\"x\\\"y\\\\\\n\\u0001\"");
+        let mut n = Vec::new();
         push_json_f64(&mut n, f64::NAN);
-        assert_eq!(n, "null");
+        assert_eq!(n, b"null");
+        assert_eq!(f64_str(f64::NEG_INFINITY), "-inf");
     }
 }

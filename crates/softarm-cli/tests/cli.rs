@@ -222,16 +222,25 @@ fn energy_table_prints_every_quantity() {
     }
     .to_q();
     let e = arm.module_energies(0, &q).unwrap();
-    // Full precision: the shortest round-trip form of each number appears in the table.
-    for x in [
-        e.w_s_j,
-        e.w_c_j[2],
-        e.dvc_dl_m2[1],
-        e.grad_elastic_j_per_m[0],
+    // Full precision: every number of the library appears, bit for bit, among the table's tokens.
+    let tokens: Vec<u64> = text
+        .split(|c: char| c.is_whitespace() || c == '(' || c == ')' || c == ',')
+        .filter_map(|t| t.parse::<f64>().ok())
+        .map(f64::to_bits)
+        .collect();
+    let mut all = vec![e.w_s_j];
+    for v in [
+        &e.chamber_lengths_m,
+        &e.stretches,
+        &e.w_c_j,
+        &e.v_c_m3,
+        &e.dvc_dl_m2,
+        &e.grad_elastic_j_per_m,
     ] {
-        let s = format!("{x}");
-        let s = if s.len() > 24 { format!("{x:e}") } else { s };
-        assert!(text.contains(&s), "{s} missing:\n{text}");
+        all.extend(v);
+    }
+    for x in all {
+        assert!(tokens.contains(&x.to_bits()), "{x:e} missing:\n{text}");
     }
 }
 
@@ -634,7 +643,11 @@ fn sample_files_round_trip_and_json_matches_csv() {
             assert_eq!(j["converged"], Value::Bool(true));
             assert!(j["iterations"].as_u64().unwrap() > 0);
             assert!(j["min_eigenvalue"].as_f64().unwrap() > 0.0);
-            same_number(j["x_mm"].as_f64().unwrap(), num(p, "x_mm"));
+            // The sample poses are this forward output (examples/README.md), to rounding.
+            for col in ["x_mm", "y_mm", "z_mm"] {
+                let (got, want) = (j[col].as_f64().unwrap(), num(p, col));
+                assert!((got - want).abs() <= 1e-9, "{robot} {col}: {got} vs {want}");
+            }
         }
     }
 }
@@ -840,6 +853,39 @@ fn an_unreachable_pose_is_a_status_row_and_the_run_goes_on() {
     let err = stderr(&o);
     let last = err.trim_end().lines().last().unwrap();
     assert_eq!(last, "1 of 2 poses failed: 1 outside the model's domain");
+}
+
+#[test]
+fn unstable_equilibria_are_flagged_but_converged() {
+    let dir = temp_dir("unstable");
+    // The upright arm under 15 kPa in every channel: an equilibrium, but a buckling one.
+    let csv =
+        "pose,module,p1_kpa,p2_kpa,p3_kpa\n1,1,15,15,15\n1,2,15,15,15\n2,1,2,2,2\n2,2,2,2,2\n";
+    let file = write(&dir, "p.csv", csv);
+    let o = softarm(&[
+        "forward",
+        "--robot",
+        "stiff-flop-2016",
+        "--pressures",
+        &file,
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let rows = csv_rows(&stdout(&o));
+    for r in &rows[..2] {
+        assert_eq!(r["converged"], "true");
+        assert!(num(r, "min_eigenvalue") < 0.0);
+        assert_eq!(r["status"], "unstable equilibrium (min eigenvalue < 0)");
+    }
+    for r in &rows[2..] {
+        assert!(num(r, "min_eigenvalue") > 0.0);
+        assert_eq!(r["status"], "");
+    }
+    let err = stderr(&o);
+    assert!(
+        err.contains("1 of 2 poses converged to an unstable equilibrium"),
+        "{err}"
+    );
+    assert!(err.trim_end().ends_with("0 of 2 poses failed"), "{err}");
 }
 
 #[test]
