@@ -1,0 +1,212 @@
+//! Benchmarks of the hot paths (STYLE.md practice 12; targets from issues 2 and 3):
+//!
+//! | benchmark | target |
+//! |---|---|
+//! | `energy_gradient/closed` — W_S + Σ W_C and its q-gradient, one module, closed section | ≤ 200 ns |
+//! | `energy_gradient/chord` — the same, stiff-flop-2016 module 1 (chord section) | ≤ 5 µs |
+//! | `inverse/closed_2_modules` — one pose, tips → pressures | ≤ 2 µs |
+//! | `inverse/chord_2_modules` — the same on stiff-flop-2016 | — |
+//! | `forward/closed_2_modules` — pressures → equilibrium from the straight pose | ≤ 30 µs |
+//! | `forward/chord_2_modules` — the same on stiff-flop-2016 | — |
+//! | `inverse_batch_rayon/…` — 1000 poses in parallel | (≤ 5 µs per pose for the CLI's 1e6 poses in 5 s on 2 cores) |
+//!
+//! Run: `cargo bench -p softarm --bench model -- --warm-up-time 1 --measurement-time 3`.
+
+use std::f64::consts::PI;
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use nalgebra::SVector;
+use num_dual::{gradient, DualSVec64};
+use rayon::prelude::*;
+use softarm::kinematics::Arc;
+use softarm::loads::{ArmFrames, Loads};
+use softarm::math::Vec3;
+use softarm::statics::{Arm, ForwardOptions};
+use softarm::{Robot, SectionMode};
+
+/// Two closed-section triad modules (r_So 14.1, r_Si 2.5, r_C 8, r_ii 2, r_oi 3 mm, E 17.324 kPa).
+const CLOSED_2: &str = r#"
+name = "closed-triad-2"
+gravity_m_s2 = [0.0, -9.81, 0.0]
+section = "closed"
+
+[[module]]
+length_mm = 20.0
+outer_radius_mm = 14.1
+passage_radius_mm = 2.5
+youngs_modulus_kpa = 17.324
+mass_g = 6.0
+twist_deg = -31.2
+[module.chamber_triad]
+axis_radius_mm = 8.0
+inner_radius_mm = 2.0
+outer_radius_mm = 3.0
+braid_angle_deg = 89.9
+[[module.tip_body]]
+mass_g = 3.0
+offset_mm = [0.0, 4.0, 0.0]
+
+[[module]]
+length_mm = 25.0
+outer_radius_mm = 14.1
+passage_radius_mm = 2.5
+youngs_modulus_kpa = 17.324
+mass_g = 5.0
+twist_deg = 2.4
+[module.chamber_triad]
+axis_radius_mm = 8.0
+inner_radius_mm = 2.0
+outer_radius_mm = 3.0
+braid_angle_deg = 89.9
+"#;
+
+fn closed_arm() -> Arm {
+    let arm = Arm::from_description(Robot::from_toml_str(CLOSED_2, "bench").unwrap()).unwrap();
+    assert!(arm
+        .robot()
+        .modules
+        .iter()
+        .all(|m| m.section.mode == SectionMode::Closed));
+    arm
+}
+
+fn chord_arm() -> Arm {
+    let arm = Arm::from_description(Robot::load("stiff-flop-2016").unwrap()).unwrap();
+    assert!(arm
+        .robot()
+        .modules
+        .iter()
+        .all(|m| m.section.mode == SectionMode::Chord));
+    arm
+}
+
+/// q of a module from (θ, φ, λ).
+fn q_of(arm: &Arm, n: usize, theta: f64, phi: f64, lambda: f64) -> Vec3<f64> {
+    let l = lambda * arm.robot().modules[n].length_m;
+    Arc {
+        kappa_per_m: theta / l,
+        phi_rad: phi,
+        length_m: l,
+    }
+    .to_q()
+}
+
+/// World tip positions of a pose.
+fn tips(arm: &Arm, qs: &[Vec3<f64>]) -> Vec<[f64; 3]> {
+    ArmFrames::new(arm.robot(), qs)
+        .tips
+        .iter()
+        .map(|t| [t.translation[0], t.translation[1], t.translation[2]])
+        .collect()
+}
+
+/// A bent two-module pose.
+fn pose(arm: &Arm) -> Vec<[f64; 3]> {
+    let qs = [q_of(arm, 0, 0.3, 0.7, 1.05), q_of(arm, 1, 0.25, -1.2, 1.1)];
+    tips(arm, &qs)
+}
+
+/// 1000 deterministic poses spread over θ ∈ [0, 0.5], φ ∈ (−π, π], λ ∈ [0.95, 1.2].
+fn batch(arm: &Arm) -> Vec<Vec<[f64; 3]>> {
+    (0..1000)
+        .map(|i| {
+            let x = i as f64;
+            let qs: Vec<Vec3<f64>> = (0..2)
+                .map(|n| {
+                    let k = x + 0.5 * n as f64;
+                    q_of(
+                        arm,
+                        n,
+                        0.25 * (1.0 + (0.37 * k).sin()),
+                        PI * (0.61 * k + n as f64).sin(),
+                        1.075 + 0.125 * (0.23 * k).cos(),
+                    )
+                })
+                .collect();
+            tips(arm, &qs)
+        })
+        .collect()
+}
+
+fn energy_gradient(c: &mut Criterion) {
+    let mut g = c.benchmark_group("energy_gradient");
+    for (name, arm) in [("closed", closed_arm()), ("chord", chord_arm())] {
+        let q = q_of(&arm, 0, 0.3, 0.7, 1.05);
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                gradient(
+                    |q: SVector<DualSVec64<3>, 3>| arm.elastic_energy(0, &q),
+                    black_box(&q),
+                )
+            })
+        });
+    }
+    g.finish();
+}
+
+fn inverse(c: &mut Criterion) {
+    let mut g = c.benchmark_group("inverse");
+    let none = Loads::none();
+    for (name, arm) in [
+        ("closed_2_modules", closed_arm()),
+        ("chord_2_modules", chord_arm()),
+    ] {
+        let tips = pose(&arm);
+        g.bench_function(name, |b| {
+            b.iter(|| arm.inverse_statics(black_box(&tips), &none).unwrap())
+        });
+    }
+    g.finish();
+}
+
+fn forward(c: &mut Criterion) {
+    let mut g = c.benchmark_group("forward");
+    let none = Loads::none();
+    let options = ForwardOptions::default();
+    for (name, arm, p) in [
+        (
+            "closed_2_modules",
+            closed_arm(),
+            [[6e3, 2e3, 4e3], [3e3, 7e3, 1e3]],
+        ),
+        (
+            "chord_2_modules",
+            chord_arm(),
+            [[2e3, 1e3, 0.0], [0.0, 1.5e3, 3e3]],
+        ),
+    ] {
+        let sol = arm.forward_statics(&p, &none, &options).unwrap();
+        assert!(sol.converged);
+        eprintln!("forward/{name}: {} Newton iterations", sol.iterations);
+        g.bench_function(name, |b| {
+            b.iter(|| arm.forward_statics(black_box(&p), &none, &options).unwrap())
+        });
+    }
+    g.finish();
+}
+
+fn inverse_batch(c: &mut Criterion) {
+    let mut g = c.benchmark_group("inverse_batch_rayon");
+    g.throughput(Throughput::Elements(1000));
+    let none = Loads::none();
+    for (name, arm) in [
+        ("closed_2_modules_1000_poses", closed_arm()),
+        ("chord_2_modules_1000_poses", chord_arm()),
+    ] {
+        let poses = batch(&arm);
+        assert!(poses.iter().all(|t| arm.inverse_statics(t, &none).is_ok()));
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                poses
+                    .par_iter()
+                    .map(|t| arm.inverse_statics(t, &none).unwrap())
+                    .collect::<Vec<_>>()
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, energy_gradient, inverse, forward, inverse_batch);
+criterion_main!(benches);
