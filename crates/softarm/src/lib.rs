@@ -1,4 +1,4 @@
-//! softarm: statics of pneumatic soft continuum manipulators.
+#![doc = include_str!("../README.md")]
 pub mod body;
 pub mod chamber;
 pub mod description;
