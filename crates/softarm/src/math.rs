@@ -287,10 +287,28 @@ pub fn atanh_c<S: Scalar>(e2: S) -> S {
     }
 }
 
+/// `T` at `e` (f64).
+#[inline]
+pub fn atanh_c_taylor0(e: f64) -> f64 {
+    if e.abs() < 1e-3 {
+        horner_f64(e, &first::<6, 22>(&ATANH_SERIES))
+    } else if e.abs() < ATANH_SERIES_BELOW {
+        horner_f64(e, &first::<11, 22>(&ATANH_SERIES))
+    } else {
+        atanh_c_direct(e)
+    }
+}
+
 /// `T` and `T′` at `e` (f64).
 #[inline]
 pub fn atanh_c_taylor1(e: f64) -> (f64, f64) {
-    if e.abs() < ATANH_SERIES_BELOW {
+    if e.abs() < 1e-3 {
+        // 6 terms: 1e-3^6 < 1e-17.
+        (
+            horner_f64(e, &first::<6, 22>(&ATANH_SERIES)),
+            horner_f64(e, &first::<6, 21>(&ATANH_D1)),
+        )
+    } else if e.abs() < ATANH_SERIES_BELOW {
         (
             horner_f64(e, &first::<11, 22>(&ATANH_SERIES)),
             horner_f64(e, &first::<11, 21>(&ATANH_D1)),
@@ -326,7 +344,13 @@ fn horner_f64<const N: usize>(x: f64, coef: &[f64; N]) -> f64 {
 
 /// `T`, `T′`, `T″` at `e` (f64).
 pub fn atanh_c_taylor(e: f64) -> (f64, f64, f64) {
-    if e.abs() < ATANH_SERIES_BELOW {
+    if e.abs() < 1e-3 {
+        (
+            horner_f64(e, &first::<6, 22>(&ATANH_SERIES)),
+            horner_f64(e, &first::<7, 21>(&ATANH_D1)),
+            horner_f64(e, &first::<8, 20>(&ATANH_D2)),
+        )
+    } else if e.abs() < ATANH_SERIES_BELOW {
         (
             horner_f64(e, &first::<11, 22>(&ATANH_SERIES)),
             horner_f64(e, &first::<11, 21>(&ATANH_D1)),

@@ -14,7 +14,9 @@
 //!
 //! The geometry and the quadrature nodes are f64 constants computed once per module.
 
-use crate::math::{atanh_c, atanh_c_taylor, gauss_legendre, Scalar};
+use crate::math::{
+    atanh_c, atanh_c_taylor, atanh_c_taylor0, atanh_c_taylor1, gauss_legendre, Scalar,
+};
 use crate::robot::SectionMode;
 
 /// A disc in the section plane: centre `(X, Z)` \[m\] in the module frame, radius \[m\].
@@ -27,7 +29,7 @@ pub struct Disc {
 }
 
 /// Gauss points per piece of the chord quadrature. Pieces are bisected until the rule agrees with
-/// its bisection to ~1e-16 on probe integrals (`chord_stations`); the closed and chord sections
+/// its bisection to ~1e-16 of r_So² on probe integrals (`chord_stations`); the closed and chord sections
 /// then agree to ≤ 1e-14 relative (tested in `body`).
 pub const CHORD_POINTS_PER_PIECE: usize = 16;
 
@@ -56,6 +58,8 @@ pub struct Section {
     /// First moment `∫_Ω (X, Z) dA` \[m³\].
     pub first_moment_m3: [f64; 2],
     stations: Vec<Station>,
+    /// The stations' intervals flattened for the hot loop: (X, weight, z_mid, half-width).
+    cells: Vec<[f64; 4]>,
 }
 
 /// What validation of a section found.
@@ -175,6 +179,14 @@ impl Section {
             mode,
             area_m2,
             first_moment_m3,
+            cells: stations
+                .iter()
+                .flat_map(|st| {
+                    st.intervals
+                        .iter()
+                        .map(move |&(zm, h)| [st.x, st.weight, zm, h])
+                })
+                .collect(),
             stations,
         };
         (Some(section), f)
@@ -195,42 +207,56 @@ impl Section {
         let y = [lambda1.re(), a[0].re(), a[1].re()];
         let order = S::NDERIV;
         let (mut k0, mut g, mut h) = (0.0, [0.0; 3], [0.0; 6]);
-        for st in &self.stations {
-            let base = y[0] + 2.0 * y[1] * st.x;
-            for &(zm, hw) in &st.intervals {
-                let d = base + 2.0 * y[2] * zm;
-                let inv = 1.0 / d;
-                let u = 2.0 * hw * y[2] * inv;
-                let w = u * u;
-                let wt = st.weight;
-                if order == 0 {
-                    k0 += wt * 2.0 * hw * inv * crate::math::atanh_c(w);
-                    continue;
+        match order {
+            0 => {
+                for &[x, wt, zm, hw] in &self.cells {
+                    let inv = 1.0 / (y[0] + 2.0 * (y[1] * x + y[2] * zm));
+                    let u = 2.0 * hw * y[2] * inv;
+                    k0 += wt * 2.0 * hw * inv * atanh_c_taylor0(u * u);
                 }
-                let (t0, t1, t2) = atanh_c_taylor(w);
-                let c2h = 2.0 * hw * inv;
-                k0 += wt * c2h * t0;
-                // ∂I/∂D and ∂I/∂a for I(D, a) = (2h/D) T(w), w = (2ha/D)².
-                let i_d = -c2h * inv * (t0 + 2.0 * w * t1);
-                let h3 = 16.0 * hw * hw * hw * inv * inv * inv;
-                let i_a = h3 * y[2] * t1;
-                let cvec = [1.0, 2.0 * st.x, 2.0 * zm];
-                for i in 0..3 {
-                    g[i] += wt * i_d * cvec[i];
+            }
+            1 => {
+                for &[x, wt, zm, hw] in &self.cells {
+                    let inv = 1.0 / (y[0] + 2.0 * (y[1] * x + y[2] * zm));
+                    let c2h = 2.0 * hw * inv;
+                    let u = c2h * y[2];
+                    let w = u * u;
+                    let (t0, t1) = atanh_c_taylor1(w);
+                    k0 += wt * c2h * t0;
+                    // ∂I/∂D and ∂I/∂a for I(D, a) = (2h/D) T(w), w = (2ha/D)².
+                    let i_d = -wt * c2h * inv * (t0 + 2.0 * w * t1);
+                    let i_a = wt * 16.0 * hw * hw * hw * inv * inv * inv * y[2] * t1;
+                    g[0] += i_d;
+                    g[1] += i_d * 2.0 * x;
+                    g[2] += i_d * 2.0 * zm + i_a;
                 }
-                g[2] += wt * i_a;
-                if order >= 2 {
-                    let i_dd = 4.0 * hw * inv * inv * inv * (t0 + 5.0 * w * t1 + 2.0 * w * w * t2);
+            }
+            _ => {
+                for &[x, wt, zm, hw] in &self.cells {
+                    let inv = 1.0 / (y[0] + 2.0 * (y[1] * x + y[2] * zm));
+                    let c2h = 2.0 * hw * inv;
+                    let u = c2h * y[2];
+                    let w = u * u;
+                    let (t0, t1, t2) = atanh_c_taylor(w);
+                    k0 += wt * c2h * t0;
+                    let i_d = -wt * c2h * inv * (t0 + 2.0 * w * t1);
+                    let h3 = wt * 16.0 * hw * hw * hw * inv * inv * inv;
+                    let i_a = h3 * y[2] * t1;
+                    let cv = [1.0, 2.0 * x, 2.0 * zm];
+                    g[0] += i_d;
+                    g[1] += i_d * cv[1];
+                    g[2] += i_d * cv[2] + i_a;
+                    let i_dd =
+                        wt * 4.0 * hw * inv * inv * inv * (t0 + 5.0 * w * t1 + 2.0 * w * w * t2);
                     let i_da = -h3 * inv * y[2] * (3.0 * t1 + 2.0 * w * t2);
                     let i_aa = h3 * (t1 + 2.0 * w * t2);
                     // H = I_DD c cᵀ + I_Da (c e3ᵀ + e3 cᵀ) + I_aa e3 e3ᵀ, upper triangle (00 01 02 11 12 22).
-                    let wdd = wt * i_dd;
-                    h[0] += wdd * cvec[0] * cvec[0];
-                    h[1] += wdd * cvec[0] * cvec[1];
-                    h[2] += wdd * cvec[0] * cvec[2] + wt * i_da * cvec[0];
-                    h[3] += wdd * cvec[1] * cvec[1];
-                    h[4] += wdd * cvec[1] * cvec[2] + wt * i_da * cvec[1];
-                    h[5] += wdd * cvec[2] * cvec[2] + wt * (2.0 * i_da * cvec[2] + i_aa);
+                    h[0] += i_dd;
+                    h[1] += i_dd * cv[1];
+                    h[2] += i_dd * cv[2] + i_da;
+                    h[3] += i_dd * cv[1] * cv[1];
+                    h[4] += i_dd * cv[1] * cv[2] + i_da * cv[1];
+                    h[5] += i_dd * cv[2] * cv[2] + 2.0 * i_da * cv[2] + i_aa;
                 }
             }
         }
@@ -276,6 +302,11 @@ impl Section {
             total += slice * S::from(st.weight);
         }
         total
+    }
+
+    /// Number of (station, interval) cells of the chord quadrature.
+    pub fn cell_count(&self) -> usize {
+        self.cells.len()
     }
 
     /// Number of quadrature stations (for diagnostics and benchmarks).
