@@ -6,7 +6,7 @@
 //! `W_S = (E/6) l_i ∫_Ω (I1 − 3) dA`.
 //!
 //! A disc of radius R whose centre has `η0 = κ x0` integrates in closed form (cancellation-free):
-//! `J(η0, R) = π R² \[λ1² − 2 + 2 λ1 η0 + 2 / (λ1² (1 + β + √((1 + β)² − g²)))\]`,
+//! `J(η0, R) = π R² [λ1² − 2 + 2 λ1 η0 + 2 / (λ1² (1 + β + √((1 + β)² − g²)))]`,
 //! `β = 2η0/λ1`, `g² = 4κ²R²/λ1²`. Only `κ² = θ²/l²` appears, so J is regular at θ = 0.
 
 use crate::error::DomainError;
@@ -105,9 +105,9 @@ impl Body<'_> {
     /// The paper's binomial form (Eq. 26 with errata E6–E8), for a hollow cylinder `r_Si..r_So`
     /// without chamber holes and with `I1` instead of `I1 − 3` (as printed):
     /// `W = l_i (w(r_So) − w(r_Si))`,
-    /// `w(r) = (E/6)\[(12 r_b² r + 80 r³(1 + λ1²) − 3 r_b³ λ1 A2 + 3 r_b³ λ1 A1)/(24 r) + r_b r (A2 − A1)/λ1\]`.
+    /// `w(r) = (E/6)[(12 r_b² r + 80 r³(1 + λ1²) − 3 r_b³ λ1 A2 + 3 r_b³ λ1 A1)/(24 r) + r_b r (A2 − A1)/λ1]`.
     /// Rewritten with `ε = 2 r κ/λ1`, `A2 − A1 = 2 atanh ε`, as the entire function
-    /// `w(r) = (E/6) r² \[ (80(1 + λ1²) − 16/λ1²)/24 + 4 T(ε²)/λ1² − 8 r² κ² T₂(ε²)/λ1⁴ \]`
+    /// `w(r) = (E/6) r² [ (80(1 + λ1²) − 16/λ1²)/24 + 4 T(ε²)/λ1² − 8 r² κ² T₂(ε²)/λ1⁴ ]`
     /// (`T = atanh(ε)/ε`, `T₂ = (T − 1 − ε²/3)/ε⁴`), which equals the printed form for κ > 0 and is
     /// its limit at κ = 0, where the printed form is 0·∞.
     pub fn paper_energy<S: Scalar>(&self, q: &Vec3<S>) -> S {

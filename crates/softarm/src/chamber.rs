@@ -6,8 +6,8 @@
 //! `λ2² = (1 − λ1² cos²γ0) / sin²γ0` (`λ2 = 1` for the simplified chamber). With
 //! `c = r_oi² (λ1 λ2² − 1)` (incompressibility: `r² ↦ (r² + c)/λ1` … per unit initial area):
 //!
-//! * `W_C = (E/6) l_i π \[ (λ1² − 3 + 2/λ1)(r_oi² − r_ii²) + (c/λ1) ln( r_oi²(r_ii² + c) / (r_ii²(r_oi² + c)) ) \]`
-//! * `v_C = π l_i \[ r_ii² − r_oi² + λ1 λ2² r_oi² \]`, `dv_C/dλ1 = π l_i r_oi² (1 − 3 λ1² cos²γ0)/sin²γ0`.
+//! * `W_C = (E/6) l_i π [ (λ1² − 3 + 2/λ1)(r_oi² − r_ii²) + (c/λ1) ln( r_oi²(r_ii² + c) / (r_ii²(r_oi² + c)) ) ]`
+//! * `v_C = π l_i [ r_ii² − r_oi² + λ1 λ2² r_oi² ]`, `dv_C/dλ1 = π l_i r_oi² (1 − 3 λ1² cos²γ0)/sin²γ0`.
 
 use crate::error::DomainError;
 use crate::math::{c, Scalar};

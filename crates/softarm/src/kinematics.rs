@@ -10,7 +10,8 @@
 
 use crate::error::DomainError;
 use crate::math::{
-    atanh_c, c, cos_c, cos_c_d, d_c, rot_y, sin_c, sin_c_d, skew, Mat3, Scalar, Vec3,
+    atanh_c, c, cos_c, cos_c_d, d_c, mul33, mul3tv, mul3v, rot_y, sin_c, sin_c_d, skew, Mat3,
+    Scalar, Vec3,
 };
 use crate::robot::Chamber;
 use std::f64::consts::PI;
@@ -44,19 +45,19 @@ impl<S: Scalar> Transform<S> {
     /// `self · other` (apply `other` first).
     pub fn compose(&self, other: &Transform<S>) -> Transform<S> {
         Transform {
-            rotation: self.rotation * other.rotation,
-            translation: self.rotation * other.translation + self.translation,
+            rotation: mul33(&self.rotation, &other.rotation),
+            translation: mul3v(&self.rotation, &other.translation) + self.translation,
         }
     }
 
     /// Maps a point given in this frame to the parent frame.
     pub fn apply(&self, point: &Vec3<S>) -> Vec3<S> {
-        self.rotation * point + self.translation
+        mul3v(&self.rotation, point) + self.translation
     }
 
     /// Maps a point of the parent frame into this frame.
     pub fn apply_inverse(&self, point: &Vec3<S>) -> Vec3<S> {
-        self.rotation.transpose() * (point - self.translation)
+        mul3tv(&self.rotation, &(point - self.translation))
     }
 
     /// The value part (drops derivatives).
@@ -68,39 +69,39 @@ impl<S: Scalar> Transform<S> {
     }
 }
 
-/// Rotation vector of the tip frame, `ω = (−Θz, 0, −Θx)`: `R = exp(\[ω\]×)`.
+/// Rotation vector of the tip frame, `ω = (−Θz, 0, −Θx)`: `R = exp([ω]×)`.
 pub fn rotation_vector<S: Scalar>(q: &Vec3<S>) -> Vec3<S> {
     Vec3::new(-q[1], S::zero(), -q[0])
 }
 
 /// Tip frame of a module in its base frame:
-/// `p = l (Θx C, S, −Θz C)`, `R = Ry(φ) Rz(−θ) Ry(−φ) = I + S \[ω\]× + C \[ω\]×²` (MODEL.md §2, erratum E1).
+/// `p = l (Θx C, S, −Θz C)`, `R = Ry(φ) Rz(−θ) Ry(−φ) = I + S [ω]× + C [ω]×²` (MODEL.md §2, erratum E1).
 pub fn tip_transform<S: Scalar>(q: &Vec3<S>) -> Transform<S> {
     let s = q[0] * q[0] + q[1] * q[1];
     let (sc, cc) = (sin_c(s), cos_c(s));
     let l = q[2];
     let w = skew(&rotation_vector(q));
     Transform {
-        rotation: Mat3::identity() + w * sc + w * w * cc,
+        rotation: Mat3::identity() + w * sc + mul33(&w, &w) * cc,
         translation: Vec3::new(l * q[0] * cc, l * sc, -(l * q[1] * cc)),
     }
 }
 
-/// Frame at the fraction `f = t/l ∈ \[0, 1\]` of the arc: the tip transform of `f·q`.
+/// Frame at the fraction `f = t/l ∈ [0, 1]` of the arc: the tip transform of `f·q`.
 pub fn arc_transform<S: Scalar>(q: &Vec3<S>, fraction: f64) -> Transform<S> {
     tip_transform(&(q * c::<S>(fraction)))
 }
 
 /// Angular velocity Jacobian of the tip frame, in the module base frame: column i is `ω_i` with
-/// `\[ω_i\]× = (∂R/∂q_i) Rᵀ`. `J_l(ω) ∂ω/∂q` with the left Jacobian `J_l = I + C \[ω\]× + D \[ω\]×²`.
+/// `[ω_i]× = (∂R/∂q_i) Rᵀ`. `J_l(ω) ∂ω/∂q` with the left Jacobian `J_l = I + C [ω]× + D [ω]×²`.
 pub fn tip_angular_jacobian<S: Scalar>(q: &Vec3<S>) -> Mat3<S> {
     let s = q[0] * q[0] + q[1] * q[1];
     let w = skew(&rotation_vector(q));
-    let jl = Mat3::identity() + w * cos_c(s) + w * w * d_c(s);
+    let jl = Mat3::identity() + w * cos_c(s) + mul33(&w, &w) * d_c(s);
     // ∂ω/∂Θx = (0, 0, −1), ∂ω/∂Θz = (−1, 0, 0), ∂ω/∂l = 0.
     let z = S::zero();
     let dw = Mat3::new(z, -S::one(), z, z, z, z, -S::one(), z, z);
-    jl * dw
+    mul33(&jl, &dw)
 }
 
 /// Jacobian of the tip position `p = l (Θx C, S, −Θz C)` with respect to q (columns Θx, Θz, l),
@@ -236,7 +237,7 @@ pub fn tip_frame<S: Scalar>(base: &Transform<S>, q: &Vec3<S>) -> Transform<S> {
 }
 
 /// Configurations of every module from the world positions of their tracked points \[m\]
-/// (MODEL.md §2): for n = 1..N, `P_loc = F_n⁻¹ P_n`, invert, then `F_{n+1}`. `markers_m\[n\]` is the
+/// (MODEL.md §2): for n = 1..N, `P_loc = F_n⁻¹ P_n`, invert, then `F_{n+1}`. `markers_m[n]` is the
 /// tracked point in module n's tip frame; a non-zero marker is solved by Newton on `T_n(q)·o = P_loc`
 /// from the closed-form guess.
 pub fn q_from_world_points(

@@ -4,13 +4,13 @@
 //!   mass: `V_g = −Σ m g·r` (world frame).
 //! * A point force `f` (world frame) at a point given in a module's tip frame: `V_f = −f·r`.
 //! * A moment `M` (world frame) on a module's tip is not a potential load; its generalised force is
-//!   `Q_i = M·ω_i` with `\[ω_i\]× = (∂R/∂q_i) Rᵀ`. A rotation of module m moves every frame distal
+//!   `Q_i = M·ω_i` with `[ω_i]× = (∂R/∂q_i) Rᵀ`. A rotation of module m moves every frame distal
 //!   to it rigidly, so `Q_m = (Σ_{n ≥ m} M_n) · A_m J_ω(q_m)`, `A_m` = rotation of module m's base frame.
 
 use crate::kinematics::{
     arc_transform, chain, tip_angular_jacobian, tip_position_jacobian, tip_transform, Transform,
 };
-use crate::math::{c, Scalar, Vec3};
+use crate::math::{c, mul3tv, Scalar, Vec3};
 use crate::robot::Robot;
 
 /// A force applied at a point fixed to a module's tip frame.
@@ -174,8 +174,8 @@ pub fn moment_forces<S: Scalar>(robot: &Robot, qs: &[Vec3<S>], loads: &Loads) ->
         distal[m] += next;
     }
     for m in 0..n {
-        let jw = frames.bases[m].rotation * tip_angular_jacobian(&qs[m]);
-        out[m] = jw.transpose() * distal[m];
+        let jw = tip_angular_jacobian(&qs[m]);
+        out[m] = mul3tv(&jw, &mul3tv(&frames.bases[m].rotation, &distal[m]));
     }
     out
 }
@@ -230,11 +230,14 @@ pub fn generalized_forces<S: Scalar>(robot: &Robot, qs: &[Vec3<S>], loads: &Load
         let p_tip = frames.tips[k].translation;
         let m_tip = mo_d - p_tip.cross(&f_d);
         let rb = frames.bases[k].rotation;
-        let v = rb * tip_position_jacobian(&qs[k]);
-        let w = rb * tip_angular_jacobian(&qs[k]);
-        let jcom = rb * tip_position_jacobian(&(qs[k] * c::<S>(0.5))) * c::<S>(0.5);
+        // Qᵢ = vᵢ·F + ωᵢ·M + (∂r_com/∂qᵢ)·F_com with world velocities R_b J: as (R_b J)ᵀ x = Jᵀ (R_bᵀ x).
         let (r_com, f_com) = coms[k];
-        out[k] = v.transpose() * f_d + w.transpose() * m_tip + jcom.transpose() * f_com;
+        let jp = tip_position_jacobian(&qs[k]);
+        let jw = tip_angular_jacobian(&qs[k]);
+        let jcom = tip_position_jacobian(&(qs[k] * c::<S>(0.5)));
+        out[k] = mul3tv(&jp, &mul3tv(&rb, &f_d))
+            + mul3tv(&jw, &mul3tv(&rb, &m_tip))
+            + mul3tv(&jcom, &mul3tv(&rb, &f_com)) * c::<S>(0.5);
         // Module k's own weight is distal to module k − 1's tip.
         f_d += f_com;
         mo_d += r_com.cross(&f_com);

@@ -33,7 +33,7 @@ pub fn re<S: Scalar>(x: S) -> f64 {
 // < 1e-22 relative: the series and the closed forms agree to rounding across the threshold.
 const SERIES_BELOW: f64 = 1e-2;
 
-/// Evaluates `Σ_k (−s)^k / (2k + a)!`-type series `Σ_k coef\[k\] s^k` by Horner's rule.
+/// Evaluates `Σ_k (−s)^k / (2k + a)!`-type series `Σ_k coef[k] s^k` by Horner's rule.
 #[inline(always)]
 fn horner<S: Scalar>(s: S, coef: &[f64]) -> S {
     let mut acc = c::<S>(coef[coef.len() - 1]);
@@ -157,7 +157,26 @@ pub fn ln1p_over<S: Scalar>(x: S) -> S {
     }
 }
 
-/// The cross-product matrix `\[v\]×`.
+/// `A·B` for 3×3 matrices, written out: nalgebra's generic product routes dual-number scalars
+/// through its BLAS-like kernels (copies of every scalar), several times slower here.
+#[inline]
+pub fn mul33<S: Scalar>(a: &Mat3<S>, b: &Mat3<S>) -> Mat3<S> {
+    Mat3::from_fn(|i, j| a[(i, 0)] * b[(0, j)] + a[(i, 1)] * b[(1, j)] + a[(i, 2)] * b[(2, j)])
+}
+
+/// `A·v` for a 3×3 matrix (see [`mul33`]).
+#[inline]
+pub fn mul3v<S: Scalar>(a: &Mat3<S>, v: &Vec3<S>) -> Vec3<S> {
+    Vec3::from_fn(|i, _| a[(i, 0)] * v[0] + a[(i, 1)] * v[1] + a[(i, 2)] * v[2])
+}
+
+/// `Aᵀ·v` for a 3×3 matrix (see [`mul33`]).
+#[inline]
+pub fn mul3tv<S: Scalar>(a: &Mat3<S>, v: &Vec3<S>) -> Vec3<S> {
+    Vec3::from_fn(|i, _| a[(0, i)] * v[0] + a[(1, i)] * v[1] + a[(2, i)] * v[2])
+}
+
+/// The cross-product matrix `[v]×`.
 pub fn skew<S: Scalar>(v: &Vec3<S>) -> Mat3<S> {
     let z = S::zero();
     Mat3::new(z, -v[2], v[1], v[2], z, -v[0], -v[1], v[0], z)

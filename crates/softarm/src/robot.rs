@@ -115,7 +115,7 @@ pub struct Module {
     pub chambers: Vec<Chamber>,
     /// Rigid bodies fixed to the tip.
     pub tip_bodies: Vec<TipBody>,
-    /// Point tracked on this module (a marker), tip frame \[m\]; `\[0, 0, 0\]` = the tip itself.
+    /// Point tracked on this module (a marker), tip frame \[m\]; `[0, 0, 0]` = the tip itself.
     pub tracked_point_m: [f64; 3],
     /// Cross-section geometry and the section integral chosen for it (`auto` resolved).
     pub section: Section,

@@ -393,7 +393,7 @@ fn probe(stations: &[Station], scale: f64) -> [f64; 3] {
     p
 }
 
-/// Stations of one piece `\[a, b\]` with the substitution `X = m − h cos t`.
+/// Stations of one piece `[a, b]` with the substitution `X = m − h cos t`.
 fn piece_stations(
     a: f64,
     b: f64,

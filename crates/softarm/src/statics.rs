@@ -1,6 +1,6 @@
 //! Statics by the principle of virtual work (MODEL.md §6).
 //!
-//! Total potential `Π(Q; p) = Σ_n \[ W_S,n + Σ_j W_C,nj − Σ_j p_(channel of j) v_C,nj \] + V(Q)`, with
+//! Total potential `Π(Q; p) = Σ_n [ W_S,n + Σ_j W_C,nj − Σ_j p_(channel of j) v_C,nj ] + V(Q)`, with
 //! `Q = (q_1, …, q_N)`; equilibrium `∂Π/∂Q − Q_M = 0` (`Q_M`: tip moments).
 //!
 //! * **Inverse statics** (poses → pressures): per module `A p_n = b_n`, `A_ik = Σ_(j ∈ channel k)
