@@ -1616,6 +1616,14 @@ fn unreachable_poses_are_domain_errors_naming_the_quantity() {
         "{quantity}"
     );
 
+    // A tracked point (marker 14.5 mm beyond the tip of stiff-flop-module) that no pose reaches:
+    // 1 mm above the base.
+    let marked = builtin("stiff-flop-module");
+    let r = marked.inverse_statics(&[[0.0, 0.001, 0.0]], &none);
+    let (module, quantity, _) = domain_quantity(r);
+    assert_eq!(module, Some(0));
+    println!("unreachable marker: {quantity}");
+
     // A warm start outside the domain is refused, not iterated from.
     let start = ForwardOptions {
         start: Some(vec![[over[0], over[1], over[2]], [0.0, 0.0, 0.025]]),
