@@ -105,8 +105,9 @@ impl ChamberGeometry {
     pub fn energy<S: Scalar>(&self, lambda1: S) -> S {
         let (ri2, ro2) = (self.inner_radius_m.powi(2), self.outer_radius_m.powi(2));
         let cc = self.c_coef(lambda1);
-        // ln(r_oi²(r_ii² + c)/(r_ii²(r_oi² + c))) = ln1p(c/r_ii²) − ln1p(c/r_oi²): no cancellation near rest.
-        let log = (cc / c::<S>(ri2)).ln_1p() - (cc / c::<S>(ro2)).ln_1p();
+        // ln(r_oi²(r_ii² + c)/(r_ii²(r_oi² + c))) = ln1p(c (r_oi² − r_ii²)/(r_ii² (r_oi² + c))):
+        // one logarithm, no cancellation near rest (c → 0).
+        let log = (cc * c::<S>((ro2 - ri2) / ri2) / (cc + c::<S>(ro2))).ln_1p();
         let axial = (lambda1 * lambda1 - c::<S>(3.0) + c::<S>(2.0) / lambda1) * c::<S>(ro2 - ri2);
         (axial + cc / lambda1 * log)
             * c::<S>(self.youngs_modulus_pa / 6.0 * self.initial_length_m * PI)

@@ -145,7 +145,7 @@ pub fn chamber_length_gradient(chamber: &Chamber) -> [f64; 3] {
 pub struct Arc {
     /// Curvature κ \[1/m\] (≥ 0).
     pub kappa_per_m: f64,
-    /// Bending direction φ \[rad\] in (−π, π]; 0 when straight.
+    /// Bending direction φ \[rad\] in (−π, π]; 0 when straight (θ ≤ 1e-12 rad).
     pub phi_rad: f64,
     /// Arc length l \[m\].
     pub length_m: f64,
@@ -157,7 +157,8 @@ impl Arc {
         let theta = q[0].hypot(q[1]);
         Arc {
             kappa_per_m: theta / q[2],
-            phi_rad: if theta == 0.0 { 0.0 } else { q[1].atan2(q[0]) },
+            // Below 1e-12 rad the direction is rounding noise of a straight module: report 0.
+            phi_rad: if theta <= 1e-12 { 0.0 } else { q[1].atan2(q[0]) },
             length_m: q[2],
         }
     }
