@@ -78,19 +78,26 @@ impl Body<'_> {
         let a = [-q[0] / l, q[1] / l];
         match sec.mode {
             SectionMode::Closed | SectionMode::Auto => {
+                // Σ_d ±πR²(λ1² − 2 + 2λ1η_d) = (λ1² − 2)A + 2λ1 a·m1; only the last term of J,
+                // 2πR²/(λ1 (u + √(u² − 4R²κ²))) with u = λ1 + 2η_d, is evaluated per disc.
                 let kappa_sq = a[0] * a[0] + a[1] * a[1];
-                let disc = |eta0: S, r: f64| {
-                    disc_integral_per_area(lambda1, kappa_sq, eta0, r) * c::<S>(PI * r * r)
+                let two = c::<S>(2.0);
+                let term = |u: S, r: f64| {
+                    let d = (u * u - kappa_sq * c::<S>(4.0 * r * r)).sqrt();
+                    (u + d).recip() * c::<S>(PI * r * r)
                 };
-                let mut total = disc(S::zero(), sec.outer_radius_m);
+                let mut t = term(lambda1, sec.outer_radius_m);
                 if sec.passage_radius_m > 0.0 {
-                    total -= disc(S::zero(), sec.passage_radius_m);
+                    t -= term(lambda1, sec.passage_radius_m);
                 }
                 for h in &sec.holes {
                     let eta0 = a[0] * c::<S>(h.centre_m[0]) + a[1] * c::<S>(h.centre_m[1]);
-                    total -= disc(eta0, h.radius_m);
+                    t -= term(lambda1 + eta0 * two, h.radius_m);
                 }
-                total
+                let m = sec.first_moment_m3;
+                (lambda1 * lambda1 - two) * c::<S>(sec.area_m2)
+                    + two * lambda1 * (a[0] * c::<S>(m[0]) + a[1] * c::<S>(m[1]))
+                    + t * two / lambda1
             }
             SectionMode::Chord => {
                 // (λ1² − 2) A + 2 λ1 a·m1 + (1/λ1) ∫ dA/(λ1 + 2η)

@@ -103,14 +103,22 @@ impl ChamberGeometry {
 
     /// `W_C` \[J\] at axial stretch `λ1` (unchecked; call [`check`](Self::check) on the value).
     pub fn energy<S: Scalar>(&self, lambda1: S) -> S {
+        self.energy_and_volume(lambda1).0
+    }
+
+    /// `(W_C [J], v_C [m³])` at stretch `λ1`, sharing `c = r_oi²(λ1 λ2² − 1)` (`v_C = π l_i (r_ii² + c)`).
+    pub fn energy_and_volume<S: Scalar>(&self, lambda1: S) -> (S, S) {
         let (ri2, ro2) = (self.inner_radius_m.powi(2), self.outer_radius_m.powi(2));
         let cc = self.c_coef(lambda1);
+        let inv = lambda1.recip();
         // ln(r_oi²(r_ii² + c)/(r_ii²(r_oi² + c))) = ln1p(c (r_oi² − r_ii²)/(r_ii² (r_oi² + c))):
         // one logarithm, no cancellation near rest (c → 0).
         let log = (cc * c::<S>((ro2 - ri2) / ri2) / (cc + c::<S>(ro2))).ln_1p();
-        let axial = (lambda1 * lambda1 - c::<S>(3.0) + c::<S>(2.0) / lambda1) * c::<S>(ro2 - ri2);
-        (axial + cc / lambda1 * log)
-            * c::<S>(self.youngs_modulus_pa / 6.0 * self.initial_length_m * PI)
+        let axial = (lambda1 * lambda1 - c::<S>(3.0) + inv * c::<S>(2.0)) * c::<S>(ro2 - ri2);
+        let w = (axial + cc * inv * log)
+            * c::<S>(self.youngs_modulus_pa / 6.0 * self.initial_length_m * PI);
+        let v = (cc + c::<S>(ri2)) * c::<S>(PI * self.initial_length_m);
+        (w, v)
     }
 
     /// `v_C` \[m³\]: volume enclosed by the chamber at stretch `λ1`.

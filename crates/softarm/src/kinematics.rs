@@ -158,7 +158,11 @@ impl Arc {
         Arc {
             kappa_per_m: theta / q[2],
             // Below 1e-12 rad the direction is rounding noise of a straight module: report 0.
-            phi_rad: if theta <= 1e-12 { 0.0 } else { q[1].atan2(q[0]) },
+            phi_rad: if theta <= 1e-12 {
+                0.0
+            } else {
+                q[1].atan2(q[0])
+            },
             length_m: q[2],
         }
     }

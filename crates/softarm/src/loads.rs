@@ -245,6 +245,178 @@ pub fn generalized_forces<S: Scalar>(robot: &Robot, qs: &[Vec3<S>], loads: &Load
     out
 }
 
+/// A load point: world position, world force, and where it is attached.
+struct LoadPoint {
+    r: Vec3<f64>,
+    f: Vec3<f64>,
+    /// Index of the module whose tip frame carries it, or of the module whose mid-arc point it is.
+    module: usize,
+    on_arc: bool,
+}
+
+/// Load stiffness `K_L = ∂Q/∂Q` (3N × 3N) of the generalised forces of [`generalized_forces`], in
+/// f64 from the chain's rigid-motion structure (the residual's Jacobian is the elastic Hessian
+/// minus this).
+///
+/// For modules a < b everything carried by module b moves rigidly with module a's twist, so
+/// `∂u/∂q_aj = ω_aj × u` for any point velocity `u = ∂r/∂q_bi` and `∂ω_bi/∂q_aj = ω_aj × ω_bi`:
+/// `K[bi, aj] = ω_aj · C_bi`, `C_bi = Σ u_bi × f + ω_bi × M_d`, and `K[bi, aj] = ω_bi · (C_aj − ω_aj × M_d)`
+/// for a > b. The diagonal blocks are local: the Hessian of `f_loc·p(q) + tr(Gᵀ R(q)) +
+/// f_com·p(q/2)` and the Jacobian of `J_ω(q)ᵀ M_loc`, by dual numbers in the module's 3 coordinates.
+pub fn load_stiffness(robot: &Robot, qs: &[Vec3<f64>], loads: &Loads) -> nalgebra::DMatrix<f64> {
+    use crate::math::{mul33, Mat3};
+    use nalgebra::SVector;
+    use num_dual::{hessian, jacobian, Dual2SVec64, DualSVec64};
+
+    let n = robot.modules.len();
+    let frames = ArmFrames::new(robot, qs);
+    let g = Vec3::from(robot.gravity_m_s2);
+    let mut points: Vec<LoadPoint> = Vec::new();
+    let mut moments = vec![Vec3::<f64>::zeros(); n];
+    for (k, m) in robot.modules.iter().enumerate() {
+        for b in &m.tip_bodies {
+            points.push(LoadPoint {
+                r: frames.tips[k].apply(&Vec3::from(b.offset_m)),
+                f: g * b.mass_kg,
+                module: k,
+                on_arc: false,
+            });
+        }
+        if m.mass_kg != 0.0 {
+            let r = frames.bases[k].apply(&arc_transform(&qs[k], 0.5).translation);
+            points.push(LoadPoint {
+                r,
+                f: g * m.mass_kg,
+                module: k,
+                on_arc: true,
+            });
+        }
+    }
+    for f in &loads.forces {
+        let r = frames.tips[f.module].apply(&Vec3::from(f.point_tip_m));
+        points.push(LoadPoint {
+            r,
+            f: Vec3::from(f.force_world_n),
+            module: f.module,
+            on_arc: false,
+        });
+    }
+    for mo in &loads.moments {
+        moments[mo.module] += Vec3::from(mo.moment_world_nm);
+    }
+    // Per module b: world twist columns (ν_bi, ω_bi), C_bi and C'_bi = C_bi − ω_bi × M_d,b.
+    let mut omega = Vec::with_capacity(n);
+    let mut c_full = Vec::with_capacity(n);
+    let mut c_pts = Vec::with_capacity(n);
+    for b in 0..n {
+        let rb = frames.bases[b].rotation;
+        let p_tip = frames.tips[b].translation;
+        let w = mul33(&rb, &tip_angular_jacobian(&qs[b]));
+        let v = mul33(&rb, &tip_position_jacobian(&qs[b]));
+        let jcom = mul33(&rb, &tip_position_jacobian(&(qs[b] * 0.5))) * 0.5;
+        // Aggregates of the points rigidly distal to b's tip.
+        let (mut fd, mut sd) = (Vec3::zeros(), Mat3::<f64>::zeros());
+        let mut f_own = Vec3::zeros();
+        for pt in &points {
+            let distal = if pt.on_arc {
+                pt.module > b
+            } else {
+                pt.module >= b
+            };
+            if distal {
+                fd += pt.f;
+                sd += pt.r * pt.f.transpose();
+            } else if pt.on_arc && pt.module == b {
+                f_own += pt.f;
+            }
+        }
+        let md: Vec3<f64> = moments[b..].iter().sum();
+        let tr = sd.trace();
+        let mut cf = Mat3::zeros();
+        let mut cp = Mat3::zeros();
+        for i in 0..3 {
+            let wi: Vec3<f64> = w.column(i).into();
+            let nu = Vec3::from(v.column(i)) - wi.cross(&p_tip);
+            let pts =
+                nu.cross(&fd) + (sd * wi - wi * tr) + Vec3::from(jcom.column(i)).cross(&f_own);
+            cp.set_column(i, &pts);
+            cf.set_column(i, &(pts + wi.cross(&md)));
+        }
+        omega.push(w);
+        c_full.push(cf);
+        c_pts.push(cp);
+    }
+    let mut k = nalgebra::DMatrix::zeros(3 * n, 3 * n);
+    for b in 0..n {
+        for a in 0..n {
+            if a == b {
+                continue;
+            }
+            for i in 0..3 {
+                for j in 0..3 {
+                    k[(3 * b + i, 3 * a + j)] = if a < b {
+                        omega[a].column(j).dot(&c_full[b].column(i))
+                    } else {
+                        omega[b].column(i).dot(&c_pts[a].column(j))
+                    };
+                }
+            }
+        }
+    }
+    // Diagonal blocks: local second derivatives.
+    for b in 0..n {
+        let rb = frames.bases[b].rotation;
+        let tip = &frames.tips[b];
+        let (mut fd, mut sfr) = (Vec3::zeros(), Mat3::<f64>::zeros());
+        let mut f_own = Vec3::zeros();
+        for pt in &points {
+            let distal = if pt.on_arc {
+                pt.module > b
+            } else {
+                pt.module >= b
+            };
+            if distal {
+                fd += pt.f;
+                // Σ f xᵀ with x the point in b's tip frame.
+                sfr += pt.f * tip.apply_inverse(&pt.r).transpose();
+            } else if pt.on_arc && pt.module == b {
+                f_own += pt.f;
+            }
+        }
+        let f_loc = rb.transpose() * fd;
+        let gmat = rb.transpose() * sfr; // G = Σ f_loc xᵀ
+        let f_own_loc = rb.transpose() * f_own;
+        let (_, _, h) = hessian(
+            |q: SVector<Dual2SVec64<3>, 3>| {
+                let t = tip_transform(&q);
+                let half = tip_transform(&(q * Dual2SVec64::from(0.5))).translation;
+                let mut phi = t.translation.dot(&f_loc.map(Dual2SVec64::from));
+                for r in 0..3 {
+                    for cidx in 0..3 {
+                        phi += t.rotation[(r, cidx)] * gmat[(r, cidx)];
+                    }
+                }
+                phi + half.dot(&f_own_loc.map(Dual2SVec64::from))
+            },
+            &qs[b],
+        );
+        let mut block = h;
+        let md: Vec3<f64> = moments[b..].iter().sum();
+        if md != Vec3::zeros() {
+            let m_loc = rb.transpose() * md;
+            let (_, jm) = jacobian(
+                |q: SVector<DualSVec64<3>, 3>| {
+                    mul3tv(&tip_angular_jacobian(&q), &m_loc.map(DualSVec64::from))
+                },
+                &qs[b],
+            );
+            block += jm;
+        }
+        k.fixed_view_mut::<3, 3>(3 * b, 3 * b).copy_from(&block);
+    }
+    k
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -254,6 +426,88 @@ mod tests {
 
     /// The virtual-work sweep equals −∇V (AD through the chain) plus the moment forces, on a
     /// three-module arm with tip bodies, point forces off the tip and moments.
+    #[test]
+    fn load_stiffness_equals_the_ad_jacobian_of_the_generalized_forces() {
+        let (robot, qs, loads) = three_module_case();
+        let k = load_stiffness(&robot, &qs, &loads);
+        let n = qs.len();
+        for m in 0..n {
+            let (_, jm) = num_dual::jacobian(
+                |qm: SVector<DualSVec64<3>, 3>| {
+                    let lifted: Vec<Vec3<DualSVec64<3>>> = qs
+                        .iter()
+                        .enumerate()
+                        .map(|(j, q)| if j == m { qm } else { q.map(DualSVec64::from) })
+                        .collect();
+                    let f = generalized_forces(&robot, &lifted, &loads);
+                    nalgebra::DVector::from_iterator(
+                        3 * n,
+                        f.iter().flat_map(|v| v.iter().copied()),
+                    )
+                },
+                &qs[m],
+            );
+            let got = k.columns(3 * m, 3);
+            assert!(
+                (&got - &jm).amax() <= 1e-12 * jm.amax(),
+                "columns of module {m}:\n{got}\nvs AD\n{jm}"
+            );
+        }
+    }
+
+    fn three_module_case() -> (Robot, Vec<Vec3<f64>>, Loads) {
+        let text = crate::description::builtin_toml("stiff-flop-2016")
+            .unwrap()
+            .replace(
+                "gravity_m_s2 = [0.0, -9.81, 0.0]",
+                "gravity_m_s2 = [1.0, -9.81, 0.5]",
+            );
+        let mut robot = Robot::from_toml_str(&text, "test").unwrap();
+        let mut third = robot.modules[1].clone();
+        third.tip_bodies.push(crate::robot::TipBody {
+            mass_kg: 0.02,
+            offset_m: [0.003, 0.01, -0.002],
+        });
+        third.twist_rad = 0.7;
+        robot.modules.push(third);
+        let qs: Vec<Vec3<f64>> = [(0.3, 1.0, 0.021), (0.0, 0.0, 0.03), (0.5, -2.0, 0.027)]
+            .iter()
+            .map(|&(t, p, l)| {
+                Arc {
+                    kappa_per_m: t / l,
+                    phi_rad: p,
+                    length_m: l,
+                }
+                .to_q()
+            })
+            .collect();
+        let loads = Loads {
+            forces: vec![
+                PointForce {
+                    module: 0,
+                    point_tip_m: [0.001, 0.002, 0.0],
+                    force_world_n: [0.1, -0.2, 0.3],
+                },
+                PointForce {
+                    module: 2,
+                    point_tip_m: [0.0, 0.0, 0.0],
+                    force_world_n: [-0.05, 0.0, 0.2],
+                },
+            ],
+            moments: vec![
+                TipMoment {
+                    module: 1,
+                    moment_world_nm: [0.001, 0.002, -0.003],
+                },
+                TipMoment {
+                    module: 2,
+                    moment_world_nm: [-0.002, 0.0, 0.001],
+                },
+            ],
+        };
+        (robot, qs, loads)
+    }
+
     #[test]
     fn generalized_forces_equal_minus_the_gradient_of_v_plus_moments() {
         let text = crate::description::builtin_toml("stiff-flop-2016")

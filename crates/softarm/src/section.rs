@@ -18,6 +18,7 @@ use crate::math::{
     atanh_c, atanh_c_taylor, atanh_c_taylor0, atanh_c_taylor1, gauss_legendre, Scalar,
 };
 use crate::robot::SectionMode;
+use std::f64::consts::PI;
 
 /// A disc in the section plane: centre `(X, Z)` \[m\] in the module frame, radius \[m\].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -172,6 +173,21 @@ impl Section {
                 .map(|s| s.weight * s.intervals.iter().map(|&(m, h)| 2.0 * h * m).sum::<f64>())
                 .sum(),
         ];
+        // A closed section uses the exact area and first moment of its discs, so the closed form
+        // stays independent of the chord quadrature (they are compared in tests).
+        let (area_m2, first_moment_m3) = if mode == SectionMode::Closed {
+            let mut area = PI * (ro * ro - ri * ri);
+            let mut m1 = [0.0, 0.0];
+            for h in &holes {
+                let a = PI * h.radius_m * h.radius_m;
+                area -= a;
+                m1[0] -= a * h.centre_m[0];
+                m1[1] -= a * h.centre_m[1];
+            }
+            (area, m1)
+        } else {
+            (area_m2, first_moment_m3)
+        };
         let section = Section {
             outer_radius_m: ro,
             passage_radius_m: ri,

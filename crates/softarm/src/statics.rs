@@ -19,11 +19,11 @@ use crate::error::DomainError;
 use crate::kinematics::{
     chamber_length, chamber_length_gradient, q_from_world_points, Arc, Transform,
 };
-use crate::loads::{generalized_forces, loads_potential, ArmFrames, Loads};
+use crate::loads::{generalized_forces, load_stiffness, loads_potential, ArmFrames, Loads};
 use crate::math::{Scalar, Vec3};
 use crate::robot::{Robot, CHANNELS};
 use nalgebra::{DMatrix, DVector, Matrix3, SVector};
-use num_dual::{gradient, hessian, jacobian, Dual2SVec64, DualSVec64};
+use num_dual::{gradient, hessian, Dual2SVec64, DualSVec64};
 
 type M3 = Matrix3<f64>;
 
@@ -334,10 +334,12 @@ impl Arm {
         q: &Vec3<S>,
         pressures_pa: &[f64; CHANNELS],
     ) -> S {
-        let v = self.channel_volumes(n, q);
-        let mut pi = self.elastic_energy(n, q);
-        for k in 0..CHANNELS {
-            pi -= v[k] * S::from(pressures_pa[k]);
+        let m = &self.robot.modules[n];
+        let mut pi = self.body(n).energy(q);
+        let inv_li = S::from(1.0 / m.length_m);
+        for (ch, geo) in m.chambers.iter().zip(&self.chambers[n]) {
+            let (w, v) = geo.energy_and_volume(chamber_length(q, ch) * inv_li);
+            pi += w - v * S::from(pressures_pa[ch.channel]);
         }
         pi
     }
@@ -540,8 +542,7 @@ impl Arm {
     }
 
     /// Jacobian of the residual: the Hessian of Π minus `∂Q_M/∂Q` (3N × 3N). The elastic and gas
-    /// blocks are AD Hessians per module; the load part is the AD Jacobian of the generalised
-    /// forces, one module's q seeded at a time.
+    /// blocks are AD Hessians per module; the load part is [`load_stiffness`].
     pub fn residual_jacobian(
         &self,
         qs: &[Vec3<f64>],
@@ -557,22 +558,7 @@ impl Arm {
             );
             k.fixed_view_mut::<3, 3>(3 * n, 3 * n).copy_from(&h);
         }
-        for m in 0..nmod {
-            let (_, jm) = jacobian(
-                |qm: SVector<DualSVec64<3>, 3>| {
-                    let lifted: Vec<Vec3<DualSVec64<3>>> = qs
-                        .iter()
-                        .enumerate()
-                        .map(|(j, q)| if j == m { qm } else { q.map(DualSVec64::from) })
-                        .collect();
-                    let f = generalized_forces(&self.robot, &lifted, loads);
-                    DVector::from_iterator(3 * nmod, f.iter().flat_map(|v| v.iter().copied()))
-                },
-                &qs[m],
-            );
-            let mut block = k.columns_mut(3 * m, 3);
-            block -= jm;
-        }
+        k -= load_stiffness(&self.robot, qs, loads);
         k
     }
 
