@@ -449,7 +449,7 @@ mod tests {
             );
             let got = k.columns(3 * m, 3);
             assert!(
-                (&got - &jm).amax() <= 1e-12 * jm.amax(),
+                (got - &jm).amax() <= 1e-12 * jm.amax(),
                 "columns of module {m}:\n{got}\nvs AD\n{jm}"
             );
         }
