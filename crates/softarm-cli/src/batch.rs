@@ -3,7 +3,7 @@
 //! # Input
 //! A CSV file with a header row; columns are found by header name (any order, unknown columns
 //! ignored): `pose`, `module`, three value columns chosen by the command, and the optional load
-//! columns [`LOAD_COLUMNS`] (force on the module's tip [N] and moment [N·mm], world frame; a
+//! columns [`LOAD_COLUMNS`] (force on the module's tip \[N\] and moment \[N·mm\], world frame; a
 //! missing column or an empty cell in one means 0). Cells are trimmed.
 //!
 //! * `pose` is any non-empty text; the rows of one pose are contiguous and give every module of
@@ -55,7 +55,7 @@ pub const POSES_PER_TASK: usize = 64;
 /// Chunks that may wait between the reader thread and the computation.
 pub const CHANNEL_CHUNKS: usize = 2;
 
-/// Optional load columns: force [N] and moment [N·mm] on the module's tip, world frame.
+/// Optional load columns: force \[N\] and moment \[N·mm\] on the module's tip, world frame.
 pub const LOAD_COLUMNS: [&str; 6] = ["fx_n", "fy_n", "fz_n", "mx_nmm", "my_nmm", "mz_nmm"];
 
 /// One input row (one module of one pose), SI loads.
@@ -63,9 +63,9 @@ pub const LOAD_COLUMNS: [&str; 6] = ["fx_n", "fy_n", "fz_n", "mx_nmm", "my_nmm",
 pub struct ModuleRow {
     /// The command's three value columns, as written (mm or kPa).
     pub values: [f64; 3],
-    /// Force on the module's tip, world frame [N].
+    /// Force on the module's tip, world frame \[N\].
     pub force_n: [f64; 3],
-    /// Moment on the module's tip, world frame [N·m] (converted from N·mm).
+    /// Moment on the module's tip, world frame \[N·m\] (converted from N·mm).
     pub moment_nm: [f64; 3],
 }
 

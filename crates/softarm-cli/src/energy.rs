@@ -16,11 +16,11 @@ pub struct Request<'a> {
     pub robot: &'a str,
     /// Module, from 1.
     pub module: usize,
-    /// κ [1/m].
+    /// κ \[1/m\].
     pub kappa_per_m: f64,
-    /// φ [deg].
+    /// φ \[deg\].
     pub phi_deg: f64,
-    /// l [mm].
+    /// l \[mm\].
     pub length_mm: f64,
     /// One JSON object instead of a table.
     pub json: bool,

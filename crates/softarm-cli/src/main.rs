@@ -79,13 +79,13 @@ struct EnergyArgs {
     /// Module number, from 1 at the base.
     #[arg(long)]
     module: usize,
-    /// Curvature κ [1/m] (≥ 0; φ gives the direction).
+    /// Curvature κ \[1/m\] (≥ 0; φ gives the direction).
     #[arg(long = "kappa-per-m")]
     kappa_per_m: f64,
-    /// Bending direction φ [deg] about the module's +y axis.
+    /// Bending direction φ \[deg\] about the module's +y axis.
     #[arg(long = "phi-deg")]
     phi_deg: f64,
-    /// Arc length l [mm] of the module axis.
+    /// Arc length l \[mm\] of the module axis.
     #[arg(long = "length-mm")]
     length_mm: f64,
     /// Print one JSON object instead of a table.
@@ -191,9 +191,19 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
         Ok(code) => code,
+        // A closed pipe (`softarm … | head`) is the reader's choice, not a failure.
+        Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::from(exit_status(&e))
         }
     }
+}
+
+/// True when the error chain holds an I/O error of kind `BrokenPipe`.
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+            || c.downcast_ref::<csv::Error>().is_some_and(|ce| matches!(ce.kind(), csv::ErrorKind::Io(io) if io.kind() == std::io::ErrorKind::BrokenPipe))
+    })
 }

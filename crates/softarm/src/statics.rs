@@ -27,6 +27,10 @@ use num_dual::{gradient, hessian, Dual2SVec64, DualSVec64};
 
 type M3 = Matrix3<f64>;
 
+/// Pressures within this fraction of `max_pressure` outside `[0, max_pressure]` still count as
+/// feasible: rounding of the solve, not a physical demand (1e-9 · 100 kPa = 0.1 mPa).
+pub const FEASIBILITY_SLACK: f64 = 1e-9;
+
 /// Problems with the inputs of a statics call (an honest non-convergence is not an error: it is
 /// reported in [`ForwardSolution`]).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -108,7 +112,7 @@ pub struct ModuleInverse {
     pub tip_rotation: [[f64; 3]; 3],
     /// Tip origin in the world \[m\].
     pub tip_world_m: [f64; 3],
-    /// All pressures within `0 ≤ p ≤ max_pressure`.
+    /// All pressures within `0 ≤ p ≤ max_pressure` (up to [`FEASIBILITY_SLACK`]).
     pub feasible: bool,
     /// Why not feasible (empty when feasible).
     pub status: String,
@@ -492,11 +496,13 @@ impl Arm {
                 .solve(&b[n])
                 .ok_or(StaticsError::SingularLayout { module: n + 1 })?;
             let pmax = self.robot.modules[n].max_pressure_pa;
+            // Rounding allowance: a pose computed from 0 kPa comes back as −1e-15 kPa.
+            let slack = FEASIBILITY_SLACK * pmax;
             let mut status = Vec::new();
             for (k, pk) in p.iter().enumerate() {
-                if *pk < 0.0 {
+                if *pk < -slack {
                     status.push(format!("channel {} needs {:.4} kPa < 0", k + 1, pk / 1e3));
-                } else if *pk > pmax {
+                } else if *pk > pmax + slack {
                     status.push(format!(
                         "channel {} needs {:.4} kPa > max {:.4} kPa",
                         k + 1,
