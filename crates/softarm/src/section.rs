@@ -1,16 +1,25 @@
 //! The module's cross-section Ω (MODEL.md §3): the annulus `r_Si ≤ |P| ≤ r_So` minus every chamber
-//! disc, and the two ways of integrating the Rivlin strain-energy density over it.
+//! disc, and the ways of integrating the Rivlin strain-energy density over it.
 //!
 //! * **Closed** (full-disc subtraction): `∫_Ω = J(0, r_So) − J(0, r_Si) − Σ_j J(x0_j, r_oi)`, valid
 //!   when the holes lie inside the annulus and are disjoint.
-//! * **Chord** (always valid): Ω sliced along the section's fixed X axis. At each abscissa X the
-//!   slice is a union of Z-intervals; the integrand is affine in η = a·P apart from the term
-//!   `1/(λ1(λ1 + 2η))`, whose Z-integral over an interval is exact (`atanh`), so only the
-//!   X-direction is integrated numerically: Gauss–Legendre on each piece between breakpoints (circle
-//!   extents and circle–circle intersections) after `X = m − h cos t`, which makes the
-//!   square-root ends of the chords smooth. Slicing in a fixed direction, rather than along the
-//!   Rivlin abscissa, keeps the quadrature independent of the bending direction φ, which is
-//!   undefined at the straight pose: values and all derivatives stay exact at θ = 0.
+//! * **Chord** (always valid): the integral over the true section (holes clipped to the body, their
+//!   union). The integrand is affine in η = a·P apart from `1/(λ1(λ1 + 2η))`; that term is
+//!   integrated numerically in two independent ways:
+//!   - the **boundary rule**, used by the model: by the divergence theorem with
+//!     `G = P φ(b·P/λ1)/λ1`, `φ(ε) = (ε − ln(1+ε))/ε²`, the area integral becomes a smooth line
+//!     integral over the circular arcs of ∂Ω (Gauss–Legendre per arc). ~4× cheaper than slicing.
+//!   - the **slice rule**, the cross-check: Ω sliced along the fixed X axis; each slice is a union
+//!     of Z-intervals whose integral is exact (`atanh`), and X is integrated by Gauss–Legendre on
+//!     the pieces between breakpoints (circle extents and circle–circle intersections) after
+//!     `X = m − h cos t`, which makes the square-root ends of the chords smooth — MODEL.md's chord
+//!     method, in a fixed direction.
+//!
+//!   Both work in fixed section coordinates, not along the Rivlin abscissa, so they do not depend
+//!   on the bending direction φ, which is undefined at the straight pose: values and all
+//!   derivatives stay exact at θ = 0. They agree with each other and with the closed section to
+//!   ~1e-14 (tests), degrading near the fold limit `κ r_So → λ1/2`, where the pole of
+//!   `1/(λ1 + 2η)` approaches the section (1e-9 at 97 % of the limit).
 //!
 //! The geometry and the quadrature nodes are f64 constants computed once per module.
 
@@ -61,6 +70,8 @@ pub struct Section {
     stations: Vec<Station>,
     /// The stations' intervals flattened for the hot loop: (X, weight, z_mid, half-width).
     cells: Vec<[f64; 4]>,
+    /// Boundary quadrature of ∂Ω: (X, Z, weight = w·(P·n)·ds).
+    boundary: Vec<[f64; 3]>,
 }
 
 /// What validation of a section found.
@@ -173,6 +184,15 @@ impl Section {
                 .map(|s| s.weight * s.intervals.iter().map(|&(m, h)| 2.0 * h * m).sum::<f64>())
                 .sum(),
         ];
+        let (boundary, b_area, b_moment) = boundary_nodes(ro, ri, &holes, BOUNDARY_POINTS_PER_ARC);
+        // The chord evaluation integrates by the boundary rule: take its area and first moment
+        // from the same rule, so that the straight pose cancels to rounding.
+        let (area_m2, first_moment_m3) = if mode == SectionMode::Chord {
+            let _ = (area_m2, first_moment_m3);
+            (b_area, b_moment)
+        } else {
+            (area_m2, first_moment_m3)
+        };
         // A closed section uses the exact area and first moment of its discs, so the closed form
         // stays independent of the chord quadrature (they are compared in tests).
         let (area_m2, first_moment_m3) = if mode == SectionMode::Closed {
@@ -195,6 +215,7 @@ impl Section {
             mode,
             area_m2,
             first_moment_m3,
+            boundary,
             cells: stations
                 .iter()
                 .flat_map(|st| {
@@ -208,6 +229,83 @@ impl Section {
         (Some(section), f)
     }
 
+    /// `∫_Ω dA / (λ1 + 2 a·P)` by the boundary rule (the evaluation used by the model).
+    ///
+    /// With `G = P φ(b·P/λ1)/λ1`, `b = 2a`, `φ(ε) = (ε − ln(1 + ε))/ε²` (analytic at 0), `div G =
+    /// 1/(λ1 + b·P)`, so by the divergence theorem the area integral is `∮_∂Ω (P·n) φ(ε)/λ1 ds`: a
+    /// smooth integrand on the circular arcs of ∂Ω, integrated by Gauss–Legendre per arc. Value,
+    /// gradient and Hessian in `y = (λ1, a_X, a_Z)` are accumulated in f64 (closed-form
+    /// derivatives of φ) and lifted once, like [`chord_inverse_integral_slices`](Self::chord_inverse_integral_slices),
+    /// which is the independent cross-check (tests compare the two and the closed section).
+    pub fn chord_inverse_integral<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
+        if S::NDERIV > 2 {
+            return self.chord_inverse_integral_direct(lambda1, a);
+        }
+        let y = [lambda1.re(), a[0].re(), a[1].re()];
+        let inv = 1.0 / y[0];
+        let (bx, bz) = (2.0 * y[1] * inv, 2.0 * y[2] * inv); // b/λ1
+        let order = S::NDERIV;
+        let (k0, g, h);
+        match order {
+            0 => {
+                let sum: f64 = self
+                    .boundary
+                    .iter()
+                    .map(|&[x, z, w]| w * phi_log0(bx * x + bz * z))
+                    .sum();
+                return S::from(sum * inv);
+            }
+            1 => {
+                // F = φ/α; F_α = −(φ + εφ′)/α²; F_b = φ′ P/α² (∂/∂a = 2 ∂/∂b).
+                let (mut s0, mut sa, mut sx, mut sz) = (0.0, 0.0, 0.0, 0.0);
+                for &[x, z, w] in &self.boundary {
+                    let e = bx * x + bz * z;
+                    let (f0, f1, _) = phi_log1(e);
+                    s0 += w * f0;
+                    sa += w * (f0 + e * f1);
+                    sx += w * f1 * x;
+                    sz += w * f1 * z;
+                }
+                k0 = s0 * inv;
+                g = [-sa * inv * inv, 2.0 * sx * inv * inv, 2.0 * sz * inv * inv];
+                h = [0.0; 6];
+            }
+            _ => {
+                let mut acc = [0.0f64; 10];
+                for &[x, z, w] in &self.boundary {
+                    let e = bx * x + bz * z;
+                    let (f0, f1, f2) = phi_log(e);
+                    acc[0] += w * f0;
+                    acc[1] += w * (f0 + e * f1);
+                    acc[2] += w * f1 * x;
+                    acc[3] += w * f1 * z;
+                    acc[4] += w * (2.0 * f0 + e * (4.0 * f1 + e * f2));
+                    let t = w * (e * f2 + 2.0 * f1);
+                    acc[5] += t * x;
+                    acc[6] += t * z;
+                    let w2 = w * f2;
+                    acc[7] += w2 * x * x;
+                    acc[8] += w2 * x * z;
+                    acc[9] += w2 * z * z;
+                }
+                let (i2, i3) = (inv * inv, inv * inv * inv);
+                k0 = acc[0] * inv;
+                g = [-acc[1] * i2, 2.0 * acc[2] * i2, 2.0 * acc[3] * i2];
+                // F_αα, 2F_αb, 4F_bb with F_αα = (2φ + 4εφ′ + ε²φ″)/α³, F_αb = −P(εφ″ + 2φ′)/α³,
+                // F_bb = φ″ P Pᵀ/α³.
+                h = [
+                    acc[4] * i3,
+                    -2.0 * acc[5] * i3,
+                    -2.0 * acc[6] * i3,
+                    4.0 * acc[7] * i3,
+                    4.0 * acc[8] * i3,
+                    4.0 * acc[9] * i3,
+                ];
+            }
+        }
+        lift3(lambda1, a, y, k0, g, h, order)
+    }
+
     /// `∫_Ω dA / (λ1 + 2 a·P)` by the chord quadrature (exact in Z, Gauss in X), where
     /// `a = (a_X, a_Z)` \[1/m\] is the gradient of η = κx over the section.
     ///
@@ -216,7 +314,7 @@ impl Section {
     /// interval's integral) and lifted to the scalar type once by its second-order Taylor
     /// expansion — exact for every scalar up to second order, and 4–10× faster than carrying dual
     /// numbers through every station.
-    pub fn chord_inverse_integral<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
+    pub fn chord_inverse_integral_slices<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
         if S::NDERIV > 2 {
             return self.chord_inverse_integral_direct(lambda1, a);
         }
@@ -276,26 +374,7 @@ impl Section {
                 }
             }
         }
-        if order == 0 {
-            return S::from(k0);
-        }
-        // Second-order Taylor lift in the three variables.
-        let d = [
-            lambda1 - S::from(y[0]),
-            a[0] - S::from(y[1]),
-            a[1] - S::from(y[2]),
-        ];
-        let mut out = S::from(k0);
-        for i in 0..3 {
-            out += d[i] * S::from(g[i]);
-        }
-        if order >= 2 {
-            let half = |x: f64| S::from(0.5 * x);
-            out += d[0] * (d[0] * half(h[0]) + d[1] * S::from(h[1]) + d[2] * S::from(h[2]))
-                + d[1] * (d[1] * half(h[3]) + d[2] * S::from(h[4]))
-                + d[2] * d[2] * half(h[5]);
-        }
-        out
+        lift3(lambda1, a, y, k0, g, h, order)
     }
 
     /// The same integral with the scalar type carried through every station (any derivative
@@ -329,6 +408,224 @@ impl Section {
     pub fn station_count(&self) -> usize {
         self.stations.len()
     }
+}
+
+/// Second-order Taylor lift of a function of `y = (λ1, a_X, a_Z)` known by value `k0`, gradient
+/// `g` and upper-triangular Hessian `h` (00 01 02 11 12 22) at `y.re()`.
+fn lift3<S: Scalar>(
+    lambda1: S,
+    a: [S; 2],
+    y: [f64; 3],
+    k0: f64,
+    g: [f64; 3],
+    h: [f64; 6],
+    order: usize,
+) -> S {
+    if order == 0 {
+        return S::from(k0);
+    }
+    let d = [
+        lambda1 - S::from(y[0]),
+        a[0] - S::from(y[1]),
+        a[1] - S::from(y[2]),
+    ];
+    let mut out = S::from(k0);
+    for i in 0..3 {
+        out += d[i] * S::from(g[i]);
+    }
+    if order >= 2 {
+        let half = |x: f64| S::from(0.5 * x);
+        out += d[0] * (d[0] * half(h[0]) + d[1] * S::from(h[1]) + d[2] * S::from(h[2]))
+            + d[1] * (d[1] * half(h[3]) + d[2] * S::from(h[4]))
+            + d[2] * d[2] * half(h[5]);
+    }
+    out
+}
+
+/// Gauss points per boundary arc (arcs are split to at most a quarter turn).
+pub const BOUNDARY_POINTS_PER_ARC: usize = 20;
+
+/// `φ(ε) = (ε − ln(1 + ε))/ε² = Σ (−ε)^k/(k + 2)` and its first two derivatives.
+#[inline]
+fn phi_log(e: f64) -> (f64, f64, f64) {
+    if e.abs() < 0.1 {
+        // 20 terms: 0.1^20/22 < 1e-21 (k² times that for φ″).
+        let (mut f0, mut f1, mut f2) = (0.0, 0.0, 0.0);
+        for k in (0..20).rev() {
+            let ck = if k % 2 == 0 { 1.0 } else { -1.0 } / (k + 2) as f64;
+            f0 = f0 * e + ck;
+        }
+        for k in (1..20).rev() {
+            let ck = if k % 2 == 0 { 1.0 } else { -1.0 } / (k + 2) as f64;
+            f1 = f1 * e + k as f64 * ck;
+        }
+        for k in (2..20).rev() {
+            let ck = if k % 2 == 0 { 1.0 } else { -1.0 } / (k + 2) as f64;
+            f2 = f2 * e + (k * (k - 1)) as f64 * ck;
+        }
+        (f0, f1, f2)
+    } else {
+        let w = 1.0 / (1.0 + e);
+        let f0 = (e - e.ln_1p()) / (e * e);
+        let f1 = (w - 2.0 * f0) / e;
+        let f2 = -(w * w + 3.0 * f1) / e;
+        (f0, f1, f2)
+    }
+}
+
+/// `φ` alone.
+#[inline]
+fn phi_log0(e: f64) -> f64 {
+    if e.abs() < 0.1 {
+        let mut f0 = 0.0;
+        for k in (0..18).rev() {
+            let ck = if k % 2 == 0 { 1.0 } else { -1.0 } / (k + 2) as f64;
+            f0 = f0 * e + ck;
+        }
+        f0
+    } else {
+        (e - e.ln_1p()) / (e * e)
+    }
+}
+
+/// `φ` and `φ′` (the third entry unused), cheaper than [`phi_log`].
+#[inline]
+fn phi_log1(e: f64) -> (f64, f64, f64) {
+    if e.abs() < 0.1 {
+        let (mut f0, mut f1) = (0.0, 0.0);
+        for k in (0..18).rev() {
+            let ck = if k % 2 == 0 { 1.0 } else { -1.0 } / (k + 2) as f64;
+            f0 = f0 * e + ck;
+        }
+        for k in (1..19).rev() {
+            let ck = if k % 2 == 0 { 1.0 } else { -1.0 } / (k + 2) as f64;
+            f1 = f1 * e + k as f64 * ck;
+        }
+        (f0, f1, 0.0)
+    } else {
+        let f0 = (e - e.ln_1p()) / (e * e);
+        (f0, (1.0 / (1.0 + e) - 2.0 * f0) / e, 0.0)
+    }
+}
+
+/// The circular arcs of ∂Ω and their Gauss nodes `(X, Z, w (P·n) ds)`, with the area and first
+/// moment of Ω by the same rule (`A = ½∮P·n ds`, `∫X dA = ∮ X²/2 n_X ds`, `∫Z dA = ∮ Z²/2 n_Z ds`).
+///
+/// Every circle (outer, passage, holes) is cut at its intersections with the others; a sub-arc
+/// belongs to ∂Ω when its midpoint lies on the closure of Ω and on no other hole — which also
+/// handles overlapping and protruding holes. Normals point out of Ω: outwards on the outer circle,
+/// into the hole on the passage and the chambers.
+fn boundary_nodes(ro: f64, ri: f64, holes: &[Disc], n: usize) -> (Vec<[f64; 3]>, f64, [f64; 2]) {
+    let mut circles: Vec<(Disc, f64)> = vec![(
+        Disc {
+            centre_m: [0.0, 0.0],
+            radius_m: ro,
+        },
+        1.0,
+    )];
+    if ri > 0.0 {
+        circles.push((
+            Disc {
+                centre_m: [0.0, 0.0],
+                radius_m: ri,
+            },
+            -1.0,
+        ));
+    }
+    for h in holes {
+        circles.push((*h, -1.0));
+    }
+    let inside = |p: [f64; 2], d: &Disc| {
+        (p[0] - d.centre_m[0]).hypot(p[1] - d.centre_m[1]) < d.radius_m * (1.0 - 1e-12)
+    };
+    let rule = gauss_legendre(n);
+    let (mut nodes, mut area, mut m1) = (Vec::new(), 0.0, [0.0, 0.0]);
+    for (i, (ci, sign)) in circles.iter().enumerate() {
+        let (cx, cz, r) = (ci.centre_m[0], ci.centre_m[1], ci.radius_m);
+        let mut cuts: Vec<f64> = Vec::new();
+        for (j, (cj, _)) in circles.iter().enumerate() {
+            if i != j {
+                for p in intersection_points(ci, cj) {
+                    cuts.push((p[1] - cz).atan2(p[0] - cx).rem_euclid(2.0 * PI));
+                }
+            }
+        }
+        cuts.sort_by(f64::total_cmp);
+        cuts.dedup_by(|a, b| (*a - *b).abs() < 1e-14);
+        let arcs: Vec<(f64, f64)> = if cuts.is_empty() {
+            vec![(0.0, 2.0 * PI)]
+        } else {
+            (0..cuts.len())
+                .map(|k| {
+                    let a = cuts[k];
+                    let b = if k + 1 < cuts.len() {
+                        cuts[k + 1]
+                    } else {
+                        cuts[0] + 2.0 * PI
+                    };
+                    (a, b)
+                })
+                .collect()
+        };
+        for (a, b) in arcs {
+            let tm = 0.5 * (a + b);
+            let mid = [cx + r * tm.cos(), cz + r * tm.sin()];
+            let on_boundary = if i == 0 {
+                !circles[1..].iter().any(|(d, _)| inside(mid, d))
+            } else {
+                mid[0].hypot(mid[1]) < ro * (1.0 - 1e-12)
+                    && circles
+                        .iter()
+                        .enumerate()
+                        .all(|(j, (d, _))| j == 0 || j == i || !inside(mid, d))
+            };
+            if !on_boundary || b - a <= 0.0 {
+                continue;
+            }
+            let pieces = ((b - a) / (0.5 * PI)).ceil().max(1.0) as usize;
+            let step = (b - a) / pieces as f64;
+            for k in 0..pieces {
+                let (lo, hi) = (a + k as f64 * step, a + (k + 1) as f64 * step);
+                let (mt, ht) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+                for &(u, wu) in &rule {
+                    let t = mt + ht * u;
+                    let (ct, st) = (t.cos(), t.sin());
+                    let (x, z) = (cx + r * ct, cz + r * st);
+                    let ds = wu * ht * r;
+                    let (nx, nz) = (sign * ct, sign * st);
+                    let pn = x * nx + z * nz;
+                    nodes.push([x, z, ds * pn]);
+                    area += 0.5 * ds * pn;
+                    m1[0] += 0.5 * ds * x * x * nx;
+                    m1[1] += 0.5 * ds * z * z * nz;
+                }
+            }
+        }
+    }
+    (nodes, area, m1)
+}
+
+/// Intersection points of two circles (none, one or two).
+fn intersection_points(a: &Disc, b: &Disc) -> Vec<[f64; 2]> {
+    let dx = b.centre_m[0] - a.centre_m[0];
+    let dz = b.centre_m[1] - a.centre_m[1];
+    let d2 = dx * dx + dz * dz;
+    let (ra, rb) = (a.radius_m, b.radius_m);
+    if d2 == 0.0 {
+        return vec![];
+    }
+    let d = d2.sqrt();
+    if d > ra + rb || d < (ra - rb).abs() {
+        return vec![];
+    }
+    let along = (d2 + ra * ra - rb * rb) / (2.0 * d);
+    let across = (ra * ra - along * along).max(0.0).sqrt();
+    let (ux, uz) = (dx / d, dz / d);
+    let (px, pz) = (a.centre_m[0] + along * ux, a.centre_m[1] + along * uz);
+    vec![
+        [px - across * uz, pz + across * ux],
+        [px + across * uz, pz - across * ux],
+    ]
 }
 
 /// Builds the X-stations of the chord quadrature with `n` Gauss points per piece.
@@ -581,6 +878,68 @@ mod tests {
             assert!((h1 - h2).norm() <= 1e-12 * h2.norm(), "{h1} vs {h2}");
             let v0: f64 = s.chord_inverse_integral(y[0], [y[1], y[2]]);
             assert!((v0 - v2).abs() <= 1e-14 * v2.abs());
+        }
+    }
+
+    /// The boundary rule (used by the model) against the slice rule (independent cross-check):
+    /// value, gradient and Hessian, on protruding, overlapping and closed geometries, including the
+    /// straight pose and strong bends.
+    #[test]
+    fn boundary_rule_equals_slice_rule() {
+        use nalgebra::SVector;
+        use num_dual::{hessian, Dual2SVec64};
+        let mut overlapping = triad(0.0085, 0.003);
+        overlapping.push(Disc {
+            centre_m: [0.0085 * 0.3f64.cos(), -0.0085 * 0.3f64.sin()],
+            radius_m: 0.003,
+        });
+        let geometries = [
+            (0.0141, 0.0025, triad(0.0122, 0.0092)),
+            (0.0148, 0.0073, triad(0.0131, 0.0035)),
+            (0.0141, 0.0025, triad(0.008, 0.003)),
+            (0.0125, 0.0045, overlapping),
+        ];
+        for (ro, ri, holes) in geometries {
+            let s = Section::new(ro, ri, holes, SectionMode::Chord).0.unwrap();
+            for fold in [0.0, 0.3, 0.7, 0.9] {
+                for dir in [0.0, 1.0, 2.5] {
+                    let l1 = 1.05;
+                    let k = fold * 0.5 * l1 / ro;
+                    let y = [l1, k * f64::cos(dir), k * f64::sin(dir)];
+                    let f = |v: SVector<Dual2SVec64<3>, 3>| {
+                        s.chord_inverse_integral(v[0], [v[1], v[2]])
+                    };
+                    let g = |v: SVector<Dual2SVec64<3>, 3>| {
+                        s.chord_inverse_integral_slices(v[0], [v[1], v[2]])
+                    };
+                    let (v1, g1, h1) = hessian(f, &SVector::from(y));
+                    let (v2, g2, h2) = hessian(g, &SVector::from(y));
+                    let tol = if fold > 0.8 { 1e-10 } else { 1e-13 };
+                    assert!(
+                        (v1 - v2).abs() <= tol * v2.abs(),
+                        "ro {ro} fold {fold}: {v1} vs {v2}"
+                    );
+                    assert!(
+                        (g1 - g2).norm() <= tol * 10.0 * g2.norm().max(v2),
+                        "ro {ro} fold {fold}: {g1} vs {g2}"
+                    );
+                    assert!(
+                        (h1 - h2).norm() <= tol * 100.0 * h2.norm().max(v2),
+                        "ro {ro} fold {fold}: {h1} vs {h2}"
+                    );
+                    let v0: f64 = s.chord_inverse_integral(y[0], [y[1], y[2]]);
+                    let (_, gd) = num_dual::gradient(
+                        |v: SVector<num_dual::DualSVec64<3>, 3>| {
+                            s.chord_inverse_integral(v[0], [v[1], v[2]])
+                        },
+                        &SVector::from(y),
+                    );
+                    assert!(
+                        (v0 - v1).abs() <= 1e-15 * v1.abs()
+                            && (gd - g1).norm() <= 1e-13 * g1.norm().max(v1)
+                    );
+                }
+            }
         }
     }
 
