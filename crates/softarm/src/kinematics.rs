@@ -10,8 +10,8 @@
 
 use crate::error::DomainError;
 use crate::math::{
-    atanh_c, c, cos_c, cos_c_d, d_c, mul33, mul3tv, mul3v, rot_y, sin_c, sin_c_d, skew, Mat3,
-    Scalar, Vec3,
+    atanh_c, c, cos_d_c, mul33, mul3tv, mul3v, rot_y, sin_cos_c, sin_cos_c_d, skew, Mat3, Scalar,
+    Vec3,
 };
 use crate::robot::Chamber;
 use std::f64::consts::PI;
@@ -78,7 +78,7 @@ pub fn rotation_vector<S: Scalar>(q: &Vec3<S>) -> Vec3<S> {
 /// `p = l (Θx C, S, −Θz C)`, `R = Ry(φ) Rz(−θ) Ry(−φ) = I + S [ω]× + C [ω]×²` (MODEL.md §2, erratum E1).
 pub fn tip_transform<S: Scalar>(q: &Vec3<S>) -> Transform<S> {
     let s = q[0] * q[0] + q[1] * q[1];
-    let (sc, cc) = (sin_c(s), cos_c(s));
+    let (sc, cc) = sin_cos_c(s);
     let l = q[2];
     let w = skew(&rotation_vector(q));
     Transform {
@@ -97,11 +97,21 @@ pub fn arc_transform<S: Scalar>(q: &Vec3<S>, fraction: f64) -> Transform<S> {
 pub fn tip_angular_jacobian<S: Scalar>(q: &Vec3<S>) -> Mat3<S> {
     let s = q[0] * q[0] + q[1] * q[1];
     let w = skew(&rotation_vector(q));
-    let jl = Mat3::identity() + w * cos_c(s) + mul33(&w, &w) * d_c(s);
-    // ∂ω/∂Θx = (0, 0, −1), ∂ω/∂Θz = (−1, 0, 0), ∂ω/∂l = 0.
+    let (cc, dc) = cos_d_c(s);
+    let jl = Mat3::identity() + w * cc + mul33(&w, &w) * dc;
+    // ∂ω/∂Θx = (0, 0, −1), ∂ω/∂Θz = (−1, 0, 0), ∂ω/∂l = 0: columns −J_l e_z, −J_l e_x, 0.
     let z = S::zero();
-    let dw = Mat3::new(z, -S::one(), z, z, z, z, -S::one(), z, z);
-    mul33(&jl, &dw)
+    Mat3::new(
+        -jl[(0, 2)],
+        -jl[(0, 0)],
+        z,
+        -jl[(1, 2)],
+        -jl[(1, 0)],
+        z,
+        -jl[(2, 2)],
+        -jl[(2, 0)],
+        z,
+    )
 }
 
 /// Jacobian of the tip position `p = l (Θx C, S, −Θz C)` with respect to q (columns Θx, Θz, l),
@@ -109,7 +119,7 @@ pub fn tip_angular_jacobian<S: Scalar>(q: &Vec3<S>) -> Mat3<S> {
 pub fn tip_position_jacobian<S: Scalar>(q: &Vec3<S>) -> Mat3<S> {
     let (tx, tz, l) = (q[0], q[1], q[2]);
     let s = tx * tx + tz * tz;
-    let (sc, cc, dsc, dcc) = (sin_c(s), cos_c(s), sin_c_d(s), cos_c_d(s));
+    let (sc, cc, dsc, dcc) = sin_cos_c_d(s);
     let two = c::<S>(2.0);
     Mat3::new(
         l * (cc + two * tx * tx * dcc),

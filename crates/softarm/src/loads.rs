@@ -266,7 +266,7 @@ struct LoadPoint {
 pub fn load_stiffness(robot: &Robot, qs: &[Vec3<f64>], loads: &Loads) -> nalgebra::DMatrix<f64> {
     use crate::math::{mul33, Mat3};
     use nalgebra::SVector;
-    use num_dual::{hessian, jacobian, Dual2SVec64, DualSVec64};
+    use num_dual::{jacobian, DualSVec64};
 
     let n = robot.modules.len();
     let frames = ArmFrames::new(robot, qs);
@@ -386,32 +386,26 @@ pub fn load_stiffness(robot: &Robot, qs: &[Vec3<f64>], loads: &Loads) -> nalgebr
         let f_loc = rb.transpose() * fd;
         let gmat = rb.transpose() * sfr; // G = Σ f_loc xᵀ
         let f_own_loc = rb.transpose() * f_own;
-        let (_, _, h) = hessian(
-            |q: SVector<Dual2SVec64<3>, 3>| {
-                let t = tip_transform(&q);
-                let half = tip_transform(&(q * Dual2SVec64::from(0.5))).translation;
-                let mut phi = t.translation.dot(&f_loc.map(Dual2SVec64::from));
-                for r in 0..3 {
-                    for cidx in 0..3 {
-                        phi += t.rotation[(r, cidx)] * gmat[(r, cidx)];
-                    }
+        let md: Vec3<f64> = moments[b..].iter().sum();
+        let m_loc = rb.transpose() * md;
+        // ∂φ/∂q = J_pᵀ f_loc + J_ωᵀ (h(q) + M_loc) + ½ J_p(q/2)ᵀ f_own with h = Σ_l R_l × G_l
+        // (columns of R(q) and G): analytic first derivatives, differentiated once more by duals.
+        let (_, block) = jacobian(
+            |q: SVector<DualSVec64<3>, 3>| {
+                let lift = |v: &Vec3<f64>| v.map(DualSVec64::from);
+                let rot = tip_transform(&q).rotation;
+                let mut hv = lift(&m_loc);
+                for l in 0..3 {
+                    let rl: Vec3<DualSVec64<3>> = rot.column(l).into();
+                    hv += rl.cross(&lift(&Vec3::from(gmat.column(l))));
                 }
-                phi + half.dot(&f_own_loc.map(Dual2SVec64::from))
+                let half = tip_position_jacobian(&(q * DualSVec64::from(0.5)));
+                mul3tv(&tip_position_jacobian(&q), &lift(&f_loc))
+                    + mul3tv(&tip_angular_jacobian(&q), &hv)
+                    + mul3tv(&half, &lift(&f_own_loc)) * DualSVec64::from(0.5)
             },
             &qs[b],
         );
-        let mut block = h;
-        let md: Vec3<f64> = moments[b..].iter().sum();
-        if md != Vec3::zeros() {
-            let m_loc = rb.transpose() * md;
-            let (_, jm) = jacobian(
-                |q: SVector<DualSVec64<3>, 3>| {
-                    mul3tv(&tip_angular_jacobian(&q), &m_loc.map(DualSVec64::from))
-                },
-                &qs[b],
-            );
-            block += jm;
-        }
         k.fixed_view_mut::<3, 3>(3 * b, 3 * b).copy_from(&block);
     }
     k

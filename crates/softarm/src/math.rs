@@ -94,6 +94,52 @@ pub fn d_c<S: Scalar>(s: S) -> S {
     }
 }
 
+/// `(S(s), C(s))` together: one square root and one `sin_cos` above the series threshold.
+pub fn sin_cos_c<S: Scalar>(s: S) -> (S, S) {
+    if s.re() < SERIES_BELOW {
+        (horner(s, &SIN_SERIES), horner(s, &COS_SERIES))
+    } else {
+        let t = s.sqrt();
+        let (sn, cs) = t.sin_cos();
+        (sn / t, (S::one() - cs) / s)
+    }
+}
+
+/// `(S, C, S′, C′)` at s together (see [`sin_c_d`], [`cos_c_d`]).
+pub fn sin_cos_c_d<S: Scalar>(s: S) -> (S, S, S, S) {
+    if s.re() < SERIES_BELOW {
+        (
+            horner(s, &SIN_SERIES),
+            horner(s, &COS_SERIES),
+            horner(s, &derivative_series(&SIN_SERIES)),
+            horner(s, &derivative_series(&COS_SERIES)),
+        )
+    } else {
+        let t = s.sqrt();
+        let (sn, cs) = t.sin_cos();
+        let inv = s.recip();
+        let (sc, cc) = (sn / t, (S::one() - cs) * inv);
+        (
+            sc,
+            cc,
+            (cs - sc) * inv * c::<S>(0.5),
+            (sc * c::<S>(0.5) - cc) * inv,
+        )
+    }
+}
+
+/// `(C(s), D(s))` together.
+pub fn cos_d_c<S: Scalar>(s: S) -> (S, S) {
+    if s.re() < SERIES_BELOW {
+        (horner(s, &COS_SERIES), horner(s, &D_SERIES))
+    } else {
+        let t = s.sqrt();
+        let (sn, cs) = t.sin_cos();
+        let inv = s.recip();
+        ((S::one() - cs) * inv, (S::one() - sn / t) * inv)
+    }
+}
+
 /// `dS/ds = (cos θ − S)/(2s)`, entire (series below the threshold); `S'(0) = −1/6`.
 pub fn sin_c_d<S: Scalar>(s: S) -> S {
     if s.re() < SERIES_BELOW {
@@ -462,6 +508,19 @@ mod atanh_tests {
                 h[(0, 0)],
                 h2[(0, 0)]
             );
+        }
+    }
+
+    #[test]
+    fn fused_trig_functions_match_the_single_ones() {
+        for s in [0.0f64, 0.005, 0.0099999, 0.0100001, 0.3, 4.0, 30.0] {
+            let (a, b) = sin_cos_c(s);
+            let (a2, b2, c2, d2) = sin_cos_c_d(s);
+            let (b3, e3) = cos_d_c(s);
+            assert!((a - sin_c(s)).abs() < 1e-16 && (b - cos_c(s)).abs() < 1e-16);
+            assert!((a2 - a).abs() < 1e-16 && (b2 - b).abs() < 1e-16 && (b3 - b).abs() < 1e-16);
+            assert!((c2 - sin_c_d(s)).abs() < 1e-15 && (d2 - cos_c_d(s)).abs() < 1e-15);
+            assert!((e3 - d_c(s)).abs() < 1e-15, "s = {s}");
         }
     }
 

@@ -342,8 +342,19 @@ impl Arm {
         let mut pi = self.body(n).energy(q);
         let inv_li = S::from(1.0 / m.length_m);
         for (ch, geo) in m.chambers.iter().zip(&self.chambers[n]) {
-            let (w, v) = geo.energy_and_volume(chamber_length(q, ch) * inv_li);
-            pi += w - v * S::from(pressures_pa[ch.channel]);
+            let lambda = chamber_length(q, ch) * inv_li;
+            let p = pressures_pa[ch.channel];
+            pi += if S::NDERIV == 0 || S::NDERIV > 2 {
+                let (w, v) = geo.energy_and_volume(lambda);
+                w - v * S::from(p)
+            } else {
+                // A function of the single stretch λ_j (linear in q): its value and two derivatives
+                // in f64 second-order duals, lifted once (exact to second order, ~3× cheaper).
+                let x = num_dual::Dual2_64::from(lambda.re()).derivative();
+                let (w, v) = geo.energy_and_volume(x);
+                let f = w - v * p;
+                crate::math::lift2(lambda, f.re, f.v1, f.v2)
+            };
         }
         pi
     }
