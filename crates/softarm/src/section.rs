@@ -43,6 +43,14 @@ pub struct Disc {
 /// then agree to ≤ 1e-14 relative (tested in `body`).
 pub const CHORD_POINTS_PER_PIECE: usize = 16;
 
+/// The slice rule's stations, and their intervals flattened for the hot loop:
+/// (X, weight, z_mid, half-width).
+#[derive(Debug, Clone, PartialEq)]
+struct SliceRule {
+    stations: Vec<Station>,
+    cells: Vec<[f64; 4]>,
+}
+
 /// One X-station of the chord quadrature: weight (dX-measure), abscissa, and the Z-intervals of Ω.
 #[derive(Debug, Clone, PartialEq)]
 struct Station {
@@ -67,9 +75,8 @@ pub struct Section {
     pub area_m2: f64,
     /// First moment `∫_Ω (X, Z) dA` \[m³\].
     pub first_moment_m3: [f64; 2],
-    stations: Vec<Station>,
-    /// The stations' intervals flattened for the hot loop: (X, weight, z_mid, half-width).
-    cells: Vec<[f64; 4]>,
+    /// The slice rule (cross-check only): built on first use.
+    slices: std::sync::OnceLock<SliceRule>,
     /// Boundary quadrature of ∂Ω: (X, Z, weight = w·(P·n)·ds).
     boundary: Vec<[f64; 3]>,
 }
@@ -169,32 +176,10 @@ impl Section {
         if !f.errors.is_empty() {
             return (None, f);
         }
-        let stations = chord_stations(ro, ri, &holes, CHORD_POINTS_PER_PIECE);
-        let area_m2 = stations
-            .iter()
-            .map(|s| s.weight * s.intervals.iter().map(|&(_, h)| 2.0 * h).sum::<f64>())
-            .sum();
-        let first_moment_m3 = [
-            stations
-                .iter()
-                .map(|s| s.weight * s.x * s.intervals.iter().map(|&(_, h)| 2.0 * h).sum::<f64>())
-                .sum(),
-            stations
-                .iter()
-                .map(|s| s.weight * s.intervals.iter().map(|&(m, h)| 2.0 * h * m).sum::<f64>())
-                .sum(),
-        ];
         let (boundary, b_area, b_moment) = boundary_nodes(ro, ri, &holes, BOUNDARY_POINTS_PER_ARC);
-        // The chord evaluation integrates by the boundary rule: take its area and first moment
-        // from the same rule, so that the straight pose cancels to rounding.
-        let (area_m2, first_moment_m3) = if mode == SectionMode::Chord {
-            let _ = (area_m2, first_moment_m3);
-            (b_area, b_moment)
-        } else {
-            (area_m2, first_moment_m3)
-        };
-        // A closed section uses the exact area and first moment of its discs, so the closed form
-        // stays independent of the chord quadrature (they are compared in tests).
+        // Closed: the exact area and first moment of the discs (the closed form stays independent
+        // of the quadratures). Chord: those of the boundary rule that evaluates it, so that the
+        // straight pose cancels to rounding.
         let (area_m2, first_moment_m3) = if mode == SectionMode::Closed {
             let mut area = PI * (ro * ro - ri * ri);
             let mut m1 = [0.0, 0.0];
@@ -206,7 +191,7 @@ impl Section {
             }
             (area, m1)
         } else {
-            (area_m2, first_moment_m3)
+            (b_area, b_moment)
         };
         let section = Section {
             outer_radius_m: ro,
@@ -216,15 +201,7 @@ impl Section {
             area_m2,
             first_moment_m3,
             boundary,
-            cells: stations
-                .iter()
-                .flat_map(|st| {
-                    st.intervals
-                        .iter()
-                        .map(move |&(zm, h)| [st.x, st.weight, zm, h])
-                })
-                .collect(),
-            stations,
+            slices: std::sync::OnceLock::new(),
         };
         (Some(section), f)
     }
@@ -323,14 +300,14 @@ impl Section {
         let (mut k0, mut g, mut h) = (0.0, [0.0; 3], [0.0; 6]);
         match order {
             0 => {
-                for &[x, wt, zm, hw] in &self.cells {
+                for &[x, wt, zm, hw] in &self.slice_rule().cells {
                     let inv = 1.0 / (y[0] + 2.0 * (y[1] * x + y[2] * zm));
                     let u = 2.0 * hw * y[2] * inv;
                     k0 += wt * 2.0 * hw * inv * atanh_c_taylor0(u * u);
                 }
             }
             1 => {
-                for &[x, wt, zm, hw] in &self.cells {
+                for &[x, wt, zm, hw] in &self.slice_rule().cells {
                     let inv = 1.0 / (y[0] + 2.0 * (y[1] * x + y[2] * zm));
                     let c2h = 2.0 * hw * inv;
                     let u = c2h * y[2];
@@ -346,7 +323,7 @@ impl Section {
                 }
             }
             _ => {
-                for &[x, wt, zm, hw] in &self.cells {
+                for &[x, wt, zm, hw] in &self.slice_rule().cells {
                     let inv = 1.0 / (y[0] + 2.0 * (y[1] * x + y[2] * zm));
                     let c2h = 2.0 * hw * inv;
                     let u = c2h * y[2];
@@ -384,7 +361,7 @@ impl Section {
         let ax2 = a[0] * two;
         let az = a[1];
         let mut total = S::zero();
-        for st in &self.stations {
+        for st in &self.slice_rule().stations {
             let base = lambda1 + ax2 * S::from(st.x);
             let mut slice = S::zero();
             for &(zm, h) in &st.intervals {
@@ -399,14 +376,48 @@ impl Section {
         total
     }
 
+    fn slice_rule(&self) -> &SliceRule {
+        self.slices.get_or_init(|| {
+            let stations = chord_stations(
+                self.outer_radius_m,
+                self.passage_radius_m,
+                &self.holes,
+                CHORD_POINTS_PER_PIECE,
+            );
+            let cells = stations
+                .iter()
+                .flat_map(|st| {
+                    st.intervals
+                        .iter()
+                        .map(move |&(zm, h)| [st.x, st.weight, zm, h])
+                })
+                .collect();
+            SliceRule { stations, cells }
+        })
+    }
+
+    /// Area of Ω by the slice rule \[m²\] (a cross-check of `area_m2`).
+    pub fn slice_area_m2(&self) -> f64 {
+        self.slice_rule()
+            .cells
+            .iter()
+            .map(|c| c[1] * 2.0 * c[3])
+            .sum()
+    }
+
+    /// Number of boundary-rule nodes.
+    pub fn boundary_node_count(&self) -> usize {
+        self.boundary.len()
+    }
+
     /// Number of (station, interval) cells of the chord quadrature.
     pub fn cell_count(&self) -> usize {
-        self.cells.len()
+        self.slice_rule().cells.len()
     }
 
     /// Number of quadrature stations (for diagnostics and benchmarks).
     pub fn station_count(&self) -> usize {
-        self.stations.len()
+        self.slice_rule().stations.len()
     }
 }
 
@@ -852,8 +863,10 @@ mod tests {
             + ro * ro * ((d * d + ro * ro - r * r) / (2.0 * d * ro)).acos()
             - 0.5 * ((-d + r + ro) * (d + r - ro) * (d - r + ro) * (d + r + ro)).sqrt();
         let want = PI * ro * ro - lens;
-        let got = s.unwrap().area_m2;
-        assert!((got - want).abs() < 1e-14 * want, "{got} vs {want}");
+        let s = s.unwrap();
+        for got in [s.area_m2, s.slice_area_m2()] {
+            assert!((got - want).abs() < 1e-14 * want, "{got} vs {want}");
+        }
     }
 
     #[test]
