@@ -11,10 +11,8 @@
 
 use crate::error::DomainError;
 use crate::math::{atanh_c, atanh_c_rest, c, Scalar, Vec3};
-use crate::robot::{BodyEnergyForm, SectionMode};
+use crate::robot::BodyEnergyForm;
 use crate::section::Section;
-use std::f64::consts::PI;
-
 /// Body of one module as the energy needs it.
 #[derive(Debug, Clone, Copy)]
 pub struct Body<'a> {
@@ -76,37 +74,13 @@ impl Body<'_> {
         let l = q[2];
         let lambda1 = l / c::<S>(self.initial_length_m);
         let a = [-q[0] / l, q[1] / l];
-        match sec.mode {
-            SectionMode::Closed | SectionMode::Auto => {
-                // Σ_d ±πR²(λ1² − 2 + 2λ1η_d) = (λ1² − 2)A + 2λ1 a·m1; only the last term of J,
-                // 2πR²/(λ1 (u + √(u² − 4R²κ²))) with u = λ1 + 2η_d, is evaluated per disc.
-                let kappa_sq = a[0] * a[0] + a[1] * a[1];
-                let two = c::<S>(2.0);
-                let term = |u: S, r: f64| {
-                    let d = (u * u - kappa_sq * c::<S>(4.0 * r * r)).sqrt();
-                    (u + d).recip() * c::<S>(PI * r * r)
-                };
-                let mut t = term(lambda1, sec.outer_radius_m);
-                if sec.passage_radius_m > 0.0 {
-                    t -= term(lambda1, sec.passage_radius_m);
-                }
-                for h in &sec.holes {
-                    let eta0 = a[0] * c::<S>(h.centre_m[0]) + a[1] * c::<S>(h.centre_m[1]);
-                    t -= term(lambda1 + eta0 * two, h.radius_m);
-                }
-                let m = sec.first_moment_m3;
-                (lambda1 * lambda1 - two) * c::<S>(sec.area_m2)
-                    + two * lambda1 * (a[0] * c::<S>(m[0]) + a[1] * c::<S>(m[1]))
-                    + t * two / lambda1
-            }
-            SectionMode::Chord => {
-                // (λ1² − 2) A + 2 λ1 a·m1 + (1/λ1) ∫ dA/(λ1 + 2η)
-                let m = sec.first_moment_m3;
-                (lambda1 * lambda1 - c::<S>(2.0)) * c::<S>(sec.area_m2)
-                    + c::<S>(2.0) * lambda1 * (a[0] * c::<S>(m[0]) + a[1] * c::<S>(m[1]))
-                    + sec.chord_inverse_integral(lambda1, a) / lambda1
-            }
-        }
+        // Σ over the section of λ1² − 2 + 2λ1η + 1/(λ1(λ1 + 2η)):
+        // (λ1² − 2) A + 2 λ1 a·m1 + (1/λ1) ∫ dA/(λ1 + 2η), the last by the closed form of the discs
+        // or the chord (boundary) rule.
+        let m = sec.first_moment_m3;
+        (lambda1 * lambda1 - c::<S>(2.0)) * c::<S>(sec.area_m2)
+            + c::<S>(2.0) * lambda1 * (a[0] * c::<S>(m[0]) + a[1] * c::<S>(m[1]))
+            + sec.inverse_integral(lambda1, a) / lambda1
     }
 
     /// The paper's binomial form (Eq. 26 with errata E6–E8), for a hollow cylinder `r_Si..r_So`
@@ -155,10 +129,12 @@ pub fn paper_printed_w(youngs_modulus_pa: f64, lambda1: f64, kappa_per_m: f64, r
 mod tests {
     use super::*;
     use crate::math::gauss_legendre;
+    use crate::robot::SectionMode;
     use crate::section::Disc;
     use nalgebra::SVector;
     use num_dual::{gradient, hessian, Dual2SVec64, DualSVec64};
     use proptest::prelude::*;
+    use std::f64::consts::PI;
 
     fn triad(rc: f64, r: f64, first: f64) -> Vec<Disc> {
         (0..3)

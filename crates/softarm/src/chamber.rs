@@ -14,7 +14,8 @@ use crate::math::{c, Scalar};
 use crate::robot::{Chamber, ChamberModel};
 use std::f64::consts::PI;
 
-/// Parameters of one chamber as the energy needs them (SI).
+/// Parameters of one chamber as the energy needs them (SI). Build it with [`new`](Self::new) or
+/// [`from_parts`](Self::from_parts) (they cache the braid's trigonometry).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ChamberGeometry {
     /// `l_i` \[m\]: initial length of the module (and of the chamber).
@@ -29,6 +30,9 @@ pub struct ChamberGeometry {
     pub youngs_modulus_pa: f64,
     /// Braided or simplified (λ2 = 1).
     pub model: ChamberModel,
+    /// `cos²γ0` and `sin²γ0`.
+    cos2: f64,
+    sin2: f64,
 }
 
 impl ChamberGeometry {
@@ -39,13 +43,35 @@ impl ChamberGeometry {
         youngs_modulus_pa: f64,
         model: ChamberModel,
     ) -> Self {
-        ChamberGeometry {
+        Self::from_parts(
             initial_length_m,
-            inner_radius_m: chamber.inner_radius_m,
-            outer_radius_m: chamber.outer_radius_m,
-            braid_angle_rad: chamber.braid_angle_rad,
+            chamber.inner_radius_m,
+            chamber.outer_radius_m,
+            chamber.braid_angle_rad,
             youngs_modulus_pa,
             model,
+        )
+    }
+
+    /// From `l_i` \[m\], `r_ii` \[m\], `r_oi` \[m\], `γ0` \[rad\], `E` \[Pa\] and the model.
+    pub fn from_parts(
+        initial_length_m: f64,
+        inner_radius_m: f64,
+        outer_radius_m: f64,
+        braid_angle_rad: f64,
+        youngs_modulus_pa: f64,
+        model: ChamberModel,
+    ) -> Self {
+        let (s, co) = braid_angle_rad.sin_cos();
+        ChamberGeometry {
+            initial_length_m,
+            inner_radius_m,
+            outer_radius_m,
+            braid_angle_rad,
+            youngs_modulus_pa,
+            model,
+            cos2: co * co,
+            sin2: s * s,
         }
     }
 
@@ -54,8 +80,7 @@ impl ChamberGeometry {
         match self.model {
             ChamberModel::Simplified => S::one(),
             ChamberModel::Braided => {
-                let (s, co) = self.braid_angle_rad.sin_cos();
-                (S::one() - lambda1 * lambda1 * c::<S>(co * co)) / c::<S>(s * s)
+                (S::one() - lambda1 * lambda1 * c::<S>(self.cos2)) * c::<S>(1.0 / self.sin2)
             }
         }
     }
@@ -134,8 +159,8 @@ impl ChamberGeometry {
         match self.model {
             ChamberModel::Simplified => c::<S>(PI * ro2),
             ChamberModel::Braided => {
-                let (s, co) = self.braid_angle_rad.sin_cos();
-                (S::one() - lambda1 * lambda1 * c::<S>(3.0 * co * co)) * c::<S>(PI * ro2 / (s * s))
+                (S::one() - lambda1 * lambda1 * c::<S>(3.0 * self.cos2))
+                    * c::<S>(PI * ro2 / self.sin2)
             }
         }
     }
@@ -154,14 +179,11 @@ mod tests {
     use super::*;
 
     fn table1_module1(model: ChamberModel) -> ChamberGeometry {
-        ChamberGeometry {
-            initial_length_m: 0.02,
-            inner_radius_m: 0.006,
-            outer_radius_m: 0.0092,
-            braid_angle_rad: 89.9f64.to_radians(),
-            youngs_modulus_pa: 17324.0,
-            model,
-        }
+        with_braid(89.9, model)
+    }
+
+    fn with_braid(deg: f64, model: ChamberModel) -> ChamberGeometry {
+        ChamberGeometry::from_parts(0.02, 0.006, 0.0092, deg.to_radians(), 17324.0, model)
     }
 
     /// MODEL.md §4: p = 0.7961, 1.4453, 2.4535, 4.3786 kPa at λ1 = 1.05, 1.1, 1.2, 1.5.
@@ -180,10 +202,7 @@ mod tests {
     #[test]
     fn wall_energy_matches_radial_quadrature() {
         for model in [ChamberModel::Braided, ChamberModel::Simplified] {
-            let g = ChamberGeometry {
-                braid_angle_rad: 80.7f64.to_radians(),
-                ..table1_module1(model)
-            };
+            let g = with_braid(80.7, model);
             for l1 in [0.9, 1.0, 1.03, 1.2, 1.45] {
                 let cc = g.outer_radius_m.powi(2) * (l1 * g.lambda2_sq(l1) - 1.0);
                 let (a, b) = (g.inner_radius_m, g.outer_radius_m);
@@ -218,10 +237,7 @@ mod tests {
 
     #[test]
     fn over_extended_braid_is_a_domain_error() {
-        let g = ChamberGeometry {
-            braid_angle_rad: 60f64.to_radians(),
-            ..table1_module1(ChamberModel::Braided)
-        };
+        let g = with_braid(60.0, ChamberModel::Braided);
         // λ2² = 0 at λ1 = 1/cos γ0 = 2; dv/dl = 0 already at λ1 = 1/(√3 cos γ0) ≈ 1.155.
         let e = g.check(1.2).unwrap_err();
         assert!(e.quantity.contains("dv_C/dl"), "{e}");

@@ -10,8 +10,8 @@
 
 use crate::error::DomainError;
 use crate::math::{
-    atanh_c, c, cos_d_c, mul33, mul3tv, mul3v, rot_y, sin_cos_c, sin_cos_c_d, skew, Mat3, Scalar,
-    Vec3,
+    atanh_c, c, cos_d_c, mul33, mul3tv, mul3v, rot_y, sin_cos_c, sin_cos_c_d, trig_all, Mat3,
+    Scalar, Vec3,
 };
 use crate::robot::Chamber;
 use std::f64::consts::PI;
@@ -74,17 +74,46 @@ pub fn rotation_vector<S: Scalar>(q: &Vec3<S>) -> Vec3<S> {
     Vec3::new(-q[1], S::zero(), -q[0])
 }
 
+/// `I + a [ω]× + b [ω]×²` for `ω = (−Θz, 0, −Θx)`, written out (`[ω]×² = ωωᵀ − θ² I`).
+#[inline]
+fn rodrigues<S: Scalar>(tx: S, tz: S, a: S, b: S) -> Mat3<S> {
+    let one = S::one();
+    Mat3::new(
+        one - b * tx * tx,
+        a * tx,
+        b * tz * tx,
+        -(a * tx),
+        one - b * (tx * tx + tz * tz),
+        a * tz,
+        b * tx * tz,
+        -(a * tz),
+        one - b * tz * tz,
+    )
+}
+
 /// Tip frame of a module in its base frame:
 /// `p = l (Θx C, S, −Θz C)`, `R = Ry(φ) Rz(−θ) Ry(−φ) = I + S [ω]× + C [ω]×²` (MODEL.md §2, erratum E1).
 pub fn tip_transform<S: Scalar>(q: &Vec3<S>) -> Transform<S> {
     let s = q[0] * q[0] + q[1] * q[1];
     let (sc, cc) = sin_cos_c(s);
     let l = q[2];
-    let w = skew(&rotation_vector(q));
     Transform {
-        rotation: Mat3::identity() + w * sc + mul33(&w, &w) * cc,
+        rotation: rodrigues(q[0], q[1], sc, cc),
         translation: Vec3::new(l * q[0] * cc, l * sc, -(l * q[1] * cc)),
     }
+}
+
+/// Tip rotation, tip position Jacobian and tip angular Jacobian together (base frame), sharing
+/// one evaluation of the trigonometric functions: see [`tip_transform`],
+/// [`tip_position_jacobian`], [`tip_angular_jacobian`].
+pub fn tip_kinematics<S: Scalar>(q: &Vec3<S>) -> (Mat3<S>, Mat3<S>, Mat3<S>) {
+    let (tx, tz, l) = (q[0], q[1], q[2]);
+    let [sc, cc, dc, dsc, dcc] = trig_all(tx * tx + tz * tz);
+    (
+        rodrigues(tx, tz, sc, cc),
+        position_jacobian(tx, tz, l, sc, cc, dsc, dcc),
+        angular_jacobian(tx, tz, cc, dc),
+    )
 }
 
 /// Frame at the fraction `f = t/l ∈ [0, 1]` of the arc: the tip transform of `f·q`.
@@ -96,10 +125,15 @@ pub fn arc_transform<S: Scalar>(q: &Vec3<S>, fraction: f64) -> Transform<S> {
 /// `[ω_i]× = (∂R/∂q_i) Rᵀ`. `J_l(ω) ∂ω/∂q` with the left Jacobian `J_l = I + C [ω]× + D [ω]×²`.
 pub fn tip_angular_jacobian<S: Scalar>(q: &Vec3<S>) -> Mat3<S> {
     let s = q[0] * q[0] + q[1] * q[1];
-    let w = skew(&rotation_vector(q));
     let (cc, dc) = cos_d_c(s);
-    let jl = Mat3::identity() + w * cc + mul33(&w, &w) * dc;
-    // ∂ω/∂Θx = (0, 0, −1), ∂ω/∂Θz = (−1, 0, 0), ∂ω/∂l = 0: columns −J_l e_z, −J_l e_x, 0.
+    angular_jacobian(q[0], q[1], cc, dc)
+}
+
+/// `J_l ∂ω/∂q` with `J_l = I + C [ω]× + D [ω]×²`: `∂ω/∂Θx = (0, 0, −1)`, `∂ω/∂Θz = (−1, 0, 0)`,
+/// `∂ω/∂l = 0`, so the columns are `−J_l e_z`, `−J_l e_x`, 0.
+#[inline]
+fn angular_jacobian<S: Scalar>(tx: S, tz: S, cc: S, dc: S) -> Mat3<S> {
+    let jl = rodrigues(tx, tz, cc, dc);
     let z = S::zero();
     Mat3::new(
         -jl[(0, 2)],
@@ -118,8 +152,12 @@ pub fn tip_angular_jacobian<S: Scalar>(q: &Vec3<S>) -> Mat3<S> {
 /// in the module base frame; analytic in the entire functions C, S and their derivatives.
 pub fn tip_position_jacobian<S: Scalar>(q: &Vec3<S>) -> Mat3<S> {
     let (tx, tz, l) = (q[0], q[1], q[2]);
-    let s = tx * tx + tz * tz;
-    let (sc, cc, dsc, dcc) = sin_cos_c_d(s);
+    let (sc, cc, dsc, dcc) = sin_cos_c_d(tx * tx + tz * tz);
+    position_jacobian(tx, tz, l, sc, cc, dsc, dcc)
+}
+
+#[inline]
+fn position_jacobian<S: Scalar>(tx: S, tz: S, l: S, sc: S, cc: S, dsc: S, dcc: S) -> Mat3<S> {
     let two = c::<S>(2.0);
     Mat3::new(
         l * (cc + two * tx * tx * dcc),
@@ -414,6 +452,26 @@ mod tests {
         ] {
             let (_, j) = jacobian(|q: Vec3<DualSVec64<3>>| tip_transform(&q).translation, &q);
             assert!((tip_position_jacobian(&q) - j).norm() < 1e-15, "q = {q}");
+        }
+    }
+
+    #[test]
+    fn fused_tip_kinematics_match_the_separate_functions() {
+        for q in [
+            Vec3::new(0.0, 0.0, 0.02),
+            Vec3::new(0.05, -0.02, 0.02),
+            Vec3::new(0.3, -0.8, 0.025),
+            Vec3::new(2.0, 1.5, 0.02),
+        ] {
+            let (r, jp, jw) = tip_kinematics(&q);
+            assert!((r - tip_transform(&q).rotation).norm() < 1e-15);
+            assert!((jp - tip_position_jacobian(&q)).norm() < 1e-15);
+            assert!((jw - tip_angular_jacobian(&q)).norm() < 1e-15);
+            // The written-out Rodrigues form against the matrix products.
+            let w = crate::math::skew(&rotation_vector(&q));
+            let s = q[0] * q[0] + q[1] * q[1];
+            let want = Mat3::identity() + w * crate::math::sin_c(s) + w * w * crate::math::cos_c(s);
+            assert!((r - want).norm() < 1e-15, "q = {q}");
         }
     }
 

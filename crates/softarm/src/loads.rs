@@ -8,7 +8,8 @@
 //!   to it rigidly, so `Q_m = (Σ_{n ≥ m} M_n) · A_m J_ω(q_m)`, `A_m` = rotation of module m's base frame.
 
 use crate::kinematics::{
-    arc_transform, chain, tip_angular_jacobian, tip_position_jacobian, tip_transform, Transform,
+    arc_transform, chain, tip_angular_jacobian, tip_kinematics, tip_position_jacobian,
+    tip_transform, Transform,
 };
 use crate::math::{c, mul3tv, Scalar, Vec3};
 use crate::robot::Robot;
@@ -232,8 +233,7 @@ pub fn generalized_forces<S: Scalar>(robot: &Robot, qs: &[Vec3<S>], loads: &Load
         let rb = frames.bases[k].rotation;
         // Qᵢ = vᵢ·F + ωᵢ·M + (∂r_com/∂qᵢ)·F_com with world velocities R_b J: as (R_b J)ᵀ x = Jᵀ (R_bᵀ x).
         let (r_com, f_com) = coms[k];
-        let jp = tip_position_jacobian(&qs[k]);
-        let jw = tip_angular_jacobian(&qs[k]);
+        let (_, jp, jw) = tip_kinematics(&qs[k]);
         let jcom = tip_position_jacobian(&(qs[k] * c::<S>(0.5)));
         out[k] = mul3tv(&jp, &mul3tv(&rb, &f_d))
             + mul3tv(&jw, &mul3tv(&rb, &m_tip))
@@ -311,8 +311,8 @@ pub fn load_stiffness(robot: &Robot, qs: &[Vec3<f64>], loads: &Loads) -> nalgebr
     for b in 0..n {
         let rb = frames.bases[b].rotation;
         let p_tip = frames.tips[b].translation;
-        let w = mul33(&rb, &tip_angular_jacobian(&qs[b]));
-        let v = mul33(&rb, &tip_position_jacobian(&qs[b]));
+        let (_, jp, jw) = tip_kinematics(&qs[b]);
+        let (w, v) = (mul33(&rb, &jw), mul33(&rb, &jp));
         let jcom = mul33(&rb, &tip_position_jacobian(&(qs[b] * 0.5))) * 0.5;
         // Aggregates of the points rigidly distal to b's tip.
         let (mut fd, mut sd) = (Vec3::zeros(), Mat3::<f64>::zeros());
@@ -393,15 +393,15 @@ pub fn load_stiffness(robot: &Robot, qs: &[Vec3<f64>], loads: &Loads) -> nalgebr
         let (_, block) = jacobian(
             |q: SVector<DualSVec64<3>, 3>| {
                 let lift = |v: &Vec3<f64>| v.map(DualSVec64::from);
-                let rot = tip_transform(&q).rotation;
+                let (rot, jp, jw) = tip_kinematics(&q);
                 let mut hv = lift(&m_loc);
                 for l in 0..3 {
                     let rl: Vec3<DualSVec64<3>> = rot.column(l).into();
                     hv += rl.cross(&lift(&Vec3::from(gmat.column(l))));
                 }
                 let half = tip_position_jacobian(&(q * DualSVec64::from(0.5)));
-                mul3tv(&tip_position_jacobian(&q), &lift(&f_loc))
-                    + mul3tv(&tip_angular_jacobian(&q), &hv)
+                mul3tv(&jp, &lift(&f_loc))
+                    + mul3tv(&jw, &hv)
                     + mul3tv(&half, &lift(&f_own_loc)) * DualSVec64::from(0.5)
             },
             &qs[b],

@@ -128,6 +128,33 @@ pub fn sin_cos_c_d<S: Scalar>(s: S) -> (S, S, S, S) {
     }
 }
 
+/// `(S, C, D, S′, C′)` at s together: everything the kinematics and its Jacobians need, from one
+/// square root and one `sin_cos`.
+pub fn trig_all<S: Scalar>(s: S) -> [S; 5] {
+    if s.re() < SERIES_BELOW {
+        [
+            horner(s, &SIN_SERIES),
+            horner(s, &COS_SERIES),
+            horner(s, &D_SERIES),
+            horner(s, &derivative_series(&SIN_SERIES)),
+            horner(s, &derivative_series(&COS_SERIES)),
+        ]
+    } else {
+        let t = s.sqrt();
+        let (sn, cs) = t.sin_cos();
+        let inv = s.recip();
+        let sc = sn / t;
+        let cc = (S::one() - cs) * inv;
+        [
+            sc,
+            cc,
+            (S::one() - sc) * inv,
+            (cs - sc) * inv * c::<S>(0.5),
+            (sc * c::<S>(0.5) - cc) * inv,
+        ]
+    }
+}
+
 /// `(C(s), D(s))` together.
 pub fn cos_d_c<S: Scalar>(s: S) -> (S, S) {
     if s.re() < SERIES_BELOW {
@@ -517,6 +544,13 @@ mod atanh_tests {
             let (a, b) = sin_cos_c(s);
             let (a2, b2, c2, d2) = sin_cos_c_d(s);
             let (b3, e3) = cos_d_c(s);
+            let all = trig_all(s);
+            assert!(
+                (all[0] - a).abs() < 1e-16
+                    && (all[1] - b).abs() < 1e-16
+                    && (all[2] - e3).abs() < 1e-16
+            );
+            assert!((all[3] - c2).abs() < 1e-16 && (all[4] - d2).abs() < 1e-16);
             assert!((a - sin_c(s)).abs() < 1e-16 && (b - cos_c(s)).abs() < 1e-16);
             assert!((a2 - a).abs() < 1e-16 && (b2 - b).abs() < 1e-16 && (b3 - b).abs() < 1e-16);
             assert!((c2 - sin_c_d(s)).abs() < 1e-15 && (d2 - cos_c_d(s)).abs() < 1e-15);

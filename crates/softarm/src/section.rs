@@ -206,6 +206,93 @@ impl Section {
         (Some(section), f)
     }
 
+    /// `∫_Ω dA / (λ1 + 2 a·P)` \[m²\] by the section's resolved mode: the closed form of the discs
+    /// ([`closed_inverse_integral`](Self::closed_inverse_integral)) or the boundary rule
+    /// ([`chord_inverse_integral`](Self::chord_inverse_integral)).
+    pub fn inverse_integral<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
+        match self.mode {
+            SectionMode::Chord => self.chord_inverse_integral(lambda1, a),
+            SectionMode::Closed | SectionMode::Auto => self.closed_inverse_integral(lambda1, a),
+        }
+    }
+
+    /// `∫_Ω dA / (λ1 + 2 a·P)` by full-disc subtraction: each disc (centre c, radius R)
+    /// contributes `±2πR² t`, `t = 1/(u + √(u² − 4R²κ²))`, `u = λ1 + 2 a·c`, `κ² = |a|²` — the
+    /// last term of MODEL.md's `J(x0, R)`. As a function of `y = (λ1, a_X, a_Z)` its value,
+    /// gradient and Hessian come from closed-form derivatives of t in (u, κ²) (f64) and are lifted
+    /// once, like the chord rules. Valid for the closed section only (disjoint interior holes).
+    pub fn closed_inverse_integral<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
+        if S::NDERIV == 0 || S::NDERIV > 2 {
+            return self.closed_inverse_integral_direct(lambda1, a);
+        }
+        let second = S::NDERIV == 2;
+        let y = [lambda1.re(), a[0].re(), a[1].re()];
+        let k2 = y[1] * y[1] + y[2] * y[2];
+        let dk = [0.0, 2.0 * y[1], 2.0 * y[2]];
+        let (mut k0, mut g, mut h) = (0.0, [0.0; 3], [0.0; 6]);
+        let mut add = |sign: f64, centre: [f64; 2], r: f64| {
+            let wgt = sign * 2.0 * PI * r * r;
+            let cr = 4.0 * r * r;
+            let u = y[0] + 2.0 * (y[1] * centre[0] + y[2] * centre[1]);
+            let d = (u * u - cr * k2).sqrt();
+            let t = 1.0 / (u + d);
+            k0 += wgt * t;
+            let du = [1.0, 2.0 * centre[0], 2.0 * centre[1]];
+            // t_u = −t/D, t_k = c t²/(2D); t_uu = 1/D³, t_uk = −(c t/(2D²))(t + 1/D),
+            // t_kk = (c² t²/(2D²))(t + 1/(2D)).
+            let t_u = -t / d;
+            let t_k = cr * t * t / (2.0 * d);
+            for i in 0..3 {
+                g[i] += wgt * (t_u * du[i] + t_k * dk[i]);
+            }
+            if !second {
+                return;
+            }
+            let t_uu = 1.0 / (d * d * d);
+            let t_uk = -(cr * t / (2.0 * d * d)) * (t + 1.0 / d);
+            let t_kk = (cr * cr * t * t / (2.0 * d * d)) * (t + 0.5 / d);
+            let mut idx = 0;
+            for i in 0..3 {
+                for j in i..3 {
+                    let d2k = if i == j && i > 0 { 2.0 } else { 0.0 };
+                    h[idx] += wgt
+                        * (t_uu * du[i] * du[j]
+                            + t_uk * (du[i] * dk[j] + dk[i] * du[j])
+                            + t_kk * dk[i] * dk[j]
+                            + t_k * d2k);
+                    idx += 1;
+                }
+            }
+        };
+        add(1.0, [0.0, 0.0], self.outer_radius_m);
+        if self.passage_radius_m > 0.0 {
+            add(-1.0, [0.0, 0.0], self.passage_radius_m);
+        }
+        for hole in &self.holes {
+            add(-1.0, hole.centre_m, hole.radius_m);
+        }
+        lift3(lambda1, a, y, k0, g, h, S::NDERIV)
+    }
+
+    /// [`closed_inverse_integral`](Self::closed_inverse_integral) with the scalar type carried
+    /// through every operation (any derivative order; the reference in tests).
+    pub fn closed_inverse_integral_direct<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
+        let kappa_sq = a[0] * a[0] + a[1] * a[1];
+        let term = |u: S, r: f64| {
+            let d = (u * u - kappa_sq * S::from(4.0 * r * r)).sqrt();
+            (u + d).recip() * S::from(2.0 * PI * r * r)
+        };
+        let mut t = term(lambda1, self.outer_radius_m);
+        if self.passage_radius_m > 0.0 {
+            t -= term(lambda1, self.passage_radius_m);
+        }
+        for h in &self.holes {
+            let eta0 = a[0] * S::from(h.centre_m[0]) + a[1] * S::from(h.centre_m[1]);
+            t -= term(lambda1 + eta0 * S::from(2.0), h.radius_m);
+        }
+        t
+    }
+
     /// `∫_Ω dA / (λ1 + 2 a·P)` by the boundary rule (the evaluation used by the model).
     ///
     /// With `G = P φ(b·P/λ1)/λ1`, `b = 2a`, `φ(ε) = (ε − ln(1 + ε))/ε²` (analytic at 0), `div G =
@@ -953,6 +1040,37 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    #[test]
+    fn lifted_closed_form_equals_the_direct_dual_form() {
+        use nalgebra::SVector;
+        use num_dual::{hessian, Dual2SVec64};
+        let s = Section::new(0.0141, 0.0025, triad(0.008, 0.003), SectionMode::Closed)
+            .0
+            .unwrap();
+        for y in [
+            [1.0, 0.0, 0.0],
+            [1.1, 5.0, -3.0],
+            [0.95, -20.0, 12.0],
+            [1.2, 0.0, 30.0],
+        ] {
+            let f = |v: SVector<Dual2SVec64<3>, 3>| s.closed_inverse_integral(v[0], [v[1], v[2]]);
+            let g = |v: SVector<Dual2SVec64<3>, 3>| {
+                s.closed_inverse_integral_direct(v[0], [v[1], v[2]])
+            };
+            let (v1, g1, h1) = hessian(f, &SVector::from(y));
+            let (v2, g2, h2) = hessian(g, &SVector::from(y));
+            assert!((v1 - v2).abs() <= 1e-15 * v2.abs(), "{v1} vs {v2}");
+            assert!(
+                (g1 - g2).norm() <= 1e-14 * g2.norm().max(v2),
+                "{g1} vs {g2}"
+            );
+            assert!(
+                (h1 - h2).norm() <= 1e-13 * h2.norm().max(v2),
+                "{h1} vs {h2}"
+            );
         }
     }
 

@@ -75,6 +75,19 @@ pub struct Arm {
     /// Per module: channel-length map `L = G q` (`L_k` = mean length of channel k's chambers) and
     /// its inverse, for chamber-length-coordinate outputs.
     channel_map: Vec<(M3, M3)>,
+    /// Residual and Jacobian at the straight rest pose, linear in the pressures (no external
+    /// loads): the first Newton step of every cold forward solve costs no evaluation.
+    rest: RestLinearization,
+}
+
+/// `r(q0, p) = r0 − A0 p` and `K(q0, p) = K0 − Σ_k p_k H_k` at the rest pose q0.
+#[derive(Debug, Clone)]
+struct RestLinearization {
+    r0: DVector<f64>,
+    a0: Vec<M3>,
+    k0: DMatrix<f64>,
+    /// Per module, per channel: Hessian of the channel volume at rest.
+    hv: Vec<[M3; CHANNELS]>,
 }
 
 /// Energies and volumes of one module at a configuration (f64 outputs of `softarm energy`).
@@ -143,6 +156,9 @@ pub enum Termination {
     LineSearchFailed,
     /// The Jacobian was singular.
     SingularJacobian,
+    /// The iterates were held at the edge of the model's domain for many steps: the equilibrium
+    /// for these pressures lies outside it (e.g. beyond the fold limit or the braid's extension).
+    DomainBoundary,
 }
 
 impl std::fmt::Display for Termination {
@@ -154,6 +170,9 @@ impl std::fmt::Display for Termination {
                 "line search failed (no admissible step reduces the residual)"
             }
             Termination::SingularJacobian => "singular Jacobian",
+            Termination::DomainBoundary => {
+                "stuck at the boundary of the model's domain: the equilibrium needs a pose the model does not cover"
+            }
         })
     }
 }
@@ -210,6 +229,27 @@ impl ForwardSolution {
     }
 }
 
+/// `l_j = ∂l_j/∂q · q` (linear in q).
+#[inline]
+fn chamber_length_with(q: &Vec3<f64>, g: &[f64; 3]) -> f64 {
+    q[0] * g[0] + q[1] * g[1] + q[2]
+}
+
+/// `W_C(λ) − p v_C(λ)` of one chamber. For first- and second-order scalars it is evaluated on
+/// f64 second-order duals in the single variable λ (linear in q) and lifted once — exact to
+/// second order and ~3× cheaper than carrying 3-variable duals through the chamber formulas.
+#[inline]
+fn chamber_term<S: Scalar>(geo: &ChamberGeometry, lambda: S, pressure_pa: f64) -> S {
+    if S::NDERIV == 0 || S::NDERIV > 2 {
+        let (w, v) = geo.energy_and_volume(lambda);
+        return w - v * S::from(pressure_pa);
+    }
+    let x = num_dual::Dual2_64::from(lambda.re()).derivative();
+    let (w, v) = geo.energy_and_volume(x);
+    let f = w - v * pressure_pa;
+    crate::math::lift2(lambda, f.re, f.v1, f.v2)
+}
+
 impl Arm {
     /// Prepares a validated robot for statics.
     pub fn from_description(robot: Robot) -> Result<Arm, StaticsError> {
@@ -250,12 +290,72 @@ impl Arm {
             channel_map.push((g, inv));
             length_gradients.push(grads);
         }
-        Ok(Arm {
+        let mut arm = Arm {
             robot,
             chambers,
             length_gradients,
             channel_map,
-        })
+            rest: RestLinearization {
+                r0: DVector::zeros(0),
+                a0: vec![],
+                k0: DMatrix::zeros(0, 0),
+                hv: vec![],
+            },
+        };
+        arm.rest = arm.rest_linearization();
+        Ok(arm)
+    }
+
+    fn rest_pose(&self) -> Vec<Vec3<f64>> {
+        self.robot
+            .modules
+            .iter()
+            .map(|m| Vec3::new(0.0, 0.0, m.length_m))
+            .collect()
+    }
+
+    fn rest_linearization(&self) -> RestLinearization {
+        let q0 = self.rest_pose();
+        let n = q0.len();
+        let zero = vec![[0.0; CHANNELS]; n];
+        let none = Loads::none();
+        let hv = (0..n)
+            .map(|m| {
+                std::array::from_fn(|k| {
+                    hessian(
+                        |q: SVector<Dual2SVec64<3>, 3>| self.channel_volumes(m, &q)[k],
+                        &q0[m],
+                    )
+                    .2
+                })
+            })
+            .collect();
+        RestLinearization {
+            r0: self.residual(&q0, &zero, &none),
+            a0: (0..n).map(|m| self.pressure_matrix(m, &q0[m])).collect(),
+            k0: self.residual_jacobian(&q0, &zero, &none),
+            hv,
+        }
+    }
+
+    /// Residual and Jacobian at the rest pose for pressures p, from the precomputed linearization.
+    fn rest_residual_and_jacobian(
+        &self,
+        pressures_pa: &[[f64; CHANNELS]],
+    ) -> (DVector<f64>, DMatrix<f64>) {
+        let rest = &self.rest;
+        let mut r = rest.r0.clone();
+        let mut k = rest.k0.clone();
+        for (m, p) in pressures_pa.iter().enumerate() {
+            let ap = rest.a0[m] * Vec3::from(*p);
+            let mut rm = r.fixed_rows_mut::<3>(3 * m);
+            rm -= ap;
+            let mut block = k.fixed_view_mut::<3, 3>(3 * m, 3 * m);
+            for c in 0..CHANNELS {
+                block -= rest.hv[m][c] * p[c];
+            }
+        }
+        (r, k)
     }
 
     /// The robot.
@@ -298,9 +398,8 @@ impl Arm {
             )));
         }
         self.body(n).check(q).map_err(fail)?;
-        let m = &self.robot.modules[n];
-        for (j, (ch, geo)) in m.chambers.iter().zip(&self.chambers[n]).enumerate() {
-            let lambda = chamber_length(q, ch) / m.length_m;
+        for (j, geo) in self.chambers[n].iter().enumerate() {
+            let lambda = self.stretch(n, j, q);
             geo.check(lambda).map_err(|mut e| {
                 e.quantity = format!("{} of chamber {}", e.quantity, j + 1);
                 fail(e)
@@ -309,13 +408,19 @@ impl Arm {
         Ok(())
     }
 
+    /// Stretch `λ_j = l_j / l_i` of chamber j of module n (precomputed `∂l_j/∂q`).
+    #[inline]
+    fn stretch<S: Scalar>(&self, n: usize, j: usize, q: &Vec3<S>) -> S {
+        let g = &self.length_gradients[n][j];
+        (q[0] * S::from(g[0]) + q[1] * S::from(g[1]) + q[2])
+            * S::from(1.0 / self.robot.modules[n].length_m)
+    }
+
     /// Elastic energy of module n, `W_S + Σ_j W_C,j` \[J\] (unchecked).
     pub fn elastic_energy<S: Scalar>(&self, n: usize, q: &Vec3<S>) -> S {
-        let m = &self.robot.modules[n];
         let mut u = self.body(n).energy(q);
-        let inv_li = S::from(1.0 / m.length_m);
-        for (ch, geo) in m.chambers.iter().zip(&self.chambers[n]) {
-            u += geo.energy(chamber_length(q, ch) * inv_li);
+        for (j, geo) in self.chambers[n].iter().enumerate() {
+            u += chamber_term(geo, self.stretch(n, j, q), 0.0);
         }
         u
     }
@@ -323,10 +428,9 @@ impl Arm {
     /// Gas volume of each channel of module n, `Σ_(j ∈ k) v_C,j` \[m³\] (unchecked).
     pub fn channel_volumes<S: Scalar>(&self, n: usize, q: &Vec3<S>) -> [S; CHANNELS] {
         let m = &self.robot.modules[n];
-        let inv_li = S::from(1.0 / m.length_m);
         let mut v = [S::zero(); CHANNELS];
-        for (ch, geo) in m.chambers.iter().zip(&self.chambers[n]) {
-            v[ch.channel] += geo.volume(chamber_length(q, ch) * inv_li);
+        for (j, (ch, geo)) in m.chambers.iter().zip(&self.chambers[n]).enumerate() {
+            v[ch.channel] += geo.volume(self.stretch(n, j, q));
         }
         v
     }
@@ -340,21 +444,8 @@ impl Arm {
     ) -> S {
         let m = &self.robot.modules[n];
         let mut pi = self.body(n).energy(q);
-        let inv_li = S::from(1.0 / m.length_m);
-        for (ch, geo) in m.chambers.iter().zip(&self.chambers[n]) {
-            let lambda = chamber_length(q, ch) * inv_li;
-            let p = pressures_pa[ch.channel];
-            pi += if S::NDERIV == 0 || S::NDERIV > 2 {
-                let (w, v) = geo.energy_and_volume(lambda);
-                w - v * S::from(p)
-            } else {
-                // A function of the single stretch λ_j (linear in q): its value and two derivatives
-                // in f64 second-order duals, lifted once (exact to second order, ~3× cheaper).
-                let x = num_dual::Dual2_64::from(lambda.re()).derivative();
-                let (w, v) = geo.energy_and_volume(x);
-                let f = w - v * p;
-                crate::math::lift2(lambda, f.re, f.v1, f.v2)
-            };
+        for (j, (ch, geo)) in m.chambers.iter().zip(&self.chambers[n]).enumerate() {
+            pi += chamber_term(geo, self.stretch(n, j, q), pressures_pa[ch.channel]);
         }
         pi
     }
@@ -427,7 +518,7 @@ impl Arm {
             .zip(&self.chambers[n])
             .zip(&self.length_gradients[n])
         {
-            let dv = geo.dvolume_dlength(chamber_length(q, ch) / m.length_m);
+            let dv = geo.dvolume_dlength(chamber_length_with(q, g) / m.length_m);
             for i in 0..3 {
                 a[(i, ch.channel)] += dv * g[i];
             }
@@ -637,12 +728,26 @@ impl Arm {
             .fold(0.0, f64::max)
             .max(1e-12);
         let tol = options.tolerance * force_scale;
-        let mut r = self.residual(&qs, pressures_pa, loads);
+        // A cold start without external loads begins at the rest pose, whose residual and
+        // Jacobian are linear in p and precomputed.
+        let from_rest =
+            options.start.is_none() && loads.forces.is_empty() && loads.moments.is_empty();
+        let (mut r, mut rest_k) = if from_rest {
+            let (r, k) = self.rest_residual_and_jacobian(pressures_pa);
+            (r, Some(k))
+        } else {
+            (self.residual(&qs, pressures_pa, loads), None)
+        };
         let mut iterations = 0;
         let mut termination = Termination::MaxIterations;
         let mut last_k = None;
+        // Consecutive steps cut short by the domain guard (see Termination::DomainBoundary).
+        let mut held_at_boundary = 0;
         while iterations < options.max_iterations {
-            let k = self.residual_jacobian(&qs, pressures_pa, loads);
+            let k = match rest_k.take() {
+                Some(k) => k,
+                None => self.residual_jacobian(&qs, pressures_pa, loads),
+            };
             let norm0 = r.amax();
             if norm0 <= tol {
                 termination = Termination::Converged;
@@ -658,6 +763,7 @@ impl Arm {
             // Backtracking: stay in the domain, then require a decrease of |r|.
             let mut alpha = 1.0;
             let mut accepted = None;
+            let mut domain_cut = false;
             for _ in 0..60 {
                 let trial: Vec<Vec3<f64>> = qs
                     .iter()
@@ -670,6 +776,8 @@ impl Arm {
                         accepted = Some((trial, rt));
                         break;
                     }
+                } else {
+                    domain_cut = true;
                 }
                 alpha *= 0.5;
             }
@@ -683,6 +791,15 @@ impl Arm {
                     last_k = Some(k);
                     break;
                 }
+            }
+            held_at_boundary = if domain_cut && alpha < 0.1 {
+                held_at_boundary + 1
+            } else {
+                0
+            };
+            if held_at_boundary >= 8 {
+                termination = Termination::DomainBoundary;
+                break;
             }
         }
         let k = match last_k {
