@@ -755,9 +755,10 @@ impl Arm {
                 break;
             }
             iterations += 1;
-            let Some(step) = k.clone().lu().solve(&(-&r)) else {
+            // The Jacobian is consumed by its factorisation; the rare failure paths below
+            // recompute it at the same iterate for the eigenvalue report.
+            let Some(step) = k.lu().solve(&(-&r)) else {
                 termination = Termination::SingularJacobian;
-                last_k = Some(k);
                 break;
             };
             // Backtracking: stay in the domain, then require a decrease of |r|.
@@ -788,7 +789,6 @@ impl Arm {
                 }
                 None => {
                     termination = Termination::LineSearchFailed;
-                    last_k = Some(k);
                     break;
                 }
             }
