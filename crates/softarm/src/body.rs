@@ -69,18 +69,52 @@ impl Body<'_> {
     }
 
     /// `∫_Ω (I1 − 3) dA` \[m²\] by the section's resolved mode.
+    ///
+    /// Σ over the section of `λ1² − 2 + 2λ1η + 1/(λ1(λ1 + 2η))` =
+    /// `(λ1² − 2) A + 2 λ1 a·m1 + K/λ1`, `K = ∫ dA/(λ1 + 2η)` by the closed form of the discs or the
+    /// chord (boundary) rule. As a function of `y = (λ1, a_X, a_Z)` its value and derivatives are
+    /// formed in f64 from K's and lifted once (exact to second order).
     pub fn section_integral<S: Scalar>(&self, q: &Vec3<S>) -> S {
         let sec = self.section;
         let l = q[2];
         let lambda1 = l / c::<S>(self.initial_length_m);
-        let a = [-q[0] / l, q[1] / l];
-        // Σ over the section of λ1² − 2 + 2λ1η + 1/(λ1(λ1 + 2η)):
-        // (λ1² − 2) A + 2 λ1 a·m1 + (1/λ1) ∫ dA/(λ1 + 2η), the last by the closed form of the discs
-        // or the chord (boundary) rule.
+        let inv_l = l.recip();
+        let a = [-(q[0] * inv_l), q[1] * inv_l];
         let m = sec.first_moment_m3;
-        (lambda1 * lambda1 - c::<S>(2.0)) * c::<S>(sec.area_m2)
-            + c::<S>(2.0) * lambda1 * (a[0] * c::<S>(m[0]) + a[1] * c::<S>(m[1]))
-            + sec.inverse_integral(lambda1, a) / lambda1
+        if S::NDERIV > 2 {
+            return (lambda1 * lambda1 - c::<S>(2.0)) * c::<S>(sec.area_m2)
+                + c::<S>(2.0) * lambda1 * (a[0] * c::<S>(m[0]) + a[1] * c::<S>(m[1]))
+                + sec.inverse_integral(lambda1, a) / lambda1;
+        }
+        let y = [lambda1.re(), a[0].re(), a[1].re()];
+        let k = sec.inverse_taylor(y, S::NDERIV);
+        let (lam, area) = (y[0], sec.area_m2);
+        let am = y[1] * m[0] + y[2] * m[1];
+        let il = 1.0 / lam;
+        let value = (lam * lam - 2.0) * area + 2.0 * lam * am + k.value * il;
+        let (kg, kh) = (k.grad, k.hess);
+        // I_λ = 2λA + 2a·m + K_λ/λ − K/λ²;  I_a = 2λ m + K_a/λ.
+        let grad = [
+            2.0 * lam * area + 2.0 * am + kg[0] * il - k.value * il * il,
+            2.0 * lam * m[0] + kg[1] * il,
+            2.0 * lam * m[1] + kg[2] * il,
+        ];
+        // I_λλ = 2A + K_λλ/λ − 2K_λ/λ² + 2K/λ³;  I_λa = 2m + K_λa/λ − K_a/λ²;  I_aa = K_aa/λ.
+        let hess = [
+            2.0 * area + kh[0] * il - 2.0 * kg[0] * il * il + 2.0 * k.value * il * il * il,
+            2.0 * m[0] + kh[1] * il - kg[1] * il * il,
+            2.0 * m[1] + kh[2] * il - kg[2] * il * il,
+            kh[3] * il,
+            kh[4] * il,
+            kh[5] * il,
+        ];
+        crate::section::Taylor3 {
+            value,
+            grad,
+            hess,
+            order: k.order,
+        }
+        .lift(lambda1, a, y)
     }
 
     /// The paper's binomial form (Eq. 26 with errata E6–E8), for a hollow cylinder `r_Si..r_So`

@@ -225,8 +225,14 @@ impl Section {
         if S::NDERIV == 0 || S::NDERIV > 2 {
             return self.closed_inverse_integral_direct(lambda1, a);
         }
-        let second = S::NDERIV == 2;
         let y = [lambda1.re(), a[0].re(), a[1].re()];
+        self.closed_inverse_taylor(y, S::NDERIV).lift(lambda1, a, y)
+    }
+
+    /// Value, gradient and (for `order` ≥ 2) Hessian in y of
+    /// [`closed_inverse_integral`](Self::closed_inverse_integral), in f64.
+    pub fn closed_inverse_taylor(&self, y: [f64; 3], order: usize) -> Taylor3 {
+        let second = order >= 2;
         let k2 = y[1] * y[1] + y[2] * y[2];
         let dk = [0.0, 2.0 * y[1], 2.0 * y[2]];
         let (mut k0, mut g, mut h) = (0.0, [0.0; 3], [0.0; 6]);
@@ -271,7 +277,21 @@ impl Section {
         for hole in &self.holes {
             add(-1.0, hole.centre_m, hole.radius_m);
         }
-        lift3(lambda1, a, y, k0, g, h, S::NDERIV)
+        Taylor3 {
+            value: k0,
+            grad: g,
+            hess: h,
+            order: order.min(2),
+        }
+    }
+
+    /// [`inverse_integral`](Self::inverse_integral) as f64 value, gradient and Hessian in
+    /// `y = (λ1, a_X, a_Z)`.
+    pub fn inverse_taylor(&self, y: [f64; 3], order: usize) -> Taylor3 {
+        match self.mode {
+            SectionMode::Chord => self.chord_inverse_taylor(y, order),
+            SectionMode::Closed | SectionMode::Auto => self.closed_inverse_taylor(y, order),
+        }
     }
 
     /// [`closed_inverse_integral`](Self::closed_inverse_integral) with the scalar type carried
@@ -306,9 +326,14 @@ impl Section {
             return self.chord_inverse_integral_direct(lambda1, a);
         }
         let y = [lambda1.re(), a[0].re(), a[1].re()];
+        self.chord_inverse_taylor(y, S::NDERIV).lift(lambda1, a, y)
+    }
+
+    /// Value, gradient and (for `order` ≥ 2) Hessian in `y = (λ1, a_X, a_Z)` of the boundary rule
+    /// of [`chord_inverse_integral`](Self::chord_inverse_integral), in f64.
+    pub fn chord_inverse_taylor(&self, y: [f64; 3], order: usize) -> Taylor3 {
         let inv = 1.0 / y[0];
         let (bx, bz) = (2.0 * y[1] * inv, 2.0 * y[2] * inv); // b/λ1
-        let order = S::NDERIV;
         let (k0, g, h);
         match order {
             0 => {
@@ -317,7 +342,12 @@ impl Section {
                     .iter()
                     .map(|&[x, z, w]| w * phi_log0(bx * x + bz * z))
                     .sum();
-                return S::from(sum * inv);
+                return Taylor3 {
+                    value: sum * inv,
+                    grad: [0.0; 3],
+                    hess: [0.0; 6],
+                    order: 0,
+                };
             }
             1 => {
                 // F = φ/α; F_α = −(φ + εφ′)/α²; F_b = φ′ P/α² (∂/∂a = 2 ∂/∂b).
@@ -367,7 +397,12 @@ impl Section {
                 ];
             }
         }
-        lift3(lambda1, a, y, k0, g, h, order)
+        Taylor3 {
+            value: k0,
+            grad: g,
+            hess: h,
+            order: order.min(2),
+        }
     }
 
     /// `∫_Ω dA / (λ1 + 2 a·P)` by the chord quadrature (exact in Z, Gauss in X), where
@@ -438,7 +473,13 @@ impl Section {
                 }
             }
         }
-        lift3(lambda1, a, y, k0, g, h, order)
+        Taylor3 {
+            value: k0,
+            grad: g,
+            hess: h,
+            order,
+        }
+        .lift(lambda1, a, y)
     }
 
     /// The same integral with the scalar type carried through every station (any derivative
@@ -508,36 +549,45 @@ impl Section {
     }
 }
 
-/// Second-order Taylor lift of a function of `y = (λ1, a_X, a_Z)` known by value `k0`, gradient
-/// `g` and upper-triangular Hessian `h` (00 01 02 11 12 22) at `y.re()`.
-fn lift3<S: Scalar>(
-    lambda1: S,
-    a: [S; 2],
-    y: [f64; 3],
-    k0: f64,
-    g: [f64; 3],
-    h: [f64; 6],
-    order: usize,
-) -> S {
-    if order == 0 {
-        return S::from(k0);
+/// A function of `y = (λ1, a_X, a_Z)` known at a point by its value, gradient and
+/// upper-triangular Hessian (entries 00 01 02 11 12 22; zero when `order` < 2).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Taylor3 {
+    /// Value.
+    pub value: f64,
+    /// Gradient.
+    pub grad: [f64; 3],
+    /// Hessian, upper triangle row by row.
+    pub hess: [f64; 6],
+    /// Highest derivative order held (0, 1 or 2).
+    pub order: usize,
+}
+
+impl Taylor3 {
+    /// Second-order Taylor lift to the scalar type: `f + g·δ + ½ δᵀHδ` with `δ = x − x.re()`, exact
+    /// for every scalar up to second order (`x = (λ1, a_X, a_Z)` evaluated at `y`).
+    pub fn lift<S: Scalar>(&self, lambda1: S, a: [S; 2], y: [f64; 3]) -> S {
+        if self.order == 0 {
+            return S::from(self.value);
+        }
+        let (g, h) = (self.grad, self.hess);
+        let d = [
+            lambda1 - S::from(y[0]),
+            a[0] - S::from(y[1]),
+            a[1] - S::from(y[2]),
+        ];
+        let mut out = S::from(self.value);
+        for i in 0..3 {
+            out += d[i] * S::from(g[i]);
+        }
+        if self.order >= 2 {
+            let half = |x: f64| S::from(0.5 * x);
+            out += d[0] * (d[0] * half(h[0]) + d[1] * S::from(h[1]) + d[2] * S::from(h[2]))
+                + d[1] * (d[1] * half(h[3]) + d[2] * S::from(h[4]))
+                + d[2] * d[2] * half(h[5]);
+        }
+        out
     }
-    let d = [
-        lambda1 - S::from(y[0]),
-        a[0] - S::from(y[1]),
-        a[1] - S::from(y[2]),
-    ];
-    let mut out = S::from(k0);
-    for i in 0..3 {
-        out += d[i] * S::from(g[i]);
-    }
-    if order >= 2 {
-        let half = |x: f64| S::from(0.5 * x);
-        out += d[0] * (d[0] * half(h[0]) + d[1] * S::from(h[1]) + d[2] * S::from(h[2]))
-            + d[1] * (d[1] * half(h[3]) + d[2] * S::from(h[4]))
-            + d[2] * d[2] * half(h[5]);
-    }
-    out
 }
 
 /// Gauss points per boundary arc (arcs are split to at most a quarter turn).

@@ -244,6 +244,12 @@ fn chamber_term<S: Scalar>(geo: &ChamberGeometry, lambda: S, pressure_pa: f64) -
         let (w, v) = geo.energy_and_volume(lambda);
         return w - v * S::from(pressure_pa);
     }
+    if S::NDERIV == 1 {
+        let x = num_dual::Dual64::from(lambda.re()).derivative();
+        let (w, v) = geo.energy_and_volume(x);
+        let f = w - v * pressure_pa;
+        return crate::math::lift2(lambda, f.re, f.eps, 0.0);
+    }
     let x = num_dual::Dual2_64::from(lambda.re()).derivative();
     let (w, v) = geo.energy_and_volume(x);
     let f = w - v * pressure_pa;
