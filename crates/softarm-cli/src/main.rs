@@ -10,9 +10,11 @@ mod actuator;
 mod batch;
 mod energy;
 mod fmt;
+mod import_cmd;
 mod input;
 mod robot_cmd;
 mod statics_cmd;
+mod validate_cmd;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -53,6 +55,82 @@ enum Command {
     Inverse(InverseArgs),
     /// Forward statics of a CSV of channel pressures → equilibrium poses.
     Forward(ForwardArgs),
+    /// Import measured logs into the tidy data set (trial,module,x_mm,…,p1_kpa,…).
+    #[command(subcommand, after_help = import_cmd::ACKNOWLEDGEMENT)]
+    Import(ImportCommand),
+    /// Errors of a robot on a measured data set: pressures (inverse statics) and tip positions
+    /// (forward statics), per module, train/test/all.
+    Validate(ValidateArgs),
+}
+
+#[derive(Debug, Subcommand)]
+enum ImportCommand {
+    /// A STIFF-FLOP tracker log (the columns of data/stiff-flop-noload.csv). This product
+    /// includes software developed by the S.M.Hadi Sadati.
+    #[command(name = "stiff-flop-log", after_help = import_cmd::STIFF_FLOP_HELP)]
+    StiffFlopLog(StiffFlopLogArgs),
+}
+
+#[derive(Debug, Args)]
+struct StiffFlopLogArgs {
+    /// The log (CSV).
+    log: PathBuf,
+    /// Instants to average around [s], comma-separated (e.g. 8.7,15.15); default: detect steady
+    /// plateaus.
+    #[arg(long, value_name = "T1,T2,…")]
+    at: Option<String>,
+    /// Averaging window [s]: samples with |t − instant| ≤ window/2; also the minimum duration of
+    /// a steady plateau.
+    #[arg(long = "window-s", default_value_t = 0.5)]
+    window_s: f64,
+    /// Write the data set to FILE instead of standard output.
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+    /// Tip coil offset in the tip frame, model axes [mm] (the repository's processing:
+    /// 14.514,0,0; 0,0,0 keeps the coil itself).
+    #[arg(
+        long = "coil-offset-mm",
+        value_name = "X,Y,Z",
+        default_value = "14.514,0,0",
+        allow_hyphen_values = true
+    )]
+    coil_offset_mm: String,
+    /// Place the first sample (t = 0) at this world point [mm] and keep displacements from it
+    /// (e.g. 0,58.5,0: module length 44 mm + force sensor 14.5 mm on the axis); default: absolute
+    /// tip − base coil positions.
+    #[arg(
+        long = "rest-point-mm",
+        value_name = "X,Y,Z",
+        allow_hyphen_values = true
+    )]
+    rest_point_mm: Option<String>,
+    /// Clock of the averaging window: `logged` (time_s as written) or `running-sum` (t_k =
+    /// t_(k−1) + period, the clock that reproduces the published equilibria's 10-sample windows).
+    #[arg(long, default_value = "logged", value_name = "CLOCK")]
+    clock: String,
+    /// Split column: `alternate` (odd trials train, even trials test) or `none`.
+    #[arg(long, default_value = "alternate", value_name = "RULE")]
+    split: String,
+    /// Steady-state detection: largest range of each pressure over the window [kPa].
+    #[arg(long = "tol-kpa", default_value_t = 2.0)]
+    tol_kpa: f64,
+    /// Steady-state detection: largest range of each tip coordinate over the window [mm].
+    #[arg(long = "tol-mm", default_value_t = 1.0)]
+    tol_mm: f64,
+}
+
+#[derive(Debug, Args)]
+#[command(after_help = validate_cmd::VALIDATE_HELP)]
+struct ValidateArgs {
+    /// Built-in robot name or TOML file (e.g. a fitted description).
+    #[arg(long)]
+    robot: String,
+    /// The data set (tidy CSV).
+    #[arg(long, value_name = "DATA.csv")]
+    data: String,
+    /// Print a JSON object {train, test, all} instead of a table.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, Subcommand)]
@@ -172,6 +250,21 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             a.output.out.as_deref(),
             a.output.json,
         ),
+        Command::Import(ImportCommand::StiffFlopLog(a)) => {
+            import_cmd::stiff_flop_log(&import_cmd::Request {
+                log: &a.log,
+                at: a.at.as_deref(),
+                window_s: a.window_s,
+                out: a.out.as_deref(),
+                coil_offset_mm: &a.coil_offset_mm,
+                rest_point_mm: a.rest_point_mm.as_deref(),
+                clock: &a.clock,
+                split: &a.split,
+                tol_kpa: a.tol_kpa,
+                tol_mm: a.tol_mm,
+            })
+        }
+        Command::Validate(a) => validate_cmd::run(&a.robot, &a.data, a.json),
     }
 }
 

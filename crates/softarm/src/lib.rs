@@ -1,6 +1,7 @@
 #![doc = include_str!("../README.md")]
 pub mod body;
 pub mod chamber;
+pub mod dataset;
 pub mod description;
 pub mod error;
 pub mod kinematics;
@@ -9,9 +10,14 @@ pub mod math;
 pub mod robot;
 pub mod section;
 pub mod statics;
+pub mod tracker;
+pub mod validation;
 
+pub use dataset::{DataSet, DataSetError, ModuleRecord, Split, TipLoad, Trial};
 pub use description::{builtin_names, builtin_toml, RobotSpec};
 pub use error::{DescriptionError, DomainError};
 pub use robot::{
     BodyEnergyForm, Chamber, ChamberModel, ModelOptions, Module, Robot, SectionMode, TipBody,
 };
+pub use tracker::{TrackerError, TrackerLog};
+pub use validation::{validate, ValidationError, ValidationReport};

@@ -1,0 +1,115 @@
+//! `softarm validate`: the errors of a robot on a measured data set
+//! ([`softarm::validation`]).
+
+use std::process::ExitCode;
+
+use softarm::validation::{validate, ModuleErrors, ValidationReport};
+use softarm::DataSet;
+
+use crate::input::Malformed;
+use crate::robot_cmd::load_arm;
+
+/// Extra help of `softarm validate`.
+pub const VALIDATE_HELP: &str = "\
+Data set (tidy CSV; columns by header name, any order, unknown columns ignored):
+  trial,module,x_mm,y_mm,z_mm,p1_kpa,p2_kpa,p3_kpa [fx_n,fy_n,fz_n,mx_nmm,my_nmm,mz_nmm] [split]
+  x,y,z: measured world position of the module's tracked point [mm]; p: measured gauge
+  pressures [kPa]; optional tip loads (world frame, N and N·mm); split: train, test or empty.
+Per module, for the train trials, the test trials and all trials:
+  pressure error: inverse statics at the measured positions vs the measured pressures, mean
+  and max of |difference| over (trial, channel) [kPa];
+  tip error: forward statics from the measured pressures, distance of the model's tracked
+  point to the measured one, mean and max over trials [mm].
+Trials whose statics fail (outside the model's domain, not converged) are counted in the
+table and listed on stderr; they make the exit status 1.
+--json: {\"train\": [...], \"test\": [...], \"all\": [...]}, each a list of per-module objects
+  module, pressure_mae_kpa, pressure_max_kpa, tip_mae_mm, tip_max_mm, trials, inverse_failed,
+  forward_failed (figures null when no trial of the group could be computed).";
+
+fn fmt(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.4}")
+    } else {
+        "-".into()
+    }
+}
+
+/// The report as a table.
+pub fn table(report: &ValidationReport) -> String {
+    let mut out = String::from(
+        "split  module  trials  pressure_mae_kpa  pressure_max_kpa  tip_mae_mm  tip_max_mm  inverse_failed  forward_failed\n",
+    );
+    let groups: [(&str, &Vec<ModuleErrors>); 3] = [
+        ("train", &report.train),
+        ("test", &report.test),
+        ("all", &report.all),
+    ];
+    for (name, rows) in groups {
+        for m in rows {
+            out.push_str(&format!(
+                "{name:<5}  {:>6}  {:>6}  {:>16}  {:>16}  {:>10}  {:>10}  {:>14}  {:>14}\n",
+                m.module,
+                m.trials,
+                fmt(m.pressure_mae_kpa),
+                fmt(m.pressure_max_kpa),
+                fmt(m.tip_mae_mm),
+                fmt(m.tip_max_mm),
+                m.inverse_failed,
+                m.forward_failed
+            ));
+        }
+    }
+    out
+}
+
+/// The report as JSON (`train`, `test`, `all`).
+pub fn json(report: &ValidationReport) -> anyhow::Result<String> {
+    #[derive(serde::Serialize)]
+    struct Groups<'a> {
+        train: &'a [ModuleErrors],
+        test: &'a [ModuleErrors],
+        all: &'a [ModuleErrors],
+    }
+    Ok(serde_json::to_string_pretty(&Groups {
+        train: &report.train,
+        test: &report.test,
+        all: &report.all,
+    })?)
+}
+
+/// `softarm validate`.
+pub fn run(robot: &str, data: &str, as_json: bool) -> anyhow::Result<ExitCode> {
+    let arm = load_arm(robot)?;
+    let dataset = DataSet::load(data).map_err(|e| Malformed(e.to_string()))?;
+    dataset
+        .check_against(arm.robot(), data)
+        .map_err(|e| Malformed(e.to_string()))?;
+    let report = validate(&arm, &dataset).map_err(|e| Malformed(format!("{data}: {e}")))?;
+    if as_json {
+        println!("{}", json(&report)?);
+    } else {
+        print!("{}", table(&report));
+    }
+    for f in &report.failures {
+        eprintln!(
+            "trial {}: {} statics failed: {}",
+            f.trial,
+            match f.statics {
+                softarm::validation::FailedStatics::Inverse => "inverse",
+                softarm::validation::FailedStatics::Forward => "forward",
+            },
+            f.reason
+        );
+    }
+    let failed_trials = {
+        let mut ids: Vec<&str> = report.failures.iter().map(|f| f.trial.as_str()).collect();
+        ids.dedup();
+        ids.len()
+    };
+    eprintln!("{failed_trials} of {} trials failed", dataset.len());
+    Ok(if report.failures.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
