@@ -146,6 +146,39 @@ impl ChamberGeometry {
         (w, v)
     }
 
+    /// `(W_C, dW_C/dλ1, v_C, dv_C/dλ1)` at stretch `λ1` in closed form (f64), for the first-order
+    /// hot path (inverse statics, residuals). With `c(λ) = r_oi²(λ λ2²(λ) − 1)`,
+    /// `L = ln1p(c k/(c + r_oi²))`, `k = (r_oi² − r_ii²)/r_ii²`:
+    /// `W′ = K[(2λ − 2/λ²)(r_oi² − r_ii²) + (c′/λ − c/λ²) L + (c/λ) L′]`,
+    /// `L′ = k r_oi² c′/((c + r_oi²)(c + r_oi² + c k))`, `v′ = π l_i c′` (`K = (E/6) l_i π`).
+    pub fn energy_volume_derivatives(&self, lambda1: f64) -> [f64; 4] {
+        let (ri2, ro2) = (self.inner_radius_m.powi(2), self.outer_radius_m.powi(2));
+        let (cc, dc) = match self.model {
+            ChamberModel::Simplified => (ro2 * (lambda1 - 1.0), ro2),
+            ChamberModel::Braided => {
+                let is2 = 1.0 / self.sin2;
+                let l2 = lambda1 * lambda1;
+                (
+                    ro2 * (lambda1 * (1.0 - l2 * self.cos2) * is2 - 1.0),
+                    ro2 * (1.0 - 3.0 * l2 * self.cos2) * is2,
+                )
+            }
+        };
+        let k = (ro2 - ri2) / ri2;
+        let den = cc + ro2;
+        let log = (cc * k / den).ln_1p();
+        let dlog = k * ro2 * dc / (den * (den + cc * k));
+        let inv = 1.0 / lambda1;
+        let pref = self.youngs_modulus_pa / 6.0 * self.initial_length_m * PI;
+        let w = pref * ((lambda1 * lambda1 - 3.0 + 2.0 * inv) * (ro2 - ri2) + cc * inv * log);
+        let dw = pref
+            * ((2.0 * lambda1 - 2.0 * inv * inv) * (ro2 - ri2)
+                + (dc * inv - cc * inv * inv) * log
+                + cc * inv * dlog);
+        let pv = PI * self.initial_length_m;
+        [w, dw, pv * (cc + ri2), pv * dc]
+    }
+
     /// `v_C` \[m³\]: volume enclosed by the chamber at stretch `λ1`.
     pub fn volume<S: Scalar>(&self, lambda1: S) -> S {
         let (ri2, ro2) = (self.inner_radius_m.powi(2), self.outer_radius_m.powi(2));
@@ -233,6 +266,33 @@ mod tests {
             assert!((dv / g.initial_length_m - g.dvolume_dlength(l1)).abs() < 1e-15);
         }
         assert!((g.volume(1.0) - PI * 0.02 * 0.006f64.powi(2)).abs() < 1e-20);
+    }
+
+    #[test]
+    fn closed_form_first_derivatives_match_ad() {
+        for model in [ChamberModel::Braided, ChamberModel::Simplified] {
+            for deg in [89.9, 80.7, 60.0] {
+                let g = with_braid(deg, model);
+                for l1 in [0.9, 1.0, 1.03, 1.1] {
+                    let [w, dw, v, dv] = g.energy_volume_derivatives(l1);
+                    let (w_ad, dw_ad) = num_dual::first_derivative(|x| g.energy(x), l1);
+                    let (v_ad, dv_ad) = num_dual::first_derivative(|x| g.volume(x), l1);
+                    let scale = g.youngs_modulus_pa * g.initial_length_m * g.outer_radius_m.powi(2);
+                    assert!(
+                        (w - w_ad).abs() <= 1e-14 * scale,
+                        "{model:?} {deg} {l1}: {w} vs {w_ad}"
+                    );
+                    assert!(
+                        (dw - dw_ad).abs() <= 1e-13 * scale,
+                        "{model:?} {deg} {l1}: {dw} vs {dw_ad}"
+                    );
+                    assert!(
+                        (v - v_ad).abs() <= 1e-15 * v_ad.abs()
+                            && (dv - dv_ad).abs() <= 1e-14 * dv_ad.abs()
+                    );
+                }
+            }
+        }
     }
 
     #[test]

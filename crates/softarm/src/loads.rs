@@ -8,10 +8,10 @@
 //!   to it rigidly, so `Q_m = (Σ_{n ≥ m} M_n) · A_m J_ω(q_m)`, `A_m` = rotation of module m's base frame.
 
 use crate::kinematics::{
-    arc_transform, chain, tip_angular_jacobian, tip_kinematics, tip_position_jacobian,
-    tip_transform, Transform,
+    arc_transform, tip_angular_jacobian, tip_kinematics, tip_position_jacobian, tip_transform,
+    Transform,
 };
-use crate::math::{c, mul3tv, Scalar, Vec3};
+use crate::math::{c, mul3tv, rot_y, Scalar, Vec3};
 use crate::robot::Robot;
 
 /// A force applied at a point fixed to a module's tip frame.
@@ -121,16 +121,24 @@ pub struct ArmFrames<S: Scalar> {
 }
 
 impl<S: Scalar> ArmFrames<S> {
-    /// Chains the modules (MODEL.md §2).
+    /// Chains the modules (MODEL.md §2): `F_1 = Ry(φb_1)`, tip `F_n T_n`, `F_{n+1} = F_n T_n Ry(φb_{n+1})`.
     pub fn new(robot: &Robot, qs: &[Vec3<S>]) -> Self {
-        let twists: Vec<f64> = robot.modules.iter().map(|m| m.twist_rad).collect();
-        let mut bases = chain(&twists, qs);
-        bases.pop();
-        let tips = bases
-            .iter()
-            .zip(qs)
-            .map(|(b, q)| b.compose(&tip_transform(q)))
-            .collect();
+        let n = qs.len();
+        let (mut bases, mut tips) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        // The twists are constants: Ry in f64, lifted (no dual sin/cos).
+        let twist = |a: f64| Transform {
+            rotation: rot_y(a).map(S::from),
+            translation: Vec3::zeros(),
+        };
+        let mut f = twist(robot.modules[0].twist_rad);
+        for (k, q) in qs.iter().enumerate() {
+            let tip = f.compose(&tip_transform(q));
+            bases.push(f);
+            tips.push(tip);
+            if let Some(next) = robot.modules.get(k + 1) {
+                f = tip.compose(&twist(next.twist_rad));
+            }
+        }
         ArmFrames { bases, tips }
     }
 }
@@ -189,6 +197,15 @@ pub fn moment_forces<S: Scalar>(robot: &Robot, qs: &[Vec3<S>], loads: &Loads) ->
 /// `Q_n,i = F·v_i + M·ω_i + F_com·(∂r_com/∂q_i)`, with `v_i`, `ω_i` the world velocities of the tip
 /// frame (analytic Jacobians). Equal to `−∇V + Q_M` (tested), without nested dual numbers.
 pub fn generalized_forces<S: Scalar>(robot: &Robot, qs: &[Vec3<S>], loads: &Loads) -> Vec<Vec3<S>> {
+    generalized_forces_and_frames(robot, qs, loads).0
+}
+
+/// [`generalized_forces`] and the frames they were computed with.
+pub fn generalized_forces_and_frames<S: Scalar>(
+    robot: &Robot,
+    qs: &[Vec3<S>],
+    loads: &Loads,
+) -> (Vec<Vec3<S>>, ArmFrames<S>) {
     let n = robot.modules.len();
     let frames = ArmFrames::new(robot, qs);
     let g = Vec3::from(robot.gravity_m_s2).map(c::<S>);
@@ -242,7 +259,7 @@ pub fn generalized_forces<S: Scalar>(robot: &Robot, qs: &[Vec3<S>], loads: &Load
         f_d += f_com;
         mo_d += r_com.cross(&f_com);
     }
-    out
+    (out, frames)
 }
 
 /// A load point: world position, world force, and where it is attached.

@@ -19,7 +19,9 @@ use crate::error::DomainError;
 use crate::kinematics::{
     chamber_length, chamber_length_gradient, q_from_world_points, Arc, Transform,
 };
-use crate::loads::{generalized_forces, load_stiffness, loads_potential, ArmFrames, Loads};
+use crate::loads::{
+    generalized_forces_and_frames, load_stiffness, loads_potential, ArmFrames, Loads,
+};
 use crate::math::{Scalar, Vec3};
 use crate::robot::{Robot, CHANNELS};
 use nalgebra::{DMatrix, DVector, Matrix3, SVector};
@@ -78,6 +80,9 @@ pub struct Arm {
     /// Residual and Jacobian at the straight rest pose, linear in the pressures (no external
     /// loads): the first Newton step of every cold forward solve costs no evaluation.
     rest: RestLinearization,
+    /// Module twists `φb` \[rad\] and tracked points (tip frame \[m\]), for the kinematic inverse.
+    twists: Vec<f64>,
+    markers: Vec<[f64; 3]>,
 }
 
 /// `r(q0, p) = r0 − A0 p` and `K(q0, p) = K0 − Σ_k p_k H_k` at the rest pose q0.
@@ -245,10 +250,8 @@ fn chamber_term<S: Scalar>(geo: &ChamberGeometry, lambda: S, pressure_pa: f64) -
         return w - v * S::from(pressure_pa);
     }
     if S::NDERIV == 1 {
-        let x = num_dual::Dual64::from(lambda.re()).derivative();
-        let (w, v) = geo.energy_and_volume(x);
-        let f = w - v * pressure_pa;
-        return crate::math::lift2(lambda, f.re, f.eps, 0.0);
+        let [w, dw, v, dv] = geo.energy_volume_derivatives(lambda.re());
+        return crate::math::lift2(lambda, w - pressure_pa * v, dw - pressure_pa * dv, 0.0);
     }
     let x = num_dual::Dual2_64::from(lambda.re()).derivative();
     let (w, v) = geo.energy_and_volume(x);
@@ -296,11 +299,15 @@ impl Arm {
             channel_map.push((g, inv));
             length_gradients.push(grads);
         }
+        let twists = robot.modules.iter().map(|m| m.twist_rad).collect();
+        let markers = robot.modules.iter().map(|m| m.tracked_point_m).collect();
         let mut arm = Arm {
             robot,
             chambers,
             length_gradients,
             channel_map,
+            twists,
+            markers,
             rest: RestLinearization {
                 r0: DVector::zeros(0),
                 a0: vec![],
@@ -533,9 +540,9 @@ impl Arm {
     }
 
     /// Gradient of `U + V` minus the moment forces at Q: `b` of every module.
-    fn equilibrium_rhs(&self, qs: &[Vec3<f64>], loads: &Loads) -> Vec<Vec3<f64>> {
-        let forces = generalized_forces(&self.robot, qs, loads);
-        (0..qs.len())
+    fn equilibrium_rhs(&self, qs: &[Vec3<f64>], loads: &Loads) -> (Vec<Vec3<f64>>, ArmFrames<f64>) {
+        let (forces, frames) = generalized_forces_and_frames(&self.robot, qs, loads);
+        let b = (0..qs.len())
             .map(|n| {
                 let (_, gu) = gradient(
                     |q: SVector<DualSVec64<3>, 3>| self.elastic_energy(n, &q),
@@ -543,7 +550,8 @@ impl Arm {
                 );
                 gu - forces[n]
             })
-            .collect()
+            .collect();
+        (b, frames)
     }
 
     fn validate_inputs(&self, n_given: usize, loads: &Loads) -> Result<(), StaticsError> {
@@ -574,15 +582,9 @@ impl Arm {
                 });
             }
         }
-        let twists: Vec<f64> = self.robot.modules.iter().map(|m| m.twist_rad).collect();
-        let markers: Vec<[f64; 3]> = self
-            .robot
-            .modules
-            .iter()
-            .map(|m| m.tracked_point_m)
-            .collect();
+        let (twists, markers) = (&self.twists, &self.markers);
         let pts: Vec<Vec3<f64>> = points_world_m.iter().map(|p| Vec3::from(*p)).collect();
-        let qs = q_from_world_points(&twists, &markers, &pts)?;
+        let qs = q_from_world_points(twists, markers, &pts)?;
         self.inverse_statics_q(&qs, loads)
     }
 
@@ -594,8 +596,7 @@ impl Arm {
     ) -> Result<InverseSolution, StaticsError> {
         self.validate_inputs(qs.len(), loads)?;
         self.check_pose(qs)?;
-        let b = self.equilibrium_rhs(qs, loads);
-        let frames = ArmFrames::new(&self.robot, qs);
+        let (b, frames) = self.equilibrium_rhs(qs, loads);
         let mut modules = Vec::with_capacity(qs.len());
         for (n, q) in qs.iter().enumerate() {
             let a = self.pressure_matrix(n, q);
@@ -645,7 +646,7 @@ impl Arm {
         pressures_pa: &[[f64; CHANNELS]],
         loads: &Loads,
     ) -> DVector<f64> {
-        let b = self.equilibrium_rhs(qs, loads);
+        let (b, _) = self.equilibrium_rhs(qs, loads);
         let mut r = DVector::zeros(3 * qs.len());
         for (n, q) in qs.iter().enumerate() {
             let a = self.pressure_matrix(n, q);
