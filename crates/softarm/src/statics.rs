@@ -680,14 +680,32 @@ impl Arm {
     /// Smallest eigenvalue of the symmetrised stiffness `K` in channel-length coordinates \[N/m\].
     pub fn min_stiffness_eigenvalue(&self, k: &DMatrix<f64>) -> f64 {
         let n = self.module_count();
-        let mut ginv = DMatrix::zeros(3 * n, 3 * n);
-        for m in 0..n {
-            ginv.fixed_view_mut::<3, 3>(3 * m, 3 * m)
-                .copy_from(&self.channel_map[m].1);
+        // K_L = G⁻ᵀ K G⁻¹ block by block (G⁻¹ is block-diagonal), symmetrised.
+        let mut sym = DMatrix::zeros(3 * n, 3 * n);
+        for a in 0..n {
+            for b in 0..n {
+                let blk: M3 = k.fixed_view::<3, 3>(3 * a, 3 * b).into_owned();
+                let kl = self.channel_map[a].1.transpose() * blk * self.channel_map[b].1;
+                let mut dst = sym.fixed_view_mut::<3, 3>(3 * a, 3 * b);
+                dst += kl * 0.5;
+                let mut dst_t = sym.fixed_view_mut::<3, 3>(3 * b, 3 * a);
+                dst_t += kl.transpose() * 0.5;
+            }
         }
-        let kl = ginv.transpose() * k * &ginv;
-        let sym = (&kl + kl.transpose()) * 0.5;
-        sym.symmetric_eigenvalues().min()
+        // Fixed-size eigen-solvers for the common arm sizes (cheaper than the dynamic one).
+        macro_rules! fixed {
+            ($d:literal) => {
+                nalgebra::SMatrix::<f64, $d, $d>::from_fn(|i, j| sym[(i, j)])
+                    .symmetric_eigenvalues()
+                    .min()
+            };
+        }
+        match n {
+            1 => fixed!(3),
+            2 => fixed!(6),
+            3 => fixed!(9),
+            _ => sym.symmetric_eigenvalues().min(),
+        }
     }
 
     /// Forward statics: the equilibrium pose under channel pressures \[Pa\] (one triple per module),
