@@ -730,22 +730,35 @@ fn boundary_nodes(ro: f64, ri: f64, holes: &[Disc], n: usize) -> (Vec<[f64; 3]>,
             if !on_boundary || b - a <= 0.0 {
                 continue;
             }
+            let mut push = |t: f64, wt: f64| {
+                let (ct, st) = (t.cos(), t.sin());
+                let (x, z) = (cx + r * ct, cz + r * st);
+                let ds = wt * r;
+                let (nx, nz) = (sign * ct, sign * st);
+                let pn = x * nx + z * nz;
+                nodes.push([x, z, ds * pn]);
+                area += 0.5 * ds * pn;
+                m1[0] += 0.5 * ds * x * x * nx;
+                m1[1] += 0.5 * ds * z * z * nz;
+            };
+            // A whole circle lying well inside the body (the passage, interior holes): the
+            // integrand is periodic and analytic, so the trapezoidal rule converges like ρ^N with
+            // ρ = max|P|/r_So ≥ max|ε| (at the fold limit); take N for 1e-17.
+            let rho = (cx.hypot(cz) + r) / ro;
+            if cuts.is_empty() && i != 0 && rho < 0.6 {
+                let m = ((1e-17f64.ln() / rho.ln()).ceil() as usize + 8).max(16);
+                for k in 0..m {
+                    push(2.0 * PI * k as f64 / m as f64, 2.0 * PI / m as f64);
+                }
+                continue;
+            }
             let pieces = ((b - a) / (0.5 * PI)).ceil().max(1.0) as usize;
             let step = (b - a) / pieces as f64;
             for k in 0..pieces {
                 let (lo, hi) = (a + k as f64 * step, a + (k + 1) as f64 * step);
                 let (mt, ht) = (0.5 * (lo + hi), 0.5 * (hi - lo));
                 for &(u, wu) in &rule {
-                    let t = mt + ht * u;
-                    let (ct, st) = (t.cos(), t.sin());
-                    let (x, z) = (cx + r * ct, cz + r * st);
-                    let ds = wu * ht * r;
-                    let (nx, nz) = (sign * ct, sign * st);
-                    let pn = x * nx + z * nz;
-                    nodes.push([x, z, ds * pn]);
-                    area += 0.5 * ds * pn;
-                    m1[0] += 0.5 * ds * x * x * nx;
-                    m1[1] += 0.5 * ds * z * z * nz;
+                    push(mt + ht * u, wu * ht);
                 }
             }
         }
