@@ -12,7 +12,7 @@
 use crate::error::DomainError;
 use crate::math::{atanh_c, atanh_c_rest, c, Scalar, Vec3};
 use crate::robot::BodyEnergyForm;
-use crate::section::Section;
+use crate::section::{Section, Taylor3};
 /// Body of one module as the energy needs it.
 #[derive(Debug, Clone, Copy)]
 pub struct Body<'a> {
@@ -80,14 +80,21 @@ impl Body<'_> {
         let lambda1 = l / c::<S>(self.initial_length_m);
         let inv_l = l.recip();
         let a = [-(q[0] * inv_l), q[1] * inv_l];
-        let m = sec.first_moment_m3;
         if S::NDERIV > 2 {
+            let m = sec.first_moment_m3;
             return (lambda1 * lambda1 - c::<S>(2.0)) * c::<S>(sec.area_m2)
                 + c::<S>(2.0) * lambda1 * (a[0] * c::<S>(m[0]) + a[1] * c::<S>(m[1]))
                 + sec.inverse_integral(lambda1, a) / lambda1;
         }
         let y = [lambda1.re(), a[0].re(), a[1].re()];
-        let k = sec.inverse_taylor(y, S::NDERIV);
+        self.integral_taylor_y(y, S::NDERIV).lift(lambda1, a, y)
+    }
+
+    /// `∫_Ω (I1 − 3) dA` as a [`Taylor3`] in `y = (λ1, a_X, a_Z)` (f64).
+    pub fn integral_taylor_y(&self, y: [f64; 3], order: usize) -> Taylor3 {
+        let sec = self.section;
+        let m = sec.first_moment_m3;
+        let k = sec.inverse_taylor(y, order);
         let (lam, area) = (y[0], sec.area_m2);
         let am = y[1] * m[0] + y[2] * m[1];
         let il = 1.0 / lam;
@@ -108,13 +115,66 @@ impl Body<'_> {
             kh[4] * il,
             kh[5] * il,
         ];
-        crate::section::Taylor3 {
+        Taylor3 {
             value,
             grad,
             hess,
             order: k.order,
         }
-        .lift(lambda1, a, y)
+    }
+
+    /// `W_S` (exact form) as a [`Taylor3`] in q = (Θx, Θz, l) (f64): the integral's expansion in
+    /// y chained through `y(q) = (l/l_i, −Θx/l, Θz/l)`: `g_q = Jᵀ g_y`,
+    /// `H_q = Jᵀ H_y J + Σ_k g_y,k ∇²y_k`.
+    pub fn energy_taylor_q(&self, q: [f64; 3], order: usize) -> Taylor3 {
+        let (tx, tz, l) = (q[0], q[1], q[2]);
+        let il = 1.0 / l;
+        let y = [l / self.initial_length_m, -tx * il, tz * il];
+        let t = self.integral_taylor_y(y, order);
+        let pf = self.youngs_modulus_pa / 6.0 * self.initial_length_m;
+        // J = ∂y/∂q (rows y, columns q).
+        let j = [
+            [0.0, 0.0, 1.0 / self.initial_length_m],
+            [-il, 0.0, tx * il * il],
+            [0.0, il, -tz * il * il],
+        ];
+        let gy = t.grad;
+        let mut grad = [0.0; 3];
+        for c in 0..3 {
+            grad[c] = pf * (0..3).map(|r| j[r][c] * gy[r]).sum::<f64>();
+        }
+        let mut hess = [0.0; 6];
+        if t.order >= 2 {
+            // ∇²y1: (Θx,l) = 1/l², (l,l) = −2Θx/l³; ∇²y2: (Θz,l) = −1/l², (l,l) = 2Θz/l³.
+            let il2 = il * il;
+            let curv = |a: usize, b: usize| -> f64 {
+                match (a, b) {
+                    (0, 2) | (2, 0) => gy[1] * il2,
+                    (1, 2) | (2, 1) => -gy[2] * il2,
+                    (2, 2) => (-2.0 * tx * gy[1] + 2.0 * tz * gy[2]) * il2 * il,
+                    _ => 0.0,
+                }
+            };
+            let mut idx = 0;
+            for a in 0..3 {
+                for b in a..3 {
+                    let mut v = curv(a, b);
+                    for r in 0..3 {
+                        for s in 0..3 {
+                            v += j[r][a] * t.h(r, s) * j[s][b];
+                        }
+                    }
+                    hess[idx] = pf * v;
+                    idx += 1;
+                }
+            }
+        }
+        Taylor3 {
+            value: pf * t.value,
+            grad,
+            hess,
+            order: t.order,
+        }
     }
 
     /// The paper's binomial form (Eq. 26 with errata E6–E8), for a hollow cylinder `r_Si..r_So`

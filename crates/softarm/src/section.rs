@@ -564,6 +564,24 @@ pub struct Taylor3 {
 }
 
 impl Taylor3 {
+    /// Lift by the input vector itself: `f + g·δ + ½ δᵀHδ`, `δ = x − x0` (see [`lift`](Self::lift)).
+    pub fn lift_vec<S: Scalar>(&self, x: &crate::math::Vec3<S>, x0: [f64; 3]) -> S {
+        self.lift(x[0], [x[1], x[2]], x0)
+    }
+
+    /// Hessian entry (i, j) of the upper-triangular storage.
+    pub fn h(&self, i: usize, j: usize) -> f64 {
+        let (i, j) = if i <= j { (i, j) } else { (j, i) };
+        self.hess[[0, 1, 2, 3, 4, 5][match (i, j) {
+            (0, 0) => 0,
+            (0, 1) => 1,
+            (0, 2) => 2,
+            (1, 1) => 3,
+            (1, 2) => 4,
+            _ => 5,
+        }]]
+    }
+
     /// Second-order Taylor lift to the scalar type: `f + g·δ + ½ δᵀHδ` with `δ = x − x.re()`, exact
     /// for every scalar up to second order (`x = (λ1, a_X, a_Z)` evaluated at `y`).
     pub fn lift<S: Scalar>(&self, lambda1: S, a: [S; 2], y: [f64; 3]) -> S {

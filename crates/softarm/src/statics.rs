@@ -431,6 +431,9 @@ impl Arm {
 
     /// Elastic energy of module n, `W_S + Σ_j W_C,j` \[J\] (unchecked).
     pub fn elastic_energy<S: Scalar>(&self, n: usize, q: &Vec3<S>) -> S {
+        if let Some(t) = self.module_taylor(n, q, &[0.0; CHANNELS]) {
+            return t;
+        }
         let mut u = self.body(n).energy(q);
         for (j, geo) in self.chambers[n].iter().enumerate() {
             u += chamber_term(geo, self.stretch(n, j, q), 0.0);
@@ -455,12 +458,71 @@ impl Arm {
         q: &Vec3<S>,
         pressures_pa: &[f64; CHANNELS],
     ) -> S {
+        if let Some(t) = self.module_taylor(n, q, pressures_pa) {
+            return t;
+        }
         let m = &self.robot.modules[n];
         let mut pi = self.body(n).energy(q);
         for (j, (ch, geo)) in m.chambers.iter().zip(&self.chambers[n]).enumerate() {
             pi += chamber_term(geo, self.stretch(n, j, q), pressures_pa[ch.channel]);
         }
         pi
+    }
+
+    /// Fast path of [`module_potential`](Self::module_potential) for first- and second-order
+    /// scalars with the exact body energy: value, gradient and Hessian in q formed in f64 (body
+    /// through its Taylor expansion in (λ1, a), chambers through their stretch, linear in q) and
+    /// lifted once by q itself — exact to second order, the dual arithmetic reduced to the lift.
+    fn module_taylor<S: Scalar>(
+        &self,
+        n: usize,
+        q: &Vec3<S>,
+        pressures_pa: &[f64; CHANNELS],
+    ) -> Option<S> {
+        let order = S::NDERIV;
+        if order == 0
+            || order > 2
+            || self.robot.options.body_energy != crate::robot::BodyEnergyForm::Exact
+        {
+            return None;
+        }
+        let q0 = [q[0].re(), q[1].re(), q[2].re()];
+        let mut t = self.body(n).energy_taylor_q(q0, order);
+        let m = &self.robot.modules[n];
+        let il = 1.0 / m.length_m;
+        for ((ch, geo), g) in m
+            .chambers
+            .iter()
+            .zip(&self.chambers[n])
+            .zip(&self.length_gradients[n])
+        {
+            let lam = (g[0] * q0[0] + g[1] * q0[1] + q0[2]) * il;
+            let p = pressures_pa[ch.channel];
+            let (f1, f2) = if order == 1 {
+                let [w, dw, v, dv] = geo.energy_volume_derivatives(lam);
+                t.value += w - p * v;
+                (dw - p * dv, 0.0)
+            } else {
+                let x = num_dual::Dual2_64::from(lam).derivative();
+                let (w, v) = geo.energy_and_volume(x);
+                let f = w - v * p;
+                t.value += f.re;
+                (f.v1, f.v2)
+            };
+            for i in 0..3 {
+                t.grad[i] += f1 * g[i] * il;
+            }
+            if order == 2 {
+                let mut idx = 0;
+                for i in 0..3 {
+                    for j in i..3 {
+                        t.hess[idx] += f2 * g[i] * g[j] * il * il;
+                        idx += 1;
+                    }
+                }
+            }
+        }
+        Some(t.lift_vec(q, q0))
     }
 
     /// Total potential Π(Q; p) \[J\] (without the non-potential moments), unchecked.
@@ -858,5 +920,82 @@ impl Arm {
             residual: r.amax(),
             min_eigenvalue: self.min_stiffness_eigenvalue(&k),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The lifted fast paths (f64 Taylor expansions lifted once) against the fully generic
+    /// evaluation: a third-order dual (`Dual3`, NDERIV = 3) takes the generic code everywhere, so
+    /// its first two directional derivatives must equal `g·v` and `vᵀHv` from the fast paths.
+    #[test]
+    fn lifted_fast_paths_equal_the_generic_evaluation() {
+        let base = crate::description::builtin_toml("stiff-flop-2016").unwrap();
+        let closed = base
+            .replace("axis_radius_mm = 12.2", "axis_radius_mm = 8.0")
+            .replace("inner_radius_mm = 6.0", "inner_radius_mm = 2.0")
+            .replace("outer_radius_mm = 9.2", "outer_radius_mm = 3.0")
+            .replace("axis_radius_mm = 13.1", "axis_radius_mm = 9.0")
+            .replace("passage_radius_mm = 7.3", "passage_radius_mm = 3.0");
+        for text in [base.to_string(), closed] {
+            let arm = Arm::from_description(Robot::from_toml_str(&text, "t").unwrap()).unwrap();
+            let p = [3000.0, 1000.0, 500.0];
+            for (q0, v) in [
+                (Vec3::new(0.0, 0.0, 0.02), Vec3::new(0.3, -0.2, 0.004)),
+                (Vec3::new(0.2, -0.35, 0.021), Vec3::new(-0.1, 0.4, 0.002)),
+            ] {
+                for n in 0..2 {
+                    let (_, g, h) = hessian(
+                        |q: SVector<Dual2SVec64<3>, 3>| arm.module_potential(n, &q, &p),
+                        &q0,
+                    );
+                    let (_, g1) = gradient(
+                        |q: SVector<DualSVec64<3>, 3>| arm.elastic_energy(n, &q),
+                        &q0,
+                    );
+                    let (f, d1, d2, _) = num_dual::third_derivative(
+                        |t: num_dual::Dual3_64| {
+                            let q = q0.map(num_dual::Dual3_64::from)
+                                + v.map(num_dual::Dual3_64::from) * t;
+                            arm.module_potential(n, &q, &p)
+                        },
+                        0.0,
+                    );
+                    let (_, e1, _, _) = num_dual::third_derivative(
+                        |t: num_dual::Dual3_64| {
+                            let q = q0.map(num_dual::Dual3_64::from)
+                                + v.map(num_dual::Dual3_64::from) * t;
+                            arm.elastic_energy(n, &q)
+                        },
+                        0.0,
+                    );
+                    let value: f64 = arm.module_potential(n, &q0, &p);
+                    // For the chord section the generic path integrates by the slice rule and the
+                    // fast path by the boundary rule: they agree to ~1e-14. Floors: 1e-12 of the
+                    // energy scale of these poses (~1e-3 J).
+                    assert!(
+                        (value - f).abs() <= 1e-13 * f.abs() + 1e-16,
+                        "{value} vs {f}"
+                    );
+                    assert!(
+                        (g.dot(&v) - d1).abs() <= 1e-12 * d1.abs() + 1e-15,
+                        "{} vs {d1}",
+                        g.dot(&v)
+                    );
+                    assert!(
+                        (g1.dot(&v) - e1).abs() <= 1e-12 * e1.abs() + 1e-15,
+                        "{} vs {e1}",
+                        g1.dot(&v)
+                    );
+                    let vhv = (v.transpose() * h * v)[0];
+                    assert!(
+                        (vhv - d2).abs() <= 1e-11 * d2.abs() + 1e-15,
+                        "{vhv} vs {d2}"
+                    );
+                }
+            }
+        }
     }
 }
