@@ -521,55 +521,7 @@ mod tests {
 
     #[test]
     fn generalized_forces_equal_minus_the_gradient_of_v_plus_moments() {
-        let text = crate::description::builtin_toml("stiff-flop-2016")
-            .unwrap()
-            .replace(
-                "gravity_m_s2 = [0.0, -9.81, 0.0]",
-                "gravity_m_s2 = [1.0, -9.81, 0.5]",
-            );
-        let mut robot = Robot::from_toml_str(&text, "test").unwrap();
-        let mut third = robot.modules[1].clone();
-        third.tip_bodies.push(crate::robot::TipBody {
-            mass_kg: 0.02,
-            offset_m: [0.003, 0.01, -0.002],
-        });
-        third.twist_rad = 0.7;
-        robot.modules.push(third);
-        let qs: Vec<Vec3<f64>> = [(0.3, 1.0, 0.021), (0.0, 0.0, 0.03), (0.5, -2.0, 0.027)]
-            .iter()
-            .map(|&(t, p, l)| {
-                Arc {
-                    kappa_per_m: t / l,
-                    phi_rad: p,
-                    length_m: l,
-                }
-                .to_q()
-            })
-            .collect();
-        let loads = Loads {
-            forces: vec![
-                PointForce {
-                    module: 0,
-                    point_tip_m: [0.001, 0.002, 0.0],
-                    force_world_n: [0.1, -0.2, 0.3],
-                },
-                PointForce {
-                    module: 2,
-                    point_tip_m: [0.0, 0.0, 0.0],
-                    force_world_n: [-0.05, 0.0, 0.2],
-                },
-            ],
-            moments: vec![
-                TipMoment {
-                    module: 1,
-                    moment_world_nm: [0.001, 0.002, -0.003],
-                },
-                TipMoment {
-                    module: 2,
-                    moment_world_nm: [-0.002, 0.0, 0.001],
-                },
-            ],
-        };
+        let (robot, qs, loads) = three_module_case();
         let got = generalized_forces(&robot, &qs, &loads);
         let moments = moment_forces(&robot, &qs, &loads);
         for n in 0..3 {

@@ -105,27 +105,10 @@ pub fn sin_cos_c<S: Scalar>(s: S) -> (S, S) {
     }
 }
 
-/// `(S, C, S′, C′)` at s together (see [`sin_c_d`], [`cos_c_d`]).
+/// `(S, C, S′, C′)` at s together (see [`sin_c_d`], [`cos_c_d`], [`trig_all`]).
 pub fn sin_cos_c_d<S: Scalar>(s: S) -> (S, S, S, S) {
-    if s.re() < SERIES_BELOW {
-        (
-            horner(s, &SIN_SERIES),
-            horner(s, &COS_SERIES),
-            horner(s, &derivative_series(&SIN_SERIES)),
-            horner(s, &derivative_series(&COS_SERIES)),
-        )
-    } else {
-        let t = s.sqrt();
-        let (sn, cs) = t.sin_cos();
-        let inv = s.recip();
-        let (sc, cc) = (sn / t, (S::one() - cs) * inv);
-        (
-            sc,
-            cc,
-            (cs - sc) * inv * c::<S>(0.5),
-            (sc * c::<S>(0.5) - cc) * inv,
-        )
-    }
+    let [sc, cc, _, dsc, dcc] = trig_all(s);
+    (sc, cc, dsc, dcc)
 }
 
 /// `(S, C, D, S′, C′)` at s together: everything the kinematics and its Jacobians need, from one
@@ -155,16 +138,10 @@ pub fn trig_all<S: Scalar>(s: S) -> [S; 5] {
     }
 }
 
-/// `(C(s), D(s))` together.
+/// `(C(s), D(s))` together (see [`trig_all`]).
 pub fn cos_d_c<S: Scalar>(s: S) -> (S, S) {
-    if s.re() < SERIES_BELOW {
-        (horner(s, &COS_SERIES), horner(s, &D_SERIES))
-    } else {
-        let t = s.sqrt();
-        let (sn, cs) = t.sin_cos();
-        let inv = s.recip();
-        ((S::one() - cs) * inv, (S::one() - sn / t) * inv)
-    }
+    let [_, cc, dc, _, _] = trig_all(s);
+    (cc, dc)
 }
 
 /// `dS/ds = (cos θ − S)/(2s)`, entire (series below the threshold); `S'(0) = −1/6`.
