@@ -611,25 +611,68 @@ impl Taylor3 {
 /// Gauss points per boundary arc (arcs are split to at most a quarter turn).
 pub const BOUNDARY_POINTS_PER_ARC: usize = 20;
 
+/// Coefficients of `φ(ε) = Σ c_k ε^k`, `c_k = (−1)^k/(k + 2)`, and of φ′ and φ″.
+const PHI: [f64; 20] = {
+    let mut a = [0.0; 20];
+    let mut k = 0;
+    while k < 20 {
+        a[k] = if k % 2 == 0 { 1.0 } else { -1.0 } / (k + 2) as f64;
+        k += 1;
+    }
+    a
+};
+const PHI_D1: [f64; 19] = {
+    let mut a = [0.0; 19];
+    let mut k = 0;
+    while k < 19 {
+        a[k] = (k + 1) as f64 * PHI[k + 1];
+        k += 1;
+    }
+    a
+};
+const PHI_D2: [f64; 18] = {
+    let mut a = [0.0; 18];
+    let mut k = 0;
+    while k < 18 {
+        a[k] = ((k + 1) * (k + 2)) as f64 * PHI[k + 2];
+        k += 1;
+    }
+    a
+};
+
+/// Horner on the first `n` coefficients.
+#[inline(always)]
+fn horner_n(x: f64, coef: &[f64], n: usize) -> f64 {
+    let mut acc = 0.0;
+    for &c in coef[..n].iter().rev() {
+        acc = acc * x + c;
+    }
+    acc
+}
+
+/// Series length for |ε|: the omitted terms stay below ~1e-18 (k² times that for φ″).
+#[inline(always)]
+fn phi_terms(e: f64) -> usize {
+    let a = e.abs();
+    if a < 0.003 {
+        8
+    } else if a < 0.03 {
+        13
+    } else {
+        18
+    }
+}
+
 /// `φ(ε) = (ε − ln(1 + ε))/ε² = Σ (−ε)^k/(k + 2)` and its first two derivatives.
 #[inline]
 fn phi_log(e: f64) -> (f64, f64, f64) {
     if e.abs() < 0.1 {
-        // 20 terms: 0.1^20/22 < 1e-21 (k² times that for φ″).
-        let (mut f0, mut f1, mut f2) = (0.0, 0.0, 0.0);
-        for k in (0..20).rev() {
-            let ck = if k % 2 == 0 { 1.0 } else { -1.0 } / (k + 2) as f64;
-            f0 = f0 * e + ck;
-        }
-        for k in (1..20).rev() {
-            let ck = if k % 2 == 0 { 1.0 } else { -1.0 } / (k + 2) as f64;
-            f1 = f1 * e + k as f64 * ck;
-        }
-        for k in (2..20).rev() {
-            let ck = if k % 2 == 0 { 1.0 } else { -1.0 } / (k + 2) as f64;
-            f2 = f2 * e + (k * (k - 1)) as f64 * ck;
-        }
-        (f0, f1, f2)
+        let n = phi_terms(e);
+        (
+            horner_n(e, &PHI, n),
+            horner_n(e, &PHI_D1, n),
+            horner_n(e, &PHI_D2, n),
+        )
     } else {
         let w = 1.0 / (1.0 + e);
         let f0 = (e - e.ln_1p()) / (e * e);
@@ -643,12 +686,7 @@ fn phi_log(e: f64) -> (f64, f64, f64) {
 #[inline]
 fn phi_log0(e: f64) -> f64 {
     if e.abs() < 0.1 {
-        let mut f0 = 0.0;
-        for k in (0..18).rev() {
-            let ck = if k % 2 == 0 { 1.0 } else { -1.0 } / (k + 2) as f64;
-            f0 = f0 * e + ck;
-        }
-        f0
+        horner_n(e, &PHI, phi_terms(e))
     } else {
         (e - e.ln_1p()) / (e * e)
     }
@@ -658,16 +696,8 @@ fn phi_log0(e: f64) -> f64 {
 #[inline]
 fn phi_log1(e: f64) -> (f64, f64, f64) {
     if e.abs() < 0.1 {
-        let (mut f0, mut f1) = (0.0, 0.0);
-        for k in (0..18).rev() {
-            let ck = if k % 2 == 0 { 1.0 } else { -1.0 } / (k + 2) as f64;
-            f0 = f0 * e + ck;
-        }
-        for k in (1..19).rev() {
-            let ck = if k % 2 == 0 { 1.0 } else { -1.0 } / (k + 2) as f64;
-            f1 = f1 * e + k as f64 * ck;
-        }
-        (f0, f1, 0.0)
+        let n = phi_terms(e);
+        (horner_n(e, &PHI, n), horner_n(e, &PHI_D1, n), 0.0)
     } else {
         let f0 = (e - e.ln_1p()) / (e * e);
         (f0, (1.0 / (1.0 + e) - 2.0 * f0) / e, 0.0)
@@ -1151,6 +1181,45 @@ mod tests {
             assert!(
                 (h1 - h2).norm() <= 1e-13 * h2.norm().max(v2),
                 "{h1} vs {h2}"
+            );
+        }
+    }
+
+    #[test]
+    fn phi_series_tiers_match_the_closed_form() {
+        // The tiers (8 / 13 / 18 terms, closed form from |ε| = 0.1) against the full 20-term
+        // series evaluated by AD, on both sides of each threshold.
+        for e in [
+            1e-4, 2.9e-3, 3.1e-3, 0.029, 0.031, 0.0999, -0.0999, -0.031, -2.9e-3,
+        ] {
+            let (f0, f1, f2) = phi_log(e);
+            let full = |x: num_dual::Dual2_64| {
+                let mut acc = num_dual::Dual2_64::from(0.0);
+                for &c in PHI.iter().rev() {
+                    acc = acc * x + c;
+                }
+                acc
+            };
+            let (t0, t1, t2) = num_dual::second_derivative(full, e);
+            assert!((f0 - t0).abs() < 1e-17, "φ({e})");
+            assert!((f1 - t1).abs() < 1e-16, "φ′({e}): {f1} vs {t1}");
+            assert!((f2 - t2).abs() < 1e-15, "φ″({e}): {f2} vs {t2}");
+            let (g0, g1, _) = phi_log1(e);
+            assert!(g0 == f0 && g1 == f1 && phi_log0(e) == f0);
+        }
+        // The series and the closed form agree where they switch (|ε| = 0.1).
+        for e in [0.0999999f64, -0.0999999] {
+            let (s0, s1, s2) = phi_log(e);
+            let w = 1.0 / (1.0 + e);
+            let c0 = (e - e.ln_1p()) / (e * e);
+            let c1 = (w - 2.0 * c0) / e;
+            let c2 = -(w * w + 3.0 * c1) / e;
+            assert!(
+                (c0 - s0).abs() < 1e-15 && (c1 - s1).abs() < 1e-14 && (c2 - s2).abs() < 1e-13,
+                "{e}: {:e} {:e} {:e}",
+                c0 - s0,
+                c1 - s1,
+                c2 - s2
             );
         }
     }
