@@ -185,47 +185,6 @@ pub fn lift2<S: Scalar>(x: S, f0: f64, f1: f64, f2: f64) -> S {
     d * (d * c::<S>(0.5 * f2) + c::<S>(f1)) + c::<S>(f0)
 }
 
-/// `L(x) = ln(1 + x) / x`, analytic at 0 (`L(0) = 1`), for x > −1.
-pub fn ln1p_over<S: Scalar>(x: S) -> S {
-    if x.re().abs() < 1e-3 {
-        // Σ (−x)^k/(k+1); 7 terms leave < 1e-21 at |x| = 1e-3.
-        horner(
-            x,
-            &[
-                1.0,
-                -0.5,
-                1.0 / 3.0,
-                -0.25,
-                0.2,
-                -1.0 / 6.0,
-                1.0 / 7.0,
-                -0.125,
-            ],
-        )
-    } else {
-        x.ln_1p() / x
-    }
-}
-
-/// `A·B` for 3×3 matrices, written out: nalgebra's generic product routes dual-number scalars
-/// through its BLAS-like kernels (copies of every scalar), several times slower here.
-#[inline]
-pub fn mul33<S: Scalar>(a: &Mat3<S>, b: &Mat3<S>) -> Mat3<S> {
-    Mat3::from_fn(|i, j| a[(i, 0)] * b[(0, j)] + a[(i, 1)] * b[(1, j)] + a[(i, 2)] * b[(2, j)])
-}
-
-/// `A·v` for a 3×3 matrix (see [`mul33`]).
-#[inline]
-pub fn mul3v<S: Scalar>(a: &Mat3<S>, v: &Vec3<S>) -> Vec3<S> {
-    Vec3::from_fn(|i, _| a[(i, 0)] * v[0] + a[(i, 1)] * v[1] + a[(i, 2)] * v[2])
-}
-
-/// `Aᵀ·v` for a 3×3 matrix (see [`mul33`]).
-#[inline]
-pub fn mul3tv<S: Scalar>(a: &Mat3<S>, v: &Vec3<S>) -> Vec3<S> {
-    Vec3::from_fn(|i, _| a[(0, i)] * v[0] + a[(1, i)] * v[1] + a[(2, i)] * v[2])
-}
-
 /// The cross-product matrix `[v]×`.
 pub fn skew<S: Scalar>(v: &Vec3<S>) -> Mat3<S> {
     let z = S::zero();
@@ -310,19 +269,6 @@ mod tests {
             &SVector::from([0.0]),
         );
         assert!((g[0] + 1.0 / 24.0).abs() < 1e-17);
-    }
-
-    #[test]
-    fn ln1p_over_is_continuous() {
-        for x in [
-            -1e-3 * (1.0 + 1e-9),
-            -1e-3 * (1.0 - 1e-9),
-            1e-3 * (1.0 - 1e-9),
-            1e-3 * (1.0 + 1e-9),
-        ] {
-            assert!((ln1p_over(x) - f64::ln_1p(x) / x).abs() < 1e-13);
-        }
-        assert_eq!(ln1p_over(0.0), 1.0);
     }
 
     #[test]
