@@ -185,6 +185,25 @@ pub fn lift2<S: Scalar>(x: S, f0: f64, f1: f64, f2: f64) -> S {
     d * (d * c::<S>(0.5 * f2) + c::<S>(f1)) + c::<S>(f0)
 }
 
+/// `A·B` for 3×3 matrices, written out: nalgebra's generic product routes dual-number scalars
+/// through its BLAS-like kernels (copies of every scalar), several times slower here.
+#[inline]
+pub fn mul33<S: Scalar>(a: &Mat3<S>, b: &Mat3<S>) -> Mat3<S> {
+    Mat3::from_fn(|i, j| a[(i, 0)] * b[(0, j)] + a[(i, 1)] * b[(1, j)] + a[(i, 2)] * b[(2, j)])
+}
+
+/// `A·v` for a 3×3 matrix (see [`mul33`]).
+#[inline]
+pub fn mul3v<S: Scalar>(a: &Mat3<S>, v: &Vec3<S>) -> Vec3<S> {
+    Vec3::from_fn(|i, _| a[(i, 0)] * v[0] + a[(i, 1)] * v[1] + a[(i, 2)] * v[2])
+}
+
+/// `Aᵀ·v` for a 3×3 matrix (see [`mul33`]).
+#[inline]
+pub fn mul3tv<S: Scalar>(a: &Mat3<S>, v: &Vec3<S>) -> Vec3<S> {
+    Vec3::from_fn(|i, _| a[(0, i)] * v[0] + a[(1, i)] * v[1] + a[(2, i)] * v[2])
+}
+
 /// The cross-product matrix `[v]×`.
 pub fn skew<S: Scalar>(v: &Vec3<S>) -> Mat3<S> {
     let z = S::zero();
