@@ -1,0 +1,334 @@
+//! The boundary rule of the chord section: the divergence theorem turns `∫_Ω dA/(λ1 + 2a·P)`
+//! into a smooth integral over the circular arcs of ∂Ω (see the parent module).
+
+use super::{Disc, Section, Taylor3};
+use crate::math::{gauss_legendre, Scalar};
+use std::f64::consts::PI;
+
+impl Section {
+    /// `∫_Ω dA / (λ1 + 2 a·P)` by the boundary rule (the evaluation used by the model).
+    ///
+    /// With `G = P φ(b·P/λ1)/λ1`, `b = 2a`, `φ(ε) = (ε − ln(1 + ε))/ε²` (analytic at 0), `div G =
+    /// 1/(λ1 + b·P)`, so by the divergence theorem the area integral is `∮_∂Ω (P·n) φ(ε)/λ1 ds`: a
+    /// smooth integrand on the circular arcs of ∂Ω, integrated by Gauss–Legendre per arc. Value,
+    /// gradient and Hessian in `y = (λ1, a_X, a_Z)` are accumulated in f64 (closed-form
+    /// derivatives of φ) and lifted once, like [`chord_inverse_integral_slices`](Self::chord_inverse_integral_slices),
+    /// which is the independent cross-check (tests compare the two and the closed section).
+    pub fn chord_inverse_integral<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
+        if S::NDERIV > 2 {
+            return self.chord_inverse_integral_direct(lambda1, a);
+        }
+        let y = [lambda1.re(), a[0].re(), a[1].re()];
+        self.chord_inverse_taylor(y, S::NDERIV).lift(lambda1, a, y)
+    }
+
+    /// Value, gradient and (for `order` ≥ 2) Hessian in `y = (λ1, a_X, a_Z)` of the boundary rule
+    /// of [`chord_inverse_integral`](Self::chord_inverse_integral), in f64.
+    pub fn chord_inverse_taylor(&self, y: [f64; 3], order: usize) -> Taylor3 {
+        let inv = 1.0 / y[0];
+        let (bx, bz) = (2.0 * y[1] * inv, 2.0 * y[2] * inv); // b/λ1
+        let (k0, g, h);
+        match order {
+            0 => {
+                let sum: f64 = self
+                    .boundary
+                    .iter()
+                    .map(|&[x, z, w]| w * phi_log0(bx * x + bz * z))
+                    .sum();
+                return Taylor3 {
+                    value: sum * inv,
+                    grad: [0.0; 3],
+                    hess: [0.0; 6],
+                    order: 0,
+                };
+            }
+            1 => {
+                // F = φ/α; F_α = −(φ + εφ′)/α²; F_b = φ′ P/α² (∂/∂a = 2 ∂/∂b).
+                let (mut s0, mut sa, mut sx, mut sz) = (0.0, 0.0, 0.0, 0.0);
+                for &[x, z, w] in &self.boundary {
+                    let e = bx * x + bz * z;
+                    let (f0, f1, _) = phi_log1(e);
+                    s0 += w * f0;
+                    sa += w * (f0 + e * f1);
+                    sx += w * f1 * x;
+                    sz += w * f1 * z;
+                }
+                k0 = s0 * inv;
+                g = [-sa * inv * inv, 2.0 * sx * inv * inv, 2.0 * sz * inv * inv];
+                h = [0.0; 6];
+            }
+            _ => {
+                let mut acc = [0.0f64; 10];
+                for &[x, z, w] in &self.boundary {
+                    let e = bx * x + bz * z;
+                    let (f0, f1, f2) = phi_log(e);
+                    acc[0] += w * f0;
+                    acc[1] += w * (f0 + e * f1);
+                    acc[2] += w * f1 * x;
+                    acc[3] += w * f1 * z;
+                    acc[4] += w * (2.0 * f0 + e * (4.0 * f1 + e * f2));
+                    let t = w * (e * f2 + 2.0 * f1);
+                    acc[5] += t * x;
+                    acc[6] += t * z;
+                    let w2 = w * f2;
+                    acc[7] += w2 * x * x;
+                    acc[8] += w2 * x * z;
+                    acc[9] += w2 * z * z;
+                }
+                let (i2, i3) = (inv * inv, inv * inv * inv);
+                k0 = acc[0] * inv;
+                g = [-acc[1] * i2, 2.0 * acc[2] * i2, 2.0 * acc[3] * i2];
+                // F_αα, 2F_αb, 4F_bb with F_αα = (2φ + 4εφ′ + ε²φ″)/α³, F_αb = −P(εφ″ + 2φ′)/α³,
+                // F_bb = φ″ P Pᵀ/α³.
+                h = [
+                    acc[4] * i3,
+                    -2.0 * acc[5] * i3,
+                    -2.0 * acc[6] * i3,
+                    4.0 * acc[7] * i3,
+                    4.0 * acc[8] * i3,
+                    4.0 * acc[9] * i3,
+                ];
+            }
+        }
+        Taylor3 {
+            value: k0,
+            grad: g,
+            hess: h,
+            order: order.min(2),
+        }
+    }
+}
+
+/// Gauss points per boundary arc (arcs are split to at most a quarter turn).
+pub const BOUNDARY_POINTS_PER_ARC: usize = 20;
+
+/// Coefficients of `φ(ε) = Σ c_k ε^k`, `c_k = (−1)^k/(k + 2)`, and of φ′ and φ″.
+pub(super) const PHI: [f64; 20] = {
+    let mut a = [0.0; 20];
+    let mut k = 0;
+    while k < 20 {
+        a[k] = if k % 2 == 0 { 1.0 } else { -1.0 } / (k + 2) as f64;
+        k += 1;
+    }
+    a
+};
+const PHI_D1: [f64; 19] = {
+    let mut a = [0.0; 19];
+    let mut k = 0;
+    while k < 19 {
+        a[k] = (k + 1) as f64 * PHI[k + 1];
+        k += 1;
+    }
+    a
+};
+const PHI_D2: [f64; 18] = {
+    let mut a = [0.0; 18];
+    let mut k = 0;
+    while k < 18 {
+        a[k] = ((k + 1) * (k + 2)) as f64 * PHI[k + 2];
+        k += 1;
+    }
+    a
+};
+
+/// Horner on the first `n` coefficients.
+#[inline(always)]
+fn horner_n(x: f64, coef: &[f64], n: usize) -> f64 {
+    let mut acc = 0.0;
+    for &c in coef[..n].iter().rev() {
+        acc = acc * x + c;
+    }
+    acc
+}
+
+/// Series length for |ε|: the omitted terms stay below ~1e-18 (k² times that for φ″).
+#[inline(always)]
+fn phi_terms(e: f64) -> usize {
+    let a = e.abs();
+    if a < 0.003 {
+        8
+    } else if a < 0.03 {
+        13
+    } else {
+        18
+    }
+}
+
+/// `φ(ε) = (ε − ln(1 + ε))/ε² = Σ (−ε)^k/(k + 2)` and its first two derivatives.
+#[inline]
+pub(super) fn phi_log(e: f64) -> (f64, f64, f64) {
+    if e.abs() < 0.1 {
+        let n = phi_terms(e);
+        (
+            horner_n(e, &PHI, n),
+            horner_n(e, &PHI_D1, n),
+            horner_n(e, &PHI_D2, n),
+        )
+    } else {
+        let w = 1.0 / (1.0 + e);
+        let f0 = (e - e.ln_1p()) / (e * e);
+        let f1 = (w - 2.0 * f0) / e;
+        let f2 = -(w * w + 3.0 * f1) / e;
+        (f0, f1, f2)
+    }
+}
+
+/// `φ` alone.
+#[inline]
+pub(super) fn phi_log0(e: f64) -> f64 {
+    if e.abs() < 0.1 {
+        horner_n(e, &PHI, phi_terms(e))
+    } else {
+        (e - e.ln_1p()) / (e * e)
+    }
+}
+
+/// `φ` and `φ′` (the third entry unused), cheaper than [`phi_log`].
+#[inline]
+pub(super) fn phi_log1(e: f64) -> (f64, f64, f64) {
+    if e.abs() < 0.1 {
+        let n = phi_terms(e);
+        (horner_n(e, &PHI, n), horner_n(e, &PHI_D1, n), 0.0)
+    } else {
+        let f0 = (e - e.ln_1p()) / (e * e);
+        (f0, (1.0 / (1.0 + e) - 2.0 * f0) / e, 0.0)
+    }
+}
+
+/// The circular arcs of ∂Ω and their Gauss nodes `(X, Z, w (P·n) ds)`, with the area and first
+/// moment of Ω by the same rule (`A = ½∮P·n ds`, `∫X dA = ∮ X²/2 n_X ds`, `∫Z dA = ∮ Z²/2 n_Z ds`).
+///
+/// Every circle (outer, passage, holes) is cut at its intersections with the others; a sub-arc
+/// belongs to ∂Ω when its midpoint lies on the closure of Ω and on no other hole — which also
+/// handles overlapping and protruding holes. Normals point out of Ω: outwards on the outer circle,
+/// into the hole on the passage and the chambers.
+pub(super) fn boundary_nodes(
+    ro: f64,
+    ri: f64,
+    holes: &[Disc],
+    n: usize,
+) -> (Vec<[f64; 3]>, f64, [f64; 2]) {
+    let mut circles: Vec<(Disc, f64)> = vec![(
+        Disc {
+            centre_m: [0.0, 0.0],
+            radius_m: ro,
+        },
+        1.0,
+    )];
+    if ri > 0.0 {
+        circles.push((
+            Disc {
+                centre_m: [0.0, 0.0],
+                radius_m: ri,
+            },
+            -1.0,
+        ));
+    }
+    for h in holes {
+        circles.push((*h, -1.0));
+    }
+    let inside = |p: [f64; 2], d: &Disc| {
+        (p[0] - d.centre_m[0]).hypot(p[1] - d.centre_m[1]) < d.radius_m * (1.0 - 1e-12)
+    };
+    let rule = gauss_legendre(n);
+    let (mut nodes, mut area, mut m1) = (Vec::new(), 0.0, [0.0, 0.0]);
+    for (i, (ci, sign)) in circles.iter().enumerate() {
+        let (cx, cz, r) = (ci.centre_m[0], ci.centre_m[1], ci.radius_m);
+        let mut cuts: Vec<f64> = Vec::new();
+        for (j, (cj, _)) in circles.iter().enumerate() {
+            if i != j {
+                for p in intersection_points(ci, cj) {
+                    cuts.push((p[1] - cz).atan2(p[0] - cx).rem_euclid(2.0 * PI));
+                }
+            }
+        }
+        cuts.sort_by(f64::total_cmp);
+        cuts.dedup_by(|a, b| (*a - *b).abs() < 1e-14);
+        let arcs: Vec<(f64, f64)> = if cuts.is_empty() {
+            vec![(0.0, 2.0 * PI)]
+        } else {
+            (0..cuts.len())
+                .map(|k| {
+                    let a = cuts[k];
+                    let b = if k + 1 < cuts.len() {
+                        cuts[k + 1]
+                    } else {
+                        cuts[0] + 2.0 * PI
+                    };
+                    (a, b)
+                })
+                .collect()
+        };
+        for (a, b) in arcs {
+            let tm = 0.5 * (a + b);
+            let mid = [cx + r * tm.cos(), cz + r * tm.sin()];
+            let on_boundary = if i == 0 {
+                !circles[1..].iter().any(|(d, _)| inside(mid, d))
+            } else {
+                mid[0].hypot(mid[1]) < ro * (1.0 - 1e-12)
+                    && circles
+                        .iter()
+                        .enumerate()
+                        .all(|(j, (d, _))| j == 0 || j == i || !inside(mid, d))
+            };
+            if !on_boundary || b - a <= 0.0 {
+                continue;
+            }
+            let mut push = |t: f64, wt: f64| {
+                let (ct, st) = (t.cos(), t.sin());
+                let (x, z) = (cx + r * ct, cz + r * st);
+                let ds = wt * r;
+                let (nx, nz) = (sign * ct, sign * st);
+                let pn = x * nx + z * nz;
+                nodes.push([x, z, ds * pn]);
+                area += 0.5 * ds * pn;
+                m1[0] += 0.5 * ds * x * x * nx;
+                m1[1] += 0.5 * ds * z * z * nz;
+            };
+            // A whole circle lying well inside the body (the passage, interior holes): the
+            // integrand is periodic and analytic, so the trapezoidal rule converges like ρ^N with
+            // ρ = max|P|/r_So ≥ max|ε| (at the fold limit); take N for 1e-17.
+            let rho = (cx.hypot(cz) + r) / ro;
+            if cuts.is_empty() && i != 0 && rho < 0.6 {
+                let m = ((1e-17f64.ln() / rho.ln()).ceil() as usize + 8).max(16);
+                for k in 0..m {
+                    push(2.0 * PI * k as f64 / m as f64, 2.0 * PI / m as f64);
+                }
+                continue;
+            }
+            let pieces = ((b - a) / (0.5 * PI)).ceil().max(1.0) as usize;
+            let step = (b - a) / pieces as f64;
+            for k in 0..pieces {
+                let (lo, hi) = (a + k as f64 * step, a + (k + 1) as f64 * step);
+                let (mt, ht) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+                for &(u, wu) in &rule {
+                    push(mt + ht * u, wu * ht);
+                }
+            }
+        }
+    }
+    (nodes, area, m1)
+}
+
+/// Intersection points of two circles (none, one or two).
+fn intersection_points(a: &Disc, b: &Disc) -> Vec<[f64; 2]> {
+    let dx = b.centre_m[0] - a.centre_m[0];
+    let dz = b.centre_m[1] - a.centre_m[1];
+    let d2 = dx * dx + dz * dz;
+    let (ra, rb) = (a.radius_m, b.radius_m);
+    if d2 == 0.0 {
+        return vec![];
+    }
+    let d = d2.sqrt();
+    if d > ra + rb || d < (ra - rb).abs() {
+        return vec![];
+    }
+    let along = (d2 + ra * ra - rb * rb) / (2.0 * d);
+    let across = (ra * ra - along * along).max(0.0).sqrt();
+    let (ux, uz) = (dx / d, dz / d);
+    let (px, pz) = (a.centre_m[0] + along * ux, a.centre_m[1] + along * uz);
+    vec![
+        [px - across * uz, pz + across * ux],
+        [px + across * uz, pz - across * ux],
+    ]
+}
