@@ -1,0 +1,317 @@
+//! Forward statics (pressures → pose): Newton on the equilibrium equations with the exact
+//! Jacobian, a line search and a domain guard (MODEL.md §6).
+
+use super::{Arm, StaticsError, M3};
+use crate::kinematics::Arc;
+use crate::loads::{load_stiffness, ArmFrames, Loads};
+use crate::math::Vec3;
+use crate::robot::CHANNELS;
+use nalgebra::{DMatrix, DVector, SVector};
+use num_dual::{hessian, Dual2SVec64};
+
+/// Why the forward solver stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Termination {
+    /// Residual and step below tolerance.
+    Converged,
+    /// Iteration limit reached.
+    MaxIterations,
+    /// No step length reduced the residual (or stayed in the domain).
+    LineSearchFailed,
+    /// The Jacobian was singular.
+    SingularJacobian,
+    /// The iterates were held at the edge of the model's domain for many steps: the equilibrium
+    /// for these pressures lies outside it (e.g. beyond the fold limit or the braid's extension).
+    DomainBoundary,
+}
+
+impl std::fmt::Display for Termination {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Termination::Converged => "converged",
+            Termination::MaxIterations => "iteration limit reached",
+            Termination::LineSearchFailed => {
+                "line search failed (no admissible step reduces the residual)"
+            }
+            Termination::SingularJacobian => "singular Jacobian",
+            Termination::DomainBoundary => {
+                "stuck at the boundary of the model's domain: the equilibrium needs a pose the model does not cover"
+            }
+        })
+    }
+}
+
+/// Options of forward statics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ForwardOptions {
+    /// Maximum Newton iterations.
+    pub max_iterations: usize,
+    /// Convergence: residual ∞-norm below `tolerance ×` the arm's force scale `E·A` \[N\].
+    pub tolerance: f64,
+    /// Start configuration (warm start); `None` = the straight unstretched pose.
+    pub start: Option<Vec<[f64; 3]>>,
+}
+
+impl Default for ForwardOptions {
+    fn default() -> Self {
+        ForwardOptions {
+            max_iterations: 100,
+            tolerance: 1e-13,
+            start: None,
+        }
+    }
+}
+
+/// Result of forward statics.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ForwardSolution {
+    /// q per module (Θx \[rad\], Θz \[rad\], l \[m\]).
+    pub q: Vec<[f64; 3]>,
+    /// (κ, φ, l) per module.
+    pub arcs: Vec<Arc>,
+    /// Tip origin of each module in the world \[m\].
+    pub tips_world_m: Vec<[f64; 3]>,
+    /// Tracked point of each module in the world \[m\] (= tip when no marker).
+    pub tracked_world_m: Vec<[f64; 3]>,
+    /// Converged to tolerance.
+    pub converged: bool,
+    /// Why it stopped.
+    pub termination: Termination,
+    /// Newton iterations taken.
+    pub iterations: usize,
+    /// Final residual ∞-norm (generalised forces: N·m per rad and N).
+    pub residual: f64,
+    /// Smallest eigenvalue of the (symmetrised) stiffness in channel-length coordinates \[N/m\];
+    /// negative = unstable equilibrium.
+    pub min_eigenvalue: f64,
+}
+
+impl ForwardSolution {
+    /// Converged with a positive-definite stiffness.
+    pub fn stable(&self) -> bool {
+        self.converged && self.min_eigenvalue > 0.0
+    }
+}
+
+impl Arm {
+    /// Residual `∂Π/∂Q − Q_M` at Q, stacked (3N).
+    pub fn residual(
+        &self,
+        qs: &[Vec3<f64>],
+        pressures_pa: &[[f64; CHANNELS]],
+        loads: &Loads,
+    ) -> DVector<f64> {
+        let (b, _) = self.equilibrium_rhs(qs, loads);
+        let mut r = DVector::zeros(3 * qs.len());
+        for (n, q) in qs.iter().enumerate() {
+            let a = self.pressure_matrix(n, q);
+            let rn = b[n] - a * Vec3::from(pressures_pa[n]);
+            r.fixed_rows_mut::<3>(3 * n).copy_from(&rn);
+        }
+        r
+    }
+
+    /// Jacobian of the residual: the Hessian of Π minus `∂Q_M/∂Q` (3N × 3N). The elastic and gas
+    /// blocks are AD Hessians per module; the load part is [`load_stiffness`].
+    pub fn residual_jacobian(
+        &self,
+        qs: &[Vec3<f64>],
+        pressures_pa: &[[f64; CHANNELS]],
+        loads: &Loads,
+    ) -> DMatrix<f64> {
+        let nmod = qs.len();
+        let mut k = DMatrix::zeros(3 * nmod, 3 * nmod);
+        for n in 0..nmod {
+            let (_, _, h) = hessian(
+                |q: SVector<Dual2SVec64<3>, 3>| self.module_potential(n, &q, &pressures_pa[n]),
+                &qs[n],
+            );
+            k.fixed_view_mut::<3, 3>(3 * n, 3 * n).copy_from(&h);
+        }
+        k -= load_stiffness(&self.robot, qs, loads);
+        k
+    }
+
+    /// Smallest eigenvalue of the symmetrised stiffness `K` in channel-length coordinates \[N/m\].
+    pub fn min_stiffness_eigenvalue(&self, k: &DMatrix<f64>) -> f64 {
+        let n = self.module_count();
+        // K_L = G⁻ᵀ K G⁻¹ block by block (G⁻¹ is block-diagonal), symmetrised.
+        let mut sym = DMatrix::zeros(3 * n, 3 * n);
+        for a in 0..n {
+            for b in 0..n {
+                let blk: M3 = k.fixed_view::<3, 3>(3 * a, 3 * b).into_owned();
+                let kl = self.channel_map[a].1.transpose() * blk * self.channel_map[b].1;
+                let mut dst = sym.fixed_view_mut::<3, 3>(3 * a, 3 * b);
+                dst += kl * 0.5;
+                let mut dst_t = sym.fixed_view_mut::<3, 3>(3 * b, 3 * a);
+                dst_t += kl.transpose() * 0.5;
+            }
+        }
+        // Fixed-size eigen-solvers for the common arm sizes (cheaper than the dynamic one).
+        macro_rules! fixed {
+            ($d:literal) => {
+                nalgebra::SMatrix::<f64, $d, $d>::from_fn(|i, j| sym[(i, j)])
+                    .symmetric_eigenvalues()
+                    .min()
+            };
+        }
+        match n {
+            1 => fixed!(3),
+            2 => fixed!(6),
+            3 => fixed!(9),
+            _ => sym.symmetric_eigenvalues().min(),
+        }
+    }
+
+    /// Forward statics: the equilibrium pose under channel pressures \[Pa\] (one triple per module),
+    /// gravity, tip bodies and `loads`.
+    pub fn forward_statics(
+        &self,
+        pressures_pa: &[[f64; CHANNELS]],
+        loads: &Loads,
+        options: &ForwardOptions,
+    ) -> Result<ForwardSolution, StaticsError> {
+        let nmod = self.module_count();
+        self.validate_inputs(pressures_pa.len(), loads)?;
+        for (n, p) in pressures_pa.iter().enumerate() {
+            if !p.iter().all(|v| v.is_finite()) {
+                return Err(StaticsError::NotFinite {
+                    module: n + 1,
+                    what: "pressure",
+                });
+            }
+        }
+        let mut qs: Vec<Vec3<f64>> = match &options.start {
+            Some(s) => {
+                if s.len() != nmod {
+                    return Err(StaticsError::ModuleCount {
+                        expected: nmod,
+                        got: s.len(),
+                    });
+                }
+                s.iter().map(|q| Vec3::from(*q)).collect()
+            }
+            None => self
+                .robot
+                .modules
+                .iter()
+                .map(|m| Vec3::new(0.0, 0.0, m.length_m))
+                .collect(),
+        };
+        self.check_pose(&qs)?;
+        // Force scale for the tolerance: E·A of the stiffest module [N].
+        let force_scale = self
+            .robot
+            .modules
+            .iter()
+            .map(|m| m.youngs_modulus_pa * m.section.area_m2)
+            .fold(0.0, f64::max)
+            .max(1e-12);
+        let tol = options.tolerance * force_scale;
+        // A cold start without external loads begins at the rest pose, whose residual and
+        // Jacobian are linear in p and precomputed.
+        let from_rest =
+            options.start.is_none() && loads.forces.is_empty() && loads.moments.is_empty();
+        let (mut r, mut rest_k) = if from_rest {
+            let (r, k) = self.rest_residual_and_jacobian(pressures_pa);
+            (r, Some(k))
+        } else {
+            (self.residual(&qs, pressures_pa, loads), None)
+        };
+        let mut iterations = 0;
+        let mut termination = Termination::MaxIterations;
+        let mut last_k = None;
+        // Consecutive steps cut short by the domain guard (see Termination::DomainBoundary).
+        let mut held_at_boundary = 0;
+        while iterations < options.max_iterations {
+            let k = match rest_k.take() {
+                Some(k) => k,
+                None => self.residual_jacobian(&qs, pressures_pa, loads),
+            };
+            let norm0 = r.amax();
+            if norm0 <= tol {
+                termination = Termination::Converged;
+                last_k = Some(k);
+                break;
+            }
+            iterations += 1;
+            // The Jacobian is consumed by its factorisation; the rare failure paths below
+            // recompute it at the same iterate for the eigenvalue report.
+            let Some(step) = k.lu().solve(&(-&r)) else {
+                termination = Termination::SingularJacobian;
+                break;
+            };
+            // Backtracking: stay in the domain, then require a decrease of |r|.
+            let mut alpha = 1.0;
+            let mut accepted = None;
+            let mut domain_cut = false;
+            for _ in 0..60 {
+                let trial: Vec<Vec3<f64>> = qs
+                    .iter()
+                    .enumerate()
+                    .map(|(n, q)| q + step.fixed_rows::<3>(3 * n) * alpha)
+                    .collect();
+                if self.check_pose(&trial).is_ok() {
+                    let rt = self.residual(&trial, pressures_pa, loads);
+                    if rt.norm() <= (1.0 - 1e-4 * alpha) * r.norm() || rt.amax() <= tol {
+                        accepted = Some((trial, rt));
+                        break;
+                    }
+                } else {
+                    domain_cut = true;
+                }
+                alpha *= 0.5;
+            }
+            match accepted {
+                Some((trial, rt)) => {
+                    qs = trial;
+                    r = rt;
+                }
+                None => {
+                    termination = Termination::LineSearchFailed;
+                    break;
+                }
+            }
+            held_at_boundary = if domain_cut && alpha < 0.1 {
+                held_at_boundary + 1
+            } else {
+                0
+            };
+            if held_at_boundary >= 8 {
+                termination = Termination::DomainBoundary;
+                break;
+            }
+        }
+        let k = match last_k {
+            Some(k) => k,
+            None => self.residual_jacobian(&qs, pressures_pa, loads),
+        };
+        if termination == Termination::MaxIterations && r.amax() <= tol {
+            termination = Termination::Converged;
+        }
+        let frames = ArmFrames::new(&self.robot, &qs);
+        Ok(ForwardSolution {
+            tips_world_m: frames
+                .tips
+                .iter()
+                .map(|t| [t.translation[0], t.translation[1], t.translation[2]])
+                .collect(),
+            tracked_world_m: frames
+                .tips
+                .iter()
+                .zip(&self.robot.modules)
+                .map(|(t, m)| {
+                    let p = t.apply(&Vec3::from(m.tracked_point_m));
+                    [p[0], p[1], p[2]]
+                })
+                .collect(),
+            arcs: qs.iter().map(Arc::from_q).collect(),
+            q: qs.iter().map(|q| [q[0], q[1], q[2]]).collect(),
+            converged: termination == Termination::Converged,
+            termination,
+            iterations,
+            residual: r.amax(),
+            min_eigenvalue: self.min_stiffness_eigenvalue(&k),
+        })
+    }
+}
