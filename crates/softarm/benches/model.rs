@@ -133,13 +133,18 @@ fn energy_gradient(c: &mut Criterion) {
     let mut g = c.benchmark_group("energy_gradient");
     for (name, arm) in [("closed", closed_arm()), ("chord", chord_arm())] {
         let q = q_of(&arm, 0, 0.3, 0.7, 1.05);
-        g.bench_function(name, |b| {
+        // Through num-dual's `gradient` of the generic function …
+        g.bench_function(format!("{name}_dual"), |b| {
             b.iter(|| {
                 gradient(
                     |q: SVector<DualSVec64<3>, 3>| arm.elastic_energy(0, &q),
                     black_box(&q),
                 )
             })
+        });
+        // … and the f64 API that inverse statics uses (the same expansion, without the lift).
+        g.bench_function(name, |b| {
+            b.iter(|| arm.elastic_energy_gradient(0, black_box(&q)))
         });
     }
     g.finish();

@@ -364,13 +364,26 @@ impl Arm {
         pressures_pa: &[f64; CHANNELS],
     ) -> Option<S> {
         let order = S::NDERIV;
-        if order == 0
-            || order > 2
-            || self.robot.options.body_energy != crate::robot::BodyEnergyForm::Exact
-        {
+        if order == 0 || order > 2 {
             return None;
         }
         let q0 = [q[0].re(), q[1].re(), q[2].re()];
+        self.module_taylor_f64(n, q0, pressures_pa, order)
+            .map(|t| t.lift_vec(q, q0))
+    }
+
+    /// The f64 expansion behind [`module_taylor`](Self::module_taylor): value, gradient and (order
+    /// 2) Hessian in q of `W_S + Σ_j (W_C,j − p v_C,j)`; `None` for the paper's body form.
+    fn module_taylor_f64(
+        &self,
+        n: usize,
+        q0: [f64; 3],
+        pressures_pa: &[f64; CHANNELS],
+        order: usize,
+    ) -> Option<crate::section::Taylor3> {
+        if self.robot.options.body_energy != crate::robot::BodyEnergyForm::Exact {
+            return None;
+        }
         let mut t = self.body(n).energy_taylor_q(q0, order);
         let m = &self.robot.modules[n];
         let il = 1.0 / m.length_m;
@@ -382,7 +395,7 @@ impl Arm {
         {
             let lam = (g[0] * q0[0] + g[1] * q0[1] + q0[2]) * il;
             let p = pressures_pa[ch.channel];
-            let (f1, f2) = if order == 1 {
+            let (f1, f2) = if order <= 1 {
                 let [w, dw, v, dv] = geo.energy_volume_derivatives(lam);
                 t.value += w - p * v;
                 (dw - p * dv, 0.0)
@@ -406,7 +419,16 @@ impl Arm {
                 }
             }
         }
-        Some(t.lift_vec(q, q0))
+        Some(t)
+    }
+
+    /// Elastic energy `W_S + Σ W_C` \[J\] of module n and its gradient in q (exact, in f64: the
+    /// same expansion as the dual-number path, without the lift). Unchecked.
+    pub fn elastic_energy_gradient(&self, n: usize, q: &Vec3<f64>) -> (f64, Vec3<f64>) {
+        match self.module_taylor_f64(n, [q[0], q[1], q[2]], &[0.0; CHANNELS], 1) {
+            Some(t) => (t.value, Vec3::from(t.grad)),
+            None => gradient(|q: SVector<DualSVec64<3>, 3>| self.elastic_energy(n, &q), q),
+        }
     }
 
     /// Total potential Π(Q; p) \[J\] (without the non-potential moments), unchecked.
@@ -489,13 +511,7 @@ impl Arm {
     fn equilibrium_rhs(&self, qs: &[Vec3<f64>], loads: &Loads) -> (Vec<Vec3<f64>>, ArmFrames<f64>) {
         let (forces, frames) = generalized_forces_and_frames(&self.robot, qs, loads);
         let b = (0..qs.len())
-            .map(|n| {
-                let (_, gu) = gradient(
-                    |q: SVector<DualSVec64<3>, 3>| self.elastic_energy(n, &q),
-                    &qs[n],
-                );
-                gu - forces[n]
-            })
+            .map(|n| self.elastic_energy_gradient(n, &qs[n]).1 - forces[n])
             .collect();
         (b, frames)
     }
