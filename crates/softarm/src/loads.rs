@@ -325,14 +325,17 @@ pub fn load_stiffness(robot: &Robot, qs: &[Vec3<f64>], loads: &Loads) -> nalgebr
     let mut omega = Vec::with_capacity(n);
     let mut c_full = Vec::with_capacity(n);
     let mut c_pts = Vec::with_capacity(n);
+    let mut local = Vec::with_capacity(n);
     for b in 0..n {
         let rb = frames.bases[b].rotation;
         let p_tip = frames.tips[b].translation;
         let (_, jp, jw) = tip_kinematics(&qs[b]);
         let (w, v) = (mul33(&rb, &jw), mul33(&rb, &jp));
         let jcom = mul33(&rb, &tip_position_jacobian(&(qs[b] * 0.5))) * 0.5;
-        // Aggregates of the points rigidly distal to b's tip.
-        let (mut fd, mut sd) = (Vec3::zeros(), Mat3::<f64>::zeros());
+        // Aggregates of the points rigidly distal to b's tip: F, Σ r fᵀ (world), Σ f xᵀ with x the
+        // point in b's tip frame (for the diagonal block), and the weight of b's own mid-arc point.
+        let tip = &frames.tips[b];
+        let (mut fd, mut sd, mut sfr) = (Vec3::zeros(), Mat3::<f64>::zeros(), Mat3::<f64>::zeros());
         let mut f_own = Vec3::zeros();
         for pt in &points {
             let distal = if pt.on_arc {
@@ -343,11 +346,13 @@ pub fn load_stiffness(robot: &Robot, qs: &[Vec3<f64>], loads: &Loads) -> nalgebr
             if distal {
                 fd += pt.f;
                 sd += pt.r * pt.f.transpose();
+                sfr += pt.f * tip.apply_inverse(&pt.r).transpose();
             } else if pt.on_arc && pt.module == b {
                 f_own += pt.f;
             }
         }
         let md: Vec3<f64> = moments[b..].iter().sum();
+        local.push((fd, sfr, f_own, md));
         let tr = sd.trace();
         let mut cf = Mat3::zeros();
         let mut cp = Mat3::zeros();
@@ -383,27 +388,10 @@ pub fn load_stiffness(robot: &Robot, qs: &[Vec3<f64>], loads: &Loads) -> nalgebr
     // Diagonal blocks: local second derivatives.
     for b in 0..n {
         let rb = frames.bases[b].rotation;
-        let tip = &frames.tips[b];
-        let (mut fd, mut sfr) = (Vec3::zeros(), Mat3::<f64>::zeros());
-        let mut f_own = Vec3::zeros();
-        for pt in &points {
-            let distal = if pt.on_arc {
-                pt.module > b
-            } else {
-                pt.module >= b
-            };
-            if distal {
-                fd += pt.f;
-                // Σ f xᵀ with x the point in b's tip frame.
-                sfr += pt.f * tip.apply_inverse(&pt.r).transpose();
-            } else if pt.on_arc && pt.module == b {
-                f_own += pt.f;
-            }
-        }
+        let (fd, sfr, f_own, md) = local[b];
         let f_loc = rb.transpose() * fd;
         let gmat = rb.transpose() * sfr; // G = Σ f_loc xᵀ
         let f_own_loc = rb.transpose() * f_own;
-        let md: Vec3<f64> = moments[b..].iter().sum();
         let m_loc = rb.transpose() * md;
         // ∂φ/∂q = J_pᵀ f_loc + J_ωᵀ (h(q) + M_loc) + ½ J_p(q/2)ᵀ f_own with h = Σ_l R_l × G_l
         // (columns of R(q) and G): analytic first derivatives, differentiated once more by duals.
