@@ -10,6 +10,7 @@ mod actuator;
 mod batch;
 mod energy;
 mod fmt;
+mod identify_cmd;
 mod import_cmd;
 mod input;
 mod robot_cmd;
@@ -61,6 +62,47 @@ enum Command {
     /// Errors of a robot on a measured data set: pressures (inverse statics) and tip positions
     /// (forward statics), per module, train/test/all.
     Validate(ValidateArgs),
+    /// Fit description fields (E, twist, tracked point, …) to a measured data set by
+    /// Levenberg–Marquardt; report values with uncertainties and validate the fitted robot.
+    Identify(IdentifyArgs),
+}
+
+#[derive(Debug, Args)]
+#[command(after_help = identify_cmd::IDENTIFY_HELP)]
+struct IdentifyArgs {
+    /// Built-in robot name or TOML file: the start values.
+    #[arg(long)]
+    robot: String,
+    /// The data set (tidy CSV, as for `softarm validate`).
+    #[arg(long, value_name = "DATA.csv")]
+    data: String,
+    /// Fields to fit, comma-separated: FIELD[@N|@each][=LOW:HIGH] (see below).
+    #[arg(long, value_name = "FIELDS")]
+    fit: String,
+    /// What to match: measured pressures (inverse statics) or positions (forward statics).
+    #[arg(long, value_enum, default_value = "pressure")]
+    objective: ObjectiveArg,
+    /// Train trial ids, comma-separated (default: every trial).
+    #[arg(long, value_name = "IDS")]
+    train: Option<String>,
+    /// Train on the trials whose `split` is `train`.
+    #[arg(long)]
+    split_column: bool,
+    /// Write the fitted description (TOML) here.
+    #[arg(long, value_name = "FITTED.toml")]
+    out: Option<String>,
+    /// Print the fit and its validation as JSON.
+    #[arg(long)]
+    json: bool,
+    /// Solver iteration limit.
+    #[arg(long, default_value_t = 100)]
+    max_iterations: usize,
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum ObjectiveArg {
+    Pressure,
+    Position,
 }
 
 #[derive(Debug, Subcommand)]
@@ -265,6 +307,20 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             })
         }
         Command::Validate(a) => validate_cmd::run(&a.robot, &a.data, a.json),
+        Command::Identify(a) => identify_cmd::run(&identify_cmd::Request {
+            robot: &a.robot,
+            data: &a.data,
+            fit: &a.fit,
+            objective: match a.objective {
+                ObjectiveArg::Pressure => softarm::identification::Objective::Pressure,
+                ObjectiveArg::Position => softarm::identification::Objective::Position,
+            },
+            train: a.train.as_deref(),
+            split_column: a.split_column,
+            out: a.out.as_deref(),
+            json: a.json,
+            max_iterations: a.max_iterations,
+        }),
     }
 }
 

@@ -732,6 +732,47 @@ impl Robot {
     }
 }
 
+impl RobotSpec {
+    /// Parses a TOML description without validating its numbers (see [`Robot::from_spec`]).
+    ///
+    /// # Errors
+    /// [`DescriptionError::Parse`] as [`Robot::from_toml_str`].
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<RobotSpec, DescriptionError> {
+        toml::from_str(text).map_err(|e| DescriptionError::Parse {
+            origin: origin.to_string(),
+            message: e.to_string(),
+        })
+    }
+
+    /// Loads a built-in description by name or a TOML file by path (as [`Robot::load`]), without
+    /// validating its numbers.
+    ///
+    /// # Errors
+    /// As [`Robot::load`], except [`DescriptionError::Invalid`].
+    pub fn load(name_or_path: &str) -> Result<RobotSpec, DescriptionError> {
+        if let Some(text) = builtin_toml(name_or_path) {
+            return RobotSpec::from_toml_str(text, name_or_path);
+        }
+        let path = std::path::Path::new(name_or_path);
+        if !path.exists() {
+            return Err(DescriptionError::UnknownRobot {
+                name: name_or_path.to_string(),
+                builtins: BUILTIN_NAMES.join(", "),
+            });
+        }
+        let text = std::fs::read_to_string(path).map_err(|source| DescriptionError::Io {
+            path: name_or_path.to_string(),
+            source,
+        })?;
+        RobotSpec::from_toml_str(&text, name_or_path)
+    }
+
+    /// The description as TOML text.
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).expect("a RobotSpec always serializes to TOML")
+    }
+}
+
 impl TryFrom<&RobotSpec> for Robot {
     type Error = DescriptionError;
 

@@ -4,6 +4,7 @@ pub mod chamber;
 pub mod dataset;
 pub mod description;
 pub mod error;
+pub mod identification;
 pub mod kinematics;
 pub mod loads;
 pub mod math;

@@ -1,0 +1,299 @@
+//! Bounded Levenberg–Marquardt for small least-squares problems.
+//!
+//! Written here because the released crates do not fit: `levenberg-marquardt` 0.15 needs
+//! nalgebra 0.34 (a second, incompatible matrix type next to our 0.35) and argmin has no LM
+//! (`../shared/ECOSYSTEM.md`). Method: Marquardt's scaled damping `(JᵀJ + μ diag(JᵀJ)) δ = −Jᵀr`
+//! (invariant to the parameters' units), Nielsen's update of μ from the gain ratio, and bounds by
+//! projection with an active set: a parameter on a bound whose gradient pushes outward is held
+//! for the step, so the step in the free parameters is still a descent step.
+
+use nalgebra::{DMatrix, DVector};
+
+/// Why the solver stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LmTermination {
+    /// The projected, scaled gradient is below tolerance: a (bounded) stationary point.
+    Gradient,
+    /// The step is below tolerance relative to the parameters.
+    Step,
+    /// The relative decrease of the cost is below tolerance for an accepted step.
+    Cost,
+    /// Iteration limit reached.
+    MaxIterations,
+    /// The damping grew without bound: no step lowers the cost (numerical noise floor or a
+    /// model that fails near the current point).
+    NoProgress,
+}
+
+impl LmTermination {
+    /// One of the convergence criteria.
+    pub fn converged(self) -> bool {
+        matches!(
+            self,
+            LmTermination::Gradient | LmTermination::Step | LmTermination::Cost
+        )
+    }
+}
+
+impl std::fmt::Display for LmTermination {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            LmTermination::Gradient => "converged (gradient below tolerance)",
+            LmTermination::Step => "converged (step below tolerance)",
+            LmTermination::Cost => "converged (cost decrease below tolerance)",
+            LmTermination::MaxIterations => "iteration limit reached",
+            LmTermination::NoProgress => "no step lowers the cost (damping limit)",
+        })
+    }
+}
+
+/// Tolerances and limits.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LmOptions {
+    /// Iteration limit (accepted and rejected steps).
+    pub max_iterations: usize,
+    /// Gradient test: `max_i |g_i| / sqrt((JᵀJ)_ii) ≤ gradient_tol · ‖r‖`.
+    pub gradient_tol: f64,
+    /// Step test: `|δ_i| ≤ step_tol (|x_i| + step_tol)` for all i.
+    pub step_tol: f64,
+    /// Cost test: `(F − F_new) ≤ cost_tol F` on an accepted step.
+    pub cost_tol: f64,
+}
+
+impl Default for LmOptions {
+    fn default() -> Self {
+        LmOptions {
+            max_iterations: 100,
+            gradient_tol: 1e-10,
+            step_tol: 1e-10,
+            cost_tol: 1e-14,
+        }
+    }
+}
+
+/// Result of a run.
+#[derive(Debug, Clone)]
+pub struct LmResult {
+    /// Final parameters.
+    pub x: Vec<f64>,
+    /// Residuals at `x`.
+    pub residuals: DVector<f64>,
+    /// Jacobian at `x`.
+    pub jacobian: DMatrix<f64>,
+    /// Steps taken (accepted + rejected).
+    pub iterations: usize,
+    /// Jacobian evaluations.
+    pub jacobian_evaluations: usize,
+    /// Why it stopped.
+    pub termination: LmTermination,
+}
+
+/// The problem: residuals and, on request, the Jacobian at x. `Err` = the model cannot be
+/// evaluated there (the step is rejected; at the start it is the caller's error).
+pub trait LeastSquares {
+    /// Residuals at x; with `jacobian`, also `∂r/∂x`.
+    fn evaluate(
+        &mut self,
+        x: &[f64],
+        jacobian: bool,
+    ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), String>;
+
+    /// Called after a step is accepted (warm starts).
+    fn accept(&mut self) {}
+}
+
+/// Minimises `½‖r(x)‖²` over `lower ≤ x ≤ upper` from `x0` (inside the bounds).
+///
+/// # Errors
+/// The problem's message when it cannot be evaluated at `x0`.
+pub fn minimize(
+    problem: &mut impl LeastSquares,
+    x0: &[f64],
+    lower: &[f64],
+    upper: &[f64],
+    options: &LmOptions,
+) -> Result<LmResult, String> {
+    let n = x0.len();
+    let mut x = x0.to_vec();
+    let (mut r, j) = problem.evaluate(&x, true)?;
+    problem.accept();
+    let mut j = j.expect("Jacobian requested");
+    let mut jac_evals = 1;
+    let mut cost = 0.5 * r.norm_squared();
+    let mut mu: Option<f64> = None;
+    let mut nu = 2.0;
+    let mut iterations = 0;
+    let termination = loop {
+        let jtj = j.transpose() * &j;
+        let g = j.transpose() * &r;
+        // Active set: on a bound with the descent direction pointing out.
+        let free: Vec<usize> = (0..n)
+            .filter(|&i| !((x[i] <= lower[i] && g[i] > 0.0) || (x[i] >= upper[i] && g[i] < 0.0)))
+            .collect();
+        let scale = |i: usize| jtj[(i, i)].sqrt().max(1e-300);
+        let gmax = free
+            .iter()
+            .map(|&i| g[i].abs() / scale(i))
+            .fold(0.0, f64::max);
+        if free.is_empty() || gmax <= options.gradient_tol * r.norm().max(1e-300) {
+            break LmTermination::Gradient;
+        }
+        if iterations >= options.max_iterations {
+            break LmTermination::MaxIterations;
+        }
+        // Marquardt's damping scales diag(JᵀJ): μ is dimensionless, 1e-3 ≈ Gauss–Newton.
+        let mu_now = *mu.get_or_insert(1e-3);
+        let k = free.len();
+        let mut a = DMatrix::zeros(k, k);
+        let mut b = DVector::zeros(k);
+        for (ii, &i) in free.iter().enumerate() {
+            b[ii] = -g[i];
+            for (jj, &jx) in free.iter().enumerate() {
+                a[(ii, jj)] = jtj[(i, jx)];
+            }
+            a[(ii, ii)] += mu_now * jtj[(i, i)].max(1e-300);
+        }
+        iterations += 1;
+        let Some(step) = a.cholesky().map(|c| c.solve(&b)) else {
+            mu = Some(mu_now * nu);
+            nu *= 2.0;
+            if mu_now > 1e20 {
+                break LmTermination::NoProgress;
+            }
+            continue;
+        };
+        let mut x_new = x.clone();
+        for (ii, &i) in free.iter().enumerate() {
+            x_new[i] = (x[i] + step[ii]).clamp(lower[i], upper[i]);
+        }
+        let delta = DVector::from_iterator(n, (0..n).map(|i| x_new[i] - x[i]));
+        if (0..n).all(|i| delta[i].abs() <= options.step_tol * (x[i].abs() + options.step_tol)) {
+            break LmTermination::Step;
+        }
+        // Predicted decrease of the Gauss–Newton model for the projected step.
+        let predicted = -(g.dot(&delta) + 0.5 * (delta.transpose() * &jtj * &delta)[0]);
+        let trial = problem.evaluate(&x_new, false);
+        let (rho, r_new) = match trial {
+            Ok((r_new, _)) if r_new.iter().all(|v| v.is_finite()) => {
+                let c = 0.5 * r_new.norm_squared();
+                ((cost - c) / predicted.max(1e-300), Some((r_new, c)))
+            }
+            _ => (-1.0, None),
+        };
+        match r_new {
+            Some((_, c)) if rho > 0.0 => {
+                let decrease = cost - c;
+                let (r_acc, jac) = match problem.evaluate(&x_new, true) {
+                    Ok((r2, Some(j2))) => (r2, j2),
+                    _ => {
+                        // Evaluated once without the Jacobian but not with it: treat as rejected.
+                        mu = Some(mu_now * nu);
+                        nu *= 2.0;
+                        continue;
+                    }
+                };
+                jac_evals += 1;
+                problem.accept();
+                x = x_new;
+                r = r_acc;
+                j = jac;
+                cost = c;
+                mu = Some(mu_now * (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3)));
+                nu = 2.0;
+                if decrease <= options.cost_tol * (cost + decrease) {
+                    break LmTermination::Cost;
+                }
+            }
+            _ => {
+                mu = Some(mu_now * nu);
+                nu *= 2.0;
+                if mu_now * nu > 1e20 {
+                    break LmTermination::NoProgress;
+                }
+            }
+        }
+    };
+    Ok(LmResult {
+        x,
+        residuals: r,
+        jacobian: j,
+        iterations,
+        jacobian_evaluations: jac_evals,
+        termination,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Rosenbrock as least squares: r = (10 (x2 − x1²), 1 − x1); minimum (1, 1).
+    struct Rosenbrock;
+    impl LeastSquares for Rosenbrock {
+        fn evaluate(
+            &mut self,
+            x: &[f64],
+            jacobian: bool,
+        ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), String> {
+            let r = DVector::from_vec(vec![10.0 * (x[1] - x[0] * x[0]), 1.0 - x[0]]);
+            let j =
+                jacobian.then(|| DMatrix::from_row_slice(2, 2, &[-20.0 * x[0], 10.0, -1.0, 0.0]));
+            Ok((r, j))
+        }
+    }
+
+    #[test]
+    fn finds_the_rosenbrock_minimum() {
+        let inf = f64::INFINITY;
+        let res = minimize(
+            &mut Rosenbrock,
+            &[-1.2, 1.0],
+            &[-inf, -inf],
+            &[inf, inf],
+            &LmOptions::default(),
+        )
+        .unwrap();
+        assert!(res.termination.converged(), "{:?}", res.termination);
+        assert!(
+            (res.x[0] - 1.0).abs() < 1e-8 && (res.x[1] - 1.0).abs() < 1e-8,
+            "{:?}",
+            res.x
+        );
+    }
+
+    #[test]
+    fn stops_on_an_active_bound() {
+        // With x1 ≤ 0.5 the constrained minimum of Rosenbrock is at x1 = 0.5, x2 = 0.25.
+        let inf = f64::INFINITY;
+        let res = minimize(
+            &mut Rosenbrock,
+            &[-1.2, 1.0],
+            &[-inf, -inf],
+            &[0.5, inf],
+            &LmOptions::default(),
+        )
+        .unwrap();
+        assert!(res.termination.converged(), "{:?}", res.termination);
+        assert_eq!(res.x[0], 0.5);
+        assert!((res.x[1] - 0.25).abs() < 1e-8, "{:?}", res.x);
+    }
+
+    #[test]
+    fn reports_the_iteration_limit() {
+        let inf = f64::INFINITY;
+        let res = minimize(
+            &mut Rosenbrock,
+            &[-1.2, 1.0],
+            &[-inf, -inf],
+            &[inf, inf],
+            &LmOptions {
+                max_iterations: 2,
+                ..LmOptions::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(res.termination, LmTermination::MaxIterations);
+        assert!(!res.termination.converged());
+    }
+}
