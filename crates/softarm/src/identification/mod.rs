@@ -281,7 +281,9 @@ pub fn identify(
         .map_err(IdentificationError::Start)?;
     let j0 = j0.expect("Jacobian requested");
     for (i, p) in params.iter().enumerate() {
-        if j0.column(i).amax() == 0.0 {
+        // Effect of a change by the parameter's own magnitude, in objective units (kPa or mm):
+        // below 1e-9 it is rounding in the difference stencil, not an influence.
+        if j0.column(i).amax() * p.start.abs().max(1.0) <= 1e-9 {
             return Err(IdentificationError::NoEffect(p.name.clone()));
         }
     }
