@@ -230,7 +230,6 @@ fn jacobians_agree_with_finite_differences_chord_module() {
 /// Fits `fit` from `start` to data made with `truth`; every parameter must come back within
 /// 3 standard errors (and the standard errors must be small enough to mean something).
 fn recovers(
-    truth: &RobotSpec,
     start: &RobotSpec,
     data: &DataSet,
     fit: &str,
@@ -256,7 +255,6 @@ fn recovers(
         result.rms < result.start_rms,
         "{objective:?}: no improvement"
     );
-    let _ = truth;
     for (p, &t) in result.parameters.iter().zip(truth_values) {
         assert!(
             p.std_error.is_finite() && p.std_error > 0.0,
@@ -304,26 +302,10 @@ fn recovers_known_parameters_one_module_both_objectives() {
     let values = [165.0, -4.0, 0.8];
     // Pressure objective: noise on the measured pressures (0.5 kPa).
     let data = synthetic(&truth, 12, 80e3, 500.0, 0.0, 11);
-    recovers(
-        &truth,
-        &start,
-        &data,
-        fit,
-        Objective::Pressure,
-        &values,
-        0.2,
-    );
+    recovers(&start, &data, fit, Objective::Pressure, &values, 0.2);
     // Position objective: noise on the measured positions (0.1 mm).
     let data = synthetic(&truth, 12, 80e3, 0.0, 1e-4, 12);
-    recovers(
-        &truth,
-        &start,
-        &data,
-        fit,
-        Objective::Position,
-        &values,
-        0.2,
-    );
+    recovers(&start, &data, fit, Objective::Position, &values, 0.2);
 }
 
 #[test]
@@ -342,25 +324,9 @@ fn recovers_known_parameters_two_modules_both_objectives() {
     let values = [48.0, 36.0, truth_twist];
     // 15 trials: the identification size.
     let data = synthetic(&truth, 15, 12e3, 100.0, 0.0, 21);
-    recovers(
-        &truth,
-        &start,
-        &data,
-        fit,
-        Objective::Pressure,
-        &values,
-        0.2,
-    );
+    recovers(&start, &data, fit, Objective::Pressure, &values, 0.2);
     let data = synthetic(&truth, 15, 12e3, 0.0, 5e-5, 22);
-    recovers(
-        &truth,
-        &start,
-        &data,
-        fit,
-        Objective::Position,
-        &values,
-        0.2,
-    );
+    recovers(&start, &data, fit, Objective::Position, &values, 0.2);
 }
 
 fn small_data() -> DataSet {
