@@ -101,6 +101,31 @@ pub fn table(fit: &Identification) -> String {
             if p.at_bound { "  (at a bound)" } else { "" }
         ));
     }
+    let comps = match fit.objective {
+        Objective::Pressure => ["p1", "p2", "p3"],
+        Objective::Position => ["x", "y", "z"],
+    };
+    out.push_str(&format!(
+        "residuals at the solution [{}] (model − measured):\n{:<12} {:>6} {:>12} {:>12} {:>12}\n",
+        fit.objective.unit(),
+        "trial",
+        "module",
+        comps[0],
+        comps[1],
+        comps[2]
+    ));
+    for t in &fit.residuals {
+        for (m, r) in t.residuals.iter().enumerate() {
+            out.push_str(&format!(
+                "{:<12} {:>6} {:>12.4} {:>12.4} {:>12.4}\n",
+                t.trial,
+                m + 1,
+                r[0],
+                r[1],
+                r[2]
+            ));
+        }
+    }
     if fit.parameters.len() > 1 {
         out.push_str("correlation:\n");
         for (p, row) in fit.parameters.iter().zip(&fit.correlation) {
