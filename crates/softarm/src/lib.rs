@@ -9,6 +9,7 @@ pub mod loads;
 pub mod math;
 pub mod robot;
 pub mod section;
+pub mod shape;
 pub mod statics;
 pub mod tracker;
 pub mod validation;
