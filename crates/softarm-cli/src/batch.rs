@@ -664,6 +664,30 @@ pub fn run<J: Job>(
     }
 }
 
+/// Reads every pose of the CSV `input` (a path, or `-` for stdin) into memory, with the rules of
+/// the [module docs](self): for commands that need all poses at once (`softarm plot`).
+///
+/// # Errors
+/// [`Malformed`] for unreadable or malformed input.
+pub fn read_poses(
+    input: &str,
+    value_cols: [&'static str; 3],
+    modules: usize,
+) -> Result<Vec<PoseIn>, Malformed> {
+    let src: Box<dyn Read + Send> = if input == "-" {
+        Box::new(std::io::stdin())
+    } else {
+        Box::new(File::open(input).map_err(|e| malformed!("cannot read {input}: {e}"))?)
+    };
+    let name = if input == "-" { "<stdin>" } else { input };
+    let mut reader = PoseReader::open(src, name, value_cols, modules)?;
+    let mut all = Vec::new();
+    while let Some(chunk) = reader.next_chunk(CHUNK_POSES)? {
+        all.extend(chunk);
+    }
+    Ok(all)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

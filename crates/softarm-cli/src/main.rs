@@ -12,6 +12,7 @@ mod energy;
 mod fmt;
 mod import_cmd;
 mod input;
+mod plot;
 mod robot_cmd;
 mod statics_cmd;
 mod validate_cmd;
@@ -61,6 +62,10 @@ enum Command {
     /// Errors of a robot on a measured data set: pressures (inverse statics) and tip positions
     /// (forward statics), per module, train/test/all.
     Validate(ValidateArgs),
+    /// Figures as SVG or PNG: the arm's shape, a deformed cross-section, actuator curves,
+    /// validation charts.
+    #[command(subcommand)]
+    Plot(plot::cmd::PlotCommand),
 }
 
 #[derive(Debug, Subcommand)]
@@ -265,6 +270,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             })
         }
         Command::Validate(a) => validate_cmd::run(&a.robot, &a.data, a.json),
+        Command::Plot(c) => plot::cmd::run(c),
     }
 }
 
