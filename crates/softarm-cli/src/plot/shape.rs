@@ -397,7 +397,7 @@ impl ShapeFigure {
         let x0 = ur.end - 0.06 * span - bar;
         area.draw(&PathElement::new(
             vec![(x0, y), (x0 + bar, y)],
-            BLACK.stroke_width(s.px(3.0)),
+            BLACK.stroke_width(s.px(5.0)),
         ))?;
         area.draw(&Text::new(
             format!("{} mm", bar),
