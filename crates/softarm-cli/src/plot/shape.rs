@@ -99,7 +99,12 @@ impl ShapeFigure {
     /// # Errors
     /// A configuration the shape sampler refuses (cannot happen for a solved pose).
     pub fn new(robot: &Robot, robot_arg: &str, solved: &[Solved]) -> anyhow::Result<ShapeFigure> {
-        let options = ShapeOptions::default();
+        // 20 chords per arc: within 10 µm of the arc up to θ = 1.5 rad on these arms, and fewer
+        // joints for the bitmap backend's thick lines to round.
+        let options = ShapeOptions {
+            arc_points: 21,
+            ..ShapeOptions::default()
+        };
         let poses = solved
             .iter()
             .map(|s| {
