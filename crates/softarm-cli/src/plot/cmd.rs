@@ -145,7 +145,7 @@ pub fn run(command: PlotCommand) -> anyhow::Result<ExitCode> {
     match &command {
         PlotCommand::Shape(a) => {
             let arm = load_arm(&a.robot)?;
-            let solved = solve(&arm, a.file.source(), &a.pose)?;
+            let solved = solve(&arm, a.file.source(), &a.pose, false)?;
             let fig = super::shape::ShapeFigure::new(arm.robot(), &a.robot, &solved)?;
             save(&fig, &out.out, width)?;
         }
@@ -153,7 +153,13 @@ pub fn run(command: PlotCommand) -> anyhow::Result<ExitCode> {
             let arm = load_arm(&a.robot)?;
             let n = module_index(&a.robot, a.module, arm.module_count())?;
             let ids: Vec<String> = a.pose.iter().cloned().collect();
-            let mut solved = solve(&arm, a.file.source(), &ids)?;
+            let mut solved = solve(&arm, a.file.source(), &ids, true)?;
+            if a.pose.is_none() {
+                eprintln!(
+                    "drawing the first pose, {} (--pose ID picks another)",
+                    solved[0].id
+                );
+            }
             let pose = solved.swap_remove(0);
             let fig = super::section::SectionFigure::new(arm.robot(), &a.robot, n, &pose)?;
             save(&fig, &out.out, width)?;

@@ -64,18 +64,27 @@ pub fn select(poses: Vec<PoseIn>, select: &[String], file: &str) -> anyhow::Resu
         .collect()
 }
 
-/// Reads, selects and solves the poses of `source`.
+/// Reads, selects and solves the poses of `source`: those named in `ids`, else every pose, or
+/// only the first with `first_only`.
 ///
 /// # Errors
 /// Malformed input (exit 2); a pose whose statics fails or does not converge (exit 1).
-pub fn solve(arm: &Arm, source: Source, ids: &[String]) -> anyhow::Result<Vec<Solved>> {
+pub fn solve(
+    arm: &Arm,
+    source: Source,
+    ids: &[String],
+    first_only: bool,
+) -> anyhow::Result<Vec<Solved>> {
     let file = source.file();
     let n = arm.module_count();
     let cols = match source {
         Source::Pressures(_) => ["p1_kpa", "p2_kpa", "p3_kpa"],
         Source::Poses(_) => ["x_mm", "y_mm", "z_mm"],
     };
-    let poses = select(read_poses(file, cols, n)?, ids, file)?;
+    let mut poses = select(read_poses(file, cols, n)?, ids, file)?;
+    if first_only {
+        poses.truncate(1);
+    }
     poses
         .iter()
         .map(|pose| {
