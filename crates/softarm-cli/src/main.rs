@@ -13,6 +13,7 @@ mod fmt;
 mod identify_cmd;
 mod import_cmd;
 mod input;
+mod plot;
 mod robot_cmd;
 mod statics_cmd;
 mod validate_cmd;
@@ -62,6 +63,10 @@ enum Command {
     /// Errors of a robot on a measured data set: pressures (inverse statics) and tip positions
     /// (forward statics), per module, train/test/all.
     Validate(ValidateArgs),
+    /// Figures as SVG or PNG: the arm's shape, a deformed cross-section, actuator curves,
+    /// validation charts.
+    #[command(subcommand)]
+    Plot(plot::cmd::PlotCommand),
     /// Fit description fields (E, twist, tracked point, …) to a measured data set by
     /// Levenberg–Marquardt; report values with uncertainties and validate the fitted robot.
     Identify(IdentifyArgs),
@@ -321,6 +326,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             json: a.json,
             max_iterations: a.max_iterations,
         }),
+        Command::Plot(c) => plot::cmd::run(c),
     }
 }
 
