@@ -1,0 +1,157 @@
+"""Type stubs of the compiled module softarm._softarm (re-exported by ``softarm``).
+
+Units: SI (m, Pa gauge, N, N·m, J, rad); positions in "mm" where a call says ``units="mm"``.
+Batch arrays have shape (n_poses, n_modules, 3); a single pose (n_modules, 3) gives results
+without the leading pose axis.
+"""
+
+from os import PathLike
+from typing import Any, Dict, List, Literal, Mapping, Optional, Tuple, Union
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__version__: str
+
+Units = Literal["m", "mm"]
+Loads = Mapping[str, ArrayLike]
+"""{"forces": N, "moments": N·m}: world-frame loads on each module's tip, each of shape
+(n_modules, 3) (the same for every pose) or (n_poses, n_modules, 3)."""
+
+def builtin_names() -> List[str]:
+    """Names of the built-in robot descriptions (for Arm.builtin)."""
+
+class InverseResult:
+    """Result of Arm.inverse_statics."""
+
+    @property
+    def pressures(self) -> NDArray[np.float64]:
+        """Channel pressures, Pa (gauge), channels 1..3: (n_poses, n_modules, 3)."""
+    @property
+    def feasible(self) -> NDArray[np.bool_]:
+        """All of the module's pressures within 0 ≤ p ≤ max_pressure: (n_poses, n_modules)."""
+    @property
+    def q(self) -> NDArray[np.float64]:
+        """Configuration (Θx rad, Θz rad, l m) of each module: (n_poses, n_modules, 3)."""
+
+class ForwardResult:
+    """Result of Arm.forward_statics."""
+
+    @property
+    def tips(self) -> NDArray[np.float64]:
+        """Module tip origins in the world, in the call's units: (n_poses, n_modules, 3)."""
+    @property
+    def tracked(self) -> NDArray[np.float64]:
+        """Tracked points (markers; the tips when none), call's units: (n_poses, n_modules, 3)."""
+    @property
+    def q(self) -> NDArray[np.float64]:
+        """Equilibrium configuration (Θx rad, Θz rad, l m): (n_poses, n_modules, 3)."""
+    @property
+    def converged(self) -> NDArray[np.bool_]:
+        """Newton converged to tolerance: (n_poses,)."""
+    @property
+    def iterations(self) -> NDArray[np.int64]:
+        """Newton iterations taken: (n_poses,)."""
+    @property
+    def residual(self) -> NDArray[np.float64]:
+        """Final residual ∞-norm of the equilibrium equations (N·m/rad and N): (n_poses,)."""
+    @property
+    def min_eigenvalue(self) -> NDArray[np.float64]:
+        """Smallest stiffness eigenvalue in channel-length coordinates, N/m (< 0: unstable)."""
+    @property
+    def termination(self) -> Union[List[str], str]:
+        """Why the solver stopped, per pose ("converged", "iteration limit reached", ...)."""
+
+class EnergyResult:
+    """Result of Arm.energy (modules with fewer chambers are padded with NaN)."""
+
+    @property
+    def body(self) -> NDArray[np.float64]:
+        """Body strain energy W_S, J: (n_poses, n_modules)."""
+    @property
+    def chambers(self) -> NDArray[np.float64]:
+        """Chamber wall strain energies W_C, J: (n_poses, n_modules, n_chambers)."""
+    @property
+    def volumes(self) -> NDArray[np.float64]:
+        """Chamber volumes v_C, m³: (n_poses, n_modules, n_chambers)."""
+    @property
+    def loads(self) -> NDArray[np.float64]:
+        """Potential of gravity, tip bodies and point forces V, J: (n_poses,)."""
+    @property
+    def potential(self) -> NDArray[np.float64]:
+        """Total potential Π = Σ (W_S + Σ W_C − Σ p v_C) + V, J: (n_poses,)."""
+
+class Arm:
+    """A soft continuum arm (validated robot description) ready for statics.
+
+    Bad input raises ValueError with the library's message; a failing pose of a batch is
+    named by its index ("pose 17: ...").
+    """
+
+    @staticmethod
+    def builtin(name: str) -> Arm:
+        """A built-in robot ("stiff-flop-2016", "stiff-flop-module"); ValueError if unknown."""
+    @staticmethod
+    def from_file(path: Union[str, PathLike[str]]) -> Arm:
+        """A TOML robot description file (keys with units: length_mm, youngs_modulus_kpa, ...)."""
+    @staticmethod
+    def from_toml(text: str) -> Arm:
+        """A robot description as TOML text."""
+    @staticmethod
+    def from_dict(description: Mapping[str, Any]) -> Arm:
+        """A robot description as a dict with the TOML file's keys (modules under "module")."""
+    def to_dict(self) -> Dict[str, Any]:
+        """The description as a dict; Arm.from_dict(arm.to_dict()) is the same robot."""
+    def to_toml(self) -> str:
+        """The description as TOML text; Arm.from_toml(arm.to_toml()) is the same robot."""
+    @property
+    def name(self) -> str:
+        """Name of the robot."""
+    @property
+    def n_modules(self) -> int:
+        """Number of modules."""
+    @property
+    def max_pressures(self) -> NDArray[np.float64]:
+        """Largest admissible pressure of each module, Pa: (n_modules,)."""
+    @property
+    def lengths(self) -> NDArray[np.float64]:
+        """Initial length of each module, m: (n_modules,)."""
+    @property
+    def warnings(self) -> List[str]:
+        """Non-fatal findings of validation."""
+    def inverse_statics(
+        self,
+        tips: ArrayLike,
+        units: Units = "m",
+        loads: Optional[Loads] = None,
+    ) -> InverseResult:
+        """Channel pressures (Pa) holding each module's tracked point at `tips` (world, `units`).
+
+        tips: (n_poses, n_modules, 3) or (n_modules, 3). Raises ValueError for a bad shape,
+        NaN, or a pose that cannot be reached or lies outside the model's domain.
+        """
+    def forward_statics(
+        self,
+        pressures: ArrayLike,
+        loads: Optional[Loads] = None,
+        units: Units = "m",
+        max_iterations: int = 100,
+        tolerance: float = 1e-13,
+        start: Optional[ArrayLike] = None,
+    ) -> ForwardResult:
+        """Equilibrium pose under gauge channel pressures (Pa), (n_poses, n_modules, 3).
+
+        `units` is the length unit of the returned positions; `start` an optional start q.
+        Non-convergence is reported in the result; bad input raises ValueError.
+        """
+    def energy(
+        self,
+        q: ArrayLike,
+        pressures: Optional[ArrayLike] = None,
+        loads: Optional[Loads] = None,
+    ) -> EnergyResult:
+        """Energies (J) and chamber volumes (m³) at configurations q (Θx rad, Θz rad, l m)."""
+    def forward_kinematics(
+        self, q: ArrayLike, units: Units = "m"
+    ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(tips, tracked) world positions in `units` for configurations q (rad, rad, m)."""

@@ -1,0 +1,539 @@
+//! `softarm.Arm`: a validated robot ready for statics, with NumPy batch calls.
+
+use std::path::PathBuf;
+
+use pyo3::prelude::*;
+use rayon::prelude::*;
+use softarm::math::Vec3;
+use softarm::statics::{Arm, ForwardOptions};
+use softarm::{DescriptionError, Robot, RobotSpec};
+
+use crate::arrays::{array, flatten, triples, Triples};
+use crate::errors;
+use crate::loads::batch_loads;
+use crate::results::{EnergyResult, ForwardResult, InverseResult};
+
+/// Batches smaller than this run on the calling thread: handing a few poses to the thread pool
+/// costs more than computing them.
+const PARALLEL_MIN_POSES: usize = 32;
+
+/// `f(i)` for every pose i, with the GIL released, in parallel for large batches.
+fn map_poses<T: Send>(py: Python<'_>, poses: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+    py.detach(|| {
+        if poses < PARALLEL_MIN_POSES {
+            (0..poses).map(&f).collect()
+        } else {
+            (0..poses).into_par_iter().map(&f).collect()
+        }
+    })
+}
+
+/// Metres per unit of `units` ("m" or "mm"), for positions.
+fn metres_per(units: &str) -> PyResult<f64> {
+    match units {
+        "m" => Ok(1.0),
+        "mm" => Ok(1e-3),
+        _ => Err(errors::value(format!(
+            "units must be \"m\" or \"mm\", got {units:?}"
+        ))),
+    }
+}
+
+/// A soft continuum arm (a validated robot description) ready for statics.
+///
+/// Build it with Arm.builtin(name), Arm.from_file(path), Arm.from_toml(text) or
+/// Arm.from_dict(d). Units are SI (m, Pa, N, N·m, J, rad); description files and dicts use
+/// unit-suffixed keys (length_mm, youngs_modulus_kpa, twist_deg, ...). Batch inputs have shape
+/// (n_poses, n_modules, 3), or (n_modules, 3) for a single pose (the outputs then drop the pose
+/// axis). Batches run in parallel with the GIL released. Bad input raises ValueError with the
+/// library's message; a failing pose of a batch is named by its index ("pose 17: ...").
+#[pyclass(name = "Arm", frozen, module = "softarm")]
+pub struct PyArm {
+    arm: Arm,
+    /// The description as given (round-trips through to_dict/to_toml unchanged).
+    spec: RobotSpec,
+}
+
+impl PyArm {
+    fn from_spec(spec: RobotSpec, origin: &str) -> PyResult<PyArm> {
+        let robot = Robot::from_spec(&spec, origin).map_err(errors::description)?;
+        let arm =
+            Arm::from_description(robot).map_err(|e| errors::value(format!("{origin}: {e}")))?;
+        Ok(PyArm { arm, spec })
+    }
+
+    fn from_toml_text(text: &str, origin: &str) -> PyResult<PyArm> {
+        let spec: RobotSpec = toml::from_str(text).map_err(|e| {
+            errors::description(DescriptionError::Parse {
+                origin: origin.to_string(),
+                message: e.to_string(),
+            })
+        })?;
+        PyArm::from_spec(spec, origin)
+    }
+
+    fn modules(&self) -> usize {
+        self.arm.module_count()
+    }
+
+    /// The first error of a batch (lowest pose index), or the values.
+    fn first_error<T, E: std::fmt::Display>(
+        results: Vec<Result<T, E>>,
+        single: bool,
+    ) -> PyResult<Vec<T>> {
+        results
+            .into_iter()
+            .enumerate()
+            .map(|(i, r)| r.map_err(|e| errors::pose(i, single, e)))
+            .collect()
+    }
+}
+
+#[pymethods]
+impl PyArm {
+    /// A built-in robot by name (see softarm.builtin_names()): "stiff-flop-2016" (the paper's
+    /// two-module arm) or "stiff-flop-module" (the real single module of the measured data).
+    ///
+    /// Raises ValueError for an unknown name.
+    #[staticmethod]
+    fn builtin(name: &str) -> PyResult<PyArm> {
+        let text = softarm::builtin_toml(name).ok_or_else(|| {
+            errors::value(format!(
+                "unknown robot {name:?}: not a built-in robot ({})",
+                softarm::builtin_names().join(", ")
+            ))
+        })?;
+        PyArm::from_toml_text(text, name)
+    }
+
+    /// A robot description file (TOML, keys with units: length_mm, youngs_modulus_kpa, ...).
+    ///
+    /// Raises FileNotFoundError/OSError if it cannot be read, ValueError if it is malformed or
+    /// not physical (every problem listed, naming module, chamber, field and value).
+    #[staticmethod]
+    fn from_file(path: PathBuf) -> PyResult<PyArm> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(&path).map_err(|source| {
+            errors::description(DescriptionError::Io {
+                path: origin.clone(),
+                source,
+            })
+        })?;
+        PyArm::from_toml_text(&text, &origin)
+    }
+
+    /// A robot description given as TOML text.
+    #[staticmethod]
+    fn from_toml(text: &str) -> PyResult<PyArm> {
+        PyArm::from_toml_text(text, "robot description")
+    }
+
+    /// A robot description given as a dict with the keys of the TOML file (modules under
+    /// "module", a list of dicts). Arm.from_dict(arm.to_dict()) is the same robot.
+    #[staticmethod]
+    fn from_dict(py: Python<'_>, description: &Bound<'_, PyAny>) -> PyResult<PyArm> {
+        let json: String = py
+            .import("json")?
+            .call_method1("dumps", (description,))
+            .map_err(|e| errors::value(format!("robot description dict: {e}")))?
+            .extract()?;
+        let spec: RobotSpec = serde_json::from_str(&json).map_err(|e| {
+            errors::description(DescriptionError::Parse {
+                origin: "robot description dict".into(),
+                message: e.to_string(),
+            })
+        })?;
+        PyArm::from_spec(spec, "robot description dict")
+    }
+
+    /// The robot description as a dict (the keys of the TOML file; absent optional keys are
+    /// left out).
+    fn to_dict(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        let value = toml::Value::try_from(&self.spec)
+            .map_err(|e| errors::value(format!("cannot serialise the description: {e}")))?;
+        let json = serde_json::to_string(&value)
+            .map_err(|e| errors::value(format!("cannot serialise the description: {e}")))?;
+        Ok(py.import("json")?.call_method1("loads", (json,))?.unbind())
+    }
+
+    /// The robot description as TOML text (Arm.from_toml(arm.to_toml()) is the same robot).
+    fn to_toml(&self) -> PyResult<String> {
+        toml::to_string(&self.spec)
+            .map_err(|e| errors::value(format!("cannot serialise the description: {e}")))
+    }
+
+    /// Name of the robot.
+    #[getter]
+    fn name(&self) -> String {
+        self.arm.robot().name.clone()
+    }
+
+    /// Number of modules.
+    #[getter]
+    fn n_modules(&self) -> usize {
+        self.modules()
+    }
+
+    /// Largest admissible pressure of each module (Pa): float64 (n_modules,).
+    #[getter]
+    fn max_pressures<'py>(&self, py: Python<'py>) -> PyResult<Py<PyAny>> {
+        let v = self
+            .arm
+            .robot()
+            .modules
+            .iter()
+            .map(|m| m.max_pressure_pa)
+            .collect();
+        array(py, v, vec![self.modules()])
+    }
+
+    /// Initial (unpressurised) length of each module (m): float64 (n_modules,).
+    #[getter]
+    fn lengths<'py>(&self, py: Python<'py>) -> PyResult<Py<PyAny>> {
+        let v = self
+            .arm
+            .robot()
+            .modules
+            .iter()
+            .map(|m| m.length_m)
+            .collect();
+        array(py, v, vec![self.modules()])
+    }
+
+    /// Non-fatal findings of validation (holes protruding from the body, ...).
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        self.arm.robot().warnings.clone()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Arm(name={:?}, n_modules={})",
+            self.arm.robot().name,
+            self.modules()
+        )
+    }
+
+    /// Inverse statics: the channel pressures that hold each module's tracked point (its tip
+    /// unless the description sets tracked_point_mm) at the given world positions, under
+    /// gravity, tip bodies and the optional tip loads.
+    ///
+    /// tips: world positions, (n_poses, n_modules, 3) or (n_modules, 3), in `units`
+    ///     ("m", the default, or "mm").
+    /// loads: None or {"forces": N, "moments": N·m}, world frame, on each module's tip, each
+    ///     (n_modules, 3) for every pose or (n_poses, n_modules, 3).
+    ///
+    /// Returns an InverseResult: pressures (Pa), feasible (bool per module), q.
+    /// Raises ValueError for a bad shape, a non-finite number, or a pose the arm cannot reach
+    /// or the model does not cover (the first such pose, by index).
+    #[pyo3(signature = (tips, units = "m", loads = None))]
+    fn inverse_statics(
+        &self,
+        py: Python<'_>,
+        tips: &Bound<'_, PyAny>,
+        units: &str,
+        loads: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<InverseResult> {
+        let scale = metres_per(units)?;
+        let n = self.modules();
+        let tips = triples(tips, "tips", n, scale)?;
+        let loads = batch_loads(loads, n, tips.poses, tips.single)?;
+        let arm = &self.arm;
+        let results = map_poses(py, tips.poses, |i| {
+            arm.inverse_statics(tips.pose(i), loads.pose(i))
+        });
+        let sols = PyArm::first_error(results, tips.single)?;
+        let modules = sols.iter().flat_map(|s| &s.modules);
+        Ok(InverseResult {
+            pressures: array(
+                py,
+                flatten(modules.clone().map(|m| m.pressures_pa), 1.0),
+                tips.shape(&[n, 3]),
+            )?,
+            feasible: array(
+                py,
+                modules.clone().map(|m| m.feasible).collect(),
+                tips.shape(&[n]),
+            )?,
+            q: array(py, flatten(modules.map(|m| m.q), 1.0), tips.shape(&[n, 3]))?,
+        })
+    }
+
+    /// Forward statics: the equilibrium pose under channel pressures, gravity, tip bodies and
+    /// the optional tip loads (Newton with exact Jacobians, from the straight pose or `start`).
+    ///
+    /// pressures: gauge channel pressures (Pa), (n_poses, n_modules, 3) or (n_modules, 3).
+    /// loads: None or {"forces": N, "moments": N·m} as for inverse_statics.
+    /// units: length unit of the returned positions ("m" or "mm"); q is always (rad, rad, m).
+    /// max_iterations, tolerance: Newton limits (residual below tolerance times the arm's
+    ///     force scale E·A).
+    /// start: optional start configuration q, (n_modules, 3) or (n_poses, n_modules, 3).
+    ///
+    /// Returns a ForwardResult (tips, tracked, q, converged, iterations, residual,
+    /// min_eigenvalue, termination). A solve that does not converge is reported in
+    /// `converged`/`termination`, not raised; bad input raises ValueError.
+    #[pyo3(signature = (pressures, loads = None, units = "m", max_iterations = 100, tolerance = 1e-13, start = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn forward_statics(
+        &self,
+        py: Python<'_>,
+        pressures: &Bound<'_, PyAny>,
+        loads: Option<&Bound<'_, PyAny>>,
+        units: &str,
+        max_iterations: usize,
+        tolerance: f64,
+        start: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<ForwardResult> {
+        let out_scale = 1.0 / metres_per(units)?;
+        if !(tolerance > 0.0) || !tolerance.is_finite() {
+            return Err(errors::value(format!(
+                "tolerance must be a positive number, got {tolerance}"
+            )));
+        }
+        let n = self.modules();
+        let p = triples(pressures, "pressures", n, 1.0)?;
+        let loads = batch_loads(loads, n, p.poses, p.single)?;
+        let start = match start.filter(|s| !s.is_none()) {
+            None => None,
+            Some(s) => {
+                let t = triples(s, "start", n, 1.0)?;
+                if !t.single && (p.single || t.poses != p.poses) {
+                    return Err(errors::value(format!(
+                        "start has {} poses, pressures have {}",
+                        t.poses,
+                        if p.single {
+                            "no pose axis".to_string()
+                        } else {
+                            p.poses.to_string()
+                        }
+                    )));
+                }
+                Some(t)
+            }
+        };
+        let arm = &self.arm;
+        let results = map_poses(py, p.poses, |i| {
+            let options = ForwardOptions {
+                max_iterations,
+                tolerance,
+                start: start.as_ref().map(|t| {
+                    if t.single {
+                        t.data.clone()
+                    } else {
+                        t.pose(i).to_vec()
+                    }
+                }),
+            };
+            arm.forward_statics(p.pose(i), loads.pose(i), &options)
+        });
+        let sols = PyArm::first_error(results, p.single)?;
+        let per_pose = p.shape(&[]);
+        let termination: Vec<String> = sols.iter().map(|s| s.termination.to_string()).collect();
+        let termination = if p.single {
+            termination[0]
+                .clone()
+                .into_pyobject(py)?
+                .into_any()
+                .unbind()
+        } else {
+            termination.into_pyobject(py)?.into_any().unbind()
+        };
+        Ok(ForwardResult {
+            tips: array(
+                py,
+                flatten(
+                    sols.iter().flat_map(|s| s.tips_world_m.iter().copied()),
+                    out_scale,
+                ),
+                p.shape(&[n, 3]),
+            )?,
+            tracked: array(
+                py,
+                flatten(
+                    sols.iter().flat_map(|s| s.tracked_world_m.iter().copied()),
+                    out_scale,
+                ),
+                p.shape(&[n, 3]),
+            )?,
+            q: array(
+                py,
+                flatten(sols.iter().flat_map(|s| s.q.iter().copied()), 1.0),
+                p.shape(&[n, 3]),
+            )?,
+            converged: array(
+                py,
+                sols.iter().map(|s| s.converged).collect(),
+                per_pose.clone(),
+            )?,
+            iterations: array(
+                py,
+                sols.iter().map(|s| s.iterations as i64).collect(),
+                per_pose.clone(),
+            )?,
+            residual: array(
+                py,
+                sols.iter().map(|s| s.residual).collect(),
+                per_pose.clone(),
+            )?,
+            min_eigenvalue: array(
+                py,
+                sols.iter().map(|s| s.min_eigenvalue).collect(),
+                per_pose,
+            )?,
+            termination,
+        })
+    }
+
+    /// Energies at given configurations: body and chamber strain energies, chamber volumes,
+    /// the loads' potential and the total potential Π (with the gas work of `pressures`).
+    ///
+    /// q: configurations (Θx rad, Θz rad, l m), (n_poses, n_modules, 3) or (n_modules, 3).
+    /// pressures: optional gauge channel pressures (Pa) of the same shape (default 0).
+    /// loads: None or {"forces": N, "moments": N·m} as for inverse_statics (moments do no
+    ///     potential work and are left out of Π).
+    ///
+    /// Returns an EnergyResult (body, chambers, volumes, loads, potential; J and m³).
+    /// Raises ValueError for a bad shape, a non-finite number or a configuration outside the
+    /// model's domain.
+    #[pyo3(signature = (q, pressures = None, loads = None))]
+    fn energy(
+        &self,
+        py: Python<'_>,
+        q: &Bound<'_, PyAny>,
+        pressures: Option<&Bound<'_, PyAny>>,
+        loads: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<EnergyResult> {
+        let n = self.modules();
+        let q = triples(q, "q", n, 1.0)?;
+        let p: Option<Triples> = match pressures.filter(|p| !p.is_none()) {
+            None => None,
+            Some(p) => {
+                let t = triples(p, "pressures", n, 1.0)?;
+                if !t.single && (q.single || t.poses != q.poses) {
+                    return Err(errors::value(format!(
+                        "pressures have {} poses, q has {}",
+                        t.poses,
+                        if q.single {
+                            "no pose axis".to_string()
+                        } else {
+                            q.poses.to_string()
+                        }
+                    )));
+                }
+                Some(t)
+            }
+        };
+        let loads = batch_loads(loads, n, q.poses, q.single)?;
+        let chambers = self
+            .arm
+            .robot()
+            .modules
+            .iter()
+            .map(|m| m.chambers.len())
+            .max()
+            .unwrap_or(0);
+        let arm = &self.arm;
+        let zero = vec![[0.0; 3]; n];
+        let results = map_poses(py, q.poses, |i| -> Result<_, String> {
+            let qs: Vec<Vec3<f64>> = q.pose(i).iter().map(|v| Vec3::from(*v)).collect();
+            let pressures = match &p {
+                None => &zero[..],
+                Some(t) if t.single => &t.data[..],
+                Some(t) => t.pose(i),
+            };
+            if let Some(m) = pressures
+                .iter()
+                .position(|v| !v.iter().all(|x| x.is_finite()))
+            {
+                return Err(format!("module {}: pressure is not a finite number", m + 1));
+            }
+            let loads = loads.pose(i);
+            loads.check(n).map_err(|e| format!("loads: {e}"))?;
+            let mut body = Vec::with_capacity(n);
+            let mut walls = vec![f64::NAN; n * chambers];
+            let mut volumes = vec![f64::NAN; n * chambers];
+            for (m, qm) in qs.iter().enumerate() {
+                let e = arm.module_energies(m, qm).map_err(|e| e.to_string())?;
+                body.push(e.w_s_j);
+                walls[m * chambers..m * chambers + e.w_c_j.len()].copy_from_slice(&e.w_c_j);
+                volumes[m * chambers..m * chambers + e.v_c_m3.len()].copy_from_slice(&e.v_c_m3);
+            }
+            let v: f64 = arm.loads_potential(&qs, loads);
+            let pi: f64 = arm.potential(&qs, pressures, loads);
+            Ok((body, walls, volumes, v, pi))
+        });
+        let rows = PyArm::first_error(results, q.single)?;
+        let per_pose = q.shape(&[]);
+        Ok(EnergyResult {
+            body: array(
+                py,
+                rows.iter().flat_map(|r| r.0.iter().copied()).collect(),
+                q.shape(&[n]),
+            )?,
+            chambers: array(
+                py,
+                rows.iter().flat_map(|r| r.1.iter().copied()).collect(),
+                q.shape(&[n, chambers]),
+            )?,
+            volumes: array(
+                py,
+                rows.iter().flat_map(|r| r.2.iter().copied()).collect(),
+                q.shape(&[n, chambers]),
+            )?,
+            loads: array(py, rows.iter().map(|r| r.3).collect(), per_pose.clone())?,
+            potential: array(py, rows.iter().map(|r| r.4).collect(), per_pose)?,
+        })
+    }
+
+    /// Forward kinematics: world positions of each module's tip and tracked point for
+    /// configurations q (Θx rad, Θz rad, l m), (n_poses, n_modules, 3) or (n_modules, 3).
+    ///
+    /// Returns (tips, tracked), each (n_poses, n_modules, 3) in `units` ("m" or "mm"). Their
+    /// `tracked` is what inverse_statics takes. Raises ValueError for a non-finite q.
+    #[pyo3(signature = (q, units = "m"))]
+    fn forward_kinematics(
+        &self,
+        py: Python<'_>,
+        q: &Bound<'_, PyAny>,
+        units: &str,
+    ) -> PyResult<(Py<PyAny>, Py<PyAny>)> {
+        let out_scale = 1.0 / metres_per(units)?;
+        let n = self.modules();
+        let q = triples(q, "q", n, 1.0)?;
+        let robot = self.arm.robot();
+        let results = map_poses(py, q.poses, |i| -> Result<_, String> {
+            let qs: Vec<Vec3<f64>> = q.pose(i).iter().map(|v| Vec3::from(*v)).collect();
+            if let Some(m) = qs.iter().position(|v| !v.iter().all(|x| x.is_finite())) {
+                return Err(format!("module {}: q is not a finite number", m + 1));
+            }
+            let frames = softarm::loads::ArmFrames::new(robot, &qs);
+            let tips: Vec<[f64; 3]> = frames
+                .tips
+                .iter()
+                .map(|t| [t.translation[0], t.translation[1], t.translation[2]])
+                .collect();
+            let tracked: Vec<[f64; 3]> = frames
+                .tips
+                .iter()
+                .zip(&robot.modules)
+                .map(|(t, m)| {
+                    let p = t.apply(&Vec3::from(m.tracked_point_m));
+                    [p[0], p[1], p[2]]
+                })
+                .collect();
+            Ok((tips, tracked))
+        });
+        let rows = PyArm::first_error(results, q.single)?;
+        let tips = array(
+            py,
+            flatten(rows.iter().flat_map(|r| r.0.iter().copied()), out_scale),
+            q.shape(&[n, 3]),
+        )?;
+        let tracked = array(
+            py,
+            flatten(rows.iter().flat_map(|r| r.1.iter().copied()), out_scale),
+            q.shape(&[n, 3]),
+        )?;
+        Ok((tips, tracked))
+    }
+}
