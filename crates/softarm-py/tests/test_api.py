@@ -254,3 +254,22 @@ def test_batches_release_the_gil(arm):
     # With the GIL held the loop would stall for the whole batch (one tick at most per switch
     # interval of 5 ms); released, it spins freely.
     assert ticks > 20 * elapsed / 0.005, f"{ticks} ticks in {elapsed:.3f} s"
+
+
+def test_stubs_and_docstrings_describe_the_module():
+    """The installed package ships py.typed and stubs naming exactly the runtime API."""
+    import ast
+    from pathlib import Path
+
+    package = Path(softarm.__file__).parent
+    assert (package / "py.typed").is_file()
+    tree = ast.parse((package / "_softarm.pyi").read_text())
+    classes = {c.name: c for c in tree.body if isinstance(c, ast.ClassDef)}
+    assert set(classes) == {"Arm", "InverseResult", "ForwardResult", "EnergyResult"}
+    for name, node in classes.items():
+        stubbed = {f.name for f in node.body if isinstance(f, ast.FunctionDef)}
+        runtime = {a for a in dir(getattr(softarm, name)) if not a.startswith("_")}
+        assert stubbed == runtime, name
+    assert "Pa" in softarm.Arm.inverse_statics.__doc__
+    assert "units" in softarm.Arm.forward_statics.__doc__
+    assert "J" in softarm.EnergyResult.body.__doc__
