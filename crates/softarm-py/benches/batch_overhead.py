@@ -5,7 +5,9 @@ built-in stiff-flop-2016 (chord section).
 
     python crates/softarm-py/benches/batch_overhead.py [--poses 100000] [--repeat 5]
 
-Prints, best of --repeat: a batched inverse_statics call per pose (all cores, GIL released); a
+Prints, best of --repeat: a batched inverse_statics call per pose (all cores, GIL released),
+wall time and CPU time summed over threads (the latter to compare with the single-thread Rust
+figure); a
 Python loop of single-pose calls per pose; and a Python loop of forward_kinematics calls, whose
 model cost is negligible, as the binding's own per-call overhead.
 """
@@ -22,12 +24,12 @@ import softarm
 REPO = Path(__file__).resolve().parents[3]
 
 
-def best(f, repeat):
+def best(f, repeat, clock=time.perf_counter):
     t = np.inf
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = clock()
         f()
-        t = min(t, time.perf_counter() - start)
+        t = min(t, clock() - start)
     return t
 
 
@@ -53,9 +55,12 @@ def main():
         tips = arm.forward_kinematics(q)[1]
         k = args.loop_poses
         batch = best(lambda: arm.inverse_statics(tips), args.repeat) / count
+        # CPU time of all threads: the per-pose cost of the batch, less sensitive than wall
+        # time to other processes on a shared machine.
+        cpu = best(lambda: arm.inverse_statics(tips), args.repeat, time.process_time) / count
         loop = best(lambda: [arm.inverse_statics(tips[i]) for i in range(k)], args.repeat) / k
         fk = best(lambda: [arm.forward_kinematics(q[i]) for i in range(k)], args.repeat) / k
-        print(f"{name}: batch {batch * 1e6:.2f} µs/pose ({count} poses), "
+        print(f"{name}: batch {batch * 1e6:.2f} µs/pose wall, {cpu * 1e6:.2f} µs/pose CPU ({count} poses), "
               f"loop {loop * 1e6:.2f} µs/pose, per-call overhead (forward_kinematics loop) "
               f"{fk * 1e6:.2f} µs; loop/batch {loop / batch:.2f}×")
 

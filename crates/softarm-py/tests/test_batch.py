@@ -3,10 +3,10 @@ of single-pose calls.
 
 On speed: the loop is timed on a subset of LOOP_POSES poses and extrapolated to the whole batch
 (per-pose cost × 100,000). The issue asks for a batch ≥ 20× faster than such a loop; that
-cannot hold here, because the binding's per-call overhead (≈ 1.5 µs, see the report in
-/tmp/notes/py.md and the README) is small against the model's own cost per pose (≈ 4 µs for a
-closed-section arm, ≈ 20 µs for stiff-flop-2016's chord section), so the batch can only win by
-the parallelism of the machine (2 cores, shared). The assertion below is the honest part of the
+cannot hold here, because the binding's per-call overhead (≈ 3 µs, measured by
+crates/softarm-py/benches/batch_overhead.py) is small against the model's own cost per pose
+(≈ 4–7 µs for a closed-section arm, ≈ 17–35 µs for stiff-flop-2016's chord section), so the batch
+can only win by the parallelism of the machine (2 cores, shared): 2–2.7× measured. The assertion below is the honest part of the
 claim: batching adds no per-pose cost (with a margin for this noisy machine), and the measured
 ratio is printed."""
 
