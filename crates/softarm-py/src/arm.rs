@@ -50,7 +50,10 @@ fn metres_per(units: &str) -> PyResult<f64> {
 #[pyclass(name = "Arm", frozen, module = "softarm")]
 pub struct PyArm {
     arm: Arm,
-    /// The description as given (round-trips through to_dict/to_toml unchanged).
+    /// The description as given (round-trips through to_dict/to_toml unchanged). Identification
+    /// (`Arm.identify(data, fit=[...])`, once the library has it) fits this spec and returns
+    /// the result as a new `Arm` through [`PyArm::from_spec`]; its data arrays read through
+    /// [`triples`] like the statics calls.
     spec: RobotSpec,
 }
 
