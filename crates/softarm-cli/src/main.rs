@@ -13,6 +13,7 @@ mod fmt;
 mod import_cmd;
 mod input;
 mod robot_cmd;
+mod serve;
 mod statics_cmd;
 mod validate_cmd;
 
@@ -61,6 +62,22 @@ enum Command {
     /// Errors of a robot on a measured data set: pressures (inverse statics) and tip positions
     /// (forward statics), per module, train/test/all.
     Validate(ValidateArgs),
+    /// Live browser viewer with a JSON API: move the pressures, drag the tip, see the arm
+    /// (docs/api.md).
+    Serve(ServeArgs),
+}
+
+#[derive(Debug, Args)]
+struct ServeArgs {
+    /// Robot shown first: a built-in name or a TOML file (the page can switch).
+    #[arg(long, default_value = "stiff-flop-2016")]
+    robot: String,
+    /// TCP port (0 = any free port; the URL is printed).
+    #[arg(long, default_value_t = 8080)]
+    port: u16,
+    /// Interface to listen on. Only loopback by default: the viewer has no authentication.
+    #[arg(long, default_value = "127.0.0.1")]
+    bind: String,
 }
 
 #[derive(Debug, Subcommand)]
@@ -265,6 +282,11 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             })
         }
         Command::Validate(a) => validate_cmd::run(&a.robot, &a.data, a.json),
+        Command::Serve(a) => serve::run(&serve::Options {
+            robot: &a.robot,
+            bind: &a.bind,
+            port: a.port,
+        }),
     }
 }
 
