@@ -1,0 +1,206 @@
+// End-to-end test of `softarm serve` in a real headless browser (Debian's Chromium driven by
+// playwright-core): the page loads, a slider moves the arm and the displayed tip equals the API's
+// answer, inverse mode follows a dragged target, a pasted bad TOML shows its error, the page makes
+// no request outside its own server, and a screenshot is not blank.
+//
+// Usage: node viewer.spec.mjs [path/to/softarm]   (default: ../target/release/softarm)
+// Writes the screenshots to e2e/out/. Prints "N passed, M failed"; exit status 1 on a failure.
+
+import { spawn } from 'node:child_process';
+import { mkdirSync, mkdtempSync, rmSync, writeFileSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { chromium } from 'playwright-core';
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const binary = path.resolve(process.argv[2] || path.join(here, '..', 'target', 'release', 'softarm'));
+const outDir = path.join(here, 'out');
+mkdirSync(outDir, { recursive: true });
+
+let passed = 0;
+let failed = 0;
+function check(name, ok, detail = '') {
+  if (ok) {
+    passed += 1;
+    console.log(`ok   ${name}`);
+  } else {
+    failed += 1;
+    console.log(`FAIL ${name}${detail ? `: ${detail}` : ''}`);
+  }
+}
+
+/** Starts `softarm serve --port 0` and resolves with [child, base URL] once it prints the URL. */
+function startServer() {
+  return new Promise((resolve, reject) => {
+    const child = spawn(binary, ['serve', '--port', '0'], { stdio: ['ignore', 'pipe', 'inherit'] });
+    let text = '';
+    const timer = setTimeout(() => reject(new Error(`no URL from softarm serve: ${text}`)), 20000);
+    child.on('error', reject);
+    child.on('exit', (code) => reject(new Error(`softarm serve exited (${code}): ${text}`)));
+    child.stdout.on('data', (chunk) => {
+      text += chunk;
+      const m = text.match(/http:\/\/127\.0\.0\.1:\d+\//);
+      if (m) {
+        clearTimeout(timer);
+        resolve([child, m[0].replace(/\/$/, '')]);
+      }
+    });
+  });
+}
+
+async function api(base, endpoint, body) {
+  const r = await fetch(`${base}${endpoint}`, { method: 'POST', body: JSON.stringify(body) });
+  return [r.status, await r.json()];
+}
+
+/** Waits until the page has no request in flight or waiting, and at least `answered` answers. */
+async function settle(page, answered) {
+  await page.waitForFunction((n) => window.viewer && window.viewer.idle() && window.viewer.solver.answered >= n, answered, { timeout: 20000 });
+}
+
+const answeredCount = (page) => page.evaluate(() => window.viewer.solver.answered);
+
+/** Displayed pose table: per module {x, y, z, kappa, phi, length} as {text, value}. */
+function readPose(page) {
+  return page.$$eval('#pose tbody tr', (rows) => rows.map((tr) => {
+    const o = {};
+    tr.querySelectorAll('td[data-k]').forEach((td) => { o[td.dataset.k] = { text: td.textContent, value: Number(td.dataset.value) }; });
+    return o;
+  }));
+}
+
+/** Fraction of non-white pixels and number of distinct colours of a PNG, decoded by the browser. */
+function pixelStats(page, png) {
+  return page.evaluate(async (b64) => {
+    const img = new Image();
+    img.src = `data:image/png;base64,${b64}`;
+    await img.decode();
+    const c = document.createElement('canvas');
+    c.width = img.width;
+    c.height = img.height;
+    const ctx = c.getContext('2d');
+    ctx.drawImage(img, 0, 0);
+    const d = ctx.getImageData(0, 0, c.width, c.height).data;
+    let ink = 0;
+    const colours = new Set();
+    for (let i = 0; i < d.length; i += 4) {
+      if (d[i] < 245 || d[i + 1] < 245 || d[i + 2] < 245) ink += 1;
+      if (i % 40 === 0) colours.add((d[i] >> 3) * 1024 + (d[i + 1] >> 3) * 32 + (d[i + 2] >> 3));
+    }
+    return { ink: ink / (d.length / 4), colours: colours.size, width: c.width, height: c.height };
+  }, png.toString('base64'));
+}
+
+async function main() {
+  const [server, base] = await startServer();
+  const profile = mkdtempSync(path.join(tmpdir(), 'softarm-e2e-profile-'));
+  let context;
+  try {
+    // A persistent context is Playwright's way of passing a fresh --user-data-dir.
+    context = await chromium.launchPersistentContext(profile, {
+      executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+      headless: true,
+      args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+        '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+      viewport: { width: 1400, height: 860 },
+    });
+    const page = context.pages()[0] || (await context.newPage());
+    const foreign = [];
+    const consoleErrors = [];
+    page.on('request', (req) => { if (!req.url().startsWith(base) && !req.url().startsWith('data:') && !req.url().startsWith('blob:')) foreign.push(req.url()); });
+    page.on('console', (msg) => { if (msg.type() === 'error' && !/Failed to load resource/.test(msg.text())) consoleErrors.push(msg.text()); });
+    page.on('pageerror', (e) => consoleErrors.push(String(e)));
+
+    // 1. The page loads and shows the rest pose.
+    await page.goto(`${base}/`);
+    await page.waitForSelector('#pose tbody tr');
+    await settle(page, 1);
+    const rest = await readPose(page);
+    const modules = rest.length;
+    check('page shows one pose row per module', modules >= 1, `${modules} rows`);
+    const [, restApi] = await api(base, '/api/forward', { pressures_kpa: Array.from({ length: modules }, () => [0, 0, 0]) });
+    check('rest tip equals the API', Math.abs(rest[modules - 1].y.value - restApi.tips_mm[modules - 1][1]) < 1e-9);
+
+    // 2. Move a slider (mouse drag on the last module's channel 1) and compare with the API.
+    const slider = page.locator(`#p-${modules}-1`);
+    const box = await slider.boundingBox();
+    const before = await answeredCount(page);
+    await page.mouse.move(box.x + 4, box.y + box.height / 2);
+    await page.mouse.down();
+    for (let i = 1; i <= 10; i++) await page.mouse.move(box.x + 4 + (i / 10) * box.width * 0.45, box.y + box.height / 2);
+    await page.mouse.up();
+    await settle(page, before + 1);
+    const pressures = await page.evaluate(() => window.viewer.state.pressures);
+    const moved = pressures[modules - 1][0];
+    check('slider drag sets a pressure', moved > 10, `p = ${moved} kPa`);
+    const shown = await readPose(page);
+    const [status, fwd] = await api(base, '/api/forward', { robot: await page.evaluate(() => window.viewer.state.robot), pressures_kpa: pressures });
+    check('API answers the same forward request', status === 200 && fwd.converged, JSON.stringify(fwd).slice(0, 200));
+    const tip = fwd.tips_mm[modules - 1];
+    const row = shown[modules - 1];
+    check('displayed tip changed', Math.hypot(row.x.value - rest[modules - 1].x.value, row.y.value - rest[modules - 1].y.value, row.z.value - rest[modules - 1].z.value) > 1, JSON.stringify(row));
+    check('displayed tip values equal the API (bit for bit)', row.x.value === tip[0] && row.y.value === tip[1] && row.z.value === tip[2], `${JSON.stringify(row)} vs ${tip}`);
+    check('displayed tip text is the API value to 0.01 mm', row.x.text === tip[0].toFixed(2) && row.y.text === tip[1].toFixed(2) && row.z.text === tip[2].toFixed(2));
+    check('displayed κ equals the API', row.kappa.value === fwd.modules[modules - 1].kappa_per_m);
+    const statusText = await page.textContent('#status');
+    check('status says converged', /converged/.test(statusText), statusText);
+    await page.screenshot({ path: path.join(outDir, 'forward.png') });
+
+    // 3. Inverse mode: drag the last module's target; the page shows the API's pressures.
+    const n0 = await answeredCount(page);
+    await page.click('#mode-inverse');
+    await settle(page, n0 + 1);
+    const target = page.locator(`#target-${modules}`);
+    check('inverse mode shows a target per module', (await page.locator('g.target').count()) === modules);
+    const tb = await target.boundingBox();
+    const [cx, cy] = [tb.x + tb.width / 2, tb.y + tb.height / 2];
+    const startTarget = await page.evaluate((n) => window.viewer.state.targets[n - 1].slice(), modules);
+    const n1 = await answeredCount(page);
+    await page.mouse.move(cx, cy);
+    await page.mouse.down();
+    for (let i = 1; i <= 12; i++) await page.mouse.move(cx - 2.5 * i, cy - 1.5 * i);
+    await page.mouse.up();
+    await settle(page, n1 + 1);
+    const targets = await page.evaluate(() => window.viewer.state.targets);
+    const movedBy = Math.hypot(...targets[modules - 1].map((v, i) => v - startTarget[i]));
+    check('dragging moves the target', movedBy > 1, `${movedBy.toFixed(3)} mm`);
+    const [istatus, inv] = await api(base, '/api/inverse', { robot: await page.evaluate(() => window.viewer.state.robot), tips_mm: targets });
+    check('API answers the same inverse request', istatus === 200, JSON.stringify(inv).slice(0, 300));
+    const shownP = await page.$$eval('#inverse-pressures tbody tr', (rows) => rows.map((tr) => [...tr.querySelectorAll('td[data-k]')].map((td) => ({ value: Number(td.dataset.value), bad: td.classList.contains('bad') }))));
+    check('displayed pressures equal the API', istatus === 200 && shownP.length === modules && shownP.every((r, n) => r.every((c, k) => c.value === inv.pressures_kpa[n][k])), JSON.stringify(shownP));
+    check('infeasible pressures are marked exactly when the API says so', istatus === 200 && shownP.every((r, n) => r.some((c) => c.bad) === !inv.feasible[n]));
+    const targetInput = Number(await page.inputValue(`#t-${modules}-x`));
+    check('target coordinates shown in the inputs', Math.abs(targetInput - targets[modules - 1][0]) < 0.006);
+    const shot = await page.screenshot({ path: path.join(outDir, 'viewer.png') });
+    const stats = await pixelStats(page, shot);
+    check('screenshot is not blank', stats.ink > 0.05 && stats.colours > 20, JSON.stringify(stats));
+    const view = await page.locator('#view').screenshot({ path: path.join(outDir, 'view.png') });
+    const vstats = await pixelStats(page, view);
+    check('3-D view is drawn (lines of several colours)', vstats.ink > 0.01 && vstats.colours > 10, JSON.stringify(vstats));
+
+    // 4. A bad pasted robot shows its error in the dialog.
+    await page.click('#toml-open');
+    await page.fill('#toml-text', 'name = "broken"\n[[module]]\nlength_mm = -3\n');
+    await page.click('#toml-use');
+    await page.waitForFunction(() => document.getElementById('toml-error').textContent.length > 0, null, { timeout: 10000 });
+    const tomlError = await page.textContent('#toml-error');
+    check('a bad robot TOML shows an error', tomlError.length > 10, tomlError);
+    await page.keyboard.press('Escape');
+
+    check('no request outside the page\'s own server', foreign.length === 0, foreign.join(' '));
+    check('no script errors in the console', consoleErrors.length === 0, consoleErrors.join(' | '));
+  } finally {
+    if (context) await context.close();
+    server.kill();
+    rmSync(profile, { recursive: true, force: true });
+  }
+}
+
+main()
+  .catch((e) => { failed += 1; console.log(`FAIL the test could not run: ${e.stack || e}`); })
+  .finally(() => {
+    console.log(`${passed} passed, ${failed} failed`);
+    writeFileSync(path.join(outDir, 'result.txt'), `${passed} passed, ${failed} failed\n`);
+    process.exit(failed === 0 ? 0 : 1);
+  });
