@@ -47,13 +47,13 @@ struct RobotRequest {
 #[serde(deny_unknown_fields)]
 struct ForwardRequest {
     robot: Option<String>,
-    pressures_kpa: Vec<[f64; 3]>,
+    pressures_kpa: Vec<Vec<f64>>,
     #[serde(default = "yes")]
     gravity: bool,
     #[serde(default)]
-    tip_forces_n: Option<Vec<[f64; 3]>>,
+    tip_forces_n: Option<Vec<Vec<f64>>>,
     #[serde(default)]
-    tip_moments_nmm: Option<Vec<[f64; 3]>>,
+    tip_moments_nmm: Option<Vec<Vec<f64>>>,
     #[serde(default)]
     samples: Option<usize>,
 }
@@ -63,13 +63,13 @@ struct ForwardRequest {
 #[serde(deny_unknown_fields)]
 struct InverseRequest {
     robot: Option<String>,
-    tips_mm: Vec<[f64; 3]>,
+    tips_mm: Vec<Vec<f64>>,
     #[serde(default = "yes")]
     gravity: bool,
     #[serde(default)]
-    tip_forces_n: Option<Vec<[f64; 3]>>,
+    tip_forces_n: Option<Vec<Vec<f64>>>,
     #[serde(default)]
-    tip_moments_nmm: Option<Vec<[f64; 3]>>,
+    tip_moments_nmm: Option<Vec<Vec<f64>>>,
     #[serde(default)]
     samples: Option<usize>,
 }
@@ -86,21 +86,31 @@ fn mm(p: &[f64; 3]) -> [f64; 3] {
     p.map(|v| v * 1e3)
 }
 
-/// Every number finite (JSON has no NaN, but 1e999 parses as infinity in some clients' output).
-fn check_finite(what: &str, rows: &[[f64; 3]]) -> Result<(), String> {
-    for (n, row) in rows.iter().enumerate() {
-        if !row.iter().all(|v| v.is_finite()) {
-            return Err(format!("{what}: module {} has a non-finite number", n + 1));
-        }
-    }
-    Ok(())
+/// Rows of three finite numbers, one per module (JSON has no NaN; the check is for safety).
+fn triples(what: &str, rows: &[Vec<f64>]) -> Result<Vec<[f64; 3]>, String> {
+    rows.iter()
+        .enumerate()
+        .map(|(n, row)| {
+            let t: [f64; 3] = row.as_slice().try_into().map_err(|_| {
+                format!(
+                    "{what}: module {} has {} numbers, expected 3",
+                    n + 1,
+                    row.len()
+                )
+            })?;
+            if !t.iter().all(|v| v.is_finite()) {
+                return Err(format!("{what}: module {} has a non-finite number", n + 1));
+            }
+            Ok(t)
+        })
+        .collect()
 }
 
 /// Tip forces \[N\] and moments \[N·mm\] per module (world frame) → [`Loads`].
 fn tip_loads(
     modules: usize,
-    forces_n: &Option<Vec<[f64; 3]>>,
-    moments_nmm: &Option<Vec<[f64; 3]>>,
+    forces_n: &Option<Vec<Vec<f64>>>,
+    moments_nmm: &Option<Vec<Vec<f64>>>,
 ) -> Result<Loads, String> {
     let mut per_module = vec![([0.0; 3], [0.0; 3]); modules];
     for (what, rows, scale, slot) in [
@@ -114,8 +124,7 @@ fn tip_loads(
                 rows.len()
             ));
         }
-        check_finite(what, rows)?;
-        for (n, row) in rows.iter().enumerate() {
+        for (n, row) in triples(what, rows)?.iter().enumerate() {
             let v = row.map(|x| x * scale);
             if slot == 0 {
                 per_module[n].0 = v;
@@ -283,11 +292,11 @@ impl Robots {
     /// `POST /api/forward`: equilibrium under channel pressures \[kPa\] (MODEL.md §6).
     pub fn forward(&self, body: &str) -> Result<String, String> {
         let req: ForwardRequest = parse(body)?;
-        check_finite("pressures_kpa", &req.pressures_kpa)?;
+        let pressures_kpa = triples("pressures_kpa", &req.pressures_kpa)?;
         let arm = self.arm(&req.robot, req.gravity)?;
         let loads = tip_loads(arm.module_count(), &req.tip_forces_n, &req.tip_moments_nmm)?;
         let pressures_pa: Vec<[f64; 3]> =
-            req.pressures_kpa.iter().map(|p| p.map(|v| v * 1e3)).collect();
+            pressures_kpa.iter().map(|p| p.map(|v| v * 1e3)).collect();
         let sol = arm
             .forward_statics(&pressures_pa, &loads, &ForwardOptions::default())
             .map_err(|e| e.to_string())?;
@@ -311,10 +320,10 @@ impl Robots {
     /// `tips_mm` (MODEL.md §6).
     pub fn inverse(&self, body: &str) -> Result<String, String> {
         let req: InverseRequest = parse(body)?;
-        check_finite("tips_mm", &req.tips_mm)?;
+        let tips_mm = triples("tips_mm", &req.tips_mm)?;
         let arm = self.arm(&req.robot, req.gravity)?;
         let loads = tip_loads(arm.module_count(), &req.tip_forces_n, &req.tip_moments_nmm)?;
-        let points_m: Vec<[f64; 3]> = req.tips_mm.iter().map(|p| p.map(|v| v / 1e3)).collect();
+        let points_m: Vec<[f64; 3]> = tips_mm.iter().map(|p| p.map(|v| v / 1e3)).collect();
         let sol = arm
             .inverse_statics(&points_m, &loads)
             .map_err(|e| e.to_string())?;

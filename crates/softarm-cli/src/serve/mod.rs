@@ -28,7 +28,11 @@ pub struct Options<'a> {
 
 /// The embedded page: (path, content type, body).
 const ASSETS: &[(&str, &str, &str)] = &[
-    ("/", "text/html; charset=utf-8", include_str!("assets/index.html")),
+    (
+        "/",
+        "text/html; charset=utf-8",
+        include_str!("assets/index.html"),
+    ),
     (
         "/viewer.js",
         "text/javascript; charset=utf-8",
@@ -50,7 +54,10 @@ pub fn run(options: &Options) -> anyhow::Result<ExitCode> {
         .server_addr()
         .to_ip()
         .context("the server has no IP address")?;
-    println!("softarm viewer: http://{addr}/  (robot {}; Ctrl-C stops)", options.robot);
+    println!(
+        "softarm viewer: http://{addr}/  (robot {}; Ctrl-C stops)",
+        options.robot
+    );
     use std::io::Write;
     std::io::stdout().flush().ok();
 
@@ -81,10 +88,9 @@ fn json_answer(status: u16, body: String) -> Answer {
 
 /// Answers one request; a panic inside the computation becomes a 500, never a dead worker.
 fn handle(mut request: Request, robots: &Robots) {
-    let answer = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        route(&mut request, robots)
-    }))
-    .unwrap_or_else(|_| json_answer(500, api::error_json("internal error")));
+    let answer =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| route(&mut request, robots)))
+            .unwrap_or_else(|_| json_answer(500, api::error_json("internal error")));
     let (status, content_type, body) = answer;
     let header = Header::from_bytes("Content-Type", content_type).expect("a valid header");
     let no_cache = Header::from_bytes("Cache-Control", "no-store").expect("a valid header");
@@ -116,15 +122,18 @@ fn route(request: &mut Request, robots: &Robots) -> Answer {
                 Err(message) => json_answer(400, api::error_json(&message)),
             }
         }
-        (_, path) if path.starts_with("/api/") => json_answer(
-            405,
-            api::error_json("use POST (GET only for /api/robots)"),
-        ),
+        (_, path) if path.starts_with("/api/") => {
+            json_answer(405, api::error_json("use POST (GET only for /api/robots)"))
+        }
         (Method::Get | Method::Head, path) => match ASSETS.iter().find(|(p, _, _)| *p == path) {
             Some((_, content_type, body)) => (200, content_type, body.as_bytes().to_vec()),
             None => (404, "text/plain; charset=utf-8", b"not found".to_vec()),
         },
-        _ => (405, "text/plain; charset=utf-8", b"method not allowed".to_vec()),
+        _ => (
+            405,
+            "text/plain; charset=utf-8",
+            b"method not allowed".to_vec(),
+        ),
     }
 }
 

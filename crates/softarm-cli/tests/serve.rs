@@ -1,0 +1,490 @@
+//! Tests of `softarm serve` over HTTP: each test starts the binary on an ephemeral port and talks
+//! to it with a minimal HTTP/1.1 client over `TcpStream`. Numbers must equal the library's bit for
+//! bit (same code, same conversions; serde_json round-trips f64 exactly); bad requests get 400 with
+//! `{"error": …}`, oversized bodies 413, and the server keeps answering afterwards.
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use serde_json::{json, Value};
+use softarm::loads::Loads;
+use softarm::statics::{Arm, ForwardOptions};
+use softarm::Robot;
+
+/// A running `softarm serve`, killed on drop.
+struct Server {
+    child: Child,
+    addr: String,
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn serve(args: &[&str]) -> Server {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_softarm"))
+        .args(["serve", "--port", "0"])
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("starting softarm serve");
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let start = line.find("http://").expect("the URL on stdout") + "http://".len();
+    let addr = line[start..].split('/').next().unwrap().to_string();
+    assert!(addr.starts_with("127.0.0.1:"), "binds loopback: {line}");
+    Server { child, addr }
+}
+
+/// One request on a fresh connection: (status, body).
+fn request(addr: &str, method: &str, path: &str, body: &[u8]) -> (u16, String) {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+    let head = format!(
+        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
+        body.len()
+    );
+    s.write_all(head.as_bytes()).unwrap();
+    // The server may answer (413) and stop reading before the whole body is sent.
+    let _ = s.write_all(body);
+    let mut raw = Vec::new();
+    let _ = s.read_to_end(&mut raw);
+    let text = String::from_utf8_lossy(&raw).into_owned();
+    let status: u16 = text
+        .split_whitespace()
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or_else(|| panic!("no status line in {text:?}"));
+    let body = text
+        .split_once("\r\n\r\n")
+        .map_or(String::new(), |(_, b)| b.to_string());
+    (status, body)
+}
+
+fn post(addr: &str, path: &str, body: &Value) -> (u16, Value) {
+    let (status, text) = request(addr, "POST", path, body.to_string().as_bytes());
+    let v = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}: {text}"));
+    (status, v)
+}
+
+fn arm(name: &str) -> Arm {
+    Arm::from_description(Robot::load(name).unwrap()).unwrap()
+}
+
+fn floats(v: &Value) -> Vec<f64> {
+    match v {
+        Value::Array(a) => a.iter().flat_map(floats).collect(),
+        Value::Number(n) => vec![n.as_f64().unwrap()],
+        other => panic!("not a number array: {other}"),
+    }
+}
+
+/// `/api/forward` against `Arm::forward_statics` with the same inputs (gravity on and off, a tip
+/// load): tips, (κ, φ, l), flags and eigenvalue equal bit for bit.
+#[test]
+fn forward_equals_the_library() {
+    let server = serve(&[]);
+    let pressures_kpa = [[12.0, 3.5, 0.0], [0.0, 40.0, 17.25]];
+    let pressures_pa: Vec<[f64; 3]> = pressures_kpa.iter().map(|p| p.map(|v| v * 1e3)).collect();
+    for (gravity, force) in [
+        (true, [0.0; 3]),
+        (false, [0.0; 3]),
+        (true, [0.05, -0.1, 0.02]),
+    ] {
+        let mut robot = Robot::load("stiff-flop-2016").unwrap();
+        if !gravity {
+            robot.gravity_m_s2 = [0.0; 3];
+        }
+        let lib = Arm::from_description(robot).unwrap();
+        let loads = Loads::at_tips(&[([0.0; 3], [0.0; 3]), (force, [0.0; 3])]);
+        let want = lib
+            .forward_statics(&pressures_pa, &loads, &ForwardOptions::default())
+            .unwrap();
+        assert!(want.converged);
+        let (status, got) = post(
+            &server.addr,
+            "/api/forward",
+            &json!({"robot": "stiff-flop-2016", "pressures_kpa": pressures_kpa, "gravity": gravity,
+                    "tip_forces_n": [[0.0, 0.0, 0.0], force]}),
+        );
+        assert_eq!(status, 200, "{got}");
+        let tips: Vec<f64> = want
+            .tracked_world_m
+            .iter()
+            .flatten()
+            .map(|v| v * 1e3)
+            .collect();
+        assert_eq!(floats(&got["tips_mm"]), tips);
+        let ends: Vec<f64> = want
+            .tips_world_m
+            .iter()
+            .flatten()
+            .map(|v| v * 1e3)
+            .collect();
+        assert_eq!(floats(&got["ends_mm"]), ends);
+        for (n, a) in want.arcs.iter().enumerate() {
+            let m = &got["modules"][n];
+            assert_eq!(m["kappa_per_m"].as_f64().unwrap(), a.kappa_per_m);
+            assert_eq!(m["phi_deg"].as_f64().unwrap(), a.phi_rad.to_degrees());
+            assert_eq!(m["length_mm"].as_f64().unwrap(), a.length_m * 1e3);
+            assert_eq!(floats(&m["q"]), want.q[n].to_vec());
+        }
+        assert_eq!(got["converged"], json!(true));
+        assert_eq!(got["iterations"], json!(want.iterations));
+        assert_eq!(got["min_eigenvalue"].as_f64().unwrap(), want.min_eigenvalue);
+        assert_eq!(got["stable"], json!(want.stable()));
+        // Gravity and the load change the answer (the flags are not ignored).
+        if !gravity || force[0] != 0.0 {
+            let (_, plain) = post(
+                &server.addr,
+                "/api/forward",
+                &json!({"pressures_kpa": pressures_kpa}),
+            );
+            let d = floats(&plain["tips_mm"])[4] - floats(&got["tips_mm"])[4];
+            assert!(d.abs() > 0.01, "tip y moved by {d} mm only");
+        }
+    }
+}
+
+/// The shape samples follow the chain: first point at the module's base, last at its tip (the
+/// previous module's end), section axes orthonormal.
+#[test]
+fn shape_samples_join_up_at_the_tips() {
+    let server = serve(&[]);
+    let (status, got) = post(
+        &server.addr,
+        "/api/forward",
+        &json!({"pressures_kpa": [[20.0, 0.0, 5.0], [0.0, 60.0, 0.0]], "samples": 10}),
+    );
+    assert_eq!(status, 200, "{got}");
+    let ends = floats(&got["ends_mm"]);
+    let mut base = [0.0; 3];
+    for n in 0..2 {
+        let s = &got["shape"][n];
+        let pts = floats(&s["points_mm"]);
+        assert_eq!(pts.len(), 33);
+        for i in 0..3 {
+            assert!((pts[i] - base[i]).abs() < 1e-9, "module {n} base");
+            assert!(
+                (pts[30 + i] - ends[3 * n + i]).abs() < 1e-9,
+                "module {n} tip"
+            );
+        }
+        let (x, z) = (floats(&s["x_axes"]), floats(&s["z_axes"]));
+        for k in 0..11 {
+            let (a, b) = (&x[3 * k..3 * k + 3], &z[3 * k..3 * k + 3]);
+            let dot = |u: &[f64], v: &[f64]| u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+            assert!((dot(a, a) - 1.0).abs() < 1e-12 && (dot(b, b) - 1.0).abs() < 1e-12);
+            assert!(dot(a, b).abs() < 1e-12);
+        }
+        base = [ends[3 * n], ends[3 * n + 1], ends[3 * n + 2]];
+    }
+}
+
+/// `/api/inverse` against `Arm::inverse_statics`, and a round trip: the pressures of the forward
+/// answer's tips are the pressures that were put in (≤ 1e-6 kPa).
+#[test]
+fn inverse_equals_the_library_and_inverts_forward() {
+    let server = serve(&["--robot", "stiff-flop-module"]);
+    let lib = arm("stiff-flop-module");
+    let p_in = [[30.0, 10.0, 0.0]];
+    let (_, fwd) = post(
+        &server.addr,
+        "/api/forward",
+        &json!({"pressures_kpa": p_in}),
+    );
+    let tips = fwd["tips_mm"].clone();
+    let (status, got) = post(&server.addr, "/api/inverse", &json!({"tips_mm": tips}));
+    assert_eq!(status, 200, "{got}");
+    let pts: Vec<[f64; 3]> = vec![{
+        let t = floats(&tips);
+        [t[0] / 1e3, t[1] / 1e3, t[2] / 1e3]
+    }];
+    let want = lib.inverse_statics(&pts, &Loads::none()).unwrap();
+    let p: Vec<f64> = want.modules[0]
+        .pressures_pa
+        .iter()
+        .map(|v| v / 1e3)
+        .collect();
+    assert_eq!(floats(&got["pressures_kpa"]), p);
+    assert_eq!(got["feasible"], json!([want.modules[0].feasible]));
+    assert_eq!(floats(&got["modules"][0]["q"]), want.modules[0].q.to_vec());
+    for (a, b) in p.iter().zip(p_in[0]) {
+        assert!((a - b).abs() < 1e-6, "round trip {a} vs {b} kPa");
+    }
+    // An infeasible target: negative pressures are returned and flagged.
+    let t = floats(&tips);
+    let (status, far) = post(
+        &server.addr,
+        "/api/inverse",
+        &json!({"tips_mm": [[t[0], t[1] - 3.0, t[2]]]}),
+    );
+    assert_eq!(status, 200, "{far}");
+    assert_eq!(far["feasible"], json!([false]));
+    assert!(floats(&far["pressures_kpa"]).iter().any(|p| *p < 0.0));
+}
+
+/// A robot given as TOML text answers like the built-in it copies; a bad description is a 400
+/// naming the problem.
+#[test]
+fn robot_as_toml_text() {
+    let server = serve(&[]);
+    let text = softarm::builtin_toml("stiff-flop-2016").unwrap();
+    let body =
+        |robot: &str| json!({"robot": robot, "pressures_kpa": [[5.0, 0.0, 0.0], [0.0, 9.0, 0.0]]});
+    let (s1, by_name) = post(&server.addr, "/api/forward", &body("stiff-flop-2016"));
+    let (s2, by_text) = post(&server.addr, "/api/forward", &body(text));
+    assert_eq!((s1, s2), (200, 200));
+    assert_eq!(by_name["tips_mm"], by_text["tips_mm"]);
+    let (status, desc) = post(&server.addr, "/api/robot", &json!({"robot": text}));
+    assert_eq!(status, 200, "{desc}");
+    assert_eq!(desc["modules"][1]["length_mm"].as_f64().unwrap(), 28.2);
+    assert_eq!(
+        desc["modules"][0]["max_pressure_kpa"].as_f64().unwrap(),
+        100.0
+    );
+    let bad = text.replacen("length_mm = 20.0", "length_mm = -20.0", 1);
+    let (status, err) = post(&server.addr, "/api/forward", &body(&bad));
+    assert_eq!(status, 400);
+    assert!(
+        err["error"].as_str().unwrap().contains("length_mm"),
+        "{err}"
+    );
+}
+
+/// Every kind of bad request: 400 with a JSON error message, and the server still answers.
+#[test]
+fn bad_requests_get_400_with_a_message() {
+    let server = serve(&[]);
+    let two = json!([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]);
+    let cases: Vec<(&str, String, &str)> = vec![
+        (
+            "/api/forward",
+            "{\"pressures_kpa\": [[1, 2, 3]".into(),
+            "JSON",
+        ),
+        ("/api/forward", "not json".into(), "JSON"),
+        ("/api/forward", "".into(), "JSON"),
+        (
+            "/api/forward",
+            json!({"robot": "no-such-robot", "pressures_kpa": two}).to_string(),
+            "unknown robot",
+        ),
+        (
+            "/api/forward",
+            json!({"pressures_kpa": [[1.0, 2.0], [0.0, 0.0, 0.0]]}).to_string(),
+            "module 1 has 2 numbers, expected 3",
+        ),
+        (
+            "/api/forward",
+            json!({"pressures_kpa": [[1.0, 2.0, 3.0, 4.0], [0.0, 0.0, 0.0]]}).to_string(),
+            "module 1 has 4 numbers",
+        ),
+        (
+            "/api/forward",
+            json!({"pressures_kpa": [[0.0, 0.0, 0.0]]}).to_string(),
+            "2 modules",
+        ),
+        (
+            "/api/forward",
+            json!({"pressures_kpa": "high"}).to_string(),
+            "JSON",
+        ),
+        (
+            "/api/forward",
+            "{\"pressures_kpa\": [[NaN, 0, 0], [0, 0, 0]]}".into(),
+            "JSON",
+        ),
+        (
+            "/api/forward",
+            "{\"pressures_kpa\": [[1e999, 0, 0], [0, 0, 0]]}".into(),
+            "JSON",
+        ),
+        (
+            "/api/forward",
+            json!({"pressures_kpa": two, "colour": "red"}).to_string(),
+            "unknown field",
+        ),
+        (
+            "/api/forward",
+            json!({"pressures_kpa": two, "tip_forces_n": [[1.0, 0.0, 0.0]]}).to_string(),
+            "tip_forces_n",
+        ),
+        (
+            "/api/forward",
+            json!({"pressures_kpa": two, "samples": 0}).to_string(),
+            "samples",
+        ),
+        (
+            "/api/forward",
+            json!({"robot": "[[module]]\nlength_mm = 1", "pressures_kpa": two}).to_string(),
+            "robot",
+        ),
+        (
+            "/api/inverse",
+            json!({"tips_mm": [[0.0, 20.0]]}).to_string(),
+            "tips_mm: module 1 has 2 numbers",
+        ),
+        (
+            "/api/inverse",
+            json!({"tips_mm": [[0.0, 20.0, 0.0]]}).to_string(),
+            "2 modules",
+        ),
+        (
+            "/api/inverse",
+            json!({"tips_mm": [[0.0, -20.0, 0.0], [0.0, 40.0, 0.0]]}).to_string(),
+            "module 1",
+        ),
+        ("/api/robot", json!({"robot": 3}).to_string(), "JSON"),
+        (
+            "/api/robot",
+            json!({"robot": "no-such-robot"}).to_string(),
+            "unknown robot",
+        ),
+    ];
+    for (path, body, needle) in &cases {
+        let (status, text) = request(&server.addr, "POST", path, body.as_bytes());
+        assert_eq!(status, 400, "{path} {body}: {text}");
+        let v: Value = serde_json::from_str(&text).unwrap();
+        let msg = v["error"]
+            .as_str()
+            .unwrap_or_else(|| panic!("no error in {text}"));
+        assert!(
+            msg.contains(needle),
+            "{path} {body}: {msg:?} lacks {needle:?}"
+        );
+    }
+    assert_eq!(request(&server.addr, "GET", "/api/forward", b"").0, 405);
+    assert_eq!(request(&server.addr, "POST", "/api/nothing", b"{}").0, 404);
+    assert_eq!(request(&server.addr, "GET", "/secret.txt", b"").0, 404);
+    let (status, _) = post(&server.addr, "/api/forward", &json!({"pressures_kpa": two}));
+    assert_eq!(status, 200, "still answering after the bad requests");
+}
+
+/// Bodies over 1 MiB get 413 (declared length and actual bytes); exactly 1 MiB is read.
+#[test]
+fn oversized_bodies_get_413() {
+    let server = serve(&[]);
+    let mut big = b"{\"pressures_kpa\": [[0,0,0],[0,0,0]], \"robot\": \"".to_vec();
+    big.resize((1 << 20) + 1, b'x');
+    let (status, text) = request(&server.addr, "POST", "/api/forward", &big);
+    assert_eq!(status, 413, "{text}");
+    assert!(text.contains("error"));
+    // 1 MiB exactly (whitespace padding after valid JSON) is accepted.
+    let mut ok = json!({"pressures_kpa": [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]})
+        .to_string()
+        .into_bytes();
+    ok.resize(1 << 20, b' ');
+    assert_eq!(request(&server.addr, "POST", "/api/forward", &ok).0, 200);
+}
+
+/// 200 forward requests from 8 threads at once, each with its own pressures: all answered, each
+/// with the library's tip.
+#[test]
+fn concurrent_requests_are_all_answered() {
+    let server = serve(&[]);
+    let lib = arm("stiff-flop-2016");
+    let addr = server.addr.clone();
+    let results: Vec<(usize, u16, Value)> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..8)
+            .map(|t| {
+                let addr = addr.clone();
+                s.spawn(move || {
+                    (0..25)
+                        .map(|i| {
+                            let k = 25 * t + i;
+                            let p = [
+                                [(k % 10) as f64, 0.0, 0.0],
+                                [0.0, (k / 10) as f64 * 3.0, 0.0],
+                            ];
+                            let (status, v) = post(
+                                &addr,
+                                "/api/forward",
+                                &json!({"pressures_kpa": p, "samples": 2}),
+                            );
+                            (k, status, v)
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap())
+            .collect()
+    });
+    assert_eq!(results.len(), 200);
+    for (k, status, v) in results {
+        assert_eq!(status, 200, "request {k}: {v}");
+        let p = [
+            [(k % 10) as f64 * 1e3, 0.0, 0.0],
+            [0.0, (k / 10) as f64 * 3e3, 0.0],
+        ];
+        let want = lib
+            .forward_statics(&p, &Loads::none(), &ForwardOptions::default())
+            .unwrap();
+        let tip: Vec<f64> = want.tracked_world_m[1].iter().map(|v| v * 1e3).collect();
+        assert_eq!(floats(&v["tips_mm"][1]), tip, "request {k}");
+    }
+}
+
+/// The page and its assets are served from the binary; the robot list names the built-ins.
+#[test]
+fn page_and_robot_list() {
+    let server = serve(&[]);
+    let (status, html) = request(&server.addr, "GET", "/", b"");
+    assert_eq!(status, 200);
+    assert!(html.contains("<script src=\"/viewer.js\">"));
+    let (status, js) = request(&server.addr, "GET", "/viewer.js", b"");
+    assert_eq!(status, 200);
+    assert!(js.contains("/api/forward"));
+    // No script or stylesheet from anywhere but the server itself.
+    for text in [&html, &js] {
+        assert!(
+            !text.contains("src=\"http")
+                && !text.contains("href=\"http")
+                && !text.contains("https://")
+        );
+    }
+    let (status, text) = request(&server.addr, "GET", "/api/robots", b"");
+    assert_eq!(status, 200);
+    let v: Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["default"], json!("stiff-flop-2016"));
+    assert_eq!(v["robots"], json!(softarm::builtin_names()));
+}
+
+/// A robot file given with --robot is served under its path; a bad one stops start-up.
+#[test]
+fn robot_file_at_start_up() {
+    let dir = std::env::temp_dir().join(format!("softarm-serve-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("arm.toml");
+    std::fs::write(&file, softarm::builtin_toml("stiff-flop-module").unwrap()).unwrap();
+    let path = file.to_str().unwrap();
+    let server = serve(&["--robot", path]);
+    let (status, text) = request(&server.addr, "GET", "/api/robots", b"");
+    assert_eq!(status, 200);
+    let v: Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["default"], json!(path));
+    let (status, fwd) = post(
+        &server.addr,
+        "/api/forward",
+        &json!({"pressures_kpa": [[10.0, 0.0, 0.0]]}),
+    );
+    assert_eq!(status, 200, "{fwd}");
+    std::fs::write(&file, "not = [valid").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_softarm"))
+        .args(["serve", "--port", "0", "--robot", path])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
