@@ -179,7 +179,23 @@ async function main() {
     const vstats = await pixelStats(page, view);
     check('3-D view is drawn (lines of several colours)', vstats.ink > 0.01 && vstats.colours > 10, JSON.stringify(vstats));
 
-    // 4. A bad pasted robot shows its error in the dialog.
+    // 4. Section view: Rivlin's map of the chosen module at the current pose, as the API draws it.
+    const n2 = await page.evaluate(() => window.viewer.sectioner.answered);
+    await page.click('#mode-section');
+    await page.selectOption('#section-module', { value: String(modules - 1) });
+    await page.waitForFunction((n) => window.viewer.idle() && window.viewer.sectioner.answered > n && window.viewer.state.section, n2, { timeout: 20000 });
+    await settle(page, 0);
+    const sec = await page.evaluate(() => ({ module: window.viewer.state.section.module, lambda1: window.viewer.state.section.lambda1, pose: window.viewer.state.shown.modules }));
+    const mSec = sec.pose[modules - 1];
+    const [sstatus, secApi] = await api(base, '/api/section', { robot: await page.evaluate(() => window.viewer.state.robot), module: modules, kappa_per_m: mSec.kappa_per_m, phi_deg: mSec.phi_deg, length_mm: mSec.length_mm, grid: 64 });
+    check('section view shows the chosen module', sec.module === modules && sstatus === 200 && secApi.lambda1 === sec.lambda1, JSON.stringify([sec.module, sec.lambda1, secApi.lambda1]));
+    const cells = await page.locator('#section-view polygon').count();
+    check('section view draws the energy-density cells', cells > 500, `${cells} polygons`);
+    const sshot = await page.locator('#section-view').screenshot({ path: path.join(outDir, 'section.png') });
+    const sstats = await pixelStats(page, sshot);
+    check('section screenshot is not blank', sstats.ink > 0.1 && sstats.colours > 20, JSON.stringify(sstats));
+
+    // 5. A bad pasted robot shows its error in the dialog.
     await page.click('#toml-open');
     await page.fill('#toml-text', 'name = "broken"\n[[module]]\nlength_mm = -3\n');
     await page.click('#toml-use');

@@ -71,7 +71,8 @@ fn request(addr: &str, method: &str, path: &str, body: &[u8]) -> (u16, String) {
 
 fn post(addr: &str, path: &str, body: &Value) -> (u16, Value) {
     let (status, text) = request(addr, "POST", path, body.to_string().as_bytes());
-    let v = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}: {text}"));
+    let v = serde_json::from_str(&text)
+        .unwrap_or_else(|e| panic!("{e}: {}", &text[..text.len().min(400)]));
     (status, v)
 }
 
@@ -154,38 +155,129 @@ fn forward_equals_the_library() {
     }
 }
 
-/// The shape samples follow the chain: first point at the module's base, last at its tip (the
-/// previous module's end), section axes orthonormal.
+/// The drawn shape follows the chain: each backbone starts at the previous module's end and ends
+/// at its own (`ends_mm`), one axis per chamber, the requested number of rings, and a chamber axis
+/// as long as the model's chamber length (the polyline of 200 chords: ≤ 1e-4 relative).
 #[test]
-fn shape_samples_join_up_at_the_tips() {
+fn shape_follows_the_chain() {
     let server = serve(&[]);
     let (status, got) = post(
         &server.addr,
         "/api/forward",
-        &json!({"pressures_kpa": [[20.0, 0.0, 5.0], [0.0, 60.0, 0.0]], "samples": 10}),
+        &json!({"pressures_kpa": [[20.0, 0.0, 5.0], [0.0, 60.0, 0.0]], "samples": 200, "rings": 4}),
     );
     assert_eq!(status, 200, "{got}");
     let ends = floats(&got["ends_mm"]);
+    let robot = Robot::load("stiff-flop-2016").unwrap();
     let mut base = [0.0; 3];
     for n in 0..2 {
         let s = &got["shape"][n];
-        let pts = floats(&s["points_mm"]);
-        assert_eq!(pts.len(), 33);
+        let pts = floats(&s["backbone_mm"]);
+        assert_eq!(pts.len(), 3 * 201);
         for i in 0..3 {
             assert!((pts[i] - base[i]).abs() < 1e-9, "module {n} base");
             assert!(
-                (pts[30 + i] - ends[3 * n + i]).abs() < 1e-9,
+                (pts[600 + i] - ends[3 * n + i]).abs() < 1e-9,
                 "module {n} tip"
             );
         }
-        let (x, z) = (floats(&s["x_axes"]), floats(&s["z_axes"]));
-        for k in 0..11 {
-            let (a, b) = (&x[3 * k..3 * k + 3], &z[3 * k..3 * k + 3]);
-            let dot = |u: &[f64], v: &[f64]| u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
-            assert!((dot(a, a) - 1.0).abs() < 1e-12 && (dot(b, b) - 1.0).abs() < 1e-12);
-            assert!(dot(a, b).abs() < 1e-12);
-        }
+        assert_eq!(s["rings_mm"].as_array().unwrap().len(), 4);
+        let axes = s["chamber_axes_mm"].as_array().unwrap();
+        assert_eq!(axes.len(), robot.modules[n].chambers.len());
+        let q: Vec<f64> = floats(&got["modules"][n]["q"]);
+        let c = robot.modules[n].chambers[0].centre_m();
+        let l_model = q[2] - (c[0] * q[0] - c[2] * q[1]);
+        let a = floats(&axes[0]);
+        let l_drawn: f64 = a
+            .chunks(3)
+            .collect::<Vec<_>>()
+            .windows(2)
+            .map(|w| {
+                ((w[1][0] - w[0][0]).powi(2)
+                    + (w[1][1] - w[0][1]).powi(2)
+                    + (w[1][2] - w[0][2]).powi(2))
+                .sqrt()
+            })
+            .sum::<f64>()
+            / 1e3;
+        assert!(
+            (l_drawn / l_model - 1.0).abs() < 1e-4,
+            "chamber length {l_drawn} vs {l_model} m"
+        );
         base = [ends[3 * n], ends[3 * n + 1], ends[3 * n + 2]];
+    }
+}
+
+/// The section view's energy density integrates to the library's body energy W_S (midpoint rule
+/// on a 300² grid over the section's bounding square: the cut boundary cells give ~1/300 relative
+/// error, so ≤ 1%); the density is 0 at rest and the map is the identity there.
+#[test]
+fn section_energy_integrates_to_the_body_energy() {
+    let server = serve(&[]);
+    let lib = arm("stiff-flop-2016");
+    let (_, fwd) = post(
+        &server.addr,
+        "/api/forward",
+        &json!({"pressures_kpa": [[10.0, 0.0, 0.0], [0.0, 50.0, 20.0]]}),
+    );
+    for n in 0..2 {
+        let m = &fwd["modules"][n];
+        let (status, sec) = post(
+            &server.addr,
+            "/api/section",
+            &json!({"module": n + 1, "kappa_per_m": m["kappa_per_m"], "phi_deg": m["phi_deg"],
+                    "length_mm": m["length_mm"], "grid": 300}),
+        );
+        assert_eq!(status, 200, "{sec}");
+        let q = floats(&m["q"]);
+        let w_s = lib
+            .module_energies(n, &softarm::math::Vec3::new(q[0], q[1], q[2]))
+            .unwrap()
+            .w_s_j;
+        let integral = sec["body_energy_j"].as_f64().unwrap();
+        assert!(
+            w_s > 0.0 && (integral / w_s - 1.0).abs() < 0.01,
+            "module {n}: {integral} vs {w_s} J"
+        );
+        assert_eq!(
+            sec["grid"]["density_kpa"].as_array().unwrap().len(),
+            300 * 300
+        );
+    }
+    let (status, rest) = post(
+        &server.addr,
+        "/api/section",
+        &json!({"module": 2, "kappa_per_m": 0.0, "phi_deg": 0.0, "length_mm": 28.2, "grid": 8}),
+    );
+    assert_eq!(status, 200, "{rest}");
+    let range = floats(&rest["density_range_kpa"]);
+    assert!(range.iter().all(|w| w.abs() < 1e-12), "{range:?}");
+    let (a, b) = (
+        floats(&rest["initial"]["outer"]),
+        floats(&rest["deformed"]["outer"]),
+    );
+    assert!(a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-12));
+    for (body, needle) in [
+        (
+            json!({"module": 3, "kappa_per_m": 0.0, "phi_deg": 0.0, "length_mm": 20.0}),
+            "module must be",
+        ),
+        (
+            json!({"module": 1, "kappa_per_m": 60.0, "phi_deg": 0.0, "length_mm": 20.0}),
+            "folds",
+        ),
+        (
+            json!({"module": 1, "kappa_per_m": -1.0, "phi_deg": 0.0, "length_mm": 20.0}),
+            "kappa_per_m",
+        ),
+        (
+            json!({"module": 1, "kappa_per_m": 1.0, "phi_deg": 0.0, "length_mm": 20.0, "grid": 0}),
+            "grid",
+        ),
+    ] {
+        let (status, err) = post(&server.addr, "/api/section", &body);
+        assert_eq!(status, 400, "{body}: {err}");
+        assert!(err["error"].as_str().unwrap().contains(needle), "{err}");
     }
 }
 

@@ -7,18 +7,23 @@ use std::sync::{Arc as Shared, Mutex};
 
 use serde::Deserialize;
 use serde_json::{json, Value};
-use softarm::kinematics::{arc_transform, chain, Arc, Transform};
+use softarm::kinematics::Arc;
 use softarm::loads::Loads;
-use softarm::math::Vec3;
+use softarm::shape::{arm_shape, in_section, SectionMap, SectionOutlines, ShapeOptions};
 use softarm::statics::{Arm, ForwardOptions};
 use softarm::Robot;
 
 use crate::robot_cmd;
 
-/// Backbone samples per module when the request does not say (`samples`).
+/// Backbone segments per module when the request does not say (`samples`).
 const DEFAULT_SAMPLES: usize = 24;
-/// Most backbone samples per module a request may ask for.
+/// Most backbone segments per module a request may ask for.
 const MAX_SAMPLES: usize = 500;
+/// Section rings per module when the request does not say (`rings`), and at most.
+const DEFAULT_RINGS: usize = 5;
+const MAX_RINGS: usize = 50;
+/// Points per drawn section ring.
+const RING_POINTS: usize = 40;
 /// TOML robots kept ready (pasted descriptions are re-sent with every slider move).
 const MAX_CACHED_TEXTS: usize = 16;
 
@@ -56,6 +61,8 @@ struct ForwardRequest {
     tip_moments_nmm: Option<Vec<Vec<f64>>>,
     #[serde(default)]
     samples: Option<usize>,
+    #[serde(default)]
+    rings: Option<usize>,
 }
 
 /// `POST /api/inverse`.
@@ -72,7 +79,29 @@ struct InverseRequest {
     tip_moments_nmm: Option<Vec<Vec<f64>>>,
     #[serde(default)]
     samples: Option<usize>,
+    #[serde(default)]
+    rings: Option<usize>,
 }
+
+/// `POST /api/section`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SectionRequest {
+    robot: Option<String>,
+    /// From 1 at the base.
+    module: usize,
+    kappa_per_m: f64,
+    phi_deg: f64,
+    length_mm: f64,
+    #[serde(default)]
+    grid: Option<usize>,
+}
+
+/// Cells per side of the energy-density grid when the request does not say, and at most.
+const DEFAULT_GRID: usize = 48;
+const MAX_GRID: usize = 400;
+/// Points per drawn section outline.
+const OUTLINE_POINTS: usize = 96;
 
 fn yes() -> bool {
     true
@@ -136,33 +165,63 @@ fn tip_loads(
     Ok(Loads::at_tips(&per_module))
 }
 
-/// Backbone samples per module: origin \[mm\] and section axes (the frame's x and z columns) at
-/// `samples + 1` evenly spaced arc fractions, for the page to draw arcs, chamber lines and rings.
-fn shape(arm: &Arm, qs: &[Vec3<f64>], samples: Option<usize>) -> Result<Value, String> {
+/// The drawn shape at configurations `qs` ([`arm_shape`]): per module the backbone, chamber axes,
+/// deformed section rings, tip bodies and tracked point \[mm\]. `Ok(Err(msg))` when the pose cannot
+/// be drawn (a section folded by the flexure map: a non-converged iterate at the domain boundary),
+/// which does not make the statics answer wrong.
+fn shape(
+    robot: &Robot,
+    qs: &[[f64; 3]],
+    samples: Option<usize>,
+    rings: Option<usize>,
+) -> Result<Result<Value, String>, String> {
     let samples = samples.unwrap_or(DEFAULT_SAMPLES);
     if samples == 0 || samples > MAX_SAMPLES {
         return Err(format!("samples must be 1..={MAX_SAMPLES}, got {samples}"));
     }
-    let twists: Vec<f64> = arm.robot().modules.iter().map(|m| m.twist_rad).collect();
-    let bases = chain(&twists, qs);
-    let modules: Vec<Value> = qs
+    let rings = rings.unwrap_or(DEFAULT_RINGS);
+    if rings > MAX_RINGS {
+        return Err(format!("rings must be 0..={MAX_RINGS}, got {rings}"));
+    }
+    let options = ShapeOptions {
+        arc_points: samples + 1,
+        rings,
+        ring_points: RING_POINTS,
+    };
+    let shape = match arm_shape(robot, qs, &options) {
+        Ok(s) => s,
+        Err(e) => return Ok(Err(e.to_string())),
+    };
+    let polyline = |p: &[[f64; 3]]| p.iter().map(mm).collect::<Vec<_>>();
+    let modules = shape
+        .modules
         .iter()
-        .zip(&bases)
-        .map(|(q, base)| {
-            let frames: Vec<Transform<f64>> = (0..=samples)
-                .map(|i| base.compose(&arc_transform(q, i as f64 / samples as f64)))
-                .collect();
-            let col = |f: &Transform<f64>, c: usize| {
-                [f.rotation[(0, c)], f.rotation[(1, c)], f.rotation[(2, c)]]
-            };
+        .zip(&robot.modules)
+        .map(|(s, m)| {
             json!({
-                "points_mm": frames.iter().map(|f| mm(&f.translation.into())).collect::<Vec<_>>(),
-                "x_axes": frames.iter().map(|f| col(f, 0)).collect::<Vec<_>>(),
-                "z_axes": frames.iter().map(|f| col(f, 2)).collect::<Vec<_>>(),
+                "backbone_mm": polyline(&s.backbone_m),
+                "chamber_axes_mm": s.chamber_axes_m.iter().map(|a| polyline(a)).collect::<Vec<_>>(),
+                "chamber_channels": m.chambers.iter().map(|c| c.channel + 1).collect::<Vec<_>>(),
+                "rings_mm": s.rings_m.iter().map(|r| polyline(r)).collect::<Vec<_>>(),
+                "ring_fractions": s.ring_fractions,
+                "tip_bodies_mm": polyline(&s.tip_bodies_m),
+                "tracked_point_mm": mm(&s.tracked_point_m),
             })
         })
         .collect();
-    Ok(Value::Array(modules))
+    Ok(Ok(Value::Array(modules)))
+}
+
+/// Adds `shape` (or `shape: null` and `shape_error`) to an answer.
+fn with_shape(mut answer: Value, shape: Result<Value, String>) -> Value {
+    match shape {
+        Ok(s) => answer["shape"] = s,
+        Err(e) => {
+            answer["shape"] = Value::Null;
+            answer["shape_error"] = json!(e);
+        }
+    }
+    answer
 }
 
 fn arc_json(a: &Arc, q: &[f64; 3]) -> Value {
@@ -300,8 +359,8 @@ impl Robots {
         let sol = arm
             .forward_statics(&pressures_pa, &loads, &ForwardOptions::default())
             .map_err(|e| e.to_string())?;
-        let qs: Vec<Vec3<f64>> = sol.q.iter().map(|q| Vec3::from(*q)).collect();
-        Ok(json!({
+        let drawn = shape(arm.robot(), &sol.q, req.samples, req.rings)?;
+        let answer = json!({
             "tips_mm": sol.tracked_world_m.iter().map(mm).collect::<Vec<_>>(),
             "ends_mm": sol.tips_world_m.iter().map(mm).collect::<Vec<_>>(),
             "modules": sol.arcs.iter().zip(&sol.q).map(|(a, q)| arc_json(a, q)).collect::<Vec<_>>(),
@@ -311,9 +370,8 @@ impl Robots {
             "residual": sol.residual,
             "min_eigenvalue": sol.min_eigenvalue,
             "stable": sol.stable(),
-            "shape": shape(&arm, &qs, req.samples)?,
-        })
-        .to_string())
+        });
+        Ok(with_shape(answer, drawn).to_string())
     }
 
     /// `POST /api/inverse`: channel pressures \[kPa\] that hold each module's tracked point at
@@ -327,7 +385,8 @@ impl Robots {
         let sol = arm
             .inverse_statics(&points_m, &loads)
             .map_err(|e| e.to_string())?;
-        let qs: Vec<Vec3<f64>> = sol.modules.iter().map(|m| Vec3::from(m.q)).collect();
+        let qs: Vec<[f64; 3]> = sol.modules.iter().map(|m| m.q).collect();
+        let drawn = shape(arm.robot(), &qs, req.samples, req.rings)?;
         let modules: Vec<Value> = sol
             .modules
             .iter()
@@ -337,13 +396,105 @@ impl Robots {
                 v
             })
             .collect();
-        Ok(json!({
+        let answer = json!({
             "pressures_kpa": sol.modules.iter().map(|m| m.pressures_pa.map(|p| p / 1e3)).collect::<Vec<_>>(),
             "feasible": sol.modules.iter().map(|m| m.feasible).collect::<Vec<_>>(),
             "all_feasible": sol.feasible(),
             "modules": modules,
             "ends_mm": sol.modules.iter().map(|m| mm(&m.tip_world_m)).collect::<Vec<_>>(),
-            "shape": shape(&arm, &qs, req.samples)?,
+        });
+        Ok(with_shape(answer, drawn).to_string())
+    }
+
+    /// `POST /api/section`: Rivlin's flexure map of one module's cross-section at (κ, φ, l) and
+    /// the strain-energy density `(E/6)(I1 − 3)` on a grid over the initial section (MODEL.md §3).
+    pub fn section(&self, body: &str) -> Result<String, String> {
+        let req: SectionRequest = parse(body)?;
+        let (_, robot) = self.robot(&req.robot)?;
+        let n = robot.modules.len();
+        if req.module == 0 || req.module > n {
+            return Err(format!("module must be 1..={n}, got {}", req.module));
+        }
+        for (what, v) in [
+            ("kappa_per_m", req.kappa_per_m),
+            ("phi_deg", req.phi_deg),
+            ("length_mm", req.length_mm),
+        ] {
+            if !v.is_finite() {
+                return Err(format!("{what} is not a finite number"));
+            }
+        }
+        if req.kappa_per_m < 0.0 {
+            return Err("kappa_per_m must be ≥ 0 (phi_deg gives the direction)".into());
+        }
+        let cells = req.grid.unwrap_or(DEFAULT_GRID);
+        if cells == 0 || cells > MAX_GRID {
+            return Err(format!("grid must be 1..={MAX_GRID}, got {cells}"));
+        }
+        let m = &robot.modules[req.module - 1];
+        let q = Arc {
+            kappa_per_m: req.kappa_per_m,
+            phi_rad: req.phi_deg.to_radians(),
+            length_m: req.length_mm / 1e3,
+        }
+        .to_q();
+        let map = SectionMap::new(m, &q).map_err(|e| format!("module {}: {e}", req.module))?;
+        let initial = SectionOutlines::new(m, OUTLINE_POINTS);
+        let deformed = initial.deformed(&map);
+        let mm2 = |p: &[f64; 2]| [p[0] * 1e3, p[1] * 1e3];
+        let outlines = |o: &SectionOutlines| {
+            let ring = |r: &Vec<[f64; 2]>| r.iter().map(mm2).collect::<Vec<_>>();
+            json!({
+                "outer": ring(&o.outer),
+                "passage": o.passage.as_ref().map(ring),
+                "chamber_outer": o.chamber_outer.iter().map(ring).collect::<Vec<_>>(),
+                "chamber_inner": o.chamber_inner.iter().map(ring).collect::<Vec<_>>(),
+            })
+        };
+        // Grid over the initial square [−r_So, r_So]²: node positions after the map, density at
+        // cell centres inside Ω (null outside).
+        let r = m.outer_radius_m;
+        let h = 2.0 * r / cells as f64;
+        let at = |i: usize, j: usize| [-r + i as f64 * h, -r + j as f64 * h];
+        let mut nodes = Vec::with_capacity((cells + 1) * (cells + 1));
+        for j in 0..=cells {
+            for i in 0..=cells {
+                nodes.push(map.map(at(i, j)).map(|p| mm2(&p)));
+            }
+        }
+        let mut density = Vec::with_capacity(cells * cells);
+        let (mut lo, mut hi, mut integral) = (f64::INFINITY, f64::NEG_INFINITY, 0.0);
+        for j in 0..cells {
+            for i in 0..cells {
+                let c = [-r + (i as f64 + 0.5) * h, -r + (j as f64 + 0.5) * h];
+                let w = in_section(m, c)
+                    .then(|| map.energy_density_pa(m.youngs_modulus_pa, c))
+                    .flatten();
+                if let Some(w) = w {
+                    lo = lo.min(w);
+                    hi = hi.max(w);
+                    integral += w * h * h;
+                }
+                density.push(w.map(|w| w / 1e3));
+            }
+        }
+        Ok(json!({
+            "module": req.module,
+            "lambda1": map.lambda1,
+            "kappa_per_m": map.kappa_per_m,
+            "direction": map.direction,
+            "youngs_modulus_kpa": m.youngs_modulus_pa / 1e3,
+            "initial": outlines(&initial),
+            "deformed": outlines(&deformed),
+            "grid": {
+                "cells": cells,
+                "cell_mm": h * 1e3,
+                "nodes_mm": nodes,
+                "density_kpa": density,
+            },
+            "density_range_kpa": if lo <= hi { json!([lo / 1e3, hi / 1e3]) } else { Value::Null },
+            // Midpoint rule of the density over the initial section times l_i: the body energy.
+            "body_energy_j": integral * m.length_m,
         })
         .to_string())
     }

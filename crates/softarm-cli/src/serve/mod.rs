@@ -94,7 +94,9 @@ fn handle(mut request: Request, robots: &Robots) {
     let (status, content_type, body) = answer;
     let header = Header::from_bytes("Content-Type", content_type).expect("a valid header");
     let no_cache = Header::from_bytes("Cache-Control", "no-store").expect("a valid header");
+    // Always Content-Length, never chunked: simpler for every client.
     let response = Response::from_data(body)
+        .with_chunked_threshold(usize::MAX)
         .with_status_code(StatusCode(status))
         .with_header(header)
         .with_header(no_cache);
@@ -115,6 +117,7 @@ fn route(request: &mut Request, robots: &Robots) -> Answer {
                 "/api/robot" => robots.describe(&body),
                 "/api/forward" => robots.forward(&body),
                 "/api/inverse" => robots.inverse(&body),
+                "/api/section" => robots.section(&body),
                 _ => return json_answer(404, api::error_json("no such endpoint")),
             };
             match result {

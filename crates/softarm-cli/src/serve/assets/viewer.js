@@ -29,8 +29,13 @@ const S = {
 // ---------------------------------------------------------------------------------------------
 // Requests: at most one in flight; a newer one supersedes any that waited (never a growing queue).
 
-const solver = { inFlight: false, pending: null, sent: 0, answered: 0 };
-window.viewer = { state: S, solver, idle: () => !solver.inFlight && !solver.pending };
+const channel = () => ({ inFlight: false, pending: null, sent: 0, answered: 0 });
+const solver = channel();    // forward and inverse statics
+const sectioner = channel(); // the section view
+window.viewer = {
+  state: S, solver, sectioner,
+  idle: () => [solver, sectioner].every((c) => !c.inFlight && !c.pending),
+};
 
 async function post(path, body) {
   const r = await fetch(path, {
@@ -44,25 +49,25 @@ async function post(path, body) {
   return data;
 }
 
-function submit(job) {
-  if (solver.inFlight) { solver.pending = job; return; }
-  solver.inFlight = true;
-  solver.sent += 1;
+function submit(job, ch = solver) {
+  if (ch.inFlight) { ch.pending = job; return; }
+  ch.inFlight = true;
+  ch.sent += 1;
   post(job.path, job.body)
-    .then((data) => { if (!solver.pending) job.done(data, job.body); showError(null); })
-    .catch((e) => { if (!solver.pending) { showError(e.message); job.failed && job.failed(e); } })
+    .then((data) => { if (!ch.pending) { job.done(data, job.body); showError(null); } })
+    .catch((e) => { if (!ch.pending) { showError(e.message); if (job.failed) job.failed(e); } })
     .finally(() => {
-      solver.inFlight = false;
-      solver.answered += 1;
-      const next = solver.pending;
-      solver.pending = null;
-      if (next) submit(next);
+      ch.inFlight = false;
+      ch.answered += 1;
+      const next = ch.pending;
+      ch.pending = null;
+      if (next) submit(next, ch);
     });
 }
 
 function loadsBody() {
   const n = S.desc.modules.length;
-  const body = { robot: S.robot, gravity: S.gravity };
+  const body = { robot: S.robot, gravity: S.gravity, rings: 7 };
   if (S.load.force.some((v) => v !== 0)) {
     body.tip_forces_n = Array.from({ length: n }, (_, i) => (i === S.load.module ? S.load.force.slice() : [0, 0, 0]));
   }
@@ -78,7 +83,6 @@ function solve() {
     const body = Object.assign(loadsBody(), { pressures_kpa: S.pressures.map((p) => p.slice()) });
     submit({ path: '/api/forward', body, done: showForward, failed: () => setStatus('fail', 'forward statics failed') });
   }
-  if (S.mode === 'section') requestSection();
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -198,6 +202,7 @@ function setMode(mode) {
   $('view-help').hidden = mode === 'section';
   syncTargetInputs();
   solve();
+  if (mode === 'section') requestSection();
 }
 
 function bindControls() {
@@ -272,7 +277,7 @@ function setStatus(kind, text) {
 
 function showForward(data) {
   S.forward = data;
-  S.shown = data;
+  if (data.shape) S.shown = data;
   showPose(data.tips_mm, data.modules);
   if (!data.converged) {
     setStatus('fail', `not converged after ${data.iterations} iterations: ${data.termination}`);
@@ -281,12 +286,14 @@ function showForward(data) {
   } else {
     setStatus('', `converged in ${data.iterations} iterations · stable (min eigenvalue ${fmt(data.min_eigenvalue, 2)} N/m)`);
   }
+  if (data.shape_error) $('status').textContent += ` · not drawn: ${data.shape_error}`;
   draw();
+  requestSection();
 }
 
 function showInverse(data, body) {
   S.inverse = data;
-  S.shown = data;
+  if (data.shape) S.shown = data;
   showPose(body.tips_mm, data.modules);
   const table = $('inverse-pressures');
   const rows = data.pressures_kpa.map((p, n) => {
@@ -299,6 +306,7 @@ function showInverse(data, body) {
   table.innerHTML = '<thead><tr><th>module</th><th>p1</th><th>p2</th><th>p3</th><th>feasible</th></tr></thead><tbody>' + rows.join('') + '</tbody>';
   if (data.all_feasible) setStatus('', 'inverse statics: every pressure within 0 … limit');
   else setStatus('warn', 'inverse statics: infeasible pressures (shown in red)');
+  if (data.shape_error) $('status').textContent += ` · not drawn: ${data.shape_error}`;
   syncTargetInputs();
   draw();
 }
@@ -358,16 +366,6 @@ function resetView() {
 
 const add3 = (a, b) => [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
 const scale3 = (a, s) => [a[0] * s, a[1] * s, a[2] * s];
-const cross3 = (a, b) => [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
-
-function pointAt(shape, i, offset) {
-  // offset = (x, y, z) in the section frame at sample i (y along the backbone).
-  const ex = shape.x_axes[i];
-  const ez = shape.z_axes[i];
-  const ey = cross3(ez, ex);
-  return add3(add3(add3(shape.points_mm[i], scale3(ex, offset[0])), scale3(ey, offset[1])), scale3(ez, offset[2]));
-}
-
 function esc(s) {
   return String(s).replace(/[&<>"]/g, (c) => ({ '&': '&amp;', '<': '&lt;', '>': '&gt;', '"': '&quot;' })[c]);
 }
@@ -409,37 +407,30 @@ function draw() {
     S.shown.shape.forEach((shape, n) => {
       const m = S.desc.modules[n];
       const colour = MODULE_COLOURS[n % 6];
-      const ns = shape.points_mm.length;
-      // Section rings at the ends and every few samples.
-      const every = Math.max(1, Math.round((ns - 1) / 6));
-      for (let i = 0; i < ns; i += every) {
-        const k = 36;
-        for (let j = 0; j < k; j++) {
-          const a0 = (2 * Math.PI * j) / k, a1 = (2 * Math.PI * (j + 1)) / k;
-          const r = m.outer_radius_mm;
-          line(pointAt(shape, i, [r * Math.cos(a0), 0, -r * Math.sin(a0)]), pointAt(shape, i, [r * Math.cos(a1), 0, -r * Math.sin(a1)]), colour, i === 0 || i + every >= ns ? 1.6 : 1, 'opacity="0.55"');
-        }
+      const polyline = (pts, stroke, width, extra, closed = false) => {
+        for (let i = 0; i + 1 < pts.length; i++) line(pts[i], pts[i + 1], stroke, width, extra);
+        if (closed && pts.length > 2) line(pts[pts.length - 1], pts[0], stroke, width, extra);
+      };
+      // Deformed section rings (Rivlin's map) and faint generators joining them.
+      const rings = shape.rings_mm;
+      rings.forEach((ring, k) => polyline(ring, colour, k === 0 || k === rings.length - 1 ? 1.6 : 1, 'opacity="0.6"', true));
+      for (let k = 0; k + 1 < rings.length; k++) {
+        const step = Math.max(1, Math.floor(rings[k].length / 8));
+        for (let j = 0; j < rings[k].length; j += step) line(rings[k][j], rings[k + 1][j], colour, 0.8, 'opacity="0.3"');
       }
-      // Body outline: generator lines at four angles.
-      for (let j = 0; j < 8; j++) {
-        const a = (2 * Math.PI * j) / 8, r = m.outer_radius_mm;
-        for (let i = 0; i + 1 < ns; i++) line(pointAt(shape, i, [r * Math.cos(a), 0, -r * Math.sin(a)]), pointAt(shape, i + 1, [r * Math.cos(a), 0, -r * Math.sin(a)]), colour, 0.8, 'opacity="0.3"');
-      }
-      // Chamber lines, coloured by channel.
-      for (const c of m.chambers) {
-        for (let i = 0; i + 1 < ns; i++) line(pointAt(shape, i, c.centre_mm), pointAt(shape, i + 1, c.centre_mm), CHANNEL_COLOURS[(c.channel - 1) % 3], 2.2);
-      }
+      // Chamber axes, coloured by channel.
+      shape.chamber_axes_mm.forEach((axis, j) => polyline(axis, CHANNEL_COLOURS[(shape.chamber_channels[j] - 1) % 3], 2.2, ''));
       // Backbone.
-      for (let i = 0; i + 1 < ns; i++) line(shape.points_mm[i], shape.points_mm[i + 1], '#1d2330', 3.2);
+      polyline(shape.backbone_mm, '#1d2330', 3.2, '');
       // Tip bodies.
-      const last = ns - 1;
-      for (const b of m.tip_bodies) {
-        const p = project(pointAt(shape, last, b.offset_mm));
+      shape.tip_bodies_mm.forEach((c, j) => {
+        const b = m.tip_bodies[j];
+        const p = project(c);
         const r = Math.max(3, 1.6 * Math.cbrt(b.mass_g) * Math.sqrt(S.camera.scale));
         items.push({ d: p[2] + 1e-3, s: `<circle cx="${p[0].toFixed(1)}" cy="${p[1].toFixed(1)}" r="${r.toFixed(1)}" fill="#4b5563" stroke="#1d2330" stroke-width="1" opacity="0.9"><title>tip body ${fmt(b.mass_g, 1)} g</title></circle>` });
-      }
-      // Tip marker.
-      const tip = project(shape.points_mm[last]);
+      });
+      // Tracked point (the tip unless the robot sets a marker).
+      const tip = project(shape.tracked_point_mm);
       items.push({ d: tip[2] + 2e-3, s: `<circle cx="${tip[0].toFixed(1)}" cy="${tip[1].toFixed(1)}" r="4.5" fill="${colour}" stroke="#fff" stroke-width="1.5"/>` });
       labels.push(`<text x="${(tip[0] + 9).toFixed(1)}" y="${(tip[1] - 7).toFixed(1)}" fill="${colour}" font-size="12" font-weight="600">tip ${n + 1}</text>`);
     });
@@ -522,16 +513,87 @@ function bindView() {
 // The section view (POST /api/section when the server offers it).
 
 function requestSection() {
-  if (S.mode !== 'section' || !S.desc) return;
-  drawSection();
+  if (S.mode !== 'section' || !S.desc || !S.shown) return;
+  const n = Number($('section-module').value || 0);
+  const m = S.shown.modules[n];
+  const body = { robot: S.robot, module: n + 1, kappa_per_m: m.kappa_per_m, phi_deg: m.phi_deg, length_mm: m.length_mm, grid: 64 };
+  submit({
+    path: '/api/section', body,
+    done: (data) => { S.section = data; drawSection(); },
+    failed: (e) => { S.section = null; drawSection(e.message); },
+  }, sectioner);
 }
 
-function drawSection() {
+// Viridis-like colour map: t in [0, 1] → rgb.
+const STOPS = [[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]];
+function colourMap(t) {
+  const x = Math.min(Math.max(t, 0), 1) * (STOPS.length - 1);
+  const i = Math.min(Math.floor(x), STOPS.length - 2), f = x - i;
+  const c = STOPS[i].map((v, k) => Math.round(v + f * (STOPS[i + 1][k] - v)));
+  return `rgb(${c[0]},${c[1]},${c[2]})`;
+}
+
+function drawSection(message) {
   const svg = $('section-view');
   if (svg.hidden) return;
-  const r = svg.getBoundingClientRect();
-  svg.setAttribute('viewBox', `0 0 ${r.width} ${r.height}`);
-  svg.innerHTML = `<text x="20" y="30" font-size="14" fill="#667085">The section view needs a server with POST /api/section.</text>`;
+  const rect = svg.getBoundingClientRect();
+  const w = Math.max(rect.width, 300), h = Math.max(rect.height, 300);
+  svg.setAttribute('viewBox', `0 0 ${w} ${h}`);
+  svg.setAttribute('width', w);
+  svg.setAttribute('height', h);
+  const out = [`<rect x="0" y="0" width="${w}" height="${h}" fill="#ffffff"/>`];
+  const d = S.section;
+  if (!d) {
+    out.push(`<text x="20" y="30" font-size="14" fill="#d92d20">${esc(message || 'no section yet')}</text>`);
+    svg.innerHTML = out.join('');
+    return;
+  }
+  const m = S.desc.modules[d.module - 1];
+  // Section plane (X, Z) [mm] → screen: X to the right, Z down (looking along −y from the tip).
+  const r = m.outer_radius_mm * 1.25;
+  const s = Math.min(w - 220, h - 90) / (2 * r);
+  const cx = (w - 140) / 2, cy = h / 2 + 10;
+  const P = (p) => `${(cx + s * p[0]).toFixed(1)},${(cy + s * p[1]).toFixed(1)}`;
+  const poly = (pts, attrs) => `<polygon points="${pts.map(P).join(' ')}" ${attrs}/>`;
+  const [lo, hi] = d.density_range_kpa || [0, 0];
+  const span = hi - lo > 1e-12 ? hi - lo : 1;
+  const g = d.grid, N = g.cells;
+  for (let j = 0; j < N; j++) {
+    for (let i = 0; i < N; i++) {
+      const v = g.density_kpa[j * N + i];
+      if (v === null) continue;
+      const q = [g.nodes_mm[j * (N + 1) + i], g.nodes_mm[j * (N + 1) + i + 1], g.nodes_mm[(j + 1) * (N + 1) + i + 1], g.nodes_mm[(j + 1) * (N + 1) + i]];
+      if (q.some((c) => c === null)) continue;
+      const fill = colourMap((v - lo) / span);
+      out.push(poly(q, `fill="${fill}" stroke="${fill}" stroke-width="0.6"`));
+    }
+  }
+  const outlines = (o, attrs) => {
+    out.push(poly(o.outer, attrs));
+    if (o.passage) out.push(poly(o.passage, attrs));
+    o.chamber_outer.forEach((c) => out.push(poly(c, attrs)));
+    o.chamber_inner.forEach((c) => out.push(poly(c, attrs)));
+  };
+  outlines(d.initial, 'fill="none" stroke="#98a2b3" stroke-width="1" stroke-dasharray="4 3"');
+  outlines(d.deformed, 'fill="none" stroke="#1d2330" stroke-width="1.4"');
+  // Direction towards the centre of curvature.
+  if (d.kappa_per_m > 1e-9) {
+    const a = [d.direction[0] * m.outer_radius_mm * 1.15, d.direction[1] * m.outer_radius_mm * 1.15];
+    out.push(`<line x1="${cx}" y1="${cy}" x2="${(cx + s * a[0]).toFixed(1)}" y2="${(cy + s * a[1]).toFixed(1)}" stroke="#d92d20" stroke-width="1.5" marker-end="url(#arrow)"/>`);
+  }
+  out.push('<defs><marker id="arrow" viewBox="0 0 10 10" refX="9" refY="5" markerWidth="7" markerHeight="7" orient="auto"><path d="M0 0L10 5L0 10z" fill="#d92d20"/></marker></defs>');
+  // Axes labels and a 5 mm bar.
+  out.push(`<text x="${cx + s * r}" y="${cy + 4}" font-size="12" fill="#667085">X</text><text x="${cx - 4}" y="${cy + s * r + 12}" font-size="12" fill="#667085">Z</text>`);
+  out.push(`<line x1="${cx - s * r}" y1="${h - 24}" x2="${cx - s * r + 5 * s}" y2="${h - 24}" stroke="#1d2330" stroke-width="2"/><text x="${cx - s * r + 2.5 * s}" y="${h - 30}" font-size="11" text-anchor="middle">5 mm</text>`);
+  // Colour bar.
+  const bx = w - 150, by = 70, bh = h - 160;
+  for (let k = 0; k < 50; k++) out.push(`<rect x="${bx}" y="${(by + bh * (1 - (k + 1) / 50)).toFixed(1)}" width="18" height="${(bh / 50 + 0.5).toFixed(1)}" fill="${colourMap(k / 49)}"/>`);
+  out.push(`<text x="${bx + 24}" y="${by + 4}" font-size="12">${fmt(hi, 3)} kPa</text><text x="${bx + 24}" y="${by + bh}" font-size="12">${fmt(lo, 3)} kPa</text>`);
+  out.push(`<text x="${bx + 60}" y="${by - 26}" font-size="12" fill="#667085" text-anchor="end">energy density</text><text x="${bx + 60}" y="${by - 12}" font-size="12" fill="#667085" text-anchor="end">(E/6)(I₁ − 3)</text>`);
+  out.push(`<text x="16" y="24" font-size="14" font-weight="600" fill="#1d2330">${esc(S.desc.name)} · module ${d.module} cross-section (Rivlin flexure map)</text>`);
+  out.push(`<text x="16" y="44" font-size="12" fill="#667085">κ = ${fmt(d.kappa_per_m, 2)} 1/m · λ₁ = ${fmt(d.lambda1, 4)} · body energy ${fmt(d.body_energy_j * 1e3, 3)} mJ · dashed: initial section, solid: deformed; arrow: towards the centre of curvature</text>`);
+  svg.innerHTML = out.join('');
+  $('section-note').textContent = `λ₁ = ${fmt(d.lambda1, 4)}, density ${fmt(lo, 3)} … ${fmt(hi, 3)} kPa (J/m³ ×10³ per initial volume)`;
 }
 
 // ---------------------------------------------------------------------------------------------
