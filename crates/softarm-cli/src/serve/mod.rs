@@ -48,8 +48,16 @@ const ASSETS: &[(&str, &str, &str)] = &[
 /// `softarm serve`: binds, prints the URL and answers requests until killed.
 pub fn run(options: &Options) -> anyhow::Result<ExitCode> {
     let robots = Arc::new(Robots::new(options.robot)?);
-    let server = Server::http((options.bind, options.port))
-        .map_err(|e| anyhow::anyhow!("cannot listen on {}:{}: {e}", options.bind, options.port))?;
+    let listener = std::net::TcpListener::bind((options.bind, options.port))
+        .with_context(|| format!("cannot listen on {}:{}", options.bind, options.port))?;
+    // No Nagle: tiny_http writes a response's head and body separately, and on a kept-alive
+    // connection the body would wait for the client's delayed ACK (40 ms on Linux). Accepted
+    // sockets inherit the option from the listener.
+    socket2::SockRef::from(&listener)
+        .set_tcp_nodelay(true)
+        .context("setting TCP_NODELAY")?;
+    let server = Server::from_listener(listener, None)
+        .map_err(|e| anyhow::anyhow!("cannot serve on {}:{}: {e}", options.bind, options.port))?;
     let addr = server
         .server_addr()
         .to_ip()
