@@ -7,7 +7,7 @@
 // Writes the screenshots to e2e/out/. Prints "N passed, M failed"; exit status 1 on a failure.
 
 import { spawn } from 'node:child_process';
-import { mkdirSync, mkdtempSync, rmSync, writeFileSync } from 'node:fs';
+import { mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -104,6 +104,7 @@ async function main() {
       args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
         '--disable-background-networking', '--disable-component-update', '--disable-sync'],
       viewport: { width: 1400, height: 860 },
+      acceptDownloads: true,
     });
     const page = context.pages()[0] || (await context.newPage());
     const foreign = [];
@@ -178,6 +179,23 @@ async function main() {
     const view = await page.locator('#view').screenshot({ path: path.join(outDir, 'view.png') });
     const vstats = await pixelStats(page, view);
     check('3-D view is drawn (lines of several colours)', vstats.ink > 0.01 && vstats.colours > 10, JSON.stringify(vstats));
+
+    // Exports: CSV of the pose and pressures, SVG and PNG of the view.
+    const saved = async (button) => {
+      const [download] = await Promise.all([page.waitForEvent('download'), page.click(button)]);
+      const file = path.join(outDir, download.suggestedFilename());
+      await download.saveAs(file);
+      return readFileSync(file);
+    };
+    const csv = (await saved('#export-csv')).toString().trim().split('\n');
+    const header = csv[0].split(',');
+    const last = csv[modules].split(',');
+    check('CSV export: header and one row per module', csv.length === modules + 1 && header[1] === 'p1_kpa' && header[4] === 'x_mm', csv[0]);
+    check('CSV export holds the inverse pressures and targets', Number(last[1]) === inv.pressures_kpa[modules - 1][0] && Number(last[4]) === targets[modules - 1][0], csv[modules]);
+    const svg = (await saved('#export-svg')).toString();
+    check('SVG export is an SVG document of the view', svg.startsWith('<?xml') && svg.includes('<svg') && (svg.match(/<line /g) || []).length > 100, svg.slice(0, 80));
+    const png = await saved('#export-png');
+    check('PNG export is a PNG image', png.subarray(1, 4).toString() === 'PNG' && png.length > 10000, `${png.length} bytes`);
 
     // 4. Section view: Rivlin's map of the chosen module at the current pose, as the API draws it.
     const n2 = await page.evaluate(() => window.viewer.sectioner.answered);

@@ -7,6 +7,8 @@ const $ = (id) => document.getElementById(id);
 const MODULE_COLOURS = ['#3d6fb6', '#d9822b', '#2f9e74', '#8e5bb5', '#c2455e', '#6b7d2a'];
 const CHANNEL_COLOURS = ['#d62728', '#2ca02c', '#1f77b4'];
 const DEG = Math.PI / 180;
+// Exported SVG/PNG files carry their own font choice (the page's CSS does not go with them).
+const SVG_FONT = 'system-ui, "DejaVu Sans", Arial, sans-serif';
 
 const S = {
   robots: [],         // built-in (and --robot) names
@@ -376,6 +378,7 @@ function draw() {
   svg.setAttribute('viewBox', `0 0 ${w} ${h}`);
   svg.setAttribute('width', w);
   svg.setAttribute('height', h);
+  svg.setAttribute('font-family', SVG_FONT);
   const items = [];  // {d: depth, s: svg}
   const line = (a, b, stroke, width, extra = '') => {
     const pa = project(a), pb = project(b);
@@ -541,6 +544,7 @@ function drawSection(message) {
   svg.setAttribute('viewBox', `0 0 ${w} ${h}`);
   svg.setAttribute('width', w);
   svg.setAttribute('height', h);
+  svg.setAttribute('font-family', SVG_FONT);
   const out = [`<rect x="0" y="0" width="${w}" height="${h}" fill="#ffffff"/>`];
   const d = S.section;
   if (!d) {
@@ -601,7 +605,7 @@ function drawSection(message) {
 
 function download(name, type, data) {
   const a = document.createElement('a');
-  a.href = typeof data === 'string' ? URL.createObjectURL(new Blob([data], { type })) : data;
+  a.href = URL.createObjectURL(data instanceof Blob ? data : new Blob([data], { type }));
   a.download = name;
   document.body.appendChild(a);
   a.click();
@@ -643,7 +647,7 @@ function exportPng() {
     const ctx = canvas.getContext('2d');
     ctx.scale(2, 2);
     ctx.drawImage(img, 0, 0, w, h);
-    download(`softarm-${S.desc.name}.png`, 'image/png', canvas.toDataURL('image/png'));
+    canvas.toBlob((blob) => download(`softarm-${S.desc.name}.png`, 'image/png', blob), 'image/png');
   };
   img.src = 'data:image/svg+xml;charset=utf-8,' + encodeURIComponent(svgText());
 }
