@@ -148,6 +148,24 @@ async function main() {
     check('status says converged', /converged/.test(statusText), statusText);
     await page.screenshot({ path: path.join(outDir, 'forward.png') });
 
+    // A burst of 60 slider events (a fast drag): superseded requests are dropped, so only a few
+    // are sent, and the display ends at the last position's equilibrium.
+    const sentBefore = await page.evaluate(() => window.viewer.solver.sent);
+    await page.evaluate((n) => {
+      const input = document.getElementById(`p-${n}-2`);
+      for (let k = 1; k <= 60; k++) {
+        input.value = String(k * 0.5);
+        input.dispatchEvent(new Event('input'));
+      }
+    }, modules);
+    await settle(page, 0);
+    const sentBurst = (await page.evaluate(() => window.viewer.solver.sent)) - sentBefore;
+    check('a burst of 60 slider events sends at most 2 requests', sentBurst >= 1 && sentBurst <= 2, `${sentBurst} sent`);
+    const burstP = await page.evaluate(() => window.viewer.state.pressures);
+    const [, burstApi] = await api(base, '/api/forward', { pressures_kpa: burstP });
+    const burstRow = (await readPose(page))[modules - 1];
+    check('after the burst the display shows the last position', burstP[modules - 1][1] === 30 && burstRow.x.value === burstApi.tips_mm[modules - 1][0], JSON.stringify(burstP));
+
     // 3. Inverse mode: drag the last module's target; the page shows the API's pressures.
     const n0 = await answeredCount(page);
     await page.click('#mode-inverse');
