@@ -6,7 +6,7 @@
 // Usage: node viewer.spec.mjs [path/to/softarm]   (default: ../target/release/softarm)
 // Writes the screenshots to e2e/out/. Prints "N passed, M failed"; exit status 1 on a failure.
 
-import { spawn } from 'node:child_process';
+import { execFileSync, spawn } from 'node:child_process';
 import { mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
@@ -238,7 +238,17 @@ async function main() {
     await page.waitForFunction(() => document.getElementById('toml-error').textContent.length > 0, null, { timeout: 10000 });
     const tomlError = await page.textContent('#toml-error');
     check('a bad robot TOML shows an error', tomlError.length > 10, tomlError);
-    await page.keyboard.press('Escape');
+    // A good pasted robot (the one-module built-in, as `softarm robot show` prints it) replaces
+    // the arm: one pose row, one slider block, and the robot picker names it.
+    const toml = execFileSync(binary, ['robot', 'show', 'stiff-flop-module']).toString();
+    await page.fill('#toml-text', toml);
+    await page.click('#toml-use');
+    await page.waitForFunction(() => document.querySelectorAll('#pose tbody tr').length === 1 && window.viewer.idle(), null, { timeout: 20000 });
+    const picked = await page.$eval('#robot-select', (s) => s.options[s.selectedIndex].text);
+    check('a pasted robot TOML is used', (await page.locator('.module-block').count()) === 1 && /pasted/.test(picked), picked);
+    const [, oneApi] = await api(base, '/api/forward', { robot: toml, pressures_kpa: [[0, 0, 0]] });
+    const oneRow = (await readPose(page))[0];
+    check('the pasted robot\'s pose equals the API', oneRow.y.value === oneApi.tips_mm[0][1], `${oneRow.y.value} vs ${oneApi.tips_mm[0][1]}`);
 
     check('no request outside the page\'s own server', foreign.length === 0, foreign.join(' '));
     check('no script errors in the console', consoleErrors.length === 0, consoleErrors.join(' | '));
