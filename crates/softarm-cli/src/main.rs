@@ -15,6 +15,7 @@ mod import_cmd;
 mod input;
 mod plot;
 mod robot_cmd;
+mod serve;
 mod statics_cmd;
 mod validate_cmd;
 
@@ -67,6 +68,9 @@ enum Command {
     /// validation charts.
     #[command(subcommand)]
     Plot(plot::cmd::PlotCommand),
+    /// Live browser viewer with a JSON API: move the pressures, drag the tip, see the arm
+    /// (docs/api.md).
+    Serve(ServeArgs),
     /// Fit description fields (E, twist, tracked point, …) to a measured data set by
     /// Levenberg–Marquardt; report values with uncertainties and validate the fitted robot.
     Identify(IdentifyArgs),
@@ -108,6 +112,19 @@ struct IdentifyArgs {
 enum ObjectiveArg {
     Pressure,
     Position,
+}
+
+#[derive(Debug, Args)]
+struct ServeArgs {
+    /// Robot shown first: a built-in name or a TOML file (the page can switch).
+    #[arg(long, default_value = "stiff-flop-2016")]
+    robot: String,
+    /// TCP port (0 = any free port; the URL is printed).
+    #[arg(long, default_value_t = 8080)]
+    port: u16,
+    /// Interface to listen on. Only loopback by default: the viewer has no authentication.
+    #[arg(long, default_value = "127.0.0.1")]
+    bind: String,
 }
 
 #[derive(Debug, Subcommand)]
@@ -327,6 +344,11 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             max_iterations: a.max_iterations,
         }),
         Command::Plot(c) => plot::cmd::run(c),
+        Command::Serve(a) => serve::run(&serve::Options {
+            robot: &a.robot,
+            bind: &a.bind,
+            port: a.port,
+        }),
     }
 }
 

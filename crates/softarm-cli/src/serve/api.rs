@@ -1,0 +1,501 @@
+//! The JSON API of `softarm serve` (documented in `docs/api.md`): request and response types and
+//! the calls into the library's statics. Every handler takes the request body and returns the
+//! response JSON or a message for a 400; robots are resolved once and their [`Arm`]s cached.
+
+use std::collections::HashMap;
+use std::sync::{Arc as Shared, Mutex};
+
+use serde::Deserialize;
+use serde_json::{json, Value};
+use softarm::kinematics::Arc;
+use softarm::loads::Loads;
+use softarm::shape::{arm_shape, in_section, SectionMap, SectionOutlines, ShapeOptions};
+use softarm::statics::{Arm, ForwardOptions};
+use softarm::Robot;
+
+use crate::robot_cmd;
+
+/// Backbone segments per module when the request does not say (`samples`).
+const DEFAULT_SAMPLES: usize = 24;
+/// Most backbone segments per module a request may ask for.
+const MAX_SAMPLES: usize = 500;
+/// Section rings per module when the request does not say (`rings`), and at most.
+const DEFAULT_RINGS: usize = 5;
+const MAX_RINGS: usize = 50;
+/// Points per drawn section ring.
+const RING_POINTS: usize = 40;
+/// TOML robots kept ready (pasted descriptions are re-sent with every slider move).
+const MAX_CACHED_TEXTS: usize = 16;
+
+/// `{"error": message}`.
+pub fn error_json(message: &str) -> String {
+    json!({ "error": message }).to_string()
+}
+
+/// The robots a server knows by name (the built-ins and the `--robot` file) and the [`Arm`]s
+/// prepared so far, keyed by (name or TOML text, gravity on).
+pub struct Robots {
+    default: String,
+    named: Vec<(String, Robot)>,
+    arms: Mutex<HashMap<(String, bool), Shared<Arm>>>,
+}
+
+/// Fields shared by the three robot requests.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RobotRequest {
+    robot: Option<String>,
+}
+
+/// `POST /api/forward`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ForwardRequest {
+    robot: Option<String>,
+    pressures_kpa: Vec<Vec<f64>>,
+    #[serde(default = "yes")]
+    gravity: bool,
+    #[serde(default)]
+    tip_forces_n: Option<Vec<Vec<f64>>>,
+    #[serde(default)]
+    tip_moments_nmm: Option<Vec<Vec<f64>>>,
+    #[serde(default)]
+    samples: Option<usize>,
+    #[serde(default)]
+    rings: Option<usize>,
+}
+
+/// `POST /api/inverse`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct InverseRequest {
+    robot: Option<String>,
+    tips_mm: Vec<Vec<f64>>,
+    #[serde(default = "yes")]
+    gravity: bool,
+    #[serde(default)]
+    tip_forces_n: Option<Vec<Vec<f64>>>,
+    #[serde(default)]
+    tip_moments_nmm: Option<Vec<Vec<f64>>>,
+    #[serde(default)]
+    samples: Option<usize>,
+    #[serde(default)]
+    rings: Option<usize>,
+}
+
+/// `POST /api/section`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SectionRequest {
+    robot: Option<String>,
+    /// From 1 at the base.
+    module: usize,
+    kappa_per_m: f64,
+    phi_deg: f64,
+    length_mm: f64,
+    #[serde(default)]
+    grid: Option<usize>,
+}
+
+/// Cells per side of the energy-density grid when the request does not say, and at most.
+const DEFAULT_GRID: usize = 48;
+const MAX_GRID: usize = 400;
+/// Points per drawn section outline.
+const OUTLINE_POINTS: usize = 96;
+
+fn yes() -> bool {
+    true
+}
+
+fn parse<'a, T: Deserialize<'a>>(body: &'a str) -> Result<T, String> {
+    serde_json::from_str(body).map_err(|e| format!("bad request JSON: {e}"))
+}
+
+fn mm(p: &[f64; 3]) -> [f64; 3] {
+    p.map(|v| v * 1e3)
+}
+
+/// Rows of three finite numbers, one per module (JSON has no NaN; the check is for safety).
+fn triples(what: &str, rows: &[Vec<f64>]) -> Result<Vec<[f64; 3]>, String> {
+    rows.iter()
+        .enumerate()
+        .map(|(n, row)| {
+            let t: [f64; 3] = row.as_slice().try_into().map_err(|_| {
+                format!(
+                    "{what}: module {} has {} numbers, expected 3",
+                    n + 1,
+                    row.len()
+                )
+            })?;
+            if !t.iter().all(|v| v.is_finite()) {
+                return Err(format!("{what}: module {} has a non-finite number", n + 1));
+            }
+            Ok(t)
+        })
+        .collect()
+}
+
+/// Tip forces \[N\] and moments \[N·mm\] per module (world frame) → [`Loads`].
+fn tip_loads(
+    modules: usize,
+    forces_n: &Option<Vec<Vec<f64>>>,
+    moments_nmm: &Option<Vec<Vec<f64>>>,
+) -> Result<Loads, String> {
+    let mut per_module = vec![([0.0; 3], [0.0; 3]); modules];
+    for (what, rows, scale, slot) in [
+        ("tip_forces_n", forces_n, 1.0, 0),
+        ("tip_moments_nmm", moments_nmm, 1e-3, 1),
+    ] {
+        let Some(rows) = rows else { continue };
+        if rows.len() != modules {
+            return Err(format!(
+                "{what}: the robot has {modules} modules, the request gives {} rows",
+                rows.len()
+            ));
+        }
+        for (n, row) in triples(what, rows)?.iter().enumerate() {
+            let v = row.map(|x| x * scale);
+            if slot == 0 {
+                per_module[n].0 = v;
+            } else {
+                per_module[n].1 = v;
+            }
+        }
+    }
+    Ok(Loads::at_tips(&per_module))
+}
+
+/// The drawn shape at configurations `qs` ([`arm_shape`]): per module the backbone, chamber axes,
+/// deformed section rings, tip bodies and tracked point \[mm\]. `Ok(Err(msg))` when the pose cannot
+/// be drawn (a section folded by the flexure map: a non-converged iterate at the domain boundary),
+/// which does not make the statics answer wrong.
+fn shape(
+    robot: &Robot,
+    qs: &[[f64; 3]],
+    samples: Option<usize>,
+    rings: Option<usize>,
+) -> Result<Result<Value, String>, String> {
+    let samples = samples.unwrap_or(DEFAULT_SAMPLES);
+    if samples == 0 || samples > MAX_SAMPLES {
+        return Err(format!("samples must be 1..={MAX_SAMPLES}, got {samples}"));
+    }
+    let rings = rings.unwrap_or(DEFAULT_RINGS);
+    if rings > MAX_RINGS {
+        return Err(format!("rings must be 0..={MAX_RINGS}, got {rings}"));
+    }
+    let options = ShapeOptions {
+        arc_points: samples + 1,
+        rings,
+        ring_points: RING_POINTS,
+    };
+    let shape = match arm_shape(robot, qs, &options) {
+        Ok(s) => s,
+        Err(e) => return Ok(Err(e.to_string())),
+    };
+    let polyline = |p: &[[f64; 3]]| p.iter().map(mm).collect::<Vec<_>>();
+    let modules = shape
+        .modules
+        .iter()
+        .zip(&robot.modules)
+        .map(|(s, m)| {
+            json!({
+                "backbone_mm": polyline(&s.backbone_m),
+                "chamber_axes_mm": s.chamber_axes_m.iter().map(|a| polyline(a)).collect::<Vec<_>>(),
+                "chamber_channels": m.chambers.iter().map(|c| c.channel + 1).collect::<Vec<_>>(),
+                "rings_mm": s.rings_m.iter().map(|r| polyline(r)).collect::<Vec<_>>(),
+                "ring_fractions": s.ring_fractions,
+                "tip_bodies_mm": polyline(&s.tip_bodies_m),
+                "tracked_point_mm": mm(&s.tracked_point_m),
+            })
+        })
+        .collect();
+    Ok(Ok(Value::Array(modules)))
+}
+
+/// Adds `shape` (or `shape: null` and `shape_error`) to an answer.
+fn with_shape(mut answer: Value, shape: Result<Value, String>) -> Value {
+    match shape {
+        Ok(s) => answer["shape"] = s,
+        Err(e) => {
+            answer["shape"] = Value::Null;
+            answer["shape_error"] = json!(e);
+        }
+    }
+    answer
+}
+
+fn arc_json(a: &Arc, q: &[f64; 3]) -> Value {
+    json!({
+        "kappa_per_m": a.kappa_per_m,
+        "phi_deg": a.phi_rad.to_degrees(),
+        "length_mm": a.length_m * 1e3,
+        "q": q,
+    })
+}
+
+impl Robots {
+    /// The built-in robots plus `default` (a built-in name or a TOML file, loaded now so a bad
+    /// file fails at start-up).
+    pub fn new(default: &str) -> anyhow::Result<Robots> {
+        let mut named = Vec::new();
+        for name in softarm::builtin_names() {
+            named.push((name.to_string(), robot_cmd::load(name)?));
+        }
+        if !named.iter().any(|(n, _)| n == default) {
+            named.push((default.to_string(), robot_cmd::load(default)?));
+        }
+        // Fail now rather than at the first request when the robot cannot do statics.
+        robot_cmd::load_arm(default)?;
+        Ok(Robots {
+            default: default.to_string(),
+            named,
+            arms: Mutex::new(HashMap::new()),
+        })
+    }
+
+    /// The description of a request's `robot`: a known name, else TOML text.
+    fn robot(&self, robot: &Option<String>) -> Result<(String, Robot), String> {
+        let key = robot.as_deref().unwrap_or(&self.default);
+        if let Some((name, r)) = self.named.iter().find(|(n, _)| n == key) {
+            return Ok((name.clone(), r.clone()));
+        }
+        // A name has no line breaks and no `=`; anything else is read as a description.
+        if !key.contains('\n') && !key.contains('=') {
+            let names: Vec<&str> = self.named.iter().map(|(n, _)| n.as_str()).collect();
+            return Err(format!(
+                "unknown robot {key:?}: give one of {} or a robot description (TOML text)",
+                names.join(", ")
+            ));
+        }
+        let r = Robot::from_toml_str(key, "the request's robot").map_err(|e| e.to_string())?;
+        Ok((r.name.clone(), r))
+    }
+
+    /// The prepared arm of a request's `robot`, gravity on or off (cached).
+    fn arm(&self, robot: &Option<String>, gravity: bool) -> Result<Shared<Arm>, String> {
+        let key = (
+            robot.clone().unwrap_or_else(|| self.default.clone()),
+            gravity,
+        );
+        if let Some(arm) = self.lock().get(&key) {
+            return Ok(Shared::clone(arm));
+        }
+        let (name, mut r) = self.robot(robot)?;
+        if !gravity {
+            r.gravity_m_s2 = [0.0; 3];
+        }
+        let arm = Shared::new(Arm::from_description(r).map_err(|e| format!("robot {name}: {e}"))?);
+        let mut arms = self.lock();
+        if arms.len() >= MAX_CACHED_TEXTS + 2 * self.named.len() {
+            let named = &self.named;
+            arms.retain(|(k, _), _| named.iter().any(|(n, _)| n == k));
+        }
+        arms.insert(key, Shared::clone(&arm));
+        Ok(arm)
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<(String, bool), Shared<Arm>>> {
+        // A poisoned cache only means another request panicked mid-insert: the map is still valid.
+        self.arms.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// `GET /api/robots`: `{"default": name, "robots": [names]}`.
+    pub fn list_json(&self) -> String {
+        json!({
+            "default": self.default,
+            "robots": self.named.iter().map(|(n, _)| n).collect::<Vec<_>>(),
+        })
+        .to_string()
+    }
+
+    /// `POST /api/robot`: the resolved description in file units, for the page's controls.
+    pub fn describe(&self, body: &str) -> Result<String, String> {
+        let req: RobotRequest = parse(body)?;
+        let (_, r) = self.robot(&req.robot)?;
+        // Statics must work too (a description can validate yet give a singular layout).
+        self.arm(&req.robot, true)?;
+        let modules: Vec<Value> = r
+            .modules
+            .iter()
+            .map(|m| {
+                json!({
+                    "length_mm": m.length_m * 1e3,
+                    "outer_radius_mm": m.outer_radius_m * 1e3,
+                    "passage_radius_mm": m.passage_radius_m * 1e3,
+                    "max_pressure_kpa": m.max_pressure_pa / 1e3,
+                    "twist_deg": m.twist_rad.to_degrees(),
+                    "tracked_point_mm": mm(&m.tracked_point_m),
+                    "chambers": m.chambers.iter().map(|c| json!({
+                        "channel": c.channel + 1,
+                        "centre_mm": mm(&c.centre_m()),
+                        "inner_radius_mm": c.inner_radius_m * 1e3,
+                        "outer_radius_mm": c.outer_radius_m * 1e3,
+                    })).collect::<Vec<_>>(),
+                    "tip_bodies": m.tip_bodies.iter().map(|b| json!({
+                        "mass_g": b.mass_kg * 1e3,
+                        "offset_mm": mm(&b.offset_m),
+                    })).collect::<Vec<_>>(),
+                })
+            })
+            .collect();
+        Ok(json!({
+            "name": r.name,
+            "gravity_m_s2": r.gravity_m_s2,
+            "channels": softarm::robot::CHANNELS,
+            "modules": modules,
+            "warnings": r.warnings,
+        })
+        .to_string())
+    }
+
+    /// `POST /api/forward`: equilibrium under channel pressures \[kPa\] (MODEL.md §6).
+    pub fn forward(&self, body: &str) -> Result<String, String> {
+        let req: ForwardRequest = parse(body)?;
+        let pressures_kpa = triples("pressures_kpa", &req.pressures_kpa)?;
+        let arm = self.arm(&req.robot, req.gravity)?;
+        let loads = tip_loads(arm.module_count(), &req.tip_forces_n, &req.tip_moments_nmm)?;
+        let pressures_pa: Vec<[f64; 3]> =
+            pressures_kpa.iter().map(|p| p.map(|v| v * 1e3)).collect();
+        let sol = arm
+            .forward_statics(&pressures_pa, &loads, &ForwardOptions::default())
+            .map_err(|e| e.to_string())?;
+        let drawn = shape(arm.robot(), &sol.q, req.samples, req.rings)?;
+        let answer = json!({
+            "tips_mm": sol.tracked_world_m.iter().map(mm).collect::<Vec<_>>(),
+            "ends_mm": sol.tips_world_m.iter().map(mm).collect::<Vec<_>>(),
+            "modules": sol.arcs.iter().zip(&sol.q).map(|(a, q)| arc_json(a, q)).collect::<Vec<_>>(),
+            "converged": sol.converged,
+            "termination": sol.termination.to_string(),
+            "iterations": sol.iterations,
+            "residual": sol.residual,
+            "min_eigenvalue": sol.min_eigenvalue,
+            "stable": sol.stable(),
+        });
+        Ok(with_shape(answer, drawn).to_string())
+    }
+
+    /// `POST /api/inverse`: channel pressures \[kPa\] that hold each module's tracked point at
+    /// `tips_mm` (MODEL.md §6).
+    pub fn inverse(&self, body: &str) -> Result<String, String> {
+        let req: InverseRequest = parse(body)?;
+        let tips_mm = triples("tips_mm", &req.tips_mm)?;
+        let arm = self.arm(&req.robot, req.gravity)?;
+        let loads = tip_loads(arm.module_count(), &req.tip_forces_n, &req.tip_moments_nmm)?;
+        let points_m: Vec<[f64; 3]> = tips_mm.iter().map(|p| p.map(|v| v / 1e3)).collect();
+        let sol = arm
+            .inverse_statics(&points_m, &loads)
+            .map_err(|e| e.to_string())?;
+        let qs: Vec<[f64; 3]> = sol.modules.iter().map(|m| m.q).collect();
+        let drawn = shape(arm.robot(), &qs, req.samples, req.rings)?;
+        let modules: Vec<Value> = sol
+            .modules
+            .iter()
+            .map(|m| {
+                let mut v = arc_json(&m.arc, &m.q);
+                v["status"] = json!(m.status);
+                v
+            })
+            .collect();
+        let answer = json!({
+            "pressures_kpa": sol.modules.iter().map(|m| m.pressures_pa.map(|p| p / 1e3)).collect::<Vec<_>>(),
+            "feasible": sol.modules.iter().map(|m| m.feasible).collect::<Vec<_>>(),
+            "all_feasible": sol.feasible(),
+            "modules": modules,
+            "ends_mm": sol.modules.iter().map(|m| mm(&m.tip_world_m)).collect::<Vec<_>>(),
+        });
+        Ok(with_shape(answer, drawn).to_string())
+    }
+
+    /// `POST /api/section`: Rivlin's flexure map of one module's cross-section at (κ, φ, l) and
+    /// the strain-energy density `(E/6)(I1 − 3)` on a grid over the initial section (MODEL.md §3).
+    pub fn section(&self, body: &str) -> Result<String, String> {
+        let req: SectionRequest = parse(body)?;
+        let (_, robot) = self.robot(&req.robot)?;
+        let n = robot.modules.len();
+        if req.module == 0 || req.module > n {
+            return Err(format!("module must be 1..={n}, got {}", req.module));
+        }
+        for (what, v) in [
+            ("kappa_per_m", req.kappa_per_m),
+            ("phi_deg", req.phi_deg),
+            ("length_mm", req.length_mm),
+        ] {
+            if !v.is_finite() {
+                return Err(format!("{what} is not a finite number"));
+            }
+        }
+        if req.kappa_per_m < 0.0 {
+            return Err("kappa_per_m must be ≥ 0 (phi_deg gives the direction)".into());
+        }
+        let cells = req.grid.unwrap_or(DEFAULT_GRID);
+        if cells == 0 || cells > MAX_GRID {
+            return Err(format!("grid must be 1..={MAX_GRID}, got {cells}"));
+        }
+        let m = &robot.modules[req.module - 1];
+        let q = Arc {
+            kappa_per_m: req.kappa_per_m,
+            phi_rad: req.phi_deg.to_radians(),
+            length_m: req.length_mm / 1e3,
+        }
+        .to_q();
+        let map = SectionMap::new(m, &q).map_err(|e| format!("module {}: {e}", req.module))?;
+        let initial = SectionOutlines::new(m, OUTLINE_POINTS);
+        let deformed = initial.deformed(&map);
+        let mm2 = |p: &[f64; 2]| [p[0] * 1e3, p[1] * 1e3];
+        let outlines = |o: &SectionOutlines| {
+            let ring = |r: &Vec<[f64; 2]>| r.iter().map(mm2).collect::<Vec<_>>();
+            json!({
+                "outer": ring(&o.outer),
+                "passage": o.passage.as_ref().map(ring),
+                "chamber_outer": o.chamber_outer.iter().map(ring).collect::<Vec<_>>(),
+                "chamber_inner": o.chamber_inner.iter().map(ring).collect::<Vec<_>>(),
+            })
+        };
+        // Grid over the initial square [−r_So, r_So]²: node positions after the map, density at
+        // cell centres inside Ω (null outside).
+        let r = m.outer_radius_m;
+        let h = 2.0 * r / cells as f64;
+        let at = |i: usize, j: usize| [-r + i as f64 * h, -r + j as f64 * h];
+        let mut nodes = Vec::with_capacity((cells + 1) * (cells + 1));
+        for j in 0..=cells {
+            for i in 0..=cells {
+                nodes.push(map.map(at(i, j)).map(|p| mm2(&p)));
+            }
+        }
+        let mut density = Vec::with_capacity(cells * cells);
+        let (mut lo, mut hi, mut integral) = (f64::INFINITY, f64::NEG_INFINITY, 0.0);
+        for j in 0..cells {
+            for i in 0..cells {
+                let c = [-r + (i as f64 + 0.5) * h, -r + (j as f64 + 0.5) * h];
+                let w = in_section(m, c)
+                    .then(|| map.energy_density_pa(m.youngs_modulus_pa, c))
+                    .flatten();
+                if let Some(w) = w {
+                    lo = lo.min(w);
+                    hi = hi.max(w);
+                    integral += w * h * h;
+                }
+                density.push(w.map(|w| w / 1e3));
+            }
+        }
+        Ok(json!({
+            "module": req.module,
+            "lambda1": map.lambda1,
+            "kappa_per_m": map.kappa_per_m,
+            "direction": map.direction,
+            "youngs_modulus_kpa": m.youngs_modulus_pa / 1e3,
+            "initial": outlines(&initial),
+            "deformed": outlines(&deformed),
+            "grid": {
+                "cells": cells,
+                "cell_mm": h * 1e3,
+                "nodes_mm": nodes,
+                "density_kpa": density,
+            },
+            "density_range_kpa": if lo <= hi { json!([lo / 1e3, hi / 1e3]) } else { Value::Null },
+            // Midpoint rule of the density over the initial section times l_i: the body energy.
+            "body_energy_j": integral * m.length_m,
+        })
+        .to_string())
+    }
+}
