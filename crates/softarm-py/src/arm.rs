@@ -50,10 +50,8 @@ fn metres_per(units: &str) -> PyResult<f64> {
 #[pyclass(name = "Arm", frozen, module = "softarm")]
 pub struct PyArm {
     arm: Arm,
-    /// The description as given (round-trips through to_dict/to_toml unchanged). Identification
-    /// (`Arm.identify(data, fit=[...])`, once the library has it) fits this spec and returns
-    /// the result as a new `Arm` through [`PyArm::from_spec`]; its data arrays read through
-    /// [`triples`] like the statics calls.
+    /// The description as given (round-trips through to_dict/to_toml unchanged);
+    /// `Arm.identify` fits it and returns the fitted one as a new `Arm`.
     spec: RobotSpec,
 }
 
@@ -493,6 +491,44 @@ impl PyArm {
     ///
     /// Returns (tips, tracked), each (n_poses, n_modules, 3) in `units` ("m" or "mm"). Their
     /// `tracked` is what inverse_statics takes. Raises ValueError for a non-finite q.
+    /// Identification: fit fields of this arm's description to measured trials (bounded
+    /// Levenberg–Marquardt with implicit-differentiation Jacobians, as `softarm identify`).
+    ///
+    /// data: a path to a tidy CSV data set (trial,module,x_mm,…,p1_kpa,…[,split]) or a dict
+    ///     {"positions": (n_trials, n_modules, 3), "pressures": (n_trials, n_modules, 3) Pa,
+    ///     optional "units": "m" | "mm" (positions), "trial": ids, "split": ["train"|"test"|""]}.
+    /// fit: field names FIELD[@N|@each][=LOW:HIGH] in the description's units, e.g.
+    ///     ["youngs_modulus_kpa", "twist_deg@1", "tracked_point_mm.x=-5:5"].
+    /// objective: "pressure" (inverse statics vs measured pressures, kPa) or "position"
+    ///     (forward statics vs measured positions, mm).
+    /// train: None (every trial), "split" (the data's split = train) or a list of trial ids.
+    ///
+    /// Returns an IdentifyResult (arm: the fitted Arm, parameters with standard errors,
+    /// correlation, residuals, converged, termination). A fit that stops without converging is
+    /// returned with converged = False; bad input raises ValueError.
+    #[pyo3(signature = (data, fit, objective = "pressure", train = None, max_iterations = 100))]
+    fn identify(
+        &self,
+        py: Python<'_>,
+        data: &Bound<'_, PyAny>,
+        fit: Vec<String>,
+        objective: &str,
+        train: Option<&Bound<'_, PyAny>>,
+        max_iterations: usize,
+    ) -> PyResult<crate::identify::IdentifyResult> {
+        crate::identify::run(
+            py,
+            &self.spec,
+            self.modules(),
+            data,
+            fit,
+            objective,
+            train,
+            max_iterations,
+            |spec| Ok(Py::new(py, PyArm::from_spec(spec, "fitted description")?)?.into_any()),
+        )
+    }
+
     #[pyo3(signature = (q, units = "m"))]
     fn forward_kinematics(
         &self,

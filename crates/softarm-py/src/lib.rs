@@ -14,6 +14,7 @@ use pyo3::prelude::*;
 mod arm;
 mod arrays;
 mod errors;
+mod identify;
 mod loads;
 mod results;
 
@@ -32,5 +33,6 @@ fn _softarm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<results::InverseResult>()?;
     m.add_class::<results::ForwardResult>()?;
     m.add_class::<results::EnergyResult>()?;
+    m.add_class::<identify::IdentifyResult>()?;
     Ok(())
 }

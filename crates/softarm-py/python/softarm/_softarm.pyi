@@ -62,6 +62,43 @@ class ForwardResult:
     def termination(self) -> Union[List[str], str]:
         """Why the solver stopped, per pose ("converged", "iteration limit reached", ...)."""
 
+class IdentifyResult:
+    """Result of Arm.identify."""
+
+    @property
+    def arm(self) -> "Arm":
+        """The fitted robot."""
+    @property
+    def parameters(self) -> List[Dict[str, Any]]:
+        """Per parameter: name, start, value, std_error, lower, upper, at_bound (file units)."""
+    @property
+    def correlation(self) -> NDArray[np.float64]:
+        """Correlation matrix of the estimates (n_parameters, n_parameters)."""
+    @property
+    def residuals(self) -> NDArray[np.float64]:
+        """Model − measured at the solution, (n_train, n_modules, 3), kPa or mm."""
+    @property
+    def train_trials(self) -> List[str]:
+        """Train trial ids."""
+    @property
+    def objective(self) -> str:
+        """"pressure" or "position"."""
+    @property
+    def start_rms(self) -> float:
+        """RMS residual at the start (kPa or mm)."""
+    @property
+    def rms(self) -> float:
+        """RMS residual at the solution (kPa or mm)."""
+    @property
+    def converged(self) -> bool:
+        """The solver met a convergence criterion."""
+    @property
+    def termination(self) -> str:
+        """Why the solver stopped."""
+    @property
+    def iterations(self) -> int:
+        """Solver steps."""
+
 class EnergyResult:
     """Result of Arm.energy (modules with fewer chambers are padded with NaN)."""
 
@@ -155,3 +192,17 @@ class Arm:
         self, q: ArrayLike, units: Units = "m"
     ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(tips, tracked) world positions in `units` for configurations q (rad, rad, m)."""
+    def identify(
+        self,
+        data: Union[str, "PathLike[str]", Mapping[str, Any]],
+        fit: List[str],
+        objective: Literal["pressure", "position"] = "pressure",
+        train: Union[None, Literal["split"], List[str], List[int]] = None,
+        max_iterations: int = 100,
+    ) -> IdentifyResult:
+        """Fit description fields (FIELD[@N|@each][=LOW:HIGH], file units) to measured trials.
+
+        data: a tidy CSV path or {"positions": (n, n_modules, 3), "pressures": (n, n_modules, 3)
+        Pa, "units": "m"|"mm", "trial": ids, "split": [...]}. Raises ValueError for bad input;
+        a fit that does not converge is returned with converged = False.
+        """
