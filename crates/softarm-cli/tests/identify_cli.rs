@@ -82,6 +82,17 @@ fn identify_writes_the_fitted_description_and_it_validates() {
         "{e_file}"
     );
     assert!((e_file - 172.5).abs() < 1.0, "E = {e_file} kPa");
+    // The committed fitted description (examples/, used by the README's figure) is this fit.
+    let committed = Robot::load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/stiff-flop-module-fitted.toml"
+    ))
+    .unwrap();
+    let e_committed = committed.modules[0].youngs_modulus_pa / 1e3;
+    assert!(
+        (e_committed - e_file).abs() <= 1e-6 * e_file,
+        "examples/stiff-flop-module-fitted.toml is stale: E {e_committed} vs {e_file} kPa"
+    );
     let twist = fitted.modules[0].twist_rad.to_degrees();
     assert!((twist - lib.parameters[1].value).abs() <= 1e-9, "{twist}");
     // Everything else of the description is kept (chambers, tip body, tracked point).
