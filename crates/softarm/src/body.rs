@@ -130,6 +130,15 @@ impl Body<'_> {
         let (tx, tz, l) = (q[0], q[1], q[2]);
         let il = 1.0 / l;
         let y = [l / self.initial_length_m, -tx * il, tz * il];
+        if order < 2 {
+            let (value, grad) = self.energy_gradient_q(q);
+            return Taylor3 {
+                value,
+                grad,
+                hess: [0.0; 6],
+                order,
+            };
+        }
         let t = self.integral_taylor_y(y, order);
         let pf = self.youngs_modulus_pa / 6.0 * self.initial_length_m;
         // J = ∂y/∂q (rows y, columns q).
@@ -175,6 +184,38 @@ impl Body<'_> {
             hess,
             order: t.order,
         }
+    }
+
+    /// `W_S` \[J\] (exact form) and its gradient in q = (Θx, Θz, l) \[J/rad, J/rad, J/m\], f64: the
+    /// first-order part of [`energy_taylor_q`](Self::energy_taylor_q) written out, the hot path
+    /// of inverse statics. With `I = (λ1² − 2)A + 2λ1 a·m + K/λ1` and `J = ∂y/∂q` sparse:
+    /// `g_Θx = −I_aX/l`, `g_Θz = I_aZ/l`, `g_l = I_λ/l_i − (a·I_a)/l`.
+    #[inline]
+    pub fn energy_gradient_q(&self, q: [f64; 3]) -> (f64, [f64; 3]) {
+        let sec = self.section;
+        let (tx, tz, l) = (q[0], q[1], q[2]);
+        let li = self.initial_length_m;
+        let il = 1.0 / l;
+        let y = [l / li, -tx * il, tz * il];
+        let k = sec.inverse_taylor(y, 1);
+        let (lam, area, m) = (y[0], sec.area_m2, sec.first_moment_m3);
+        let ilam = li * il;
+        let am = y[1] * m[0] + y[2] * m[1];
+        let k_lam = k.value * ilam;
+        let value = (lam * lam - 2.0) * area + 2.0 * lam * am + k_lam;
+        let i_lam = 2.0 * lam * area + 2.0 * am + (k.grad[0] - k_lam) * ilam;
+        let i_ax = 2.0 * lam * m[0] + k.grad[1] * ilam;
+        let i_az = 2.0 * lam * m[1] + k.grad[2] * ilam;
+        let pf = self.youngs_modulus_pa / 6.0 * li;
+        let pf_l = pf * il;
+        (
+            pf * value,
+            [
+                -pf_l * i_ax,
+                pf_l * i_az,
+                pf * i_lam / li - pf_l * (y[1] * i_ax + y[2] * i_az),
+            ],
+        )
     }
 
     /// The paper's binomial form (Eq. 26 with errata E6–E8), for a hollow cylinder `r_Si..r_So`

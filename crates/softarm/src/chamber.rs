@@ -10,7 +10,7 @@
 //! * `v_C = π l_i [ r_ii² − r_oi² + λ1 λ2² r_oi² ]`, `dv_C/dλ1 = π l_i r_oi² (1 − 3 λ1² cos²γ0)/sin²γ0`.
 
 use crate::error::DomainError;
-use crate::math::{c, Scalar};
+use crate::math::{c, two_atanh, Scalar};
 use crate::robot::{Chamber, ChamberModel};
 use std::f64::consts::PI;
 
@@ -33,6 +33,26 @@ pub struct ChamberGeometry {
     /// `cos²γ0` and `sin²γ0`.
     cos2: f64,
     sin2: f64,
+    /// Constants of the first-order hot path, from the fields above.
+    hot: HotConstants,
+}
+
+/// Per-chamber constants of [`ChamberGeometry::energy_volume_derivatives`] (computed once).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct HotConstants {
+    /// `r_ii²`, `r_oi²` \[m²\].
+    ri2: f64,
+    ro2: f64,
+    /// `r_oi² − r_ii²` \[m²\].
+    wall: f64,
+    /// `k = (r_oi² − r_ii²)/r_ii²` and `k r_oi²` \[m²\].
+    k: f64,
+    k_ro2: f64,
+    /// `r_oi²/sin²γ0` \[m²\] (braided) or `r_oi²` (simplified).
+    ro2_is2: f64,
+    /// `(E/6) l_i π` \[Pa·m\] and `π l_i` \[m\].
+    energy_scale: f64,
+    volume_scale: f64,
 }
 
 impl ChamberGeometry {
@@ -63,6 +83,8 @@ impl ChamberGeometry {
         model: ChamberModel,
     ) -> Self {
         let (s, co) = braid_angle_rad.sin_cos();
+        let (ri2, ro2) = (inner_radius_m.powi(2), outer_radius_m.powi(2));
+        let k = (ro2 - ri2) / ri2;
         ChamberGeometry {
             initial_length_m,
             inner_radius_m,
@@ -72,6 +94,16 @@ impl ChamberGeometry {
             model,
             cos2: co * co,
             sin2: s * s,
+            hot: HotConstants {
+                ri2,
+                ro2,
+                wall: ro2 - ri2,
+                k,
+                k_ro2: k * ro2,
+                ro2_is2: ro2 / (s * s),
+                energy_scale: youngs_modulus_pa / 6.0 * initial_length_m * PI,
+                volume_scale: PI * initial_length_m,
+            },
         }
     }
 
@@ -151,32 +183,36 @@ impl ChamberGeometry {
     /// `L = ln1p(c k/(c + r_oi²))`, `k = (r_oi² − r_ii²)/r_ii²`:
     /// `W′ = K[(2λ − 2/λ²)(r_oi² − r_ii²) + (c′/λ − c/λ²) L + (c/λ) L′]`,
     /// `L′ = k r_oi² c′/((c + r_oi²)(c + r_oi² + c k))`, `v′ = π l_i c′` (`K = (E/6) l_i π`).
+    ///
+    /// `L = 2 atanh(c k/(2(c + r_oi²) + c k))` by [`two_atanh`] (inline series), three independent
+    /// divisions, the constants cached by the constructor.
+    #[inline]
     pub fn energy_volume_derivatives(&self, lambda1: f64) -> [f64; 4] {
-        let (ri2, ro2) = (self.inner_radius_m.powi(2), self.outer_radius_m.powi(2));
+        let h = &self.hot;
         let (cc, dc) = match self.model {
-            ChamberModel::Simplified => (ro2 * (lambda1 - 1.0), ro2),
+            ChamberModel::Simplified => (h.ro2 * (lambda1 - 1.0), h.ro2),
             ChamberModel::Braided => {
-                let is2 = 1.0 / self.sin2;
-                let l2 = lambda1 * lambda1;
+                let l2c = lambda1 * lambda1 * self.cos2;
                 (
-                    ro2 * (lambda1 * (1.0 - l2 * self.cos2) * is2 - 1.0),
-                    ro2 * (1.0 - 3.0 * l2 * self.cos2) * is2,
+                    h.ro2_is2 * (lambda1 * (1.0 - l2c)) - h.ro2,
+                    h.ro2_is2 * (1.0 - 3.0 * l2c),
                 )
             }
         };
-        let k = (ro2 - ri2) / ri2;
-        let den = cc + ro2;
-        let log = (cc * k / den).ln_1p();
-        let dlog = k * ro2 * dc / (den * (den + cc * k));
         let inv = 1.0 / lambda1;
-        let pref = self.youngs_modulus_pa / 6.0 * self.initial_length_m * PI;
-        let w = pref * ((lambda1 * lambda1 - 3.0 + 2.0 * inv) * (ro2 - ri2) + cc * inv * log);
-        let dw = pref
-            * ((2.0 * lambda1 - 2.0 * inv * inv) * (ro2 - ri2)
-                + (dc * inv - cc * inv * inv) * log
-                + cc * inv * dlog);
-        let pv = PI * self.initial_length_m;
-        [w, dw, pv * (cc + ri2), pv * dc]
+        let den = cc + h.ro2;
+        let ck = cc * h.k;
+        let den_k = den + ck;
+        // L = ln1p(x), x = c k/den: 1 + x = den_k/den, so L = 2 atanh(c k/(den + den_k)).
+        let log = two_atanh(ck / (den + den_k));
+        let dlog = h.k_ro2 * dc / (den * den_k);
+        let c_inv = cc * inv;
+        let w = h.energy_scale * ((lambda1 * lambda1 - 3.0 + 2.0 * inv) * h.wall + c_inv * log);
+        let dw = h.energy_scale
+            * ((2.0 * lambda1 - 2.0 * inv * inv) * h.wall
+                + (dc - c_inv) * inv * log
+                + c_inv * dlog);
+        [w, dw, h.volume_scale * (cc + h.ri2), h.volume_scale * dc]
     }
 
     /// `v_C` \[m³\]: volume enclosed by the chamber at stretch `λ1`.

@@ -185,6 +185,31 @@ pub fn lift2<S: Scalar>(x: S, f0: f64, f1: f64, f2: f64) -> S {
     d * (d * c::<S>(0.5 * f2) + c::<S>(f1)) + c::<S>(f0)
 }
 
+/// `2 atanh(s) = ln((1 + s)/(1 − s))` for `|s| < 1` (f64) — `ln(1 + x)` with `s = x/(2 + x)`.
+/// Inline odd series `2 Σ s^(2k+1)/(2k+1)` for `|s| < 0.2` (13 terms: the first omitted one is
+/// below 0.04¹³ ≈ 7e-19 relative), else the library `atanh`. No cancellation at `s → 0`, and no
+/// call into libm on the chamber hot path (the stretches of usable poses give `|s| < 0.2`).
+#[inline]
+pub fn two_atanh(s: f64) -> f64 {
+    if s.abs() < 0.2 {
+        let s2 = s * s;
+        2.0 * s * (1.0 + s2 * horner_f64(s2, &first::<12, 22>(&ATANH_SERIES_TAIL)))
+    } else {
+        2.0 * s.atanh()
+    }
+}
+
+/// `1/(2k + 3)` for k = 0..: the tail of [`ATANH_SERIES`] after its leading 1.
+const ATANH_SERIES_TAIL: [f64; 22] = {
+    let mut a = [0.0; 22];
+    let mut k = 0;
+    while k < 22 {
+        a[k] = 1.0 / (2 * k + 3) as f64;
+        k += 1;
+    }
+    a
+};
+
 /// `A·B` for 3×3 matrices, written out: nalgebra's generic product routes dual-number scalars
 /// through its BLAS-like kernels (copies of every scalar), several times slower here.
 #[inline]
@@ -456,6 +481,23 @@ const ATANH_SERIES: [f64; 22] = {
 #[cfg(test)]
 mod atanh_tests {
     use super::*;
+
+    /// The inline series of `two_atanh` against the library `ln_1p` (within 2 ulp, both sides of
+    /// the switch at |s| = 0.2).
+    #[test]
+    fn two_atanh_is_ln1p() {
+        for i in -400..=400 {
+            let s = i as f64 * 6e-4 + 1e-7;
+            let x = 2.0 * s / (1.0 - s);
+            let (got, want) = (two_atanh(s), x.ln_1p());
+            assert!(
+                (got - want).abs() <= 4.5e-16 * want.abs(),
+                "s = {s}: {got} vs {want}"
+            );
+        }
+        assert_eq!(two_atanh(0.0), 0.0);
+        assert!((two_atanh(0.5) - 3f64.ln()).abs() < 1e-15);
+    }
 
     #[test]
     fn lifted_atanh_c_has_exact_derivatives() {

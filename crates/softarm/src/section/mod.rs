@@ -63,6 +63,19 @@ pub struct Section {
     slices: std::sync::OnceLock<SliceRule>,
     /// Boundary quadrature of ∂Ω: (X, Z, weight = w·(P·n)·ds).
     boundary: Vec<[f64; 3]>,
+    /// The discs of the closed form with their constant factors (outer, passage, holes).
+    closed_discs: Vec<ClosedDisc>,
+}
+
+/// One disc of the closed form, `±2πR² t(u, κ²)`, with its constant factors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ClosedDisc {
+    /// `±2πR²` \[m²\] (+ for the outer disc, − for the passage and the holes).
+    weight_m2: f64,
+    /// `4R²` \[m²\].
+    four_r2: f64,
+    /// Centre `(X, Z)` \[m\].
+    centre_m: [f64; 2],
 }
 
 /// What validation of a section found.
@@ -177,7 +190,18 @@ impl Section {
         } else {
             (b_area, b_moment)
         };
+        let disc = |sign: f64, centre_m: [f64; 2], r: f64| ClosedDisc {
+            weight_m2: sign * 2.0 * PI * r * r,
+            four_r2: 4.0 * r * r,
+            centre_m,
+        };
+        let mut closed_discs = vec![disc(1.0, [0.0, 0.0], ro)];
+        if ri > 0.0 {
+            closed_discs.push(disc(-1.0, [0.0, 0.0], ri));
+        }
+        closed_discs.extend(holes.iter().map(|h| disc(-1.0, h.centre_m, h.radius_m)));
         let section = Section {
+            closed_discs,
             outer_radius_m: ro,
             passage_radius_m: ri,
             holes,
@@ -216,6 +240,9 @@ impl Section {
     /// Value, gradient and (for `order` ≥ 2) Hessian in y of
     /// [`closed_inverse_integral`](Self::closed_inverse_integral), in f64.
     pub fn closed_inverse_taylor(&self, y: [f64; 3], order: usize) -> Taylor3 {
+        if order < 2 {
+            return self.closed_inverse_first_order(y, order);
+        }
         let second = order >= 2;
         let k2 = y[1] * y[1] + y[2] * y[2];
         let dk = [0.0, 2.0 * y[1], 2.0 * y[2]];
@@ -266,6 +293,37 @@ impl Section {
             grad: g,
             hess: h,
             order: order.min(2),
+        }
+    }
+
+    /// The value and gradient of [`closed_inverse_taylor`](Self::closed_inverse_taylor) (the hot
+    /// path of energy gradients): per disc one square root and one division, as with
+    /// `ρ = 1/(D (u + D))` one has `t = D ρ`, `t_u = −ρ` and `t_k = c t ρ/2`; the κ² parts of the
+    /// gradient are summed once over the discs.
+    #[inline]
+    fn closed_inverse_first_order(&self, y: [f64; 3], order: usize) -> Taylor3 {
+        let k2 = y[1] * y[1] + y[2] * y[2];
+        // Σ w t, Σ w t_u (1, 2cX, 2cZ), Σ w t_k.
+        let (mut k0, mut g0, mut gx, mut gz, mut gk) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for disc in &self.closed_discs {
+            let [cx, cz] = disc.centre_m;
+            let u = y[0] + 2.0 * (y[1] * cx + y[2] * cz);
+            let d = (u * u - disc.four_r2 * k2).sqrt();
+            let rho = 1.0 / (d * (u + d));
+            let wt = disc.weight_m2 * d * rho;
+            k0 += wt;
+            let wt_u = -disc.weight_m2 * rho;
+            g0 += wt_u;
+            gx += wt_u * cx;
+            gz += wt_u * cz;
+            gk += wt * disc.four_r2 * rho;
+        }
+        // dk = (0, 2a_X, 2a_Z) and t_k = c t ρ/2: the factor 2 of dk cancels the 1/2.
+        Taylor3 {
+            value: k0,
+            grad: [g0, 2.0 * gx + gk * y[1], 2.0 * gz + gk * y[2]],
+            hess: [0.0; 6],
+            order,
         }
     }
 
@@ -551,6 +609,34 @@ mod tests {
             assert!(
                 (h1 - h2).norm() <= 1e-13 * h2.norm().max(v2),
                 "{h1} vs {h2}"
+            );
+        }
+    }
+
+    /// The first-order hot path (one division per disc) against the direct dual-number form.
+    #[test]
+    fn first_order_closed_form_equals_the_direct_dual_form() {
+        use nalgebra::SVector;
+        use num_dual::{gradient, DualSVec64};
+        let s = Section::new(0.0141, 0.0025, triad(0.008, 0.003), SectionMode::Closed)
+            .0
+            .unwrap();
+        for y in [
+            [1.0, 0.0, 0.0],
+            [1.1, 5.0, -3.0],
+            [0.95, -20.0, 12.0],
+            [1.2, 0.0, 30.0],
+        ] {
+            let t = s.closed_inverse_taylor(y, 1);
+            let (v, g) = gradient(
+                |v: SVector<DualSVec64<3>, 3>| s.closed_inverse_integral_direct(v[0], [v[1], v[2]]),
+                &SVector::from(y),
+            );
+            assert!((t.value - v).abs() <= 1e-15 * v.abs(), "{} vs {v}", t.value);
+            assert!(
+                (SVector::from(t.grad) - g).norm() <= 1e-14 * g.norm().max(v),
+                "{:?} vs {g}",
+                t.grad
             );
         }
     }

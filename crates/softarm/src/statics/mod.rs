@@ -384,6 +384,15 @@ impl Arm {
         if self.robot.options.body_energy != crate::robot::BodyEnergyForm::Exact {
             return None;
         }
+        if order <= 1 {
+            let (value, grad) = self.module_gradient_f64(n, q0, pressures_pa);
+            return Some(crate::section::Taylor3 {
+                value,
+                grad,
+                hess: [0.0; 6],
+                order,
+            });
+        }
         let mut t = self.body(n).energy_taylor_q(q0, order);
         let m = &self.robot.modules[n];
         let il = 1.0 / m.length_m;
@@ -395,17 +404,11 @@ impl Arm {
         {
             let lam = (g[0] * q0[0] + g[1] * q0[1] + q0[2]) * il;
             let p = pressures_pa[ch.channel];
-            let (f1, f2) = if order <= 1 {
-                let [w, dw, v, dv] = geo.energy_volume_derivatives(lam);
-                t.value += w - p * v;
-                (dw - p * dv, 0.0)
-            } else {
-                let x = num_dual::Dual2_64::from(lam).derivative();
-                let (w, v) = geo.energy_and_volume(x);
-                let f = w - v * p;
-                t.value += f.re;
-                (f.v1, f.v2)
-            };
+            let x = num_dual::Dual2_64::from(lam).derivative();
+            let (w, v) = geo.energy_and_volume(x);
+            let f = w - v * p;
+            t.value += f.re;
+            let (f1, f2) = (f.v1, f.v2);
             for i in 0..3 {
                 t.grad[i] += f1 * g[i] * il;
             }
@@ -422,13 +425,49 @@ impl Arm {
         Some(t)
     }
 
+    /// Value and gradient in q of `W_S + Σ_j (W_C,j − p v_C,j)` (exact body form), in f64: the
+    /// first-order hot path (inverse statics, residuals, gradients by dual numbers).
+    #[inline]
+    fn module_gradient_f64(
+        &self,
+        n: usize,
+        q0: [f64; 3],
+        pressures_pa: &[f64; CHANNELS],
+    ) -> (f64, [f64; 3]) {
+        let (mut value, mut grad) = self.body(n).energy_gradient_q(q0);
+        let m = &self.robot.modules[n];
+        let il = 1.0 / m.length_m;
+        // Σ_j f′(λ_j) ∂l_j/∂q (times 1/l_i below); ∂l_j/∂l = 1.
+        let mut gl = [0.0; 3];
+        for ((ch, geo), g) in m
+            .chambers
+            .iter()
+            .zip(&self.chambers[n])
+            .zip(&self.length_gradients[n])
+        {
+            let lam = (g[0] * q0[0] + g[1] * q0[1] + q0[2]) * il;
+            let p = pressures_pa[ch.channel];
+            let [w, dw, v, dv] = geo.energy_volume_derivatives(lam);
+            value += w - p * v;
+            let f1 = dw - p * dv;
+            gl[0] += f1 * g[0];
+            gl[1] += f1 * g[1];
+            gl[2] += f1;
+        }
+        for i in 0..3 {
+            grad[i] += gl[i] * il;
+        }
+        (value, grad)
+    }
+
     /// Elastic energy `W_S + Σ W_C` \[J\] of module n and its gradient in q (exact, in f64: the
     /// same expansion as the dual-number path, without the lift). Unchecked.
     pub fn elastic_energy_gradient(&self, n: usize, q: &Vec3<f64>) -> (f64, Vec3<f64>) {
-        match self.module_taylor_f64(n, [q[0], q[1], q[2]], &[0.0; CHANNELS], 1) {
-            Some(t) => (t.value, Vec3::from(t.grad)),
-            None => gradient(|q: SVector<DualSVec64<3>, 3>| self.elastic_energy(n, &q), q),
+        if self.robot.options.body_energy != crate::robot::BodyEnergyForm::Exact {
+            return gradient(|q: SVector<DualSVec64<3>, 3>| self.elastic_energy(n, &q), q);
         }
+        let (value, grad) = self.module_gradient_f64(n, [q[0], q[1], q[2]], &[0.0; CHANNELS]);
+        (value, Vec3::from(grad))
     }
 
     /// Total potential Π(Q; p) \[J\] (without the non-potential moments), unchecked.
