@@ -120,6 +120,9 @@ impl ChamberGeometry {
     /// Checks the chamber's domain at stretch `λ1` (MODEL.md §7): `λ1 > 0`, `λ2² > 0` (braid not
     /// fully extended), lumen open (`r_ii² + c > 0`), `dv_C/dl > 0`.
     pub fn check(&self, lambda1: f64) -> Result<(), DomainError> {
+        if self.in_domain(lambda1) {
+            return Ok(());
+        }
         if !(lambda1 > 0.0) || !lambda1.is_finite() {
             return Err(DomainError::new(
                 "chamber stretch λ1",
@@ -152,6 +155,17 @@ impl ChamberGeometry {
             ));
         }
         Ok(())
+    }
+
+    /// The conditions of [`check`](Self::check) as a predicate (the same expressions), for hot
+    /// paths that build the error only on failure.
+    #[inline]
+    pub fn in_domain(&self, lambda1: f64) -> bool {
+        lambda1 > 0.0
+            && lambda1.is_finite()
+            && self.lambda2_sq(lambda1) > 0.0
+            && self.inner_radius_m.powi(2) + self.c_coef(lambda1) > 0.0
+            && self.dvolume_dlength(lambda1) > 0.0
     }
 
     fn c_coef<S: Scalar>(&self, lambda1: S) -> S {

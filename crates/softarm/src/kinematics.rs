@@ -10,8 +10,8 @@
 
 use crate::error::DomainError;
 use crate::math::{
-    atanh_c, c, cos_d_c, mul33, mul3tv, mul3v, rot_y, sin_cos_c, sin_cos_c_d, trig_all, Mat3,
-    Scalar, Vec3,
+    atanh_c, c, cos_d_c, mul33, mul3tv, mul3v, rot_y, sin_cos_c, sin_cos_c_d, trig_all,
+    trig_all_with_half, Mat3, Scalar, Vec3,
 };
 use crate::robot::Chamber;
 use std::f64::consts::PI;
@@ -113,6 +113,127 @@ pub fn tip_kinematics<S: Scalar>(q: &Vec3<S>) -> (Mat3<S>, Mat3<S>, Mat3<S>) {
         rodrigues(tx, tz, sc, cc),
         position_jacobian(tx, tz, l, sc, cc, dsc, dcc),
         angular_jacobian(tx, tz, cc, dc),
+    )
+}
+
+/// What statics needs of one module at q (f64, module base frame), from one `sin_cos` of θ/2
+/// ([`trig_all_with_half`]) instead of one per quantity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModuleKinematics {
+    /// Tip frame ([`tip_transform`]).
+    pub tip: Transform<f64>,
+    /// Mid-arc point \[m\] (where the module's weight acts): the tip of `q/2`.
+    pub mid_arc_m: Vec3<f64>,
+    /// `∂p_tip/∂q` ([`tip_position_jacobian`]) \[m/rad, m/rad, 1\].
+    pub tip_position_jacobian: Mat3<f64>,
+    /// Tip angular velocity Jacobian ([`tip_angular_jacobian`]) \[1, 1, 1/m\].
+    pub tip_angular_jacobian: Mat3<f64>,
+    /// `∂p_mid/∂q` = `½ ∂p_tip/∂q (q/2)` \[m/rad, m/rad, 1\].
+    pub mid_arc_jacobian: Mat3<f64>,
+}
+
+impl ModuleKinematics {
+    /// The kinematics at q = (Θx \[rad\], Θz \[rad\], l \[m\]).
+    pub fn new(q: &Vec3<f64>) -> Self {
+        let (tx, tz, l) = (q[0], q[1], q[2]);
+        let ([sc, cc, dc, dsc, dcc], [sc2, cc2, dsc2, dcc2]) =
+            trig_all_with_half(tx * tx + tz * tz);
+        let (hx, hz, hl) = (0.5 * tx, 0.5 * tz, 0.5 * l);
+        ModuleKinematics {
+            tip: Transform {
+                rotation: rodrigues(tx, tz, sc, cc),
+                translation: Vec3::new(l * tx * cc, l * sc, -(l * tz * cc)),
+            },
+            mid_arc_m: Vec3::new(hl * hx * cc2, hl * sc2, -(hl * hz * cc2)),
+            tip_position_jacobian: position_jacobian(tx, tz, l, sc, cc, dsc, dcc),
+            tip_angular_jacobian: angular_jacobian(tx, tz, cc, dc),
+            mid_arc_jacobian: position_jacobian(hx, hz, hl, sc2, cc2, dsc2, dcc2) * 0.5,
+        }
+    }
+}
+
+/// One module placed in the chain (world frame): its configuration, base and tip frames and its
+/// local [`ModuleKinematics`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChainLink {
+    /// q = (Θx \[rad\], Θz \[rad\], l \[m\]).
+    pub q: Vec3<f64>,
+    /// Base frame in the world, `F_n`.
+    pub base: Transform<f64>,
+    /// Tip frame in the world, `F_n T_n` (before the next module's twist).
+    pub tip: Transform<f64>,
+    /// Kinematics in the base frame.
+    pub kinematics: ModuleKinematics,
+}
+
+/// The twist frames `Ry(φb_n)` of the modules, for [`chain_links`] and
+/// [`chain_from_world_points`] (computed once per robot).
+pub fn twist_frames(twists_rad: &[f64]) -> Vec<Transform<f64>> {
+    twists_rad.iter().map(|&tw| Transform::rot_y(tw)).collect()
+}
+
+/// Walks the chain from the base (`F_1 = Ry(φb_1)`, `F_{n+1} = F_n T_n Ry(φb_{n+1})`): `q_of(n,
+/// F_n)` gives module n's configuration from its base frame; the links are appended to `out`.
+fn walk_chain<E>(
+    twist_frames: &[Transform<f64>],
+    count: usize,
+    mut q_of: impl FnMut(usize, &Transform<f64>) -> Result<Vec3<f64>, E>,
+    out: &mut Vec<ChainLink>,
+) -> Result<(), E> {
+    let mut f = twist_frames[0];
+    for n in 0..count {
+        let q = q_of(n, &f)?;
+        let kinematics = ModuleKinematics::new(&q);
+        let tip = f.compose(&kinematics.tip);
+        out.push(ChainLink {
+            q,
+            base: f,
+            tip,
+            kinematics,
+        });
+        if let Some(tw) = twist_frames.get(n + 1) {
+            f = tip.compose(tw);
+        }
+    }
+    Ok(())
+}
+
+/// The chain at given configurations (forward kinematics, f64), appended to `out`;
+/// `twist_frames` from [`twist_frames`].
+pub fn chain_links(twist_frames: &[Transform<f64>], qs: &[Vec3<f64>], out: &mut Vec<ChainLink>) {
+    let ok: Result<(), std::convert::Infallible> =
+        walk_chain(twist_frames, qs.len(), |n, _| Ok(qs[n]), out);
+    let Ok(()) = ok;
+}
+
+/// [`q_from_world_points`] keeping every module's frames and kinematics (appended to `out`);
+/// the points as `Vec3` or `[f64; 3]` \[m\], `twist_frames` from [`twist_frames`].
+pub fn chain_from_world_points<P: Copy + Into<Vec3<f64>>>(
+    twist_frames: &[Transform<f64>],
+    markers_m: &[[f64; 3]],
+    points_world_m: &[P],
+    out: &mut Vec<ChainLink>,
+) -> Result<(), DomainError> {
+    walk_chain(
+        twist_frames,
+        points_world_m.len(),
+        |n, f| {
+            let p: &Vec3<f64> = &points_world_m[n].into();
+            if !p.iter().all(|v| v.is_finite()) {
+                return Err(
+                    DomainError::new("tip position", f64::NAN, "must be finite").in_module(n)
+                );
+            }
+            let local = f.apply_inverse(p);
+            let marker = Vec3::from(markers_m[n]);
+            if marker == Vec3::zeros() {
+                q_from_local_tip(&local)
+            } else {
+                q_from_local_marker(&local, &marker)
+            }
+            .map_err(|e| e.in_module(n))
+        },
+        out,
     )
 }
 
@@ -298,27 +419,10 @@ pub fn q_from_world_points(
     markers_m: &[[f64; 3]],
     points_world_m: &[Vec3<f64>],
 ) -> Result<Vec<Vec3<f64>>, DomainError> {
-    let mut qs = Vec::with_capacity(points_world_m.len());
-    let mut f = Transform::rot_y(twists_rad[0]);
-    for (n, p) in points_world_m.iter().enumerate() {
-        if !p.iter().all(|v| v.is_finite()) {
-            return Err(DomainError::new("tip position", f64::NAN, "must be finite").in_module(n));
-        }
-        let local = f.apply_inverse(p);
-        let marker = Vec3::from(markers_m[n]);
-        let q = if marker == Vec3::zeros() {
-            q_from_local_tip(&local).map_err(|e| e.in_module(n))?
-        } else {
-            q_from_local_marker(&local, &marker).map_err(|e| e.in_module(n))?
-        };
-        let tip = f.compose(&tip_transform(&q));
-        f = match twists_rad.get(n + 1) {
-            Some(&tw) => tip.compose(&Transform::rot_y(tw)),
-            None => tip,
-        };
-        qs.push(q);
-    }
-    Ok(qs)
+    let mut links = Vec::with_capacity(points_world_m.len());
+    let twists = twist_frames(twists_rad);
+    chain_from_world_points(&twists, markers_m, points_world_m, &mut links)?;
+    Ok(links.iter().map(|link| link.q).collect())
 }
 
 /// Solves `T(q)·o = p` for q by Newton (exact Jacobian from dual numbers), starting from the
@@ -472,6 +576,41 @@ mod tests {
             let s = q[0] * q[0] + q[1] * q[1];
             let want = Mat3::identity() + w * crate::math::sin_c(s) + w * w * crate::math::cos_c(s);
             assert!((r - want).norm() < 1e-15, "q = {q}");
+        }
+    }
+
+    /// The one-`sin_cos` kinematics against the separate functions (which cancel somewhat more
+    /// near θ = 0.1 and θ → 2π: the bounds are theirs).
+    #[test]
+    fn module_kinematics_match_the_separate_functions() {
+        for q in [
+            Vec3::new(0.0, 0.0, 0.02),
+            Vec3::new(0.05, -0.02, 0.02),
+            Vec3::new(0.1, 0.03, 0.021),
+            Vec3::new(0.3, -0.8, 0.025),
+            Vec3::new(2.0, 1.5, 0.02),
+            Vec3::new(-4.0, 4.5, 0.03),
+        ] {
+            let k = ModuleKinematics::new(&q);
+            let tip = tip_transform(&q);
+            let (_, jp, jw) = tip_kinematics(&q);
+            let half = q * 0.5;
+            let close = |a: &Mat3<f64>, b: &Mat3<f64>, what: &str| {
+                assert!(
+                    (a - b).norm() <= 1e-14 * b.norm().max(1e-3),
+                    "q = {q}, {what}: {a} vs {b}"
+                )
+            };
+            close(&k.tip.rotation, &tip.rotation, "rotation");
+            assert!((k.tip.translation - tip.translation).norm() <= 1e-17);
+            assert!((k.mid_arc_m - arc_transform(&q, 0.5).translation).norm() <= 1e-17);
+            close(&k.tip_position_jacobian, &jp, "∂p/∂q");
+            close(&k.tip_angular_jacobian, &jw, "J_ω");
+            close(
+                &k.mid_arc_jacobian,
+                &(tip_position_jacobian(&half) * 0.5),
+                "∂p_mid/∂q",
+            );
         }
     }
 

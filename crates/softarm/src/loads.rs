@@ -9,7 +9,7 @@
 
 use crate::kinematics::{
     arc_transform, tip_angular_jacobian, tip_kinematics, tip_position_jacobian, tip_transform,
-    Transform,
+    ChainLink, Transform,
 };
 use crate::math::{c, mul3tv, rot_y, Scalar, Vec3};
 use crate::robot::Robot;
@@ -262,6 +262,53 @@ pub fn generalized_forces_and_frames<S: Scalar>(
     (out, frames)
 }
 
+/// [`generalized_forces`] in f64 on a chain already walked ([`ChainLink`]s: frames and Jacobians
+/// of every module), the hot path of inverse statics: the same sweep from the tip, the loads of
+/// each module gathered as the sweep reaches it (no per-call buffers). `emit(n, Q_n)` receives the
+/// modules from the tip down.
+pub fn generalized_forces_on_chain(
+    robot: &Robot,
+    links: &[ChainLink],
+    loads: &Loads,
+    mut emit: impl FnMut(usize, Vec3<f64>),
+) {
+    let g = Vec3::from(robot.gravity_m_s2);
+    // Resultant distal to the tip of module k: force F and moment about the world origin Mo.
+    let (mut f_d, mut mo_d) = (Vec3::<f64>::zeros(), Vec3::<f64>::zeros());
+    for (k, (m, link)) in robot.modules.iter().zip(links).enumerate().rev() {
+        let mut add = |r: Vec3<f64>, f: Vec3<f64>| {
+            f_d += f;
+            mo_d += r.cross(&f);
+        };
+        for b in &m.tip_bodies {
+            add(link.tip.apply(&Vec3::from(b.offset_m)), g * b.mass_kg);
+        }
+        for f in loads.forces.iter().filter(|f| f.module == k) {
+            add(
+                link.tip.apply(&Vec3::from(f.point_tip_m)),
+                Vec3::from(f.force_world_n),
+            );
+        }
+        for mo in loads.moments.iter().filter(|mo| mo.module == k) {
+            mo_d += Vec3::from(mo.moment_world_nm);
+        }
+        let m_tip = mo_d - link.tip.translation.cross(&f_d);
+        let rb = &link.base.rotation;
+        let kin = &link.kinematics;
+        let f_com = g * m.mass_kg;
+        // Qᵢ = vᵢ·F + ωᵢ·M + (∂r_com/∂qᵢ)·F_com with world velocities R_b J: (R_b J)ᵀ x = Jᵀ (R_bᵀ x).
+        emit(
+            k,
+            mul3tv(&kin.tip_position_jacobian, &mul3tv(rb, &f_d))
+                + mul3tv(&kin.tip_angular_jacobian, &mul3tv(rb, &m_tip))
+                + mul3tv(&kin.mid_arc_jacobian, &mul3tv(rb, &f_com)),
+        );
+        // Module k's own weight is distal to module k − 1's tip.
+        f_d += f_com;
+        mo_d += link.base.apply(&kin.mid_arc_m).cross(&f_com);
+    }
+}
+
 /// A load point: world position, world force, and where it is attached.
 struct LoadPoint {
     r: Vec3<f64>,
@@ -505,6 +552,27 @@ mod tests {
             ],
         };
         (robot, qs, loads)
+    }
+
+    #[test]
+    fn the_f64_sweep_on_a_walked_chain_equals_the_generic_forces() {
+        let (robot, qs, loads) = three_module_case();
+        let want = generalized_forces(&robot, &qs, &loads);
+        let twists: Vec<f64> = robot.modules.iter().map(|m| m.twist_rad).collect();
+        let mut links = Vec::new();
+        let frames = crate::kinematics::twist_frames(&twists);
+        crate::kinematics::chain_links(&frames, &qs, &mut links);
+        let mut seen = 0;
+        generalized_forces_on_chain(&robot, &links, &loads, |n, got| {
+            assert_eq!(n, 2 - seen);
+            seen += 1;
+            assert!(
+                (got - want[n]).norm() <= 1e-14 * want[n].norm(),
+                "module {n}: {got} vs {}",
+                want[n]
+            );
+        });
+        assert_eq!(seen, 3);
     }
 
     #[test]

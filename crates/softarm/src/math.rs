@@ -138,6 +138,51 @@ pub fn trig_all<S: Scalar>(s: S) -> [S; 5] {
     }
 }
 
+/// [`trig_all`] at `s = θ²` and `(S, C, S′, C′)` at `s/4` (the half arc), in f64 from one
+/// `sin_cos(θ/2)`: with `x = θ/2`, `S(s) = S(x²) cos x`, `C(s) = S(x²)²/2` and
+/// `C(x²) = S(x²)²/(1 + cos x)` (no cancellation; `(1 − cos x)/x²` once `cos x < 0`); the
+/// derivatives by the closed forms of [`trig_all`], series below its threshold.
+pub fn trig_all_with_half(s: f64) -> ([f64; 5], [f64; 4]) {
+    let s4 = 0.25 * s;
+    let half_series = |s4: f64| {
+        [
+            horner(s4, &SIN_SERIES),
+            horner(s4, &COS_SERIES),
+            horner(s4, &derivative_series(&SIN_SERIES)),
+            horner(s4, &derivative_series(&COS_SERIES)),
+        ]
+    };
+    if s < SERIES_BELOW {
+        return (trig_all(s), half_series(s4));
+    }
+    let x = 0.5 * s.sqrt();
+    let (sh, ch) = x.sin_cos();
+    let sc4 = sh / x;
+    let cc4 = if ch >= 0.0 {
+        sc4 * sc4 / (1.0 + ch)
+    } else {
+        (1.0 - ch) / s4
+    };
+    let (sc, cc) = (sc4 * ch, 0.5 * sc4 * sc4);
+    let cos_t = 1.0 - 2.0 * sh * sh;
+    let inv = 1.0 / s;
+    let full = [
+        sc,
+        cc,
+        (1.0 - sc) * inv,
+        (cos_t - sc) * inv * 0.5,
+        (sc * 0.5 - cc) * inv,
+    ];
+    let half = if s4 < SERIES_BELOW {
+        let [_, _, d_sc4, d_cc4] = half_series(s4);
+        [sc4, cc4, d_sc4, d_cc4]
+    } else {
+        let inv4 = 4.0 * inv;
+        [sc4, cc4, (ch - sc4) * inv4 * 0.5, (sc4 * 0.5 - cc4) * inv4]
+    };
+    (full, half)
+}
+
 /// `(C(s), D(s))` together (see [`trig_all`]).
 pub fn cos_d_c<S: Scalar>(s: S) -> (S, S) {
     let [_, cc, dc, _, _] = trig_all(s);
@@ -296,6 +341,51 @@ mod tests {
         assert_eq!(sin_c(0.0), 1.0);
         assert_eq!(cos_c(0.0), 0.5);
         assert!((d_c(0.0f64) - 1.0 / 6.0).abs() < 1e-17);
+    }
+
+    /// Against the 8-term series (exact to < 1e-19 for s ≤ 0.5) and, beyond, [`trig_all`]. The
+    /// derivative closed forms cancel just above the series threshold (`(S/2 − C)/s` at s = 0.01
+    /// keeps ~12 digits), hence the 1e-11 relative bound on them.
+    #[test]
+    fn half_angle_trig_matches_the_direct_forms() {
+        let series = |s: f64| {
+            [
+                horner(s, &SIN_SERIES),
+                horner(s, &COS_SERIES),
+                horner(s, &D_SERIES),
+                horner(s, &derivative_series(&SIN_SERIES)),
+                horner(s, &derivative_series(&COS_SERIES)),
+            ]
+        };
+        let reference = |s: f64| if s <= 0.5 { series(s) } else { trig_all(s) };
+        for s in [
+            0.0, 1e-6, 9.9e-3, 0.0101, 0.039, 0.041, 0.3, 0.6, 2.0, 9.0, 20.0, 39.0,
+        ] {
+            let (full, half) = trig_all_with_half(s);
+            let (want, want_half) = (reference(s), reference(0.25 * s));
+            // trig_all's `(1 − cos θ)/θ²` itself cancels as θ → 2π (1e-13 at θ = 6.24).
+            let tol = |i: usize| match (i < 2, s <= 0.5) {
+                (true, true) => 1e-15,
+                (true, false) => 1e-12,
+                _ => 1e-11,
+            };
+            for i in 0..5 {
+                assert!(
+                    (full[i] - want[i]).abs() <= tol(i) * want[i].abs(),
+                    "s = {s}, full[{i}]: {} vs {}",
+                    full[i],
+                    want[i]
+                );
+            }
+            for (i, j) in [(0, 0), (1, 1), (2, 3), (3, 4)] {
+                assert!(
+                    (half[i] - want_half[j]).abs() <= tol(i) * want_half[j].abs(),
+                    "s = {s}, half[{i}]: {} vs {}",
+                    half[i],
+                    want_half[j]
+                );
+            }
+        }
     }
 
     #[test]

@@ -81,9 +81,12 @@ pub struct Arm {
     /// Residual and Jacobian at the straight rest pose, linear in the pressures (no external
     /// loads): the first Newton step of every cold forward solve costs no evaluation.
     rest: RestLinearization,
-    /// Module twists `φb` \[rad\] and tracked points (tip frame \[m\]), for the kinematic inverse.
-    twists: Vec<f64>,
+    /// Module twist frames `Ry(φb)` and tracked points (tip frame \[m\]), for the kinematic inverse.
+    twist_frames: Vec<crate::kinematics::Transform<f64>>,
     markers: Vec<[f64; 3]>,
+    /// Per module with one chamber per channel: `G⁻ᵀ` and the chamber of each channel. Then
+    /// `A = Gᵀ diag(dv_C/dl)` and `A p = b` is `p_k = (G⁻ᵀ b)_k / (dv_C/dl)_k`.
+    direct_solve: Vec<Option<(M3, [usize; CHANNELS])>>,
 }
 
 /// `r(q0, p) = r0 − A0 p` and `K(q0, p) = K0 − Σ_k p_k H_k` at the rest pose q0.
@@ -183,15 +186,36 @@ impl Arm {
             channel_map.push((g, inv));
             length_gradients.push(grads);
         }
-        let twists = robot.modules.iter().map(|m| m.twist_rad).collect();
+        let direct_solve = robot
+            .modules
+            .iter()
+            .zip(&channel_map)
+            .map(|(m, (_, g_inv))| {
+                let mut chamber_of = [usize::MAX; CHANNELS];
+                for (j, ch) in m.chambers.iter().enumerate() {
+                    if chamber_of[ch.channel] != usize::MAX {
+                        return None;
+                    }
+                    chamber_of[ch.channel] = j;
+                }
+                chamber_of
+                    .iter()
+                    .all(|&j| j != usize::MAX)
+                    .then(|| (g_inv.transpose(), chamber_of))
+            })
+            .collect();
+        let twists: Vec<f64> = robot.modules.iter().map(|m| m.twist_rad).collect();
+        let twist_frames = crate::kinematics::twist_frames(&twists);
+
         let markers = robot.modules.iter().map(|m| m.tracked_point_m).collect();
         let mut arm = Arm {
             robot,
             chambers,
             length_gradients,
             channel_map,
-            twists,
+            twist_frames,
             markers,
+            direct_solve,
             rest: RestLinearization {
                 r0: DVector::zeros(0),
                 a0: vec![],
@@ -303,6 +327,29 @@ impl Arm {
             })?;
         }
         Ok(())
+    }
+
+    /// [`check_module`](Self::check_module) with the error built only on failure: the same
+    /// conditions as a predicate, θ and `κ r_So` compared squared with a 1e-12 margin (inside it
+    /// the full check decides, so the answer is the full check's).
+    pub(crate) fn check_module_fast(&self, n: usize, q: &Vec3<f64>) -> Result<(), DomainError> {
+        let m = &self.robot.modules[n];
+        let (s, l) = (q[0] * q[0] + q[1] * q[1], q[2]);
+        let margin = 1.0 - 1e-12;
+        let two_pi_sq = 4.0 * std::f64::consts::PI * std::f64::consts::PI;
+        // κ r_So < λ1/2 ⟺ θ r_So < l²/(2 l_i).
+        let fold = 0.5 * l * l / m.length_m;
+        let ok = q.iter().all(|v| v.is_finite())
+            && s < two_pi_sq * margin
+            && l > 0.0
+            && s * m.section.outer_radius_m.powi(2) < fold * fold * margin
+            && (0..self.chambers[n].len())
+                .all(|j| self.chambers[n][j].in_domain(self.stretch(n, j, q)));
+        if ok {
+            Ok(())
+        } else {
+            self.check_module(n, q)
+        }
     }
 
     /// Stretch `λ_j = l_j / l_i` of chamber j of module n (precomputed `∂l_j/∂q`).
