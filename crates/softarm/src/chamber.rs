@@ -200,7 +200,7 @@ impl ChamberGeometry {
     ///
     /// `L = 2 atanh(c k/(2(c + r_oi²) + c k))` by [`two_atanh`] (inline series), three independent
     /// divisions, the constants cached by the constructor.
-    #[inline]
+    #[inline(always)]
     pub fn energy_volume_derivatives(&self, lambda1: f64) -> [f64; 4] {
         let h = &self.hot;
         let (cc, dc) = match self.model {

@@ -231,14 +231,21 @@ pub fn lift2<S: Scalar>(x: S, f0: f64, f1: f64, f2: f64) -> S {
 }
 
 /// `2 atanh(s) = ln((1 + s)/(1 − s))` for `|s| < 1` (f64) — `ln(1 + x)` with `s = x/(2 + x)`.
-/// Inline odd series `2 Σ s^(2k+1)/(2k+1)` for `|s| < 0.2` (13 terms: the first omitted one is
-/// below 0.04¹³ ≈ 7e-19 relative), else the library `atanh`. No cancellation at `s → 0`, and no
-/// call into libm on the chamber hot path (the stretches of usable poses give `|s| < 0.2`).
+/// Inline odd series `2 Σ s^(2k+1)/(2k+1)` for `|s| < 0.2` (9 terms below |s| = 0.05, 13 up to
+/// 0.2: the first omitted one is below 6e-19 relative), else the library `atanh`. No cancellation
+/// at `s → 0`, and no call into libm on the chamber hot path (usable poses give `|s| < 0.2`).
 #[inline]
 pub fn two_atanh(s: f64) -> f64 {
-    if s.abs() < 0.2 {
-        let s2 = s * s;
-        2.0 * s * (1.0 + s2 * horner_f64(s2, &first::<12, 22>(&ATANH_SERIES_TAIL)))
+    let s2 = s * s;
+    if s2 < 0.0025 {
+        2.0 * s * (1.0 + s2 * estrin8(s2, &first::<8, 22>(&ATANH_SERIES_TAIL)))
+    } else if s2 < 0.04 {
+        let c = &ATANH_SERIES_TAIL;
+        let s4 = (s2 * s2) * (s2 * s2);
+        let s8 = s4 * s4;
+        let head = estrin8(s2, &first::<8, 22>(c));
+        let tail = (c[8] + c[9] * s2) + (s2 * s2) * (c[10] + c[11] * s2);
+        2.0 * s * (1.0 + s2 * (head + s8 * tail))
     } else {
         2.0 * s.atanh()
     }
@@ -480,6 +487,19 @@ const fn first<const M: usize, const N: usize>(a: &[f64; N]) -> [f64; M] {
         k += 1;
     }
     out
+}
+
+/// `Σ_(k<8) c_k x^k` by Estrin's scheme: three levels of independent multiply–adds instead of
+/// Horner's chain of seven (the hot paths are latency-bound).
+#[inline(always)]
+fn estrin8(x: f64, c: &[f64; 8]) -> f64 {
+    let x2 = x * x;
+    let x4 = x2 * x2;
+    let p01 = c[0] + c[1] * x;
+    let p23 = c[2] + c[3] * x;
+    let p45 = c[4] + c[5] * x;
+    let p67 = c[6] + c[7] * x;
+    (p01 + x2 * p23) + x4 * (p45 + x2 * p67)
 }
 
 #[inline(always)]

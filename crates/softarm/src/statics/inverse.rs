@@ -203,8 +203,8 @@ fn push_fixed4(s: &mut String, x: f64) {
         if x.is_sign_negative() {
             s.push('-');
         }
-        if let Ok(text) = std::str::from_utf8(&digits[i..]) {
-            s.push_str(text);
+        for &d in &digits[i..] {
+            s.push(char::from(d));
         }
     } else {
         use std::fmt::Write;
