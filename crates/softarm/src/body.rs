@@ -195,8 +195,9 @@ impl Body<'_> {
         let sec = self.section;
         let (tx, tz, l) = (q[0], q[1], q[2]);
         let li = self.initial_length_m;
-        let il = 1.0 / l;
-        let y = [l / li, -tx * il, tz * il];
+        // 1/l_i does not depend on q: off the critical path.
+        let (il, ili) = (1.0 / l, 1.0 / li);
+        let y = [l * ili, -tx * il, tz * il];
         let k = sec.inverse_taylor(y, 1);
         let (lam, area, m) = (y[0], sec.area_m2, sec.first_moment_m3);
         let ilam = li * il;
@@ -213,7 +214,7 @@ impl Body<'_> {
             [
                 -pf_l * i_ax,
                 pf_l * i_az,
-                pf * i_lam / li - pf_l * (y[1] * i_ax + y[2] * i_az),
+                pf * i_lam * ili - pf_l * (y[1] * i_ax + y[2] * i_az),
             ],
         )
     }
