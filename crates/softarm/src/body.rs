@@ -198,15 +198,21 @@ impl Body<'_> {
         // 1/l_i does not depend on q: off the critical path.
         let (il, ili) = (1.0 / l, 1.0 / li);
         let y = [l * ili, -tx * il, tz * il];
-        let k = sec.inverse_taylor(y, 1);
+        let (k_value, k_grad) = match sec.mode {
+            crate::robot::SectionMode::Chord => {
+                let k = sec.inverse_taylor(y, 1);
+                (k.value, k.grad)
+            }
+            _ => sec.closed_inverse_gradient(y),
+        };
         let (lam, area, m) = (y[0], sec.area_m2, sec.first_moment_m3);
         let ilam = li * il;
         let am = y[1] * m[0] + y[2] * m[1];
-        let k_lam = k.value * ilam;
+        let k_lam = k_value * ilam;
         let value = (lam * lam - 2.0) * area + 2.0 * lam * am + k_lam;
-        let i_lam = 2.0 * lam * area + 2.0 * am + (k.grad[0] - k_lam) * ilam;
-        let i_ax = 2.0 * lam * m[0] + k.grad[1] * ilam;
-        let i_az = 2.0 * lam * m[1] + k.grad[2] * ilam;
+        let i_lam = 2.0 * lam * area + 2.0 * am + (k_grad[0] - k_lam) * ilam;
+        let i_ax = 2.0 * lam * m[0] + k_grad[1] * ilam;
+        let i_az = 2.0 * lam * m[1] + k_grad[2] * ilam;
         let pf = self.youngs_modulus_pa / 6.0 * li;
         let pf_l = pf * il;
         (

@@ -203,18 +203,19 @@ impl ChamberGeometry {
     #[inline(always)]
     pub fn energy_volume_derivatives(&self, lambda1: f64) -> [f64; 4] {
         let h = &self.hot;
-        let (cc, dc) = match self.model {
-            ChamberModel::Simplified => (h.ro2 * (lambda1 - 1.0), h.ro2),
+        // den = c + r_oi² = r_oi² λ λ2², formed directly (one operation less on the chain).
+        let (den, dc) = match self.model {
+            ChamberModel::Simplified => (h.ro2 * lambda1, h.ro2),
             ChamberModel::Braided => {
                 let l2c = lambda1 * lambda1 * self.cos2;
                 (
-                    h.ro2_is2 * (lambda1 * (1.0 - l2c)) - h.ro2,
+                    h.ro2_is2 * (lambda1 * (1.0 - l2c)),
                     h.ro2_is2 * (1.0 - 3.0 * l2c),
                 )
             }
         };
+        let cc = den - h.ro2;
         let inv = 1.0 / lambda1;
-        let den = cc + h.ro2;
         let ck = cc * h.k;
         let den_k = den + ck;
         // L = ln1p(x), x = c k/den: 1 + x = den_k/den, so L = 2 atanh(c k/(den + den_k)).

@@ -241,7 +241,13 @@ impl Section {
     /// [`closed_inverse_integral`](Self::closed_inverse_integral), in f64.
     pub fn closed_inverse_taylor(&self, y: [f64; 3], order: usize) -> Taylor3 {
         if order < 2 {
-            return self.closed_inverse_first_order(y, order);
+            let (value, grad) = self.closed_inverse_gradient(y);
+            return Taylor3 {
+                value,
+                grad,
+                hess: [0.0; 6],
+                order,
+            };
         }
         let second = order >= 2;
         let k2 = y[1] * y[1] + y[2] * y[2];
@@ -296,12 +302,12 @@ impl Section {
         }
     }
 
-    /// The value and gradient of [`closed_inverse_taylor`](Self::closed_inverse_taylor) (the hot
+    /// The value and gradient in y of [`closed_inverse_taylor`](Self::closed_inverse_taylor) (the hot
     /// path of energy gradients): per disc one square root and one division, as with
     /// `ρ = 1/(D (u + D))` one has `t = D ρ`, `t_u = −ρ` and `t_k = c t ρ/2`; the κ² parts of the
     /// gradient are summed once over the discs.
     #[inline]
-    fn closed_inverse_first_order(&self, y: [f64; 3], order: usize) -> Taylor3 {
+    pub fn closed_inverse_gradient(&self, y: [f64; 3]) -> (f64, [f64; 3]) {
         let k2 = y[1] * y[1] + y[2] * y[2];
         // Σ w t, Σ w t_u (1, 2cX, 2cZ), Σ w t_k.
         let (mut k0, mut g0, mut gx, mut gz, mut gk) = (0.0, 0.0, 0.0, 0.0, 0.0);
@@ -319,12 +325,7 @@ impl Section {
             gk += wt * disc.four_r2 * rho;
         }
         // dk = (0, 2a_X, 2a_Z) and t_k = c t ρ/2: the factor 2 of dk cancels the 1/2.
-        Taylor3 {
-            value: k0,
-            grad: [g0, 2.0 * gx + gk * y[1], 2.0 * gz + gk * y[2]],
-            hess: [0.0; 6],
-            order,
-        }
+        (k0, [g0, 2.0 * gx + gk * y[1], 2.0 * gz + gk * y[2]])
     }
 
     /// [`inverse_integral`](Self::inverse_integral) as f64 value, gradient and Hessian in
