@@ -138,6 +138,51 @@ pub fn trig_all<S: Scalar>(s: S) -> [S; 5] {
     }
 }
 
+/// [`trig_all`] at `s = θ²` and `(S, C, S′, C′)` at `s/4` (the half arc), in f64 from one
+/// `sin_cos(θ/2)`: with `x = θ/2`, `S(s) = S(x²) cos x`, `C(s) = S(x²)²/2` and
+/// `C(x²) = S(x²)²/(1 + cos x)` (no cancellation; `(1 − cos x)/x²` once `cos x < 0`); the
+/// derivatives by the closed forms of [`trig_all`], series below its threshold.
+pub fn trig_all_with_half(s: f64) -> ([f64; 5], [f64; 4]) {
+    let s4 = 0.25 * s;
+    let half_series = |s4: f64| {
+        [
+            horner(s4, &SIN_SERIES),
+            horner(s4, &COS_SERIES),
+            horner(s4, &derivative_series(&SIN_SERIES)),
+            horner(s4, &derivative_series(&COS_SERIES)),
+        ]
+    };
+    if s < SERIES_BELOW {
+        return (trig_all(s), half_series(s4));
+    }
+    let x = 0.5 * s.sqrt();
+    let (sh, ch) = x.sin_cos();
+    let sc4 = sh / x;
+    let cc4 = if ch >= 0.0 {
+        sc4 * sc4 / (1.0 + ch)
+    } else {
+        (1.0 - ch) / s4
+    };
+    let (sc, cc) = (sc4 * ch, 0.5 * sc4 * sc4);
+    let cos_t = 1.0 - 2.0 * sh * sh;
+    let inv = 1.0 / s;
+    let full = [
+        sc,
+        cc,
+        (1.0 - sc) * inv,
+        (cos_t - sc) * inv * 0.5,
+        (sc * 0.5 - cc) * inv,
+    ];
+    let half = if s4 < SERIES_BELOW {
+        let [_, _, d_sc4, d_cc4] = half_series(s4);
+        [sc4, cc4, d_sc4, d_cc4]
+    } else {
+        let inv4 = 4.0 * inv;
+        [sc4, cc4, (ch - sc4) * inv4 * 0.5, (sc4 * 0.5 - cc4) * inv4]
+    };
+    (full, half)
+}
+
 /// `(C(s), D(s))` together (see [`trig_all`]).
 pub fn cos_d_c<S: Scalar>(s: S) -> (S, S) {
     let [_, cc, dc, _, _] = trig_all(s);
@@ -184,6 +229,38 @@ pub fn lift2<S: Scalar>(x: S, f0: f64, f1: f64, f2: f64) -> S {
     let d = x - c::<S>(x.re());
     d * (d * c::<S>(0.5 * f2) + c::<S>(f1)) + c::<S>(f0)
 }
+
+/// `2 atanh(s) = ln((1 + s)/(1 − s))` for `|s| < 1` (f64) — `ln(1 + x)` with `s = x/(2 + x)`.
+/// Inline odd series `2 Σ s^(2k+1)/(2k+1)` for `|s| < 0.2` (9 terms below |s| = 0.05, 13 up to
+/// 0.2: the first omitted one is below 6e-19 relative), else the library `atanh`. No cancellation
+/// at `s → 0`, and no call into libm on the chamber hot path (usable poses give `|s| < 0.2`).
+#[inline]
+pub fn two_atanh(s: f64) -> f64 {
+    let s2 = s * s;
+    if s2 < 0.0025 {
+        2.0 * s * (1.0 + s2 * estrin8(s2, &first::<8, 22>(&ATANH_SERIES_TAIL)))
+    } else if s2 < 0.04 {
+        let c = &ATANH_SERIES_TAIL;
+        let s4 = (s2 * s2) * (s2 * s2);
+        let s8 = s4 * s4;
+        let head = estrin8(s2, &first::<8, 22>(c));
+        let tail = (c[8] + c[9] * s2) + (s2 * s2) * (c[10] + c[11] * s2);
+        2.0 * s * (1.0 + s2 * (head + s8 * tail))
+    } else {
+        2.0 * s.atanh()
+    }
+}
+
+/// `1/(2k + 3)` for k = 0..: the tail of [`ATANH_SERIES`] after its leading 1.
+const ATANH_SERIES_TAIL: [f64; 22] = {
+    let mut a = [0.0; 22];
+    let mut k = 0;
+    while k < 22 {
+        a[k] = 1.0 / (2 * k + 3) as f64;
+        k += 1;
+    }
+    a
+};
 
 /// `A·B` for 3×3 matrices, written out: nalgebra's generic product routes dual-number scalars
 /// through its BLAS-like kernels (copies of every scalar), several times slower here.
@@ -271,6 +348,51 @@ mod tests {
         assert_eq!(sin_c(0.0), 1.0);
         assert_eq!(cos_c(0.0), 0.5);
         assert!((d_c(0.0f64) - 1.0 / 6.0).abs() < 1e-17);
+    }
+
+    /// Against the 8-term series (exact to < 1e-19 for s ≤ 0.5) and, beyond, [`trig_all`]. The
+    /// derivative closed forms cancel just above the series threshold (`(S/2 − C)/s` at s = 0.01
+    /// keeps ~12 digits), hence the 1e-11 relative bound on them.
+    #[test]
+    fn half_angle_trig_matches_the_direct_forms() {
+        let series = |s: f64| {
+            [
+                horner(s, &SIN_SERIES),
+                horner(s, &COS_SERIES),
+                horner(s, &D_SERIES),
+                horner(s, &derivative_series(&SIN_SERIES)),
+                horner(s, &derivative_series(&COS_SERIES)),
+            ]
+        };
+        let reference = |s: f64| if s <= 0.5 { series(s) } else { trig_all(s) };
+        for s in [
+            0.0, 1e-6, 9.9e-3, 0.0101, 0.039, 0.041, 0.3, 0.6, 2.0, 9.0, 20.0, 39.0,
+        ] {
+            let (full, half) = trig_all_with_half(s);
+            let (want, want_half) = (reference(s), reference(0.25 * s));
+            // trig_all's `(1 − cos θ)/θ²` itself cancels as θ → 2π (1e-13 at θ = 6.24).
+            let tol = |i: usize| match (i < 2, s <= 0.5) {
+                (true, true) => 1e-15,
+                (true, false) => 1e-12,
+                _ => 1e-11,
+            };
+            for i in 0..5 {
+                assert!(
+                    (full[i] - want[i]).abs() <= tol(i) * want[i].abs(),
+                    "s = {s}, full[{i}]: {} vs {}",
+                    full[i],
+                    want[i]
+                );
+            }
+            for (i, j) in [(0, 0), (1, 1), (2, 3), (3, 4)] {
+                assert!(
+                    (half[i] - want_half[j]).abs() <= tol(i) * want_half[j].abs(),
+                    "s = {s}, half[{i}]: {} vs {}",
+                    half[i],
+                    want_half[j]
+                );
+            }
+        }
     }
 
     #[test]
@@ -367,6 +489,19 @@ const fn first<const M: usize, const N: usize>(a: &[f64; N]) -> [f64; M] {
     out
 }
 
+/// `Σ_(k<8) c_k x^k` by Estrin's scheme: three levels of independent multiply–adds instead of
+/// Horner's chain of seven (the hot paths are latency-bound).
+#[inline(always)]
+fn estrin8(x: f64, c: &[f64; 8]) -> f64 {
+    let x2 = x * x;
+    let x4 = x2 * x2;
+    let p01 = c[0] + c[1] * x;
+    let p23 = c[2] + c[3] * x;
+    let p45 = c[4] + c[5] * x;
+    let p67 = c[6] + c[7] * x;
+    (p01 + x2 * p23) + x4 * (p45 + x2 * p67)
+}
+
 #[inline(always)]
 fn horner_f64<const N: usize>(x: f64, coef: &[f64; N]) -> f64 {
     let mut acc = coef[N - 1];
@@ -456,6 +591,23 @@ const ATANH_SERIES: [f64; 22] = {
 #[cfg(test)]
 mod atanh_tests {
     use super::*;
+
+    /// The inline series of `two_atanh` against the library `ln_1p` (within 2 ulp, both sides of
+    /// the switch at |s| = 0.2).
+    #[test]
+    fn two_atanh_is_ln1p() {
+        for i in -400..=400 {
+            let s = i as f64 * 6e-4 + 1e-7;
+            let x = 2.0 * s / (1.0 - s);
+            let (got, want) = (two_atanh(s), x.ln_1p());
+            assert!(
+                (got - want).abs() <= 4.5e-16 * want.abs(),
+                "s = {s}: {got} vs {want}"
+            );
+        }
+        assert_eq!(two_atanh(0.0), 0.0);
+        assert!((two_atanh(0.5) - 3f64.ln()).abs() < 1e-15);
+    }
 
     #[test]
     fn lifted_atanh_c_has_exact_derivatives() {

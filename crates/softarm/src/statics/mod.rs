@@ -81,9 +81,12 @@ pub struct Arm {
     /// Residual and Jacobian at the straight rest pose, linear in the pressures (no external
     /// loads): the first Newton step of every cold forward solve costs no evaluation.
     rest: RestLinearization,
-    /// Module twists `φb` \[rad\] and tracked points (tip frame \[m\]), for the kinematic inverse.
-    twists: Vec<f64>,
+    /// Module twist frames `Ry(φb)` and tracked points (tip frame \[m\]), for the kinematic inverse.
+    twist_frames: Vec<crate::kinematics::Transform<f64>>,
     markers: Vec<[f64; 3]>,
+    /// Per module with one chamber per channel: `G⁻ᵀ` and the chamber of each channel. Then
+    /// `A = Gᵀ diag(dv_C/dl)` and `A p = b` is `p_k = (G⁻ᵀ b)_k / (dv_C/dl)_k`.
+    direct_solve: Vec<Option<(M3, [usize; CHANNELS])>>,
 }
 
 /// `r(q0, p) = r0 − A0 p` and `K(q0, p) = K0 − Σ_k p_k H_k` at the rest pose q0.
@@ -183,15 +186,36 @@ impl Arm {
             channel_map.push((g, inv));
             length_gradients.push(grads);
         }
-        let twists = robot.modules.iter().map(|m| m.twist_rad).collect();
+        let direct_solve = robot
+            .modules
+            .iter()
+            .zip(&channel_map)
+            .map(|(m, (_, g_inv))| {
+                let mut chamber_of = [usize::MAX; CHANNELS];
+                for (j, ch) in m.chambers.iter().enumerate() {
+                    if chamber_of[ch.channel] != usize::MAX {
+                        return None;
+                    }
+                    chamber_of[ch.channel] = j;
+                }
+                chamber_of
+                    .iter()
+                    .all(|&j| j != usize::MAX)
+                    .then(|| (g_inv.transpose(), chamber_of))
+            })
+            .collect();
+        let twists: Vec<f64> = robot.modules.iter().map(|m| m.twist_rad).collect();
+        let twist_frames = crate::kinematics::twist_frames(&twists);
+
         let markers = robot.modules.iter().map(|m| m.tracked_point_m).collect();
         let mut arm = Arm {
             robot,
             chambers,
             length_gradients,
             channel_map,
-            twists,
+            twist_frames,
             markers,
+            direct_solve,
             rest: RestLinearization {
                 r0: DVector::zeros(0),
                 a0: vec![],
@@ -305,6 +329,29 @@ impl Arm {
         Ok(())
     }
 
+    /// [`check_module`](Self::check_module) with the error built only on failure: the same
+    /// conditions as a predicate, θ and `κ r_So` compared squared with a 1e-12 margin (inside it
+    /// the full check decides, so the answer is the full check's).
+    pub(crate) fn check_module_fast(&self, n: usize, q: &Vec3<f64>) -> Result<(), DomainError> {
+        let m = &self.robot.modules[n];
+        let (s, l) = (q[0] * q[0] + q[1] * q[1], q[2]);
+        let margin = 1.0 - 1e-12;
+        let two_pi_sq = 4.0 * std::f64::consts::PI * std::f64::consts::PI;
+        // κ r_So < λ1/2 ⟺ θ r_So < l²/(2 l_i).
+        let fold = 0.5 * l * l / m.length_m;
+        let ok = q.iter().all(|v| v.is_finite())
+            && s < two_pi_sq * margin
+            && l > 0.0
+            && s * m.section.outer_radius_m.powi(2) < fold * fold * margin
+            && (0..self.chambers[n].len())
+                .all(|j| self.chambers[n][j].in_domain(self.stretch(n, j, q)));
+        if ok {
+            Ok(())
+        } else {
+            self.check_module(n, q)
+        }
+    }
+
     /// Stretch `λ_j = l_j / l_i` of chamber j of module n (precomputed `∂l_j/∂q`).
     #[inline]
     fn stretch<S: Scalar>(&self, n: usize, j: usize, q: &Vec3<S>) -> S {
@@ -384,6 +431,15 @@ impl Arm {
         if self.robot.options.body_energy != crate::robot::BodyEnergyForm::Exact {
             return None;
         }
+        if order <= 1 {
+            let (value, grad) = self.module_gradient_f64(n, q0, pressures_pa);
+            return Some(crate::section::Taylor3 {
+                value,
+                grad,
+                hess: [0.0; 6],
+                order,
+            });
+        }
         let mut t = self.body(n).energy_taylor_q(q0, order);
         let m = &self.robot.modules[n];
         let il = 1.0 / m.length_m;
@@ -395,17 +451,11 @@ impl Arm {
         {
             let lam = (g[0] * q0[0] + g[1] * q0[1] + q0[2]) * il;
             let p = pressures_pa[ch.channel];
-            let (f1, f2) = if order <= 1 {
-                let [w, dw, v, dv] = geo.energy_volume_derivatives(lam);
-                t.value += w - p * v;
-                (dw - p * dv, 0.0)
-            } else {
-                let x = num_dual::Dual2_64::from(lam).derivative();
-                let (w, v) = geo.energy_and_volume(x);
-                let f = w - v * p;
-                t.value += f.re;
-                (f.v1, f.v2)
-            };
+            let x = num_dual::Dual2_64::from(lam).derivative();
+            let (w, v) = geo.energy_and_volume(x);
+            let f = w - v * p;
+            t.value += f.re;
+            let (f1, f2) = (f.v1, f.v2);
             for i in 0..3 {
                 t.grad[i] += f1 * g[i] * il;
             }
@@ -422,13 +472,49 @@ impl Arm {
         Some(t)
     }
 
+    /// Value and gradient in q of `W_S + Σ_j (W_C,j − p v_C,j)` (exact body form), in f64: the
+    /// first-order hot path (inverse statics, residuals, gradients by dual numbers).
+    #[inline]
+    fn module_gradient_f64(
+        &self,
+        n: usize,
+        q0: [f64; 3],
+        pressures_pa: &[f64; CHANNELS],
+    ) -> (f64, [f64; 3]) {
+        let (mut value, mut grad) = self.body(n).energy_gradient_q(q0);
+        let m = &self.robot.modules[n];
+        let il = 1.0 / m.length_m;
+        // Σ_j f′(λ_j) ∂l_j/∂q (times 1/l_i below); ∂l_j/∂l = 1.
+        let mut gl = [0.0; 3];
+        for ((ch, geo), g) in m
+            .chambers
+            .iter()
+            .zip(&self.chambers[n])
+            .zip(&self.length_gradients[n])
+        {
+            let lam = (g[0] * q0[0] + g[1] * q0[1] + q0[2]) * il;
+            let p = pressures_pa[ch.channel];
+            let [w, dw, v, dv] = geo.energy_volume_derivatives(lam);
+            value += w - p * v;
+            let f1 = dw - p * dv;
+            gl[0] += f1 * g[0];
+            gl[1] += f1 * g[1];
+            gl[2] += f1;
+        }
+        for i in 0..3 {
+            grad[i] += gl[i] * il;
+        }
+        (value, grad)
+    }
+
     /// Elastic energy `W_S + Σ W_C` \[J\] of module n and its gradient in q (exact, in f64: the
     /// same expansion as the dual-number path, without the lift). Unchecked.
     pub fn elastic_energy_gradient(&self, n: usize, q: &Vec3<f64>) -> (f64, Vec3<f64>) {
-        match self.module_taylor_f64(n, [q[0], q[1], q[2]], &[0.0; CHANNELS], 1) {
-            Some(t) => (t.value, Vec3::from(t.grad)),
-            None => gradient(|q: SVector<DualSVec64<3>, 3>| self.elastic_energy(n, &q), q),
+        if self.robot.options.body_energy != crate::robot::BodyEnergyForm::Exact {
+            return gradient(|q: SVector<DualSVec64<3>, 3>| self.elastic_energy(n, &q), q);
         }
+        let (value, grad) = self.module_gradient_f64(n, [q[0], q[1], q[2]], &[0.0; CHANNELS]);
+        (value, Vec3::from(grad))
     }
 
     /// Total potential Π(Q; p) \[J\] (without the non-potential moments), unchecked.
