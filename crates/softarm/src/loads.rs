@@ -143,6 +143,25 @@ impl<S: Scalar> ArmFrames<S> {
     }
 }
 
+impl<S: Scalar> ArmFrames<S> {
+    /// [`ArmFrames::new`] with the module twists `φb` \[rad\] as scalars of the computation (one
+    /// per module), for derivatives with respect to the twists.
+    pub fn with_twists(twists_rad: &[S], qs: &[Vec3<S>]) -> Self {
+        let n = qs.len();
+        let (mut bases, mut tips) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        let mut f = Transform::rot_y(twists_rad[0]);
+        for (k, q) in qs.iter().enumerate() {
+            let tip = f.compose(&tip_transform(q));
+            bases.push(f);
+            tips.push(tip);
+            if let Some(&next) = twists_rad.get(k + 1) {
+                f = tip.compose(&Transform::rot_y(next));
+            }
+        }
+        ArmFrames { bases, tips }
+    }
+}
+
 /// Potential of gravity (modules and tip bodies) and of the point forces, `V` \[J\].
 pub fn loads_potential<S: Scalar>(robot: &Robot, qs: &[Vec3<S>], loads: &Loads) -> S {
     let frames = ArmFrames::new(robot, qs);
@@ -206,8 +225,21 @@ pub fn generalized_forces_and_frames<S: Scalar>(
     qs: &[Vec3<S>],
     loads: &Loads,
 ) -> (Vec<Vec3<S>>, ArmFrames<S>) {
-    let n = robot.modules.len();
     let frames = ArmFrames::new(robot, qs);
+    (
+        generalized_forces_in_frames(robot, qs, loads, &frames),
+        frames,
+    )
+}
+
+/// [`generalized_forces`] on given frames of the chain at `qs` (e.g. [`ArmFrames::with_twists`]).
+pub fn generalized_forces_in_frames<S: Scalar>(
+    robot: &Robot,
+    qs: &[Vec3<S>],
+    loads: &Loads,
+    frames: &ArmFrames<S>,
+) -> Vec<Vec3<S>> {
+    let n = robot.modules.len();
     let g = Vec3::from(robot.gravity_m_s2).map(c::<S>);
     // Per module: loads attached to its tip frame (force, moment about the world origin).
     let mut tip_force = vec![Vec3::<S>::zeros(); n];
@@ -259,7 +291,7 @@ pub fn generalized_forces_and_frames<S: Scalar>(
         f_d += f_com;
         mo_d += r_com.cross(&f_com);
     }
-    (out, frames)
+    out
 }
 
 /// [`generalized_forces`] in f64 on a chain already walked ([`ChainLink`]s: frames and Jacobians
@@ -498,6 +530,60 @@ mod tests {
                 (got - &jm).amax() <= 1e-12 * jm.amax(),
                 "columns of module {m}:\n{got}\nvs AD\n{jm}"
             );
+        }
+    }
+
+    /// With the twists as dual numbers, the derivative of the generalised forces with respect to
+    /// a twist equals a central difference of the f64 forces over robots with that twist moved.
+    #[test]
+    fn twist_derivative_of_the_generalized_forces_matches_differences() {
+        let (robot, qs, loads) = three_module_case();
+        let frames = ArmFrames::with_twists(
+            &robot
+                .modules
+                .iter()
+                .map(|m| m.twist_rad)
+                .collect::<Vec<_>>(),
+            &qs,
+        );
+        let plain = generalized_forces(&robot, &qs, &loads);
+        let same = generalized_forces_in_frames(&robot, &qs, &loads, &frames);
+        for (a, b) in plain.iter().zip(&same) {
+            assert!((a - b).amax() <= 1e-15 * a.amax().max(1e-12), "{a} vs {b}");
+        }
+        for k in 0..robot.modules.len() {
+            let twists: Vec<num_dual::Dual64> = robot
+                .modules
+                .iter()
+                .enumerate()
+                .map(|(j, m)| num_dual::Dual64::new(m.twist_rad, f64::from(u8::from(j == k))))
+                .collect();
+            let qd: Vec<Vec3<num_dual::Dual64>> =
+                qs.iter().map(|q| q.map(num_dual::Dual64::from)).collect();
+            let exact = generalized_forces_in_frames(
+                &robot,
+                &qd,
+                &loads,
+                &ArmFrames::with_twists(&twists, &qd),
+            );
+            let h = 1e-5;
+            let at = |d: f64| {
+                let mut r = robot.clone();
+                r.modules[k].twist_rad += d;
+                generalized_forces(&r, &qs, &loads)
+            };
+            let (plus, minus) = (at(h), at(-h));
+            for m in 0..qs.len() {
+                for c in 0..3 {
+                    let fd = (plus[m][c] - minus[m][c]) / (2.0 * h);
+                    let scale = plus[m].amax().max(1e-9);
+                    assert!(
+                        (exact[m][c].eps - fd).abs() <= 1e-7 * scale,
+                        "twist {k}, module {m}, component {c}: {} vs {fd}",
+                        exact[m][c].eps
+                    );
+                }
+            }
         }
     }
 

@@ -15,23 +15,25 @@
 //! exact. The partial derivatives `∂R/∂θ`, `∂X/∂θ` at a fixed configuration are taken on the
 //! description itself (the model's numbers are f64 precomputations of the description): exact for
 //! parameters that enter affinely (E, masses, weights, density, tip-body offsets, tracked points:
-//! a one-sided difference of any step is exact), and by a fourth-order central difference of the
-//! closed-form equations otherwise (twist, lengths, radii, braid angles, gravity) — no solver
-//! inside the difference, so their relative error is ~1e-10. The identification tests compare the
-//! whole Jacobian with finite differences through the solvers.
+//! a one-sided difference of any step is exact) and for the module twists (a dual number in the
+//! twists of the chain, [`ArmFrames::with_twists`]: only the loads and the tracked points depend on
+//! them); by a fourth-order central difference of the closed-form equations otherwise (lengths,
+//! radii, braid angles, gravity) — no solver inside the difference, so their relative error is
+//! ~1e-10. The identification tests compare the whole Jacobian with finite differences through
+//! the solvers.
 //!
 //! **Uncertainty.** The standard error of each parameter is `sqrt(s² (JᵀJ)⁻¹_ii)` with
 //! `s² = ‖r‖²/(m − n)` (m residuals, n parameters) at the solution: the usual linearised estimate,
 //! in the parameter's unit.
 
 use nalgebra::{DMatrix, DVector, SVector};
-use num_dual::DualSVec64;
+use num_dual::{Dual64, DualSVec64};
 use rayon::prelude::*;
 
 use crate::dataset::{DataSet, Split, Trial};
 use crate::description::RobotSpec;
 use crate::error::DescriptionError;
-use crate::loads::ArmFrames;
+use crate::loads::{generalized_forces_in_frames, ArmFrames};
 use crate::math::Vec3;
 use crate::robot::{Robot, CHANNELS};
 use crate::statics::{Arm, ForwardOptions};
@@ -495,10 +497,13 @@ struct Problem<'a> {
     pending: Vec<Option<Vec<[f64; 3]>>>,
 }
 
-/// Per-trial derivative data needed from each perturbed arm.
-struct Perturbed {
-    /// Per stencil point: the arm.
-    arms: Vec<(f64, Arm)>,
+/// How the partial derivatives of one parameter at a fixed pose are formed.
+enum Perturbed {
+    /// A difference stencil: per point, its weight (including 1/h) and the arm there.
+    Stencil(Vec<(f64, Arm)>),
+    /// Module twists (`twist_deg` of these modules, 0-based): exact, by a dual number in the
+    /// twists of the chain (only the frames, hence the loads and the tracked points, depend on them).
+    Twist(Vec<usize>),
 }
 
 impl Problem<'_> {
@@ -511,6 +516,9 @@ impl Problem<'_> {
     /// The arms of the difference stencil of parameter i at x.
     fn perturbed(&self, x: &[f64], i: usize, base: &Arm) -> Result<Perturbed, String> {
         let p = &self.params[i];
+        if p.field == "twist_deg" {
+            return Ok(Perturbed::Twist(p.modules.clone()));
+        }
         let scale = x[i].abs().max(1.0);
         let try_stencil = |s: &Stencil| -> Option<Vec<(f64, Arm)>> {
             s.points
@@ -564,7 +572,7 @@ impl Problem<'_> {
         };
         for s in &stencils {
             if let Some(arms) = try_stencil(s) {
-                return Ok(Perturbed { arms });
+                return Ok(Perturbed::Stencil(arms));
             }
         }
         Err(format!(
@@ -637,8 +645,9 @@ struct TrialEval {
     solution: Option<Vec<[f64; 3]>>,
 }
 
-/// `(∂R/∂θ, ∂X/∂θ)` at (Q, p) for every parameter, from the stencils.
+/// `(∂R/∂θ, ∂X/∂θ)` at (Q, p) for every parameter (per file unit).
 fn parameter_partials(
+    arm: &Arm,
     perturbed: &[Perturbed],
     qs: &[Vec3<f64>],
     pressures: &[[f64; CHANNELS]],
@@ -650,11 +659,47 @@ fn parameter_partials(
         .map(|p| {
             let mut dr = DVector::zeros(3 * n);
             let mut dx = DVector::zeros(3 * n);
-            for (w, arm) in &p.arms {
-                dr += arm.residual(qs, pressures, loads) * *w;
-                for (k, xk) in tracked_points(arm.robot(), qs).iter().enumerate() {
-                    let mut seg = dx.fixed_rows_mut::<3>(3 * k);
-                    seg += xk * *w;
+            match p {
+                Perturbed::Stencil(arms) => {
+                    for (w, arm) in arms {
+                        dr += arm.residual(qs, pressures, loads) * *w;
+                        for (k, xk) in tracked_points(arm.robot(), qs).iter().enumerate() {
+                            let mut seg = dx.fixed_rows_mut::<3>(3 * k);
+                            seg += xk * *w;
+                        }
+                    }
+                }
+                Perturbed::Twist(modules) => {
+                    // R = ∇U − Q(loads) − A p: only the generalised forces of the loads depend on
+                    // the twists. Direction: every listed twist moves by 1° (π/180 rad).
+                    let robot = arm.robot();
+                    let twists: Vec<Dual64> = robot
+                        .modules
+                        .iter()
+                        .enumerate()
+                        .map(|(k, m)| {
+                            let d = if modules.contains(&k) {
+                                std::f64::consts::PI / 180.0
+                            } else {
+                                0.0
+                            };
+                            Dual64::new(m.twist_rad, d)
+                        })
+                        .collect();
+                    let qd: Vec<Vec3<Dual64>> = qs.iter().map(|q| q.map(Dual64::from)).collect();
+                    let frames = ArmFrames::with_twists(&twists, &qd);
+                    let forces = generalized_forces_in_frames(robot, &qd, loads, &frames);
+                    for (k, f) in forces.iter().enumerate() {
+                        for c in 0..3 {
+                            dr[3 * k + c] = -f[c].eps;
+                        }
+                    }
+                    for (k, (t, m)) in frames.tips.iter().zip(&robot.modules).enumerate() {
+                        let xk = t.apply(&Vec3::from(m.tracked_point_m).map(Dual64::from));
+                        for c in 0..3 {
+                            dx[3 * k + c] = xk[c].eps;
+                        }
+                    }
                 }
             }
             (dr, dx)
@@ -699,7 +744,7 @@ fn pressure_trial(
         let a: Vec<_> = (0..n)
             .map(|m| arm.pressure_matrix(m, &qs[m]).lu())
             .collect();
-        let partials = parameter_partials(perturbed, &qs, &p_model, &loads);
+        let partials = parameter_partials(arm, perturbed, &qs, &p_model, &loads);
         let mut jac = DMatrix::zeros(3 * n, partials.len());
         for (i, (dr, dx)) in partials.iter().enumerate() {
             let dq = jx_lu.solve(dx).map(|v| -v).unwrap_or_else(|| dx * f64::NAN);
@@ -764,7 +809,7 @@ fn position_trial(
     let jacobian = jacobian.then(|| {
         let k = arm.residual_jacobian(&qs, &pressures, &loads).lu();
         let jx = tracked_points_jacobian(arm.robot(), &qs);
-        let partials = parameter_partials(perturbed, &qs, &pressures, &loads);
+        let partials = parameter_partials(arm, perturbed, &qs, &pressures, &loads);
         let mut jac = DMatrix::zeros(3 * n, partials.len());
         for (i, (dr, dx)) in partials.iter().enumerate() {
             let dq = k.solve(dr).map(|v| -v).unwrap_or_else(|| dr * f64::NAN);
