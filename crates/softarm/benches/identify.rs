@@ -15,39 +15,8 @@ use softarm::loads::Loads;
 use softarm::statics::{Arm, ForwardOptions};
 use softarm::{Robot, RobotSpec};
 
-/// The closed-section two-module arm of the model benchmarks, stiffer (E = 40 kPa).
-const CLOSED_2: &str = r#"
-name = "closed-triad-2"
-gravity_m_s2 = [0.0, -9.81, 0.0]
-section = "closed"
-[[module]]
-length_mm = 20.0
-outer_radius_mm = 14.1
-passage_radius_mm = 2.5
-youngs_modulus_kpa = 40.0
-mass_g = 6.0
-twist_deg = -31.2
-[module.chamber_triad]
-axis_radius_mm = 8.0
-inner_radius_mm = 2.0
-outer_radius_mm = 3.0
-braid_angle_deg = 85.0
-[[module.tip_body]]
-mass_g = 3.0
-offset_mm = [0.0, 4.0, 0.0]
-[[module]]
-length_mm = 25.0
-outer_radius_mm = 14.1
-passage_radius_mm = 2.5
-youngs_modulus_kpa = 40.0
-mass_g = 5.0
-twist_deg = 2.4
-[module.chamber_triad]
-axis_radius_mm = 8.0
-inner_radius_mm = 2.0
-outer_radius_mm = 3.0
-braid_angle_deg = 85.0
-"#;
+/// The closed-section two-module arm of the identification tests (E = 40 kPa).
+const CLOSED_2: &str = include_str!("../tests/robots/closed-triad-2.toml");
 
 fn data(truth: &RobotSpec, p_scale: f64) -> DataSet {
     let arm = Arm::from_description(Robot::from_spec(truth, "truth").unwrap()).unwrap();

@@ -10,42 +10,8 @@ use softarm::identification::{
 use softarm::statics::{Arm, ForwardOptions};
 use softarm::{Robot, RobotSpec};
 
-/// Two closed-section triad modules, hanging-free upright arm with tip bodies.
-const CLOSED_2: &str = r#"
-name = "closed-triad-2"
-gravity_m_s2 = [0.0, -9.81, 0.0]
-section = "closed"
-
-[[module]]
-length_mm = 20.0
-outer_radius_mm = 14.1
-passage_radius_mm = 2.5
-youngs_modulus_kpa = 40.0
-mass_g = 6.0
-twist_deg = -31.2
-[module.chamber_triad]
-axis_radius_mm = 8.0
-inner_radius_mm = 2.0
-outer_radius_mm = 3.0
-braid_angle_deg = 85.0
-[[module.tip_body]]
-mass_g = 3.0
-offset_mm = [0.0, 4.0, 0.0]
-
-[[module]]
-length_mm = 25.0
-outer_radius_mm = 14.1
-passage_radius_mm = 2.5
-youngs_modulus_kpa = 40.0
-mass_g = 5.0
-twist_deg = 2.4
-tracked_point_mm = [0.0, 5.0, 0.0]
-[module.chamber_triad]
-axis_radius_mm = 8.0
-inner_radius_mm = 2.0
-outer_radius_mm = 3.0
-braid_angle_deg = 85.0
-"#;
+/// Two closed-section triad modules with tip bodies and a tracked point (E = 40 kPa).
+const CLOSED_2: &str = include_str!("robots/closed-triad-2.toml");
 
 fn spec_of(text: &str) -> RobotSpec {
     RobotSpec::from_toml_str(text, "test").unwrap()
