@@ -114,11 +114,30 @@ pub fn minimize(
     upper: &[f64],
     options: &LmOptions,
 ) -> Result<LmResult, String> {
+    let (r0, j0) = problem.evaluate(x0, true)?;
+    problem.accept();
+    Ok(minimize_from(
+        problem,
+        x0,
+        (r0, j0.expect("Jacobian requested")),
+        lower,
+        upper,
+        options,
+    ))
+}
+
+/// [`minimize`] with the residuals and Jacobian at `x0` already evaluated (and accepted).
+pub fn minimize_from(
+    problem: &mut impl LeastSquares,
+    x0: &[f64],
+    start: (DVector<f64>, DMatrix<f64>),
+    lower: &[f64],
+    upper: &[f64],
+    options: &LmOptions,
+) -> LmResult {
     let n = x0.len();
     let mut x = x0.to_vec();
-    let (mut r, j) = problem.evaluate(&x, true)?;
-    problem.accept();
-    let mut j = j.expect("Jacobian requested");
+    let (mut r, mut j) = start;
     let mut jac_evals = 1;
     let mut cost = 0.5 * r.norm_squared();
     let mut mu: Option<f64> = None;
@@ -214,14 +233,14 @@ pub fn minimize(
             }
         }
     };
-    Ok(LmResult {
+    LmResult {
         x,
         residuals: r,
         jacobian: j,
         iterations,
         jacobian_evaluations: jac_evals,
         termination,
-    })
+    }
 }
 
 #[cfg(test)]

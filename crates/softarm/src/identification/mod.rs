@@ -291,8 +291,8 @@ pub fn identify(
     }
     let lower: Vec<f64> = params.iter().map(|p| p.lower).collect();
     let upper: Vec<f64> = params.iter().map(|p| p.upper).collect();
-    let res = lm::minimize(problem, &x0, &lower, &upper, &options.lm)
-        .map_err(IdentificationError::Start)?;
+    lm::LeastSquares::accept(problem);
+    let res = lm::minimize_from(problem, &x0, (r0.clone(), j0), &lower, &upper, &options.lm);
     let m = res.residuals.len();
     let n = params.len();
     let jtj = res.jacobian.transpose() * &res.jacobian;

@@ -192,32 +192,38 @@ pub fn resolve(
     for req in requests {
         let segments: Vec<&str> = req.field.split('.').map(str::trim).collect();
         let top_level = table.get(segments[0]).is_some() && segments[0] != "module";
-        let scopes: Vec<Option<usize>> = if top_level {
+        /// What one resolved parameter covers.
+        enum Target {
+            TopLevel,
+            AllModules,
+            Module(usize),
+        }
+        let targets: Vec<Target> = if top_level {
             if req.scope != Scope::Shared {
                 return Err(IdentificationError::BadParameter {
                     parameter: req.field.clone(),
                     problem: "a top-level field of the description takes no module scope".into(),
                 });
             }
-            vec![None]
+            vec![Target::TopLevel]
         } else {
             match req.scope {
-                Scope::Shared => vec![Some(usize::MAX)],
-                Scope::Module(n) if n <= n_modules => vec![Some(n - 1)],
+                Scope::Shared => vec![Target::AllModules],
+                Scope::Module(n) if n <= n_modules => vec![Target::Module(n - 1)],
                 Scope::Module(n) => {
                     return Err(IdentificationError::BadParameter {
                         parameter: format!("{}@{n}", req.field),
                         problem: format!("the robot has {n_modules} module(s)"),
                     })
                 }
-                Scope::Each => (0..n_modules).map(Some).collect(),
+                Scope::Each => (0..n_modules).map(Target::Module).collect(),
             }
         };
-        for scope in scopes {
-            let (name, modules): (String, Vec<usize>) = match scope {
-                None => (req.field.clone(), vec![]),
-                Some(usize::MAX) => (req.field.clone(), (0..n_modules).collect()),
-                Some(m) => (format!("{}@{}", req.field, m + 1), vec![m]),
+        for target in targets {
+            let (name, modules): (String, Vec<usize>) = match target {
+                Target::TopLevel => (req.field.clone(), vec![]),
+                Target::AllModules => (req.field.clone(), (0..n_modules).collect()),
+                Target::Module(m) => (format!("{}@{}", req.field, m + 1), vec![m]),
             };
             let mut locations = Vec::new();
             if modules.is_empty() {
