@@ -371,38 +371,24 @@ impl ValidationFigure {
                 format!("module {} tip error", m + 1),
             ))?;
             y += step;
-            area.draw(&text(
-                x,
-                y,
+            let means = [
                 format!("mean |Δp| [kPa]: train {}", num(train[m].pressure_mae_kpa)),
-            ))?;
-            y += step;
-            area.draw(&text(
-                x,
-                y,
                 format!(
                     "  test {}, all {}",
                     num(test[m].pressure_mae_kpa),
                     num(all[m].pressure_mae_kpa)
                 ),
-            ))?;
-            y += step;
-            area.draw(&text(
-                x,
-                y,
                 format!("mean tip error [mm]: train {}", num(train[m].tip_mae_mm)),
-            ))?;
-            y += step;
-            area.draw(&text(
-                x,
-                y,
                 format!(
                     "  test {}, all {}",
                     num(test[m].tip_mae_mm),
                     num(all[m].tip_mae_mm)
                 ),
-            ))?;
-            y += step;
+            ];
+            for line in means {
+                area.draw(&text(x, y, line))?;
+                y += step;
+            }
         }
         Ok(())
     }
