@@ -6,18 +6,10 @@
 //! solve that did not converge, `robot check` finding problems); 2 malformed input (a robot
 //! description, a CSV file, an argument).
 
-mod actuator;
-mod batch;
-mod energy;
-mod fmt;
-mod identify_cmd;
-mod import_cmd;
-mod input;
-mod plot;
-mod robot_cmd;
-mod serve;
-mod statics_cmd;
-mod validate_cmd;
+use softarm_cli::{
+    actuator, energy, identify_cmd, import_cmd, input, plot, robot_cmd, serve, statics_cmd,
+    validate_cmd,
+};
 
 use std::path::PathBuf;
 use std::process::ExitCode;
