@@ -2,7 +2,7 @@
 //! the binary, no network access needed) calls the JSON API of [`api`], documented in
 //! `docs/api.md`; this module holds the HTTP side: binding, worker threads, routing, body limits.
 
-mod api;
+pub mod api;
 
 use std::io::Read;
 use std::process::ExitCode;
