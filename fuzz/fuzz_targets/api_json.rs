@@ -14,9 +14,16 @@ use softarm_cli::serve::api::Robots;
 use softarm_fuzz::{assert_bounded_error, assert_json_finite};
 
 /// Keys whose value may be `null` by design (docs/api.md): a section without a central passage,
-/// grid nodes where Rivlin's map is undefined and densities outside the section, and the shape
+/// grid nodes where Rivlin's map is undefined, densities outside the section (and their range
+/// when no grid cell lies inside), and the shape
 /// of a pose that cannot be drawn (then `shape_error` says why).
-const NULLABLE: &[&str] = &["passage", "nodes_mm", "density_kpa", "shape"];
+const NULLABLE: &[&str] = &[
+    "passage",
+    "nodes_mm",
+    "density_kpa",
+    "density_range_kpa",
+    "shape",
+];
 
 fn robots() -> &'static Robots {
     static ROBOTS: OnceLock<Robots> = OnceLock::new();

@@ -13,7 +13,7 @@ use std::sync::OnceLock;
 use libfuzzer_sys::fuzz_target;
 use softarm::statics::Arm;
 use softarm::DataSet;
-use softarm_fuzz::{assert_bounded_error, assert_finite};
+use softarm_fuzz::{assert_bounded_error, assert_finite, assert_same_dataset};
 
 const ORIGIN: &str = "fuzz-data.csv";
 
@@ -57,7 +57,7 @@ fuzz_target!(|data: &[u8]| {
     let text = ds.to_csv_string();
     let back = DataSet::from_csv_str(&text, "round trip")
         .unwrap_or_else(|e| panic!("the CSV form of an accepted data set is refused: {e}\n{text:.2000}"));
-    assert_eq!(back, ds, "the data set changed through its CSV form:\n{text:.2000}");
+    assert_same_dataset("CSV round trip", &ds, &back);
 
     for arm in arms() {
         match ds.check_against(arm.robot(), ORIGIN) {

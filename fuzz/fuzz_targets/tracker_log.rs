@@ -10,7 +10,7 @@
 use libfuzzer_sys::fuzz_target;
 use softarm::tracker::{Clock, ImportOptions, SteadyOptions};
 use softarm::{DataSet, TrackerLog};
-use softarm_fuzz::{assert_bounded_error, assert_finite};
+use softarm_fuzz::{assert_bounded_error, assert_finite, assert_same_dataset};
 
 const ORIGIN: &str = "fuzz-log.csv";
 
@@ -89,7 +89,7 @@ fuzz_target!(|data: &[u8]| {
                 let back = DataSet::from_csv_str(&text, "round trip").unwrap_or_else(|e| {
                     panic!("the imported data set is refused when read back: {e}\n{text:.2000}")
                 });
-                assert_eq!(back, imported.dataset);
+                assert_same_dataset("CSV round trip of the import", &imported.dataset, &back);
             }
             Err(e) => assert_bounded_error("TrackerLog::import", ORIGIN, &e.to_string()),
         }

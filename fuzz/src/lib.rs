@@ -23,8 +23,19 @@ pub const DEFAULT_MALLOC_LIMIT_MB: usize = 1024;
 
 /// Longest error message a reader may produce, in characters, not counting the origin (file
 /// name) it starts with: messages quote a short excerpt of a bad cell or line, never the whole
-/// of it.
+/// of it. `SOFTARM_FUZZ_MAX_ERROR_CHARS` overrides it (to look past a known defect of this kind
+/// while it is being fixed).
 pub const MAX_ERROR_CHARS: usize = 1000;
+
+fn max_error_chars() -> usize {
+    static LIMIT: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *LIMIT.get_or_init(|| {
+        std::env::var("SOFTARM_FUZZ_MAX_ERROR_CHARS")
+            .ok()
+            .and_then(|v| v.trim().parse().ok())
+            .unwrap_or(MAX_ERROR_CHARS)
+    })
+}
 
 /// The system allocator with a limit on the size of one allocation (see the module docs).
 pub struct LimitedAlloc;
@@ -107,9 +118,10 @@ pub fn assert_bounded_error(what: &str, origin: &str, message: &str) {
     assert!(!message.trim().is_empty(), "{what}: empty error message");
     let body = message.strip_prefix(origin).unwrap_or(message);
     let chars = body.chars().count();
+    let limit = max_error_chars();
     assert!(
-        chars <= MAX_ERROR_CHARS,
-        "{what}: error message of {chars} characters (limit {MAX_ERROR_CHARS}): {}…",
+        chars <= limit,
+        "{what}: error message of {chars} characters (limit {limit}): {}…",
         body.chars().take(200).collect::<String>()
     );
 }
@@ -153,6 +165,38 @@ fn walk_json(what: &str, path: &str, v: &serde_json::Value, nullable: &[&str]) {
         }
         Value::Null => panic!("{what}: {path} is null (a NaN or infinity written by serde_json)"),
         Value::String(_) | Value::Bool(_) => {}
+    }
+}
+
+/// Asserts that two data sets are the same up to the rounding of the unit conversions of their
+/// CSV form (m ↔ mm, Pa ↔ kPa, N·m ↔ N·mm: a value written in file units and read back may
+/// differ from the original in its last bits, at most a few ulp): ids, splits and module counts
+/// exactly, numbers within 4 ε relative.
+pub fn assert_same_dataset(what: &str, a: &softarm::DataSet, b: &softarm::DataSet) {
+    let close = |x: f64, y: f64| x == y || (x - y).abs() <= 4.0 * f64::EPSILON * x.abs().max(y.abs());
+    assert_eq!(a.rows.len(), b.rows.len(), "{what}: trial count");
+    for (ta, tb) in a.rows.iter().zip(&b.rows) {
+        assert_eq!(ta.id, tb.id, "{what}: trial id");
+        assert_eq!(ta.split, tb.split, "{what}: trial {:?} split", ta.id);
+        assert_eq!(ta.modules.len(), tb.modules.len(), "{what}: trial {:?}", ta.id);
+        for (m, (ra, rb)) in ta.modules.iter().zip(&tb.modules).enumerate() {
+            let mut xa: Vec<f64> = ra.position_world_m.iter().chain(&ra.pressures_pa).copied().collect();
+            let mut xb: Vec<f64> = rb.position_world_m.iter().chain(&rb.pressures_pa).copied().collect();
+            assert_eq!(ra.load.is_some(), rb.load.is_some(), "{what}: trial {:?} load", ta.id);
+            for (load, out) in [(&ra.load, &mut xa), (&rb.load, &mut xb)] {
+                if let Some(l) = load {
+                    out.extend(l.force_world_n.iter().chain(&l.moment_world_nm));
+                }
+            }
+            for (x, y) in xa.iter().zip(&xb) {
+                assert!(
+                    close(*x, *y),
+                    "{what}: trial {:?} module {}: {x} became {y} ({xa:?} → {xb:?})",
+                    ta.id,
+                    m + 1
+                );
+            }
+        }
     }
 }
 
