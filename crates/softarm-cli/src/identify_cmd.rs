@@ -235,6 +235,9 @@ pub fn run(req: &Request) -> anyhow::Result<ExitCode> {
              Try other start values in the description, bounds, fewer parameters or --max-iterations.",
             fit.termination, fit.iterations
         );
+        if !fit.diagnosis.is_empty() {
+            eprintln!("error: {}", fit.diagnosis);
+        }
         return Ok(ExitCode::FAILURE);
     }
     if let Some(path) = req.out {

@@ -42,6 +42,7 @@ fn category(e: &StaticsError) -> String {
     match e {
         StaticsError::Domain(_) => "outside the model's domain".into(),
         StaticsError::SingularLayout { .. } => "with a singular pressure matrix".into(),
+        StaticsError::NotFiniteResult { .. } => "with a non-finite result".into(),
         _ => "with invalid input".into(),
     }
 }

@@ -251,10 +251,23 @@ impl ChamberGeometry {
 
     /// Free-chamber actuator law `p(λ1) = (dW_C/dλ1)/(dv_C/dλ1)` \[Pa\]: the pressure that holds an
     /// unconstrained chamber at stretch `λ1`.
+    ///
+    /// # Errors
+    /// [`DomainError`] outside the chamber's domain ([`check`](Self::check)) or when the pressure
+    /// is not finite (the energy overflows at an extreme stretch).
     pub fn free_pressure(&self, lambda1: f64) -> Result<f64, DomainError> {
         self.check(lambda1)?;
         let (_, dw) = num_dual::first_derivative(|x| self.energy(x), lambda1);
-        Ok(dw / (self.dvolume_dlength(lambda1) * self.initial_length_m))
+        let p = dw / (self.dvolume_dlength(lambda1) * self.initial_length_m);
+        if p.is_finite() {
+            Ok(p)
+        } else {
+            Err(DomainError::new(
+                "free-chamber pressure p [Pa]",
+                p,
+                "must be a finite number: the chamber's energy overflows at this stretch",
+            ))
+        }
     }
 }
 

@@ -405,15 +405,59 @@ impl DataSet {
                 _ => return Err(bad(&record, c_module, "not a module number (1, 2, …)")),
             };
             let num = |col: usize| parse_finite(cell(col)).map_err(|p| bad(&record, col, p));
-            let position_world_m = [num(cx)? / 1e3, num(cy)? / 1e3, num(cz)? / 1e3];
-            let pressures_pa = [num(cp1)? * 1e3, num(cp2)? * 1e3, num(cp3)? * 1e3];
+            // A finite number within the accepted magnitude of its quantity (crate::limits).
+            let bounded = |col: usize, limit: f64, problem: &'static str| {
+                num(col).and_then(|v| {
+                    if crate::limits::within(v, limit) {
+                        Ok(v)
+                    } else {
+                        Err(bad(&record, col, problem))
+                    }
+                })
+            };
+            let position = |col| {
+                bounded(
+                    col,
+                    crate::limits::MAX_POSITION_M * 1e3,
+                    "beyond the accepted magnitude of a position (1e7 mm)",
+                )
+            };
+            let pressure = |col| {
+                bounded(
+                    col,
+                    crate::limits::MAX_PRESSURE_PA / 1e3,
+                    "beyond the accepted magnitude of a pressure (1e6 kPa)",
+                )
+            };
+            let position_world_m = [
+                position(cx)? / 1e3,
+                position(cy)? / 1e3,
+                position(cz)? / 1e3,
+            ];
+            let pressures_pa = [
+                pressure(cp1)? * 1e3,
+                pressure(cp2)? * 1e3,
+                pressure(cp3)? * 1e3,
+            ];
             let mut load_values = [0.0; 6];
             let mut any_load = false;
             for (k, col) in layout.loads.iter().enumerate() {
                 if let Some(col) = *col {
                     if !cell(col).is_empty() {
                         any_load = true;
-                        load_values[k] = num(col)?;
+                        load_values[k] = if k < 3 {
+                            bounded(
+                                col,
+                                crate::limits::MAX_FORCE_N,
+                                "beyond the accepted magnitude of a force (1e9 N)",
+                            )?
+                        } else {
+                            bounded(
+                                col,
+                                crate::limits::MAX_MOMENT_NM * 1e3,
+                                "beyond the accepted magnitude of a moment (1e12 N·mm)",
+                            )?
+                        };
                     }
                 }
             }

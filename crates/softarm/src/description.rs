@@ -59,7 +59,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::chamber::ChamberGeometry;
 use crate::error::DescriptionError;
+use crate::limits;
 use crate::robot::{
     BodyEnergyForm, Chamber, ChamberModel, ModelOptions, Module, Robot, SectionMode, TipBody,
     CHANNELS,
@@ -119,7 +121,7 @@ pub struct RobotSpec {
     /// Name of the robot.
     pub name: String,
     /// Gravity vector in the world frame \[m/s²\]; default `(0, −9.81, 0)` (upright arm).
-    #[serde(default = "default_gravity")]
+    #[serde(default = "default_gravity", deserialize_with = "three::required")]
     pub gravity_m_s2: [f64; 3],
     /// Section integral requested (`auto` is resolved per module); default `auto`.
     #[serde(default)]
@@ -166,7 +168,11 @@ pub struct ModuleSpec {
     #[serde(default = "default_max_pressure")]
     pub max_pressure_kpa: f64,
     /// Tracked point (a marker) in the module's tip frame \[mm\]; default the tip itself.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "three::optional"
+    )]
     pub tracked_point_mm: Option<[f64; 3]>,
     /// Free text (provenance); not kept in the [`Robot`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -229,8 +235,34 @@ pub struct TipBodySpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mass_g: Option<f64>,
     /// Centre of mass in the module's tip frame \[mm\]; default the tip.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "three::required")]
     pub offset_mm: [f64; 3],
+}
+
+/// Vectors of exactly three components (x, y, z): serde's fixed-size arrays would read the first
+/// three of a longer list and drop the rest silently.
+mod three {
+    use serde::{Deserialize, Deserializer};
+
+    fn exactly<'de, D: Deserializer<'de>>(v: Vec<f64>) -> Result<[f64; 3], D::Error> {
+        <[f64; 3]>::try_from(v.as_slice()).map_err(|_| {
+            serde::de::Error::custom(format!(
+                "expected a vector of 3 components [x, y, z], got {} component{}",
+                v.len(),
+                if v.len() == 1 { "" } else { "s" }
+            ))
+        })
+    }
+
+    pub fn required<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+        exactly::<D>(Vec::<f64>::deserialize(d)?)
+    }
+
+    pub fn optional<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 3]>, D::Error> {
+        Option::<Vec<f64>>::deserialize(d)?
+            .map(exactly::<D>)
+            .transpose()
+    }
 }
 
 // ------------------------------------------------------------------------------------- validation
@@ -297,6 +329,104 @@ impl Checker {
         }
     }
 
+    /// `v` (file unit, finite) whose SI value `si` must lie in `[lo, hi]` (SI; `to_file` converts
+    /// SI back to the file unit for the message). A relative allowance of 1e-12 absorbs the
+    /// rounding of unit conversions, so a description written back by [`Robot::to_spec`] stays
+    /// valid at the limits.
+    #[allow(clippy::too_many_arguments)]
+    fn range(
+        &mut self,
+        ctx: &str,
+        field: &str,
+        v: f64,
+        si: f64,
+        (lo, hi): (f64, f64),
+        to_file: f64,
+        unit: &str,
+    ) -> bool {
+        if si >= lo * (1.0 - 1e-12) && si <= hi * (1.0 + 1e-12) {
+            true
+        } else {
+            self.push(
+                ctx,
+                format!(
+                    "{field} = {}: outside the accepted range {} to {} {unit} (the limits where the model stays finite)",
+                    show(v),
+                    short(lo * to_file),
+                    short(hi * to_file)
+                ),
+            );
+            false
+        }
+    }
+
+    /// A positive length or radius \[mm\] within [`limits::MIN_LENGTH_M`]..[`limits::MAX_LENGTH_M`].
+    fn length(&mut self, ctx: &str, field: &str, v_mm: f64) -> bool {
+        self.positive(ctx, field, v_mm)
+            && self.range(
+                ctx,
+                field,
+                v_mm,
+                mm(v_mm),
+                (limits::MIN_LENGTH_M, limits::MAX_LENGTH_M),
+                1e3,
+                "mm",
+            )
+    }
+
+    /// A finite angle \[deg\] of magnitude at most [`limits::MAX_ANGLE_DEG`].
+    fn angle(&mut self, ctx: &str, field: &str, v_deg: f64) -> bool {
+        let max = limits::MAX_ANGLE_DEG.to_radians();
+        self.finite(ctx, field, v_deg)
+            && self.range(
+                ctx,
+                field,
+                v_deg,
+                v_deg.to_radians(),
+                (-max, max),
+                180.0 / std::f64::consts::PI,
+                "deg",
+            )
+    }
+
+    /// A finite point \[mm\] whose components are at most [`limits::MAX_LENGTH_M`] in magnitude.
+    fn offset(&mut self, ctx: &str, field: &str, v_mm: [f64; 3]) -> bool {
+        if !self.finite3(ctx, field, v_mm) {
+            return false;
+        }
+        if limits::all_within(&v_mm.map(mm), limits::MAX_LENGTH_M * (1.0 + 1e-12)) {
+            true
+        } else {
+            self.push(
+                ctx,
+                format!(
+                    "{field} = [{}, {}, {}]: every component must lie within ±{} mm",
+                    show(v_mm[0]),
+                    show(v_mm[1]),
+                    show(v_mm[2]),
+                    short(limits::MAX_LENGTH_M * 1e3)
+                ),
+            );
+            false
+        }
+    }
+
+    /// A mass \[kg\] derived from `what` (the field as written) at most [`limits::MAX_MASS_KG`].
+    fn mass(&mut self, ctx: &str, what: &str, mass_kg: f64) -> bool {
+        if mass_kg.is_finite() && mass_kg <= limits::MAX_MASS_KG * (1.0 + 1e-12) {
+            true
+        } else {
+            self.push(
+                ctx,
+                format!(
+                    "{what} gives a mass of {mass_kg:e} kg: above the accepted {} kg",
+                    short(limits::MAX_MASS_KG)
+                ),
+            );
+            false
+        }
+    }
+
     /// Checks the chamber geometry shared by `[[module.chamber]]` and `[module.chamber_triad]`;
     /// returns whether the disc (axis radius, outer radius) is usable for the section.
     fn chamber_geometry(
@@ -307,9 +437,9 @@ impl Checker {
         outer_mm: f64,
         braid_deg: f64,
     ) -> bool {
-        let axis_ok = self.positive(ctx, "axis_radius_mm", axis_mm);
-        let inner_ok = self.positive(ctx, "inner_radius_mm", inner_mm);
-        let outer_ok = self.positive(ctx, "outer_radius_mm", outer_mm);
+        let axis_ok = self.length(ctx, "axis_radius_mm", axis_mm);
+        let inner_ok = self.length(ctx, "inner_radius_mm", inner_mm);
+        let outer_ok = self.length(ctx, "outer_radius_mm", outer_mm);
         if inner_ok && outer_ok && inner_mm >= outer_mm {
             self.push(
                 ctx,
@@ -323,6 +453,16 @@ impl Checker {
             self.push(
                 ctx,
                 format!("braid_angle_deg = {braid_deg}: must be in (0, 90]"),
+            );
+        } else if braid_deg < limits::MIN_BRAID_ANGLE_DEG {
+            // 1/sin²γ0 enters the chamber's volume and its derivatives.
+            self.push(
+                ctx,
+                format!(
+                    "braid_angle_deg = {}: must be at least {}° (1/sin²γ0 must stay finite)",
+                    show(braid_deg),
+                    limits::MIN_BRAID_ANGLE_DEG
+                ),
             );
         }
         axis_ok && outer_ok
@@ -340,25 +480,88 @@ fn mm(v: f64) -> f64 {
     v / 1e3
 }
 
+/// A value for a message: plain decimals for ordinary magnitudes, scientific notation for extreme
+/// ones (`5e-324`, not 324 digits).
+fn show(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-5..1e16).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// A limit for a message: 12 significant digits, shortest form (`0.001`, not `0.0009999999999999998`).
+fn short(v: f64) -> String {
+    let rounded: f64 = format!("{v:.11e}").parse().unwrap_or(v);
+    format!("{rounded}")
+}
+
 /// Builds one module, pushing its problems and warnings. `None` when it has problems.
 fn build_module(
     index: usize,
     m: &ModuleSpec,
     g_norm: f64,
     requested: SectionMode,
+    chamber_model: ChamberModel,
     ck: &mut Checker,
     warnings: &mut Vec<String>,
 ) -> Option<Module> {
     let start = ck.problems.len();
     let ctx = format!("module {}", index + 1);
-    let length_ok = ck.positive(&ctx, "length_mm", m.length_mm);
-    let outer_ok = ck.positive(&ctx, "outer_radius_mm", m.outer_radius_mm);
-    let passage_ok = ck.non_negative(&ctx, "passage_radius_mm", m.passage_radius_mm);
-    ck.positive(&ctx, "youngs_modulus_kpa", m.youngs_modulus_kpa);
-    ck.finite(&ctx, "twist_deg", m.twist_deg);
-    ck.positive(&ctx, "max_pressure_kpa", m.max_pressure_kpa);
+    let length_ok = ck.length(&ctx, "length_mm", m.length_mm);
+    let outer_ok = ck.length(&ctx, "outer_radius_mm", m.outer_radius_mm);
+    let passage_ok = ck.non_negative(&ctx, "passage_radius_mm", m.passage_radius_mm)
+        && (m.passage_radius_mm == 0.0
+            || ck.length(&ctx, "passage_radius_mm", m.passage_radius_mm));
+    let modulus_ok = ck.positive(&ctx, "youngs_modulus_kpa", m.youngs_modulus_kpa)
+        && ck.range(
+            &ctx,
+            "youngs_modulus_kpa",
+            m.youngs_modulus_kpa,
+            m.youngs_modulus_kpa * 1e3,
+            (limits::MIN_YOUNGS_MODULUS_PA, limits::MAX_YOUNGS_MODULUS_PA),
+            1e-3,
+            "kPa",
+        );
+    ck.angle(&ctx, "twist_deg", m.twist_deg);
+    if ck.positive(&ctx, "max_pressure_kpa", m.max_pressure_kpa) {
+        ck.range(
+            &ctx,
+            "max_pressure_kpa",
+            m.max_pressure_kpa,
+            m.max_pressure_kpa * 1e3,
+            (0.0, limits::MAX_PRESSURE_PA),
+            1e-3,
+            "kPa",
+        );
+    }
     if let Some(p) = m.tracked_point_mm {
-        ck.finite3(&ctx, "tracked_point_mm", p);
+        ck.offset(&ctx, "tracked_point_mm", p);
+    }
+    let too_many_chambers =
+        m.chambers.len() + 3 * usize::from(m.chamber_triad.is_some()) > limits::MAX_CHAMBERS;
+    if too_many_chambers {
+        ck.push(
+            &ctx,
+            format!(
+                "{} chambers: at most {} per module",
+                m.chambers.len() + 3 * usize::from(m.chamber_triad.is_some()),
+                limits::MAX_CHAMBERS
+            ),
+        );
+        // Not built: their section would cost time for a description that is refused anyway.
+        return None;
+    }
+    if m.tip_bodies.len() > limits::MAX_TIP_BODIES {
+        ck.push(
+            &ctx,
+            format!(
+                "{} tip bodies: at most {} per module",
+                m.tip_bodies.len(),
+                limits::MAX_TIP_BODIES
+            ),
+        );
+        return None;
     }
     let mut radii_ok = outer_ok && passage_ok;
     if radii_ok && m.passage_radius_mm >= m.outer_radius_mm {
@@ -376,7 +579,7 @@ fn build_module(
     let mut chambers: Vec<ChamberIn> = Vec::new();
     for (j, c) in m.chambers.iter().enumerate() {
         let cctx = format!("{ctx}, chamber {}", j + 1);
-        let angle_ok = ck.finite(&cctx, "angle_deg", c.angle_deg);
+        let angle_ok = ck.angle(&cctx, "angle_deg", c.angle_deg);
         let disc_ok = ck.chamber_geometry(
             &cctx,
             c.axis_radius_mm,
@@ -406,7 +609,10 @@ fn build_module(
     }
     if let Some(t) = &m.chamber_triad {
         let tctx = format!("{ctx}, chamber_triad");
-        let angle_ok = ck.finite(&tctx, "first_angle_deg", t.first_angle_deg);
+        // The triad's chambers sit at first + 120° and first − 120°: those must be in range too.
+        let angle_ok = ck.angle(&tctx, "first_angle_deg", t.first_angle_deg)
+            && ck.angle(&tctx, "first_angle_deg + 120", t.first_angle_deg + 120.0)
+            && ck.angle(&tctx, "first_angle_deg - 120", t.first_angle_deg - 120.0);
         let disc_ok = ck.chamber_geometry(
             &tctx,
             t.axis_radius_mm,
@@ -458,15 +664,32 @@ fn build_module(
         ),
         1 => {
             if let Some(w) = m.weight_n {
-                if ck.non_negative(&ctx, "weight_n", w) {
+                if ck.non_negative(&ctx, "weight_n", w)
+                    && ck.mass(
+                        &ctx,
+                        &format!("weight_n = {} at |g| = {} m/s²", show(w), show(g_norm)),
+                        w / g_norm,
+                    )
+                {
                     mass_kg = w / g_norm;
                 }
             } else if let Some(g) = m.mass_g {
-                if ck.non_negative(&ctx, "mass_g", g) {
+                if ck.non_negative(&ctx, "mass_g", g)
+                    && ck.mass(&ctx, &format!("mass_g = {}", show(g)), g / 1e3)
+                {
                     mass_kg = g / 1e3;
                 }
             } else if let Some(rho) = m.density_kg_m3 {
                 if ck.non_negative(&ctx, "density_kg_m3", rho)
+                    && ck.range(
+                        &ctx,
+                        "density_kg_m3",
+                        rho,
+                        rho,
+                        (0.0, limits::MAX_DENSITY_KG_M3),
+                        1.0,
+                        "kg/m³",
+                    )
                     && length_ok
                     && radii_ok
                     && chambers.iter().all(|c| c.chamber.inner_radius_m > 0.0)
@@ -480,6 +703,7 @@ fn build_module(
                     let area_m2 = std::f64::consts::PI * (ro * ro - ri * ri - lumens);
                     if area_m2 > 0.0 {
                         mass_kg = rho * mm(m.length_mm) * area_m2;
+                        ck.mass(&ctx, &format!("density_kg_m3 = {}", show(rho)), mass_kg);
                     } else {
                         ck.push(
                             &ctx,
@@ -505,10 +729,18 @@ fn build_module(
     let mut tip_bodies = Vec::with_capacity(m.tip_bodies.len());
     for (k, b) in m.tip_bodies.iter().enumerate() {
         let bctx = format!("{ctx}, tip_body {}", k + 1);
-        ck.finite3(&bctx, "offset_mm", b.offset_mm);
+        ck.offset(&bctx, "offset_mm", b.offset_mm);
         let mass = match (b.weight_n, b.mass_g) {
-            (Some(w), None) => ck.non_negative(&bctx, "weight_n", w).then(|| w / g_norm),
-            (None, Some(g)) => ck.non_negative(&bctx, "mass_g", g).then(|| g / 1e3),
+            (Some(w), None) => (ck.non_negative(&bctx, "weight_n", w)
+                && ck.mass(
+                    &bctx,
+                    &format!("weight_n = {} at |g| = {} m/s²", show(w), show(g_norm)),
+                    w / g_norm,
+                ))
+            .then(|| w / g_norm),
+            (None, Some(g)) => (ck.non_negative(&bctx, "mass_g", g)
+                && ck.mass(&bctx, &format!("mass_g = {}", show(g)), g / 1e3))
+            .then(|| g / 1e3),
             (None, None) => {
                 ck.push(
                     &bctx,
@@ -566,7 +798,7 @@ fn build_module(
     if ck.problems.len() > start {
         return None;
     }
-    Some(Module {
+    let module = Module {
         length_m: mm(m.length_mm),
         outer_radius_m: mm(m.outer_radius_mm),
         passage_radius_m: mm(m.passage_radius_mm),
@@ -578,7 +810,55 @@ fn build_module(
         tip_bodies,
         tracked_point_m: m.tracked_point_mm.unwrap_or([0.0; 3]).map(mm),
         section: section?,
-    })
+    };
+    if modulus_ok {
+        check_derived(&ctx, &module, chamber_model, ck);
+    }
+    (ck.problems.len() == start).then_some(module)
+}
+
+/// The quantities the model derives from a module's description: the section's area and first
+/// moment, and each chamber's constants and domain at rest (`λ1 = 1`: the straight unloaded pose
+/// that forward statics starts from). With the accepted ranges they are finite; a chamber whose
+/// rest pose lies outside the domain (`dv_C/dl ≤ 0`: a braided chamber with γ0 below
+/// `acos(1/√3) ≈ 54.74°` would shorten under pressure) makes every forward solve fail, so it is
+/// refused here.
+fn check_derived(ctx: &str, module: &Module, chamber_model: ChamberModel, ck: &mut Checker) {
+    let s = &module.section;
+    if !(s.area_m2.is_finite()
+        && s.area_m2 > 0.0
+        && s.first_moment_m3.iter().all(|v| v.is_finite()))
+    {
+        ck.push(
+            ctx,
+            format!(
+                "the cross-section's area {:e} m² or first moment [{:e}, {:e}] m³ is not a positive finite number (outer_radius_mm, passage_radius_mm, the chambers' radii)",
+                s.area_m2, s.first_moment_m3[0], s.first_moment_m3[1]
+            ),
+        );
+    }
+    for (j, ch) in module.chambers.iter().enumerate() {
+        let geo =
+            ChamberGeometry::new(ch, module.length_m, module.youngs_modulus_pa, chamber_model);
+        let cctx = format!("{ctx}, chamber {}", j + 1);
+        if let Err(e) = geo.check(1.0) {
+            ck.push(
+                &cctx,
+                format!(
+                    "at rest (λ1 = 1) {e}; braid_angle_deg = {} (a braided chamber needs more than acos(1/√3) = 54.7356°)",
+                    short(ch.braid_angle_rad.to_degrees())
+                ),
+            );
+            continue;
+        }
+        let [w, dw, v, dv] = geo.energy_volume_derivatives(1.0);
+        if ![w, dw, v, dv].iter().all(|x| x.is_finite()) {
+            ck.push(
+                &cctx,
+                format!("at rest W_C = {w:e} J, dW_C/dλ = {dw:e} J, v_C = {v:e} m³, dv_C/dλ = {dv:e} m³: not all finite (the chamber's radii, braid_angle_deg, the module's length_mm and youngs_modulus_kpa)"),
+            );
+        }
+    }
 }
 
 impl Robot {
@@ -591,9 +871,22 @@ impl Robot {
         let mut ck = Checker {
             problems: Vec::new(),
         };
-        let gravity_ok = ck.finite3("", "gravity_m_s2", spec.gravity_m_s2);
+        let mut gravity_ok = ck.finite3("", "gravity_m_s2", spec.gravity_m_s2);
         let g = spec.gravity_m_s2;
         let norm = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+        if gravity_ok && !(norm <= limits::MAX_GRAVITY_M_S2 * (1.0 + 1e-12)) {
+            ck.push(
+                "",
+                format!(
+                    "gravity_m_s2 = [{}, {}, {}]: magnitude {norm:e} m/s² above the accepted {} m/s²",
+                    g[0],
+                    g[1],
+                    g[2],
+                    short(limits::MAX_GRAVITY_M_S2)
+                ),
+            );
+            gravity_ok = false;
+        }
         let g_norm = if gravity_ok && norm > 0.0 {
             norm
         } else {
@@ -602,12 +895,37 @@ impl Robot {
         if spec.modules.is_empty() {
             ck.push("", "no module: give at least one [[module]] table".into());
         }
+        if spec.modules.len() > limits::MAX_MODULES {
+            // Refused before any module is built: a huge description must not cost time.
+            ck.push(
+                "",
+                format!(
+                    "{} modules: at most {} per robot",
+                    spec.modules.len(),
+                    limits::MAX_MODULES
+                ),
+            );
+            return Err(DescriptionError::Invalid {
+                origin: origin.to_string(),
+                problems: ck.problems,
+            });
+        }
         let mut warnings = Vec::new();
         let modules: Option<Vec<Module>> = spec
             .modules
             .iter()
             .enumerate()
-            .map(|(i, m)| build_module(i, m, g_norm, spec.section, &mut ck, &mut warnings))
+            .map(|(i, m)| {
+                build_module(
+                    i,
+                    m,
+                    g_norm,
+                    spec.section,
+                    spec.chamber_model,
+                    &mut ck,
+                    &mut warnings,
+                )
+            })
             // Build every module first (all problems recorded), then gather.
             .collect::<Vec<_>>()
             .into_iter()

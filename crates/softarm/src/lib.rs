@@ -6,6 +6,7 @@ pub mod description;
 pub mod error;
 pub mod identification;
 pub mod kinematics;
+pub mod limits;
 pub mod loads;
 pub mod math;
 pub mod robot;

@@ -11,6 +11,7 @@ use crate::kinematics::{
     arc_transform, tip_angular_jacobian, tip_kinematics, tip_position_jacobian, tip_transform,
     ChainLink, Transform,
 };
+use crate::limits;
 use crate::math::{c, mul3tv, rot_y, Scalar, Vec3};
 use crate::robot::Robot;
 
@@ -76,7 +77,8 @@ impl Loads {
         !self.moments.is_empty()
     }
 
-    /// Every number finite and every module index below `modules`.
+    /// Every number finite and within the accepted magnitudes ([`crate::limits`]: forces,
+    /// moments, points of application), every module index below `modules`.
     pub fn check(&self, modules: usize) -> Result<(), String> {
         for f in &self.forces {
             if f.module >= modules {
@@ -96,6 +98,28 @@ impl Loads {
                     f.module + 1
                 ));
             }
+            if let Some(v) = f
+                .force_world_n
+                .iter()
+                .find(|v| !limits::within(**v, limits::MAX_FORCE_N))
+            {
+                return Err(format!(
+                    "module {}: force component {v:e} N beyond the accepted magnitude {:e} N",
+                    f.module + 1,
+                    limits::MAX_FORCE_N
+                ));
+            }
+            if let Some(v) = f
+                .point_tip_m
+                .iter()
+                .find(|v| !limits::within(**v, limits::MAX_POSITION_M))
+            {
+                return Err(format!(
+                    "module {}: point of application component {v:e} m beyond the accepted magnitude {:e} m",
+                    f.module + 1,
+                    limits::MAX_POSITION_M
+                ));
+            }
         }
         for m in &self.moments {
             if m.module >= modules {
@@ -106,6 +130,17 @@ impl Loads {
             }
             if !m.moment_world_nm.iter().all(|v| v.is_finite()) {
                 return Err(format!("module {}: moment is not finite", m.module + 1));
+            }
+            if let Some(v) = m
+                .moment_world_nm
+                .iter()
+                .find(|v| !limits::within(**v, limits::MAX_MOMENT_NM))
+            {
+                return Err(format!(
+                    "module {}: moment component {v:e} N·m beyond the accepted magnitude {:e} N·m",
+                    m.module + 1,
+                    limits::MAX_MOMENT_NM
+                ));
             }
         }
         Ok(())

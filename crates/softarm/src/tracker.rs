@@ -56,6 +56,7 @@ use std::io::Read;
 use std::path::Path;
 
 use crate::dataset::{parse_finite, DataSet, ModuleRecord, Split, TipLoad, Trial};
+use crate::limits;
 
 /// Required log columns.
 pub const LOG_COLUMNS: [&str; 14] = [
@@ -74,6 +75,10 @@ pub const LOG_COLUMNS: [&str; 14] = [
     "tip_qy",
     "tip_qz",
 ];
+
+/// Largest accepted deviation of a tip quaternion's norm from 1: the logged quaternions are unit
+/// quaternions up to the logger's rounding; a zero, tiny or scaled one is a logging fault.
+pub const QUATERNION_NORM_TOLERANCE: f64 = 0.1;
 
 /// Optional force/torque columns (tip frame; N and N·mm).
 pub const FT_COLUMNS: [&str; 6] = ["fx_n", "fy_n", "fz_n", "mx_nmm", "my_nmm", "mz_nmm"];
@@ -275,6 +280,48 @@ pub enum TrackerError {
         value: String,
         /// What is wrong.
         problem: &'static str,
+    },
+    /// A cell beyond the accepted magnitude of its quantity ([`crate::limits`]).
+    #[error("{origin}: line {line}, column {column_index} ({column}): {value:e} is beyond the accepted magnitude {limit:e} {unit}")]
+    Implausible {
+        /// File name.
+        origin: String,
+        /// Line (from 1).
+        line: u64,
+        /// Column name.
+        column: &'static str,
+        /// Column number (from 1).
+        column_index: usize,
+        /// The value.
+        value: f64,
+        /// The accepted magnitude.
+        limit: f64,
+        /// Its unit (the column's).
+        unit: &'static str,
+    },
+    /// A tip quaternion that is not (close to) a unit quaternion: zero, tiny or far from norm 1.
+    #[error("{origin}: line {line}, columns {column_index}..{} (tip_q0, tip_qx, tip_qy, tip_qz): quaternion [{}, {}, {}, {}] has norm {norm}; a unit quaternion is required (|‖q‖ − 1| ≤ {QUATERNION_NORM_TOLERANCE})", column_index + 3, quaternion[0], quaternion[1], quaternion[2], quaternion[3])]
+    BadQuaternion {
+        /// File name.
+        origin: String,
+        /// Line (from 1).
+        line: u64,
+        /// Column number of `tip_q0` (from 1).
+        column_index: usize,
+        /// The quaternion (scalar first).
+        quaternion: [f64; 4],
+        /// Its norm.
+        norm: f64,
+    },
+    /// A converted value that is not finite (never written to a data set).
+    #[error("{origin}: instant {instant_s} s: {quantity} is not finite")]
+    NotFinite {
+        /// File name.
+        origin: String,
+        /// The instant imported.
+        instant_s: f64,
+        /// Which value.
+        quantity: &'static str,
     },
     /// Times not strictly increasing.
     #[error("{origin}: line {line}: time_s = {time_s} does not increase (previous sample: {previous_s})")]
@@ -491,15 +538,59 @@ impl TrackerLog {
                     problem,
                 })
             };
+            let implausible = |k: usize, col: usize, value: f64, limit: f64, unit: &'static str| {
+                TrackerError::Implausible {
+                    origin: origin.to_string(),
+                    line,
+                    column: if k < 14 {
+                        LOG_COLUMNS[k]
+                    } else {
+                        FT_COLUMNS[k - 14]
+                    },
+                    column_index: col + 1,
+                    value,
+                    limit,
+                    unit,
+                }
+            };
             let mut v = [0.0; 14];
             for k in 0..14 {
                 v[k] = num(cols[k])?;
+                // Pressures [bar] and positions [mm] within the library's limits.
+                let (limit, unit) = match k {
+                    1..=3 => (limits::MAX_PRESSURE_PA / 1e5, "bar"),
+                    4..=9 => (limits::MAX_POSITION_M * 1e3, "mm"),
+                    _ => (f64::INFINITY, ""),
+                };
+                if !limits::within(v[k], limit) {
+                    return Err(implausible(k, cols[k], v[k], limit, unit));
+                }
+            }
+            let q = [v[10], v[11], v[12], v[13]];
+            let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if !(norm >= 1e-6 && (norm - 1.0).abs() <= QUATERNION_NORM_TOLERANCE) {
+                return Err(TrackerError::BadQuaternion {
+                    origin: origin.to_string(),
+                    line,
+                    column_index: cols[10] + 1,
+                    quaternion: q,
+                    norm,
+                });
             }
             let force_torque = match ft_cols {
                 Some(c) => {
                     let mut ft = [0.0; 6];
                     for k in 0..6 {
                         ft[k] = num(c[k])?;
+                        // Forces [N] and torques [N·mm].
+                        let (limit, unit) = if k < 3 {
+                            (limits::MAX_FORCE_N, "N")
+                        } else {
+                            (limits::MAX_MOMENT_NM * 1e3, "N·mm")
+                        };
+                        if !limits::within(ft[k], limit) {
+                            return Err(implausible(14 + k, c[k], ft[k], limit, unit));
+                        }
                     }
                     Some(ft)
                 }
@@ -835,6 +926,25 @@ impl TrackerLog {
         for (k, &t) in instants.iter().enumerate() {
             let w = self.average_on(&times, t, options.window_s)?;
             let record = convert(self.reference(), &w.mean, &options.conversion);
+            let not_finite = |quantity| TrackerError::NotFinite {
+                origin: self.origin.clone(),
+                instant_s: t,
+                quantity,
+            };
+            if !record.position_world_m.iter().all(|x| x.is_finite()) {
+                return Err(not_finite("the tracked point's position"));
+            }
+            if !record.pressures_pa.iter().all(|x| x.is_finite()) {
+                return Err(not_finite("a pressure"));
+            }
+            if let Some(load) = &record.load {
+                if !load.force_world_n.iter().all(|x| x.is_finite()) {
+                    return Err(not_finite("the tip force"));
+                }
+                if !load.moment_world_nm.iter().all(|x| x.is_finite()) {
+                    return Err(not_finite("the tip moment"));
+                }
+            }
             let split = match options.split {
                 SplitRule::None => Split::Unspecified,
                 SplitRule::Alternate if k % 2 == 0 => Split::Train,

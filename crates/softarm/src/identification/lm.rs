@@ -24,6 +24,15 @@ pub enum LmTermination {
     /// The damping grew without bound: no step lowers the cost (numerical noise floor or a
     /// model that fails near the current point).
     NoProgress,
+    /// Set by the identification after a run that met a criterion: a fitted parameter is not
+    /// determined inside the model's accepted range (within one standard error, or 0.1 % of its
+    /// value, the description leaves it: the fit ran into the edge of the model, e.g. E → 0 against
+    /// data without the information to fix it).
+    Degenerate,
+    /// Set by the identification after a run that met a criterion: the fitted model cannot
+    /// reproduce its own training trials (forward statics at their measured pressures fails on
+    /// more than half of them).
+    ModelFailsAtSolution,
 }
 
 impl LmTermination {
@@ -44,6 +53,12 @@ impl std::fmt::Display for LmTermination {
             LmTermination::Cost => "converged (cost decrease below tolerance)",
             LmTermination::MaxIterations => "iteration limit reached",
             LmTermination::NoProgress => "no step lowers the cost (damping limit)",
+            LmTermination::Degenerate => {
+                "degenerate: a fitted parameter is not determined inside the model's accepted range"
+            }
+            LmTermination::ModelFailsAtSolution => {
+                "the model fails at the solution: forward statics at the measured pressures fails on most training trials"
+            }
         })
     }
 }

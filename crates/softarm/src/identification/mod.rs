@@ -138,8 +138,12 @@ pub struct Identification {
     pub iterations: usize,
     /// Jacobian evaluations.
     pub jacobian_evaluations: usize,
-    /// Why the solver stopped.
+    /// Why the solver stopped, or why its result is not a fit ([`LmTermination::Degenerate`],
+    /// [`LmTermination::ModelFailsAtSolution`]).
     pub termination: LmTermination,
+    /// What the checks of the solution found (empty for a sound fit): the parameter or trials
+    /// behind a `Degenerate` or `ModelFailsAtSolution` termination.
+    pub diagnosis: String,
     /// The fitted description (the input with the fitted values written in).
     #[serde(skip)]
     pub spec: RobotSpec,
@@ -328,6 +332,12 @@ pub fn identify(
         })
         .collect();
     let rms = |r: &DVector<f64>| (r.norm_squared() / r.len().max(1) as f64).sqrt();
+    let (termination, diagnosis) = if res.termination.converged() {
+        check_solution(problem, &params, &res.x, &std, &options.forward)
+            .unwrap_or((res.termination, String::new()))
+    } else {
+        (res.termination, String::new())
+    };
     Ok(Identification {
         parameters: params
             .iter()
@@ -351,9 +361,74 @@ pub fn identify(
         residuals,
         iterations: res.iterations,
         jacobian_evaluations: res.jacobian_evaluations,
-        termination: res.termination,
+        termination,
+        diagnosis,
         spec: fitted,
     })
+}
+
+/// Checks a converged fit: every parameter determined inside the model's accepted range, and the
+/// fitted model able to reproduce its training trials. `Some` (the termination to report and what
+/// was found) when it is not a fit.
+fn check_solution(
+    problem: &Problem<'_>,
+    params: &[Parameter],
+    x: &[f64],
+    std: &[f64],
+    forward: &ForwardOptions,
+) -> Option<(LmTermination, String)> {
+    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        return Some((
+            LmTermination::Degenerate,
+            format!("`{}` = {} is not finite", params[i].name, x[i]),
+        ));
+    }
+    // A parameter whose neighbourhood (one standard error, at least 0.1 % of its value) leaves
+    // the accepted descriptions: the optimum lies at or beyond the edge of the model.
+    for (i, p) in params.iter().enumerate() {
+        let h = if std[i].is_finite() { std[i] } else { 0.0 }.max(1e-3 * x[i].abs());
+        for probe in [x[i] - h, x[i] + h] {
+            let mut xp = x.to_vec();
+            xp[i] = probe;
+            if let Err(e) = problem.arm_at(&xp) {
+                return Some((
+                    LmTermination::Degenerate,
+                    format!(
+                        "`{}` = {} ± {}: at {probe} the description is no longer accepted ({}); the data do not determine it inside the model's range",
+                        p.name,
+                        x[i],
+                        std[i],
+                        e.lines().last().unwrap_or("").trim()
+                    ),
+                ));
+            }
+        }
+    }
+    let arm = match problem.arm_at(x) {
+        Ok(arm) => arm,
+        Err(e) => return Some((LmTermination::ModelFailsAtSolution, e)),
+    };
+    let failed: Vec<&str> = problem
+        .trials
+        .iter()
+        .filter(|t| {
+            !arm.forward_statics(&t.pressures_pa(), &t.loads(), forward)
+                .is_ok_and(|s| s.converged)
+        })
+        .map(|t| t.id.as_str())
+        .collect();
+    if 2 * failed.len() > problem.trials.len() {
+        return Some((
+            LmTermination::ModelFailsAtSolution,
+            format!(
+                "forward statics at the measured pressures fails on {} of {} training trials ({})",
+                failed.len(),
+                problem.trials.len(),
+                failed.join(", ")
+            ),
+        ));
+    }
+    None
 }
 
 /// The least-squares problem that [`identify`] solves, for inspection: residuals and their

@@ -3,6 +3,7 @@
 
 use super::{Arm, StaticsError, M3};
 use crate::kinematics::Arc;
+use crate::limits;
 use crate::loads::{load_stiffness, ArmFrames, Loads};
 use crate::math::Vec3;
 use crate::robot::CHANNELS;
@@ -87,6 +88,39 @@ pub struct ForwardSolution {
 }
 
 impl ForwardSolution {
+    /// One pass over the numbers of the solution: the first that is not finite as an error
+    /// (an overflow inside the model is never returned as a number).
+    fn check_finite(&self) -> Result<(), StaticsError> {
+        let bad = |module: usize, quantity: &str, value: f64| StaticsError::NotFiniteResult {
+            module: module + 1,
+            quantity: quantity.to_string(),
+            value,
+        };
+        for (n, ((q, tip), tracked)) in self
+            .q
+            .iter()
+            .zip(&self.tips_world_m)
+            .zip(&self.tracked_world_m)
+            .enumerate()
+        {
+            for (what, v) in [("q", q), ("tip position", tip), ("tracked point", tracked)] {
+                if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+                    return Err(bad(n, what, *x));
+                }
+            }
+        }
+        let last = self.q.len().saturating_sub(1);
+        for (what, v) in [
+            ("residual", self.residual),
+            ("min_eigenvalue", self.min_eigenvalue),
+        ] {
+            if !v.is_finite() {
+                return Err(bad(last, what, v));
+            }
+        }
+        Ok(())
+    }
+
     /// Converged with a positive-definite stiffness.
     pub fn stable(&self) -> bool {
         self.converged && self.min_eigenvalue > 0.0
@@ -180,6 +214,18 @@ impl Arm {
                     what: "pressure",
                 });
             }
+            if let Some(v) = p
+                .iter()
+                .find(|v| !limits::within(**v, limits::MAX_PRESSURE_PA))
+            {
+                return Err(StaticsError::OutOfRange {
+                    module: n + 1,
+                    what: "pressure",
+                    value: *v,
+                    limit: limits::MAX_PRESSURE_PA,
+                    unit: "Pa",
+                });
+            }
         }
         let mut qs: Vec<Vec3<f64>> = match &options.start {
             Some(s) => {
@@ -187,6 +233,16 @@ impl Arm {
                     return Err(StaticsError::ModuleCount {
                         expected: nmod,
                         got: s.len(),
+                    });
+                }
+                if let Some((n, _)) = s
+                    .iter()
+                    .enumerate()
+                    .find(|(_, q)| !q.iter().all(|v| v.is_finite()))
+                {
+                    return Err(StaticsError::NotFinite {
+                        module: n + 1,
+                        what: "start configuration q",
                     });
                 }
                 s.iter().map(|q| Vec3::from(*q)).collect()
@@ -290,7 +346,7 @@ impl Arm {
             termination = Termination::Converged;
         }
         let frames = ArmFrames::new(&self.robot, &qs);
-        Ok(ForwardSolution {
+        let solution = ForwardSolution {
             tips_world_m: frames
                 .tips
                 .iter()
@@ -312,6 +368,8 @@ impl Arm {
             iterations,
             residual: r.amax(),
             min_eigenvalue: self.min_stiffness_eigenvalue(&k),
-        })
+        };
+        solution.check_finite()?;
+        Ok(solution)
     }
 }

@@ -2,6 +2,7 @@
 
 use super::{Arm, StaticsError, FEASIBILITY_SLACK};
 use crate::kinematics::{chain_from_world_points, chain_links, Arc, ChainLink};
+use crate::limits;
 use crate::loads::{generalized_forces_on_chain, Loads};
 use crate::math::Vec3;
 use crate::robot::CHANNELS;
@@ -53,6 +54,18 @@ impl Arm {
                 return Err(StaticsError::NotFinite {
                     module: n + 1,
                     what: "tip position",
+                });
+            }
+            if let Some(v) = p
+                .iter()
+                .find(|v| !limits::within(**v, limits::MAX_POSITION_M))
+            {
+                return Err(StaticsError::OutOfRange {
+                    module: n + 1,
+                    what: "tip position",
+                    value: *v,
+                    limit: limits::MAX_POSITION_M,
+                    unit: "m",
                 });
             }
         }
@@ -121,6 +134,22 @@ impl Arm {
         for (n, (m, link)) in modules.iter_mut().zip(&links).enumerate() {
             let b = Vec3::from(m.pressures_pa);
             let p = self.solve_pressures(n, &link.q, &b)?;
+            // One pass over the result: an overflow inside the model is an error, never a
+            // number (a NaN compares false against both feasibility bounds below).
+            if let Some(k) = (0..CHANNELS).find(|&k| !p[k].is_finite()) {
+                return Err(StaticsError::NotFiniteResult {
+                    module: n + 1,
+                    quantity: format!("p{}", k + 1),
+                    value: p[k],
+                });
+            }
+            if let Some(v) = m.tip_world_m.iter().find(|v| !v.is_finite()) {
+                return Err(StaticsError::NotFiniteResult {
+                    module: n + 1,
+                    quantity: "tip position".into(),
+                    value: *v,
+                });
+            }
             m.pressures_pa = p.into();
             let pmax = self.robot.modules[n].max_pressure_pa;
             // Rounding allowance: a pose computed from 0 kPa comes back as −1e-15 kPa.

@@ -54,6 +54,33 @@ pub enum StaticsError {
         /// Which input.
         what: &'static str,
     },
+    /// An input number beyond the accepted magnitude ([`crate::limits`]).
+    #[error("module {module}: {what} = {value:e} {unit}: beyond the accepted magnitude {limit:e} {unit}")]
+    OutOfRange {
+        /// Module (from 1).
+        module: usize,
+        /// Which input.
+        what: &'static str,
+        /// The offending component.
+        value: f64,
+        /// The accepted magnitude.
+        limit: f64,
+        /// Unit of value and limit.
+        unit: &'static str,
+    },
+    /// A result that is not a finite number: the model overflowed at this input. Never returned
+    /// as a number.
+    #[error(
+        "module {module}: {quantity} = {value} is not finite (the model overflowed at this input)"
+    )]
+    NotFiniteResult {
+        /// Module (from 1).
+        module: usize,
+        /// The quantity (`p1`, `q`, `min_eigenvalue`, …).
+        quantity: String,
+        /// Its value (NaN or ±inf).
+        value: f64,
+    },
     /// Invalid loads.
     #[error("loads: {0}")]
     Loads(String),
@@ -537,15 +564,50 @@ impl Arm {
     }
 
     /// Energies and volumes of module n at q (checked), for reports and the CLI.
+    ///
+    /// # Errors
+    /// [`DomainError`] when q is outside the model's domain or a result is not finite (the
+    /// quantity named).
     pub fn module_energies(&self, n: usize, q: &Vec3<f64>) -> Result<ModuleEnergies, DomainError> {
         self.check_module(n, q)?;
+        let e = self.module_energies_unchecked(n, q);
+        let not_finite = |quantity: String, value: f64| {
+            Err(DomainError::new(
+                quantity,
+                value,
+                "must be a finite number (the model overflowed at this pose)",
+            )
+            .in_module(n))
+        };
+        for (name, values) in [
+            ("chamber length l_j [m]", &e.chamber_lengths_m),
+            ("stretch λ_j", &e.stretches),
+            ("W_C [J]", &e.w_c_j),
+            ("v_C [m³]", &e.v_c_m3),
+            ("dv_C/dl [m²]", &e.dvc_dl_m2),
+            ("∂U/∂L [N]", &e.grad_elastic_j_per_m),
+        ] {
+            if let Some((j, v)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return not_finite(format!("{name} of chamber/channel {}", j + 1), *v);
+            }
+        }
+        if !e.w_s_j.is_finite() {
+            return not_finite("W_S [J]".into(), e.w_s_j);
+        }
+        if let Some(v) = e.grad_elastic_q.iter().find(|v| !v.is_finite()) {
+            return not_finite("∂U/∂q".into(), *v);
+        }
+        Ok(e)
+    }
+
+    fn module_energies_unchecked(&self, n: usize, q: &Vec3<f64>) -> ModuleEnergies {
         let m = &self.robot.modules[n];
         let lengths: Vec<f64> = m.chambers.iter().map(|ch| chamber_length(q, ch)).collect();
         let stretches: Vec<f64> = lengths.iter().map(|l| l / m.length_m).collect();
         let geo = &self.chambers[n];
         let (_, grad_q) = gradient(|q: SVector<DualSVec64<3>, 3>| self.elastic_energy(n, &q), q);
         let grad_l = self.channel_map[n].1.transpose() * grad_q;
-        Ok(ModuleEnergies {
+        ModuleEnergies {
             w_s_j: self.body(n).energy(q),
             w_c_j: stretches
                 .iter()
@@ -566,7 +628,7 @@ impl Arm {
             stretches,
             grad_elastic_j_per_m: grad_l.iter().copied().collect(),
             grad_elastic_q: [grad_q[0], grad_q[1], grad_q[2]],
-        })
+        }
     }
 
     fn check_pose(&self, qs: &[Vec3<f64>]) -> Result<(), DomainError> {
