@@ -448,6 +448,17 @@ impl PyArm {
             {
                 return Err(format!("module {}: pressure is not a finite number", m + 1));
             }
+            if let Some((m, v)) = pressures.iter().enumerate().find_map(|(m, v)| {
+                v.iter()
+                    .find(|x| !softarm::limits::within(**x, softarm::limits::MAX_PRESSURE_PA))
+                    .map(|x| (m, *x))
+            }) {
+                return Err(format!(
+                    "module {}: pressure = {v:e} Pa: beyond the accepted magnitude {:e} Pa",
+                    m + 1,
+                    softarm::limits::MAX_PRESSURE_PA
+                ));
+            }
             let loads = loads.pose(i);
             loads.check(n).map_err(|e| format!("loads: {e}"))?;
             let mut body = Vec::with_capacity(n);
@@ -461,6 +472,14 @@ impl PyArm {
             }
             let v: f64 = arm.loads_potential(&qs, loads);
             let pi: f64 = arm.potential(&qs, pressures, loads);
+            // The module energies are checked by the library; the sums here as well.
+            for (what, x) in [("loads potential V", v), ("total potential Π", pi)] {
+                if !x.is_finite() {
+                    return Err(format!(
+                        "{what} = {x} is not finite (the model overflowed at this configuration)"
+                    ));
+                }
+            }
             Ok((body, walls, volumes, v, pi))
         });
         let rows = PyArm::first_error(results, q.single)?;
@@ -560,6 +579,16 @@ impl PyArm {
                     [p[0], p[1], p[2]]
                 })
                 .collect();
+            if let Some(m) = tips
+                .iter()
+                .zip(&tracked)
+                .position(|(t, p)| !t.iter().chain(p).all(|x| x.is_finite()))
+            {
+                return Err(format!(
+                    "module {}: tip position is not finite (q too large)",
+                    m + 1
+                ));
+            }
             Ok((tips, tracked))
         });
         let rows = PyArm::first_error(results, q.single)?;

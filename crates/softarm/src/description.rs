@@ -344,7 +344,7 @@ impl Checker {
         to_file: f64,
         unit: &str,
     ) -> bool {
-        if si >= lo * (1.0 - 1e-12) && si <= hi * (1.0 + 1e-12) {
+        if si >= lo - 1e-12 * lo.abs() && si <= hi + 1e-12 * hi.abs() {
             true
         } else {
             self.push(
@@ -873,7 +873,9 @@ impl Robot {
         };
         let mut gravity_ok = ck.finite3("", "gravity_m_s2", spec.gravity_m_s2);
         let g = spec.gravity_m_s2;
-        let norm = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+        // hypot: no underflow of a tiny gravity to 0 (which would turn a weight into the mass at
+        // the fallback g instead of refusing it).
+        let norm = g[0].hypot(g[1]).hypot(g[2]);
         if gravity_ok && !(norm <= limits::MAX_GRAVITY_M_S2 * (1.0 + 1e-12)) {
             ck.push(
                 "",

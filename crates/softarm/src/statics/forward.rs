@@ -2,6 +2,7 @@
 //! Jacobian, a line search and a domain guard (MODEL.md §6).
 
 use super::{Arm, StaticsError, M3};
+use crate::error::DomainError;
 use crate::kinematics::Arc;
 use crate::limits;
 use crate::loads::{load_stiffness, ArmFrames, Loads};
@@ -218,13 +219,18 @@ impl Arm {
                 .iter()
                 .find(|v| !limits::within(**v, limits::MAX_PRESSURE_PA))
             {
-                return Err(StaticsError::OutOfRange {
-                    module: n + 1,
-                    what: "pressure",
-                    value: *v,
-                    limit: limits::MAX_PRESSURE_PA,
-                    unit: "Pa",
-                });
+                // Beyond the accepted magnitude the model's numbers may overflow: outside its domain.
+                return Err(StaticsError::Domain(
+                    DomainError::new(
+                        "pressure [Pa]",
+                        *v,
+                        format!(
+                            "beyond the accepted magnitude {:e} Pa",
+                            limits::MAX_PRESSURE_PA
+                        ),
+                    )
+                    .in_module(n),
+                ));
             }
         }
         let mut qs: Vec<Vec3<f64>> = match &options.start {

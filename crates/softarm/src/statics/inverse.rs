@@ -1,6 +1,7 @@
 //! Inverse statics (poses → pressures): per module `A p_n = b_n` (MODEL.md §6).
 
 use super::{Arm, StaticsError, FEASIBILITY_SLACK};
+use crate::error::DomainError;
 use crate::kinematics::{chain_from_world_points, chain_links, Arc, ChainLink};
 use crate::limits;
 use crate::loads::{generalized_forces_on_chain, Loads};
@@ -60,13 +61,18 @@ impl Arm {
                 .iter()
                 .find(|v| !limits::within(**v, limits::MAX_POSITION_M))
             {
-                return Err(StaticsError::OutOfRange {
-                    module: n + 1,
-                    what: "tip position",
-                    value: *v,
-                    limit: limits::MAX_POSITION_M,
-                    unit: "m",
-                });
+                // Beyond the accepted magnitude the model's numbers may overflow: outside its domain.
+                return Err(StaticsError::Domain(
+                    DomainError::new(
+                        "tip position [m]",
+                        *v,
+                        format!(
+                            "beyond the accepted magnitude {:e} m",
+                            limits::MAX_POSITION_M
+                        ),
+                    )
+                    .in_module(n),
+                ));
             }
         }
         let mut links = Vec::with_capacity(points_world_m.len());

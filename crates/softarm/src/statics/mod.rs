@@ -54,20 +54,6 @@ pub enum StaticsError {
         /// Which input.
         what: &'static str,
     },
-    /// An input number beyond the accepted magnitude ([`crate::limits`]).
-    #[error("module {module}: {what} = {value:e} {unit}: beyond the accepted magnitude {limit:e} {unit}")]
-    OutOfRange {
-        /// Module (from 1).
-        module: usize,
-        /// Which input.
-        what: &'static str,
-        /// The offending component.
-        value: f64,
-        /// The accepted magnitude.
-        limit: f64,
-        /// Unit of value and limit.
-        unit: &'static str,
-    },
     /// A result that is not a finite number: the model overflowed at this input. Never returned
     /// as a number.
     #[error(

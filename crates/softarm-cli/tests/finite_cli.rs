@@ -1,0 +1,376 @@
+//! Finite in, finite out through the binary and the API: each silently wrong result found by
+//! hostile input (exit 0 with NaN, inf, `null` or `feasible = true`) is now a named error with a
+//! non-zero exit status, and no output holds a number that is not finite.
+//!
+//! Exit status: 1 a computation failed (including `robot check` finding problems), 2 malformed
+//! input.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+use serde_json::Value;
+use softarm::{builtin_toml, RobotSpec};
+use softarm_cli::serve::api::Robots;
+
+fn softarm(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_softarm"))
+        .args(args)
+        .output()
+        .expect("running softarm")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("softarm-finite-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn write(name: &str, content: &str) -> String {
+    let p = temp(name);
+    std::fs::write(&p, content).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+/// The module robot's TOML with one `key = …` line (its first occurrence) replaced.
+fn module_with(key: &str, line: &str) -> String {
+    let text = builtin_toml("stiff-flop-module").unwrap();
+    let start = text
+        .find(&format!("\n{key} = "))
+        .unwrap_or_else(|| panic!("{key}"))
+        + 1;
+    let end = start + text[start..].find('\n').unwrap();
+    format!("{}{line}{}", &text[..start], &text[end..])
+}
+
+/// No number of the output is NaN or infinite (CSV cells, JSON values and table words).
+fn assert_no_non_finite(out: &str) {
+    for word in out.split(|c: char| c == ',' || c == ' ' || c == ':' || c == '\n' || c == '[') {
+        let w = word
+            .trim()
+            .trim_matches(|c| c == '"' || c == ']' || c == '}');
+        assert!(
+            !matches!(
+                w,
+                "NaN" | "nan" | "inf" | "-inf" | "+inf" | "Infinity" | "-Infinity"
+            ),
+            "non-finite number {w:?} in output:\n{out}"
+        );
+    }
+}
+
+const POSE: &str = "pose,module,x_mm,y_mm,z_mm\n1,1,1,44,0\n";
+
+/// `youngs_modulus_kpa = 1e306` passed `robot check` and `inverse` printed `NaN,NaN,NaN` with
+/// `feasible = true` (and `null` pressures with `--json`).
+#[test]
+fn an_overflowing_modulus_is_refused_by_check_and_every_command() {
+    for (name, line, field) in [
+        (
+            "e306.toml",
+            "youngs_modulus_kpa = 1e306",
+            "youngs_modulus_kpa = 1e306",
+        ),
+        (
+            "ro308.toml",
+            "outer_radius_mm = 1e308",
+            "outer_radius_mm = 1e308",
+        ),
+        ("l324.toml", "length_mm = 5e-324", "length_mm = 5e-324"),
+    ] {
+        let key = line.split(' ').next().unwrap();
+        let robot = write(name, &module_with(key, line));
+        let out = softarm(&["robot", "check", &robot]);
+        assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+        let err = text(&out.stderr);
+        assert!(err.contains("module 1") && err.contains(field), "{err}");
+
+        let poses = write("pose.csv", POSE);
+        for json in [false, true] {
+            let mut args = vec!["inverse", "--robot", &robot, "--poses", &poses];
+            if json {
+                args.push("--json");
+            }
+            let out = softarm(&args);
+            assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+            assert!(text(&out.stderr).contains(field), "{}", text(&out.stderr));
+            assert!(!text(&out.stdout).contains("true"), "{}", text(&out.stdout));
+            assert_no_non_finite(&text(&out.stdout));
+        }
+    }
+}
+
+#[test]
+fn robot_check_fails_on_descriptions_the_computations_fail_on() {
+    for (line, needle) in [
+        ("braid_angle_deg = 1e-300", "braid_angle_deg = 1e-300"),
+        ("braid_angle_deg = 40.0", "54.7356"),
+        ("density_kg_m3 = 1e300", "density_kg_m3 = 1e300"),
+    ] {
+        let key = line.split(' ').next().unwrap();
+        let robot = write("check.toml", &module_with(key, line));
+        let out = softarm(&["robot", "check", &robot]);
+        assert_eq!(out.status.code(), Some(1), "{line}: {}", text(&out.stdout));
+        assert!(text(&out.stderr).contains(needle), "{}", text(&out.stderr));
+    }
+    // Four gravity components: a malformed description naming the field.
+    let robot = write(
+        "g4.toml",
+        &module_with("gravity_m_s2", "gravity_m_s2 = [0.0, 9.81, 0.0, 5.0]"),
+    );
+    let out = softarm(&["robot", "check", &robot]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("gravity_m_s2") && err.contains("3 components"),
+        "{err}"
+    );
+}
+
+/// `robot show` printed `inf`, which `robot check` then rejected: what `show` prints of an
+/// accepted description at the limits is finite and accepted again.
+#[test]
+fn robot_show_of_a_description_at_the_limits_is_accepted_by_check() {
+    let robot = module_with("youngs_modulus_kpa", "youngs_modulus_kpa = 0.001")
+        .replace("mass_g = 13.47", "mass_g = 1e9");
+    let path = write("limits.toml", &robot);
+    let out = softarm(&["robot", "show", &path]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let shown = text(&out.stdout);
+    assert_no_non_finite(&shown);
+    let again = write("limits-shown.toml", &shown);
+    let out = softarm(&["robot", "check", &again]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+}
+
+/// Load cells of 1e308 gave NaN/±inf pressures with exit 0.
+#[test]
+fn absurd_loads_are_per_pose_failures_naming_the_force() {
+    let poses = write(
+        "loads.csv",
+        "pose,module,x_mm,y_mm,z_mm,fx_n\n1,1,1,58,0,1e308\n2,1,1,58,0,0\n",
+    );
+    for json in [false, true] {
+        let mut args = vec!["inverse", "--robot", "stiff-flop-module", "--poses", &poses];
+        if json {
+            args.push("--json");
+        }
+        let out = softarm(&args);
+        assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+        let stdout = text(&out.stdout);
+        assert_no_non_finite(&stdout);
+        if json {
+            let rows: Value = serde_json::from_str(&stdout).unwrap();
+            let first = &rows[0];
+            assert_eq!(first["feasible"], Value::Bool(false), "{first}");
+            assert!(
+                first["status"]
+                    .as_str()
+                    .unwrap()
+                    .contains("force component 1e308 N"),
+                "{first}"
+            );
+            // The second pose is computed: finite pressures.
+            assert!(
+                rows[1]["p1_kpa"].as_f64().unwrap().is_finite(),
+                "{}",
+                rows[1]
+            );
+        } else {
+            let first = stdout.lines().nth(1).unwrap();
+            assert!(
+                first.contains(",false,") && first.contains("force component 1e308 N"),
+                "{first}"
+            );
+        }
+    }
+    let pressures = write(
+        "pressures.csv",
+        "pose,module,p1_kpa,p2_kpa,p3_kpa,fx_n\n1,1,0,0,0,1e308\n",
+    );
+    for json in [false, true] {
+        let mut args = vec![
+            "forward",
+            "--robot",
+            "stiff-flop-module",
+            "--pressures",
+            &pressures,
+        ];
+        if json {
+            args.push("--json");
+        }
+        let out = softarm(&args);
+        assert_ne!(out.status.code(), Some(0), "{}", text(&out.stdout));
+        assert_no_non_finite(&text(&out.stdout));
+        let all = format!("{}{}", text(&out.stdout), text(&out.stderr));
+        assert!(all.contains("1e308"), "{all}");
+    }
+}
+
+/// `energy` printed inf with exit 0 at a configuration where the formulas overflow.
+#[test]
+fn energy_at_an_overflowing_configuration_is_an_error() {
+    let robot = write(
+        "simplified.toml",
+        &module_with("chamber_model", "chamber_model = \"simplified\""),
+    );
+    let out = softarm(&[
+        "energy",
+        "--robot",
+        &robot,
+        "--module",
+        "1",
+        "--kappa-per-m",
+        "0",
+        "--phi-deg",
+        "0",
+        "--length-mm",
+        "1e200",
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stdout));
+    assert_no_non_finite(&text(&out.stdout));
+    assert!(
+        text(&out.stderr).contains("module 1: "),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+/// `actuator` printed inf/NaN: an overflowing stretch is an out-of-domain row naming the
+/// quantity, never a number.
+#[test]
+fn actuator_rows_are_finite_or_name_the_problem() {
+    for json in [false, true] {
+        let mut args = vec![
+            "actuator",
+            "--robot",
+            "stiff-flop-module",
+            "--module",
+            "1",
+            "--chamber",
+            "1",
+            "--stretch",
+            "1e300:1e300:1",
+        ];
+        if json {
+            args.push("--json");
+        }
+        let out = softarm(&args);
+        let stdout = text(&out.stdout);
+        assert_no_non_finite(&stdout);
+        assert!(stdout.contains("out of domain"), "{stdout}");
+        assert!(
+            stdout.contains("free-chamber pressure") || stdout.contains("λ2²"),
+            "{stdout}"
+        );
+    }
+}
+
+fn log_line(q: &str, ft: &str) -> String {
+    format!(
+        "time_s,p0_bar,p1_bar,p2_bar,base_x_mm,base_y_mm,base_z_mm,tip_x_mm,tip_y_mm,tip_z_mm,tip_q0,tip_qx,tip_qy,tip_qz,fx_n,fy_n,fz_n,mx_nmm,my_nmm,mz_nmm\n\
+         0,1,1,1,0,0,0,0,0,-90,1,0,0,0,0,0,0,0,0,0\n\
+         0.05,1,1,1,0,0,0,0,0,-90,{q},{ft}\n"
+    )
+}
+
+/// `import stiff-flop-log` wrote NaN positions from a zero or tiny quaternion and NaN loads
+/// from 1e308 forces.
+#[test]
+fn import_refuses_bad_quaternions_and_absurd_forces_and_writes_nothing() {
+    for (q, ft, needle) in [
+        ("0,0,0,0", "0,0,0,0,0,0", "columns 11..14"),
+        ("1e-300,0,0,0", "0,0,0,0,0,0", "unit quaternion"),
+        ("1,0,0,0", "1e308,0,0,0,0,0", "column 15 (fx_n)"),
+    ] {
+        let log = write("log.csv", &log_line(q, ft));
+        let out_path = temp("imported.csv");
+        let _ = std::fs::remove_file(&out_path);
+        let out = softarm(&[
+            "import",
+            "stiff-flop-log",
+            &log,
+            "--at",
+            "0.05",
+            "--out",
+            out_path.to_str().unwrap(),
+        ]);
+        assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+        let err = text(&out.stderr);
+        assert!(err.contains("line 3") && err.contains(needle), "{err}");
+        assert!(!out_path.exists(), "an output was written");
+        assert_no_non_finite(&text(&out.stdout));
+    }
+}
+
+/// `identify` on a data set of zero pressures "converged" to E = 4.8e-14 kPa, wrote `--out` and
+/// exited 0 although forward statics failed on every trial: now a degenerate fit, exit 1,
+/// nothing written.
+#[test]
+fn identify_reports_a_degenerate_fit_and_writes_nothing() {
+    let data = write(
+        "zero-pressures.csv",
+        "trial,module,x_mm,y_mm,z_mm,p1_kpa,p2_kpa,p3_kpa\n\
+         1,1,0,54.5,0,0,0,0\n2,1,0.5,55,0,0,0,0\n3,1,0,56,0.5,0,0,0\n4,1,-0.5,57,0,0,0,0\n",
+    );
+    let out_path = temp("fitted.toml");
+    let _ = std::fs::remove_file(&out_path);
+    let out = softarm(&[
+        "identify",
+        "--robot",
+        "stiff-flop-module",
+        "--data",
+        &data,
+        "--fit",
+        "youngs_modulus_kpa",
+        "--out",
+        out_path.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("degenerate") && err.contains("youngs_modulus_kpa"),
+        "{err}"
+    );
+    assert!(!out_path.exists(), "the fitted description was written");
+}
+
+/// `/api/inverse` answered `null` pressures with `feasible: true` for a robot with E = 1e306 and
+/// for 1e308 N tip forces: both are errors (a 400 with the message) naming the quantity.
+#[test]
+fn the_api_refuses_overflowing_robots_and_loads() {
+    let robots = Robots::new("stiff-flop-module").unwrap();
+    let robot = module_with("youngs_modulus_kpa", "youngs_modulus_kpa = 1e306");
+    let body = serde_json::json!({ "robot": robot, "tips_mm": [[1.0, 58.0, 0.0]] }).to_string();
+    let e = robots.inverse(&body).unwrap_err();
+    assert!(e.contains("youngs_modulus_kpa = 1e306"), "{e}");
+    let e = robots.forward(
+        &serde_json::json!({ "robot": robot, "pressures_kpa": [[0.0, 0.0, 0.0]] }).to_string(),
+    );
+    assert!(e.unwrap_err().contains("youngs_modulus_kpa = 1e306"));
+
+    let body = serde_json::json!({
+        "tips_mm": [[1.0, 58.0, 0.0]],
+        "tip_forces_n": [[1e308, 0.0, 0.0]],
+    })
+    .to_string();
+    let e = robots.inverse(&body).unwrap_err();
+    assert!(e.contains("1e308"), "{e}");
+    let body = serde_json::json!({
+        "pressures_kpa": [[0.0, 0.0, 0.0]],
+        "tip_forces_n": [[1e308, 0.0, 0.0]],
+    })
+    .to_string();
+    assert!(robots.forward(&body).unwrap_err().contains("1e308"));
+
+    // A sound request: every number of the answer finite, pressures present.
+    let body = serde_json::json!({ "tips_mm": [[1.0, 58.0, 0.0]] }).to_string();
+    let answer: Value = serde_json::from_str(&robots.inverse(&body).unwrap()).unwrap();
+    for p in answer["pressures_kpa"][0].as_array().unwrap() {
+        assert!(p.as_f64().unwrap().is_finite(), "{answer}");
+    }
+    let _ = RobotSpec::from_toml_str(&robot, "r").unwrap();
+}
