@@ -10,6 +10,7 @@ use softarm::ChamberModel;
 use crate::energy::module_index;
 use crate::fmt::{f64_str, push_json_f64, push_json_text};
 use crate::input::{malformed, Malformed};
+use crate::output::Output;
 use crate::robot_cmd::load;
 
 /// Most points a stretch range may have.
@@ -115,10 +116,14 @@ pub fn run(
             out.push(b'}');
         }
         out.extend_from_slice(b"\n]\n");
-        std::io::stdout().write_all(&out)?;
+        let mut stdout = Output::stdout();
+        stdout.write_all(&out)?;
+        stdout.commit()?;
         return Ok(ExitCode::SUCCESS);
     }
-    println!(
+    let mut out = Output::stdout();
+    writeln!(
+        out,
         "robot {}, module {module}, chamber {chamber} (channel {}): r_ii = {} mm, r_oi = {} mm, γ0 = {}°, l_i = {} mm, E = {} kPa",
         robot.name,
         ch.channel + 1,
@@ -127,18 +132,20 @@ pub fn run(
         f64_str(ch.braid_angle_rad.to_degrees()),
         f64_str(m.length_m * 1e3),
         f64_str(m.youngs_modulus_pa / 1e3),
-    );
-    println!(
+    )?;
+    writeln!(
+        out,
         "{:<24}  {:<26}  p_simplified_kpa",
         "stretch", "p_braided_kpa"
-    );
+    )?;
     let show = |p: Result<f64, softarm::DomainError>| match p {
         Ok(v) => f64_str(v),
         Err(e) => format!("out of domain: {e}"),
     };
     for (l, pb, ps) in rows {
-        println!("{:<24}  {:<26}  {}", f64_str(l), show(pb), show(ps));
+        writeln!(out, "{:<24}  {:<26}  {}", f64_str(l), show(pb), show(ps))?;
     }
+    out.commit()?;
     Ok(ExitCode::SUCCESS)
 }
 

@@ -24,27 +24,31 @@
 //! different ids with the same hash would be reported as a reappearing pose: the chance is about
 //! n²/2⁶⁵ (3·10⁻⁸ for 10⁶ poses).
 //!
+//! Rows and cells are bounded ([`Limits::BATCH_CSV`]: 64 KiB a row, 1 KiB a cell), checked as
+//! the bytes arrive, so a file without line breaks fails at once instead of filling memory;
+//! messages quote at most an [`excerpt`] of a bad value.
+//!
 //! # Output
 //! CSV (header `pose,module,…`) or, with `--json`, a JSON array of row objects with the same keys
-//! (`pose` as a string, empty cells as `null`), streamed. Numbers are shortest round-trip
+//! (`pose` as a string, empty cells as `null`), streamed into an [`Output`]: a file is replaced
+//! only when the whole input has been read (never on a malformed row). Numbers are shortest round-trip
 //! ([`crate::fmt`]). A progress spinner is drawn on stderr only when stderr is a terminal.
 
 use std::collections::{BTreeMap, HashSet};
 use std::fs::File;
 use std::hash::{BuildHasherDefault, Hash, Hasher};
-use std::io::{BufWriter, IsTerminal, Read, Write};
-use std::path::Path;
+use std::io::{IsTerminal, Read, Write};
 use std::process::ExitCode;
 use std::sync::mpsc::sync_channel;
 
-use anyhow::Context;
 use csv::ByteRecord;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use softarm::loads::Loads;
 
 use crate::fmt::{push_csv_text, push_f64, push_json_f64, push_json_text};
-use crate::input::{malformed, Malformed};
+use crate::input::{excerpt, excerpt_n, malformed, violation_in, BoundedReader, Limits, Malformed};
+use crate::output::{diag, Output};
 
 /// Poses read, computed and written at a time.
 pub const CHUNK_POSES: usize = 4096;
@@ -148,11 +152,11 @@ impl Summary {
     /// Prints the counts on stderr (last line: `N of M poses failed…`); status 1 when any failed.
     pub fn report(&self) -> ExitCode {
         for (note, count) in &self.notes {
-            eprintln!("{count} of {} poses {note} (not a failure)", self.poses);
+            diag!("{count} of {} poses {note} (not a failure)", self.poses);
         }
         let failed = self.failed();
         if failed == 0 {
-            eprintln!("0 of {} poses failed", self.poses);
+            diag!("0 of {} poses failed", self.poses);
             ExitCode::SUCCESS
         } else {
             let reasons: Vec<String> = self
@@ -160,7 +164,7 @@ impl Summary {
                 .iter()
                 .map(|(reason, n)| format!("{n} {reason}"))
                 .collect();
-            eprintln!(
+            diag!(
                 "{failed} of {} poses failed: {}",
                 self.poses,
                 reasons.join(", ")
@@ -244,7 +248,7 @@ fn layout(
             if names.is_empty() {
                 "no header".to_string()
             } else {
-                names.join(",")
+                excerpt_n(&names.join(","), 200)
             }
         ));
     }
@@ -326,8 +330,12 @@ impl<R: Read> PoseReader<R> {
         }
         match s.parse::<f64>() {
             Ok(v) if v.is_finite() => Ok(v),
-            Ok(_) => Err(self.cell_error(line, col, format!("{s:?} is not a finite number"))),
-            Err(_) => Err(self.cell_error(line, col, format!("{s:?} is not a number"))),
+            Ok(_) => Err(self.cell_error(
+                line,
+                col,
+                format!("{} is not a finite number", excerpt(s)),
+            )),
+            Err(_) => Err(self.cell_error(line, col, format!("{} is not a number", excerpt(s)))),
         }
     }
 
@@ -345,8 +353,8 @@ impl<R: Read> PoseReader<R> {
                 b.last_line,
                 "module",
                 format!(
-                    "pose {:?} gives module(s) {} but not {} (every pose needs one row for each module 1 to {}, in contiguous rows)",
-                    b.id,
+                    "pose {} gives module(s) {} but not {} (every pose needs one row for each module 1 to {}, in contiguous rows)",
+                    excerpt(&b.id),
                     given.join(", "),
                     missing.join(", "),
                     self.modules
@@ -384,7 +392,10 @@ impl<R: Read> PoseReader<R> {
                     return Err(self.cell_error(
                         line,
                         "pose",
-                        format!("pose {id:?} appears again after other poses (the rows of a pose must be contiguous)"),
+                        format!(
+                            "pose {} appears again after other poses (the rows of a pose must be contiguous)",
+                            excerpt(&id)
+                        ),
                     ));
                 }
                 let new = Building {
@@ -421,7 +432,7 @@ impl<R: Read> PoseReader<R> {
                 return Err(self.cell_error(
                     line,
                     "module",
-                    format!("duplicate row for pose {id:?}, module {}", module + 1),
+                    format!("duplicate row for pose {}, module {}", excerpt(&id), module + 1),
                 ));
             }
             b.rows[module] = Some(row);
@@ -446,7 +457,10 @@ impl<R: Read> PoseReader<R> {
             Err(_) => Err(self.cell_error(
                 line,
                 "module",
-                format!("{s:?} is not a module number (a whole number from 1 to {n})"),
+                format!(
+                    "{} is not a module number (a whole number from 1 to {n})",
+                    excerpt(s)
+                ),
             )),
         }
     }
@@ -454,6 +468,10 @@ impl<R: Read> PoseReader<R> {
 
 fn csv_error(file: &str, e: &csv::Error) -> Malformed {
     match e.kind() {
+        csv::ErrorKind::Io(io) => match violation_in(io) {
+            Some(v) => v.clone(),
+            None => malformed!("cannot read {file}: {io}"),
+        },
         csv::ErrorKind::UnequalLengths {
             pos,
             expected_len,
@@ -575,32 +593,34 @@ fn progress_bar() -> ProgressBar {
     pb
 }
 
-/// Runs `job` over the CSV `input` (a path, or `-` for stdin), writing to `out` (or stdout).
-///
-/// # Errors
-/// [`Malformed`] for bad input (the results of the chunks before it are written); I/O errors
-/// while writing.
-pub fn run<J: Job>(
-    job: &J,
-    input: &str,
-    out: Option<&Path>,
-    json: bool,
-) -> anyhow::Result<Summary> {
+/// The CSV `input` (a path, or `-` for stdin) as a [`BoundedReader`], and its name for messages.
+fn open_input(input: &str) -> Result<(BoundedReader<Box<dyn Read + Send>>, String), Malformed> {
     let src: Box<dyn Read + Send> = if input == "-" {
         Box::new(std::io::stdin())
     } else {
         Box::new(File::open(input).map_err(|e| malformed!("cannot read {input}: {e}"))?)
     };
     let name = if input == "-" { "<stdin>" } else { input };
-    let mut reader = PoseReader::open(src, name, job.input_columns(), job.module_count())?;
+    Ok((BoundedReader::new(src, name, Limits::BATCH_CSV), name.to_string()))
+}
 
-    let sink: Box<dyn Write> = match out {
-        Some(p) => {
-            Box::new(File::create(p).with_context(|| format!("cannot create {}", p.display()))?)
-        }
-        None => Box::new(std::io::stdout().lock()),
-    };
-    let mut w = BufWriter::with_capacity(1 << 20, sink);
+/// Runs `job` over the CSV `input` (a path, or `-` for stdin), writing to `out`, which is
+/// committed when every row has been read and written.
+///
+/// # Errors
+/// [`Malformed`] for bad input: `out` is then not committed (a file keeps its previous
+/// content; on standard output the rows of the chunks before the error have been written, and
+/// a JSON array is left unclosed, so that it does not parse); I/O errors while writing.
+pub fn run<J: Job>(
+    job: &J,
+    input: &str,
+    mut out: Output,
+    json: bool,
+) -> anyhow::Result<Summary> {
+    let (src, name) = open_input(input)?;
+    let mut reader = PoseReader::open(src, &name, job.input_columns(), job.module_count())?;
+
+    let w = &mut out;
     if json {
         w.write_all(b"[\n")?;
     } else {
@@ -651,17 +671,17 @@ pub fn run<J: Job>(
             pb.inc(chunk.len() as u64);
         }
         Ok(())
-    })
-    .context("writing the results")?;
+    })?;
     pb.finish_and_clear();
+    if let Some(e) = input_error {
+        // Not committed: a file target keeps its previous content.
+        return Err(e.into());
+    }
     if json {
         w.write_all(if summary.poses > 0 { b"\n]\n" } else { b"]\n" })?;
     }
-    w.flush().context("writing the results")?;
-    match input_error {
-        Some(e) => Err(e.into()),
-        None => Ok(summary),
-    }
+    out.commit()?;
+    Ok(summary)
 }
 
 /// Reads every pose of the CSV `input` (a path, or `-` for stdin) into memory, with the rules of
@@ -674,13 +694,8 @@ pub fn read_poses(
     value_cols: [&'static str; 3],
     modules: usize,
 ) -> Result<Vec<PoseIn>, Malformed> {
-    let src: Box<dyn Read + Send> = if input == "-" {
-        Box::new(std::io::stdin())
-    } else {
-        Box::new(File::open(input).map_err(|e| malformed!("cannot read {input}: {e}"))?)
-    };
-    let name = if input == "-" { "<stdin>" } else { input };
-    let mut reader = PoseReader::open(src, name, value_cols, modules)?;
+    let (src, name) = open_input(input)?;
+    let mut reader = PoseReader::open(src, &name, value_cols, modules)?;
     let mut all = Vec::new();
     while let Some(chunk) = reader.next_chunk(CHUNK_POSES)? {
         all.extend(chunk);

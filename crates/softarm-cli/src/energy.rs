@@ -1,6 +1,7 @@
 //! `softarm energy`: energies, volumes and elastic forces of one module at a (κ, φ, l) pose
 //! (MODEL.md §2–4), from `Arm::module_energies`.
 
+use std::io::Write;
 use std::process::ExitCode;
 
 use anyhow::Context;
@@ -8,6 +9,7 @@ use softarm::kinematics::Arc;
 
 use crate::fmt::f64_str;
 use crate::input::malformed;
+use crate::output::Output;
 use crate::robot_cmd::load_arm;
 
 /// The arguments of one `softarm energy` call.
@@ -74,13 +76,16 @@ pub fn run(r: &Request) -> anyhow::Result<ExitCode> {
             r.module, r.kappa_per_m, r.phi_deg, r.length_mm
         )
     })?;
+    let mut out = Output::stdout();
     if r.json {
-        println!("{}", serde_json::to_string_pretty(&e)?);
+        writeln!(out, "{}", serde_json::to_string_pretty(&e)?)?;
+        out.commit()?;
         return Ok(ExitCode::SUCCESS);
     }
     let robot = arm.robot();
     let module = &robot.modules[n];
-    println!(
+    writeln!(
+        out,
         "robot {}, module {} of {}: κ = {} 1/m, φ = {}°, l = {} mm",
         robot.name,
         r.module,
@@ -88,30 +93,34 @@ pub fn run(r: &Request) -> anyhow::Result<ExitCode> {
         f64_str(r.kappa_per_m),
         f64_str(r.phi_deg),
         f64_str(r.length_mm)
-    );
-    println!(
+    )?;
+    writeln!(
+        out,
         "q = (Θx, Θz, l) = ({} rad, {} rad, {} m); l_i = {} m",
         f64_str(q[0]),
         f64_str(q[1]),
         f64_str(q[2]),
         f64_str(module.length_m)
-    );
-    println!();
-    println!("W_S [J] (body)            {}", f64_str(e.w_s_j));
-    println!(
+    )?;
+    writeln!(out)?;
+    writeln!(out, "W_S [J] (body)            {}", f64_str(e.w_s_j))?;
+    writeln!(
+        out,
         "W_S + ΣW_C [J] (elastic)  {}",
         f64_str(e.w_s_j + e.w_c_j.iter().sum::<f64>())
-    );
-    println!();
-    println!(
+    )?;
+    writeln!(out)?;
+    writeln!(
+        out,
         "chamber  channel  {}{}{}{}dv_C/dl [m²]",
         cell_h("l_j [m]"),
         cell_h("λ_j"),
         cell_h("W_C [J]"),
         cell_h("v_C [m³]"),
-    );
+    )?;
     for (j, ch) in module.chambers.iter().enumerate() {
-        println!(
+        writeln!(
+            out,
             "{:<9}{:<9}{}{}{}{}{}",
             j + 1,
             ch.channel + 1,
@@ -120,20 +129,22 @@ pub fn run(r: &Request) -> anyhow::Result<ExitCode> {
             cell(e.w_c_j[j]),
             cell(e.v_c_m3[j]),
             f64_str(e.dvc_dl_m2[j]),
-        );
+        )?;
     }
-    println!();
-    println!("channel  ∂(W_S + ΣW_C)/∂L_k [N]  (L_k = mean length of channel k's chambers)");
+    writeln!(out)?;
+    writeln!(out, "channel  ∂(W_S + ΣW_C)/∂L_k [N]  (L_k = mean length of channel k's chambers)")?;
     for (k, g) in e.grad_elastic_j_per_m.iter().enumerate() {
-        println!("{:<9}{}", k + 1, f64_str(*g));
+        writeln!(out, "{:<9}{}", k + 1, f64_str(*g))?;
     }
-    println!();
-    println!(
+    writeln!(out)?;
+    writeln!(
+        out,
         "∂(W_S + ΣW_C)/∂q = ({} J/rad, {} J/rad, {} N)",
         f64_str(e.grad_elastic_q[0]),
         f64_str(e.grad_elastic_q[1]),
         f64_str(e.grad_elastic_q[2])
-    );
+    )?;
+    out.commit()?;
     Ok(ExitCode::SUCCESS)
 }
 

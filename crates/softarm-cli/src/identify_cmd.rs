@@ -1,6 +1,8 @@
 //! `softarm identify`: fit description fields to a measured data set
 //! ([`softarm::identification`]), then report the fitted robot's errors on train and test.
 
+use std::io::Write;
+use std::path::Path;
 use std::process::ExitCode;
 
 use anyhow::Context;
@@ -9,9 +11,12 @@ use softarm::identification::{
     ParameterRequest, TrainSelection,
 };
 use softarm::statics::Arm;
-use softarm::{DataSet, Robot, RobotSpec};
+use softarm::Robot;
 
 use crate::input::Malformed;
+use crate::output::{diag, Output};
+use crate::robot_cmd::{load_spec, robot_file};
+use crate::validate_cmd::load_dataset;
 
 /// Extra help of `softarm identify`.
 pub const IDENTIFY_HELP: &str = "\
@@ -167,10 +172,22 @@ fn fitted_toml(fit: &Identification, req: &Request) -> String {
 
 /// `softarm identify`.
 pub fn run(req: &Request) -> anyhow::Result<ExitCode> {
-    let spec = RobotSpec::load(req.robot)?;
+    // The fitted description's file, refused up front when it names an input; replaced only
+    // by a converged fit.
+    let fitted_out = match req.out {
+        Some(path) => {
+            let inputs: Vec<&Path> = robot_file(req.robot)
+                .into_iter()
+                .chain([Path::new(req.data)])
+                .collect();
+            Some(Output::create(Some(Path::new(path)), &inputs)?)
+        }
+        None => None,
+    };
+    let spec = load_spec(req.robot)?;
     // Validate the description up front: its errors are the user's, with the usual message.
     let robot = Robot::from_spec(&spec, req.robot)?;
-    let data = DataSet::load(req.data).map_err(|e| Malformed(e.to_string()))?;
+    let data = load_dataset(req.data)?;
     data.check_against(&robot, req.data)
         .map_err(|e| Malformed(e.to_string()))?;
     let selection = match (req.train, req.split_column) {
@@ -207,6 +224,7 @@ pub fn run(req: &Request) -> anyhow::Result<ExitCode> {
         .and_then(|r| Arm::from_description(r).map_err(anyhow::Error::new))
         .context("the fitted description")?;
     let report = softarm::validate(&fitted_arm, &data)?;
+    let mut out = Output::stdout();
     if req.json {
         #[derive(serde::Serialize)]
         struct Out<'a> {
@@ -216,34 +234,39 @@ pub fn run(req: &Request) -> anyhow::Result<ExitCode> {
         }
         let validation: serde_json::Value =
             serde_json::from_str(&crate::validate_cmd::json(&report)?)?;
-        println!(
+        writeln!(
+            out,
             "{}",
             serde_json::to_string_pretty(&Out {
                 fit: &fit,
                 converged: fit.converged(),
                 validation,
             })?
-        );
+        )?;
     } else {
-        print!("{}", table(&fit));
-        println!("\nvalidation of the fitted robot:");
-        print!("{}", crate::validate_cmd::table(&report));
+        write!(out, "{}", table(&fit))?;
+        writeln!(out, "\nvalidation of the fitted robot:")?;
+        write!(out, "{}", crate::validate_cmd::table(&report))?;
     }
     if !fit.converged() {
-        eprintln!(
+        out.commit()?;
+        diag!(
             "error: the fit did not converge ({} after {} steps); nothing written. \
              Try other start values in the description, bounds, fewer parameters or --max-iterations.",
             fit.termination, fit.iterations
         );
         return Ok(ExitCode::FAILURE);
     }
-    if let Some(path) = req.out {
-        std::fs::write(path, fitted_toml(&fit, req))
-            .with_context(|| format!("cannot write {path}"))?;
-        eprintln!("fitted description written to {path}");
+    // The file first: a reader of the report that closes the pipe early does not cancel it.
+    if let Some(mut file) = fitted_out {
+        file.write_all(fitted_toml(&fit, req).as_bytes())?;
+        let name = file.name().to_string();
+        file.commit()?;
+        diag!("fitted description written to {name}");
     }
+    out.commit()?;
     for f in &report.failures {
-        eprintln!("validation: trial {}: {}", f.trial, f.reason);
+        diag!("validation: trial {}: {}", f.trial, f.reason);
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -5,10 +5,10 @@ use std::io::Write;
 use std::path::Path;
 use std::process::ExitCode;
 
-use anyhow::Context;
 use softarm::tracker::{Clock, Conversion, ImportOptions, SplitRule, SteadyOptions, TrackerLog};
 
-use crate::input::{malformed, Malformed};
+use crate::input::{excerpt, malformed, read_text, Limits, Malformed};
+use crate::output::{diag, Output};
 
 /// Data acknowledgement shown by `softarm import --help`.
 pub const ACKNOWLEDGEMENT: &str = "\
@@ -69,7 +69,10 @@ fn numbers(text: &str, what: &str) -> Result<Vec<f64>, Malformed> {
                 .ok()
                 .filter(|v| v.is_finite())
                 .ok_or_else(|| {
-                    malformed!("{what}: {s:?} is not a number (expected comma-separated numbers)")
+                    malformed!(
+                        "{what}: {} is not a number (expected comma-separated numbers)",
+                        excerpt(s)
+                    )
                 })
         })
         .collect()
@@ -78,7 +81,10 @@ fn numbers(text: &str, what: &str) -> Result<Vec<f64>, Malformed> {
 fn triple(text: &str, what: &str) -> Result<[f64; 3], Malformed> {
     let v = numbers(text, what)?;
     <[f64; 3]>::try_from(v.as_slice()).map_err(|_| {
-        malformed!("{what}: expected three comma-separated numbers X,Y,Z, got {text:?}")
+        malformed!(
+            "{what}: expected three comma-separated numbers X,Y,Z, got {}",
+            excerpt(text)
+        )
     })
 }
 
@@ -87,12 +93,18 @@ pub fn stiff_flop_log(r: &Request) -> anyhow::Result<ExitCode> {
     let clock = match r.clock {
         "logged" => Clock::Logged,
         "running-sum" => Clock::RunningSum,
-        other => return Err(malformed!("--clock: {other:?} is not logged or running-sum").into()),
+        other => {
+            return Err(
+                malformed!("--clock: {} is not logged or running-sum", excerpt(other)).into(),
+            )
+        }
     };
     let split = match r.split {
         "alternate" => SplitRule::Alternate,
         "none" => SplitRule::None,
-        other => return Err(malformed!("--split: {other:?} is not alternate or none").into()),
+        other => {
+            return Err(malformed!("--split: {} is not alternate or none", excerpt(other)).into())
+        }
     };
     let coil = triple(r.coil_offset_mm, "--coil-offset-mm")?;
     let rest = r
@@ -108,7 +120,12 @@ pub fn stiff_flop_log(r: &Request) -> anyhow::Result<ExitCode> {
         },
         split,
     };
-    let log = TrackerLog::load(r.log).map_err(|e| Malformed(e.to_string()))?;
+    // Refused up front when it names the log; replaced only by a complete import.
+    let mut out = Output::create(r.out, &[r.log])?;
+    let text = read_text(r.log, "tracker log", Limits::LOG)?;
+    let log = TrackerLog::from_csv_str(&text, &r.log.display().to_string())
+        .map_err(|e| Malformed(e.to_string()))?;
+    drop(text);
     let instants = match r.at {
         Some(text) => numbers(text, "--at")?,
         None => {
@@ -119,9 +136,9 @@ pub fn stiff_flop_log(r: &Request) -> anyhow::Result<ExitCode> {
                     tolerance_mm: r.tol_mm,
                 })
                 .map_err(|e| Malformed(e.to_string()))?;
-            eprintln!("{} steady plateaus:", plateaus.len());
+            diag!("{} steady plateaus:", plateaus.len());
             for p in &plateaus {
-                eprintln!(
+                diag!(
                     "  {:.3} .. {:.3} s, averaged around {:.3} s",
                     p.start_s, p.end_s, p.instant_s
                 );
@@ -132,15 +149,10 @@ pub fn stiff_flop_log(r: &Request) -> anyhow::Result<ExitCode> {
     let imported = log
         .import(&instants, &options)
         .map_err(|e| Malformed(e.to_string()))?;
-    let text = imported.dataset.to_csv_string();
-    match r.out {
-        Some(path) => {
-            std::fs::write(path, &text).with_context(|| format!("writing {}", path.display()))?
-        }
-        None => std::io::stdout().write_all(text.as_bytes())?,
-    }
+    out.write_all(imported.dataset.to_csv_string().as_bytes())?;
+    out.commit()?;
     for (t, w) in imported.dataset.rows.iter().zip(&imported.windows) {
-        eprintln!(
+        diag!(
             "trial {}: {} samples around {:.3} s ({:.3} .. {:.3} s){}",
             t.id,
             w.samples,

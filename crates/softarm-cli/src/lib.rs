@@ -10,6 +10,7 @@ pub mod fmt;
 pub mod identify_cmd;
 pub mod import_cmd;
 pub mod input;
+pub mod output;
 pub mod plot;
 pub mod robot_cmd;
 pub mod serve;

@@ -11,6 +11,8 @@ use softarm_cli::{
     validate_cmd,
 };
 
+use std::io::Write as _;
+
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -363,7 +365,8 @@ fn main() -> ExitCode {
         // A closed pipe (`softarm … | head`) is the reader's choice, not a failure.
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            // A closed or full stderr loses the message; the status still says it.
+            let _ = writeln!(std::io::stderr(), "error: {e:#}");
             ExitCode::from(exit_status(&e))
         }
     }

@@ -7,7 +7,8 @@ use std::process::ExitCode;
 use softarm::statics::{Arm, ForwardOptions, StaticsError};
 
 use crate::batch::{self, Cell, Job, PoseIn, PoseOut};
-use crate::robot_cmd::load_arm;
+use crate::output::Output;
+use crate::robot_cmd::{load_arm, robot_file};
 
 /// Extra help of `softarm inverse`.
 pub const INVERSE_HELP: &str = "\
@@ -210,10 +211,12 @@ pub fn inverse(
     out: Option<&Path>,
     json: bool,
 ) -> anyhow::Result<ExitCode> {
+    let inputs: Vec<&Path> = robot_file(robot).into_iter().chain([Path::new(poses)]).collect();
+    let output = Output::create(out, &inputs)?;
     let job = Inverse {
         arm: load_arm(robot)?,
     };
-    Ok(batch::run(&job, poses, out, json)?.report())
+    Ok(batch::run(&job, poses, output, json)?.report())
 }
 
 /// `softarm forward`.
@@ -223,9 +226,14 @@ pub fn forward(
     out: Option<&Path>,
     json: bool,
 ) -> anyhow::Result<ExitCode> {
+    let inputs: Vec<&Path> = robot_file(robot)
+        .into_iter()
+        .chain([Path::new(pressures)])
+        .collect();
+    let output = Output::create(out, &inputs)?;
     let job = Forward {
         arm: load_arm(robot)?,
         options: ForwardOptions::default(),
     };
-    Ok(batch::run(&job, pressures, out, json)?.report())
+    Ok(batch::run(&job, pressures, output, json)?.report())
 }

@@ -1,12 +1,15 @@
 //! `softarm validate`: the errors of a robot on a measured data set
 //! ([`softarm::validation`]).
 
+use std::io::Write;
+use std::path::Path;
 use std::process::ExitCode;
 
 use softarm::validation::{validate, ModuleErrors, ValidationReport};
 use softarm::DataSet;
 
-use crate::input::Malformed;
+use crate::input::{read_text, Limits, Malformed};
+use crate::output::{diag, Output};
 use crate::robot_cmd::load_arm;
 
 /// Extra help of `softarm validate`.
@@ -77,21 +80,32 @@ pub fn json(report: &ValidationReport) -> anyhow::Result<String> {
     })?)
 }
 
+/// Reads a data set file within [`Limits::DATASET`].
+///
+/// # Errors
+/// [`Malformed`]: unreadable, over a limit, or not a valid data set.
+pub fn load_dataset(path: &str) -> Result<DataSet, Malformed> {
+    let text = read_text(Path::new(path), "data set", Limits::DATASET)?;
+    DataSet::from_csv_str(&text, path).map_err(|e| Malformed(e.to_string()))
+}
+
 /// `softarm validate`.
 pub fn run(robot: &str, data: &str, as_json: bool) -> anyhow::Result<ExitCode> {
     let arm = load_arm(robot)?;
-    let dataset = DataSet::load(data).map_err(|e| Malformed(e.to_string()))?;
+    let dataset = load_dataset(data)?;
     dataset
         .check_against(arm.robot(), data)
         .map_err(|e| Malformed(e.to_string()))?;
     let report = validate(&arm, &dataset).map_err(|e| Malformed(format!("{data}: {e}")))?;
+    let mut out = Output::stdout();
     if as_json {
-        println!("{}", json(&report)?);
+        writeln!(out, "{}", json(&report)?)?;
     } else {
-        print!("{}", table(&report));
+        write!(out, "{}", table(&report))?;
     }
+    out.commit()?;
     for f in &report.failures {
-        eprintln!(
+        diag!(
             "trial {}: {} statics failed: {}",
             f.trial,
             match f.statics {
@@ -106,7 +120,7 @@ pub fn run(robot: &str, data: &str, as_json: bool) -> anyhow::Result<ExitCode> {
         ids.dedup();
         ids.len()
     };
-    eprintln!("{failed_trials} of {} trials failed", dataset.len());
+    diag!("{failed_trials} of {} trials failed", dataset.len());
     Ok(if report.failures.is_empty() {
         ExitCode::SUCCESS
     } else {

@@ -1,6 +1,6 @@
 //! The arguments of `softarm plot …` and their dispatch.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Subcommand};
@@ -9,7 +9,8 @@ use super::poses::{solve, Source};
 use super::style::{check_width, prepare_output, save};
 use super::PLOT_HELP;
 use crate::energy::module_index;
-use crate::robot_cmd::load_arm;
+use crate::output::diag;
+use crate::robot_cmd::{load_arm, robot_file};
 
 /// `softarm plot` subcommands.
 #[derive(Debug, Subcommand)]
@@ -140,14 +141,24 @@ pub fn run(command: PlotCommand) -> anyhow::Result<ExitCode> {
         PlotCommand::Validation(a) => &a.output,
     };
     let width = check_width(out.width_px)?;
-    // A bad path fails before any computation.
-    prepare_output(&out.out)?;
+    let (robot, file) = match &command {
+        PlotCommand::Shape(a) => (&a.robot, Some(a.file.source().file())),
+        PlotCommand::Section(a) => (&a.robot, Some(a.file.source().file())),
+        PlotCommand::Actuator(a) => (&a.robot, None),
+        PlotCommand::Validation(a) => (&a.robot, Some(a.data.as_str())),
+    };
+    let inputs: Vec<&Path> = robot_file(robot)
+        .into_iter()
+        .chain(file.map(Path::new))
+        .collect();
+    // A bad path (or one of the inputs) fails before any computation.
+    let file_out = prepare_output(&out.out, &inputs)?;
     match &command {
         PlotCommand::Shape(a) => {
             let arm = load_arm(&a.robot)?;
             let solved = solve(&arm, a.file.source(), &a.pose, false)?;
             let fig = super::shape::ShapeFigure::new(arm.robot(), &a.robot, &solved)?;
-            save(&fig, &out.out, width)?;
+            save(&fig, file_out, &out.out, width)?;
         }
         PlotCommand::Section(a) => {
             let arm = load_arm(&a.robot)?;
@@ -155,25 +166,25 @@ pub fn run(command: PlotCommand) -> anyhow::Result<ExitCode> {
             let ids: Vec<String> = a.pose.iter().cloned().collect();
             let mut solved = solve(&arm, a.file.source(), &ids, true)?;
             if a.pose.is_none() {
-                eprintln!(
+                diag!(
                     "drawing the first pose, {} (--pose ID picks another)",
                     solved[0].id
                 );
             }
             let pose = solved.swap_remove(0);
             let fig = super::section::SectionFigure::new(arm.robot(), &a.robot, n, &pose)?;
-            save(&fig, &out.out, width)?;
+            save(&fig, file_out, &out.out, width)?;
         }
         PlotCommand::Actuator(a) => {
             let fig =
                 super::actuator::ActuatorFigure::new(&a.robot, a.module, a.chamber, &a.stretch)?;
-            save(&fig, &out.out, width)?;
+            save(&fig, file_out, &out.out, width)?;
         }
         PlotCommand::Validation(a) => {
             let fig = super::validation::ValidationFigure::new(&a.robot, &a.data, &a.caption)?;
-            save(&fig, &out.out, width)?;
+            save(&fig, file_out, &out.out, width)?;
         }
     }
-    eprintln!("wrote {}", out.out.display());
+    diag!("wrote {}", out.out.display());
     Ok(ExitCode::SUCCESS)
 }

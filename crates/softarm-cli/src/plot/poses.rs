@@ -16,8 +16,9 @@ pub enum Source<'a> {
     Poses(&'a str),
 }
 
-impl Source<'_> {
-    fn file(&self) -> &str {
+impl<'a> Source<'a> {
+    /// The file the poses are read from.
+    pub fn file(&self) -> &'a str {
         match self {
             Source::Pressures(f) | Source::Poses(f) => f,
         }

@@ -5,6 +5,7 @@
 //! the file (so an unwritable path is a plain I/O error naming the path, and nothing half-drawn
 //! is left behind).
 
+use std::io::Write;
 use std::path::Path;
 use std::sync::OnceLock;
 
@@ -14,6 +15,7 @@ use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle};
 
 use crate::input::{malformed, Malformed};
+use crate::output::Output;
 
 /// The font family every text uses (registered by [`register`]).
 pub const FONT: &str = "sans-serif";
@@ -86,25 +88,21 @@ pub trait Figure {
         DB::ErrorType: 'static;
 }
 
-/// Checks the output path before any computation: a known extension and a file that can be
-/// created. Returns the format.
-pub fn prepare_output(path: &Path) -> anyhow::Result<Format> {
-    let format = format_of(path)?;
-    let existed = path.exists();
-    std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(path)
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    if !existed {
-        // Only a probe: the figure is written at the end, in one go.
-        let _ = std::fs::remove_file(path);
-    }
-    Ok(format)
+/// Checks the output path before any computation: a known extension, not one of `inputs`, a
+/// directory where its temporary file can be created ([`Output::create`]).
+pub fn prepare_output(path: &Path, inputs: &[&Path]) -> anyhow::Result<Output> {
+    format_of(path)?;
+    Output::create(Some(path), inputs)
 }
 
-/// Renders `figure` `width_px` wide and writes it to `path` in the format of its extension.
-pub fn save(figure: &impl Figure, path: &Path, width_px: u32) -> anyhow::Result<()> {
+/// Renders `figure` `width_px` wide in the format of `path`'s extension and writes it whole to
+/// `out` (the output [`prepare_output`] made for `path`).
+pub fn save(
+    figure: &impl Figure,
+    mut out: Output,
+    path: &Path,
+    width_px: u32,
+) -> anyhow::Result<()> {
     register()?;
     let format = format_of(path)?;
     let size = (width_px, figure.height_px(width_px));
@@ -130,7 +128,8 @@ pub fn save(figure: &impl Figure, path: &Path, width_px: u32) -> anyhow::Result<
             encode_png(&rgb, size)?
         }
     };
-    std::fs::write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
+    out.write_all(&bytes)?;
+    out.commit()
 }
 
 /// RGB8 pixels → PNG bytes (best compression: the README keeps small PNGs).

@@ -11,11 +11,12 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use softarm::statics::ForwardOptions;
 use softarm::validation::{aggregate, trial_errors_all, ModuleErrors};
-use softarm::{DataSet, Split};
+use softarm::Split;
 
 use super::style::{colour, footnote, tint, titled, Figure, Scale};
 use crate::import_cmd::ACKNOWLEDGEMENT;
 use crate::input::Malformed;
+use crate::validate_cmd::load_dataset;
 use crate::robot_cmd::load_arm;
 
 /// One trial's bars.
@@ -52,7 +53,7 @@ impl ValidationFigure {
     /// Malformed robot or data set (exit 2).
     pub fn new(robot_arg: &str, data: &str, captions: &[String]) -> anyhow::Result<Self> {
         let arm = load_arm(robot_arg)?;
-        let ds = DataSet::load(data).map_err(|e| Malformed(e.to_string()))?;
+        let ds = load_dataset(data)?;
         ds.check_against(arm.robot(), data)
             .map_err(|e| Malformed(e.to_string()))?;
         let errors = trial_errors_all(&arm, &ds, &ForwardOptions::default())
