@@ -330,11 +330,9 @@ impl<R: Read> PoseReader<R> {
         }
         match s.parse::<f64>() {
             Ok(v) if v.is_finite() => Ok(v),
-            Ok(_) => Err(self.cell_error(
-                line,
-                col,
-                format!("{} is not a finite number", excerpt(s)),
-            )),
+            Ok(_) => {
+                Err(self.cell_error(line, col, format!("{} is not a finite number", excerpt(s))))
+            }
             Err(_) => Err(self.cell_error(line, col, format!("{} is not a number", excerpt(s)))),
         }
     }
@@ -432,7 +430,11 @@ impl<R: Read> PoseReader<R> {
                 return Err(self.cell_error(
                     line,
                     "module",
-                    format!("duplicate row for pose {}, module {}", excerpt(&id), module + 1),
+                    format!(
+                        "duplicate row for pose {}, module {}",
+                        excerpt(&id),
+                        module + 1
+                    ),
                 ));
             }
             b.rows[module] = Some(row);
@@ -601,7 +603,10 @@ fn open_input(input: &str) -> Result<(BoundedReader<Box<dyn Read + Send>>, Strin
         Box::new(File::open(input).map_err(|e| malformed!("cannot read {input}: {e}"))?)
     };
     let name = if input == "-" { "<stdin>" } else { input };
-    Ok((BoundedReader::new(src, name, Limits::BATCH_CSV), name.to_string()))
+    Ok((
+        BoundedReader::new(src, name, Limits::BATCH_CSV),
+        name.to_string(),
+    ))
 }
 
 /// Runs `job` over the CSV `input` (a path, or `-` for stdin), writing to `out`, which is
@@ -611,12 +616,7 @@ fn open_input(input: &str) -> Result<(BoundedReader<Box<dyn Read + Send>>, Strin
 /// [`Malformed`] for bad input: `out` is then not committed (a file keeps its previous
 /// content; on standard output the rows of the chunks before the error have been written, and
 /// a JSON array is left unclosed, so that it does not parse); I/O errors while writing.
-pub fn run<J: Job>(
-    job: &J,
-    input: &str,
-    mut out: Output,
-    json: bool,
-) -> anyhow::Result<Summary> {
+pub fn run<J: Job>(job: &J, input: &str, mut out: Output, json: bool) -> anyhow::Result<Summary> {
     let (src, name) = open_input(input)?;
     let mut reader = PoseReader::open(src, &name, job.input_columns(), job.module_count())?;
 

@@ -132,7 +132,10 @@ pub fn run(r: &Request) -> anyhow::Result<ExitCode> {
         )?;
     }
     writeln!(out)?;
-    writeln!(out, "channel  ∂(W_S + ΣW_C)/∂L_k [N]  (L_k = mean length of channel k's chambers)")?;
+    writeln!(
+        out,
+        "channel  ∂(W_S + ΣW_C)/∂L_k [N]  (L_k = mean length of channel k's chambers)"
+    )?;
     for (k, g) in e.grad_elastic_j_per_m.iter().enumerate() {
         writeln!(out, "{:<9}{}", k + 1, f64_str(*g))?;
     }

@@ -140,7 +140,9 @@ pub fn stiff_flop_log(r: &Request) -> anyhow::Result<ExitCode> {
             for p in &plateaus {
                 diag!(
                     "  {:.3} .. {:.3} s, averaged around {:.3} s",
-                    p.start_s, p.end_s, p.instant_s
+                    p.start_s,
+                    p.end_s,
+                    p.instant_s
                 );
             }
             plateaus.iter().map(|p| p.instant_s).collect()

@@ -265,7 +265,8 @@ impl<R: Read> Read for BoundedReader<R> {
 
 /// The [`Malformed`] limit violation inside an I/O error made by a [`BoundedReader`], if it is one.
 pub fn violation_in(e: &io::Error) -> Option<&Malformed> {
-    e.get_ref().and_then(|inner| inner.downcast_ref::<Malformed>())
+    e.get_ref()
+        .and_then(|inner| inner.downcast_ref::<Malformed>())
 }
 
 /// Reads a whole text file through a [`BoundedReader`]; `what` names the kind of file in
@@ -275,7 +276,8 @@ pub fn violation_in(e: &io::Error) -> Option<&Malformed> {
 /// [`Malformed`]: the file cannot be opened or read, breaks a limit, or is not UTF-8.
 pub fn read_text(path: &Path, what: &str, limits: Limits) -> Result<String, Malformed> {
     let name = path.display().to_string();
-    let file = std::fs::File::open(path).map_err(|e| malformed!("cannot read {what} {name}: {e}"))?;
+    let file =
+        std::fs::File::open(path).map_err(|e| malformed!("cannot read {what} {name}: {e}"))?;
     let mut reader = BoundedReader::new(file, &name, limits);
     let mut bytes = Vec::new();
     if let Err(e) = reader.read_to_end(&mut bytes) {
@@ -324,12 +326,18 @@ mod tests {
     #[test]
     fn a_long_cell_names_line_and_column() {
         let e = read_all(b"pose,module\n1,123456\n", SMALL).unwrap_err();
-        assert_eq!(e.0, "t.csv: line 2, column module: a cell longer than 5 bytes");
+        assert_eq!(
+            e.0,
+            "t.csv: line 2, column module: a cell longer than 5 bytes"
+        );
         let e = read_all(b"a,bbbbbb\n", SMALL).unwrap_err();
         assert_eq!(e.0, "t.csv: line 1, column 2: a cell longer than 5 bytes");
         // Commas inside quotes do not end a cell.
         let e = read_all(b"a\n\"1,2,3\"\n", SMALL).unwrap_err();
-        assert!(e.0.starts_with("t.csv: line 2, column a: a cell longer"), "{e}");
+        assert!(
+            e.0.starts_with("t.csv: line 2, column a: a cell longer"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -346,10 +354,16 @@ mod tests {
         assert_eq!(e.len(), 200);
         let long = vec![b'0'; MAX_LINE_BYTES + 1];
         let e = read_all(&long, Limits::DESCRIPTION).unwrap_err();
-        assert!(e.0.contains("line 1: a line longer than 65536 bytes (64 KiB)"), "{e}");
+        assert!(
+            e.0.contains("line 1: a line longer than 65536 bytes (64 KiB)"),
+            "{e}"
+        );
         let many = b"1,2\n".repeat(30);
         let e = read_all(&many, SMALL).unwrap_err();
-        assert_eq!(e.0, "t.csv: larger than 100 bytes, the limit for this kind of file");
+        assert_eq!(
+            e.0,
+            "t.csv: larger than 100 bytes, the limit for this kind of file"
+        );
     }
 
     #[test]

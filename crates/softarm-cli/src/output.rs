@@ -63,7 +63,10 @@ enum Target {
     /// A device or pipe, written directly.
     Stream,
     /// A regular file, replaced on commit by the temporary file.
-    Replace { temporary: PathBuf, target: PathBuf },
+    Replace {
+        temporary: PathBuf,
+        target: PathBuf,
+    },
 }
 
 /// A command's output: standard output, or a file replaced on [`Output::commit`] (see the
@@ -179,7 +182,9 @@ impl Output {
         }
         // Through a symbolic link, replace the file it points to, not the link.
         let target = match &existing {
-            Some(_) => std::fs::canonicalize(path).with_context(|| format!("cannot write {name}"))?,
+            Some(_) => {
+                std::fs::canonicalize(path).with_context(|| format!("cannot write {name}"))?
+            }
             None => path.to_path_buf(),
         };
         let temporary = temporary_path(&target);
@@ -291,7 +296,11 @@ mod tests {
         let mut o = Output::create(Some(&target), &[]).unwrap();
         o.write_all(b"new\n").unwrap();
         assert_eq!(std::fs::read(&target).unwrap(), b"old\n");
-        assert_eq!(entries(&d).len(), 2, "the temporary file sits next to the target");
+        assert_eq!(
+            entries(&d).len(),
+            2,
+            "the temporary file sits next to the target"
+        );
         drop(o);
         assert_eq!(std::fs::read(&target).unwrap(), b"old\n");
         assert_eq!(entries(&d), ["out.csv"]);
@@ -315,7 +324,10 @@ mod tests {
             let e = Output::create(Some(out), &[Path::new("robot.toml"), &input])
                 .err()
                 .expect("refused");
-            assert!(e.to_string().contains("refusing to overwrite an input"), "{e}");
+            assert!(
+                e.to_string().contains("refusing to overwrite an input"),
+                "{e}"
+            );
             assert!(e.is::<crate::input::Malformed>());
         }
         assert_eq!(entries(&d), ["hard.csv", "in.csv"]);

@@ -211,7 +211,10 @@ pub fn inverse(
     out: Option<&Path>,
     json: bool,
 ) -> anyhow::Result<ExitCode> {
-    let inputs: Vec<&Path> = robot_file(robot).into_iter().chain([Path::new(poses)]).collect();
+    let inputs: Vec<&Path> = robot_file(robot)
+        .into_iter()
+        .chain([Path::new(poses)])
+        .collect();
     let output = Output::create(out, &inputs)?;
     let job = Inverse {
         arm: load_arm(robot)?,

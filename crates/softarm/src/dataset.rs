@@ -182,7 +182,7 @@ pub enum DataSetError {
         column: &'static str,
     },
     /// A cell is not a valid value for its column.
-    #[error("{origin}: line {line}, column {column_index} ({column}): {problem}: {value:?}")]
+    #[error("{origin}: line {line}, column {column_index} ({column}): {problem}: {}", excerpt(.value))]
     BadCell {
         /// File name.
         origin: String,
@@ -302,6 +302,15 @@ pub(crate) fn parse_finite(cell: &str) -> Result<f64, &'static str> {
         Ok(_) => Err("not a finite number"),
         Err(_) if cell.trim().is_empty() => Err("empty cell, a number is required"),
         Err(_) => Err("not a number"),
+    }
+}
+
+/// A cell quoted for an error message: at most 40 characters, then `…` and the length in bytes
+/// (a malformed cell may be megabytes long).
+pub(crate) fn excerpt(value: &str) -> String {
+    match value.char_indices().nth(40) {
+        None => format!("{value:?}"),
+        Some((cut, _)) => format!("{:?}… ({} bytes)", &value[..cut], value.len()),
     }
 }
 
@@ -656,5 +665,24 @@ b,1,4,5,6,40,50,60,
         assert_eq!(number(1e-7), "1e-7");
         assert_eq!(number(0.0), "0");
         assert_eq!(number(-12.5), "-12.5");
+    }
+
+    #[test]
+    fn a_bad_cell_is_quoted_as_a_short_excerpt() {
+        let huge = "7".repeat(100_000) + "x";
+        let text =
+            format!("trial,module,x_mm,y_mm,z_mm,p1_kpa,p2_kpa,p3_kpa\na,1,{huge},2,3,10,20,30\n");
+        let e = DataSet::from_csv_str(&text, "d.csv")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            format!(
+                "d.csv: line 2, column 3 (x_mm): not a number: \"{}\"… (100001 bytes)",
+                "7".repeat(40)
+            )
+        );
+        let e = DataSet::from_csv_str(&text.replace(&huge, "1.5x"), "d.csv").unwrap_err();
+        assert!(e.to_string().ends_with("not a number: \"1.5x\""), "{e}");
     }
 }

@@ -261,7 +261,7 @@ pub enum TrackerError {
         column: &'static str,
     },
     /// A cell that is not a finite number.
-    #[error("{origin}: line {line}, column {column_index} ({column}): {problem}: {value:?}")]
+    #[error("{origin}: line {line}, column {column_index} ({column}): {problem}: {}", crate::dataset::excerpt(.value))]
     BadCell {
         /// File name.
         origin: String,

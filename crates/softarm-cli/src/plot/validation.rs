@@ -16,8 +16,8 @@ use softarm::Split;
 use super::style::{colour, footnote, tint, titled, Figure, Scale};
 use crate::import_cmd::ACKNOWLEDGEMENT;
 use crate::input::Malformed;
-use crate::validate_cmd::load_dataset;
 use crate::robot_cmd::load_arm;
+use crate::validate_cmd::load_dataset;
 
 /// One trial's bars.
 #[derive(Debug, Clone)]
