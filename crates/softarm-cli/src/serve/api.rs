@@ -1,6 +1,11 @@
 //! The JSON API of `softarm serve` (documented in `docs/api.md`): request and response types and
 //! the calls into the library's statics. Every handler takes the request body and returns the
 //! response JSON or a message for a 400; robots are resolved once and their [`Arm`]s cached.
+//!
+//! A request's CPU time is bounded by size limits checked before any solve: robot descriptions
+//! sent as TOML text have at most [`MAX_MODULES`] modules, [`MAX_CHAMBERS_PER_MODULE`] chambers
+//! and [`MAX_TIP_BODIES_PER_MODULE`] tip bodies per module, and a drawn shape at most
+//! [`MAX_DRAWN_POINTS`] points (`docs/api.md`, "Limits").
 
 use std::collections::HashMap;
 use std::sync::{Arc as Shared, Mutex};
@@ -11,7 +16,7 @@ use softarm::kinematics::Arc;
 use softarm::loads::Loads;
 use softarm::shape::{arm_shape, in_section, SectionMap, SectionOutlines, ShapeOptions};
 use softarm::statics::{Arm, ForwardOptions};
-use softarm::Robot;
+use softarm::{Robot, RobotSpec};
 
 use crate::robot_cmd;
 
@@ -24,6 +29,15 @@ const DEFAULT_RINGS: usize = 5;
 const MAX_RINGS: usize = 50;
 /// Points per drawn section ring.
 const RING_POINTS: usize = 40;
+/// Most modules of a robot description sent as TOML text in a request.
+pub const MAX_MODULES: usize = 64;
+/// Most chambers per module (explicit ones plus a triad) of a description sent in a request.
+pub const MAX_CHAMBERS_PER_MODULE: usize = 12;
+/// Most tip bodies per module of a description sent in a request.
+pub const MAX_TIP_BODIES_PER_MODULE: usize = 16;
+/// Most points of a drawn shape: per module `(1 + chambers) × (samples + 1)` on the backbone and
+/// chamber axes plus `rings × 40` on the section rings.
+pub const MAX_DRAWN_POINTS: usize = 100_000;
 /// TOML robots kept ready (pasted descriptions are re-sent with every slider move).
 const MAX_CACHED_TEXTS: usize = 16;
 
@@ -165,16 +179,9 @@ fn tip_loads(
     Ok(Loads::at_tips(&per_module))
 }
 
-/// The drawn shape at configurations `qs` ([`arm_shape`]): per module the backbone, chamber axes,
-/// deformed section rings, tip bodies and tracked point \[mm\]. `Ok(Err(msg))` when the pose cannot
-/// be drawn (a section folded by the flexure map: a non-converged iterate at the domain boundary),
-/// which does not make the statics answer wrong.
-fn shape(
-    robot: &Robot,
-    qs: &[[f64; 3]],
-    samples: Option<usize>,
-    rings: Option<usize>,
-) -> Result<Result<Value, String>, String> {
+/// The drawing options of a request's `samples` and `rings`, checked against the limits before
+/// any solve (the drawing of a long arm at fine sampling is the largest part of an answer).
+fn drawing(robot: &Robot, samples: Option<usize>, rings: Option<usize>) -> Result<ShapeOptions, String> {
     let samples = samples.unwrap_or(DEFAULT_SAMPLES);
     if samples == 0 || samples > MAX_SAMPLES {
         return Err(format!("samples must be 1..={MAX_SAMPLES}, got {samples}"));
@@ -183,15 +190,30 @@ fn shape(
     if rings > MAX_RINGS {
         return Err(format!("rings must be 0..={MAX_RINGS}, got {rings}"));
     }
-    let options = ShapeOptions {
+    let points: usize = robot
+        .modules
+        .iter()
+        .map(|m| (1 + m.chambers.len()) * (samples + 1) + rings * RING_POINTS)
+        .sum();
+    if points > MAX_DRAWN_POINTS {
+        return Err(format!(
+            "the drawing would have {points} points, at most {MAX_DRAWN_POINTS}: \
+             ask for fewer samples ({samples}) or rings ({rings})"
+        ));
+    }
+    Ok(ShapeOptions {
         arc_points: samples + 1,
         rings,
         ring_points: RING_POINTS,
-    };
-    let shape = match arm_shape(robot, qs, &options) {
-        Ok(s) => s,
-        Err(e) => return Ok(Err(e.to_string())),
-    };
+    })
+}
+
+/// The drawn shape at configurations `qs` ([`arm_shape`]): per module the backbone, chamber axes,
+/// deformed section rings, tip bodies and tracked point \[mm\]. `Err(msg)` when the pose cannot
+/// be drawn (a section folded by the flexure map: a non-converged iterate at the domain boundary),
+/// which does not make the statics answer wrong.
+fn shape(robot: &Robot, qs: &[[f64; 3]], options: &ShapeOptions) -> Result<Value, String> {
+    let shape = arm_shape(robot, qs, options).map_err(|e| e.to_string())?;
     let polyline = |p: &[[f64; 3]]| p.iter().map(mm).collect::<Vec<_>>();
     let modules = shape
         .modules
@@ -209,7 +231,7 @@ fn shape(
             })
         })
         .collect();
-    Ok(Ok(Value::Array(modules)))
+    Ok(Value::Array(modules))
 }
 
 /// Adds `shape` (or `shape: null` and `shape_error`) to an answer.
@@ -231,6 +253,34 @@ fn arc_json(a: &Arc, q: &[f64; 3]) -> Value {
         "length_mm": a.length_m * 1e3,
         "q": q,
     })
+}
+
+/// A description sent in a request against the size limits ([`MAX_MODULES`],
+/// [`MAX_CHAMBERS_PER_MODULE`], [`MAX_TIP_BODIES_PER_MODULE`]), before it is validated or solved.
+fn within_limits(spec: &RobotSpec) -> Result<(), String> {
+    let n = spec.modules.len();
+    if n > MAX_MODULES {
+        return Err(format!(
+            "the request's robot has {n} modules; the server accepts at most {MAX_MODULES}"
+        ));
+    }
+    for (i, m) in spec.modules.iter().enumerate() {
+        let chambers = m.chambers.len() + if m.chamber_triad.is_some() { 3 } else { 0 };
+        if chambers > MAX_CHAMBERS_PER_MODULE {
+            return Err(format!(
+                "the request's robot: module {} has {chambers} chambers; the server accepts at most {MAX_CHAMBERS_PER_MODULE}",
+                i + 1
+            ));
+        }
+        if m.tip_bodies.len() > MAX_TIP_BODIES_PER_MODULE {
+            return Err(format!(
+                "the request's robot: module {} has {} tip bodies; the server accepts at most {MAX_TIP_BODIES_PER_MODULE}",
+                i + 1,
+                m.tip_bodies.len()
+            ));
+        }
+    }
+    Ok(())
 }
 
 impl Robots {
@@ -267,7 +317,10 @@ impl Robots {
                 names.join(", ")
             ));
         }
-        let r = Robot::from_toml_str(key, "the request's robot").map_err(|e| e.to_string())?;
+        const ORIGIN: &str = "the request's robot";
+        let spec = RobotSpec::from_toml_str(key, ORIGIN).map_err(|e| e.to_string())?;
+        within_limits(&spec)?;
+        let r = Robot::from_spec(&spec, ORIGIN).map_err(|e| e.to_string())?;
         Ok((r.name.clone(), r))
     }
 
@@ -354,12 +407,13 @@ impl Robots {
         let pressures_kpa = triples("pressures_kpa", &req.pressures_kpa)?;
         let arm = self.arm(&req.robot, req.gravity)?;
         let loads = tip_loads(arm.module_count(), &req.tip_forces_n, &req.tip_moments_nmm)?;
+        let drawing = drawing(arm.robot(), req.samples, req.rings)?;
         let pressures_pa: Vec<[f64; 3]> =
             pressures_kpa.iter().map(|p| p.map(|v| v * 1e3)).collect();
         let sol = arm
             .forward_statics(&pressures_pa, &loads, &ForwardOptions::default())
             .map_err(|e| e.to_string())?;
-        let drawn = shape(arm.robot(), &sol.q, req.samples, req.rings)?;
+        let drawn = shape(arm.robot(), &sol.q, &drawing);
         let answer = json!({
             "tips_mm": sol.tracked_world_m.iter().map(mm).collect::<Vec<_>>(),
             "ends_mm": sol.tips_world_m.iter().map(mm).collect::<Vec<_>>(),
@@ -381,12 +435,13 @@ impl Robots {
         let tips_mm = triples("tips_mm", &req.tips_mm)?;
         let arm = self.arm(&req.robot, req.gravity)?;
         let loads = tip_loads(arm.module_count(), &req.tip_forces_n, &req.tip_moments_nmm)?;
+        let drawing = drawing(arm.robot(), req.samples, req.rings)?;
         let points_m: Vec<[f64; 3]> = tips_mm.iter().map(|p| p.map(|v| v / 1e3)).collect();
         let sol = arm
             .inverse_statics(&points_m, &loads)
             .map_err(|e| e.to_string())?;
         let qs: Vec<[f64; 3]> = sol.modules.iter().map(|m| m.q).collect();
-        let drawn = shape(arm.robot(), &qs, req.samples, req.rings)?;
+        let drawn = shape(arm.robot(), &qs, &drawing);
         let modules: Vec<Value> = sol
             .modules
             .iter()

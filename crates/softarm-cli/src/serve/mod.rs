@@ -45,9 +45,9 @@ pub const REQUEST_TIMEOUT: Duration = Duration::from_secs(10);
 pub const MAX_REQUESTS_IN_FLIGHT: usize = 256;
 /// Open connections; further clients wait in the kernel's accept queue until one closes.
 pub const MAX_CONNECTIONS: usize = 1024;
-/// Computations admitted at once, running or waiting for a core; more get 503 at once.
+/// Computations admitted at once, running or waiting for a slot; more get 503 at once.
 pub const MAX_QUEUED_COMPUTATIONS: usize = 64;
-/// Longest wait of an admitted computation for a free core; then 503.
+/// Longest wait of an admitted computation for a free slot; then 503.
 pub const MAX_QUEUE_WAIT: Duration = Duration::from_secs(5);
 
 /// Options of `softarm serve`.
@@ -104,13 +104,24 @@ pub fn run(options: &Options) -> anyhow::Result<ExitCode> {
     );
     use std::io::Write;
     std::io::stdout().flush().ok();
-    let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
     let app = Arc::new(App {
         robots,
-        gate: ComputeGate::new(cores, MAX_QUEUED_COMPUTATIONS, MAX_QUEUE_WAIT),
+        gate: ComputeGate::new(
+            computation_slots(),
+            MAX_QUEUED_COMPUTATIONS,
+            MAX_QUEUE_WAIT,
+        ),
     });
     runtime.block_on(accept_loop(listener, app));
     Ok(ExitCode::SUCCESS)
+}
+
+/// Computations running at once: twice the cores (at least 4), so that a quick request shares
+/// the cores with long ones instead of queueing behind them; the request-size limits keep each
+/// computation to about a second of CPU.
+fn computation_slots() -> usize {
+    let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+    (2 * cores).max(4)
 }
 
 /// Accepts connections for ever, each served on its own task with the request stack.
@@ -177,7 +188,7 @@ struct App {
 }
 
 /// Admission of computations: at most `queue` admitted (running or waiting), at most `slots`
-/// running on the blocking pool. The permits go into the blocking task, so a computation whose
+/// running on tokio's blocking pool. The permits go into the blocking task, so a computation whose
 /// request timed out still counts until it has actually finished.
 struct ComputeGate {
     queue: Arc<Semaphore>,
@@ -195,7 +206,7 @@ impl ComputeGate {
     }
 
     /// Runs `job` on the blocking pool once admitted: `Err(503 answer)` when the queue is full or
-    /// no core frees up in time; `Ok(None)` when the job panicked.
+    /// no slot frees up in time; `Ok(None)` when the job panicked.
     async fn run<T: Send + 'static>(
         &self,
         job: impl FnOnce() -> T + Send + 'static,
@@ -219,7 +230,7 @@ impl ComputeGate {
                 Ok(Ok(permit)) => permit,
                 _ => {
                     return Err(busy(&format!(
-                        "no free core within {} s",
+                        "no free computation slot within {} s",
                         self.max_wait.as_secs()
                     )))
                 }
@@ -393,4 +404,74 @@ fn caused_by<E: StdError + 'static>(e: &(dyn StdError + 'static)) -> bool {
         next = e.source();
     }
     false
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Instant;
+
+    /// Waits (at most 10 s) until `done()` holds.
+    async fn until(done: impl Fn() -> bool) {
+        let start = Instant::now();
+        while !done() {
+            assert!(start.elapsed() < Duration::from_secs(10), "timed out");
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+    }
+
+    async fn status_and_text(response: Response<Body>) -> (StatusCode, String) {
+        let status = response.status();
+        let bytes = axum::body::to_bytes(response.into_body(), 1 << 16)
+            .await
+            .unwrap();
+        (status, String::from_utf8(bytes.to_vec()).unwrap())
+    }
+
+    /// One slot and two places: the first job runs, the second waits for the slot and gets 503
+    /// after the wait limit, a third is refused at once; a panicking job is `None` (a 500) and
+    /// frees its slot.
+    #[test]
+    fn the_gate_bounds_running_and_queued_computations() {
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .enable_all()
+            .build()
+            .unwrap();
+        runtime.block_on(async {
+            let gate = Arc::new(ComputeGate::new(1, 2, Duration::from_millis(300)));
+            let (release, hold) = std::sync::mpsc::channel::<()>();
+            let g = Arc::clone(&gate);
+            let first = tokio::spawn(async move {
+                g.run(move || {
+                    hold.recv_timeout(Duration::from_secs(10)).unwrap();
+                    1
+                })
+                .await
+            });
+            until(|| gate.slots.available_permits() == 0).await;
+            let g = Arc::clone(&gate);
+            let second = tokio::spawn(async move { g.run(|| 2).await });
+            until(|| gate.queue.available_permits() == 0).await;
+
+            let start = Instant::now();
+            let third = gate.run(|| 3).await.unwrap_err();
+            assert!(start.elapsed() < Duration::from_millis(250));
+            let (status, text) = status_and_text(third).await;
+            assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE);
+            assert!(text.contains("already queued"), "{text}");
+
+            let (status, text) = status_and_text(second.await.unwrap().unwrap_err()).await;
+            assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE);
+            assert!(text.contains("no free computation slot"), "{text}");
+
+            release.send(()).unwrap();
+            assert_eq!(first.await.unwrap().unwrap(), Some(1));
+            let panicked = gate.run(|| -> i32 { panic!("a computation panics") }).await;
+            assert_eq!(panicked.unwrap(), None);
+            assert_eq!(gate.run(|| 4).await.unwrap(), Some(4));
+            assert_eq!(gate.slots.available_permits(), 1);
+            assert_eq!(gate.queue.available_permits(), 2);
+        });
+    }
 }

@@ -1,0 +1,394 @@
+//! `softarm serve` under hostile clients, through the real binary on 127.0.0.1: an absurd
+//! Content-Length, slow-loris connections, robots beyond the request-size limits and many
+//! concurrent requests. Every loop is bounded in count and time; every client socket has a read
+//! timeout, so a server that stops answering fails the test instead of hanging it.
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::{json, Value};
+use softarm::loads::Loads;
+use softarm::statics::{Arm, ForwardOptions};
+use softarm::Robot;
+
+/// A running `softarm serve`, killed on drop.
+struct Server {
+    child: Child,
+    addr: String,
+}
+
+impl Server {
+    fn start() -> Server {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_softarm"))
+            .args(["serve", "--port", "0"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("starting softarm serve");
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        let start = line.find("http://").expect("the URL on stdout") + "http://".len();
+        let addr = line[start..].split('/').next().unwrap().to_string();
+        assert!(addr.starts_with("127.0.0.1:"), "binds loopback: {line}");
+        Server { child, addr }
+    }
+
+    /// The process has not exited.
+    fn assert_running(&mut self) {
+        assert!(
+            self.child.try_wait().unwrap().is_none(),
+            "softarm serve exited"
+        );
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn connect(addr: &str) -> TcpStream {
+    let s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+    s.set_write_timeout(Some(Duration::from_secs(60))).unwrap();
+    s
+}
+
+/// The status and body of a raw HTTP answer.
+fn parse_answer(raw: &[u8]) -> (u16, String) {
+    let text = String::from_utf8_lossy(raw).into_owned();
+    let status: u16 = text
+        .split_whitespace()
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or_else(|| panic!("no status line in {text:?}"));
+    let body = text
+        .split_once("\r\n\r\n")
+        .map_or(String::new(), |(_, b)| b.to_string());
+    (status, body)
+}
+
+/// One POST on a fresh connection: (status, JSON body).
+fn post(addr: &str, path: &str, body: &Value) -> (u16, Value) {
+    let body = body.to_string();
+    let mut s = connect(addr);
+    let head = format!(
+        "POST {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
+        body.len()
+    );
+    s.write_all(head.as_bytes()).unwrap();
+    let _ = s.write_all(body.as_bytes());
+    let mut raw = Vec::new();
+    let _ = s.read_to_end(&mut raw);
+    let (status, text) = parse_answer(&raw);
+    let v = serde_json::from_str(&text)
+        .unwrap_or_else(|e| panic!("{e}: {}", &text[..text.len().min(400)]));
+    (status, v)
+}
+
+fn floats(v: &Value) -> Vec<f64> {
+    match v {
+        Value::Array(a) => a.iter().flat_map(floats).collect(),
+        Value::Number(n) => vec![n.as_f64().unwrap()],
+        other => panic!("not a number array: {other}"),
+    }
+}
+
+/// The tracked tip of module 2 of stiff-flop-2016 under `pressures_kpa` [mm], by the library.
+fn library_tip(pressures_kpa: &[[f64; 3]; 2]) -> Vec<f64> {
+    let arm = Arm::from_description(Robot::load("stiff-flop-2016").unwrap()).unwrap();
+    let pa: Vec<[f64; 3]> = pressures_kpa.iter().map(|p| p.map(|v| v * 1e3)).collect();
+    let sol = arm
+        .forward_statics(&pa, &Loads::none(), &ForwardOptions::default())
+        .unwrap();
+    assert!(sol.converged);
+    sol.tracked_world_m[1].iter().map(|v| v * 1e3).collect()
+}
+
+/// A TOML description of `modules` modules, each with the three-chamber layout and `extra`
+/// explicit chambers.
+fn long_robot(modules: usize, extra: usize) -> String {
+    let mut t = String::from("name = \"long\"\n");
+    for _ in 0..modules {
+        t.push_str(
+            "[[module]]\nlength_mm = 20.0\nouter_radius_mm = 14.1\npassage_radius_mm = 2.5\n\
+             youngs_modulus_kpa = 17.3\nweight_n = 0.1\n",
+        );
+        for j in 0..extra {
+            t.push_str(&format!(
+                "[[module.chamber]]\nangle_deg = {}\naxis_radius_mm = 10.0\ninner_radius_mm = 1.0\n\
+                 outer_radius_mm = 1.5\nbraid_angle_deg = 89.0\nchannel = {}\n",
+                60.0 + 360.0 * j as f64 / extra as f64,
+                j % 3 + 1
+            ));
+        }
+        t.push_str(
+            "[module.chamber_triad]\nfirst_angle_deg = 0.0\naxis_radius_mm = 7.0\n\
+             inner_radius_mm = 2.0\nouter_radius_mm = 3.0\nbraid_angle_deg = 89.0\n",
+        );
+    }
+    t
+}
+
+/// How a slow-loris client ended: the server's status (0 = closed without an answer) and when.
+struct Cut {
+    status: u16,
+    after: Duration,
+}
+
+/// A client that sends a request one byte every `pause`: its head (`in_head`) or its body. At most
+/// 60 bytes; stops when the server answers or closes the connection.
+fn slow_loris(addr: &str, in_head: bool, pause: Duration) -> Cut {
+    let mut s = connect(addr);
+    s.set_read_timeout(Some(pause)).unwrap();
+    let start = Instant::now();
+    let head = format!(
+        "POST /api/forward HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: 1000\r\n\r\n"
+    );
+    let trickled: Vec<u8> = if in_head {
+        head.into_bytes()
+    } else {
+        s.write_all(head.as_bytes()).unwrap();
+        vec![b' '; 1000]
+    };
+    let mut raw = Vec::new();
+    for byte in trickled.iter().take(60) {
+        if s.write_all(std::slice::from_ref(byte)).is_err() {
+            break;
+        }
+        let mut buf = [0u8; 4096];
+        match s.read(&mut buf) {
+            Ok(0) => break,
+            Ok(n) => {
+                raw.extend_from_slice(&buf[..n]);
+                break;
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => continue,
+            Err(e) if e.kind() == std::io::ErrorKind::TimedOut => continue,
+            Err(_) => break,
+        }
+    }
+    // What is left of an answer (bounded by the read timeout).
+    s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    let _ = s.read_to_end(&mut raw);
+    let status = if raw.is_empty() {
+        0
+    } else {
+        parse_answer(&raw).0
+    };
+    Cut {
+        status,
+        after: start.elapsed(),
+    }
+}
+
+/// After a request announcing a 93 GB body, 8 slow-loris connections and 4 requests carrying a
+/// 1,000-module robot, all at once, a normal `/api/forward` is answered within 1 s with the
+/// library's numbers; the slow clients are cut off (408 or closed) within the request timeout;
+/// the server runs on.
+#[test]
+fn absurd_length_slow_loris_and_hostile_robots_leave_forward_answered_within_a_second() {
+    let mut server = Server::start();
+    let addr = server.addr.clone();
+
+    // The absurd Content-Length: 413 at once, without the body being read or allocated.
+    let mut s = connect(&addr);
+    s.write_all(
+        format!(
+            "POST /api/forward HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: 99999999999\r\n\r\n{{\"pressures_kpa\": "
+        )
+        .as_bytes(),
+    )
+    .unwrap();
+    let mut raw = Vec::new();
+    let _ = s.read_to_end(&mut raw);
+    let (status, body) = parse_answer(&raw);
+    assert_eq!(status, 413, "{body}");
+    let v: Value = serde_json::from_str(&body).unwrap();
+    assert!(v["error"].as_str().unwrap().contains("1048576"), "{v}");
+    drop(s);
+    std::thread::sleep(Duration::from_millis(200));
+    server.assert_running();
+
+    let pressures = [[10.0, 0.0, 2.0], [0.0, 30.0, 5.0]];
+    let want = library_tip(&pressures);
+    let hostile = json!({"robot": long_robot(1000, 0), "pressures_kpa": vec![[1.0, 0.0, 0.0]; 1000]});
+    assert!(hostile.to_string().len() > 200_000);
+
+    std::thread::scope(|scope| {
+        let lorises: Vec<_> = (0..8)
+            .map(|i| {
+                let addr = addr.clone();
+                scope.spawn(move || slow_loris(&addr, i % 2 == 0, Duration::from_millis(500)))
+            })
+            .collect();
+        let hostiles: Vec<_> = (0..4)
+            .map(|_| {
+                let (addr, hostile) = (addr.clone(), hostile.clone());
+                scope.spawn(move || post(&addr, "/api/forward", &hostile))
+            })
+            .collect();
+        // Let the slow clients connect and the hostile requests arrive.
+        std::thread::sleep(Duration::from_millis(300));
+        let start = Instant::now();
+        let (status, got) = post(
+            &addr,
+            "/api/forward",
+            &json!({"robot": "stiff-flop-2016", "pressures_kpa": pressures}),
+        );
+        let took = start.elapsed();
+        assert_eq!(status, 200, "{got}");
+        assert_eq!(floats(&got["tips_mm"][1]), want);
+        assert!(
+            took < Duration::from_secs(1),
+            "forward answered in {took:?} under attack"
+        );
+
+        for h in hostiles {
+            let (status, v) = h.join().unwrap();
+            assert_eq!(status, 400, "{v}");
+            let message = v["error"].as_str().unwrap();
+            assert!(
+                message.contains("1000 modules") && message.contains("at most 64"),
+                "{message}"
+            );
+        }
+        for (i, l) in lorises.into_iter().enumerate() {
+            let cut = l.join().unwrap();
+            // Cut off by the header timeout (5 s, closed) or the request timeout (10 s, 408).
+            assert!(
+                cut.status == 0 || cut.status == 408,
+                "slow client {i}: status {}",
+                cut.status
+            );
+            assert!(
+                cut.after < Duration::from_secs(20),
+                "slow client {i} kept for {:?}",
+                cut.after
+            );
+        }
+    });
+    server.assert_running();
+    let (status, got) = post(
+        &addr,
+        "/api/forward",
+        &json!({"robot": "stiff-flop-2016", "pressures_kpa": pressures}),
+    );
+    assert_eq!(status, 200, "{got}");
+    assert_eq!(floats(&got["tips_mm"][1]), want);
+}
+
+/// 500 forward requests from 16 threads at once, each with its own pressures: every one answered
+/// 200 with the library's tip bit for bit.
+#[test]
+fn five_hundred_concurrent_requests_all_answered_correctly() {
+    let mut server = Server::start();
+    let addr = server.addr.clone();
+    let pressures = |k: usize| [[(k % 20) as f64, 0.0, 1.0], [0.0, (k / 20) as f64 * 2.0, 0.0]];
+    let results: Vec<(usize, u16, Value)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..16)
+            .map(|t| {
+                let addr = addr.clone();
+                scope.spawn(move || {
+                    (t..500)
+                        .step_by(16)
+                        .map(|k| {
+                            let (status, v) = post(
+                                &addr,
+                                "/api/forward",
+                                &json!({"pressures_kpa": pressures(k), "samples": 2, "rings": 0}),
+                            );
+                            (k, status, v)
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap())
+            .collect()
+    });
+    assert_eq!(results.len(), 500);
+    for (k, status, v) in results {
+        assert_eq!(status, 200, "request {k}: {v}");
+        assert_eq!(
+            floats(&v["tips_mm"][1]),
+            library_tip(&pressures(k)),
+            "request {k}"
+        );
+    }
+    server.assert_running();
+}
+
+/// Robots beyond the request-size limits get 400 naming the limit; a robot at the limits (64
+/// modules, 12 chambers each) is accepted; a drawing beyond the point budget gets 400.
+#[test]
+fn request_size_limits_give_400_with_the_limit() {
+    let server = Server::start();
+    let addr = &server.addr;
+    let cases = [
+        (long_robot(65, 0), 65, "65 modules"),
+        (long_robot(2, 10), 2, "13 chambers"),
+    ];
+    for (robot, modules, words) in cases {
+        let (status, v) = post(
+            addr,
+            "/api/forward",
+            &json!({"robot": robot, "pressures_kpa": vec![[0.0; 3]; modules]}),
+        );
+        assert_eq!(status, 400, "{v}");
+        let message = v["error"].as_str().unwrap();
+        assert!(message.contains(words), "{message}");
+        for path in ["/api/robot", "/api/section"] {
+            let (status, v) = post(
+                addr,
+                path,
+                &json!({"robot": robot, "module": 1, "kappa_per_m": 1.0, "phi_deg": 0.0, "length_mm": 20.0}),
+            );
+            assert_eq!(status, 400, "{path}: {v}");
+        }
+    }
+    let mut tip_bodies = long_robot(1, 0);
+    for _ in 0..17 {
+        tip_bodies.push_str("[[module.tip_body]]\nmass_g = 1.0\noffset_mm = [0.0, 0.0, 0.0]\n");
+    }
+    let (status, v) = post(addr, "/api/robot", &json!({ "robot": tip_bodies }));
+    assert_eq!(status, 400, "{v}");
+    assert!(v["error"].as_str().unwrap().contains("17 tip bodies"), "{v}");
+
+    // At the limits: 64 modules of 12 chambers (3 + 9) are accepted and described.
+    let (status, v) = post(addr, "/api/robot", &json!({ "robot": long_robot(64, 9) }));
+    assert_eq!(status, 200, "{v}");
+    assert_eq!(v["modules"].as_array().unwrap().len(), 64);
+    assert_eq!(v["modules"][63]["chambers"].as_array().unwrap().len(), 12);
+
+    // 64 modules × (4 × 501 + 50 × 40) points is over the budget of 100,000; the default drawing
+    // (4 × 25 + 5 × 40 per module) is within it.
+    let long = long_robot(64, 0);
+    let (status, v) = post(
+        addr,
+        "/api/forward",
+        &json!({"robot": long, "pressures_kpa": vec![[0.0; 3]; 64], "samples": 500, "rings": 50}),
+    );
+    assert_eq!(status, 400, "{v}");
+    let message = v["error"].as_str().unwrap();
+    assert!(
+        message.contains("256256 points") && message.contains("at most 100000"),
+        "{message}"
+    );
+    let (status, v) = post(
+        addr,
+        "/api/forward",
+        &json!({"robot": long, "pressures_kpa": vec![[0.0; 3]; 64], "gravity": false}),
+    );
+    assert_eq!(status, 200, "{v}");
+    assert_eq!(v["converged"], json!(true), "{v}");
+    assert_eq!(v["shape"].as_array().unwrap().len(), 64);
+}
