@@ -218,7 +218,8 @@ fn absurd_length_slow_loris_and_hostile_robots_leave_forward_answered_within_a_s
 
     let pressures = [[10.0, 0.0, 2.0], [0.0, 30.0, 5.0]];
     let want = library_tip(&pressures);
-    let hostile = json!({"robot": long_robot(1000, 0), "pressures_kpa": vec![[1.0, 0.0, 0.0]; 1000]});
+    let hostile =
+        json!({"robot": long_robot(1000, 0), "pressures_kpa": vec![[1.0, 0.0, 0.0]; 1000]});
     assert!(hostile.to_string().len() > 200_000);
 
     std::thread::scope(|scope| {
@@ -261,15 +262,14 @@ fn absurd_length_slow_loris_and_hostile_robots_leave_forward_answered_within_a_s
         }
         for (i, l) in lorises.into_iter().enumerate() {
             let cut = l.join().unwrap();
-            // Cut off by the header timeout (5 s, closed) or the request timeout (10 s, 408).
+            // A slow head: the connection is closed by the 5 s header timeout. A slow body: 408
+            // at the 10 s request timeout.
+            let (status, deadline) = if i % 2 == 0 { (0, 5) } else { (408, 10) };
+            assert_eq!(cut.status, status, "slow client {i} after {:?}", cut.after);
+            let deadline = Duration::from_secs(deadline);
             assert!(
-                cut.status == 0 || cut.status == 408,
-                "slow client {i}: status {}",
-                cut.status
-            );
-            assert!(
-                cut.after < Duration::from_secs(20),
-                "slow client {i} kept for {:?}",
+                cut.after >= deadline && cut.after < deadline + Duration::from_secs(3),
+                "slow client {i} cut off after {:?}, expected {deadline:?}",
                 cut.after
             );
         }
@@ -290,7 +290,12 @@ fn absurd_length_slow_loris_and_hostile_robots_leave_forward_answered_within_a_s
 fn five_hundred_concurrent_requests_all_answered_correctly() {
     let mut server = Server::start();
     let addr = server.addr.clone();
-    let pressures = |k: usize| [[(k % 20) as f64, 0.0, 1.0], [0.0, (k / 20) as f64 * 2.0, 0.0]];
+    let pressures = |k: usize| {
+        [
+            [(k % 20) as f64, 0.0, 1.0],
+            [0.0, (k / 20) as f64 * 2.0, 0.0],
+        ]
+    };
     let results: Vec<(usize, u16, Value)> = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..16)
             .map(|t| {
@@ -361,7 +366,10 @@ fn request_size_limits_give_400_with_the_limit() {
     }
     let (status, v) = post(addr, "/api/robot", &json!({ "robot": tip_bodies }));
     assert_eq!(status, 400, "{v}");
-    assert!(v["error"].as_str().unwrap().contains("17 tip bodies"), "{v}");
+    assert!(
+        v["error"].as_str().unwrap().contains("17 tip bodies"),
+        "{v}"
+    );
 
     // At the limits: 64 modules of 12 chambers (3 + 9) are accepted and described.
     let (status, v) = post(addr, "/api/robot", &json!({ "robot": long_robot(64, 9) }));

@@ -181,7 +181,11 @@ fn tip_loads(
 
 /// The drawing options of a request's `samples` and `rings`, checked against the limits before
 /// any solve (the drawing of a long arm at fine sampling is the largest part of an answer).
-fn drawing(robot: &Robot, samples: Option<usize>, rings: Option<usize>) -> Result<ShapeOptions, String> {
+fn drawing(
+    robot: &Robot,
+    samples: Option<usize>,
+    rings: Option<usize>,
+) -> Result<ShapeOptions, String> {
     let samples = samples.unwrap_or(DEFAULT_SAMPLES);
     if samples == 0 || samples > MAX_SAMPLES {
         return Err(format!("samples must be 1..={MAX_SAMPLES}, got {samples}"));

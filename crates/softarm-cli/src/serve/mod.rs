@@ -106,11 +106,7 @@ pub fn run(options: &Options) -> anyhow::Result<ExitCode> {
     std::io::stdout().flush().ok();
     let app = Arc::new(App {
         robots,
-        gate: ComputeGate::new(
-            computation_slots(),
-            MAX_QUEUED_COMPUTATIONS,
-            MAX_QUEUE_WAIT,
-        ),
+        gate: ComputeGate::new(computation_slots(), MAX_QUEUED_COMPUTATIONS, MAX_QUEUE_WAIT),
     });
     runtime.block_on(accept_loop(listener, app));
     Ok(ExitCode::SUCCESS)
@@ -223,18 +219,20 @@ impl ComputeGate {
                 "{MAX_QUEUED_COMPUTATIONS} computations already queued"
             )));
         };
-        let running: OwnedSemaphorePermit =
-            match tokio::time::timeout(self.max_wait, Arc::clone(&self.slots).acquire_owned())
-                .await
-            {
-                Ok(Ok(permit)) => permit,
-                _ => {
-                    return Err(busy(&format!(
-                        "no free computation slot within {} s",
-                        self.max_wait.as_secs()
-                    )))
-                }
-            };
+        let running: OwnedSemaphorePermit = match tokio::time::timeout(
+            self.max_wait,
+            Arc::clone(&self.slots).acquire_owned(),
+        )
+        .await
+        {
+            Ok(Ok(permit)) => permit,
+            _ => {
+                return Err(busy(&format!(
+                    "no free computation slot within {} s",
+                    self.max_wait.as_secs()
+                )))
+            }
+        };
         let task = tokio::task::spawn_blocking(move || {
             let _permits = (queued, running);
             std::panic::catch_unwind(std::panic::AssertUnwindSafe(job)).ok()
@@ -315,7 +313,12 @@ impl Endpoint {
 }
 
 /// Every request: the API under `/api/`, the embedded page elsewhere.
-async fn route(State(app): State<Arc<App>>, method: Method, uri: Uri, body: Body) -> Response<Body> {
+async fn route(
+    State(app): State<Arc<App>>,
+    method: Method,
+    uri: Uri,
+    body: Body,
+) -> Response<Body> {
     let path = uri.path();
     match (&method, path) {
         (&Method::GET, "/api/robots") => answer(StatusCode::OK, JSON, app.robots.list_json()),
