@@ -114,7 +114,7 @@ pub fn run(options: &Options) -> anyhow::Result<ExitCode> {
 
 /// Computations running at once: twice the cores (at least 4), so that a quick request shares
 /// the cores with long ones instead of queueing behind them; the request-size limits keep each
-/// computation to about a second of CPU.
+/// computation to a fraction of a second of CPU.
 fn computation_slots() -> usize {
     let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
     (2 * cores).max(4)
