@@ -1,17 +1,27 @@
 //! `softarm serve` under hostile clients, through the real binary on 127.0.0.1: an absurd
 //! Content-Length, slow-loris connections, robots beyond the request-size limits and many
 //! concurrent requests. Every loop is bounded in count and time; every client socket has a read
-//! timeout, so a server that stops answering fails the test instead of hanging it.
+//! timeout, so a server that stops answering fails the test instead of hanging it. The tests run
+//! one at a time (they time answers; one test's load must not slow another's server).
 
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
 use std::process::{Child, Command, Stdio};
+use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use serde_json::{json, Value};
 use softarm::loads::Loads;
 use softarm::statics::{Arm, ForwardOptions};
 use softarm::Robot;
+
+/// Held by each test for its whole run.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn one_at_a_time() -> MutexGuard<'static, ()> {
+    // A failed test poisons the lock; the next test may run all the same.
+    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 /// A running `softarm serve`, killed on drop.
 struct Server {
@@ -194,6 +204,7 @@ fn slow_loris(addr: &str, in_head: bool, pause: Duration) -> Cut {
 /// the server runs on.
 #[test]
 fn absurd_length_slow_loris_and_hostile_robots_leave_forward_answered_within_a_second() {
+    let _serial = one_at_a_time();
     let mut server = Server::start();
     let addr = server.addr.clone();
 
@@ -288,6 +299,7 @@ fn absurd_length_slow_loris_and_hostile_robots_leave_forward_answered_within_a_s
 /// 200 with the library's tip bit for bit.
 #[test]
 fn five_hundred_concurrent_requests_all_answered_correctly() {
+    let _serial = one_at_a_time();
     let mut server = Server::start();
     let addr = server.addr.clone();
     let pressures = |k: usize| {
@@ -336,6 +348,7 @@ fn five_hundred_concurrent_requests_all_answered_correctly() {
 /// modules, 12 chambers each) is accepted; a drawing beyond the point budget gets 400.
 #[test]
 fn request_size_limits_give_400_with_the_limit() {
+    let _serial = one_at_a_time();
     let server = Server::start();
     let addr = &server.addr;
     let cases = [
@@ -399,4 +412,107 @@ fn request_size_limits_give_400_with_the_limit() {
     assert_eq!(status, 200, "{v}");
     assert_eq!(v["converged"], json!(true), "{v}");
     assert_eq!(v["shape"].as_array().unwrap().len(), 64);
+}
+
+/// A chunked body (no Content-Length) is cut at 1 MiB: 413 with the JSON error, and the server
+/// answers the next request.
+#[test]
+fn a_chunked_body_over_the_limit_gets_413() {
+    let _serial = one_at_a_time();
+    let mut server = Server::start();
+    let addr = server.addr.clone();
+    let mut s = connect(&addr);
+    s.write_all(
+        format!("POST /api/forward HTTP/1.1\r\nHost: {addr}\r\nTransfer-Encoding: chunked\r\n\r\n")
+            .as_bytes(),
+    )
+    .unwrap();
+    let chunk = vec![b' '; 64 * 1024];
+    // 2 MiB in 32 chunks; the server may answer and close before all are sent.
+    for _ in 0..32 {
+        let mut piece = format!("{:x}\r\n", chunk.len()).into_bytes();
+        piece.extend_from_slice(&chunk);
+        piece.extend_from_slice(b"\r\n");
+        if s.write_all(&piece).is_err() {
+            break;
+        }
+    }
+    let _ = s.write_all(b"0\r\n\r\n");
+    let mut raw = Vec::new();
+    let _ = s.read_to_end(&mut raw);
+    let (status, body) = parse_answer(&raw);
+    assert_eq!(status, 413, "{body}");
+    let v: Value = serde_json::from_str(&body).unwrap();
+    assert_eq!(v["error"], json!("request body over 1048576 bytes"));
+    server.assert_running();
+    let (status, v) = post(
+        &addr,
+        "/api/forward",
+        &json!({"pressures_kpa": [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]}),
+    );
+    assert_eq!(status, 200, "{v}");
+}
+
+/// With 256 requests in progress (bodies still arriving), one more gets 503 at once instead of
+/// waiting; once they are gone the server answers normally.
+#[test]
+fn requests_beyond_the_in_flight_limit_get_503_at_once() {
+    let _serial = one_at_a_time();
+    let mut server = Server::start();
+    let addr = server.addr.clone();
+    let head = format!(
+        "POST /api/forward HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: 100\r\n\r\n{{"
+    );
+    let pending: Vec<TcpStream> = (0..256)
+        .map(|_| {
+            let mut s = connect(&addr);
+            s.write_all(head.as_bytes()).unwrap();
+            s
+        })
+        .collect();
+    let normal = json!({"pressures_kpa": [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]});
+    // The server takes up the 256 requests within a few seconds: until then a probe may still
+    // be answered 200; then it must be refused with 503 promptly.
+    let start = Instant::now();
+    let refused = loop {
+        assert!(
+            start.elapsed() < Duration::from_secs(8),
+            "no 503 with 256 requests in progress"
+        );
+        let asked = Instant::now();
+        let (status, v) = post(&addr, "/api/forward", &normal);
+        if status == 503 {
+            break (v, asked.elapsed());
+        }
+        assert_eq!(status, 200, "{v}");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert!(
+        refused.0["error"]
+            .as_str()
+            .unwrap()
+            .contains("too many requests"),
+        "{}",
+        refused.0
+    );
+    assert!(
+        refused.1 < Duration::from_secs(1),
+        "503 after {:?}",
+        refused.1
+    );
+    drop(pending);
+    server.assert_running();
+    let start = Instant::now();
+    loop {
+        let (status, v) = post(&addr, "/api/forward", &normal);
+        if status == 200 {
+            break;
+        }
+        assert_eq!(status, 503, "{v}");
+        assert!(
+            start.elapsed() < Duration::from_secs(5),
+            "still refusing after the clients left"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
 }
