@@ -6,7 +6,7 @@
 //! The stack: hyper's HTTP/1 connections on a tokio runtime (header read timeout), tower-http's
 //! request-body limit, body read timeout and whole-request timeout, tower's concurrency limit with
 //! load shedding on all requests, and an axum router. Computations run on tokio's blocking pool
-//! behind a bounded queue ([`ComputeGate`]), so the async workers keep accepting connections while
+//! behind a bounded queue (`ComputeGate`), so the async workers keep accepting connections while
 //! the cores solve.
 
 pub mod api;
