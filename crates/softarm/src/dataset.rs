@@ -182,7 +182,7 @@ pub enum DataSetError {
         column: &'static str,
     },
     /// A cell is not a valid value for its column.
-    #[error("{origin}: line {line}, column {column_index} ({column}): {problem}: {value:?}")]
+    #[error("{origin}: line {line}, column {column_index} ({column}): {problem}: {}", excerpt(.value))]
     BadCell {
         /// File name.
         origin: String,
@@ -305,6 +305,15 @@ pub(crate) fn parse_finite(cell: &str) -> Result<f64, &'static str> {
     }
 }
 
+/// A cell quoted for an error message: at most 40 characters, then `…` and the length in bytes
+/// (a malformed cell may be megabytes long).
+pub(crate) fn excerpt(value: &str) -> String {
+    match value.char_indices().nth(40) {
+        None => format!("{value:?}"),
+        Some((cut, _)) => format!("{:?}… ({} bytes)", &value[..cut], value.len()),
+    }
+}
+
 /// Line of a record (from 1).
 fn line_of(record: &csv::StringRecord) -> u64 {
     record.position().map_or(0, |p| p.line())
@@ -405,15 +414,59 @@ impl DataSet {
                 _ => return Err(bad(&record, c_module, "not a module number (1, 2, …)")),
             };
             let num = |col: usize| parse_finite(cell(col)).map_err(|p| bad(&record, col, p));
-            let position_world_m = [num(cx)? / 1e3, num(cy)? / 1e3, num(cz)? / 1e3];
-            let pressures_pa = [num(cp1)? * 1e3, num(cp2)? * 1e3, num(cp3)? * 1e3];
+            // A finite number within the accepted magnitude of its quantity (crate::limits).
+            let bounded = |col: usize, limit: f64, problem: &'static str| {
+                num(col).and_then(|v| {
+                    if crate::limits::within(v, limit) {
+                        Ok(v)
+                    } else {
+                        Err(bad(&record, col, problem))
+                    }
+                })
+            };
+            let position = |col| {
+                bounded(
+                    col,
+                    crate::limits::MAX_POSITION_M * 1e3,
+                    "beyond the accepted magnitude of a position (1e7 mm)",
+                )
+            };
+            let pressure = |col| {
+                bounded(
+                    col,
+                    crate::limits::MAX_PRESSURE_PA / 1e3,
+                    "beyond the accepted magnitude of a pressure (1e6 kPa)",
+                )
+            };
+            let position_world_m = [
+                position(cx)? / 1e3,
+                position(cy)? / 1e3,
+                position(cz)? / 1e3,
+            ];
+            let pressures_pa = [
+                pressure(cp1)? * 1e3,
+                pressure(cp2)? * 1e3,
+                pressure(cp3)? * 1e3,
+            ];
             let mut load_values = [0.0; 6];
             let mut any_load = false;
             for (k, col) in layout.loads.iter().enumerate() {
                 if let Some(col) = *col {
                     if !cell(col).is_empty() {
                         any_load = true;
-                        load_values[k] = num(col)?;
+                        load_values[k] = if k < 3 {
+                            bounded(
+                                col,
+                                crate::limits::MAX_FORCE_N,
+                                "beyond the accepted magnitude of a force (1e9 N)",
+                            )?
+                        } else {
+                            bounded(
+                                col,
+                                crate::limits::MAX_MOMENT_NM * 1e3,
+                                "beyond the accepted magnitude of a moment (1e12 N·mm)",
+                            )?
+                        };
                     }
                 }
             }
@@ -656,5 +709,24 @@ b,1,4,5,6,40,50,60,
         assert_eq!(number(1e-7), "1e-7");
         assert_eq!(number(0.0), "0");
         assert_eq!(number(-12.5), "-12.5");
+    }
+
+    #[test]
+    fn a_bad_cell_is_quoted_as_a_short_excerpt() {
+        let huge = "7".repeat(100_000) + "x";
+        let text =
+            format!("trial,module,x_mm,y_mm,z_mm,p1_kpa,p2_kpa,p3_kpa\na,1,{huge},2,3,10,20,30\n");
+        let e = DataSet::from_csv_str(&text, "d.csv")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            format!(
+                "d.csv: line 2, column 3 (x_mm): not a number: \"{}\"… (100001 bytes)",
+                "7".repeat(40)
+            )
+        );
+        let e = DataSet::from_csv_str(&text.replace(&huge, "1.5x"), "d.csv").unwrap_err();
+        assert!(e.to_string().ends_with("not a number: \"1.5x\""), "{e}");
     }
 }
