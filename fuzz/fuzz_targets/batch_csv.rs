@@ -34,7 +34,12 @@ fn read(path: &str, columns: [&'static str; 3]) -> Option<Vec<PoseIn>> {
         Ok(poses) => {
             for p in &poses {
                 assert!(!p.id.is_empty(), "a pose with an empty id was accepted");
-                assert_eq!(p.modules.len(), modules, "pose {:?}: wrong module count", p.id);
+                assert_eq!(
+                    p.modules.len(),
+                    modules,
+                    "pose {:?}: wrong module count",
+                    p.id
+                );
                 for (m, row) in p.modules.iter().enumerate() {
                     let what = format!("pose {:?} module {}", p.id, m + 1);
                     assert_finite(&format!("{what} values"), &row.values);
@@ -57,17 +62,26 @@ fuzz_target!(|data: &[u8]| {
 
     if let Some(poses) = read(&path, ["x_mm", "y_mm", "z_mm"]) {
         for pose in poses.iter().take(INVERSE_POSES) {
-            let points: Vec<[f64; 3]> = pose.modules.iter().map(|r| r.values.map(|v| v / 1e3)).collect();
+            let points: Vec<[f64; 3]> = pose
+                .modules
+                .iter()
+                .map(|r| r.values.map(|v| v / 1e3))
+                .collect();
             match arm.inverse_statics(&points, &pose.loads()) {
                 Ok(sol) => {
-                    for (m, (module, spec)) in sol.modules.iter().zip(&arm.robot().modules).enumerate() {
+                    for (m, (module, spec)) in
+                        sol.modules.iter().zip(&arm.robot().modules).enumerate()
+                    {
                         let what = format!("inverse pose {:?} module {}", pose.id, m + 1);
                         assert_finite(&format!("{what} pressures_pa"), &module.pressures_pa);
                         assert_finite(&format!("{what} q"), &module.q);
                         assert_finite(&format!("{what} tip_world_m"), &module.tip_world_m);
                         if module.feasible {
                             assert!(
-                                module.pressures_pa.iter().all(|&p| p >= 0.0 && p <= spec.max_pressure_pa),
+                                module
+                                    .pressures_pa
+                                    .iter()
+                                    .all(|&p| p >= 0.0 && p <= spec.max_pressure_pa),
                                 "{what}: feasible with pressures {:?} Pa",
                                 module.pressures_pa
                             );
@@ -81,7 +95,11 @@ fuzz_target!(|data: &[u8]| {
 
     if let Some(poses) = read(&path, ["p1_kpa", "p2_kpa", "p3_kpa"]) {
         if let Some(pose) = poses.first() {
-            let pressures: Vec<[f64; 3]> = pose.modules.iter().map(|r| r.values.map(|v| v * 1e3)).collect();
+            let pressures: Vec<[f64; 3]> = pose
+                .modules
+                .iter()
+                .map(|r| r.values.map(|v| v * 1e3))
+                .collect();
             let options = ForwardOptions {
                 max_iterations: FORWARD_ITERATIONS,
                 ..ForwardOptions::default()
@@ -90,10 +108,16 @@ fuzz_target!(|data: &[u8]| {
                 Ok(sol) => {
                     let what = format!("forward pose {:?}", pose.id);
                     if sol.converged {
-                        assert_finite(&format!("{what} residual"), &[sol.residual, sol.min_eigenvalue]);
+                        assert_finite(
+                            &format!("{what} residual"),
+                            &[sol.residual, sol.min_eigenvalue],
+                        );
                         for (m, q) in sol.q.iter().enumerate() {
                             assert_finite(&format!("{what} module {} q", m + 1), q);
-                            assert_finite(&format!("{what} module {} tip", m + 1), &sol.tracked_world_m[m]);
+                            assert_finite(
+                                &format!("{what} module {} tip", m + 1),
+                                &sol.tracked_world_m[m],
+                            );
                         }
                     }
                 }

@@ -41,8 +41,16 @@ fuzz_target!(|data: &[u8]| {
     assert!(!ds.is_empty(), "an empty data set was accepted");
     let modules = ds.module_count();
     for trial in &ds.rows {
-        assert!(!trial.id.is_empty(), "a trial with an empty id was accepted");
-        assert_eq!(trial.modules.len(), modules, "trial {:?}: module count", trial.id);
+        assert!(
+            !trial.id.is_empty(),
+            "a trial with an empty id was accepted"
+        );
+        assert_eq!(
+            trial.modules.len(),
+            modules,
+            "trial {:?}: module count",
+            trial.id
+        );
         for (m, r) in trial.modules.iter().enumerate() {
             let what = format!("trial {:?} module {}", trial.id, m + 1);
             assert_finite(&format!("{what} position"), &r.position_world_m);
@@ -55,8 +63,9 @@ fuzz_target!(|data: &[u8]| {
     }
 
     let text = ds.to_csv_string();
-    let back = DataSet::from_csv_str(&text, "round trip")
-        .unwrap_or_else(|e| panic!("the CSV form of an accepted data set is refused: {e}\n{text:.2000}"));
+    let back = DataSet::from_csv_str(&text, "round trip").unwrap_or_else(|e| {
+        panic!("the CSV form of an accepted data set is refused: {e}\n{text:.2000}")
+    });
     assert_same_dataset("CSV round trip", &ds, &back);
 
     for arm in arms() {
@@ -68,7 +77,10 @@ fuzz_target!(|data: &[u8]| {
                         Ok(sol) => {
                             for (m, module) in sol.modules.iter().enumerate() {
                                 let what = format!("trial {:?} module {}", trial.id, m + 1);
-                                assert_finite(&format!("{what} inverse pressures"), &module.pressures_pa);
+                                assert_finite(
+                                    &format!("{what} inverse pressures"),
+                                    &module.pressures_pa,
+                                );
                                 assert_finite(&format!("{what} inverse q"), &module.q);
                             }
                         }

@@ -50,7 +50,10 @@ fuzz_target!(|data: &[u8]| -> Corpus {
 /// Every SI number of an accepted robot is finite, and the sizes that divide are positive.
 fn check_robot(r: &Robot) {
     assert_finite("gravity_m_s2", &r.gravity_m_s2);
-    assert!(!r.modules.is_empty(), "a robot without modules was accepted");
+    assert!(
+        !r.modules.is_empty(),
+        "a robot without modules was accepted"
+    );
     for (n, m) in r.modules.iter().enumerate() {
         let what = |q: &str| format!("module {}: {q}", n + 1);
         assert_finite(
@@ -108,7 +111,11 @@ fn assert_same_robot(a: &Robot, b: &Robot) {
             ("length_m", ma.length_m, mb.length_m),
             ("outer_radius_m", ma.outer_radius_m, mb.outer_radius_m),
             ("passage_radius_m", ma.passage_radius_m, mb.passage_radius_m),
-            ("youngs_modulus_pa", ma.youngs_modulus_pa, mb.youngs_modulus_pa),
+            (
+                "youngs_modulus_pa",
+                ma.youngs_modulus_pa,
+                mb.youngs_modulus_pa,
+            ),
             ("mass_kg", ma.mass_kg, mb.mass_kg),
             ("twist_rad", ma.twist_rad, mb.twist_rad),
             ("max_pressure_pa", ma.max_pressure_pa, mb.max_pressure_pa),
@@ -125,7 +132,11 @@ fn assert_same_robot(a: &Robot, b: &Robot) {
                 (ca.outer_radius_m, cb.outer_radius_m),
                 (ca.braid_angle_rad, cb.braid_angle_rad),
             ] {
-                assert!(close(x, y), "module {}: chamber value {x} became {y}", n + 1);
+                assert!(
+                    close(x, y),
+                    "module {}: chamber value {x} became {y}",
+                    n + 1
+                );
             }
         }
         assert_eq!(ma.tip_bodies.len(), mb.tip_bodies.len());

@@ -48,11 +48,18 @@ fuzz_target!(|data: &[u8]| {
             for p in &plateaus {
                 assert_finite("plateau", &[p.start_s, p.end_s, p.instant_s]);
                 assert!(p.start_s <= p.instant_s && p.instant_s <= p.end_s, "{p:?}");
-                assert!(p.start_s >= first && p.end_s <= last, "{p:?} outside {first}..{last}");
+                assert!(
+                    p.start_s >= first && p.end_s <= last,
+                    "{p:?} outside {first}..{last}"
+                );
                 assert!(p.start_s >= previous, "plateaus out of order: {p:?}");
                 previous = p.start_s;
             }
-            plateaus.iter().map(|p| p.instant_s).take(MAX_INSTANTS).collect()
+            plateaus
+                .iter()
+                .map(|p| p.instant_s)
+                .take(MAX_INSTANTS)
+                .collect()
         }
         Err(e) => {
             assert_bounded_error("detect_steady_states", ORIGIN, &e.to_string());

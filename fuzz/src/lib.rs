@@ -173,16 +173,37 @@ fn walk_json(what: &str, path: &str, v: &serde_json::Value, nullable: &[&str]) {
 /// differ from the original in its last bits, at most a few ulp): ids, splits and module counts
 /// exactly, numbers within 4 ε relative.
 pub fn assert_same_dataset(what: &str, a: &softarm::DataSet, b: &softarm::DataSet) {
-    let close = |x: f64, y: f64| x == y || (x - y).abs() <= 4.0 * f64::EPSILON * x.abs().max(y.abs());
+    let close =
+        |x: f64, y: f64| x == y || (x - y).abs() <= 4.0 * f64::EPSILON * x.abs().max(y.abs());
     assert_eq!(a.rows.len(), b.rows.len(), "{what}: trial count");
     for (ta, tb) in a.rows.iter().zip(&b.rows) {
         assert_eq!(ta.id, tb.id, "{what}: trial id");
         assert_eq!(ta.split, tb.split, "{what}: trial {:?} split", ta.id);
-        assert_eq!(ta.modules.len(), tb.modules.len(), "{what}: trial {:?}", ta.id);
+        assert_eq!(
+            ta.modules.len(),
+            tb.modules.len(),
+            "{what}: trial {:?}",
+            ta.id
+        );
         for (m, (ra, rb)) in ta.modules.iter().zip(&tb.modules).enumerate() {
-            let mut xa: Vec<f64> = ra.position_world_m.iter().chain(&ra.pressures_pa).copied().collect();
-            let mut xb: Vec<f64> = rb.position_world_m.iter().chain(&rb.pressures_pa).copied().collect();
-            assert_eq!(ra.load.is_some(), rb.load.is_some(), "{what}: trial {:?} load", ta.id);
+            let mut xa: Vec<f64> = ra
+                .position_world_m
+                .iter()
+                .chain(&ra.pressures_pa)
+                .copied()
+                .collect();
+            let mut xb: Vec<f64> = rb
+                .position_world_m
+                .iter()
+                .chain(&rb.pressures_pa)
+                .copied()
+                .collect();
+            assert_eq!(
+                ra.load.is_some(),
+                rb.load.is_some(),
+                "{what}: trial {:?} load",
+                ta.id
+            );
             for (load, out) in [(&ra.load, &mut xa), (&rb.load, &mut xb)] {
                 if let Some(l) = load {
                     out.extend(l.force_world_n.iter().chain(&l.moment_world_nm));
