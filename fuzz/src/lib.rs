@@ -23,9 +23,11 @@ pub const DEFAULT_MALLOC_LIMIT_MB: usize = 1024;
 
 /// Longest error message a reader may produce, in characters, not counting the origin (file
 /// name) it starts with: messages quote a short excerpt of a bad cell or line, never the whole
-/// of it. `SOFTARM_FUZZ_MAX_ERROR_CHARS` overrides it (to look past a known defect of this kind
-/// while it is being fixed).
-pub const MAX_ERROR_CHARS: usize = 1000;
+/// of it. The CLI quotes up to 200 characters of a header, escaped (a control character is
+/// written as `\u{4}`, up to 10 characters each): 2,500 leaves room for that and the fixed text,
+/// and still catches a whole echo of a long cell. `SOFTARM_FUZZ_MAX_ERROR_CHARS` overrides it
+/// (to look past a known defect of this kind while it is being fixed).
+pub const MAX_ERROR_CHARS: usize = 2500;
 
 fn max_error_chars() -> usize {
     static LIMIT: std::sync::OnceLock<usize> = std::sync::OnceLock::new();

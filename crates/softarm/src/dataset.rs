@@ -537,7 +537,9 @@ impl DataSet {
             .unwrap_or(0);
         let mut rows = Vec::with_capacity(order.len());
         for mut t in order {
-            let mut recs = Vec::with_capacity(modules);
+            // At most as many records as the trial has rows: `modules` comes from a cell and may
+            // be huge (the loop stops at the first missing module).
+            let mut recs = Vec::with_capacity(modules.min(t.modules.len()));
             for m in 1..=modules {
                 match t.modules.remove(&m) {
                     Some((rec, _)) => recs.push(rec),

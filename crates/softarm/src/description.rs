@@ -965,10 +965,7 @@ impl Robot {
     /// malformed TOML, missing, unknown or mistyped keys; [`DescriptionError::Invalid`] as
     /// [`Robot::from_spec`].
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Robot, DescriptionError> {
-        let spec: RobotSpec = toml::from_str(text).map_err(|e| DescriptionError::Parse {
-            origin: origin.to_string(),
-            message: e.to_string(),
-        })?;
+        let spec: RobotSpec = toml::from_str(text).map_err(|e| parse_error(origin, &e))?;
         Robot::from_spec(&spec, origin)
     }
 
@@ -1058,10 +1055,7 @@ impl RobotSpec {
     /// # Errors
     /// [`DescriptionError::Parse`] as [`Robot::from_toml_str`].
     pub fn from_toml_str(text: &str, origin: &str) -> Result<RobotSpec, DescriptionError> {
-        toml::from_str(text).map_err(|e| DescriptionError::Parse {
-            origin: origin.to_string(),
-            message: e.to_string(),
-        })
+        toml::from_str(text).map_err(|e| parse_error(origin, &e))
     }
 
     /// Loads a built-in description by name or a TOML file by path (as [`Robot::load`]), without
@@ -1090,6 +1084,28 @@ impl RobotSpec {
     /// The description as TOML text.
     pub fn to_toml_string(&self) -> String {
         toml::to_string(self).expect("a RobotSpec always serializes to TOML")
+    }
+}
+
+/// Longest line of a TOML parser message kept: the parser quotes the offending source line,
+/// which may be a whole file without line breaks.
+pub const PARSE_MESSAGE_LINE_CHARS: usize = 160;
+
+/// [`DescriptionError::Parse`] with every line of the parser's message cut to
+/// [`PARSE_MESSAGE_LINE_CHARS`] characters (`…` marks a cut).
+fn parse_error(origin: &str, e: &toml::de::Error) -> DescriptionError {
+    let message = e
+        .to_string()
+        .lines()
+        .map(|l| match l.char_indices().nth(PARSE_MESSAGE_LINE_CHARS) {
+            Some((cut, _)) => format!("{}…", &l[..cut]),
+            None => l.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    DescriptionError::Parse {
+        origin: origin.to_string(),
+        message,
     }
 }
 

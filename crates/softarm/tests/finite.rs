@@ -585,3 +585,43 @@ fn a_fit_that_collapses_a_parameter_is_reported_degenerate() {
         fit.diagnosis
     );
 }
+
+/// A TOML error quotes the offending line cut to 160 characters, not the whole of a long line
+/// (the API passes description errors of request bodies on as they are).
+#[test]
+fn toml_errors_quote_long_lines_cut_short() {
+    let text = format!("name = \"x\"\nlength_mm = 20.0 {}\n", "A".repeat(3000));
+    for message in [
+        softarm::RobotSpec::from_toml_str(&text, "t.toml")
+            .unwrap_err()
+            .to_string(),
+        softarm::Robot::from_toml_str(&text, "t.toml")
+            .unwrap_err()
+            .to_string(),
+    ] {
+        assert!(message.starts_with("t.toml: "), "{message}");
+        assert!(message.contains("line 2"), "{message}");
+        assert!(message.chars().count() < 600, "{} characters: {message}", message.chars().count());
+        for line in message.lines() {
+            assert!(line.chars().count() <= 161 + "t.toml: ".len(), "{line}");
+        }
+        assert!(message.contains('…'), "{message}");
+    }
+}
+
+/// A huge module number in a data set is a missing-module error, found at once, not a
+/// preallocation of that many records (64,252,494 records would take 6.7 GB).
+#[test]
+fn a_huge_module_number_in_a_data_set_is_an_error_without_a_huge_allocation() {
+    let text = "trial,module,x_mm,y_mm,z_mm,p1_kpa,p2_kpa,p3_kpa\n\
+                1,1,0,58,0,1,2,3\n\
+                2,64252494,0,58,0,1,2,3\n";
+    let start = std::time::Instant::now();
+    let e = softarm::DataSet::from_csv_str(text, "d.csv").unwrap_err();
+    assert!(
+        matches!(e, softarm::DataSetError::MissingModule { .. }),
+        "{e}"
+    );
+    assert!(e.to_string().starts_with("d.csv: "), "{e}");
+    assert!(start.elapsed() < std::time::Duration::from_secs(1));
+}
