@@ -601,7 +601,11 @@ fn toml_errors_quote_long_lines_cut_short() {
     ] {
         assert!(message.starts_with("t.toml: "), "{message}");
         assert!(message.contains("line 2"), "{message}");
-        assert!(message.chars().count() < 600, "{} characters: {message}", message.chars().count());
+        assert!(
+            message.chars().count() < 600,
+            "{} characters: {message}",
+            message.chars().count()
+        );
         for line in message.lines() {
             assert!(line.chars().count() <= 161 + "t.toml: ".len(), "{line}");
         }
