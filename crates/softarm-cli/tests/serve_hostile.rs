@@ -453,8 +453,8 @@ fn a_chunked_body_over_the_limit_gets_413() {
     assert_eq!(status, 200, "{v}");
 }
 
-/// With 256 requests in progress (bodies still arriving), one more gets 503 at once instead of
-/// waiting; once they are gone the server answers normally.
+/// With the 256 requests in progress that the server takes at once (bodies still arriving), more
+/// get 503 at once instead of waiting; once the clients are gone the server answers normally.
 #[test]
 fn requests_beyond_the_in_flight_limit_get_503_at_once() {
     let _serial = one_at_a_time();
@@ -463,7 +463,9 @@ fn requests_beyond_the_in_flight_limit_get_503_at_once() {
     let head = format!(
         "POST /api/forward HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: 100\r\n\r\n{{"
     );
-    let pending: Vec<TcpStream> = (0..256)
+    // 300, not 256: a probe below may be in progress when the last of these arrive, and take
+    // one of the 256 places.
+    let pending: Vec<TcpStream> = (0..300)
         .map(|_| {
             let mut s = connect(&addr);
             s.write_all(head.as_bytes()).unwrap();
@@ -471,13 +473,13 @@ fn requests_beyond_the_in_flight_limit_get_503_at_once() {
         })
         .collect();
     let normal = json!({"pressures_kpa": [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]});
-    // The server takes up the 256 requests within a few seconds: until then a probe may still
-    // be answered 200; then it must be refused with 503 promptly.
+    // Until the server has taken up the waiting requests a probe may still be answered 200;
+    // then it must be refused with 503 promptly.
     let start = Instant::now();
-    let refused = loop {
+    let (refused, took) = loop {
         assert!(
-            start.elapsed() < Duration::from_secs(8),
-            "no 503 with 256 requests in progress"
+            start.elapsed() < Duration::from_secs(4),
+            "no 503 with 300 requests waiting for their bodies"
         );
         let asked = Instant::now();
         let (status, v) = post(&addr, "/api/forward", &normal);
@@ -487,19 +489,9 @@ fn requests_beyond_the_in_flight_limit_get_503_at_once() {
         assert_eq!(status, 200, "{v}");
         std::thread::sleep(Duration::from_millis(50));
     };
-    assert!(
-        refused.0["error"]
-            .as_str()
-            .unwrap()
-            .contains("too many requests"),
-        "{}",
-        refused.0
-    );
-    assert!(
-        refused.1 < Duration::from_secs(1),
-        "503 after {:?}",
-        refused.1
-    );
+    let message = refused["error"].as_str().unwrap();
+    assert!(message.contains("too many requests"), "{message}");
+    assert!(took < Duration::from_secs(1), "503 after {took:?}");
     drop(pending);
     server.assert_running();
     let start = Instant::now();

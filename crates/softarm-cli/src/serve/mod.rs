@@ -45,6 +45,8 @@ pub const REQUEST_TIMEOUT: Duration = Duration::from_secs(10);
 pub const MAX_REQUESTS_IN_FLIGHT: usize = 256;
 /// Open connections; further clients wait in the kernel's accept queue until one closes.
 pub const MAX_CONNECTIONS: usize = 1024;
+/// Connections the kernel holds for the server before it accepts them.
+pub const ACCEPT_BACKLOG: u32 = 1024;
 /// Computations admitted at once, running or waiting for a slot; more get 503 at once.
 pub const MAX_QUEUED_COMPUTATIONS: usize = 64;
 /// Longest wait of an admitted computation for a free slot; then 503.
@@ -82,22 +84,18 @@ const ASSETS: &[(&str, &str, &str)] = &[
 /// `softarm serve`: binds, prints the URL and answers requests until killed.
 pub fn run(options: &Options) -> anyhow::Result<ExitCode> {
     let robots = Arc::new(Robots::new(options.robot)?);
-    let listener = std::net::TcpListener::bind((options.bind, options.port))
-        .with_context(|| format!("cannot listen on {}:{}", options.bind, options.port))?;
-    let addr = listener
-        .local_addr()
-        .context("the server has no local address")?;
-    listener
-        .set_nonblocking(true)
-        .context("a non-blocking listener")?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
         .context("starting the tokio runtime")?;
     let listener = {
         let _entered = runtime.enter();
-        tokio::net::TcpListener::from_std(listener).context("registering the listener")?
+        listen(options.bind, options.port)
+            .with_context(|| format!("cannot listen on {}:{}", options.bind, options.port))?
     };
+    let addr = listener
+        .local_addr()
+        .context("the server has no local address")?;
     println!(
         "softarm viewer: http://{addr}/  (robot {}; Ctrl-C stops)",
         options.robot
@@ -110,6 +108,31 @@ pub fn run(options: &Options) -> anyhow::Result<ExitCode> {
     });
     runtime.block_on(accept_loop(listener, app));
     Ok(ExitCode::SUCCESS)
+}
+
+/// A listener on the first address `bind` resolves to, with an accept backlog of
+/// [`ACCEPT_BACKLOG`] (std's and tokio's `bind` use 128: a burst of more connections would have
+/// some dropped and retried by the clients a second or more later).
+fn listen(bind: &str, port: u16) -> std::io::Result<tokio::net::TcpListener> {
+    use std::net::ToSocketAddrs;
+    let mut last = None;
+    for addr in (bind, port).to_socket_addrs()? {
+        let socket = if addr.is_ipv4() {
+            tokio::net::TcpSocket::new_v4()?
+        } else {
+            tokio::net::TcpSocket::new_v6()?
+        };
+        match socket
+            .bind(addr)
+            .and_then(|()| socket.listen(ACCEPT_BACKLOG))
+        {
+            Ok(listener) => return Ok(listener),
+            Err(e) => last = Some(e),
+        }
+    }
+    Err(last.unwrap_or_else(|| {
+        std::io::Error::new(std::io::ErrorKind::InvalidInput, "no address to bind")
+    }))
 }
 
 /// Computations running at once: twice the cores (at least 4), so that a quick request shares
