@@ -116,18 +116,23 @@ fn robot_check_fails_on_descriptions_the_computations_fail_on() {
         assert_eq!(out.status.code(), Some(1), "{line}: {}", text(&out.stdout));
         assert!(text(&out.stderr).contains(needle), "{}", text(&out.stderr));
     }
-    // Four gravity components: a malformed description naming the field.
+    // Four gravity components: a problem for `robot check` (exit 1), a malformed description
+    // for the computations (exit 2), naming the field.
     let robot = write(
         "g4.toml",
         &module_with("gravity_m_s2", "gravity_m_s2 = [0.0, 9.81, 0.0, 5.0]"),
     );
     let out = softarm(&["robot", "check", &robot]);
-    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(out.status.code(), Some(1));
     let err = text(&out.stderr);
     assert!(
         err.contains("gravity_m_s2") && err.contains("3 components"),
         "{err}"
     );
+    let poses = write("pose-g4.csv", POSE);
+    let out = softarm(&["inverse", "--robot", &robot, "--poses", &poses]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("3 components"));
 }
 
 /// `robot show` printed `inf`, which `robot check` then rejected: what `show` prints of an
@@ -260,12 +265,36 @@ fn actuator_rows_are_finite_or_name_the_problem() {
         }
         let out = softarm(&args);
         let stdout = text(&out.stdout);
-        assert_no_non_finite(&stdout);
-        assert!(stdout.contains("out of domain"), "{stdout}");
-        assert!(
-            stdout.contains("free-chamber pressure") || stdout.contains("λ2²"),
-            "{stdout}"
-        );
+        if json {
+            let rows: Value = serde_json::from_str(&stdout).unwrap();
+            for key in ["braided", "simplified"] {
+                // Either a finite pressure or null with the reason.
+                let p = &rows[0][format!("p_{key}_kpa")];
+                assert!(
+                    p.as_f64().is_some_and(f64::is_finite)
+                        || (p.is_null() && rows[0][format!("{key}_error")].is_string()),
+                    "{stdout}"
+                );
+            }
+            assert!(stdout.contains("free-chamber pressure"), "{stdout}");
+        } else {
+            // The two pressure cells of the row: each a finite number or "out of domain: …".
+            let row = stdout.lines().nth(2).unwrap();
+            let cells: Vec<&str> = row
+                .split("  ")
+                .map(str::trim)
+                .filter(|c| !c.is_empty())
+                .collect();
+            assert_eq!(cells[0], "1e+300", "{row}");
+            for cell in &cells[1..] {
+                assert!(
+                    cell.starts_with("out of domain: ")
+                        || cell.parse::<f64>().is_ok_and(f64::is_finite),
+                    "{row}"
+                );
+            }
+            assert!(row.contains("free-chamber pressure p [Pa]"), "{row}");
+        }
     }
 }
 
