@@ -8,6 +8,11 @@
 //! tip body (all counted from 1), the field as written in the file and the offending value. Inside
 //! the library a [`Robot`] is trusted.
 //!
+//! Every value is checked in SI after conversion against the accepted ranges of
+//! [`crate::limits`] (where the model's formulas stay finite), vectors must have exactly three
+//! components, and the derived quantities (masses, the section, each chamber at rest) must be
+//! finite: a description that validates is one every computation can work with.
+//!
 //! # File form
 //! ```toml
 //! name = "paper-arm"

@@ -13,6 +13,12 @@
 //! quaternion). Logs of loaded experiments add `fx_n, fy_n, fz_n, mx_nmm, my_nmm, mz_nmm`: the
 //! force/torque sensor on the tip, in the tip frame (all six or none).
 //!
+//! Every cell must be a finite number; pressures, positions, forces and torques must lie within
+//! the library's accepted magnitudes ([`crate::limits`]: 1e4 bar, 1e7 mm, 1e9 N, 1e12 N·mm), and
+//! the tip quaternion within [`QUATERNION_NORM_TOLERANCE`] of unit norm (a zero or tiny one is a
+//! logging fault, not a rotation) — otherwise an error names the line and the column(s). The
+//! converted values of an import are checked finite before they become a data set.
+//!
 //! # Conversion (what [`convert`] does to one averaged sample)
 //! With sample 0 (the first row, t = 0) as the reference ("tare"):
 //! * **pressures**: gauge = absolute − sample 0's reading, bar → Pa; channels p0, p1, p2 become

@@ -25,6 +25,14 @@
 //! **Uncertainty.** The standard error of each parameter is `sqrt(s² (JᵀJ)⁻¹_ii)` with
 //! `s² = ‖r‖²/(m − n)` (m residuals, n parameters) at the solution: the usual linearised estimate,
 //! in the parameter's unit.
+//!
+//! **Checks of the solution.** A run that meets a convergence criterion is still not a fit when
+//! a parameter is not determined inside the model's accepted ranges (one standard error, or 0.1 %
+//! of the value, away from the fitted value the description is refused: the optimum lies at or
+//! beyond the edge of the model, e.g. E → 0 against measured pressures that are all zero) —
+//! [`LmTermination::Degenerate`] — or when forward statics at the measured pressures fails on
+//! more than half of the training trials — [`LmTermination::ModelFailsAtSolution`]. Both count as
+//! not converged; [`Identification::diagnosis`] names the parameter or the trials.
 
 use nalgebra::{DMatrix, DVector, SVector};
 use num_dual::{Dual64, DualSVec64};
