@@ -48,7 +48,7 @@ fn module_with(key: &str, line: &str) -> String {
 
 /// No number of the output is NaN or infinite (CSV cells, JSON values and table words).
 fn assert_no_non_finite(out: &str) {
-    for word in out.split(|c: char| c == ',' || c == ' ' || c == ':' || c == '\n' || c == '[') {
+    for word in out.split([',', ' ', ':', '\n', '[']) {
         let w = word
             .trim()
             .trim_matches(|c| c == '"' || c == ']' || c == '}');
