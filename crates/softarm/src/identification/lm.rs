@@ -219,7 +219,10 @@ pub fn minimize_from(
             Some((_, c)) if rho > 0.0 => {
                 let decrease = cost - c;
                 let (r_acc, jac) = match problem.evaluate(&x_new, true) {
-                    Ok((r2, Some(j2))) => (r2, j2),
+                    // A Jacobian with a number that is not finite would poison every later step.
+                    Ok((r2, Some(j2))) if r2.iter().chain(j2.iter()).all(|v| v.is_finite()) => {
+                        (r2, j2)
+                    }
                     _ => {
                         // Evaluated once without the Jacobian but not with it: treat as rejected.
                         mu = Some(mu_now * nu);

@@ -294,6 +294,11 @@ pub fn identify(
         .evaluate_full(&x0, true)
         .map_err(IdentificationError::Start)?;
     let j0 = j0.expect("Jacobian requested");
+    if let Some(v) = r0.iter().chain(j0.iter()).find(|v| !v.is_finite()) {
+        return Err(IdentificationError::Start(format!(
+            "a residual or Jacobian entry at the start values is {v} (not finite)"
+        )));
+    }
     for (i, p) in params.iter().enumerate() {
         // Effect of a change by the parameter's own magnitude, in objective units (kPa or mm):
         // below 1e-9 it is rounding in the difference stencil, not an influence.
