@@ -170,7 +170,8 @@ impl<R: Read> BoundedReader<R> {
             .map(|s| s.trim().trim_matches('"'))
             .filter(|s| !s.is_empty() && self.line > 1);
         match name {
-            Some(n) => format!("column {}", excerpt(n).trim_matches('"')),
+            Some(n) if n.chars().count() <= EXCERPT_CHARS => format!("column {n}"),
+            Some(n) => format!("column {}", excerpt(n)),
             None => format!("column {}", self.field + 1),
         }
     }
@@ -325,11 +326,8 @@ mod tests {
 
     #[test]
     fn a_long_cell_names_line_and_column() {
-        let e = read_all(b"pose,module\n1,123456\n", SMALL).unwrap_err();
-        assert_eq!(
-            e.0,
-            "t.csv: line 2, column module: a cell longer than 5 bytes"
-        );
+        let e = read_all(b"pose,mod\n1,123456\n", SMALL).unwrap_err();
+        assert_eq!(e.0, "t.csv: line 2, column mod: a cell longer than 5 bytes");
         let e = read_all(b"a,bbbbbb\n", SMALL).unwrap_err();
         assert_eq!(e.0, "t.csv: line 1, column 2: a cell longer than 5 bytes");
         // Commas inside quotes do not end a cell.
@@ -348,7 +346,7 @@ mod tests {
             "t.csv: line 2: a row longer than 20 bytes (no line break?)"
         );
         // A line break inside quotes continues the row (and counts a line).
-        let e = read_all(b"a,b,c,d\n\"1\n2\",3,4,5,6,7,8\n", SMALL).unwrap_err();
+        let e = read_all(b"a,b,c,d\n\"1\n2\",3,4,5,6,7,8,9,0,1,2\n", SMALL).unwrap_err();
         assert!(e.0.starts_with("t.csv: line 3: a row longer"), "{e}");
         let e = read_all(&[b'0'; 200], Limits::DESCRIPTION).unwrap();
         assert_eq!(e.len(), 200);
