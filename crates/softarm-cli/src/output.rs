@@ -6,7 +6,8 @@
 //! (`.NAME.PID-N.softarm-tmp`); [`Output::commit`] renames it over the target, so the target is
 //! replaced in one step (with the previous file's permissions) and only on success. An output
 //! dropped without `commit` — a malformed row, a failed computation, a write error, a panic —
-//! removes its temporary file and leaves any previous file untouched. A target that exists but
+//! removes its temporary file and leaves any previous file untouched (a process killed by a
+//! signal runs no destructor: its temporary file stays, the target is untouched). A target that exists but
 //! is not a regular file (`/dev/null`, `/dev/full`, a named pipe) is written directly: it cannot
 //! be replaced.
 //!
