@@ -24,9 +24,9 @@
 //! different ids with the same hash would be reported as a reappearing pose: the chance is about
 //! n²/2⁶⁵ (3·10⁻⁸ for 10⁶ poses).
 //!
-//! Rows and cells are bounded ([`Limits::BATCH_CSV`]: 64 KiB a row, 1 KiB a cell), checked as
-//! the bytes arrive, so a file without line breaks fails at once instead of filling memory;
-//! messages quote at most an [`excerpt`] of a bad value.
+//! Rows are bounded ([`Limits::BATCH_CSV`]: 64 KiB) as the bytes arrive and cells (1 KiB,
+//! [`check_cells`]) as each record is parsed, so a file without line breaks fails at once
+//! instead of filling memory; messages quote at most an [`excerpt`] of a bad value.
 //!
 //! # Output
 //! CSV (header `pose,module,…`) or, with `--json`, a JSON array of row objects with the same keys
@@ -47,7 +47,9 @@ use rayon::prelude::*;
 use softarm::loads::Loads;
 
 use crate::fmt::{push_csv_text, push_f64, push_json_f64, push_json_text};
-use crate::input::{excerpt, excerpt_n, malformed, violation_in, BoundedReader, Limits, Malformed};
+use crate::input::{
+    check_cells, excerpt, excerpt_n, malformed, violation_in, BoundedReader, Limits, Malformed,
+};
 use crate::output::{diag, Output};
 
 /// Poses read, computed and written at a time.
@@ -282,6 +284,7 @@ struct PoseReader<R: Read> {
     layout: Layout,
     modules: usize,
     seen: PoseIdSet,
+    headers: ByteRecord,
     record: ByteRecord,
     pending: Option<Building>,
 }
@@ -298,6 +301,7 @@ impl<R: Read> PoseReader<R> {
             .trim(csv::Trim::All)
             .from_reader(src);
         let headers = rdr.byte_headers().map_err(|e| csv_error(file, &e))?.clone();
+        check_cells(file, 1, &headers, &ByteRecord::new())?;
         let layout = layout(file, &headers, value_cols)?;
         Ok(PoseReader {
             rdr,
@@ -305,6 +309,7 @@ impl<R: Read> PoseReader<R> {
             layout,
             modules,
             seen: PoseIdSet::default(),
+            headers,
             record: ByteRecord::new(),
             pending: None,
         })
@@ -380,6 +385,7 @@ impl<R: Read> PoseReader<R> {
                 return Ok((!chunk.is_empty()).then_some(chunk));
             }
             let line = self.record.position().map_or(0, |p| p.line());
+            check_cells(&self.file, line, &self.record, &self.headers)?;
             let id = self.text(line, self.layout.pose, "pose")?;
             if id.is_empty() {
                 return Err(self.cell_error(line, "pose", "empty pose id"));

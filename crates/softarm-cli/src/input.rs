@@ -72,32 +72,40 @@ pub struct Limits {
     pub max_file_bytes: Option<u64>,
     /// Longest line (CSV: row) \[bytes\].
     pub max_line_bytes: usize,
-    /// Longest cell \[bytes\]; `None` for text that is not CSV (TOML).
+    /// Longest cell \[bytes\]; `None` when cells are not checked here (TOML, or a batch CSV,
+    /// whose reader checks each record's cells: cheaper than looking at every byte).
     pub max_cell_bytes: Option<usize>,
+    /// CSV quoting: a line break inside `"…"` does not end the row.
+    pub csv_quotes: bool,
 }
 
 impl Limits {
-    /// A batch CSV (poses, pressures): streamed, any length, bounded rows and cells.
+    /// A batch CSV (poses, pressures): streamed, any length, bounded rows; the batch reader
+    /// checks each record's cells against [`MAX_CELL_BYTES`] (see [`check_cells`]).
     pub const BATCH_CSV: Limits = Limits {
         max_file_bytes: None,
         max_line_bytes: MAX_LINE_BYTES,
-        max_cell_bytes: Some(MAX_CELL_BYTES),
+        max_cell_bytes: None,
+        csv_quotes: true,
     };
-    /// A data set (tidy CSV).
+    /// A data set (tidy CSV), bounded rows and cells.
     pub const DATASET: Limits = Limits {
         max_file_bytes: Some(MAX_DATASET_BYTES),
-        ..Limits::BATCH_CSV
+        max_line_bytes: MAX_LINE_BYTES,
+        max_cell_bytes: Some(MAX_CELL_BYTES),
+        csv_quotes: true,
     };
-    /// A tracker log (CSV).
+    /// A tracker log (CSV), bounded rows and cells.
     pub const LOG: Limits = Limits {
         max_file_bytes: Some(MAX_LOG_BYTES),
-        ..Limits::BATCH_CSV
+        ..Limits::DATASET
     };
     /// A robot description (TOML).
     pub const DESCRIPTION: Limits = Limits {
         max_file_bytes: Some(MAX_DESCRIPTION_BYTES),
         max_line_bytes: MAX_LINE_BYTES,
         max_cell_bytes: None,
+        csv_quotes: false,
     };
 }
 
@@ -183,6 +191,12 @@ impl<R: Read> BoundedReader<R> {
     }
 
     /// Checks `bytes` (just read); an error for the first limit they break.
+    ///
+    /// Lengths are checked at every cell or row boundary and at the end of each buffer, so a
+    /// violation is found within one buffer of where it starts; the loop looks closer only at
+    /// the bytes at or below `,` (digits, letters, `.`, `-` pass with one comparison). About
+    /// 2 ns per byte: for the whole-file inputs (data sets, logs); batch files take
+    /// [`BoundedReader::scan_rows`].
     fn scan(&mut self, bytes: &[u8]) -> Result<(), io::Error> {
         self.total += bytes.len() as u64;
         if let Some(max) = self.limits.max_file_bytes {
@@ -195,61 +209,134 @@ impl<R: Read> BoundedReader<R> {
                 return Err(self.fail(msg));
             }
         }
-        let csv = self.limits.max_cell_bytes.is_some();
+        if self.limits.max_cell_bytes.is_none() {
+            return self.scan_rows(bytes);
+        }
+        let csv = true;
         let max_cell = self.limits.max_cell_bytes.unwrap_or(usize::MAX);
         let max_line = self.limits.max_line_bytes;
+        // Starts of the current row and cell, relative to `bytes` (negative: in an earlier
+        // buffer).
+        let mut row_start = -(self.row_bytes as isize);
+        let mut cell_start = -(self.cell_bytes as isize);
         for (i, &b) in bytes.iter().enumerate() {
-            if b == b'\n' {
-                self.line += 1;
-                if !self.in_quotes {
-                    if self.line == 2 && csv {
-                        self.header.extend_from_slice(&bytes[..i]);
-                    }
-                    self.row_bytes = 0;
-                    self.cell_bytes = 0;
-                    self.field = 0;
-                    continue;
+            if b > b',' {
+                continue;
+            }
+            let i = i as isize;
+            let ends_cell = match b {
+                b'\n' => {
+                    self.line += 1;
+                    !self.in_quotes
                 }
-            } else if csv {
-                if b == b'"' {
+                b'"' if csv => {
                     self.in_quotes = !self.in_quotes;
-                } else if b == b',' && !self.in_quotes {
-                    self.field += 1;
-                    self.cell_bytes = 0;
-                    self.row_bytes += 1;
-                    continue;
+                    false
                 }
+                b',' if csv => !self.in_quotes,
+                _ => false,
+            };
+            if !ends_cell {
+                continue;
             }
-            self.row_bytes += 1;
-            self.cell_bytes += 1;
-            if self.row_bytes > max_line {
-                let msg = format!(
-                    "{}: line {}: a {} longer than {} (no line break?)",
-                    self.file,
-                    self.line,
-                    if csv { "row" } else { "line" },
-                    size_text(max_line as u64)
-                );
-                return Err(self.fail(msg));
-            }
-            if self.cell_bytes > max_cell {
-                if self.line == 1 {
-                    self.header.extend_from_slice(&bytes[..i]);
+            // `i - start` bytes before this separator.
+            if (i - cell_start) as usize > max_cell || (i - row_start) as usize > max_line {
+                self.row_bytes = (i - row_start) as usize;
+                self.cell_bytes = (i - cell_start) as usize;
+                if b == b'\n' {
+                    // The violation is on the line just ended.
+                    self.line -= 1;
                 }
-                let msg = format!(
-                    "{}: line {}, {}: a cell longer than {}",
-                    self.file,
-                    self.line,
-                    self.column_name(),
-                    size_text(max_cell as u64)
-                );
-                return Err(self.fail(msg));
+                return Err(self.violation_error(&bytes[..i as usize]));
             }
+            if b == b'\n' {
+                if self.line == 2 && csv {
+                    self.header.extend_from_slice(&bytes[..i as usize]);
+                }
+                row_start = i + 1;
+                self.field = 0;
+            } else {
+                self.field += 1;
+            }
+            cell_start = i + 1;
+        }
+        let n = bytes.len() as isize;
+        self.row_bytes = (n - row_start) as usize;
+        self.cell_bytes = (n - cell_start) as usize;
+        if self.cell_bytes > max_cell || self.row_bytes > max_line {
+            return Err(self.violation_error(bytes));
         }
         if self.line == 1 && csv {
             self.header.extend_from_slice(bytes);
         }
         Ok(())
+    }
+
+    /// [`BoundedReader::scan`] without cells: only the line breaks (and, for CSV, the quotes)
+    /// are looked at, found by `memchr` (SIMD): 0.05–0.1 s of one core for the 137 MB of a
+    /// 10⁶-pose file, on the reader thread, against 0.3 s for the byte-by-byte scan.
+    fn scan_rows(&mut self, bytes: &[u8]) -> Result<(), io::Error> {
+        let max_line = self.limits.max_line_bytes;
+        let mut row_start = -(self.row_bytes as isize);
+        let mut pos = 0;
+        while pos < bytes.len() {
+            let rest = &bytes[pos..];
+            let hit = if self.limits.csv_quotes {
+                memchr::memchr2(b'\n', b'"', rest)
+            } else {
+                memchr::memchr(b'\n', rest)
+            };
+            let Some(k) = hit else { break };
+            let i = pos + k;
+            pos = i + 1;
+            if bytes[i] == b'"' {
+                self.in_quotes = !self.in_quotes;
+                continue;
+            }
+            self.line += 1;
+            if self.in_quotes {
+                continue;
+            }
+            if (i as isize - row_start) as usize > max_line {
+                self.row_bytes = (i as isize - row_start) as usize;
+                self.line -= 1;
+                return Err(self.violation_error(&bytes[..i]));
+            }
+            row_start = i as isize + 1;
+        }
+        self.row_bytes = (bytes.len() as isize - row_start) as usize;
+        if self.row_bytes > max_line {
+            return Err(self.violation_error(bytes));
+        }
+        Ok(())
+    }
+
+    /// The error for the current cell or row, over its limit; `before` is what this buffer
+    /// holds of line 1 when the violation is on it (to name the column).
+    fn violation_error(&mut self, before: &[u8]) -> io::Error {
+        let csv = self.limits.csv_quotes;
+        let max_cell = self.limits.max_cell_bytes.unwrap_or(usize::MAX);
+        let msg = if self.cell_bytes > max_cell {
+            if self.line == 1 {
+                self.header.extend_from_slice(before);
+            }
+            format!(
+                "{}: line {}, {}: a cell longer than {}",
+                self.file,
+                self.line,
+                self.column_name(),
+                size_text(max_cell as u64)
+            )
+        } else {
+            format!(
+                "{}: line {}: a {} longer than {} (no line break?)",
+                self.file,
+                self.line,
+                if csv { "row" } else { "line" },
+                size_text(self.limits.max_line_bytes as u64)
+            )
+        };
+        self.fail(msg)
     }
 }
 
@@ -261,6 +348,36 @@ impl<R: Read> Read for BoundedReader<R> {
         let n = self.inner.read(buf)?;
         self.scan(&buf[..n])?;
         Ok(n)
+    }
+}
+
+/// Checks the cells of one parsed CSV record against [`MAX_CELL_BYTES`]; `header` names the
+/// columns.
+///
+/// # Errors
+/// [`Malformed`] naming file, line and column.
+pub fn check_cells(
+    file: &str,
+    line: u64,
+    record: &csv::ByteRecord,
+    header: &csv::ByteRecord,
+) -> Result<(), Malformed> {
+    match record.iter().position(|c| c.len() > MAX_CELL_BYTES) {
+        None => Ok(()),
+        Some(k) => {
+            let name = String::from_utf8_lossy(header.get(k).unwrap_or_default()).into_owned();
+            let column = if name.is_empty() {
+                format!("column {}", k + 1)
+            } else if name.chars().count() <= EXCERPT_CHARS {
+                format!("column {name}")
+            } else {
+                format!("column {}", excerpt(&name))
+            };
+            Err(malformed!(
+                "{file}: line {line}, {column}: a cell longer than {}",
+                size_text(MAX_CELL_BYTES as u64)
+            ))
+        }
     }
 }
 
@@ -316,6 +433,11 @@ mod tests {
         max_file_bytes: Some(100),
         max_line_bytes: 20,
         max_cell_bytes: Some(5),
+        csv_quotes: true,
+    };
+    const ROWS_ONLY: Limits = Limits {
+        max_cell_bytes: None,
+        ..SMALL
     };
 
     #[test]
@@ -356,6 +478,16 @@ mod tests {
             e.0.contains("line 1: a line longer than 65536 bytes (64 KiB)"),
             "{e}"
         );
+        // Rows only (the batch reader's mode): the same row limits, quotes followed.
+        let text = b"a,bbbbbb\n1,\"2\n3\"\n";
+        assert_eq!(read_all(text, ROWS_ONLY).unwrap(), text);
+        let e = read_all(b"a,b\n1,2,3,4,5,6,7,8,9,0,1\n", ROWS_ONLY).unwrap_err();
+        assert_eq!(
+            e.0,
+            "t.csv: line 2: a row longer than 20 bytes (no line break?)"
+        );
+        let e = read_all(b"a,b,c,d\n\"1\n2\",3,4,5,6,7,8,9,0,1,2\n", ROWS_ONLY).unwrap_err();
+        assert!(e.0.starts_with("t.csv: line 3: a row longer"), "{e}");
         let many = b"1,2\n".repeat(30);
         let e = read_all(&many, SMALL).unwrap_err();
         assert_eq!(

@@ -748,7 +748,7 @@ fn input_without_line_breaks_fails_at_once_naming_the_limit() {
                 "--poses".into(),
                 "/dev/zero".into(),
             ],
-            "/dev/zero: line 1, column 1: a cell longer than 1024 bytes (1 KiB)",
+            "/dev/zero: line 1: a row longer than 65536 bytes (64 KiB)",
         ),
         (
             vec![
@@ -807,7 +807,7 @@ fn input_without_line_breaks_fails_at_once_naming_the_limit() {
                 "--out".into(),
                 d("f.svg"),
             ],
-            "/dev/zero: line 1, column 1: a cell longer than 1024 bytes (1 KiB)",
+            "/dev/zero: line 1: a row longer than 65536 bytes (64 KiB)",
         ),
     ];
     for (args, message) in cases {
@@ -857,12 +857,31 @@ fn long_cells_rows_and_files_are_refused_with_short_messages() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
+        stderr(&o).contains("poses.csv: line 2: a row longer than 65536 bytes (64 KiB)"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(stderr(&o).len() < 400, "{}", stderr(&o));
+    // A cell over 1 KiB in a row under 64 KiB: named by its column.
+    std::fs::write(
+        &poses,
+        format!("pose,module,x_mm,y_mm,z_mm\n1,1,0,{},0\n", "1".repeat(2000)),
+    )
+    .unwrap();
+    let o = softarm(&[
+        "inverse",
+        "--robot",
+        "stiff-flop-module",
+        "--poses",
+        s(&poses),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
         stderr(&o)
             .contains("poses.csv: line 2, column y_mm: a cell longer than 1024 bytes (1 KiB)"),
         "{}",
         stderr(&o)
     );
-    assert!(stderr(&o).len() < 400, "{}", stderr(&o));
     // A bad value under the cell limit is quoted as an excerpt: 40 characters, `…`, its length.
     let bad = format!("{}x", "9".repeat(999));
     let excerpt = format!("\"{}\"… (", "9".repeat(40));
