@@ -24,6 +24,7 @@
 //! weight_n = 0.38259                 # exactly one of weight_n, mass_g, density_kg_m3
 //! twist_deg = -31.2                  # default 0
 //! max_pressure_kpa = 100.0           # default 100
+//! min_pressure_kpa = 0.0             # default 0; lowest pressure the bounded inverse may send
 //! tracked_point_mm = [0.0, 0.0, 0.0] # optional, tip frame; default the tip itself
 //! notes = "free text"                # optional
 //!
@@ -107,6 +108,10 @@ fn default_gravity() -> [f64; 3] {
     DEFAULT_GRAVITY_M_S2
 }
 
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
 fn default_max_pressure() -> f64 {
     DEFAULT_MAX_PRESSURE_KPA
 }
@@ -165,6 +170,10 @@ pub struct ModuleSpec {
     /// Largest admissible channel pressure \[kPa\] (gauge), > 0; default 100.
     #[serde(default = "default_max_pressure")]
     pub max_pressure_kpa: f64,
+    /// Smallest admissible channel pressure \[kPa\] (gauge; negative = vacuum), finite and
+    /// `≤ max_pressure_kpa`; default 0. Bounds the pressures of the bounded inverse statics.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub min_pressure_kpa: f64,
     /// Tracked point (a marker) in the module's tip frame \[mm\]; default the tip itself.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tracked_point_mm: Option<[f64; 3]>,
@@ -356,7 +365,19 @@ fn build_module(
     let passage_ok = ck.non_negative(&ctx, "passage_radius_mm", m.passage_radius_mm);
     ck.positive(&ctx, "youngs_modulus_kpa", m.youngs_modulus_kpa);
     ck.finite(&ctx, "twist_deg", m.twist_deg);
-    ck.positive(&ctx, "max_pressure_kpa", m.max_pressure_kpa);
+    let max_ok = ck.positive(&ctx, "max_pressure_kpa", m.max_pressure_kpa);
+    if ck.finite(&ctx, "min_pressure_kpa", m.min_pressure_kpa)
+        && max_ok
+        && m.min_pressure_kpa > m.max_pressure_kpa
+    {
+        ck.push(
+            &ctx,
+            format!(
+                "min_pressure_kpa = {} must not exceed max_pressure_kpa = {}",
+                m.min_pressure_kpa, m.max_pressure_kpa
+            ),
+        );
+    }
     if let Some(p) = m.tracked_point_mm {
         ck.finite3(&ctx, "tracked_point_mm", p);
     }
@@ -574,6 +595,7 @@ fn build_module(
         mass_kg,
         twist_rad: m.twist_deg.to_radians(),
         max_pressure_pa: m.max_pressure_kpa * 1e3,
+        min_pressure_pa: m.min_pressure_kpa * 1e3,
         chambers: chambers.into_iter().map(|c| c.chamber).collect(),
         tip_bodies,
         tracked_point_m: m.tracked_point_mm.unwrap_or([0.0; 3]).map(mm),
@@ -701,6 +723,7 @@ impl Robot {
                     density_kg_m3: None,
                     twist_deg: m.twist_rad.to_degrees(),
                     max_pressure_kpa: m.max_pressure_pa / 1e3,
+                    min_pressure_kpa: m.min_pressure_pa / 1e3,
                     tracked_point_mm: (m.tracked_point_m != [0.0; 3])
                         .then(|| m.tracked_point_m.map(m_to_mm)),
                     notes: None,

@@ -111,6 +111,9 @@ pub struct Module {
     pub twist_rad: f64,
     /// Largest admissible channel pressure \[Pa\] (gauge).
     pub max_pressure_pa: f64,
+    /// Smallest admissible channel pressure \[Pa\] (gauge, `≤ max_pressure_pa`; default 0): the
+    /// lower bound of the bounded inverse statics.
+    pub min_pressure_pa: f64,
     /// The chambers; each belongs to one of the [`CHANNELS`] channels.
     pub chambers: Vec<Chamber>,
     /// Rigid bodies fixed to the tip.

@@ -23,10 +23,16 @@ use crate::robot::{Robot, CHANNELS};
 use nalgebra::{DMatrix, DVector, Matrix3, SVector};
 use num_dual::{gradient, hessian, Dual2SVec64, DualSVec64};
 
+pub mod bounded;
 mod forward;
 mod inverse;
+mod jacobian;
+pub use bounded::{
+    ActiveBound, BoundedOptions, BoundedSolution, BoundedTarget, BoundedTermination, ControlError,
+};
 pub use forward::{ForwardOptions, ForwardSolution, Termination};
 pub use inverse::{InverseSolution, ModuleInverse};
+pub use jacobian::EquilibriumJacobians;
 
 type M3 = Matrix3<f64>;
 

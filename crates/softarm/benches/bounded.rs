@@ -1,0 +1,86 @@
+//! Bounded inverse statics and Jacobians (targets of the control issue):
+//!
+//! | benchmark | target |
+//! |---|---|
+//! | `bounded/closed_2_free` — one pose of the two-module closed arm, the exact inverse feasible | ≤ 20 µs |
+//! | `bounded/closed_2_active` — a pose needing −8 kPa on one channel per module (bounds active) | ≤ 200 µs |
+//! | `bounded/chord_2_free`, `bounded/chord_2_active` — the same on `stiff-flop-2016` | ≤ 100 µs, ≤ 1 ms |
+//! | `jacobian/closed_2` — `dX/dp` and `dX/dF` at a given equilibrium | — |
+//!
+//! Run: `cargo bench -p softarm --bench bounded -- --warm-up-time 1 --measurement-time 3`.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use softarm::loads::Loads;
+use softarm::statics::{Arm, BoundedOptions, BoundedTarget, ForwardOptions};
+use softarm::{builtin_toml, Robot};
+
+/// The closed-section two-module arm of the identification tests (E = 40 kPa).
+const CLOSED_2: &str = include_str!("../tests/robots/closed-triad-2.toml");
+
+fn arm(text: &str) -> Arm {
+    Arm::from_description(Robot::from_toml_str(text, "bench").unwrap()).unwrap()
+}
+
+/// Targets: the tracked points of the equilibrium under pressures p.
+fn targets(arm: &Arm, p: &[[f64; 3]]) -> Vec<BoundedTarget> {
+    let sol = arm
+        .forward_statics(p, &Loads::none(), &ForwardOptions::default())
+        .unwrap();
+    assert!(sol.converged);
+    sol.tracked_world_m
+        .iter()
+        .enumerate()
+        .map(|(n, x)| BoundedTarget::new(n, *x))
+        .collect()
+}
+
+fn bounded(c: &mut Criterion) {
+    let mut g = c.benchmark_group("bounded");
+    for (name, text) in [
+        ("closed_2", CLOSED_2),
+        ("chord_2", builtin_toml("stiff-flop-2016").unwrap()),
+    ] {
+        let arm = arm(text);
+        let free = targets(&arm, &[[5e3, 12e3, 2e3], [9e3, 1e3, 14e3]]);
+        let active = targets(&arm, &[[-8e3, 12e3, 6e3], [9e3, -8e3, 14e3]]);
+        let options = BoundedOptions::default();
+        for (kind, t) in [("free", &free), ("active", &active)] {
+            let sol = arm
+                .bounded_inverse_statics(t, &Loads::none(), &options)
+                .unwrap();
+            assert!(sol.converged, "{name} {kind}: {}", sol.termination);
+            eprintln!(
+                "{name} {kind}: {} after {} iterations, residual {:?} m",
+                sol.termination, sol.iterations, sol.residual_m
+            );
+            g.bench_function(format!("{name}_{kind}"), |b| {
+                b.iter(|| {
+                    arm.bounded_inverse_statics(black_box(t), &Loads::none(), &options)
+                        .unwrap()
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+fn jacobian(c: &mut Criterion) {
+    let mut g = c.benchmark_group("jacobian");
+    let arm = arm(CLOSED_2);
+    let p = [[5e3, 12e3, 2e3], [9e3, 1e3, 14e3]];
+    let sol = arm
+        .forward_statics(&p, &Loads::none(), &ForwardOptions::default())
+        .unwrap();
+    g.bench_function("closed_2", |b| {
+        b.iter(|| {
+            arm.equilibrium_jacobians(black_box(&sol.q), &p, &Loads::none(), 1)
+                .unwrap()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bounded, jacobian);
+criterion_main!(benches);

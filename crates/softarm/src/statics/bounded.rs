@@ -1,0 +1,796 @@
+//! Bounded inverse statics: the channel pressures within `[p_min, p_max]` whose equilibrium puts
+//! the tracked points closest to their targets (MODEL.md §6).
+//!
+//! # Problem
+//! For targets `T_n` of a set S of modules with weights `w_n > 0`, find
+//!
+//! ```text
+//! min_p  f(p) = ½ Σ_(n ∈ S) w_n ‖X_n(Q*(p)) − T_n‖² + ½ ρ² ‖p − p_ref‖²   s.t.  lo ≤ p ≤ hi
+//! ```
+//!
+//! where `Q*(p)` is the equilibrium for the pressures p (forward statics, `r(Q*, p) = 0`),
+//! `lo`/`hi` are each module's `min_pressure`/`max_pressure` (narrowed to `start ± max_step` when a
+//! step limit is given) and `ρ ≥ 0` \[m/Pa\] an optional regularisation towards a reference
+//! pressure, which makes redundant cases (fewer targeted coordinates than channels) well posed.
+//!
+//! # Algorithm and why it is correct
+//! * **Fast path.** When every module is targeted, the kinematic inverse gives the unique
+//!   configuration with `X(Q) = T` and `A(Q) p = b(Q)` the unique pressures holding it (exact
+//!   inverse statics). If those pressures lie within the bounds, they are the answer: the tracking
+//!   term is zero there, its global minimum, and the pressures are feasible. (Regularisation only
+//!   ranks pressures of equal tracking error; with every module targeted there is one such
+//!   pressure, so it is not applied.)
+//! * **Otherwise** a projected Levenberg–Marquardt iteration over the pressures. The residual
+//!   vector is `e = (√w_n (X_n − T_n))_(n ∈ S) ⊕ ρ (p − p_ref)` and its Jacobian uses the exact
+//!   implicit derivative of the equilibrium, `dX/dp = (∂X/∂Q) K⁻¹ A` (see
+//!   [`equilibrium_jacobians`](crate::statics::Arm::equilibrium_jacobians)); the gradient is
+//!   `g = Jᵀe`. At each iterate the active set is the channels at a bound whose gradient points out
+//!   of the box (`g_i > 0` at `lo`, `g_i < 0` at `hi`); the step solves
+//!   `(J_Fᵀ J_F + λ D_F) δ_F = −g_F` on the free channels, is projected onto the box, and is
+//!   accepted only if f decreases (every trial is a converged forward solve, warm-started from the
+//!   current equilibrium, so every accepted iterate is an equilibrium). As λ grows the projected
+//!   step tends to a short projected-gradient step, which decreases f whenever the iterate is not
+//!   stationary; so the iteration stops only at a point where no descent is possible.
+//! * **Stopping** is the first-order (KKT) condition of the box problem: on the free channels the
+//!   gradient vanishes (`|g_i| ≤ tol · ‖J_:,i‖ ‖e‖`, a scale-free angle test), and every channel at a
+//!   bound has a multiplier of the right sign (`g_i ≥ 0` at `lo`, `≤ 0` at `hi`: pushing the
+//!   pressure into the box would not reduce the error). A zero tracking error also stops it.
+//!
+//! The result is a local optimum; for targets outside the workspace it is the nearest reachable
+//! point (in the weighted sense), reported with its residual, not an error.
+
+use super::{Arm, ForwardOptions, StaticsError, FEASIBILITY_SLACK};
+use crate::loads::{ArmFrames, Loads};
+use crate::math::Vec3;
+use crate::robot::CHANNELS;
+use nalgebra::{DMatrix, DVector};
+
+/// Problems with the inputs of bounded inverse statics, Jacobians and paths.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControlError {
+    /// Invalid input of the underlying statics (module counts, non-finite numbers, loads, domain).
+    #[error(transparent)]
+    Statics(#[from] StaticsError),
+    /// No target given.
+    #[error("no target given: name at least one module's tracked point")]
+    NoTargets,
+    /// A module number outside the robot.
+    #[error("module {module} does not exist (the robot has {modules})")]
+    TargetModule {
+        /// Module (from 1).
+        module: usize,
+        /// Modules of the robot.
+        modules: usize,
+    },
+    /// Two targets for one module.
+    #[error("module {module} has more than one target")]
+    DuplicateTarget {
+        /// Module (from 1).
+        module: usize,
+    },
+    /// A weight that is not a positive finite number.
+    #[error("module {module}: target weight {value} must be a positive finite number")]
+    Weight {
+        /// Module (from 1).
+        module: usize,
+        /// The weight given.
+        value: f64,
+    },
+    /// A non-finite or out-of-range option.
+    #[error("{what} = {value}: {requirement}")]
+    Option {
+        /// Which option.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+        /// What is required.
+        requirement: &'static str,
+    },
+    /// Pressure bounds with `min > max`.
+    #[error("module {module}: min pressure {min_kpa} kPa exceeds max pressure {max_kpa} kPa")]
+    Bounds {
+        /// Module (from 1).
+        module: usize,
+        /// Lower bound \[kPa\].
+        min_kpa: f64,
+        /// Upper bound \[kPa\].
+        max_kpa: f64,
+    },
+    /// The stiffness K is singular at the equilibrium (no Jacobian: a buckling point).
+    #[error(
+        "the stiffness matrix is singular at this equilibrium (a buckling point): no Jacobian"
+    )]
+    SingularStiffness,
+    /// Forward statics did not converge where an equilibrium was required.
+    #[error("forward statics did not converge: {0}")]
+    NotConverged(String),
+}
+
+/// A target for one module's tracked point.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BoundedTarget {
+    /// Module, 0-based.
+    pub module: usize,
+    /// Target of the tracked point in the world \[m\].
+    pub point_world_m: [f64; 3],
+    /// Weight `w_n` (> 0) of this module's squared error.
+    pub weight: f64,
+}
+
+impl BoundedTarget {
+    /// A target of weight 1.
+    pub fn new(module: usize, point_world_m: [f64; 3]) -> Self {
+        BoundedTarget {
+            module,
+            point_world_m,
+            weight: 1.0,
+        }
+    }
+}
+
+/// Whether a channel pressure ends at a bound.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum ActiveBound {
+    /// Strictly inside its bounds.
+    Free,
+    /// At its lower bound.
+    Lower,
+    /// At its upper bound.
+    Upper,
+}
+
+/// Why the bounded inverse stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum BoundedTermination {
+    /// The exact inverse statics is within the bounds (fast path).
+    Exact,
+    /// The tracking error reached zero (below 1e-12 m).
+    Reached,
+    /// First-order optimality (KKT) to tolerance, with a non-zero error.
+    Stationary,
+    /// No step reduced the objective before the conditions were met.
+    NoDecrease,
+    /// Iteration limit reached.
+    MaxIterations,
+    /// No pressure in the bounds has a converged equilibrium to start from.
+    NoEquilibrium,
+}
+
+impl std::fmt::Display for BoundedTermination {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            BoundedTermination::Exact => "exact",
+            BoundedTermination::Reached => "reached",
+            BoundedTermination::Stationary => "nearest",
+            BoundedTermination::NoDecrease => "no-decrease",
+            BoundedTermination::MaxIterations => "max-iterations",
+            BoundedTermination::NoEquilibrium => "no-equilibrium",
+        })
+    }
+}
+
+/// Options of the bounded inverse.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoundedOptions {
+    /// `ρ` \[m/Pa\] of the regularisation `½ ρ² ‖p − p_ref‖²`; 0 (default) = none.
+    pub regularization_m_per_pa: f64,
+    /// `p_ref` \[Pa\] per module; default the lower bounds.
+    pub reference_pa: Option<Vec<[f64; CHANNELS]>>,
+    /// Warm start: pressures \[Pa\] of a nearby solution (a path's previous step).
+    pub start_pa: Option<Vec<[f64; CHANNELS]>>,
+    /// Warm start: the equilibrium q of `start_pa`.
+    pub start_q: Option<Vec<[f64; 3]>>,
+    /// Largest change of any channel pressure from `start_pa` \[Pa\] (needs `start_pa`).
+    pub max_step_pa: Option<f64>,
+    /// Iteration limit of the Levenberg–Marquardt loop.
+    pub max_iterations: usize,
+    /// Stationarity tolerance (the angle test in the module docs).
+    pub tolerance: f64,
+}
+
+impl Default for BoundedOptions {
+    fn default() -> Self {
+        BoundedOptions {
+            regularization_m_per_pa: 0.0,
+            reference_pa: None,
+            start_pa: None,
+            start_q: None,
+            max_step_pa: None,
+            max_iterations: 100,
+            tolerance: 1e-8,
+        }
+    }
+}
+
+/// Result of the bounded inverse.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct BoundedSolution {
+    /// Channel pressures \[Pa\] per module, within the bounds.
+    pub pressures_pa: Vec<[f64; CHANNELS]>,
+    /// Equilibrium q per module.
+    pub q: Vec<[f64; 3]>,
+    /// Tracked points of the equilibrium in the world \[m\].
+    pub tracked_world_m: Vec<[f64; 3]>,
+    /// Distance from the target \[m\] per module (`None` for modules without a target).
+    pub residual_m: Vec<Option<f64>>,
+    /// Which channels end at a bound.
+    pub active: Vec<[ActiveBound; CHANNELS]>,
+    /// Bounds used \[Pa\] (the description's, narrowed by a step limit).
+    pub lower_pa: Vec<[f64; CHANNELS]>,
+    /// Upper bounds used \[Pa\].
+    pub upper_pa: Vec<[f64; CHANNELS]>,
+    /// `∂f/∂p` at the result \[m²/Pa\] (the KKT multipliers of active bounds).
+    pub gradient: Vec<[f64; CHANNELS]>,
+    /// The objective f \[m²\].
+    pub objective_m2: f64,
+    /// First-order optimality: the largest gradient angle `|g_i| / (‖J_:,i‖ ‖e‖)` over the channels
+    /// not held at a bound (0 on the fast path).
+    pub stationarity: f64,
+    /// Stopped at an optimum (exact, reached or stationary).
+    pub converged: bool,
+    /// Why it stopped.
+    pub termination: BoundedTermination,
+    /// Levenberg–Marquardt iterations (0 on the fast path).
+    pub iterations: usize,
+}
+
+/// One evaluated iterate: an equilibrium and its residual vector.
+struct Iterate {
+    p: DVector<f64>,
+    q: Vec<Vec3<f64>>,
+    x: Vec<[f64; 3]>,
+    e: DVector<f64>,
+    f: f64,
+}
+
+/// Validated problem data.
+struct Problem<'a> {
+    arm: &'a Arm,
+    loads: &'a Loads,
+    /// (module, target, √w).
+    targets: Vec<(usize, Vec3<f64>, f64)>,
+    lo: DVector<f64>,
+    hi: DVector<f64>,
+    rho: f64,
+    reference: DVector<f64>,
+}
+
+fn flatten(p: &[[f64; CHANNELS]]) -> DVector<f64> {
+    DVector::from_iterator(CHANNELS * p.len(), p.iter().flatten().copied())
+}
+
+fn unflatten(p: &DVector<f64>) -> Vec<[f64; CHANNELS]> {
+    p.as_slice()
+        .chunks(CHANNELS)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect()
+}
+
+fn check_pressures(
+    what: &'static str,
+    p: &[[f64; CHANNELS]],
+    modules: usize,
+) -> Result<(), ControlError> {
+    if p.len() != modules {
+        return Err(StaticsError::ModuleCount {
+            expected: modules,
+            got: p.len(),
+        }
+        .into());
+    }
+    for (n, v) in p.iter().enumerate() {
+        if !v.iter().all(|x| x.is_finite()) {
+            return Err(StaticsError::NotFinite {
+                module: n + 1,
+                what,
+            }
+            .into());
+        }
+    }
+    Ok(())
+}
+
+impl<'a> Problem<'a> {
+    fn new(
+        arm: &'a Arm,
+        targets: &[BoundedTarget],
+        loads: &'a Loads,
+        options: &BoundedOptions,
+    ) -> Result<Self, ControlError> {
+        let nmod = arm.module_count();
+        arm.validate_inputs(nmod, loads)?;
+        if targets.is_empty() {
+            return Err(ControlError::NoTargets);
+        }
+        let mut seen = vec![false; nmod];
+        let mut list = Vec::with_capacity(targets.len());
+        for t in targets {
+            if t.module >= nmod {
+                return Err(ControlError::TargetModule {
+                    module: t.module + 1,
+                    modules: nmod,
+                });
+            }
+            if seen[t.module] {
+                return Err(ControlError::DuplicateTarget {
+                    module: t.module + 1,
+                });
+            }
+            seen[t.module] = true;
+            if !(t.weight.is_finite() && t.weight > 0.0) {
+                return Err(ControlError::Weight {
+                    module: t.module + 1,
+                    value: t.weight,
+                });
+            }
+            if !t.point_world_m.iter().all(|v| v.is_finite()) {
+                return Err(StaticsError::NotFinite {
+                    module: t.module + 1,
+                    what: "target position",
+                }
+                .into());
+            }
+            list.push((t.module, Vec3::from(t.point_world_m), t.weight.sqrt()));
+        }
+        list.sort_by_key(|t| t.0);
+        let rho = options.regularization_m_per_pa;
+        if !(rho.is_finite() && rho >= 0.0) {
+            return Err(ControlError::Option {
+                what: "regularization",
+                value: rho,
+                requirement: "must be a finite number ≥ 0",
+            });
+        }
+        if !(options.tolerance.is_finite() && options.tolerance > 0.0) {
+            return Err(ControlError::Option {
+                what: "tolerance",
+                value: options.tolerance,
+                requirement: "must be a positive finite number",
+            });
+        }
+        let mut lo = DVector::zeros(CHANNELS * nmod);
+        let mut hi = DVector::zeros(CHANNELS * nmod);
+        for (n, m) in arm.robot.modules.iter().enumerate() {
+            if !(m.min_pressure_pa <= m.max_pressure_pa) {
+                return Err(ControlError::Bounds {
+                    module: n + 1,
+                    min_kpa: m.min_pressure_pa / 1e3,
+                    max_kpa: m.max_pressure_pa / 1e3,
+                });
+            }
+            for k in 0..CHANNELS {
+                lo[CHANNELS * n + k] = m.min_pressure_pa;
+                hi[CHANNELS * n + k] = m.max_pressure_pa;
+            }
+        }
+        if let Some(s) = &options.start_pa {
+            check_pressures("start pressure", s, nmod)?;
+        }
+        if let Some(q) = &options.start_q {
+            if q.len() != nmod {
+                return Err(StaticsError::ModuleCount {
+                    expected: nmod,
+                    got: q.len(),
+                }
+                .into());
+            }
+        }
+        if let Some(step) = options.max_step_pa {
+            if !(step.is_finite() && step > 0.0) {
+                return Err(ControlError::Option {
+                    what: "max pressure step [Pa]",
+                    value: step,
+                    requirement: "must be a positive finite number",
+                });
+            }
+            let Some(s) = &options.start_pa else {
+                return Err(ControlError::Option {
+                    what: "max pressure step [Pa]",
+                    value: step,
+                    requirement: "needs the start pressures it limits the change from",
+                });
+            };
+            // The window around the start (itself moved into the bounds first).
+            let s = flatten(s).zip_zip_map(&lo, &hi, |s, l, h| s.clamp(l, h));
+            for i in 0..lo.len() {
+                lo[i] = lo[i].max(s[i] - step);
+                hi[i] = hi[i].min(s[i] + step);
+            }
+        }
+        let reference = match &options.reference_pa {
+            Some(r) => {
+                check_pressures("reference pressure", r, nmod)?;
+                flatten(r)
+            }
+            None => lo.clone(),
+        };
+        Ok(Problem {
+            arm,
+            loads,
+            targets: list,
+            lo,
+            hi,
+            rho,
+            reference,
+        })
+    }
+
+    fn clamp(&self, p: &DVector<f64>) -> DVector<f64> {
+        p.zip_zip_map(&self.lo, &self.hi, |p, l, h| p.clamp(l, h))
+    }
+
+    fn residual_len(&self) -> usize {
+        3 * self.targets.len() + if self.rho > 0.0 { self.lo.len() } else { 0 }
+    }
+
+    fn residual(&self, x: &[[f64; 3]], p: &DVector<f64>) -> DVector<f64> {
+        let mut e = DVector::zeros(self.residual_len());
+        for (r, (m, t, sw)) in self.targets.iter().enumerate() {
+            for i in 0..3 {
+                e[3 * r + i] = sw * (x[*m][i] - t[i]);
+            }
+        }
+        if self.rho > 0.0 {
+            let off = 3 * self.targets.len();
+            for i in 0..p.len() {
+                e[off + i] = self.rho * (p[i] - self.reference[i]);
+            }
+        }
+        e
+    }
+
+    /// The equilibrium for p (warm-started from `start`), or `None` when forward statics fails.
+    fn evaluate(&self, p: DVector<f64>, start: Option<&[Vec3<f64>]>) -> Option<Iterate> {
+        let pressures = unflatten(&p);
+        let options = ForwardOptions {
+            start: start.map(|s| s.iter().map(|q| [q[0], q[1], q[2]]).collect()),
+            ..ForwardOptions::default()
+        };
+        let sol = self
+            .arm
+            .forward_statics(&pressures, self.loads, &options)
+            .ok()?;
+        if !sol.converged {
+            return None;
+        }
+        let e = self.residual(&sol.tracked_world_m, &p);
+        Some(Iterate {
+            f: 0.5 * e.norm_squared(),
+            q: sol.q.iter().map(|q| Vec3::from(*q)).collect(),
+            x: sol.tracked_world_m,
+            e,
+            p,
+        })
+    }
+
+    /// Jacobian of the residual vector with respect to p at an iterate.
+    fn jacobian(&self, it: &Iterate) -> Result<DMatrix<f64>, ControlError> {
+        let pressures = unflatten(&it.p);
+        let k = self.arm.residual_jacobian(&it.q, &pressures, self.loads);
+        let jac = self.arm.jacobians_with_stiffness(&it.q, k, 0)?;
+        let mut j = DMatrix::zeros(self.residual_len(), self.lo.len());
+        for (r, (m, _, sw)) in self.targets.iter().enumerate() {
+            j.rows_mut(3 * r, 3)
+                .copy_from(&(jac.dx_dp.rows(3 * m, 3) * *sw));
+        }
+        if self.rho > 0.0 {
+            let off = 3 * self.targets.len();
+            for i in 0..self.lo.len() {
+                j[(off + i, i)] = self.rho;
+            }
+        }
+        Ok(j)
+    }
+
+    fn tracking_error(&self, x: &[[f64; 3]]) -> f64 {
+        self.targets
+            .iter()
+            .map(|(m, t, _)| (Vec3::from(x[*m]) - t).norm_squared())
+            .sum::<f64>()
+            .sqrt()
+    }
+}
+
+/// Stationarity accepted when no step can decrease f any more: `θ ≈ √(1e-13)` (f is evaluated
+/// to ~1e-13 relative), with a margin.
+const FLOOR_STATIONARITY: f64 = 1e-6;
+
+/// Channels not held at a bound: a channel at a bound is held when its gradient points out of the
+/// box (`g_i > 0` at `lo`, `g_i < 0` at `hi`).
+fn free_channels(problem: &Problem, p: &DVector<f64>, g: &DVector<f64>) -> Vec<usize> {
+    (0..p.len())
+        .filter(|&i| {
+            !((p[i] <= problem.lo[i] && g[i] > 0.0) || (p[i] >= problem.hi[i] && g[i] < 0.0))
+        })
+        .collect()
+}
+
+/// The largest gradient angle over the free channels, `|g_i| / (‖J_:,i‖ ‖e‖)` (0 for channels that
+/// move nothing).
+fn stationarity(j: &DMatrix<f64>, e: &DVector<f64>, g: &DVector<f64>, free: &[usize]) -> f64 {
+    let enorm = e.norm();
+    free.iter()
+        .map(|&i| {
+            let scale = j.column(i).norm() * enorm;
+            if scale > 0.0 {
+                g[i].abs() / scale
+            } else {
+                0.0
+            }
+        })
+        .fold(0.0, f64::max)
+}
+
+impl Arm {
+    /// Bounded inverse statics (see the [module docs](self)): the channel pressures within each
+    /// module's `[min_pressure, max_pressure]` whose equilibrium under gravity, tip bodies and
+    /// `loads` brings the tracked points of the targeted modules closest to their targets.
+    ///
+    /// # Errors
+    /// Bad input only ([`ControlError`]): no target, a target module outside the robot or given
+    /// twice, a weight ≤ 0, non-finite numbers, bounds with min > max, bad options. Unreachable
+    /// targets are answered with the nearest reachable point.
+    pub fn bounded_inverse_statics(
+        &self,
+        targets: &[BoundedTarget],
+        loads: &Loads,
+        options: &BoundedOptions,
+    ) -> Result<BoundedSolution, ControlError> {
+        let problem = Problem::new(self, targets, loads, options)?;
+        let nmod = self.module_count();
+        let slack = |i: usize| FEASIBILITY_SLACK * problem.lo[i].abs().max(problem.hi[i].abs());
+        // Fast path: every module targeted and the exact inverse within the bounds.
+        let mut exact_start = None;
+        if problem.targets.len() == nmod {
+            let points: Vec<[f64; 3]> = problem
+                .targets
+                .iter()
+                .map(|(_, t, _)| [t[0], t[1], t[2]])
+                .collect();
+            if let Ok(inv) = self.inverse_statics(&points, loads) {
+                let p = flatten(
+                    &inv.modules
+                        .iter()
+                        .map(|m| m.pressures_pa)
+                        .collect::<Vec<_>>(),
+                );
+                let inside = (0..p.len())
+                    .all(|i| p[i] >= problem.lo[i] - slack(i) && p[i] <= problem.hi[i] + slack(i));
+                let q: Vec<Vec3<f64>> = inv.modules.iter().map(|m| Vec3::from(m.q)).collect();
+                if inside {
+                    return Ok(self.exact_solution(&problem, p, &q));
+                }
+                exact_start = Some((problem.clamp(&p), q));
+            }
+        }
+        // The start: the clamped exact inverse, else the warm start, else the reference.
+        let warm_q: Option<Vec<Vec3<f64>>> = options
+            .start_q
+            .as_ref()
+            .map(|s| s.iter().map(|q| Vec3::from(*q)).collect());
+        let mut candidates: Vec<(DVector<f64>, Option<Vec<Vec3<f64>>>)> = Vec::new();
+        if let Some((p, _)) = exact_start {
+            candidates.push((p, warm_q.clone()));
+        }
+        if let Some(s) = &options.start_pa {
+            candidates.push((problem.clamp(&flatten(s)), warm_q.clone()));
+        }
+        candidates.push((problem.clamp(&problem.reference), None));
+        candidates.push((problem.lo.clone(), None));
+        let mut current = None;
+        for (p, q) in candidates {
+            if let Some(it) = problem
+                .evaluate(p.clone(), q.as_deref())
+                .or_else(|| problem.evaluate(p, None))
+            {
+                current = Some(it);
+                break;
+            }
+        }
+        let Some(mut cur) = current else {
+            return Ok(BoundedSolution {
+                pressures_pa: unflatten(&problem.lo),
+                q: vec![[f64::NAN; 3]; nmod],
+                tracked_world_m: vec![[f64::NAN; 3]; nmod],
+                residual_m: vec![None; nmod],
+                active: vec![[ActiveBound::Lower; CHANNELS]; nmod],
+                lower_pa: unflatten(&problem.lo),
+                upper_pa: unflatten(&problem.hi),
+                gradient: vec![[f64::NAN; CHANNELS]; nmod],
+                objective_m2: f64::NAN,
+                stationarity: f64::NAN,
+                converged: false,
+                termination: BoundedTermination::NoEquilibrium,
+                iterations: 0,
+            });
+        };
+        let mut lambda = 1e-6;
+        let mut iterations = 0;
+        let mut jac = problem.jacobian(&cur)?;
+        let termination = loop {
+            let g = jac.transpose() * &cur.e;
+            let free = free_channels(&problem, &cur.p, &g);
+            if problem.tracking_error(&cur.x) <= 1e-12 {
+                break BoundedTermination::Reached;
+            }
+            if stationarity(&jac, &cur.e, &g, &free) <= options.tolerance {
+                break BoundedTermination::Stationary;
+            }
+            if iterations >= options.max_iterations {
+                break BoundedTermination::MaxIterations;
+            }
+            iterations += 1;
+            let jf = DMatrix::from_fn(jac.nrows(), free.len(), |r, c| jac[(r, free[c])]);
+            let h = jf.transpose() * &jf;
+            let gf = DVector::from_fn(free.len(), |c, _| g[free[c]]);
+            let dmax = (0..free.len()).map(|c| h[(c, c)]).fold(0.0, f64::max);
+            let mut accepted = None;
+            let mut first = true;
+            while lambda <= 1e12 {
+                let mut m = h.clone();
+                for c in 0..free.len() {
+                    m[(c, c)] += lambda * h[(c, c)].max(1e-12 * dmax) + 1e-15 * dmax;
+                }
+                let Some(step) = m.cholesky().map(|c| c.solve(&(-&gf))) else {
+                    lambda *= 8.0;
+                    continue;
+                };
+                // The decrease the quadratic model predicts: below the rounding of f (the
+                // equilibria are solved to ~1e-13 relative) no trial can show it.
+                let predicted = -(gf.dot(&step) + 0.5 * (step.transpose() * &h * &step)[0]);
+                if first && predicted <= 1e-13 * cur.f {
+                    break;
+                }
+                first = false;
+                let mut trial = cur.p.clone();
+                for (c, &i) in free.iter().enumerate() {
+                    trial[i] += step[c];
+                }
+                let trial = problem.clamp(&trial);
+                if trial == cur.p {
+                    lambda *= 8.0;
+                    continue;
+                }
+                if let Some(it) = problem.evaluate(trial, Some(&cur.q)) {
+                    if it.f < cur.f {
+                        accepted = Some(it);
+                        break;
+                    }
+                }
+                lambda *= 8.0;
+            }
+            match accepted {
+                Some(it) => {
+                    cur = it;
+                    jac = problem.jacobian(&cur)?;
+                    lambda = (lambda / 27.0).max(1e-12);
+                }
+                // No visible decrease: stationary to the precision of the equilibrium solves
+                // (a gradient angle θ allows a decrease of only ~θ² f), or stuck.
+                None if stationarity(&jac, &cur.e, &g, &free) <= FLOOR_STATIONARITY => {
+                    break BoundedTermination::Stationary
+                }
+                None => break BoundedTermination::NoDecrease,
+            }
+        };
+        let g = jac.transpose() * &cur.e;
+        let free = free_channels(&problem, &cur.p, &g);
+        let angle = stationarity(&jac, &cur.e, &g, &free);
+        Ok(self.finish(&problem, cur, &g, angle, termination, iterations))
+    }
+
+    fn exact_solution(
+        &self,
+        problem: &Problem,
+        p: DVector<f64>,
+        q: &[Vec3<f64>],
+    ) -> BoundedSolution {
+        let frames = ArmFrames::new(&self.robot, q);
+        let x: Vec<[f64; 3]> = frames
+            .tips
+            .iter()
+            .zip(&self.markers)
+            .map(|(t, m)| t.apply(&Vec3::from(*m)).into())
+            .collect();
+        let e = problem.residual(&x, &p);
+        let it = Iterate {
+            f: 0.5 * e.norm_squared(),
+            q: q.to_vec(),
+            x,
+            e,
+            p,
+        };
+        let g = DVector::zeros(problem.lo.len());
+        self.finish(problem, it, &g, 0.0, BoundedTermination::Exact, 0)
+    }
+
+    fn finish(
+        &self,
+        problem: &Problem,
+        it: Iterate,
+        g: &DVector<f64>,
+        stationarity: f64,
+        termination: BoundedTermination,
+        iterations: usize,
+    ) -> BoundedSolution {
+        let nmod = self.module_count();
+        let mut residual_m = vec![None; nmod];
+        for (m, t, _) in &problem.targets {
+            residual_m[*m] = Some((Vec3::from(it.x[*m]) - t).norm());
+        }
+        let active = (0..nmod)
+            .map(|n| {
+                std::array::from_fn(|k| {
+                    let i = CHANNELS * n + k;
+                    let s = FEASIBILITY_SLACK * problem.lo[i].abs().max(problem.hi[i].abs());
+                    if it.p[i] <= problem.lo[i] + s {
+                        ActiveBound::Lower
+                    } else if it.p[i] >= problem.hi[i] - s {
+                        ActiveBound::Upper
+                    } else {
+                        ActiveBound::Free
+                    }
+                })
+            })
+            .collect();
+        BoundedSolution {
+            pressures_pa: unflatten(&it.p),
+            q: it.q.iter().map(|q| [q[0], q[1], q[2]]).collect(),
+            tracked_world_m: it.x,
+            residual_m,
+            active,
+            lower_pa: unflatten(&problem.lo),
+            upper_pa: unflatten(&problem.hi),
+            gradient: unflatten(g),
+            objective_m2: it.f,
+            stationarity,
+            converged: matches!(
+                termination,
+                BoundedTermination::Exact
+                    | BoundedTermination::Reached
+                    | BoundedTermination::Stationary
+            ),
+            termination,
+            iterations,
+        }
+    }
+}
+
+impl Arm {
+    /// Bounded inverse statics along a path: `path[s]` holds the targets of step s. Each step is
+    /// warm-started from the previous step's pressures and equilibrium, so the solution follows
+    /// one branch continuously (a local method started at the previous optimum stays in its
+    /// basin); with `options.max_step_pa` no channel changes by more than that between steps (the
+    /// first step is limited from `options.start_pa` when given, else free). With a
+    /// regularisation weight the reference is the previous step's pressures.
+    ///
+    /// # Errors
+    /// As [`bounded_inverse_statics`](Self::bounded_inverse_statics), for the first bad step.
+    pub fn track_path(
+        &self,
+        path: &[Vec<BoundedTarget>],
+        loads: &Loads,
+        options: &BoundedOptions,
+    ) -> Result<Vec<BoundedSolution>, ControlError> {
+        let mut out: Vec<BoundedSolution> = Vec::with_capacity(path.len());
+        let mut step_options = options.clone();
+        let limit = options.max_step_pa;
+        if options.start_pa.is_none() {
+            step_options.max_step_pa = None;
+        }
+        for targets in path {
+            if let Some(prev) = out.last() {
+                if prev.termination != BoundedTermination::NoEquilibrium {
+                    step_options.start_pa = Some(prev.pressures_pa.clone());
+                    step_options.start_q = Some(prev.q.clone());
+                    step_options.max_step_pa = limit;
+                    if options.regularization_m_per_pa > 0.0 {
+                        step_options.reference_pa = Some(prev.pressures_pa.clone());
+                    }
+                }
+            }
+            out.push(self.bounded_inverse_statics(targets, loads, &step_options)?);
+        }
+        Ok(out)
+    }
+}

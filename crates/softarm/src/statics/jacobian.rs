@@ -1,0 +1,194 @@
+//! Jacobians of an equilibrium by implicit differentiation (MODEL.md §6).
+//!
+//! At an equilibrium `r(Q, p, F) = ∂Π/∂Q − Q_M = 0` with `r = b(Q) − A(Q) p − J_Fᵀ F` (a point
+//! force `F` at a point fixed to a module's tip frame has the potential `−F·x_F(Q)`, so it enters
+//! the residual as `−J_Fᵀ F`, `J_F = ∂x_F/∂Q`). Differentiating `r(Q(p, F), p, F) = 0`:
+//!
+//! * `K dQ/dp = A`, with `K = ∂r/∂Q` the stiffness forward statics factorises and `A` the
+//!   block-diagonal pressure matrix (`∂r/∂p = −A`);
+//! * `K dQ/dF = J_Fᵀ`.
+//!
+//! The tracked points `X(Q)` then give `dX/dp = (∂X/∂Q) K⁻¹ A` \[m/Pa\] and the compliance
+//! `dX/dF = (∂X/∂Q) K⁻¹ J_Fᵀ` \[m/N\]. Every factor is exact (AD Hessians for `K`, dual numbers
+//! for `∂X/∂Q`), so the Jacobians are exact up to rounding; a singular `K` (a buckling point) has
+//! no Jacobian and is reported as an error.
+
+use super::bounded::ControlError;
+use super::{Arm, ForwardOptions};
+use crate::loads::{ArmFrames, Loads};
+use crate::math::Vec3;
+use crate::robot::CHANNELS;
+use nalgebra::{DMatrix, SVector};
+use num_dual::DualSVec64;
+
+/// Sensitivities of an equilibrium.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EquilibriumJacobians {
+    /// q per module at the equilibrium (Θx \[rad\], Θz \[rad\], l \[m\]).
+    pub q: Vec<[f64; 3]>,
+    /// Tracked point of each module in the world \[m\].
+    pub tracked_world_m: Vec<[f64; 3]>,
+    /// `dX/dp` \[m/Pa\], 3N × 3N: row `3n + i` is coordinate i (x, y, z) of module n's tracked
+    /// point, column `3m + k` is channel k of module m.
+    pub dx_dp: DMatrix<f64>,
+    /// Compliance `dX/dF` \[m/N\], 3N × 3: the tracked points against a world-frame force at
+    /// [`force_module`](Self::force_module)'s tip.
+    pub dx_df: DMatrix<f64>,
+    /// Module (0-based) whose tip the force of `dx_df` acts on.
+    pub force_module: usize,
+    /// `dQ/dp` (3N × 3N, rad/Pa and m/Pa).
+    pub dq_dp: DMatrix<f64>,
+}
+
+impl Arm {
+    /// World positions of points fixed to module tip frames, `(module, point in its tip frame
+    /// [m])`, and their exact Jacobian with respect to Q (3P × 3N, block lower-triangular: a point
+    /// on module n does not move with modules beyond n).
+    pub fn points_jacobian(
+        &self,
+        qs: &[Vec3<f64>],
+        points: &[(usize, [f64; 3])],
+    ) -> (Vec<[f64; 3]>, DMatrix<f64>) {
+        let n = qs.len();
+        let frames = ArmFrames::new(&self.robot, qs);
+        let positions = points
+            .iter()
+            .map(|(m, x)| frames.tips[*m].apply(&Vec3::from(*x)).into())
+            .collect();
+        let mut jac = DMatrix::zeros(3 * points.len(), 3 * n);
+        for b in 0..n {
+            // The frames with module b's q as 3-dual numbers: one pass gives every point's block.
+            let lifted: Vec<Vec3<DualSVec64<3>>> = qs
+                .iter()
+                .enumerate()
+                .map(|(k, q)| {
+                    if k == b {
+                        Vec3::from_fn(|i, _| {
+                            DualSVec64::new(
+                                q[i],
+                                num_dual::Derivative::some(SVector::<f64, 3>::from_fn(|j, _| {
+                                    if j == i {
+                                        1.0
+                                    } else {
+                                        0.0
+                                    }
+                                })),
+                            )
+                        })
+                    } else {
+                        q.map(DualSVec64::from)
+                    }
+                })
+                .collect();
+            let frames = ArmFrames::new(&self.robot, &lifted);
+            for (r, (m, x)) in points.iter().enumerate() {
+                if *m < b {
+                    continue;
+                }
+                let p = frames.tips[*m].apply(&Vec3::from(*x).map(DualSVec64::from));
+                for i in 0..3 {
+                    if let Some(d) = p[i].eps.0.as_ref() {
+                        for k in 0..3 {
+                            jac[(3 * r + i, 3 * b + k)] = d[k];
+                        }
+                    }
+                }
+            }
+        }
+        (positions, jac)
+    }
+
+    /// `dX/dp` and the compliance `dX/dF` at the equilibrium `qs` under `pressures_pa` and `loads`
+    /// (see the module docs). `qs` must be an equilibrium (e.g. from
+    /// [`forward_statics`](Self::forward_statics)); the force acts at the tip of `force_module`.
+    ///
+    /// # Errors
+    /// Wrong module counts, non-finite input, a configuration outside the model's domain, or a
+    /// singular stiffness.
+    pub fn equilibrium_jacobians(
+        &self,
+        qs: &[[f64; 3]],
+        pressures_pa: &[[f64; CHANNELS]],
+        loads: &Loads,
+        force_module: usize,
+    ) -> Result<EquilibriumJacobians, ControlError> {
+        let nmod = self.module_count();
+        self.validate_inputs(qs.len(), loads)?;
+        self.validate_inputs(pressures_pa.len(), loads)?;
+        if force_module >= nmod {
+            return Err(ControlError::TargetModule {
+                module: force_module + 1,
+                modules: nmod,
+            });
+        }
+        for (n, p) in pressures_pa.iter().enumerate() {
+            if !p.iter().all(|v| v.is_finite()) {
+                return Err(super::StaticsError::NotFinite {
+                    module: n + 1,
+                    what: "pressure",
+                }
+                .into());
+            }
+        }
+        let q: Vec<Vec3<f64>> = qs.iter().map(|q| Vec3::from(*q)).collect();
+        self.check_pose(&q).map_err(super::StaticsError::from)?;
+        let k = self.residual_jacobian(&q, pressures_pa, loads);
+        self.jacobians_with_stiffness(&q, k, force_module)
+    }
+
+    /// Forward statics from `pressures_pa`, then [`equilibrium_jacobians`](Self::equilibrium_jacobians)
+    /// at the equilibrium found.
+    ///
+    /// # Errors
+    /// As `equilibrium_jacobians`, and [`ControlError::NotConverged`] when forward statics does not
+    /// converge.
+    pub fn jacobians_at_pressures(
+        &self,
+        pressures_pa: &[[f64; CHANNELS]],
+        loads: &Loads,
+        options: &ForwardOptions,
+        force_module: usize,
+    ) -> Result<EquilibriumJacobians, ControlError> {
+        let sol = self.forward_statics(pressures_pa, loads, options)?;
+        if !sol.converged {
+            return Err(ControlError::NotConverged(sol.termination.to_string()));
+        }
+        self.equilibrium_jacobians(&sol.q, pressures_pa, loads, force_module)
+    }
+
+    /// The Jacobians given the stiffness `K` at Q (the bounded inverse reuses its own `K`).
+    pub(crate) fn jacobians_with_stiffness(
+        &self,
+        q: &[Vec3<f64>],
+        k: DMatrix<f64>,
+        force_module: usize,
+    ) -> Result<EquilibriumJacobians, ControlError> {
+        let nmod = q.len();
+        let mut points: Vec<(usize, [f64; 3])> = (0..nmod).map(|n| (n, self.markers[n])).collect();
+        points.push((force_module, [0.0; 3]));
+        let (positions, jx) = self.points_jacobian(q, &points);
+        let mut rhs = DMatrix::zeros(3 * nmod, 3 * nmod + 3);
+        for n in 0..nmod {
+            rhs.fixed_view_mut::<3, 3>(3 * n, 3 * n)
+                .copy_from(&self.pressure_matrix(n, &q[n]));
+        }
+        // J_Fᵀ: the force point's rows of ∂x/∂Q, transposed.
+        let jf = jx.rows(3 * nmod, 3).transpose();
+        rhs.columns_mut(3 * nmod, 3).copy_from(&jf);
+        let lu = k.lu();
+        let sol = lu.solve(&rhs).ok_or(ControlError::SingularStiffness)?;
+        if !sol.iter().all(|v| v.is_finite()) {
+            return Err(ControlError::SingularStiffness);
+        }
+        let jxq = jx.rows(0, 3 * nmod);
+        let dq_dp = sol.columns(0, 3 * nmod).into_owned();
+        Ok(EquilibriumJacobians {
+            q: q.iter().map(|q| [q[0], q[1], q[2]]).collect(),
+            tracked_world_m: positions[..nmod].to_vec(),
+            dx_dp: &jxq * &dq_dp,
+            dx_df: &jxq * sol.columns(3 * nmod, 3),
+            force_module,
+            dq_dp,
+        })
+    }
+}

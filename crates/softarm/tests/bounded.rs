@@ -1,0 +1,657 @@
+//! Bounded inverse statics and the Jacobians of an equilibrium (MODEL.md §6): the exact inverse
+//! where it is feasible, bounds, equilibrium and first-order optimality (KKT, with gradients by
+//! central differences of forward statics) where it is not, a brute-force grid search, nearest
+//! points for far targets, bad input, and the implicit Jacobians against central differences.
+//!
+//! Tolerances are stated where they are used. Positions are in m, pressures in Pa.
+
+use nalgebra::{DMatrix, DVector};
+use softarm::loads::{Loads, PointForce};
+use softarm::statics::{
+    ActiveBound, Arm, BoundedOptions, BoundedSolution, BoundedTarget, BoundedTermination,
+    ControlError, ForwardOptions, StaticsError,
+};
+use softarm::{builtin_toml, Robot};
+
+const CLOSED_2: &str = include_str!("robots/closed-triad-2.toml");
+
+/// A closed-section triad arm of `n` modules (the modules of `closed-triad-2`, a third added).
+fn closed_arm(n: usize) -> Arm {
+    let mut text =
+        String::from("name = \"closed\"\ngravity_m_s2 = [0.0, -9.81, 0.0]\nsection = \"closed\"\n");
+    let mods = [
+        (
+            20.0,
+            6.0,
+            -31.2,
+            "[[module.tip_body]]\nmass_g = 3.0\noffset_mm = [0.0, 4.0, 0.0]\n",
+        ),
+        (25.0, 5.0, 2.4, "tracked_point_mm = [0.0, 5.0, 0.0]\n"),
+        (22.0, 4.0, 15.0, ""),
+    ];
+    for (l, mass, twist, extra) in &mods[..n] {
+        text += &format!(
+            "\n[[module]]\nlength_mm = {l:?}\nouter_radius_mm = 14.1\npassage_radius_mm = 2.5\n\
+             youngs_modulus_kpa = 40.0\nmass_g = {mass:?}\ntwist_deg = {twist:?}\n"
+        );
+        if extra.starts_with("tracked") {
+            text += extra;
+        }
+        text += "[module.chamber_triad]\naxis_radius_mm = 8.0\ninner_radius_mm = 2.0\n\
+                 outer_radius_mm = 3.0\nbraid_angle_deg = 85.0\n";
+        if extra.starts_with("[[") {
+            text += extra;
+        }
+    }
+    arm_from(&text)
+}
+
+fn arm_from(text: &str) -> Arm {
+    Arm::from_description(Robot::from_toml_str(text, "test robot").unwrap()).unwrap()
+}
+
+/// Deterministic uniform numbers in [0, 1) (an LCG: the tests need no random crate).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn forward(arm: &Arm, p: &[[f64; 3]], loads: &Loads) -> softarm::statics::ForwardSolution {
+    let sol = arm
+        .forward_statics(p, loads, &ForwardOptions::default())
+        .unwrap();
+    assert!(sol.converged, "{}", sol.termination);
+    sol
+}
+
+fn all_targets(points: &[[f64; 3]]) -> Vec<BoundedTarget> {
+    points
+        .iter()
+        .enumerate()
+        .map(|(n, x)| BoundedTarget::new(n, *x))
+        .collect()
+}
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// The objective `½ Σ w ‖X − T‖²` of pressures p, by a cold forward solve.
+fn objective(arm: &Arm, targets: &[BoundedTarget], p: &[[f64; 3]], loads: &Loads) -> f64 {
+    let x = forward(arm, p, loads).tracked_world_m;
+    targets
+        .iter()
+        .map(|t| 0.5 * t.weight * dist(x[t.module], t.point_world_m).powi(2))
+        .sum()
+}
+
+/// Central differences (step 1 Pa) of the objective and of the weighted tracked points.
+fn fd_gradient_and_jacobian(
+    arm: &Arm,
+    targets: &[BoundedTarget],
+    p: &[[f64; 3]],
+    loads: &Loads,
+) -> (DVector<f64>, DMatrix<f64>) {
+    let dim = 3 * p.len();
+    let h = 1.0;
+    let mut g = DVector::zeros(dim);
+    let mut j = DMatrix::zeros(3 * targets.len(), dim);
+    for i in 0..dim {
+        let mut plus = p.to_vec();
+        let mut minus = p.to_vec();
+        plus[i / 3][i % 3] += h;
+        minus[i / 3][i % 3] -= h;
+        g[i] = (objective(arm, targets, &plus, loads) - objective(arm, targets, &minus, loads))
+            / (2.0 * h);
+        let xp = forward(arm, &plus, loads).tracked_world_m;
+        let xm = forward(arm, &minus, loads).tracked_world_m;
+        for (r, t) in targets.iter().enumerate() {
+            for c in 0..3 {
+                j[(3 * r + c, i)] =
+                    t.weight.sqrt() * (xp[t.module][c] - xm[t.module][c]) / (2.0 * h);
+            }
+        }
+    }
+    (g, j)
+}
+
+/// Checks a bounded solution that is not the exact inverse: bounds, equilibrium, KKT.
+fn check_optimum(
+    arm: &Arm,
+    targets: &[BoundedTarget],
+    sol: &BoundedSolution,
+    loads: &Loads,
+) -> usize {
+    assert!(
+        sol.converged,
+        "{} (stationarity {:e}, {} iterations)",
+        sol.termination, sol.stationarity, sol.iterations
+    );
+    // No pressure leaves the bounds (exactly: the iterates are projected).
+    for (n, m) in arm.robot().modules.iter().enumerate() {
+        for k in 0..3 {
+            let p = sol.pressures_pa[n][k];
+            assert!(
+                p >= m.min_pressure_pa && p <= m.max_pressure_pa,
+                "module {n} channel {k}: {p} Pa"
+            );
+        }
+    }
+    // An equilibrium: cold forward statics from the pressures gives the same points to 1e-9 m.
+    let cold = forward(arm, &sol.pressures_pa, loads);
+    for n in 0..arm.module_count() {
+        let d = dist(cold.tracked_world_m[n], sol.tracked_world_m[n]);
+        assert!(d <= 1e-9, "module {n}: {d:e} m from the forward solution");
+    }
+    for t in targets {
+        let r = sol.residual_m[t.module].unwrap();
+        assert!((r - dist(sol.tracked_world_m[t.module], t.point_world_m)).abs() <= 1e-15);
+    }
+    // KKT by central differences: the projected gradient vanishes, active bounds push outwards.
+    let (g, j) = fd_gradient_and_jacobian(arm, targets, &sol.pressures_pa, loads);
+    let e = (2.0 * sol.objective_m2).sqrt();
+    let mut active = 0;
+    for i in 0..g.len() {
+        // The scale of a component: |J_i| |e| (the gradient is J_iᵀ e); the central differences
+        // are good to ~1e-7 of it.
+        let scale = j.column(i).norm() * e;
+        let (n, k) = (i / 3, i % 3);
+        // The library's exact gradient equals the differences.
+        assert!(
+            (sol.gradient[n][k] - g[i]).abs() <= 1e-5 * scale + 1e-18,
+            "gradient {i}: {} vs {}",
+            sol.gradient[n][k],
+            g[i]
+        );
+        match sol.active[n][k] {
+            ActiveBound::Free => assert!(
+                g[i].abs() <= 1e-5 * scale + 1e-18,
+                "free channel {i}: gradient {:e} (scale {scale:e})",
+                g[i]
+            ),
+            ActiveBound::Lower => {
+                active += 1;
+                assert!(g[i] >= -1e-5 * scale, "lower bound {i}: {:e}", g[i]);
+            }
+            ActiveBound::Upper => {
+                active += 1;
+                assert!(g[i] <= 1e-5 * scale, "upper bound {i}: {:e}", g[i]);
+            }
+        }
+    }
+    active
+}
+
+// ------------------------------------------------------------------------------ feasible targets
+
+#[test]
+fn feasible_targets_give_the_exact_inverse_1_2_3_modules() {
+    let mut rng = Lcg(7);
+    for n in 1..=3 {
+        let arm = closed_arm(n);
+        for _ in 0..4 {
+            let p: Vec<[f64; 3]> = (0..n)
+                .map(|_| [0; 3].map(|_| 2e3 + 25e3 * rng.next()))
+                .collect();
+            let fwd = forward(&arm, &p, &Loads::none());
+            let inv = arm
+                .inverse_statics(&fwd.tracked_world_m, &Loads::none())
+                .unwrap();
+            assert!(inv.feasible());
+            let sol = arm
+                .bounded_inverse_statics(
+                    &all_targets(&fwd.tracked_world_m),
+                    &Loads::none(),
+                    &BoundedOptions::default(),
+                )
+                .unwrap();
+            assert_eq!(sol.termination, BoundedTermination::Exact);
+            assert!(sol.converged);
+            for (m, e) in sol.pressures_pa.iter().zip(&inv.modules) {
+                for k in 0..3 {
+                    // The exact inverse to 1e-9 of the pressure range (0.1 mPa).
+                    assert!((m[k] - e.pressures_pa[k]).abs() <= 1e-9 * 100e3);
+                    // And the pressures that made the pose, to 1e-6 of the range.
+                    assert!(sol.active.iter().flatten().all(|a| *a == ActiveBound::Free));
+                }
+            }
+            for (a, b) in sol.pressures_pa.iter().zip(&p) {
+                for k in 0..3 {
+                    assert!((a[k] - b[k]).abs() <= 1e-6 * 100e3, "{a:?} vs {b:?}");
+                }
+            }
+            for r in &sol.residual_m {
+                assert!(r.unwrap() <= 1e-12);
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------- infeasible targets
+
+#[test]
+fn infeasible_targets_give_a_bounded_equilibrium_at_a_kkt_point_1_2_3_modules() {
+    let mut rng = Lcg(11);
+    let mut total_active = 0;
+    for n in 1..=3 {
+        let arm = closed_arm(n);
+        for case in 0..2 {
+            // Poses that need a negative pressure on one channel per module, or one above the limit.
+            let p: Vec<[f64; 3]> = (0..n)
+                .map(|m| {
+                    let mut p = [0; 3].map(|_| 3e3 + 15e3 * rng.next());
+                    p[(m + case) % 3] = if case == 0 { -8e3 } else { 115e3 };
+                    p
+                })
+                .collect();
+            let loads = Loads::none();
+            let fwd = forward(&arm, &p, &loads);
+            let targets = all_targets(&fwd.tracked_world_m);
+            let inv = arm.inverse_statics(&fwd.tracked_world_m, &loads).unwrap();
+            assert!(!inv.feasible());
+            let sol = arm
+                .bounded_inverse_statics(&targets, &loads, &BoundedOptions::default())
+                .unwrap();
+            assert_eq!(sol.termination, BoundedTermination::Stationary);
+            total_active += check_optimum(&arm, &targets, &sol, &loads);
+            assert!(sol.residual_m.iter().any(|r| r.unwrap() > 1e-6));
+        }
+    }
+    assert!(total_active >= 6, "{total_active} active bounds");
+}
+
+#[test]
+fn a_subset_of_modules_with_weights_and_regularisation() {
+    let arm = closed_arm(2);
+    let loads = Loads::none();
+    let fwd = forward(&arm, &[[5e3, 12e3, 2e3], [9e3, 1e3, 14e3]], &loads);
+    // The tip alone (3 coordinates, 6 channels): reachable, so the error goes to zero.
+    let tip = [BoundedTarget {
+        module: 1,
+        point_world_m: fwd.tracked_world_m[1],
+        weight: 2.5,
+    }];
+    let sol = arm
+        .bounded_inverse_statics(&tip, &loads, &BoundedOptions::default())
+        .unwrap();
+    assert_eq!(sol.termination, BoundedTermination::Reached);
+    assert!(sol.residual_m[1].unwrap() <= 1e-12);
+    assert!(sol.residual_m[0].is_none());
+    let cold = forward(&arm, &sol.pressures_pa, &loads);
+    assert!(dist(cold.tracked_world_m[1], fwd.tracked_world_m[1]) <= 1e-9);
+    // With regularisation towards a reference the problem is a KKT point of the regularised
+    // objective: the pressures move towards the reference, the tip stays within 0.1 mm.
+    let reference = vec![[6e3; 3]; 2];
+    let options = BoundedOptions {
+        regularization_m_per_pa: 1e-9,
+        reference_pa: Some(reference.clone()),
+        ..BoundedOptions::default()
+    };
+    let reg = arm.bounded_inverse_statics(&tip, &loads, &options).unwrap();
+    assert!(reg.converged, "{}", reg.termination);
+    assert!(reg.residual_m[1].unwrap() <= 1e-4);
+    let spread = |s: &BoundedSolution| -> f64 {
+        s.pressures_pa
+            .iter()
+            .flatten()
+            .zip(reference.iter().flatten())
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+    };
+    assert!(spread(&reg) <= spread(&sol) + 1e-6);
+    // Weights: an unreachable pair of targets; raising module 2's weight lowers its residual.
+    let far = [
+        BoundedTarget::new(0, [0.0, 0.06, 0.0]),
+        BoundedTarget::new(1, [0.03, 0.03, 0.0]),
+    ];
+    let even = arm
+        .bounded_inverse_statics(&far, &loads, &BoundedOptions::default())
+        .unwrap();
+    let mut heavy = far;
+    heavy[1].weight = 50.0;
+    let tipped = arm
+        .bounded_inverse_statics(&heavy, &loads, &BoundedOptions::default())
+        .unwrap();
+    check_optimum(&arm, &far, &even, &loads);
+    check_optimum(&arm, &heavy, &tipped, &loads);
+    assert!(tipped.residual_m[1].unwrap() < even.residual_m[1].unwrap() - 1e-5);
+}
+
+#[test]
+fn single_module_grid_search_does_no_better() {
+    let arm = closed_arm(1);
+    let loads = Loads::none();
+    let pmax = arm.robot().modules[0].max_pressure_pa;
+    let steps = 12;
+    // Grid of the pressure box, solved in a snake order with warm starts.
+    let mut grid = Vec::new();
+    let mut start: Option<Vec<[f64; 3]>> = None;
+    for a in 0..=steps {
+        for b in 0..=steps {
+            let b = if a % 2 == 0 { b } else { steps - b };
+            for c in 0..=steps {
+                let c = if (a * (steps + 1) + b) % 2 == 0 {
+                    c
+                } else {
+                    steps - c
+                };
+                let p = [a, b, c].map(|i| pmax * i as f64 / steps as f64);
+                let options = ForwardOptions {
+                    start: start.clone(),
+                    ..ForwardOptions::default()
+                };
+                let sol = arm.forward_statics(&[p], &loads, &options).unwrap();
+                assert!(sol.converged);
+                start = Some(sol.q.clone());
+                grid.push((p, sol.tracked_world_m[0]));
+            }
+        }
+    }
+    for target in [
+        [0.02, 0.03, 0.01],
+        [-0.015, 0.005, -0.02],
+        [0.0, 0.08, 0.0],
+        [0.004, 0.021, 0.0],
+    ] {
+        let targets = [BoundedTarget::new(0, target)];
+        let sol = arm
+            .bounded_inverse_statics(&targets, &loads, &BoundedOptions::default())
+            .unwrap();
+        if sol.termination != BoundedTermination::Exact {
+            check_optimum(&arm, &targets, &sol, &loads);
+        }
+        let best = grid
+            .iter()
+            .map(|(_, x)| dist(*x, target))
+            .fold(f64::INFINITY, f64::min);
+        let r = sol.residual_m[0].unwrap();
+        // No grid point is closer (1e-12 m: rounding of the two distances).
+        assert!(r <= best + 1e-12, "bounded {r:e} m, grid {best:e} m");
+    }
+}
+
+#[test]
+fn far_targets_are_answered_with_the_nearest_reachable_point() {
+    for arm in [
+        closed_arm(2),
+        arm_from(builtin_toml("stiff-flop-module").unwrap()),
+    ] {
+        let loads = Loads::none();
+        let n = arm.module_count();
+        // 1 m away, beyond any pose (the kinematic inverse itself fails).
+        let target = [1.0, 0.3, -0.5];
+        let targets = [BoundedTarget::new(n - 1, target)];
+        let sol = arm
+            .bounded_inverse_statics(&targets, &loads, &BoundedOptions::default())
+            .unwrap();
+        check_optimum(&arm, &targets, &sol, &loads);
+        let r = sol.residual_m[n - 1].unwrap();
+        assert!(r > 0.9 && r < 1.3, "{r}");
+        // Nearer than the corners of the pressure box.
+        let pmax = arm.robot().modules[0].max_pressure_pa;
+        for corner in 0..8 {
+            let p = [0, 1, 2].map(|k| if corner >> k & 1 == 1 { pmax } else { 0.0 });
+            let x = forward(&arm, &vec![p; n], &loads).tracked_world_m[n - 1];
+            assert!(r <= dist(x, target) + 1e-12);
+        }
+        // Every module targeted, also far: the same holds.
+        let all: Vec<BoundedTarget> = (0..n)
+            .map(|m| BoundedTarget::new(m, [0.3, -0.2 + 0.1 * m as f64, 0.4]))
+            .collect();
+        let sol = arm
+            .bounded_inverse_statics(&all, &loads, &BoundedOptions::default())
+            .unwrap();
+        check_optimum(&arm, &all, &sol, &loads);
+    }
+}
+
+#[test]
+fn min_pressure_and_a_step_limit_bound_the_result() {
+    let text = CLOSED_2.replace(
+        "youngs_modulus_kpa = 40.0",
+        "youngs_modulus_kpa = 40.0\nmin_pressure_kpa = 4.0\nmax_pressure_kpa = 30.0",
+    );
+    let arm = arm_from(&text);
+    assert_eq!(arm.robot().modules[1].min_pressure_pa, 4e3);
+    let loads = Loads::none();
+    // Made with 2 kPa on two channels: below the new lower bound.
+    let fwd = forward(&arm, &[[2e3, 10e3, 20e3], [12e3, 2e3, 6e3]], &loads);
+    let targets = all_targets(&fwd.tracked_world_m);
+    let sol = arm
+        .bounded_inverse_statics(&targets, &loads, &BoundedOptions::default())
+        .unwrap();
+    assert!(check_optimum(&arm, &targets, &sol, &loads) >= 1);
+    assert_eq!(sol.active[0][0], ActiveBound::Lower);
+    // A step limit around a start: no channel moves more than 1 kPa.
+    let start = vec![[10e3; 3]; 2];
+    let options = BoundedOptions {
+        start_pa: Some(start.clone()),
+        max_step_pa: Some(1e3),
+        ..BoundedOptions::default()
+    };
+    let stepped = arm
+        .bounded_inverse_statics(&targets, &loads, &options)
+        .unwrap();
+    assert!(stepped.converged, "{}", stepped.termination);
+    for (a, b) in stepped
+        .pressures_pa
+        .iter()
+        .flatten()
+        .zip(start.iter().flatten())
+    {
+        assert!((a - b).abs() <= 1e3, "{a} from {b}");
+    }
+}
+
+#[test]
+fn bad_input_is_a_typed_error() {
+    let arm = closed_arm(2);
+    let loads = Loads::none();
+    let ok = [0.0, 0.05, 0.0];
+    let solve = |t: &[BoundedTarget], o: &BoundedOptions| arm.bounded_inverse_statics(t, &loads, o);
+    let d = BoundedOptions::default();
+    assert_eq!(solve(&[], &d).unwrap_err(), ControlError::NoTargets);
+    let mut t = BoundedTarget::new(1, ok);
+    for w in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        t.weight = w;
+        assert!(matches!(
+            solve(&[t], &d).unwrap_err(),
+            ControlError::Weight { module: 2, .. }
+        ));
+    }
+    assert!(matches!(
+        solve(&[BoundedTarget::new(2, ok)], &d).unwrap_err(),
+        ControlError::TargetModule {
+            module: 3,
+            modules: 2
+        }
+    ));
+    assert!(matches!(
+        solve(&[BoundedTarget::new(0, ok), BoundedTarget::new(0, ok)], &d).unwrap_err(),
+        ControlError::DuplicateTarget { module: 1 }
+    ));
+    assert!(matches!(
+        solve(&[BoundedTarget::new(0, [f64::NAN, 0.0, 0.0])], &d).unwrap_err(),
+        ControlError::Statics(StaticsError::NotFinite { module: 1, .. })
+    ));
+    for o in [
+        BoundedOptions {
+            regularization_m_per_pa: -1.0,
+            ..d.clone()
+        },
+        BoundedOptions {
+            max_step_pa: Some(1e3),
+            ..d.clone()
+        },
+        BoundedOptions {
+            start_pa: Some(vec![[0.0; 3]; 2]),
+            max_step_pa: Some(0.0),
+            ..d.clone()
+        },
+    ] {
+        assert!(matches!(
+            solve(&[BoundedTarget::new(0, ok)], &o).unwrap_err(),
+            ControlError::Option { .. }
+        ));
+    }
+    assert!(matches!(
+        solve(
+            &[BoundedTarget::new(0, ok)],
+            &BoundedOptions {
+                start_pa: Some(vec![[0.0; 3]; 3]),
+                ..d.clone()
+            }
+        )
+        .unwrap_err(),
+        ControlError::Statics(StaticsError::ModuleCount { .. })
+    ));
+    // min > max: refused by the description, and by the solver for a robot built in code.
+    let text = CLOSED_2.replacen(
+        "youngs_modulus_kpa = 40.0",
+        "youngs_modulus_kpa = 40.0\nmin_pressure_kpa = 120.0",
+        1,
+    );
+    let err = Robot::from_toml_str(&text, "t").unwrap_err().to_string();
+    assert!(
+        err.contains("module 1: min_pressure_kpa = 120 must not exceed max_pressure_kpa = 100"),
+        "{err}"
+    );
+    let nan = CLOSED_2.replacen(
+        "youngs_modulus_kpa = 40.0",
+        "youngs_modulus_kpa = 40.0\nmin_pressure_kpa = nan",
+        1,
+    );
+    let err = Robot::from_toml_str(&nan, "t").unwrap_err().to_string();
+    assert!(
+        err.contains("min_pressure_kpa = NaN: must be a finite number"),
+        "{err}"
+    );
+    let mut robot = Robot::from_toml_str(CLOSED_2, "t").unwrap();
+    robot.modules[1].min_pressure_pa = 150e3;
+    let arm = Arm::from_description(robot).unwrap();
+    assert_eq!(
+        arm.bounded_inverse_statics(&[BoundedTarget::new(0, ok)], &loads, &d)
+            .unwrap_err(),
+        ControlError::Bounds {
+            module: 2,
+            min_kpa: 150.0,
+            max_kpa: 100.0
+        }
+    );
+}
+
+// ------------------------------------------------------------------------------------ Jacobians
+
+/// `dX/dp` and `dX/dF` against central differences of forward statics: ≤ 1e-6 relative (in the
+/// Frobenius norm of each matrix, and entry by entry with a floor of 1e-6 of the largest entry).
+fn check_jacobians(arm: &Arm, p: &[[f64; 3]], loads: &Loads, force_module: usize) {
+    let n = arm.module_count();
+    let jac = arm
+        .jacobians_at_pressures(p, loads, &ForwardOptions::default(), force_module)
+        .unwrap();
+    let warm = |pp: &[[f64; 3]], l: &Loads| {
+        let o = ForwardOptions {
+            start: Some(jac.q.clone()),
+            ..ForwardOptions::default()
+        };
+        let s = arm.forward_statics(pp, l, &o).unwrap();
+        assert!(s.converged);
+        s.tracked_world_m
+    };
+    let close = |exact: &DMatrix<f64>, fd: &DMatrix<f64>, what: &str| {
+        let rel = (exact - fd).norm() / exact.norm();
+        assert!(rel <= 1e-6, "{what}: relative difference {rel:e}");
+        let floor = 1e-6 * exact.amax();
+        for (a, b) in exact.iter().zip(fd.iter()) {
+            assert!(
+                (a - b).abs() <= 1e-6 * a.abs() + floor,
+                "{what}: {a:e} vs {b:e}"
+            );
+        }
+    };
+    let h = 1.0;
+    let mut fd = DMatrix::zeros(3 * n, 3 * n);
+    for c in 0..3 * n {
+        let mut plus = p.to_vec();
+        let mut minus = p.to_vec();
+        plus[c / 3][c % 3] += h;
+        minus[c / 3][c % 3] -= h;
+        let (xp, xm) = (warm(&plus, loads), warm(&minus, loads));
+        for r in 0..3 * n {
+            fd[(r, c)] = (xp[r / 3][r % 3] - xm[r / 3][r % 3]) / (2.0 * h);
+        }
+    }
+    close(&jac.dx_dp, &fd, "dX/dp");
+    let hf = 1e-5;
+    let mut fd = DMatrix::zeros(3 * n, 3);
+    for c in 0..3 {
+        let with = |s: f64| {
+            let mut l = loads.clone();
+            let mut f = [0.0; 3];
+            f[c] = s;
+            l.forces.push(PointForce {
+                module: force_module,
+                point_tip_m: [0.0; 3],
+                force_world_n: f,
+            });
+            warm(p, &l)
+        };
+        let (xp, xm) = (with(hf), with(-hf));
+        for r in 0..3 * n {
+            fd[(r, c)] = (xp[r / 3][r % 3] - xm[r / 3][r % 3]) / (2.0 * hf);
+        }
+    }
+    close(&jac.dx_df, &fd, "dX/dF");
+}
+
+#[test]
+fn jacobians_equal_central_differences_1_2_3_modules() {
+    let loads = Loads::at_tips(&[([0.0; 3], [0.0; 3]), ([0.02, -0.01, 0.005], [0.0; 3])]);
+    for n in 1..=3 {
+        let arm = closed_arm(n);
+        let p: Vec<[f64; 3]> = (0..n).map(|m| [4e3 + 3e3 * m as f64, 15e3, 1e3]).collect();
+        check_jacobians(&arm, &p, &Loads::none(), n - 1);
+        if n >= 2 {
+            check_jacobians(&arm, &p, &loads, 0);
+        }
+    }
+}
+
+#[test]
+fn jacobians_equal_central_differences_stiff_flop_2016() {
+    let arm = arm_from(builtin_toml("stiff-flop-2016").unwrap());
+    check_jacobians(
+        &arm,
+        &[[20e3, 5e3, 0.0], [0.0, 10e3, 30e3]],
+        &Loads::none(),
+        1,
+    );
+}
+
+#[test]
+fn jacobian_input_errors() {
+    let arm = closed_arm(2);
+    let loads = Loads::none();
+    let q = vec![[0.0, 0.0, 0.02], [0.0, 0.0, 0.025]];
+    assert!(matches!(
+        arm.equilibrium_jacobians(&q, &[[0.0; 3]; 2], &loads, 2)
+            .unwrap_err(),
+        ControlError::TargetModule { module: 3, .. }
+    ));
+    assert!(matches!(
+        arm.equilibrium_jacobians(&q, &[[f64::NAN, 0.0, 0.0], [0.0; 3]], &loads, 1)
+            .unwrap_err(),
+        ControlError::Statics(StaticsError::NotFinite { module: 1, .. })
+    ));
+    assert!(matches!(
+        arm.equilibrium_jacobians(&q[..1], &[[0.0; 3]; 2], &loads, 1)
+            .unwrap_err(),
+        ControlError::Statics(StaticsError::ModuleCount { .. })
+    ));
+}
