@@ -52,6 +52,10 @@ pub struct ModuleErrors {
     pub pressure_mae_kpa: f64,
     /// Largest absolute pressure error \[kPa\].
     pub pressure_max_kpa: f64,
+    /// Mean absolute pressure error of the bounded inverse over (trial, channel) \[kPa\].
+    pub bounded_pressure_mae_kpa: f64,
+    /// Largest absolute pressure error of the bounded inverse \[kPa\].
+    pub bounded_pressure_max_kpa: f64,
     /// Mean tracked-point distance \[mm\].
     pub tip_mae_mm: f64,
     /// Largest tracked-point distance \[mm\].
@@ -86,6 +90,9 @@ pub struct TrialErrors {
     pub split: Split,
     /// Per module, `|p_model − p_measured|` per channel \[kPa\]; `None` if inverse statics failed.
     pub pressure_kpa: Option<Vec<[f64; 3]>>,
+    /// Per module, `|p_bounded − p_measured|` per channel \[kPa\]; `None` if the bounded inverse
+    /// failed or did not converge.
+    pub bounded_pressure_kpa: Option<Vec<[f64; 3]>>,
     /// Per module, distance of the model's tracked point to the measured one \[mm\]; `None` if
     /// forward statics failed or did not converge.
     pub tip_mm: Option<Vec<f64>>,
@@ -166,6 +173,12 @@ pub fn trial_errors(arm: &Arm, trial: &Trial, options: &ForwardOptions) -> Trial
         trial: trial.id.clone(),
         split: trial.split,
         pressure_kpa,
+        bounded_pressure_kpa: crate::statics::bounded::pressure_errors_kpa(
+            arm,
+            &trial.positions_world_m(),
+            &trial.pressures_pa(),
+            &loads,
+        ),
         tip_mm,
         failures,
     }
@@ -201,11 +214,19 @@ pub fn aggregate(
                 .map(|t| t[n])
                 .collect();
             let (pressure_mae_kpa, pressure_max_kpa) = mean_max(&p);
+            let b: Vec<f64> = group
+                .iter()
+                .filter_map(|e| e.bounded_pressure_kpa.as_ref())
+                .flat_map(|p| p[n])
+                .collect();
+            let (bounded_pressure_mae_kpa, bounded_pressure_max_kpa) = mean_max(&b);
             let (tip_mae_mm, tip_max_mm) = mean_max(&t);
             ModuleErrors {
                 module: n + 1,
                 pressure_mae_kpa,
                 pressure_max_kpa,
+                bounded_pressure_mae_kpa,
+                bounded_pressure_max_kpa,
                 tip_mae_mm,
                 tip_max_mm,
                 trials: group.len(),

@@ -655,3 +655,120 @@ fn jacobian_input_errors() {
         ControlError::Statics(StaticsError::ModuleCount { .. })
     ));
 }
+
+// ----------------------------------------------------------------------------------------- paths
+
+/// Tracks the tracked points of forward statics under `pressures(s)` (some outside the box) with
+/// a step limit; checks the limit, the bounds, convergence, and a zero error (≤ 1e-9 m) at every
+/// step whose generating pressures are within the bounds and within reach of the step limit.
+fn check_path(arm: &Arm, pressures: &[Vec<[f64; 3]>], max_step_pa: f64) -> usize {
+    let loads = Loads::none();
+    let pmax = arm.robot().modules[0].max_pressure_pa;
+    let path: Vec<Vec<BoundedTarget>> = pressures
+        .iter()
+        .map(|p| all_targets(&forward(arm, p, &loads).tracked_world_m))
+        .collect();
+    let options = BoundedOptions {
+        max_step_pa: Some(max_step_pa),
+        ..BoundedOptions::default()
+    };
+    let sols = arm.track_path(&path, &loads, &options).unwrap();
+    let mut unreachable = 0;
+    for (s, sol) in sols.iter().enumerate() {
+        assert!(sol.converged, "step {s}: {}", sol.termination);
+        let inside = pressures[s]
+            .iter()
+            .flatten()
+            .all(|p| *p >= 0.0 && *p <= pmax);
+        for (n, p) in sol.pressures_pa.iter().enumerate() {
+            for k in 0..3 {
+                assert!(p[k] >= 0.0 && p[k] <= pmax);
+                if s > 0 {
+                    let step = (p[k] - sols[s - 1].pressures_pa[n][k]).abs();
+                    assert!(step <= max_step_pa * (1.0 + 1e-12), "step {s}: {step} Pa");
+                }
+            }
+        }
+        let err = sol
+            .residual_m
+            .iter()
+            .map(|r| r.unwrap())
+            .fold(0.0, f64::max);
+        // Reachable steps whose predecessor was reachable too (so the step limit is no obstacle:
+        // the generating pressures move by less than the limit per step).
+        let prev_inside = s == 0
+            || pressures[s - 1]
+                .iter()
+                .flatten()
+                .all(|p| *p >= 0.0 && *p <= pmax);
+        if inside && prev_inside {
+            assert!(err <= 1e-9, "step {s}: reachable, error {err:e} m");
+        }
+        // Clearly outside the box (by 1 kPa): the pose itself is out of reach (the pressures
+        // holding a pose are unique).
+        let outside = pressures[s]
+            .iter()
+            .flatten()
+            .any(|p| *p < -1e3 || *p > pmax + 1e3);
+        if outside {
+            unreachable += 1;
+            assert!(err > 1e-7, "step {s}: unreachable, error {err:e} m");
+        }
+    }
+    unreachable
+}
+
+/// A circle in pressure space around `centre` of radius `amp` (three phases 120° apart), which
+/// leaves the box below 0 where `amp > centre`: its points form a closed loop of targets.
+fn circle(n: usize, centre: f64, amp: f64, steps: usize) -> Vec<Vec<[f64; 3]>> {
+    (0..steps)
+        .map(|s| {
+            let t = 2.0 * std::f64::consts::PI * s as f64 / steps as f64;
+            (0..n)
+                .map(|m| {
+                    [0, 1, 2].map(|k| {
+                        centre
+                            + amp
+                                * (t + 2.0 * std::f64::consts::PI * k as f64 / 3.0 + m as f64).cos()
+                    })
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// A straight line in pressure space from inside the box to beyond a bound (below 0 when `to` is
+/// negative).
+fn line(n: usize, from: f64, to: f64, steps: usize) -> Vec<Vec<[f64; 3]>> {
+    (0..steps)
+        .map(|s| {
+            let a = from + (to - from) * s as f64 / (steps - 1) as f64;
+            (0..n).map(|m| [a, 0.3 * a, 5e3 * m as f64]).collect()
+        })
+        .collect()
+}
+
+#[test]
+fn tracking_a_circle_and_a_line_through_unreachable_space_closed_arm() {
+    let arm = closed_arm(2);
+    assert!(check_path(&arm, &circle(2, 8e3, 11e3, 16), 9e3) >= 3);
+    let pmax = arm.robot().modules[0].max_pressure_pa;
+    assert!(check_path(&arm, &line(2, 0.6 * pmax, 1.3 * pmax, 8), 12e3) >= 3);
+    assert!(check_path(&arm, &line(2, 30e3, -15e3, 6), 12e3) >= 2);
+}
+
+#[test]
+fn tracking_a_circle_and_a_line_stiff_flop_module() {
+    let arm = arm_from(builtin_toml("stiff-flop-module").unwrap());
+    assert!(check_path(&arm, &circle(1, 15e3, 20e3, 10), 25e3) >= 2);
+    assert!(check_path(&arm, &line(1, 30e3, -15e3, 6), 12e3) >= 2);
+}
+
+#[test]
+fn tracking_a_circle_and_a_line_stiff_flop_2016() {
+    let arm = arm_from(builtin_toml("stiff-flop-2016").unwrap());
+    // Smaller pressures than for the module: under a channel at 35 kPa with the others near 5 kPa
+    // this arm's forward statics leaves the model's domain (braid extension).
+    assert!(check_path(&arm, &circle(2, 10e3, 12e3, 8), 20e3) >= 2);
+    assert!(check_path(&arm, &line(2, 12e3, -8e3, 6), 12e3) >= 2);
+}

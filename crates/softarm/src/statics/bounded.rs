@@ -236,6 +236,8 @@ pub struct BoundedSolution {
 
 /// One evaluated iterate: an equilibrium and its residual vector.
 struct Iterate {
+    /// Stiffness K at the equilibrium (for the Jacobian).
+    k: DMatrix<f64>,
     p: DVector<f64>,
     q: Vec<Vec3<f64>>,
     x: Vec<[f64; 3]>,
@@ -446,15 +448,16 @@ impl<'a> Problem<'a> {
             start: start.map(|s| s.iter().map(|q| [q[0], q[1], q[2]]).collect()),
             ..ForwardOptions::default()
         };
-        let sol = self
+        let (sol, k) = self
             .arm
-            .forward_statics(&pressures, self.loads, &options)
+            .forward_statics_with_stiffness(&pressures, self.loads, &options)
             .ok()?;
         if !sol.converged {
             return None;
         }
         let e = self.residual(&sol.tracked_world_m, &p);
         Some(Iterate {
+            k,
             f: 0.5 * e.norm_squared(),
             q: sol.q.iter().map(|q| Vec3::from(*q)).collect(),
             x: sol.tracked_world_m,
@@ -465,9 +468,7 @@ impl<'a> Problem<'a> {
 
     /// Jacobian of the residual vector with respect to p at an iterate.
     fn jacobian(&self, it: &Iterate) -> Result<DMatrix<f64>, ControlError> {
-        let pressures = unflatten(&it.p);
-        let k = self.arm.residual_jacobian(&it.q, &pressures, self.loads);
-        let jac = self.arm.jacobians_with_stiffness(&it.q, k, 0)?;
+        let jac = self.arm.jacobians_with_stiffness(&it.q, it.k.clone(), 0)?;
         let mut j = DMatrix::zeros(self.residual_len(), self.lo.len());
         for (r, (m, _, sw)) in self.targets.iter().enumerate() {
             j.rows_mut(3 * r, 3)
@@ -558,6 +559,9 @@ impl Arm {
                     .all(|i| p[i] >= problem.lo[i] - slack(i) && p[i] <= problem.hi[i] + slack(i));
                 let q: Vec<Vec3<f64>> = inv.modules.iter().map(|m| Vec3::from(m.q)).collect();
                 if inside {
+                    // Rounding slack aside the exact inverse is feasible: clamp it into the box so
+                    // that no pressure leaves the bounds at all.
+                    let p = problem.clamp(&p);
                     return Ok(self.exact_solution(&problem, p, &q));
                 }
                 exact_start = Some((problem.clamp(&p), q));
@@ -694,6 +698,7 @@ impl Arm {
             .collect();
         let e = problem.residual(&x, &p);
         let it = Iterate {
+            k: DMatrix::zeros(0, 0),
             f: 0.5 * e.norm_squared(),
             q: q.to_vec(),
             x,
@@ -793,4 +798,31 @@ impl Arm {
         }
         Ok(out)
     }
+}
+
+/// `|p_bounded − p_measured|` per module and channel \[kPa\] of one measured pose: the bounded
+/// inverse of the measured tracked points (all modules, weight 1) against the measured pressures
+/// \[Pa\]; `None` when it fails or does not converge (validation reports it next to the exact
+/// inverse's error).
+pub fn pressure_errors_kpa(
+    arm: &Arm,
+    points_world_m: &[[f64; 3]],
+    measured_pa: &[[f64; CHANNELS]],
+    loads: &Loads,
+) -> Option<Vec<[f64; CHANNELS]>> {
+    let targets: Vec<BoundedTarget> = points_world_m
+        .iter()
+        .enumerate()
+        .map(|(n, x)| BoundedTarget::new(n, *x))
+        .collect();
+    let sol = arm
+        .bounded_inverse_statics(&targets, loads, &BoundedOptions::default())
+        .ok()?;
+    sol.converged.then(|| {
+        sol.pressures_pa
+            .iter()
+            .zip(measured_pa)
+            .map(|(p, m)| std::array::from_fn(|k| (p[k] - m[k]).abs() / 1e3))
+            .collect()
+    })
 }

@@ -171,6 +171,18 @@ impl Arm {
         loads: &Loads,
         options: &ForwardOptions,
     ) -> Result<ForwardSolution, StaticsError> {
+        self.forward_statics_with_stiffness(pressures_pa, loads, options)
+            .map(|(sol, _)| sol)
+    }
+
+    /// [`forward_statics`](Self::forward_statics) and the stiffness `K` at the last iterate (the
+    /// Jacobians of the bounded inverse reuse it).
+    pub(crate) fn forward_statics_with_stiffness(
+        &self,
+        pressures_pa: &[[f64; CHANNELS]],
+        loads: &Loads,
+        options: &ForwardOptions,
+    ) -> Result<(ForwardSolution, DMatrix<f64>), StaticsError> {
         let nmod = self.module_count();
         self.validate_inputs(pressures_pa.len(), loads)?;
         for (n, p) in pressures_pa.iter().enumerate() {
@@ -290,7 +302,8 @@ impl Arm {
             termination = Termination::Converged;
         }
         let frames = ArmFrames::new(&self.robot, &qs);
-        Ok(ForwardSolution {
+        let min_eigenvalue = self.min_stiffness_eigenvalue(&k);
+        let sol = ForwardSolution {
             tips_world_m: frames
                 .tips
                 .iter()
@@ -311,7 +324,8 @@ impl Arm {
             termination,
             iterations,
             residual: r.amax(),
-            min_eigenvalue: self.min_stiffness_eigenvalue(&k),
-        })
+            min_eigenvalue,
+        };
+        Ok((sol, k))
     }
 }

@@ -27,12 +27,14 @@ pub mod bounded;
 mod forward;
 mod inverse;
 mod jacobian;
+mod workspace;
 pub use bounded::{
     ActiveBound, BoundedOptions, BoundedSolution, BoundedTarget, BoundedTermination, ControlError,
 };
 pub use forward::{ForwardOptions, ForwardSolution, Termination};
 pub use inverse::{InverseSolution, ModuleInverse};
 pub use jacobian::EquilibriumJacobians;
+pub use workspace::WorkspaceSample;
 
 type M3 = Matrix3<f64>;
 
