@@ -5,6 +5,7 @@
 
 pub mod actuator;
 pub mod batch;
+pub mod bounded_cmd;
 pub mod energy;
 pub mod fmt;
 pub mod identify_cmd;
@@ -14,4 +15,6 @@ pub mod plot;
 pub mod robot_cmd;
 pub mod serve;
 pub mod statics_cmd;
+pub mod track_cmd;
 pub mod validate_cmd;
+pub mod workspace_cmd;

@@ -7,8 +7,8 @@
 //! description, a CSV file, an argument).
 
 use softarm_cli::{
-    actuator, energy, identify_cmd, import_cmd, input, plot, robot_cmd, serve, statics_cmd,
-    validate_cmd,
+    actuator, bounded_cmd, energy, identify_cmd, import_cmd, input, plot, robot_cmd, serve,
+    statics_cmd, track_cmd, validate_cmd, workspace_cmd,
 };
 
 use std::path::PathBuf;
@@ -50,6 +50,14 @@ enum Command {
     Inverse(InverseArgs),
     /// Forward statics of a CSV of channel pressures → equilibrium poses.
     Forward(ForwardArgs),
+    /// Exact Jacobians at the equilibrium of each pressure set: tracked points against the
+    /// channel pressures (dX/dp) and against a tip force (compliance dX/dF), as JSON.
+    Jacobian(JacobianArgs),
+    /// Bounded inverse statics along a path of targets (warm-started, optional pressure-step
+    /// limit): pressures a real arm can take, and the path it achieves.
+    Track(TrackArgs),
+    /// The workspace: tracked points reachable with pressures within the bounds (CSV).
+    Workspace(WorkspaceArgs),
     /// Import measured logs into the tidy data set (trial,module,x_mm,…,p1_kpa,…).
     #[command(subcommand, after_help = import_cmd::ACKNOWLEDGEMENT)]
     Import(ImportCommand),
@@ -258,7 +266,7 @@ struct BatchOutput {
 }
 
 #[derive(Debug, Args)]
-#[command(after_help = statics_cmd::INVERSE_HELP)]
+#[command(after_help = format!("{}\n\n{}", statics_cmd::INVERSE_HELP, bounded_cmd::BOUNDED_HELP))]
 struct InverseArgs {
     /// Built-in robot name or TOML file.
     #[arg(long)]
@@ -266,6 +274,10 @@ struct InverseArgs {
     /// CSV of poses (`-` = standard input).
     #[arg(long, value_name = "POSES.csv")]
     poses: String,
+    /// Pressures within each module's min/max_pressure_kpa whose equilibrium comes closest to
+    /// the targets (other output columns: see below).
+    #[arg(long)]
+    bounded: bool,
     #[command(flatten)]
     output: BatchOutput,
 }
@@ -283,6 +295,54 @@ struct ForwardArgs {
     output: BatchOutput,
 }
 
+#[derive(Debug, Args)]
+#[command(after_help = bounded_cmd::JACOBIAN_HELP)]
+struct JacobianArgs {
+    /// Built-in robot name or TOML file.
+    #[arg(long)]
+    robot: String,
+    /// CSV of channel pressures (`-` = standard input).
+    #[arg(long, value_name = "PRESSURES.csv")]
+    pressures: String,
+    /// Write the JSON to FILE instead of standard output.
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+#[command(after_help = track_cmd::TRACK_HELP)]
+struct TrackArgs {
+    /// Built-in robot name or TOML file.
+    #[arg(long)]
+    robot: String,
+    /// CSV of targets, one pose per step (`-` = standard input).
+    #[arg(long, value_name = "PATH.csv")]
+    path: String,
+    /// Largest change of any channel pressure between steps [kPa].
+    #[arg(long = "max-step-kpa", value_name = "KPA", allow_hyphen_values = true)]
+    max_step_kpa: Option<f64>,
+    /// Write the results to FILE instead of standard output.
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+#[command(after_help = workspace_cmd::WORKSPACE_HELP)]
+struct WorkspaceArgs {
+    /// Built-in robot name or TOML file.
+    #[arg(long)]
+    robot: String,
+    /// Number of pressure samples.
+    #[arg(long, default_value_t = 10_000)]
+    samples: usize,
+    /// A force on the last module's tip, world frame [N].
+    #[arg(long = "force-n", value_name = "FX,FY,FZ", allow_hyphen_values = true)]
+    force_n: Option<String>,
+    /// Write the CSV to FILE instead of standard output.
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+}
+
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Robot(RobotCommand::List) => robot_cmd::list(),
@@ -297,9 +357,17 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             json: a.json,
         }),
         Command::Actuator(a) => actuator::run(&a.robot, a.module, a.chamber, &a.stretch, a.json),
+        Command::Inverse(a) if a.bounded => {
+            bounded_cmd::inverse_bounded(&a.robot, &a.poses, a.output.out.as_deref(), a.output.json)
+        }
         Command::Inverse(a) => {
             statics_cmd::inverse(&a.robot, &a.poses, a.output.out.as_deref(), a.output.json)
         }
+        Command::Workspace(a) => {
+            workspace_cmd::run(&a.robot, a.samples, a.force_n.as_deref(), a.out.as_deref())
+        }
+        Command::Track(a) => track_cmd::run(&a.robot, &a.path, a.max_step_kpa, a.out.as_deref()),
+        Command::Jacobian(a) => bounded_cmd::jacobian(&a.robot, &a.pressures, a.out.as_deref()),
         Command::Forward(a) => statics_cmd::forward(
             &a.robot,
             &a.pressures,

@@ -18,12 +18,15 @@ Data set (tidy CSV; columns by header name, any order, unknown columns ignored):
 Per module, for the train trials, the test trials and all trials:
   pressure error: inverse statics at the measured positions vs the measured pressures, mean
   and max of |difference| over (trial, channel) [kPa];
+  bounded pressure error (JSON and the lines under the table): the same with the bounded
+  inverse's pressures (within each module's min/max_pressure_kpa: what a controller sends);
   tip error: forward statics from the measured pressures, distance of the model's tracked
   point to the measured one, mean and max over trials [mm].
 Trials whose statics fail (outside the model's domain, not converged) are counted in the
 table and listed on stderr; they make the exit status 1.
 --json: {\"train\": [...], \"test\": [...], \"all\": [...]}, each a list of per-module objects
-  module, pressure_mae_kpa, pressure_max_kpa, tip_mae_mm, tip_max_mm, trials, inverse_failed,
+  module, pressure_mae_kpa, pressure_max_kpa, bounded_pressure_mae_kpa,
+  bounded_pressure_max_kpa, tip_mae_mm, tip_max_mm, trials, inverse_failed,
   forward_failed (figures null when no trial of the group could be computed).";
 
 fn fmt(x: f64) -> String {
@@ -56,6 +59,17 @@ pub fn table(report: &ValidationReport) -> String {
                 fmt(m.tip_max_mm),
                 m.inverse_failed,
                 m.forward_failed
+            ));
+        }
+    }
+    out.push_str("bounded inverse (pressures within the bounds), pressure error mean/max [kPa]:\n");
+    for (name, rows) in groups {
+        for m in rows {
+            out.push_str(&format!(
+                "{name:<5}  module {}  {} / {}\n",
+                m.module,
+                fmt(m.bounded_pressure_mae_kpa),
+                fmt(m.bounded_pressure_max_kpa)
             ));
         }
     }

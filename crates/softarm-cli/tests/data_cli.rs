@@ -278,6 +278,8 @@ fn validate_json_keys_and_exact_synthetic_data() {
         assert_eq!(
             keys,
             [
+                "bounded_pressure_mae_kpa",
+                "bounded_pressure_max_kpa",
                 "forward_failed",
                 "inverse_failed",
                 "module",
@@ -292,6 +294,8 @@ fn validate_json_keys_and_exact_synthetic_data() {
         for f in [
             "pressure_mae_kpa",
             "pressure_max_kpa",
+            "bounded_pressure_mae_kpa",
+            "bounded_pressure_max_kpa",
             "tip_mae_mm",
             "tip_max_mm",
         ] {
@@ -310,7 +314,8 @@ fn validate_json_keys_and_exact_synthetic_data() {
     ]);
     assert!(o.status.success());
     let table = stdout(&o);
-    assert_eq!(table.lines().count(), 4, "{table}");
+    // Header and three groups, then the bounded inverse's header and three groups.
+    assert_eq!(table.lines().count(), 8, "{table}");
     assert!(table.starts_with("split  module  trials  pressure_mae_kpa"));
     assert!(stderr(&o).contains("0 of 3 trials failed"));
 }

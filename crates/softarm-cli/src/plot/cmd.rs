@@ -28,6 +28,23 @@ pub enum PlotCommand {
     /// Measured versus predicted pressures per trial and channel, and tip position errors.
     #[command(after_help = PLOT_HELP)]
     Validation(ValidationArgs),
+    /// The reachable tracked points of a `softarm workspace` CSV in the front, side and top
+    /// views, coloured by module.
+    #[command(after_help = PLOT_HELP)]
+    Workspace(WorkspaceArgs),
+}
+
+/// `softarm plot workspace`.
+#[derive(Debug, Args)]
+pub struct WorkspaceArgs {
+    /// The robot's name for the title (a built-in name or TOML file).
+    #[arg(long)]
+    pub robot: String,
+    /// The CSV of `softarm workspace`.
+    #[arg(long, value_name = "WS.csv")]
+    pub workspace: String,
+    #[command(flatten)]
+    pub output: Output,
 }
 
 /// Output options shared by every figure.
@@ -138,6 +155,7 @@ pub fn run(command: PlotCommand) -> anyhow::Result<ExitCode> {
         PlotCommand::Section(a) => &a.output,
         PlotCommand::Actuator(a) => &a.output,
         PlotCommand::Validation(a) => &a.output,
+        PlotCommand::Workspace(a) => &a.output,
     };
     let width = check_width(out.width_px)?;
     // A bad path fails before any computation.
@@ -171,6 +189,10 @@ pub fn run(command: PlotCommand) -> anyhow::Result<ExitCode> {
         }
         PlotCommand::Validation(a) => {
             let fig = super::validation::ValidationFigure::new(&a.robot, &a.data, &a.caption)?;
+            save(&fig, &out.out, width)?;
+        }
+        PlotCommand::Workspace(a) => {
+            let fig = super::workspace::WorkspaceFigure::from_csv(&a.robot, &a.workspace)?;
             save(&fig, &out.out, width)?;
         }
     }

@@ -1,4 +1,4 @@
-//! `softarm plot shape | section | actuator | validation`: figures as SVG or PNG (chosen by the
+//! `softarm plot shape | section | actuator | validation | workspace`: figures as SVG or PNG (chosen by the
 //! extension of `--out`), drawn with plotters over the library's geometry
 //! ([`softarm::shape`]) and statics. No system font or library is needed: the DejaVu Sans subset
 //! shipped in `assets/fonts/` is compiled in and registered before drawing ([`style`]).
@@ -14,6 +14,7 @@ pub mod section;
 pub mod shape;
 pub mod style;
 pub mod validation;
+pub mod workspace;
 
 /// Extra help of `softarm plot`.
 pub const PLOT_HELP: &str = "\
