@@ -7,7 +7,7 @@
 //! * **Controller**: feed-forward = the bounded inverse of the nominal model (pressures within
 //!   0..max_pressure_kpa), then a few damped-least-squares corrections per path step on the measured
 //!   error: `Δp = Jᵀ (J Jᵀ + μ² I)⁻¹ (T − X_measured)`, J = `dX/dp` of the nominal model at the
-//!   current pressures, clamped into the bounds.
+//!   feed-forward equilibrium, each step at most 5 kPa per channel, clamped into the bounds.
 //! * **Path**: a loop of tip targets (both modules' tips, 24 steps) from the nominal model.
 //!
 //! Prints the open-loop and closed-loop errors (true plant positions against the targets) and
@@ -78,7 +78,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map(|m| (m.min_pressure_pa, m.max_pressure_pa))
         .collect();
     let mu = 2e-7; // damping [m/Pa]: steps of ~1 mm cost like ~5 kPa
-    let corrections = 4;
+    let corrections = 6;
     let (mut open_worst, mut closed_worst) = (0.0f64, 0.0f64);
     let mut drawn: Vec<([f64; 3], [f64; 3], [f64; 3])> = Vec::new();
     let mut previous: Option<(Vec<[f64; 3]>, Vec<[f64; 3]>)> = None;
@@ -104,13 +104,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         // Feedback on the measured positions.
         let mut p = ff.pressures_pa.clone();
         let mut x_true = open.tracked_world_m.clone();
+        // J of the nominal model at the feed-forward equilibrium (the operating point).
+        let jac = model.equilibrium_jacobians(&ff.q, &ff.pressures_pa, &loads, n - 1)?;
+        let j = &jac.dx_dp;
         for _ in 0..corrections {
             let measured: Vec<[f64; 3]> = x_true
                 .iter()
                 .map(|x| x.map(|v| v + sigma_m * noise.normal()))
                 .collect();
-            let jac = model.jacobians_at_pressures(&p, &loads, &fwd, n - 1)?;
-            let j = &jac.dx_dp;
             let e = nalgebra::DVector::from_iterator(
                 3 * n,
                 (0..n)
@@ -122,7 +123,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let dp = j.transpose() * y;
             for m in 0..n {
                 for k in 0..3 {
-                    p[m][k] = (p[m][k] + dp[3 * m + k]).clamp(bounds[m].0, bounds[m].1);
+                    // At most 5 kPa per correction: the model is linearised at the operating point.
+                    let step = dp[3 * m + k].clamp(-5e3, 5e3);
+                    p[m][k] = (p[m][k] + step).clamp(bounds[m].0, bounds[m].1);
                 }
             }
             x_true = plant.forward_statics(&p, &loads, &fwd)?.tracked_world_m;
