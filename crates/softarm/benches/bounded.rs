@@ -6,7 +6,8 @@
 //! | `bounded/closed_2_active` — a pose needing −8 kPa on one channel per module (bounds active) | ≤ 200 µs |
 //! | `bounded/chord_2_free`, `bounded/chord_2_active` — the same on `stiff-flop-2016` | ≤ 100 µs, ≤ 1 ms |
 //! | `jacobian/closed_2` — `dX/dp` and `dX/dF` at a given equilibrium | — |
-//! | `track/closed_2_1000_steps` — a 1,000-step loop of targets, part of it out of reach | ≤ 50 ms |
+//! | `track/closed_2_1000_steps_reachable` — a 1,000-step loop of targets within reach | ≤ 50 ms |
+//! | `track/closed_2_1000_steps_out_of_reach` — a loop whose every step is out of reach | — |
 //! | `workspace/closed_2_100000` — 100,000 pressure samples → equilibria (rayon) | ≤ 2 s |
 //!
 //! Run: `cargo bench -p softarm --bench bounded -- --warm-up-time 1 --measurement-time 3`.
@@ -84,16 +85,20 @@ fn jacobian(c: &mut Criterion) {
     g.finish();
 }
 
-/// A loop of targets: the equilibria of a circle in pressure space that dips below 0 kPa.
-fn loop_path(arm: &Arm, steps: usize) -> Vec<Vec<BoundedTarget>> {
+/// A loop of targets: the equilibria of a circle in pressure space (three phases 120° apart)
+/// around `centre` with amplitude `amp` [Pa]: for
+/// `centre = 10 kPa, amp = 9 kPa` every step is reachable; for `8, 10` none is (some channel of
+/// some module is always below 0).
+fn loop_path(arm: &Arm, steps: usize, centre: f64, amp: f64) -> Vec<Vec<BoundedTarget>> {
     (0..steps)
         .map(|s| {
             let t = 2.0 * std::f64::consts::PI * s as f64 / steps as f64;
             let p: Vec<[f64; 3]> = (0..2)
                 .map(|m| {
                     [0, 1, 2].map(|k| {
-                        8e3 + 10e3
-                            * (t + 2.0 * std::f64::consts::PI * k as f64 / 3.0 + m as f64).cos()
+                        centre
+                            + amp
+                                * (t + 2.0 * std::f64::consts::PI * k as f64 / 3.0 + m as f64).cos()
                     })
                 })
                 .collect();
@@ -106,23 +111,25 @@ fn track(c: &mut Criterion) {
     let mut g = c.benchmark_group("track");
     g.sample_size(10);
     let arm = arm(CLOSED_2);
-    let path = loop_path(&arm, 1000);
     let options = BoundedOptions {
         max_step_pa: Some(5e3),
         ..BoundedOptions::default()
     };
-    let sols = arm.track_path(&path, &Loads::none(), &options).unwrap();
-    let held = sols
-        .iter()
-        .filter(|s| s.termination != softarm::statics::BoundedTermination::Exact)
-        .count();
-    eprintln!("track: {held} of 1000 steps out of reach or step-limited");
-    g.bench_function("closed_2_1000_steps", |b| {
-        b.iter(|| {
-            arm.track_path(black_box(&path), &Loads::none(), &options)
-                .unwrap()
-        })
-    });
+    for (name, centre, amp) in [("reachable", 10e3, 9e3), ("out_of_reach", 8e3, 10e3)] {
+        let path = loop_path(&arm, 1000, centre, amp);
+        let sols = arm.track_path(&path, &Loads::none(), &options).unwrap();
+        let held = sols
+            .iter()
+            .filter(|s| s.termination != softarm::statics::BoundedTermination::Exact)
+            .count();
+        eprintln!("track {name}: {held} of 1000 steps not exact (out of reach or step-limited)");
+        g.bench_function(format!("closed_2_1000_steps_{name}"), |b| {
+            b.iter(|| {
+                arm.track_path(black_box(&path), &Loads::none(), &options)
+                    .unwrap()
+            })
+        });
+    }
     g.finish();
 }
 

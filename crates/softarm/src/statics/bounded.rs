@@ -245,6 +245,9 @@ struct Iterate {
     f: f64,
 }
 
+/// A start: pressures and, when known, a configuration to warm-start forward statics from.
+type StartPoint = (DVector<f64>, Option<Vec<Vec3<f64>>>);
+
 /// Validated problem data.
 struct Problem<'a> {
     arm: &'a Arm,
@@ -572,7 +575,7 @@ impl Arm {
             .start_q
             .as_ref()
             .map(|s| s.iter().map(|q| Vec3::from(*q)).collect());
-        let mut candidates: Vec<(DVector<f64>, Option<Vec<Vec3<f64>>>)> = Vec::new();
+        let mut candidates: Vec<StartPoint> = Vec::new();
         if let Some((p, _)) = exact_start {
             candidates.push((p, warm_q.clone()));
         }
@@ -660,6 +663,11 @@ impl Arm {
                         accepted = Some(it);
                         break;
                     }
+                }
+                // A rejected step at a point already stationary to the precision of the
+                // equilibrium solves: more damping cannot show a decrease either.
+                if stationarity(&jac, &cur.e, &g, &free) <= FLOOR_STATIONARITY {
+                    break;
                 }
                 lambda *= 8.0;
             }

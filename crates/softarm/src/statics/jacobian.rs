@@ -180,7 +180,7 @@ impl Arm {
         if !sol.iter().all(|v| v.is_finite()) {
             return Err(ControlError::SingularStiffness);
         }
-        let jxq = jx.rows(0, 3 * nmod);
+        let jxq = jx.rows(0, 3 * nmod).into_owned();
         let dq_dp = sol.columns(0, 3 * nmod).into_owned();
         Ok(EquilibriumJacobians {
             q: q.iter().map(|q| [q[0], q[1], q[2]]).collect(),

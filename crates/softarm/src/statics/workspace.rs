@@ -78,7 +78,7 @@ impl Arm {
                 })
                 .collect();
             let sol = self.forward_statics(&pressures, loads, &options).ok()?;
-            sol.converged.then(|| WorkspaceSample {
+            sol.converged.then_some(WorkspaceSample {
                 pressures_pa: pressures,
                 tracked_world_m: sol.tracked_world_m,
             })
