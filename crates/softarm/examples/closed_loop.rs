@@ -35,6 +35,12 @@ impl Noise {
     }
 }
 
+/// One drawn step: target, open-loop and closed-loop tip \[m\].
+type Drawn = ([f64; 3], [f64; 3], [f64; 3]);
+
+/// Pressures \[Pa\] and equilibrium q of the previous step (the warm start).
+type WarmStart = (Vec<[f64; 3]>, Vec<[f64; 3]>);
+
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
@@ -80,8 +86,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mu = 2e-7; // damping [m/Pa]: steps of ~1 mm cost like ~5 kPa
     let corrections = 6;
     let (mut open_worst, mut closed_worst) = (0.0f64, 0.0f64);
-    let mut drawn: Vec<([f64; 3], [f64; 3], [f64; 3])> = Vec::new();
-    let mut previous: Option<(Vec<[f64; 3]>, Vec<[f64; 3]>)> = None;
+    let mut drawn: Vec<Drawn> = Vec::new();
+    let mut previous: Option<WarmStart> = None;
     println!("step  open-loop error [mm]  closed-loop error [mm]");
     for (s, targets) in path.iter().enumerate() {
         let t: Vec<BoundedTarget> = targets
@@ -165,7 +171,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 }
 
 /// Front view (x right, y up) of the tip paths: target, open loop, closed loop.
-fn figure(points: &[([f64; 3], [f64; 3], [f64; 3])]) -> String {
+fn figure(points: &[Drawn]) -> String {
     let all: Vec<[f64; 3]> = points.iter().flat_map(|(a, b, c)| [*a, *b, *c]).collect();
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for p in &all {
@@ -177,7 +183,7 @@ fn figure(points: &[([f64; 3], [f64; 3], [f64; 3])]) -> String {
     let (w, h, pad) = (640.0, 480.0, 50.0);
     let scale = ((w - 2.0 * pad) / (x1 - x0)).min((h - 2.0 * pad) / (y1 - y0));
     let map = |p: &[f64; 3]| (pad + (p[0] - x0) * scale, h - pad - (p[1] - y0) * scale);
-    let line = |sel: &dyn Fn(&([f64; 3], [f64; 3], [f64; 3])) -> [f64; 3],
+    let line = |sel: &dyn Fn(&Drawn) -> [f64; 3],
                 colour: &str,
                 dash: &str| {
         let mut pts: Vec<String> = points
