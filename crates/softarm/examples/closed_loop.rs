@@ -183,9 +183,7 @@ fn figure(points: &[Drawn]) -> String {
     let (w, h, pad) = (640.0, 480.0, 50.0);
     let scale = ((w - 2.0 * pad) / (x1 - x0)).min((h - 2.0 * pad) / (y1 - y0));
     let map = |p: &[f64; 3]| (pad + (p[0] - x0) * scale, h - pad - (p[1] - y0) * scale);
-    let line = |sel: &dyn Fn(&Drawn) -> [f64; 3],
-                colour: &str,
-                dash: &str| {
+    let line = |sel: &dyn Fn(&Drawn) -> [f64; 3], colour: &str, dash: &str| {
         let mut pts: Vec<String> = points
             .iter()
             .map(|q| {
