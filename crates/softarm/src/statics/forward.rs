@@ -206,6 +206,18 @@ impl Arm {
         loads: &Loads,
         options: &ForwardOptions,
     ) -> Result<ForwardSolution, StaticsError> {
+        self.forward_statics_with_stiffness(pressures_pa, loads, options)
+            .map(|(sol, _)| sol)
+    }
+
+    /// [`forward_statics`](Self::forward_statics) and the stiffness `K` at the last iterate (the
+    /// Jacobians of the bounded inverse reuse it).
+    pub(crate) fn forward_statics_with_stiffness(
+        &self,
+        pressures_pa: &[[f64; CHANNELS]],
+        loads: &Loads,
+        options: &ForwardOptions,
+    ) -> Result<(ForwardSolution, DMatrix<f64>), StaticsError> {
         let nmod = self.module_count();
         self.validate_inputs(pressures_pa.len(), loads)?;
         for (n, p) in pressures_pa.iter().enumerate() {
@@ -352,6 +364,7 @@ impl Arm {
             termination = Termination::Converged;
         }
         let frames = ArmFrames::new(&self.robot, &qs);
+        let min_eigenvalue = self.min_stiffness_eigenvalue(&k);
         let solution = ForwardSolution {
             tips_world_m: frames
                 .tips
@@ -373,9 +386,9 @@ impl Arm {
             termination,
             iterations,
             residual: r.amax(),
-            min_eigenvalue: self.min_stiffness_eigenvalue(&k),
+            min_eigenvalue,
         };
         solution.check_finite()?;
-        Ok(solution)
+        Ok((solution, k))
     }
 }
