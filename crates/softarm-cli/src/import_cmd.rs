@@ -19,18 +19,27 @@ This product includes software developed by the S.M.Hadi Sadati.";
 pub const STIFF_FLOP_HELP: &str = "\
 Log columns (by header name, any order, unknown columns ignored): time_s, p0_bar..p2_bar
 (absolute), base_x_mm..base_z_mm, tip_x_mm..tip_z_mm, tip_q0,tip_qx,tip_qy,tip_qz (scalar first);
-optionally fx_n,fy_n,fz_n,mx_nmm,my_nmm,mz_nmm (force/torque sensor, tip frame).
+optionally fx_n,fy_n,fz_n,mx_nmm,my_nmm,mz_nmm (force/torque sensor, in the tip coil's frame).
 Conversion (sample 0 = t = 0 is the reference): gauge pressure = reading - sample 0's [kPa],
 channels p0,p1,p2 -> p1_kpa,p2_kpa,p3_kpa; position = tip coil - base coil in model axes
 (model x = tracker x, model y = tracker z, model z = -tracker y) minus the coil offset rotated
 with the tip (orientation relative to sample 0); with --rest-point-mm, displacements from sample
 0 added to that point (the repository's processing uses module length + sensor length on the
 axis); loads = sensor reading - sample 0's, rotated into the world frame.
+Frames and points of the output columns:
+  x_mm,y_mm,z_mm        world (model axes, origin at the module's base), the tracked point:
+                        the tip coil minus the coil offset, i.e. the sensor's far end
+  p1_kpa..p3_kpa        gauge pressures of channels p0,p1,p2
+  fx_n,fy_n,fz_n        world frame; the force acts at the load point
+  mx_nmm,my_nmm,mz_nmm  world frame, the sensor's moment (a free moment on the module)
+  load_point_x_mm..z_mm the load point in the module's tip frame: (0, --sensor-length-mm, 0),
+                        the sensor's far end (default 14.5 mm beyond the module's tip)
 Each trial averages the samples with |t - instant| <= window/2. Without --at, steady plateaus
 (every pressure within --tol-kpa and every tip coordinate within --tol-mm over --window-s) are
 detected and each is averaged around its middle; they are listed on stderr.
-Output: trial,module,x_mm,y_mm,z_mm,p1_kpa,p2_kpa,p3_kpa[,fx_n..mz_nmm][,split], trials 1..n in
-time order, module 1.
+Output: trial,module,x_mm,y_mm,z_mm,p1_kpa,p2_kpa,p3_kpa[,fx_n..mz_nmm,load_point_x_mm..
+load_point_z_mm][,split], trials 1..n in time order, module 1; written whole (temporary file,
+then renamed) or not at all.
 
 Data: the STIFF-FLOP logs of the public TMTDyn repository (github.com/smhadisadati/TMTDyn).
 This product includes software developed by the S.M.Hadi Sadati.";
@@ -50,6 +59,8 @@ pub struct Request<'a> {
     pub coil_offset_mm: &'a str,
     /// Rest point \[mm\] (comma-separated triple).
     pub rest_point_mm: Option<&'a str>,
+    /// Force-sensor length beyond the tip \[mm\]: the load point is (0, L, 0) in the tip frame.
+    pub sensor_length_mm: f64,
     /// `logged` or `running-sum`.
     pub clock: &'a str,
     /// `alternate` or `none`.
@@ -82,6 +93,20 @@ fn triple(text: &str, what: &str) -> Result<[f64; 3], Malformed> {
     })
 }
 
+/// Writes `text` to a temporary file next to `path`, then renames it over `path`: the file is
+/// whole or untouched.
+fn write_whole(path: &Path, text: &str) -> anyhow::Result<()> {
+    let name = path
+        .file_name()
+        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| {
+        let _ = std::fs::remove_file(&tmp);
+        format!("renaming {} to {}", tmp.display(), path.display())
+    })
+}
+
 /// `softarm import stiff-flop-log`.
 pub fn stiff_flop_log(r: &Request) -> anyhow::Result<ExitCode> {
     let clock = match r.clock {
@@ -99,12 +124,27 @@ pub fn stiff_flop_log(r: &Request) -> anyhow::Result<ExitCode> {
         .rest_point_mm
         .map(|t| triple(t, "--rest-point-mm"))
         .transpose()?;
+    if let Some(out) = r.out {
+        if let (Ok(a), Ok(b)) = (out.canonicalize(), r.log.canonicalize()) {
+            if a == b {
+                return Err(malformed!("--out {} is the input log", out.display()).into());
+            }
+        }
+    }
+    if !r.sensor_length_mm.is_finite() {
+        return Err(malformed!(
+            "--sensor-length-mm: {} is not a finite number",
+            r.sensor_length_mm
+        )
+        .into());
+    }
     let options = ImportOptions {
         window_s: r.window_s,
         clock,
         conversion: Conversion {
             coil_offset_tip_m: coil.map(|v| v / 1e3),
             rest_point_m: rest.map(|p| p.map(|v| v / 1e3)),
+            load_point_tip_m: Some([0.0, r.sensor_length_mm / 1e3, 0.0]),
         },
         split,
     };
@@ -134,9 +174,7 @@ pub fn stiff_flop_log(r: &Request) -> anyhow::Result<ExitCode> {
         .map_err(|e| Malformed(e.to_string()))?;
     let text = imported.dataset.to_csv_string();
     match r.out {
-        Some(path) => {
-            std::fs::write(path, &text).with_context(|| format!("writing {}", path.display()))?
-        }
+        Some(path) => write_whole(path, &text)?,
         None => std::io::stdout().write_all(text.as_bytes())?,
     }
     for (t, w) in imported.dataset.rows.iter().zip(&imported.windows) {

@@ -160,6 +160,11 @@ struct StiffFlopLogArgs {
         allow_hyphen_values = true
     )]
     rest_point_mm: Option<String>,
+    /// Length of the force/torque sensor and mount beyond the module's tip [mm]: the measured
+    /// force acts at its far end, (0, L, 0) in the module's tip frame (written to the
+    /// load_point_x_mm..load_point_z_mm columns); 0 puts it at the module's tip.
+    #[arg(long = "sensor-length-mm", default_value_t = 14.5, value_name = "L")]
+    sensor_length_mm: f64,
     /// Clock of the averaging window: `logged` (time_s as written) or `running-sum` (t_k =
     /// t_(k−1) + period, the clock that reproduces the published equilibria's 10-sample windows).
     #[arg(long, default_value = "logged", value_name = "CLOCK")]
@@ -314,6 +319,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 out: a.out.as_deref(),
                 coil_offset_mm: &a.coil_offset_mm,
                 rest_point_mm: a.rest_point_mm.as_deref(),
+                sensor_length_mm: a.sensor_length_mm,
                 clock: &a.clock,
                 split: &a.split,
                 tol_kpa: a.tol_kpa,

@@ -118,6 +118,7 @@ fn import_regenerates_the_example_data_set() {
                 conversion: Conversion {
                     coil_offset_tip_m: [14.514 / 1e3, 0.0, 0.0],
                     rest_point_m: Some([0.0, 58.5 / 1e3, 0.0]),
+                    load_point_tip_m: Some([0.0, 14.5 / 1e3, 0.0]),
                 },
                 split: SplitRule::Alternate,
             },

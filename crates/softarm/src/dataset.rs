@@ -11,13 +11,14 @@
 //! | `module` | 1, 2, … | module number from the base |
 //! | `x_mm, y_mm, z_mm` | mm | world position of the module's tracked point (`Module::tracked_point_m`; the tip when none is set) |
 //! | `p1_kpa, p2_kpa, p3_kpa` | kPa | measured gauge pressures of channels 1–3 |
-//! | `fx_n, fy_n, fz_n` | N | optional: force on the module's tip, world frame |
+//! | `fx_n, fy_n, fz_n` | N | optional: force on the module, world frame, acting at the load point |
 //! | `mx_nmm, my_nmm, mz_nmm` | N·mm | optional: moment on the module's tip, world frame |
+//! | `load_point_x_mm, load_point_y_mm, load_point_z_mm` | mm | optional: where the force acts, in the module's **tip frame**; empty or absent = the module's default load point (`load_point_mm` of the robot description, default the tip) |
 //! | `split` | `train`/`test` | optional: the trial's role in identification (empty = unspecified) |
 //!
 //! Load columns may be absent; a row whose six load cells are all empty (or absent) has no load
 //! ([`ModuleRecord::load`] = `None`), otherwise an empty load cell means 0. Every row of a trial
-//! must give the same `split`.
+//! must give the same `split`. The three load-point cells of a row are all given or all empty.
 //!
 //! # Checks
 //! Reading fails with a [`DataSetError`] naming the file, the line and the column for: a missing
@@ -35,7 +36,7 @@ use std::collections::HashMap;
 use std::io::{Read, Write};
 use std::path::Path;
 
-use crate::loads::Loads;
+use crate::loads::{Loads, ModuleWrench};
 use crate::robot::{Robot, CHANNELS};
 
 /// Columns every data set must have.
@@ -45,6 +46,9 @@ pub const REQUIRED_COLUMNS: [&str; 8] = [
 
 /// Optional load columns: force \[N\] and moment \[N·mm\] on the module's tip, world frame.
 pub const LOAD_COLUMNS: [&str; 6] = ["fx_n", "fy_n", "fz_n", "mx_nmm", "my_nmm", "mz_nmm"];
+
+/// Optional load-point columns: where the force acts, module tip frame \[mm\].
+pub const LOAD_POINT_COLUMNS: [&str; 3] = ["load_point_x_mm", "load_point_y_mm", "load_point_z_mm"];
 
 /// Optional split column.
 pub const SPLIT_COLUMN: &str = "split";
@@ -89,13 +93,17 @@ impl Split {
     }
 }
 
-/// A force and a moment on a module's tip, world frame.
+/// A force (at a point of the module's tip frame) and a moment on a module, world frame.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct TipLoad {
-    /// Force on the tip, world frame \[N\].
+    /// Force, world frame \[N\], acting at [`TipLoad::point_tip_m`].
     pub force_world_n: [f64; 3],
     /// Moment on the tip, world frame \[N·m\] (files: N·mm).
     pub moment_world_nm: [f64; 3],
+    /// Where the force acts, module tip frame \[m\] (files: mm); `None` = the module's default
+    /// load point ([`Module::load_point_m`](crate::robot::Module::load_point_m)).
+    #[serde(default)]
+    pub point_tip_m: Option<[f64; 3]>,
 }
 
 /// The measurement of one module in one trial (SI).
@@ -131,17 +139,40 @@ impl Trial {
         self.modules.iter().map(|m| m.pressures_pa).collect()
     }
 
-    /// The trial's loads as statics input ([`Loads::at_tips`]; no load = zero).
-    pub fn loads(&self) -> Loads {
-        let per_module: Vec<([f64; 3], [f64; 3])> = self
+    /// The trial's loads as statics input on `robot` ([`Loads::at_points`]: each force at its
+    /// recorded point, or at the module's default load point; no load = zero).
+    pub fn loads(&self, robot: &Robot) -> Loads {
+        let per_module: Vec<ModuleWrench> = self
             .modules
             .iter()
             .map(|m| {
                 let l = m.load.unwrap_or_default();
-                (l.force_world_n, l.moment_world_nm)
+                ModuleWrench {
+                    force_world_n: l.force_world_n,
+                    moment_world_nm: l.moment_world_nm,
+                    point_tip_m: l.point_tip_m,
+                }
             })
             .collect();
-        Loads::at_tips(&per_module)
+        Loads::at_points(robot, &per_module)
+    }
+
+    /// Number of channels of module `module` (0-based) whose measured pressure exceeds
+    /// `threshold_pa`.
+    pub fn pressurised_channels(&self, module: usize, threshold_pa: f64) -> usize {
+        self.modules[module]
+            .pressures_pa
+            .iter()
+            .filter(|p| **p > threshold_pa)
+            .count()
+    }
+
+    /// Magnitude of the measured force on module `module` (0-based) \[N\]; 0 without a load.
+    pub fn force_magnitude_n(&self, module: usize) -> f64 {
+        self.modules[module].load.map_or(0.0, |l| {
+            let f = l.force_world_n;
+            (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt()
+        })
     }
 }
 
@@ -274,6 +305,7 @@ pub enum DataSetError {
 struct Layout {
     required: [usize; 8],
     loads: [Option<usize>; 6],
+    load_point: [Option<usize>; 3],
     split: Option<usize>,
 }
 
@@ -290,6 +322,7 @@ impl Layout {
         Ok(Layout {
             required,
             loads: LOAD_COLUMNS.map(find),
+            load_point: LOAD_POINT_COLUMNS.map(find),
             split: find(SPLIT_COLUMN),
         })
     }
@@ -417,6 +450,43 @@ impl DataSet {
                     }
                 }
             }
+            let mut point = [None; 3];
+            for (k, col) in layout.load_point.iter().enumerate() {
+                if let Some(col) = *col {
+                    if !cell(col).is_empty() {
+                        point[k] = Some(num(col)? / 1e3);
+                    }
+                }
+            }
+            let point_tip_m = match point {
+                [Some(x), Some(y), Some(z)] => Some([x, y, z]),
+                [None, None, None] => None,
+                _ => {
+                    let col = layout.load_point
+                        [point.iter().position(Option::is_none).unwrap_or(0)]
+                    .or(layout.load_point.iter().flatten().next().copied())
+                    .unwrap_or(0);
+                    return Err(bad(
+                        &record,
+                        col,
+                        "a load point needs all three of load_point_x_mm, load_point_y_mm, load_point_z_mm",
+                    ));
+                }
+            };
+            if point_tip_m.is_some() && !any_load {
+                let col = layout
+                    .load_point
+                    .iter()
+                    .flatten()
+                    .next()
+                    .copied()
+                    .unwrap_or(0);
+                return Err(bad(
+                    &record,
+                    col,
+                    "a load point without a load (give fx_n..mz_nmm)",
+                ));
+            }
             let load = any_load.then(|| TipLoad {
                 force_world_n: [load_values[0], load_values[1], load_values[2]],
                 moment_world_nm: [
@@ -424,6 +494,7 @@ impl DataSet {
                     load_values[4] / 1e3,
                     load_values[5] / 1e3,
                 ],
+                point_tip_m,
             });
             let split = match layout.split {
                 Some(col) => Split::parse(cell(col))
@@ -568,19 +639,28 @@ impl DataSet {
     }
 
     /// Writes the tidy CSV: the required columns, the load columns when some record has a
-    /// load (empty cells for records without), the `split` column when some trial has a split.
+    /// load (empty cells for records without), the load-point columns when some load has a
+    /// point, the `split` column when some trial has a split.
     /// Numbers in shortest round-trip form.
     ///
     /// # Errors
     /// [`DataSetError::Write`] when the writer fails.
     pub fn write_csv<W: Write>(&self, writer: W) -> Result<(), DataSetError> {
         let loads = self.has_loads();
+        let points = self.rows.iter().any(|t| {
+            t.modules
+                .iter()
+                .any(|m| m.load.is_some_and(|l| l.point_tip_m.is_some()))
+        });
         let split = self.has_split();
         let mut w = csv::Writer::from_writer(writer);
         let werr = |e: csv::Error| DataSetError::Write(e.to_string());
         let mut header: Vec<&str> = REQUIRED_COLUMNS.to_vec();
         if loads {
             header.extend(LOAD_COLUMNS);
+        }
+        if points {
+            header.extend(LOAD_POINT_COLUMNS);
         }
         if split {
             header.push(SPLIT_COLUMN);
@@ -598,6 +678,12 @@ impl DataSet {
                             rec.extend(l.moment_world_nm.iter().map(|v| number(v * 1e3)));
                         }
                         None => rec.extend(std::iter::repeat_n(String::new(), 6)),
+                    }
+                }
+                if points {
+                    match m.load.and_then(|l| l.point_tip_m) {
+                        Some(p) => rec.extend(p.iter().map(|v| number(v * 1e3))),
+                        None => rec.extend(std::iter::repeat_n(String::new(), 3)),
                     }
                 }
                 if split {

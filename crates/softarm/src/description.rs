@@ -25,6 +25,8 @@
 //! twist_deg = -31.2                  # default 0
 //! max_pressure_kpa = 100.0           # default 100
 //! tracked_point_mm = [0.0, 0.0, 0.0] # optional, tip frame; default the tip itself
+//! load_point_mm = [0.0, 0.0, 0.0]    # optional, tip frame, or "tracked" / "tip"; default the tip:
+//!                                    # where a measured force acts when its row gives no point
 //! notes = "free text"                # optional
 //!
 //! [[module.chamber]]                 # one table per chamber ...
@@ -168,6 +170,11 @@ pub struct ModuleSpec {
     /// Tracked point (a marker) in the module's tip frame \[mm\]; default the tip itself.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tracked_point_mm: Option<[f64; 3]>,
+    /// Default point of application of a measured force, module tip frame: a point \[mm\] or
+    /// `"tracked"` (the tracked point) or `"tip"`; default the tip. Used for every force of a data
+    /// set or batch row that gives no `load_point_*_mm` of its own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub load_point_mm: Option<LoadPointSpec>,
     /// Free text (provenance); not kept in the [`Robot`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub notes: Option<String>,
@@ -180,6 +187,42 @@ pub struct ModuleSpec {
     /// Rigid bodies fixed to the module's tip (`[[module.tip_body]]` tables).
     #[serde(rename = "tip_body", default, skip_serializing_if = "Vec::is_empty")]
     pub tip_bodies: Vec<TipBodySpec>,
+}
+
+/// The `load_point_mm` key of a module: a point in the tip frame \[mm\] or a named point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum LoadPointSpec {
+    /// A point in the module's tip frame \[mm\].
+    Point([f64; 3]),
+    /// `"tracked"` (the module's tracked point) or `"tip"` (the tip itself).
+    Named(String),
+}
+
+/// Resolves and checks a module's `load_point_mm` (tip frame, m); `None` after a problem.
+fn resolve_load_point(
+    ctx: &str,
+    spec: Option<&LoadPointSpec>,
+    tracked_point_mm: Option<[f64; 3]>,
+    ck: &mut Checker,
+) -> Option<[f64; 3]> {
+    match spec {
+        None => Some([0.0; 3]),
+        Some(LoadPointSpec::Point(p)) => ck.finite3(ctx, "load_point_mm", *p).then(|| p.map(mm)),
+        Some(LoadPointSpec::Named(name)) => match name.as_str() {
+            "tip" => Some([0.0; 3]),
+            "tracked" => Some(tracked_point_mm.unwrap_or([0.0; 3]).map(mm)),
+            other => {
+                ck.push(
+                    ctx,
+                    format!(
+                        "load_point_mm = {other:?}: expected a point [x, y, z] in mm, \"tracked\" or \"tip\""
+                    ),
+                );
+                None
+            }
+        },
+    }
 }
 
 /// One `[[module.chamber]]` table.
@@ -360,6 +403,7 @@ fn build_module(
     if let Some(p) = m.tracked_point_mm {
         ck.finite3(&ctx, "tracked_point_mm", p);
     }
+    let load_point_m = resolve_load_point(&ctx, m.load_point_mm.as_ref(), m.tracked_point_mm, ck);
     let mut radii_ok = outer_ok && passage_ok;
     if radii_ok && m.passage_radius_mm >= m.outer_radius_mm {
         ck.push(
@@ -577,6 +621,7 @@ fn build_module(
         chambers: chambers.into_iter().map(|c| c.chamber).collect(),
         tip_bodies,
         tracked_point_m: m.tracked_point_mm.unwrap_or([0.0; 3]).map(mm),
+        load_point_m: load_point_m?,
         section: section?,
     })
 }
@@ -703,6 +748,8 @@ impl Robot {
                     max_pressure_kpa: m.max_pressure_pa / 1e3,
                     tracked_point_mm: (m.tracked_point_m != [0.0; 3])
                         .then(|| m.tracked_point_m.map(m_to_mm)),
+                    load_point_mm: (m.load_point_m != [0.0; 3])
+                        .then(|| LoadPointSpec::Point(m.load_point_m.map(m_to_mm))),
                     notes: None,
                     chambers: m
                         .chambers

@@ -34,6 +34,17 @@ pub struct TipMoment {
     pub moment_world_nm: [f64; 3],
 }
 
+/// A measured wrench on one module: a force at a point of its tip frame and a moment.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct ModuleWrench {
+    /// Force, world frame \[N\].
+    pub force_world_n: [f64; 3],
+    /// Moment, world frame \[N·m\].
+    pub moment_world_nm: [f64; 3],
+    /// Where the force acts, module tip frame \[m\]; `None` = the module's default load point.
+    pub point_tip_m: Option<[f64; 3]>,
+}
+
 /// External loads on the arm (gravity and tip bodies come from the robot description).
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Loads {
@@ -65,6 +76,30 @@ impl Loads {
                 l.moments.push(TipMoment {
                     module,
                     moment_world_nm: *m,
+                });
+            }
+        }
+        l
+    }
+
+    /// A force \[N\] and a moment \[N·m\] (world frame) per module, each force at its own point of
+    /// its module's tip frame \[m\] or, where that is `None`, at the module's default load point
+    /// ([`Module::load_point_m`](crate::robot::Module::load_point_m)); zero entries are dropped.
+    /// `per_module` has at most one entry per module of `robot`.
+    pub fn at_points(robot: &Robot, per_module: &[ModuleWrench]) -> Loads {
+        let mut l = Loads::default();
+        for (module, (w, m)) in per_module.iter().zip(&robot.modules).enumerate() {
+            if w.force_world_n.iter().any(|v| *v != 0.0) {
+                l.forces.push(PointForce {
+                    module,
+                    point_tip_m: w.point_tip_m.unwrap_or(m.load_point_m),
+                    force_world_n: w.force_world_n,
+                });
+            }
+            if w.moment_world_nm.iter().any(|v| *v != 0.0) {
+                l.moments.push(TipMoment {
+                    module,
+                    moment_world_nm: w.moment_world_nm,
                 });
             }
         }
@@ -659,6 +694,73 @@ mod tests {
             );
         });
         assert_eq!(seen, 3);
+    }
+
+    /// A force at a point offset from the tip: its generalised force (the force on the tip plus the
+    /// moment of the lever r × f, through the chain) equals a central finite difference of the
+    /// potential `V = −f·r(q)`, and differs from the same force at the tip by the lever's moment.
+    #[test]
+    fn a_force_at_an_offset_point_does_the_virtual_work_of_its_potential() {
+        let (mut robot, qs, _) = three_module_case();
+        robot.gravity_m_s2 = [0.0; 3];
+        for m in &mut robot.modules {
+            m.tip_bodies.clear();
+        }
+        let offset = [0.004, 0.0145, -0.003];
+        let force = [0.3, -0.2, 0.5];
+        let at = |point: [f64; 3]| Loads {
+            forces: vec![PointForce {
+                module: 1,
+                point_tip_m: point,
+                force_world_n: force,
+            }],
+            moments: vec![],
+        };
+        let loads = at(offset);
+        let q = generalized_forces(&robot, &qs, &loads);
+        let h = 1e-6;
+        for n in 0..qs.len() {
+            for i in 0..3 {
+                let shifted = |d: f64| {
+                    let mut s = qs.clone();
+                    s[n][i] += d;
+                    loads_potential(&robot, &s, &loads)
+                };
+                let fd = -(shifted(h) - shifted(-h)) / (2.0 * h);
+                assert!(
+                    (q[n][i] - fd).abs() <= 1e-7 * q[n].amax().max(1e-9),
+                    "module {n}, coordinate {i}: {} vs finite difference {fd}",
+                    q[n][i]
+                );
+            }
+        }
+        // Module 3 carries nothing; modules 1 and 2 see the lever: the offset point changes Q.
+        assert_eq!(q[2], Vec3::zeros());
+        let at_tip = generalized_forces(&robot, &qs, &at([0.0; 3]));
+        assert!((q[1] - at_tip[1]).norm() > 1e-3 * q[1].norm());
+        // The difference is the lever's moment (R_tip offset) × f applied as a tip moment.
+        let frames = ArmFrames::new(&robot, &qs);
+        let lever = frames.tips[1].rotation * Vec3::from(offset);
+        let moment = lever.cross(&Vec3::from(force));
+        let with_moment = generalized_forces(
+            &robot,
+            &qs,
+            &Loads {
+                forces: at([0.0; 3]).forces,
+                moments: vec![TipMoment {
+                    module: 1,
+                    moment_world_nm: moment.into(),
+                }],
+            },
+        );
+        for n in 0..2 {
+            assert!(
+                (q[n] - with_moment[n]).norm() <= 1e-12 * q[n].norm(),
+                "module {n}: {} vs {}",
+                q[n],
+                with_moment[n]
+            );
+        }
     }
 
     #[test]

@@ -117,6 +117,9 @@ pub struct Module {
     pub tip_bodies: Vec<TipBody>,
     /// Point tracked on this module (a marker), tip frame \[m\]; `[0, 0, 0]` = the tip itself.
     pub tracked_point_m: [f64; 3],
+    /// Default point of application of a measured force on this module, tip frame \[m\] (where
+    /// a data set or batch row gives a force without its own point); `[0, 0, 0]` = the tip.
+    pub load_point_m: [f64; 3],
     /// Cross-section geometry and the section integral chosen for it (`auto` resolved).
     pub section: Section,
 }

@@ -35,7 +35,10 @@
 //!   converted; `R_rel = I` there). With `None` the positions are absolute tip-minus-base vectors,
 //!   which include the unknown placement of the base coil relative to the module's base.
 //! * **loads** (logs with force/torque columns): reading − sample 0's reading (tare), rotated into
-//!   the world frame: `f = M R_rel (f_s − f_s0)`, moments likewise (N·mm in the log).
+//!   the world frame: `f = M R_rel (f_s − f_s0)`, moments likewise (N·mm in the log). The force
+//!   acts at [`Conversion::load_point_tip_m`] of the module's tip frame, by default the sensor's
+//!   far end [`SENSOR_FAR_END_M`] (0, 14.5, 0) mm, as in the repository's processing: the 14.5 mm
+//!   lever adds a bending moment that a force at the tip would lose.
 //!
 //! # Averaging
 //! [`TrackerLog::average`] takes the samples with `|t − t0| ≤ w/2` and averages every column
@@ -122,13 +125,22 @@ pub struct Conversion {
     pub coil_offset_tip_m: [f64; 3],
     /// Where sample 0 (t = 0) is placed, world frame \[m\]; `None` = absolute tip − base.
     pub rest_point_m: Option<[f64; 3]>,
+    /// Where the sensor's wrench acts, module tip frame, model axes \[m\] (written to the
+    /// `load_point_*_mm` columns); `None` = no point recorded (the robot's default load point).
+    pub load_point_tip_m: Option<[f64; 3]>,
 }
+
+/// The far end of the STIFF-FLOP force/torque sensor and mount, module tip frame, model axes
+/// \[m\]: 14.5 mm along the module axis beyond the tip, where the repository's processing applies
+/// the measured wrench.
+pub const SENSOR_FAR_END_M: [f64; 3] = [0.0, 0.0145, 0.0];
 
 impl Default for Conversion {
     fn default() -> Self {
         Conversion {
             coil_offset_tip_m: REPOSITORY_COIL_OFFSET_M,
             rest_point_m: None,
+            load_point_tip_m: Some(SENSOR_FAR_END_M),
         }
     }
 }
@@ -409,6 +421,7 @@ pub fn convert(reference: &LogSample, sample: &LogSample, conversion: &Conversio
             Some(TipLoad {
                 force_world_n: [f[0], f[1], f[2]],
                 moment_world_nm: [mo[0], mo[1], mo[2]],
+                point_tip_m: conversion.load_point_tip_m,
             })
         }
         _ => None,

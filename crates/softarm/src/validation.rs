@@ -113,7 +113,7 @@ pub enum ValidationError {
 
 /// The errors of one trial.
 pub fn trial_errors(arm: &Arm, trial: &Trial, options: &ForwardOptions) -> TrialErrors {
-    let loads = trial.loads();
+    let loads = trial.loads(arm.robot());
     let mut failures = Vec::new();
     let pressure_kpa = match arm.inverse_statics(&trial.positions_world_m(), &loads) {
         Ok(sol) => Some(

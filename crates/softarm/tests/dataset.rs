@@ -60,10 +60,12 @@ fn import_reproduces_the_published_equilibria() {
         Conversion {
             coil_offset_tip_m: [0.0; 3],
             rest_point_m: None,
+            ..Conversion::default()
         },
         Conversion {
             coil_offset_tip_m: REPOSITORY_COIL_OFFSET_M,
             rest_point_m: Some([0.0, 0.0585, 0.0]),
+            ..Conversion::default()
         },
     ] {
         let options = ImportOptions {
@@ -223,6 +225,7 @@ fn conversion_of_the_first_equilibrium_by_hand() {
         &Conversion {
             coil_offset_tip_m: [0.0; 3],
             rest_point_m: None,
+            ..Conversion::default()
         },
     );
     let d = [1.424 - 0.494, -7.568 - 0.654, -90.272 + 157.204];
@@ -238,6 +241,7 @@ fn conversion_of_the_first_equilibrium_by_hand() {
         &Conversion {
             coil_offset_tip_m: REPOSITORY_COIL_OFFSET_M,
             rest_point_m: Some(rest),
+            ..Conversion::default()
         },
     );
     for i in 0..3 {
@@ -350,6 +354,20 @@ fn force_torque_is_rotated_into_the_world_frame() {
         assert_close(load.force_world_n[i], expect_f[i], 1e-12, "force [N]");
         assert_close(load.moment_world_nm[i], expect_m[i], 1e-12, "moment [N·m]");
     }
+    // The force acts at the sensor's far end, 14.5 mm along the module axis beyond the tip.
+    assert_eq!(load.point_tip_m, Some([0.0, 0.0145, 0.0]));
+    let at_tip = ImportOptions {
+        conversion: Conversion {
+            load_point_tip_m: None,
+            ..Conversion::default()
+        },
+        ..ImportOptions::default()
+    };
+    let bare = log.import(&[0.5], &at_tip).unwrap();
+    assert_eq!(
+        bare.dataset.rows[0].modules[0].load.unwrap().point_tip_m,
+        None
+    );
     assert_close(r.pressures_pa[0], 0.5e5, 1e-6, "gauge p1");
     // Coil (5 − 0.5, 2 − 0.7, −92 + 157.2) mm → model (4.5, 65.2, −1.3) mm; the offset
     // (14.514, 0, 0) mm turned by R_rel is (0, 0, −14.514) mm in model axes.
@@ -491,6 +509,7 @@ fn data_set_round_trips_through_csv() {
     let load = TipLoad {
         force_world_n: [0.1, -0.2, 0.3],
         moment_world_nm: [1e-3, 0.0, -2.5e-3],
+        point_tip_m: None,
     };
     let d = DataSet {
         rows: vec![
@@ -541,9 +560,98 @@ fn data_set_round_trips_through_csv() {
         }
     }
     // The loads of a trial as statics input.
-    let loads = back.rows[0].loads();
+    let robot = Robot::load("stiff-flop-2016").unwrap();
+    let loads = back.rows[0].loads(&robot);
     assert_eq!(loads.forces.len(), 1);
     assert_eq!(loads.moments.len(), 1);
+    assert_eq!(loads.forces[0].point_tip_m, [0.0; 3]);
+}
+
+/// Load points: written in mm in the module's tip frame, read back to a few ulp, given per row
+/// or taken from the robot's default (`load_point_mm`, here "tracked"); a partial point or a
+/// point without a load is refused naming the line and column.
+#[test]
+fn load_points_round_trip_and_default_to_the_robot_load_point() {
+    let at = |p: Option<[f64; 3]>| TipLoad {
+        force_world_n: [0.1, 0.0, -0.2],
+        moment_world_nm: [0.0; 3],
+        point_tip_m: p,
+    };
+    let d = DataSet {
+        rows: vec![
+            Trial {
+                id: "a".into(),
+                split: Split::Unspecified,
+                modules: vec![record(
+                    [1.0, 2.0, 3.0],
+                    [10.0, 0.0, 0.0],
+                    Some(at(Some([0.001, 0.0145, -0.002]))),
+                )],
+            },
+            Trial {
+                id: "b".into(),
+                split: Split::Unspecified,
+                modules: vec![record([1.0, 2.0, 3.0], [0.0; 3], Some(at(None)))],
+            },
+        ],
+    };
+    let text = d.to_csv_string();
+    assert!(
+        text.starts_with("trial,module,x_mm,y_mm,z_mm,p1_kpa,p2_kpa,p3_kpa,fx_n,fy_n,fz_n,mx_nmm,my_nmm,mz_nmm,load_point_x_mm,load_point_y_mm,load_point_z_mm\n"),
+        "{text}"
+    );
+    assert!(text.contains(",1,14.5,-2\n"), "{text}");
+    assert!(text.ends_with(",,,\n"), "{text}");
+    let back = DataSet::from_csv_str(&text, "points.csv").unwrap();
+    let p = back.rows[0].modules[0].load.unwrap().point_tip_m.unwrap();
+    for (a, b) in p.iter().zip([0.001, 0.0145, -0.002]) {
+        assert_close(*a, b, 1e-17, "load point");
+    }
+    assert_eq!(back.rows[1].modules[0].load.unwrap().point_tip_m, None);
+
+    let robot = Robot::load("stiff-flop-module").unwrap();
+    assert_eq!(
+        robot.modules[0].load_point_m,
+        robot.modules[0].tracked_point_m
+    );
+    let own = back.rows[0].loads(&robot);
+    assert_eq!(own.forces[0].point_tip_m, p);
+    let default = back.rows[1].loads(&robot);
+    assert_eq!(
+        default.forces[0].point_tip_m,
+        robot.modules[0].tracked_point_m
+    );
+    let text_tip = softarm::description::builtin_toml("stiff-flop-module")
+        .unwrap()
+        .replace("load_point_mm = \"tracked\"", "load_point_mm = \"tip\"");
+    let tip = back.rows[1].loads(&Robot::from_toml_str(&text_tip, "tip").unwrap());
+    assert_eq!(tip.forces[0].point_tip_m, [0.0; 3]);
+
+    let partial = "trial,module,x_mm,y_mm,z_mm,p1_kpa,p2_kpa,p3_kpa,fx_n,load_point_x_mm,load_point_y_mm,load_point_z_mm\na,1,0,0,0,0,0,0,1,0,,0\n";
+    let e = DataSet::from_csv_str(partial, "partial.csv")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("partial.csv: line 2, column 11 (load_point_y_mm)"),
+        "{e}"
+    );
+    assert!(e.contains("needs all three"), "{e}");
+    let bare = "trial,module,x_mm,y_mm,z_mm,p1_kpa,p2_kpa,p3_kpa,fx_n,load_point_x_mm,load_point_y_mm,load_point_z_mm\na,1,0,0,0,0,0,0,,0,1,0\n";
+    let e = DataSet::from_csv_str(bare, "bare.csv")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("line 2, column 10 (load_point_x_mm)") && e.contains("without a load"),
+        "{e}"
+    );
+    let nan = "trial,module,x_mm,y_mm,z_mm,p1_kpa,p2_kpa,p3_kpa,fx_n,load_point_x_mm,load_point_y_mm,load_point_z_mm\na,1,0,0,0,0,0,0,1,0,NaN,0\n";
+    let e = DataSet::from_csv_str(nan, "nan.csv")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("column 11 (load_point_y_mm)") && e.contains("not a finite number"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -285,6 +285,7 @@ fn assert_same_robot(a: &Robot, b: &Robot, rel: f64) {
         assert_close(m.max_pressure_pa, n.max_pressure_pa, rel);
         for i in 0..3 {
             assert_close(m.tracked_point_m[i], n.tracked_point_m[i], rel);
+            assert_close(m.load_point_m[i], n.load_point_m[i], rel);
         }
         assert_eq!(m.chambers.len(), n.chambers.len());
         for (c, d) in m.chambers.iter().zip(&n.chambers) {
@@ -305,6 +306,39 @@ fn assert_same_robot(a: &Robot, b: &Robot, rel: f64) {
         assert_eq!(m.section.mode, n.section.mode);
         assert_close(m.section.area_m2, n.section.area_m2, 1e3 * rel);
     }
+}
+
+/// `load_point_mm`: a point (mm, tip frame), "tracked", "tip" or absent (the tip); anything else
+/// is refused naming the module and the field.
+#[test]
+fn load_point_is_a_point_the_tracked_point_or_the_tip() {
+    let with = |extra: &str| {
+        GOOD.replace(
+            "mass_g = 25.0",
+            &format!("mass_g = 25.0\ntracked_point_mm = [0.0, 14.5, 1.0]\n{extra}"),
+        )
+    };
+    let lp = |extra: &str| {
+        Robot::from_toml_str(&with(extra), "test.toml")
+            .unwrap()
+            .modules[0]
+            .load_point_m
+    };
+    assert_eq!(lp(""), [0.0; 3]);
+    assert_eq!(lp("load_point_mm = \"tip\""), [0.0; 3]);
+    assert_eq!(lp("load_point_mm = \"tracked\""), [0.0, 0.0145, 0.001]);
+    let p = lp("load_point_mm = [1.0, 2.0, -3.0]");
+    for (a, b) in p.iter().zip([0.001, 0.002, -0.003]) {
+        assert_close(*a, b, 1e-15);
+    }
+    assert_eq!(
+        Robot::load("stiff-flop-module").unwrap().modules[0].load_point_m,
+        [0.0, 0.0145, 0.0]
+    );
+    let bad = problems(&with("load_point_mm = \"sensor\""));
+    assert_any(&bad, &["module 1", "load_point_mm = \"sensor\"", "tracked"]);
+    let nan = problems(&with("load_point_mm = [0.0, nan, 0.0]"));
+    assert_any(&nan, &["module 1", "load_point_mm", "finite"]);
 }
 
 #[test]

@@ -73,6 +73,7 @@ fn synthetic(
                 (k % 3 == 2 && m == 0).then_some(TipLoad {
                     force_world_n: [0.02, 0.0, -0.01],
                     moment_world_nm: [0.0; 3],
+                    point_tip_m: None,
                 })
             };
             let loads = Trial {
@@ -86,7 +87,7 @@ fn synthetic(
                     })
                     .collect(),
             }
-            .loads();
+            .loads(arm.robot());
             let sol = arm
                 .forward_statics(&p, &loads, &ForwardOptions::default())
                 .unwrap();

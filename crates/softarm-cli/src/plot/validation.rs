@@ -76,7 +76,7 @@ impl ValidationFigure {
                     .map(|m| m.pressures_pa.map(|p| p / 1e3))
                     .collect(),
                 model_kpa: arm
-                    .inverse_statics(&t.positions_world_m(), &t.loads())
+                    .inverse_statics(&t.positions_world_m(), &t.loads(arm.robot()))
                     .ok()
                     .map(|s| {
                         s.modules

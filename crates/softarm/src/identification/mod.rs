@@ -714,7 +714,7 @@ fn pressure_trial(
     jacobian: bool,
 ) -> Result<TrialEval, String> {
     let robot = arm.robot();
-    let loads = trial.loads();
+    let loads = trial.loads(arm.robot());
     let twists: Vec<f64> = robot.modules.iter().map(|m| m.twist_rad).collect();
     let markers: Vec<[f64; 3]> = robot.modules.iter().map(|m| m.tracked_point_m).collect();
     let pts: Vec<Vec3<f64>> = trial
@@ -780,7 +780,7 @@ fn position_trial(
     forward: &ForwardOptions,
     warm: &Option<Vec<[f64; 3]>>,
 ) -> Result<TrialEval, String> {
-    let loads = trial.loads();
+    let loads = trial.loads(arm.robot());
     let pressures = trial.pressures_pa();
     let solve = |start: Option<Vec<[f64; 3]>>| {
         let opts = ForwardOptions {
