@@ -3,8 +3,10 @@
 //! # Input
 //! A CSV file with a header row; columns are found by header name (any order, unknown columns
 //! ignored): `pose`, `module`, three value columns chosen by the command, and the optional load
-//! columns [`LOAD_COLUMNS`] (force on the module's tip \[N\] and moment \[N·mm\], world frame; a
-//! missing column or an empty cell in one means 0). Cells are trimmed.
+//! columns [`LOAD_COLUMNS`] (force on the module \[N\] and moment \[N·mm\] on its tip, world
+//! frame; a missing column or an empty cell in one means 0) and [`LOAD_POINT_COLUMNS`] (where the
+//! force acts, in the module's **tip frame** \[mm\]; all three or none per row; none = the robot's
+//! default load point, `load_point_mm` of its description, default the tip). Cells are trimmed.
 //!
 //! * `pose` is any non-empty text; the rows of one pose are contiguous and give every module of
 //!   the robot exactly once (`module` = 1 … N from the base, any order within the pose).
@@ -41,7 +43,8 @@ use anyhow::Context;
 use csv::ByteRecord;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
-use softarm::loads::Loads;
+use softarm::loads::{Loads, ModuleWrench};
+use softarm::Robot;
 
 use crate::fmt::{push_csv_text, push_f64, push_json_f64, push_json_text};
 use crate::input::{malformed, Malformed};
@@ -58,6 +61,9 @@ pub const CHANNEL_CHUNKS: usize = 2;
 /// Optional load columns: force \[N\] and moment \[N·mm\] on the module's tip, world frame.
 pub const LOAD_COLUMNS: [&str; 6] = ["fx_n", "fy_n", "fz_n", "mx_nmm", "my_nmm", "mz_nmm"];
 
+/// Optional load-point columns: where the force acts, module tip frame \[mm\].
+pub const LOAD_POINT_COLUMNS: [&str; 3] = softarm::dataset::LOAD_POINT_COLUMNS;
+
 /// One input row (one module of one pose), SI loads.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ModuleRow {
@@ -67,6 +73,9 @@ pub struct ModuleRow {
     pub force_n: [f64; 3],
     /// Moment on the module's tip, world frame \[N·m\] (converted from N·mm).
     pub moment_nm: [f64; 3],
+    /// Where the force acts, module tip frame \[m\] (converted from mm); `None` = the robot's
+    /// default load point.
+    pub load_point_m: Option<[f64; 3]>,
 }
 
 /// One pose: every module's row, from the base.
@@ -79,14 +88,19 @@ pub struct PoseIn {
 }
 
 impl PoseIn {
-    /// The loads of the pose: `Loads::at_tips`, one (force, moment) per module.
-    pub fn loads(&self) -> Loads {
-        let per_module: Vec<([f64; 3], [f64; 3])> = self
+    /// The loads of the pose on `robot` ([`Loads::at_points`]): one (force at its point,
+    /// moment) per module.
+    pub fn loads(&self, robot: &Robot) -> Loads {
+        let per_module: Vec<ModuleWrench> = self
             .modules
             .iter()
-            .map(|m| (m.force_n, m.moment_nm))
+            .map(|m| ModuleWrench {
+                force_world_n: m.force_n,
+                moment_world_nm: m.moment_nm,
+                point_tip_m: m.load_point_m,
+            })
             .collect();
-        Loads::at_tips(&per_module)
+        Loads::at_points(robot, &per_module)
     }
 }
 
@@ -202,6 +216,7 @@ struct Layout {
     module: usize,
     values: [(usize, &'static str); 3],
     loads: [Option<usize>; 6],
+    load_point: [Option<usize>; 3],
 }
 
 fn layout(
@@ -240,7 +255,12 @@ fn layout(
             if missing.len() == 1 { "" } else { "s" },
             missing.join(", "),
             required.join(","),
-            LOAD_COLUMNS.join(","),
+            LOAD_COLUMNS
+                .iter()
+                .chain(&LOAD_POINT_COLUMNS)
+                .copied()
+                .collect::<Vec<_>>()
+                .join(","),
             if names.is_empty() {
                 "no header".to_string()
             } else {
@@ -252,6 +272,10 @@ fn layout(
     for (k, col) in LOAD_COLUMNS.iter().enumerate() {
         loads[k] = find(col)?;
     }
+    let mut load_point = [None; 3];
+    for (k, col) in LOAD_POINT_COLUMNS.iter().enumerate() {
+        load_point[k] = find(col)?;
+    }
     Ok(Layout {
         pose: found[0],
         module: found[1],
@@ -261,6 +285,7 @@ fn layout(
             (found[4], value_cols[2]),
         ],
         loads,
+        load_point,
     })
 }
 
@@ -328,6 +353,30 @@ impl<R: Read> PoseReader<R> {
             Ok(v) if v.is_finite() => Ok(v),
             Ok(_) => Err(self.cell_error(line, col, format!("{s:?} is not a finite number"))),
             Err(_) => Err(self.cell_error(line, col, format!("{s:?} is not a number"))),
+        }
+    }
+
+    /// The row's load point \[m\]: all three cells or none.
+    fn load_point(&self, line: u64) -> Result<Option<[f64; 3]>, Malformed> {
+        let mut given = [None; 3];
+        for (k, idx) in self.layout.load_point.iter().enumerate() {
+            if let Some(idx) = *idx {
+                if !self.text(line, idx, LOAD_POINT_COLUMNS[k])?.is_empty() {
+                    given[k] = Some(self.number(line, idx, LOAD_POINT_COLUMNS[k], false)? / 1e3);
+                }
+            }
+        }
+        match given {
+            [Some(x), Some(y), Some(z)] => Ok(Some([x, y, z])),
+            [None, None, None] => Ok(None),
+            _ => {
+                let k = given.iter().position(Option::is_none).unwrap_or(0);
+                Err(self.cell_error(
+                    line,
+                    LOAD_POINT_COLUMNS[k],
+                    "a load point needs all three of load_point_x_mm, load_point_y_mm, load_point_z_mm",
+                ))
+            }
         }
     }
 
@@ -401,6 +450,7 @@ impl<R: Read> PoseReader<R> {
                 values: [0.0; 3],
                 force_n: [0.0; 3],
                 moment_nm: [0.0; 3],
+                load_point_m: None,
             };
             for (k, (idx, col)) in self.layout.values.iter().enumerate() {
                 row.values[k] = self.number(line, *idx, col, false)?;
@@ -415,6 +465,7 @@ impl<R: Read> PoseReader<R> {
                     }
                 }
             }
+            row.load_point_m = self.load_point(line)?;
             let b = self.pending.as_mut().ok_or_else(|| malformed!("no pose"))?;
             if b.rows[module].is_some() {
                 let id = b.id.clone();

@@ -93,7 +93,10 @@ impl Job for Inverse {
             .iter()
             .map(|m| m.values.map(|v| v / 1e3))
             .collect();
-        match self.arm.inverse_statics(&points, &pose.loads()) {
+        match self
+            .arm
+            .inverse_statics(&points, &pose.loads(self.arm.robot()))
+        {
             Ok(sol) => PoseOut {
                 note: (!sol.feasible())
                     .then_some("infeasible: a pressure below 0 or above the limit"),
@@ -163,7 +166,7 @@ impl Job for Forward {
             .collect();
         match self
             .arm
-            .forward_statics(&pressures, &pose.loads(), &self.options)
+            .forward_statics(&pressures, &pose.loads(self.arm.robot()), &self.options)
         {
             Ok(sol) => {
                 let unstable = sol.converged && sol.min_eigenvalue < 0.0;

@@ -683,7 +683,15 @@ fn tip_loads_reach_the_library() {
     assert!(o.status.success(), "{}", stderr(&o));
     let row = &csv_rows(&stdout(&o))[0];
     let arm = Arm::from_description(Robot::load("stiff-flop-module").unwrap()).unwrap();
-    let loads = softarm::loads::Loads::at_tips(&[([0.05, 0.0, 0.0], [0.0, 0.0, 0.002])]);
+    // No load-point columns: the force acts at the robot's default load point (this robot:
+    // "tracked", the force sensor's far end).
+    let wrench = |point: Option<[f64; 3]>| softarm::loads::ModuleWrench {
+        force_world_n: [0.05, 0.0, 0.0],
+        moment_world_nm: [0.0, 0.0, 0.002],
+        point_tip_m: point,
+    };
+    let loads = softarm::loads::Loads::at_points(arm.robot(), &[wrench(None)]);
+    assert_eq!(loads.forces[0].point_tip_m, [0.0, 0.0145, 0.0]);
     let sol = arm
         .forward_statics(
             &[[10e3, 20e3, 30e3]],
@@ -724,6 +732,48 @@ fn tip_loads_reach_the_library() {
     for (col, want) in [("p1_kpa", 10.0), ("p2_kpa", 20.0), ("p3_kpa", 30.0)] {
         assert!((num(inv, col) - want).abs() < 1e-7, "{col} {}", inv[col]);
     }
+    // A load point given per row (tip frame, mm) overrides the default: at the tip itself the
+    // pose is the library's with the force at the tip, and differs from the default's.
+    let o = softarm(&[
+        "forward",
+        "--robot",
+        "stiff-flop-module",
+        "--pressures",
+        &write(
+            &dir,
+            "tip.csv",
+            "pose,module,p1_kpa,p2_kpa,p3_kpa,fx_n,mz_nmm,load_point_x_mm,load_point_y_mm,load_point_z_mm\n1,1,10,20,30,0.05,2,0,0,0\n",
+        ),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let at_tip = &csv_rows(&stdout(&o))[0];
+    let sol = arm
+        .forward_statics(
+            &[[10e3, 20e3, 30e3]],
+            &softarm::loads::Loads::at_points(arm.robot(), &[wrench(Some([0.0; 3]))]),
+            &softarm::statics::ForwardOptions::default(),
+        )
+        .unwrap();
+    assert_eq!(num(at_tip, "x_mm"), sol.tracked_world_m[0][0] * 1e3);
+    assert!((num(at_tip, "x_mm") - num(row, "x_mm")).abs() > 1e-2);
+    // A partial load point is malformed input (exit 2) naming line and column.
+    let o = softarm(&[
+        "forward",
+        "--robot",
+        "stiff-flop-module",
+        "--pressures",
+        &write(
+            &dir,
+            "partial.csv",
+            "pose,module,p1_kpa,p2_kpa,p3_kpa,fx_n,load_point_x_mm,load_point_z_mm\n1,1,10,20,30,0.05,0,1\n",
+        ),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("line 2, column load_point_y_mm"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]

@@ -95,27 +95,36 @@ fn forward_equals_the_library() {
     let server = serve(&[]);
     let pressures_kpa = [[12.0, 3.5, 0.0], [0.0, 40.0, 17.25]];
     let pressures_pa: Vec<[f64; 3]> = pressures_kpa.iter().map(|p| p.map(|v| v * 1e3)).collect();
-    for (gravity, force) in [
-        (true, [0.0; 3]),
-        (false, [0.0; 3]),
-        (true, [0.05, -0.1, 0.02]),
+    for (gravity, force, point_mm) in [
+        (true, [0.0; 3], None),
+        (false, [0.0; 3], None),
+        (true, [0.05, -0.1, 0.02], None),
+        // A force at an offset point of the tip frame (the optional load_points_mm).
+        (true, [0.05, -0.1, 0.02], Some([1.0, 5.0, -2.0])),
     ] {
         let mut robot = Robot::load("stiff-flop-2016").unwrap();
         if !gravity {
             robot.gravity_m_s2 = [0.0; 3];
         }
         let lib = Arm::from_description(robot).unwrap();
-        let loads = Loads::at_tips(&[([0.0; 3], [0.0; 3]), (force, [0.0; 3])]);
+        let loads = match point_mm {
+            None => Loads::at_tips(&[([0.0; 3], [0.0; 3]), (force, [0.0; 3])]),
+            Some(p) => {
+                let mut l = Loads::at_tips(&[([0.0; 3], [0.0; 3]), (force, [0.0; 3])]);
+                l.forces[0].point_tip_m = p.map(|v: f64| v / 1e3);
+                l
+            }
+        };
+        let mut request = json!({"robot": "stiff-flop-2016", "pressures_kpa": pressures_kpa,
+                                 "gravity": gravity, "tip_forces_n": [[0.0, 0.0, 0.0], force]});
+        if let Some(p) = point_mm {
+            request["load_points_mm"] = json!([[0.0, 0.0, 0.0], p]);
+        }
         let want = lib
             .forward_statics(&pressures_pa, &loads, &ForwardOptions::default())
             .unwrap();
         assert!(want.converged);
-        let (status, got) = post(
-            &server.addr,
-            "/api/forward",
-            &json!({"robot": "stiff-flop-2016", "pressures_kpa": pressures_kpa, "gravity": gravity,
-                    "tip_forces_n": [[0.0, 0.0, 0.0], force]}),
-        );
+        let (status, got) = post(&server.addr, "/api/forward", &request);
         assert_eq!(status, 200, "{got}");
         let tips: Vec<f64> = want
             .tracked_world_m

@@ -238,7 +238,7 @@ impl PyArm {
         let scale = metres_per(units)?;
         let n = self.modules();
         let tips = triples(tips, "tips", n, scale)?;
-        let loads = batch_loads(loads, n, tips.poses, tips.single)?;
+        let loads = batch_loads(loads, self.arm.robot(), tips.poses, tips.single)?;
         let arm = &self.arm;
         let results = map_poses(py, tips.poses, |i| {
             arm.inverse_statics(tips.pose(i), loads.pose(i))
@@ -293,7 +293,7 @@ impl PyArm {
         }
         let n = self.modules();
         let p = triples(pressures, "pressures", n, 1.0)?;
-        let loads = batch_loads(loads, n, p.poses, p.single)?;
+        let loads = batch_loads(loads, self.arm.robot(), p.poses, p.single)?;
         let start = match start.filter(|s| !s.is_none()) {
             None => None,
             Some(s) => {
@@ -424,7 +424,7 @@ impl PyArm {
                 Some(t)
             }
         };
-        let loads = batch_loads(loads, n, q.poses, q.single)?;
+        let loads = batch_loads(loads, self.arm.robot(), q.poses, q.single)?;
         let chambers = self
             .arm
             .robot()

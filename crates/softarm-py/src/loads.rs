@@ -1,10 +1,13 @@
-//! External tip loads from Python: `{"forces": F, "moments": M}` with F \[N\] and M \[N·m\] in
-//! the world frame, each of shape `(n_modules, 3)` (the same for every pose) or
-//! `(n_poses, n_modules, 3)`, applied at each module's tip.
+//! External loads from Python: `{"forces": F, "moments": M, "points": P}` with F \[N\] and M
+//! \[N·m\] in the world frame and P \[m\] in each module's tip frame (where its force acts;
+//! without `"points"`, the robot's default load point, `load_point_mm` of its description, the
+//! tip by default), each of shape `(n_modules, 3)` (the same for every pose) or
+//! `(n_poses, n_modules, 3)`.
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use softarm::loads::Loads;
+use softarm::loads::{Loads, ModuleWrench};
+use softarm::Robot;
 
 use crate::arrays::{triples, Triples};
 use crate::errors;
@@ -31,18 +34,22 @@ impl BatchLoads {
 /// axis, so per-pose loads must not have one either).
 pub fn batch_loads(
     loads: Option<&Bound<'_, PyAny>>,
-    modules: usize,
+    robot: &Robot,
     poses: usize,
     single: bool,
 ) -> PyResult<BatchLoads> {
+    let modules = robot.modules.len();
     let Some(loads) = loads.filter(|l| !l.is_none()) else {
         return Ok(BatchLoads::Shared(Loads::none()));
     };
     let dict = loads.cast::<PyDict>().map_err(|_| {
-        errors::value("loads must be None or a dict {\"forces\": N, \"moments\": N·m}")
+        errors::value(
+            "loads must be None or a dict {\"forces\": N, \"moments\": N·m, \"points\": m}",
+        )
     })?;
     let mut forces: Option<Triples> = None;
     let mut moments: Option<Triples> = None;
+    let mut points: Option<Triples> = None;
     for (key, value) in dict.iter() {
         let key: String = key
             .extract()
@@ -62,9 +69,10 @@ pub fn batch_loads(
         match key.as_str() {
             "forces" => forces = Some(parsed),
             "moments" => moments = Some(parsed),
+            "points" => points = Some(parsed),
             _ => {
                 return Err(errors::value(format!(
-                    "loads: unknown key {key:?} (expected \"forces\" [N] and/or \"moments\" [N·m])"
+                    "loads: unknown key {key:?} (expected \"forces\" [N], \"moments\" [N·m], \"points\" [m, tip frame])"
                 )))
             }
         }
@@ -76,13 +84,18 @@ pub fn batch_loads(
         Some(t) => t.pose(i)[n],
     };
     let of_pose = |i: usize| {
-        let per_module: Vec<([f64; 3], [f64; 3])> = (0..modules)
-            .map(|n| (at(&forces, i, n), at(&moments, i, n)))
+        let per_module: Vec<ModuleWrench> = (0..modules)
+            .map(|n| ModuleWrench {
+                force_world_n: at(&forces, i, n),
+                moment_world_nm: at(&moments, i, n),
+                point_tip_m: points.as_ref().map(|_| at(&points, i, n)),
+            })
             .collect();
-        Loads::at_tips(&per_module)
+        Loads::at_points(robot, &per_module)
     };
-    let shared =
-        forces.as_ref().is_none_or(|t| t.single) && moments.as_ref().is_none_or(|t| t.single);
+    let shared = [&forces, &moments, &points]
+        .iter()
+        .all(|t| t.as_ref().is_none_or(|t| t.single));
     Ok(if shared {
         BatchLoads::Shared(of_pose(0))
     } else {

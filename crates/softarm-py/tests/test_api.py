@@ -163,6 +163,25 @@ def test_tip_loads_round_trip(arm):
         arm.inverse_statics(tips, loads={"forces": bad})
 
 
+def test_load_points_move_where_the_force_acts(arm):
+    q, tips = poses(arm, 5, seed=5)
+    n = arm.n_modules
+    f = [[0.0, 0.0, 0.0], [0.02, -0.05, 0.01]]
+    at_tip = arm.inverse_statics(tips, loads={"forces": f}).pressures
+    explicit = arm.inverse_statics(tips, loads={"forces": f, "points": np.zeros((n, 3))}).pressures
+    np.testing.assert_array_equal(at_tip, explicit)
+    lever = {"forces": f, "points": [[0.0, 0.0, 0.0], [0.0, 0.0145, 0.0]]}
+    inv = arm.inverse_statics(tips, loads=lever)
+    assert np.abs(inv.pressures - at_tip).max() > 1.0  # Pa: the lever matters
+    fwd = arm.forward_statics(inv.pressures, loads=lever)
+    assert fwd.converged.all(), fwd.termination
+    np.testing.assert_allclose(fwd.tracked, tips, rtol=0, atol=1e-10)
+    bad = np.zeros((n, 3))
+    bad[1, 0] = np.inf
+    with pytest.raises(ValueError, match="module 2: force or its point is not finite"):
+        arm.inverse_statics(tips, loads={"forces": f, "points": bad})
+
+
 def test_feasibility_and_non_convergence_are_reported(arm):
     n = arm.n_modules
     # Straight and shorter than at rest: the chambers would have to pull (negative pressure).

@@ -94,7 +94,7 @@ pub fn solve(
                 Source::Pressures(_) => {
                     let p: Vec<[f64; 3]> = values.iter().map(|v| v.map(|x| x * 1e3)).collect();
                     let sol = arm
-                        .forward_statics(&p, &pose.loads(), &ForwardOptions::default())
+                        .forward_statics(&p, &pose.loads(arm.robot()), &ForwardOptions::default())
                         .with_context(what)?;
                     if !sol.converged {
                         return Err(anyhow!(
@@ -112,7 +112,9 @@ pub fn solve(
                 }
                 Source::Poses(_) => {
                     let x: Vec<[f64; 3]> = values.iter().map(|v| v.map(|x| x / 1e3)).collect();
-                    let sol = arm.inverse_statics(&x, &pose.loads()).with_context(what)?;
+                    let sol = arm
+                        .inverse_statics(&x, &pose.loads(arm.robot()))
+                        .with_context(what)?;
                     Ok(Solved {
                         id: pose.id.clone(),
                         qs: sol.modules.iter().map(|m| m.q).collect(),

@@ -8,7 +8,7 @@ use std::sync::{Arc as Shared, Mutex};
 use serde::Deserialize;
 use serde_json::{json, Value};
 use softarm::kinematics::Arc;
-use softarm::loads::Loads;
+use softarm::loads::{Loads, ModuleWrench};
 use softarm::shape::{arm_shape, in_section, SectionMap, SectionOutlines, ShapeOptions};
 use softarm::statics::{Arm, ForwardOptions};
 use softarm::Robot;
@@ -60,6 +60,8 @@ struct ForwardRequest {
     #[serde(default)]
     tip_moments_nmm: Option<Vec<Vec<f64>>>,
     #[serde(default)]
+    load_points_mm: Option<Vec<Vec<f64>>>,
+    #[serde(default)]
     samples: Option<usize>,
     #[serde(default)]
     rings: Option<usize>,
@@ -77,6 +79,8 @@ struct InverseRequest {
     tip_forces_n: Option<Vec<Vec<f64>>>,
     #[serde(default)]
     tip_moments_nmm: Option<Vec<Vec<f64>>>,
+    #[serde(default)]
+    load_points_mm: Option<Vec<Vec<f64>>>,
     #[serde(default)]
     samples: Option<usize>,
     #[serde(default)]
@@ -135,16 +139,21 @@ fn triples(what: &str, rows: &[Vec<f64>]) -> Result<Vec<[f64; 3]>, String> {
         .collect()
 }
 
-/// Tip forces \[N\] and moments \[N·mm\] per module (world frame) → [`Loads`].
+/// Forces \[N\] and tip moments \[N·mm\] per module (world frame), each force at its load point
+/// (module tip frame \[mm\]; without `load_points_mm` the robot's default load point) →
+/// [`Loads`].
 fn tip_loads(
-    modules: usize,
+    robot: &softarm::Robot,
     forces_n: &Option<Vec<Vec<f64>>>,
     moments_nmm: &Option<Vec<Vec<f64>>>,
+    points_mm: &Option<Vec<Vec<f64>>>,
 ) -> Result<Loads, String> {
-    let mut per_module = vec![([0.0; 3], [0.0; 3]); modules];
+    let modules = robot.modules.len();
+    let mut per_module = vec![ModuleWrench::default(); modules];
     for (what, rows, scale, slot) in [
         ("tip_forces_n", forces_n, 1.0, 0),
         ("tip_moments_nmm", moments_nmm, 1e-3, 1),
+        ("load_points_mm", points_mm, 1e-3, 2),
     ] {
         let Some(rows) = rows else { continue };
         if rows.len() != modules {
@@ -155,14 +164,14 @@ fn tip_loads(
         }
         for (n, row) in triples(what, rows)?.iter().enumerate() {
             let v = row.map(|x| x * scale);
-            if slot == 0 {
-                per_module[n].0 = v;
-            } else {
-                per_module[n].1 = v;
+            match slot {
+                0 => per_module[n].force_world_n = v,
+                1 => per_module[n].moment_world_nm = v,
+                _ => per_module[n].point_tip_m = Some(v),
             }
         }
     }
-    Ok(Loads::at_tips(&per_module))
+    Ok(Loads::at_points(robot, &per_module))
 }
 
 /// The drawn shape at configurations `qs` ([`arm_shape`]): per module the backbone, chamber axes,
@@ -353,7 +362,12 @@ impl Robots {
         let req: ForwardRequest = parse(body)?;
         let pressures_kpa = triples("pressures_kpa", &req.pressures_kpa)?;
         let arm = self.arm(&req.robot, req.gravity)?;
-        let loads = tip_loads(arm.module_count(), &req.tip_forces_n, &req.tip_moments_nmm)?;
+        let loads = tip_loads(
+            arm.robot(),
+            &req.tip_forces_n,
+            &req.tip_moments_nmm,
+            &req.load_points_mm,
+        )?;
         let pressures_pa: Vec<[f64; 3]> =
             pressures_kpa.iter().map(|p| p.map(|v| v * 1e3)).collect();
         let sol = arm
@@ -380,7 +394,12 @@ impl Robots {
         let req: InverseRequest = parse(body)?;
         let tips_mm = triples("tips_mm", &req.tips_mm)?;
         let arm = self.arm(&req.robot, req.gravity)?;
-        let loads = tip_loads(arm.module_count(), &req.tip_forces_n, &req.tip_moments_nmm)?;
+        let loads = tip_loads(
+            arm.robot(),
+            &req.tip_forces_n,
+            &req.tip_moments_nmm,
+            &req.load_points_mm,
+        )?;
         let points_m: Vec<[f64; 3]> = tips_mm.iter().map(|p| p.map(|v| v / 1e3)).collect();
         let sol = arm
             .inverse_statics(&points_m, &loads)

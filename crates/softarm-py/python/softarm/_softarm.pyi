@@ -15,8 +15,10 @@ __version__: str
 
 Units = Literal["m", "mm"]
 Loads = Mapping[str, ArrayLike]
-"""{"forces": N, "moments": N·m}: world-frame loads on each module's tip, each of shape
-(n_modules, 3) (the same for every pose) or (n_poses, n_modules, 3)."""
+"""{"forces": N, "moments": N·m, "points": m}: world-frame forces and moments on each module,
+each force acting at its point in the module's tip frame (without "points": the robot's
+load_point_mm, the tip by default), each of shape (n_modules, 3) (the same for every pose) or
+(n_poses, n_modules, 3)."""
 
 def builtin_names() -> List[str]:
     """Names of the built-in robot descriptions (for Arm.builtin)."""
