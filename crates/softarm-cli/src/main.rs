@@ -192,6 +192,10 @@ struct ValidateArgs {
     /// Print a JSON object {train, test, all} instead of a table.
     #[arg(long)]
     json: bool,
+    /// Also give every trial's errors with its number of pressurised channels and the magnitude
+    /// of its measured force (a second table; with --json a "trials" list).
+    #[arg(long)]
+    trials: bool,
 }
 
 #[derive(Debug, Subcommand)]
@@ -326,7 +330,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 tol_mm: a.tol_mm,
             })
         }
-        Command::Validate(a) => validate_cmd::run(&a.robot, &a.data, a.json),
+        Command::Validate(a) => validate_cmd::run(&a.robot, &a.data, a.json, a.trials),
         Command::Identify(a) => identify_cmd::run(&identify_cmd::Request {
             robot: &a.robot,
             data: &a.data,

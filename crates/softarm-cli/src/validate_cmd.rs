@@ -3,7 +3,10 @@
 
 use std::process::ExitCode;
 
-use softarm::validation::{validate, ModuleErrors, ValidationReport};
+use softarm::statics::ForwardOptions;
+use softarm::validation::{
+    trial_errors_all, trial_rows, ModuleErrors, TrialRow, ValidationReport, PRESSURISED_ABOVE_KPA,
+};
 use softarm::DataSet;
 
 use crate::input::Malformed;
@@ -12,9 +15,12 @@ use crate::robot_cmd::load_arm;
 /// Extra help of `softarm validate`.
 pub const VALIDATE_HELP: &str = "\
 Data set (tidy CSV; columns by header name, any order, unknown columns ignored):
-  trial,module,x_mm,y_mm,z_mm,p1_kpa,p2_kpa,p3_kpa [fx_n,fy_n,fz_n,mx_nmm,my_nmm,mz_nmm] [split]
+  trial,module,x_mm,y_mm,z_mm,p1_kpa,p2_kpa,p3_kpa [fx_n,fy_n,fz_n,mx_nmm,my_nmm,mz_nmm]
+  [load_point_x_mm,load_point_y_mm,load_point_z_mm] [split]
   x,y,z: measured world position of the module's tracked point [mm]; p: measured gauge
-  pressures [kPa]; optional tip loads (world frame, N and N·mm); split: train, test or empty.
+  pressures [kPa]; optional loads (world frame, N and N·mm), the force acting at the load point
+  (module tip frame [mm]; default the robot's load_point_mm, the tip unless it says otherwise);
+  split: train, test or empty.
 Per module, for the train trials, the test trials and all trials:
   pressure error: inverse statics at the measured positions vs the measured pressures, mean
   and max of |difference| over (trial, channel) [kPa];
@@ -24,7 +30,11 @@ Trials whose statics fail (outside the model's domain, not converged) are counte
 table and listed on stderr; they make the exit status 1.
 --json: {\"train\": [...], \"test\": [...], \"all\": [...]}, each a list of per-module objects
   module, pressure_mae_kpa, pressure_max_kpa, tip_mae_mm, tip_max_mm, trials, inverse_failed,
-  forward_failed (figures null when no trial of the group could be computed).";
+  forward_failed (figures null when no trial of the group could be computed).
+--trials: a second table, one row per (trial, module): split, channels (pressurised: above
+  5 kPa), force_n (magnitude of the measured force [N]), pressure_mae_kpa and pressure_max_kpa
+  (over the channels), tip_mm; \"-\" where the statics failed. With --json a \"trials\" list of
+  objects with the same keys (null where failed).";
 
 fn fmt(x: f64) -> String {
     if x.is_finite() {
@@ -62,6 +72,31 @@ pub fn table(report: &ValidationReport) -> String {
     out
 }
 
+fn opt(x: Option<f64>) -> String {
+    x.map_or_else(|| "-".into(), fmt)
+}
+
+/// The per-trial rows as a table.
+pub fn trials_table(rows: &[TrialRow]) -> String {
+    let mut out = String::from(
+        "trial  split  module  channels  force_n  pressure_mae_kpa  pressure_max_kpa  tip_mm\n",
+    );
+    for r in rows {
+        out.push_str(&format!(
+            "{:<5}  {:<5}  {:>6}  {:>8}  {:>7.4}  {:>16}  {:>16}  {:>6}\n",
+            r.trial,
+            r.split.as_str(),
+            r.module,
+            r.pressurised_channels,
+            r.force_n,
+            opt(r.pressure_mae_kpa),
+            opt(r.pressure_max_kpa),
+            opt(r.tip_mm)
+        ));
+    }
+    out
+}
+
 /// The report as JSON (`train`, `test`, `all`).
 pub fn json(report: &ValidationReport) -> anyhow::Result<String> {
     #[derive(serde::Serialize)]
@@ -77,18 +112,29 @@ pub fn json(report: &ValidationReport) -> anyhow::Result<String> {
     })?)
 }
 
-/// `softarm validate`.
-pub fn run(robot: &str, data: &str, as_json: bool) -> anyhow::Result<ExitCode> {
+/// `softarm validate` (`trials`: also the per-trial rows).
+pub fn run(robot: &str, data: &str, as_json: bool, trials: bool) -> anyhow::Result<ExitCode> {
     let arm = load_arm(robot)?;
     let dataset = DataSet::load(data).map_err(|e| Malformed(e.to_string()))?;
     dataset
         .check_against(arm.robot(), data)
         .map_err(|e| Malformed(e.to_string()))?;
-    let report = validate(&arm, &dataset).map_err(|e| Malformed(format!("{data}: {e}")))?;
+    let errors = trial_errors_all(&arm, &dataset, &ForwardOptions::default())
+        .map_err(|e| Malformed(format!("{data}: {e}")))?;
+    let rows = trials.then(|| trial_rows(&dataset, &errors));
+    let report = ValidationReport::from_trial_errors(&errors, arm.module_count());
     if as_json {
-        println!("{}", json(&report)?);
+        let mut v: serde_json::Value = serde_json::from_str(&json(&report)?)?;
+        if let Some(rows) = &rows {
+            v["trials"] = serde_json::to_value(rows)?;
+        }
+        println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         print!("{}", table(&report));
+        if let Some(rows) = &rows {
+            println!("\nper trial (channels: pressurised above {PRESSURISED_ABOVE_KPA} kPa):");
+            print!("{}", trials_table(rows));
+        }
     }
     for f in &report.failures {
         eprintln!(

@@ -234,13 +234,22 @@ pub fn validate_with(
     options: &ForwardOptions,
 ) -> Result<ValidationReport, ValidationError> {
     let errors = trial_errors_all(arm, data, options)?;
-    let n = arm.module_count();
-    Ok(ValidationReport {
-        train: aggregate(&errors, n, |s| s == Split::Train),
-        test: aggregate(&errors, n, |s| s == Split::Test),
-        all: aggregate(&errors, n, |_| true),
-        failures: errors.into_iter().flat_map(|e| e.failures).collect(),
-    })
+    Ok(ValidationReport::from_trial_errors(
+        &errors,
+        arm.module_count(),
+    ))
+}
+
+impl ValidationReport {
+    /// The report of per-trial errors ([`trial_errors_all`]) of an arm of `modules` modules.
+    pub fn from_trial_errors(errors: &[TrialErrors], modules: usize) -> ValidationReport {
+        ValidationReport {
+            train: aggregate(errors, modules, |s| s == Split::Train),
+            test: aggregate(errors, modules, |s| s == Split::Test),
+            all: aggregate(errors, modules, |_| true),
+            failures: errors.iter().flat_map(|e| e.failures.clone()).collect(),
+        }
+    }
 }
 
 /// The per-trial errors of every trial (in parallel), data-set order.
@@ -268,4 +277,93 @@ pub fn trial_errors_all(
         .par_iter()
         .map(|t| trial_errors(arm, t, options))
         .collect())
+}
+
+/// A channel counts as pressurised above this gauge pressure \[kPa\]: well above the drift of
+/// a zero reading (a few tenths of a kPa in the STIFF-FLOP logs), well below any commanded step.
+pub const PRESSURISED_ABOVE_KPA: f64 = 5.0;
+
+/// One module of one trial: the conditions (how many channels are pressurised, how large the
+/// measured force is) next to the errors, so that one sees where a model fails.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct TrialRow {
+    /// Trial id.
+    pub trial: String,
+    /// The trial's split.
+    pub split: Split,
+    /// Module (from 1).
+    pub module: usize,
+    /// Channels with a measured pressure above [`PRESSURISED_ABOVE_KPA`].
+    pub pressurised_channels: usize,
+    /// Magnitude of the measured force on the module \[N\] (0 without a load).
+    pub force_n: f64,
+    /// Mean `|p_model − p_measured|` over the channels \[kPa\]; `None` if inverse statics failed.
+    pub pressure_mae_kpa: Option<f64>,
+    /// Largest `|p_model − p_measured|` over the channels \[kPa\]; `None` likewise.
+    pub pressure_max_kpa: Option<f64>,
+    /// Distance of the model's tracked point to the measured one \[mm\]; `None` if forward
+    /// statics failed or did not converge.
+    pub tip_mm: Option<f64>,
+}
+
+/// The per-trial rows of [`trial_errors_all`]'s result on `data` (same order), one per (trial,
+/// module).
+pub fn trial_rows(data: &DataSet, errors: &[TrialErrors]) -> Vec<TrialRow> {
+    data.rows
+        .iter()
+        .zip(errors)
+        .flat_map(|(t, e)| {
+            (0..t.modules.len()).map(move |n| {
+                let p = e.pressure_kpa.as_ref().map(|p| p[n]);
+                TrialRow {
+                    trial: t.id.clone(),
+                    split: t.split,
+                    module: n + 1,
+                    pressurised_channels: t.pressurised_channels(n, PRESSURISED_ABOVE_KPA * 1e3),
+                    force_n: t.force_magnitude_n(n),
+                    pressure_mae_kpa: p.map(|p| p.iter().sum::<f64>() / p.len() as f64),
+                    pressure_max_kpa: p.map(|p| p.iter().copied().fold(0.0, f64::max)),
+                    tip_mm: e.tip_mm.as_ref().map(|t| t[n]),
+                }
+            })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dataset::{ModuleRecord, TipLoad};
+
+    #[test]
+    fn trial_rows_count_channels_and_measure_the_force() {
+        let trial = Trial {
+            id: "a".into(),
+            split: Split::Test,
+            modules: vec![ModuleRecord {
+                position_world_m: [0.0; 3],
+                pressures_pa: [40e3, 4.9e3, 5.1e3],
+                load: Some(TipLoad {
+                    force_world_n: [0.3, 0.0, -0.4],
+                    moment_world_nm: [0.0; 3],
+                    point_tip_m: None,
+                }),
+            }],
+        };
+        let errors = TrialErrors {
+            trial: "a".into(),
+            split: Split::Test,
+            pressure_kpa: Some(vec![[1.0, 2.0, 6.0]]),
+            tip_mm: None,
+            failures: vec![],
+        };
+        let rows = trial_rows(&DataSet { rows: vec![trial] }, &[errors]);
+        assert_eq!(rows.len(), 1);
+        let r = &rows[0];
+        assert_eq!((r.module, r.pressurised_channels), (1, 2));
+        assert!((r.force_n - 0.5).abs() < 1e-15);
+        assert_eq!(r.pressure_mae_kpa, Some(3.0));
+        assert_eq!(r.pressure_max_kpa, Some(6.0));
+        assert_eq!(r.tip_mm, None);
+    }
 }
