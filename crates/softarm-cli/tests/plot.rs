@@ -492,6 +492,36 @@ fn validation_svg_shows_bars_means_and_acknowledgement() {
     }
 }
 
+/// The loaded log: each trial's conditions (pressurised channels, force magnitude) over its tip
+/// bars, from the data set, and the acknowledgement.
+#[test]
+fn validation_svg_names_each_trials_channels_and_load() {
+    let data = "examples/stiff-flop-load1-dataset.csv";
+    let svg = plot(
+        &[
+            "validation",
+            "--robot",
+            "examples/stiff-flop-module-fitted.toml",
+            "--data",
+            data,
+        ],
+        "load1.svg",
+    );
+    let els = parse_svg(&svg, 1000);
+    let d = DataSet::load(repo().join(data)).unwrap();
+    for t in &d.rows {
+        let ch = t.pressurised_channels(0, 5e3);
+        has_text(&els, &format!("{ch}ch {:.2} N", t.force_magnitude_n(0)));
+    }
+    // Trial 4: two channels, 0.80 N; trial 11: none.
+    has_text(&els, "2ch 0.80 N");
+    has_text(&els, "0ch 0.01 N");
+    has_text(
+        &els,
+        "This product includes software developed by the S.M.Hadi Sadati.",
+    );
+}
+
 /// PNG output decodes at the requested width, with the figure's height, and is not blank.
 #[test]
 fn png_outputs_decode_and_are_not_blank() {

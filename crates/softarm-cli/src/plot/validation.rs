@@ -4,13 +4,14 @@
 //!
 //! Predicted pressures are inverse statics at the measured positions; tip errors are forward
 //! statics from the measured pressures (`softarm validate`'s two measures). When the data file
-//! is the real STIFF-FLOP log (its name contains `stiff-flop-noload`), the figure carries the
-//! data's acknowledgement.
+//! is a real STIFF-FLOP log (its name contains `stiff-flop-noload` or `stiff-flop-load1`), the
+//! figure carries the data's acknowledgement. Over each trial's tip bars the figure writes the
+//! trial's conditions: pressurised channels and the measured force's magnitude.
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use softarm::statics::ForwardOptions;
-use softarm::validation::{aggregate, trial_errors_all, ModuleErrors};
+use softarm::validation::{aggregate, trial_errors_all, ModuleErrors, PRESSURISED_ABOVE_KPA};
 use softarm::{DataSet, Split};
 
 use super::style::{colour, footnote, tint, titled, Figure, Scale};
@@ -31,6 +32,25 @@ pub struct TrialBars {
     pub model_kpa: Option<Vec<[f64; 3]>>,
     /// Tip errors per module \[mm\] (`None`: forward statics failed).
     pub tip_mm: Option<Vec<f64>>,
+    /// Per module, the number of pressurised channels (above
+    /// [`PRESSURISED_ABOVE_KPA`]).
+    pub channels: Vec<usize>,
+    /// Per module, the magnitude of the measured force \[N\] (0 without a load).
+    pub force_n: Vec<f64>,
+}
+
+impl TrialBars {
+    /// The trial's conditions as drawn over its tip-error bars: pressurised channels per module
+    /// ("2ch", modules joined by "/") and, with a measured force, its largest magnitude ("0.80 N").
+    pub fn conditions(&self) -> String {
+        let ch: Vec<String> = self.channels.iter().map(|c| format!("{c}ch")).collect();
+        let f = self.force_n.iter().copied().fold(0.0, f64::max);
+        if f > 0.0 {
+            format!("{} {f:.2} N", ch.join("/"))
+        } else {
+            ch.join("/")
+        }
+    }
 }
 
 /// The validation figure.
@@ -85,6 +105,12 @@ impl ValidationFigure {
                             .collect()
                     }),
                 tip_mm: e.tip_mm.clone(),
+                channels: (0..t.modules.len())
+                    .map(|m| t.pressurised_channels(m, PRESSURISED_ABOVE_KPA * 1e3))
+                    .collect(),
+                force_n: (0..t.modules.len())
+                    .map(|m| t.force_magnitude_n(m))
+                    .collect(),
             })
             .collect();
         let file = std::path::Path::new(data)
@@ -93,9 +119,10 @@ impl ValidationFigure {
         let mut lines = vec![
             format!("Data: {file}; model: robot {robot_arg}."),
             "Model pressures: inverse statics at the measured positions; tip error: forward statics from the measured pressures.".to_string(),
+            format!("Over each trial's tip bars: pressurised channels (above {PRESSURISED_ABOVE_KPA} kPa) and the measured force's magnitude."),
         ];
         lines.extend(captions.iter().cloned());
-        if data.contains("stiff-flop-noload") {
+        if data.contains("stiff-flop-noload") || data.contains("stiff-flop-load1") {
             lines.extend(ACKNOWLEDGEMENT.lines().map(str::to_string));
         }
         Ok(ValidationFigure {
@@ -251,7 +278,7 @@ impl Figure for ValidationFigure {
             .margin(s.px(10.0))
             .x_label_area_size(s.px(40.0))
             .y_label_area_size(s.px(64.0))
-            .build_cartesian_2d(x_range, 0.0..tmax * 1.1)?;
+            .build_cartesian_2d(x_range, 0.0..tmax * 1.2)?;
         chart
             .configure_mesh()
             .disable_x_mesh()
@@ -264,7 +291,7 @@ impl Figure for ValidationFigure {
             .light_line_style(RGBColor(240, 240, 240))
             .bold_line_style(RGBColor(220, 220, 220))
             .draw()?;
-        self.shade_tests(&mut chart, 0.0, tmax * 1.1)?;
+        self.shade_tests(&mut chart, 0.0, tmax * 1.2)?;
         let bw = 0.6 / nm.max(1) as f64;
         for (i, t) in self.trials.iter().enumerate() {
             let x0 = (i + 1) as f64 - 0.3;
@@ -286,6 +313,15 @@ impl Figure for ValidationFigure {
                     }
                 }
             }
+            let top = t
+                .tip_mm
+                .as_ref()
+                .map_or(0.0, |e| e.iter().copied().fold(0.0, f64::max));
+            chart.draw_series(std::iter::once(Text::new(
+                t.conditions(),
+                (x0, top + tmax * 0.1),
+                s.small(),
+            )))?;
         }
         self.draw_legend(&legend, s)?;
         let refs: Vec<&str> = self.captions.iter().map(String::as_str).collect();
