@@ -453,3 +453,155 @@ fn validate_counts_failed_trials_and_exits_1() {
     assert!(v["train"][0]["pressure_mae_kpa"].is_null());
     assert_eq!(v["train"][0]["trials"], 0);
 }
+
+const LOAD1_LOG: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../../shared/data/stiff-flop-load1.csv"
+);
+const LOAD1_EXAMPLE: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../examples/stiff-flop-load1-dataset.csv"
+);
+const LOAD1_AT: &str = "8.9,15.7,18.1,26.7,30,33,36.3,42.4,44.8,52.4,55";
+
+fn import_load1(out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "import",
+        "stiff-flop-log",
+        LOAD1_LOG,
+        "--at",
+        LOAD1_AT,
+        "--window-s",
+        "0.5",
+        "--clock",
+        "running-sum",
+        "--coil-offset-mm",
+        "14.514,0,0",
+        "--rest-point-mm",
+        "0,58.5,0",
+        "--split",
+        "none",
+        "--out",
+        path_str(out),
+    ];
+    args.extend_from_slice(extra);
+    softarm(&args)
+}
+
+/// The loaded log (Load1; TMTDyn, this product includes software developed by the S.M.Hadi
+/// Sadati): the README's command regenerates the committed data set byte for byte, every force
+/// at the sensor's far end (0, 14.5, 0) mm of the tip frame; `--sensor-length-mm 0` puts it at
+/// the tip and the prediction error grows (the lever's bending moment is lost); the output never
+/// replaces the input log.
+#[test]
+fn load1_import_places_the_wrench_at_the_sensor_far_end() {
+    let dir = temp_dir("load1");
+    let out = dir.join("load1.csv");
+    let o = import_load1(&out, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let written = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(written, std::fs::read_to_string(LOAD1_EXAMPLE).unwrap());
+    let d = DataSet::load(&out).unwrap();
+    assert_eq!(d.len(), 11);
+    for t in &d.rows {
+        let l = t.modules[0].load.expect("a measured load");
+        let p = l.point_tip_m.expect("a load point");
+        assert!(
+            (p[1] - 0.0145).abs() < 1e-15 && p[0] == 0.0 && p[2] == 0.0,
+            "{p:?}"
+        );
+    }
+    let at_tip = dir.join("tip.csv");
+    let o = import_load1(&at_tip, &["--sensor-length-mm", "0"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let tip = DataSet::load(&at_tip).unwrap();
+    assert!(tip
+        .rows
+        .iter()
+        .all(|t| t.modules[0].load.unwrap().point_tip_m == Some([0.0; 3])));
+    let fitted = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/stiff-flop-module-fitted.toml"
+    );
+    let tip_mae = |data: &Path| {
+        let o = softarm(&[
+            "validate",
+            "--robot",
+            fitted,
+            "--data",
+            path_str(data),
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+        v["all"][0]["tip_mae_mm"].as_f64().unwrap()
+    };
+    let (far, near) = (tip_mae(&out), tip_mae(&at_tip));
+    // README: 5.58 mm with the lever, 8.81 mm without.
+    assert!((far - 5.58).abs() < 0.01, "{far}");
+    assert!((near - 8.81).abs() < 0.01, "{near}");
+    let o = import_load1(Path::new(LOAD1_LOG), &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("is the input log"), "{}", stderr(&o));
+    let o = import_load1(&dir.join("nan.csv"), &["--sensor-length-mm", "NaN"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--sensor-length-mm"), "{}", stderr(&o));
+    assert!(!dir.join("nan.csv").exists());
+}
+
+/// `validate --trials`: one row per trial with its pressurised channels and force magnitude,
+/// in the table and in the JSON (`trials`), the summary groups unchanged.
+#[test]
+fn validate_trials_lists_channels_force_and_errors() {
+    let fitted = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/stiff-flop-module-fitted.toml"
+    );
+    let o = softarm(&[
+        "validate",
+        "--robot",
+        fitted,
+        "--data",
+        LOAD1_EXAMPLE,
+        "--trials",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let rows = v["trials"].as_array().unwrap();
+    assert_eq!(rows.len(), 11);
+    let d = DataSet::load(LOAD1_EXAMPLE).unwrap();
+    let mut tips = Vec::new();
+    for (r, t) in rows.iter().zip(&d.rows) {
+        assert_eq!(r["trial"], json_str(&t.id));
+        assert_eq!(
+            r["pressurised_channels"].as_u64().unwrap() as usize,
+            t.pressurised_channels(0, 5e3)
+        );
+        assert!((r["force_n"].as_f64().unwrap() - t.force_magnitude_n(0)).abs() < 1e-15);
+        tips.push(r["tip_mm"].as_f64().unwrap());
+    }
+    let mean = tips.iter().sum::<f64>() / tips.len() as f64;
+    assert!((mean - v["all"][0]["tip_mae_mm"].as_f64().unwrap()).abs() < 1e-12);
+    // Trial 5 (two channels): the largest error.
+    assert_eq!(rows[4]["pressurised_channels"], 2);
+    assert!(tips.iter().all(|t| *t <= tips[4]));
+    let o = softarm(&[
+        "validate",
+        "--robot",
+        fitted,
+        "--data",
+        LOAD1_EXAMPLE,
+        "--trials",
+    ]);
+    assert!(o.status.success());
+    let table = stdout(&o);
+    assert!(table.contains(
+        "trial  split  module  channels  force_n  pressure_mae_kpa  pressure_max_kpa  tip_mm"
+    ));
+    assert_eq!(table.lines().count(), 4 + 2 + 1 + 11, "{table}");
+}
+
+fn json_str(s: &str) -> Value {
+    Value::String(s.to_string())
+}
