@@ -28,32 +28,55 @@ struct Variant {
     lever: bool,
 }
 
-const VARIANTS: [Variant; 3] = [
-    // The chosen model: the paper's, E and twist fitted on NoLoad, the wrench where it acts.
+const VARIANTS: [Variant; 6] = [
     Variant {
-        name: "paper model, wrench at the sensor's far end",
+        name: "paper model (E, twist), wrench at the sensor's far end",
         fit: "youngs_modulus_kpa,twist_deg",
         lever: true,
     },
     Variant {
-        name: "paper model, wrench at the module's tip (lever lost)",
+        name: "paper model (E, twist), wrench at the tip (lever lost)",
         fit: "youngs_modulus_kpa,twist_deg",
         lever: false,
     },
     Variant {
-        name: "paper model + fitted coil offset, wrench at the far end",
+        name: "+ coil offset x, z",
         fit: "youngs_modulus_kpa,twist_deg,tracked_point_mm.x,tracked_point_mm.z",
+        lever: true,
+    },
+    Variant {
+        name: "+ effective braid angle",
+        fit: "youngs_modulus_kpa,twist_deg,chamber.braid_angle_deg",
+        lever: true,
+    },
+    Variant {
+        name: "+ module length",
+        fit: "youngs_modulus_kpa,twist_deg,length_mm",
+        lever: true,
+    },
+    Variant {
+        name: "+ effective braid angle + module length",
+        fit: "youngs_modulus_kpa,twist_deg,chamber.braid_angle_deg,length_mm",
         lever: true,
     },
 ];
 
-/// Ceilings of the chosen model (variant 0) on Load1: README figures plus a margin.
-/// README: Load1 tip 5.58 mm mean / 13.37 mm max, pressure 8.64 kPa mean.
-const MAX_LOAD1_TIP_MAE_MM: f64 = 6.0;
-const MAX_LOAD1_TIP_MAX_MM: f64 = 14.5;
-const MAX_LOAD1_PRESSURE_MAE_KPA: f64 = 9.5;
-/// README: NoLoad test 2.25 mm.
-const MAX_NOLOAD_TEST_TIP_MAE_MM: f64 = 2.5;
+/// Ceilings of the chosen model (the variant with the wrench where it acts and the smallest
+/// NoLoad test error) on Load1: README figures plus a margin. README: Load1 tip 4.54 mm mean /
+/// 11.61 mm max, pressure 8.83 kPa mean; NoLoad test 1.88 mm.
+const MAX_LOAD1_TIP_MAE_MM: f64 = 5.0;
+const MAX_LOAD1_TIP_MAX_MM: f64 = 12.5;
+const MAX_LOAD1_PRESSURE_MAE_KPA: f64 = 9.7;
+const MAX_NOLOAD_TEST_TIP_MAE_MM: f64 = 2.3;
+
+/// One variant's figures.
+struct Scores {
+    converged: bool,
+    noload_test_tip_mm: f64,
+    load1: ModuleErrors,
+    load1_failures: usize,
+    rows: Vec<softarm::validation::TrialRow>,
+}
 
 fn data(name: &str) -> DataSet {
     let path = format!("{}/../../examples/{name}", env!("CARGO_MANIFEST_DIR"));
@@ -87,9 +110,8 @@ fn main() -> ExitCode {
         "{:<56} {:>10} {:>10} {:>16} {:>16}",
         "", "tip [mm]", "tip [mm]", "mean/max [mm]", "mean/max [kPa]"
     );
-    let mut ok = true;
-    let mut chosen_rows = Vec::new();
-    for (k, v) in VARIANTS.iter().enumerate() {
+    let mut scores = Vec::new();
+    for v in &VARIANTS {
         let requests = ParameterRequest::parse_list(v.fit).unwrap();
         let fit = identify(
             &spec,
@@ -107,8 +129,7 @@ fn main() -> ExitCode {
         let set = if v.lever { &load1 } else { &load1_at_tip };
         let errors = trial_errors_all(&arm, set, &Default::default()).unwrap();
         let l1 = ValidationReport::from_trial_errors(&errors, 1);
-        let (tr, te, all): (&ModuleErrors, &ModuleErrors, &ModuleErrors) =
-            (&no.train[0], &no.test[0], &l1.all[0]);
+        let (tr, te, all) = (&no.train[0], &no.test[0], &l1.all[0]);
         println!(
             "{:<56} {:>10.2} {:>10.2} {:>7.2} / {:>6.2} {:>7.2} / {:>6.2}",
             v.name,
@@ -122,58 +143,82 @@ fn main() -> ExitCode {
         let fitted: Vec<String> = fit
             .parameters
             .iter()
-            .map(|p| format!("{} = {:.3}", p.name, p.value))
+            .map(|p| format!("{} = {:.2} ± {:.2}", p.name, p.value, p.std_error))
             .collect();
-        println!("{:<56} {}", "", fitted.join(", "));
-        if k == 0 {
-            chosen_rows = trial_rows(set, &errors);
-            let fails = !fit.converged()
-                || !l1.failures.is_empty()
-                || !(all.tip_mae_mm <= MAX_LOAD1_TIP_MAE_MM)
-                || !(all.tip_max_mm <= MAX_LOAD1_TIP_MAX_MM)
-                || !(all.pressure_mae_kpa <= MAX_LOAD1_PRESSURE_MAE_KPA)
-                || !(te.tip_mae_mm <= MAX_NOLOAD_TEST_TIP_MAE_MM);
-            if fails {
-                eprintln!(
-                    "REGRESSION: {}: converged {}, {} failed trials, Load1 tip {:.3} / {:.3} mm (ceilings {MAX_LOAD1_TIP_MAE_MM} / {MAX_LOAD1_TIP_MAX_MM}), pressure {:.3} kPa (ceiling {MAX_LOAD1_PRESSURE_MAE_KPA}), NoLoad test {:.3} mm (ceiling {MAX_NOLOAD_TEST_TIP_MAE_MM})",
-                    v.name,
-                    fit.converged(),
-                    l1.failures.len(),
-                    all.tip_mae_mm,
-                    all.tip_max_mm,
-                    all.pressure_mae_kpa,
-                    te.tip_mae_mm
-                );
-                ok = false;
-            }
-        }
+        println!("    {}", fitted.join(", "));
+        scores.push(Scores {
+            converged: fit.converged(),
+            noload_test_tip_mm: te.tip_mae_mm,
+            load1: all.clone(),
+            load1_failures: l1.failures.len(),
+            rows: trial_rows(set, &errors),
+        });
     }
-    println!("\nLoad1 per trial, chosen model (channels: pressurised above 5 kPa):");
-    println!("trial  channels  force [N]  tip [mm]  mean |Δp| [kPa]");
+    // The choice uses NoLoad only: the smallest held-out NoLoad error among the variants that
+    // apply the wrench where it acts.
+    let chosen = (0..VARIANTS.len())
+        .filter(|&k| VARIANTS[k].lever && scores[k].converged)
+        .min_by(|&a, &b| {
+            scores[a]
+                .noload_test_tip_mm
+                .total_cmp(&scores[b].noload_test_tip_mm)
+        })
+        .expect("a converged variant");
+    let c = &scores[chosen];
+    println!(
+        "\nchosen by the NoLoad test error: {} (NoLoad test {:.2} mm)",
+        VARIANTS[chosen].name, c.noload_test_tip_mm
+    );
+    let ok = c.load1_failures == 0
+        && c.load1.tip_mae_mm <= MAX_LOAD1_TIP_MAE_MM
+        && c.load1.tip_max_mm <= MAX_LOAD1_TIP_MAX_MM
+        && c.load1.pressure_mae_kpa <= MAX_LOAD1_PRESSURE_MAE_KPA
+        && c.noload_test_tip_mm <= MAX_NOLOAD_TEST_TIP_MAE_MM;
+    if !ok {
+        eprintln!(
+            "REGRESSION: {}: {} failed trials, Load1 tip {:.3} / {:.3} mm (ceilings {MAX_LOAD1_TIP_MAE_MM} / {MAX_LOAD1_TIP_MAX_MM}), pressure {:.3} kPa (ceiling {MAX_LOAD1_PRESSURE_MAE_KPA}), NoLoad test {:.3} mm (ceiling {MAX_NOLOAD_TEST_TIP_MAE_MM})",
+            VARIANTS[chosen].name,
+            c.load1_failures,
+            c.load1.tip_mae_mm,
+            c.load1.tip_max_mm,
+            c.load1.pressure_mae_kpa,
+            c.noload_test_tip_mm
+        );
+    }
+    let chosen_rows = &c.rows;
+
+    println!("\nLoad1 per trial (channels: pressurised above 5 kPa):");
+    println!(
+        "trial  channels  force [N]  tip [mm]: paper  chosen   mean |Δp| [kPa]: paper  chosen"
+    );
     let dash = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.2}"));
-    for r in &chosen_rows {
+    for (p, r) in scores[0].rows.iter().zip(chosen_rows) {
         println!(
-            "{:>5}  {:>8}  {:>9.3}  {:>8}  {:>15}",
+            "{:>5}  {:>8}  {:>9.3}  {:>15}  {:>6}  {:>22}  {:>6}",
             r.trial,
             r.pressurised_channels,
             r.force_n,
+            dash(p.tip_mm),
             dash(r.tip_mm),
+            dash(p.pressure_mae_kpa),
             dash(r.pressure_mae_kpa)
         );
     }
-    let mean_by = |pick: &dyn Fn(usize) -> bool| {
-        let v: Vec<f64> = chosen_rows
-            .iter()
-            .filter(|r| pick(r.pressurised_channels))
-            .filter_map(|r| r.tip_mm)
-            .collect();
-        (v.iter().sum::<f64>() / v.len().max(1) as f64, v.len())
-    };
-    let (single, ns) = mean_by(&|c| c <= 1);
-    let (multi, nm) = mean_by(&|c| c >= 2);
-    println!(
-        "mean tip error: {single:.2} mm over {ns} trials with at most one channel, {multi:.2} mm over {nm} with two or more"
-    );
+    for (name, rows) in [("paper", &scores[0].rows), ("chosen", chosen_rows)] {
+        let mean_by = |pick: &dyn Fn(usize) -> bool| {
+            let v: Vec<f64> = rows
+                .iter()
+                .filter(|r| pick(r.pressurised_channels))
+                .filter_map(|r| r.tip_mm)
+                .collect();
+            (v.iter().sum::<f64>() / v.len().max(1) as f64, v.len())
+        };
+        let (single, ns) = mean_by(&|c| c <= 1);
+        let (multi, nm) = mean_by(&|c| c >= 2);
+        println!(
+            "{name}: mean tip error {single:.2} mm over the {ns} trials with at most one channel, {multi:.2} mm over the {nm} with two or more"
+        );
+    }
     if ok {
         ExitCode::SUCCESS
     } else {
