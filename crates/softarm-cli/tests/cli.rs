@@ -684,7 +684,7 @@ fn tip_loads_reach_the_library() {
     let row = &csv_rows(&stdout(&o))[0];
     let arm = Arm::from_description(Robot::load("stiff-flop-module").unwrap()).unwrap();
     // No load-point columns: the force acts at the robot's default load point (this robot:
-    // "tracked", the force sensor's far end).
+    // [0, 14.5, 0] mm, the force sensor's far end).
     let wrench = |point: Option<[f64; 3]>| softarm::loads::ModuleWrench {
         force_world_n: [0.05, 0.0, 0.0],
         moment_world_nm: [0.0, 0.0, 0.002],

@@ -25,7 +25,7 @@
 //! twist_deg = -31.2                  # default 0
 //! max_pressure_kpa = 100.0           # default 100
 //! tracked_point_mm = [0.0, 0.0, 0.0] # optional, tip frame; default the tip itself
-//! load_point_mm = [0.0, 0.0, 0.0]    # optional, tip frame, or "tracked" / "tip"; default the tip:
+//! load_point_mm = [0.0, 0.0, 0.0]    # optional, tip frame, or "tip"; default the tip:
 //!                                    # where a measured force acts when its row gives no point
 //! notes = "free text"                # optional
 //!
@@ -171,8 +171,10 @@ pub struct ModuleSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tracked_point_mm: Option<[f64; 3]>,
     /// Default point of application of a measured force, module tip frame: a point \[mm\] or
-    /// `"tracked"` (the tracked point) or `"tip"`; default the tip. Used for every force of a data
-    /// set or batch row that gives no `load_point_*_mm` of its own.
+    /// `"tip"`; default the tip. Used for every force of a data set or batch row that gives no
+    /// `load_point_*_mm` of its own. A point of its own, not tied to `tracked_point_mm`: where a
+    /// force acts is a property of the load (a sensor's far end), while fitting the tracked point
+    /// corrects where a marker sits.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub load_point_mm: Option<LoadPointSpec>,
     /// Free text (provenance); not kept in the [`Robot`].
@@ -195,7 +197,7 @@ pub struct ModuleSpec {
 pub enum LoadPointSpec {
     /// A point in the module's tip frame \[mm\].
     Point([f64; 3]),
-    /// `"tracked"` (the module's tracked point) or `"tip"` (the tip itself).
+    /// `"tip"`: the tip itself.
     Named(String),
 }
 
@@ -203,7 +205,6 @@ pub enum LoadPointSpec {
 fn resolve_load_point(
     ctx: &str,
     spec: Option<&LoadPointSpec>,
-    tracked_point_mm: Option<[f64; 3]>,
     ck: &mut Checker,
 ) -> Option<[f64; 3]> {
     match spec {
@@ -211,12 +212,11 @@ fn resolve_load_point(
         Some(LoadPointSpec::Point(p)) => ck.finite3(ctx, "load_point_mm", *p).then(|| p.map(mm)),
         Some(LoadPointSpec::Named(name)) => match name.as_str() {
             "tip" => Some([0.0; 3]),
-            "tracked" => Some(tracked_point_mm.unwrap_or([0.0; 3]).map(mm)),
             other => {
                 ck.push(
                     ctx,
                     format!(
-                        "load_point_mm = {other:?}: expected a point [x, y, z] in mm, \"tracked\" or \"tip\""
+                        "load_point_mm = {other:?}: expected a point [x, y, z] in mm or \"tip\""
                     ),
                 );
                 None
@@ -403,7 +403,7 @@ fn build_module(
     if let Some(p) = m.tracked_point_mm {
         ck.finite3(&ctx, "tracked_point_mm", p);
     }
-    let load_point_m = resolve_load_point(&ctx, m.load_point_mm.as_ref(), m.tracked_point_mm, ck);
+    let load_point_m = resolve_load_point(&ctx, m.load_point_mm.as_ref(), ck);
     let mut radii_ok = outer_ok && passage_ok;
     if radii_ok && m.passage_radius_mm >= m.outer_radius_mm {
         ck.push(

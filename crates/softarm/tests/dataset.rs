@@ -568,7 +568,7 @@ fn data_set_round_trips_through_csv() {
 }
 
 /// Load points: written in mm in the module's tip frame, read back to a few ulp, given per row
-/// or taken from the robot's default (`load_point_mm`, here "tracked"); a partial point or a
+/// or taken from the robot's default (`load_point_mm`, here the sensor's far end); a partial point or a
 /// point without a load is refused naming the line and column.
 #[test]
 fn load_points_round_trip_and_default_to_the_robot_load_point() {
@@ -623,7 +623,10 @@ fn load_points_round_trip_and_default_to_the_robot_load_point() {
     );
     let text_tip = softarm::description::builtin_toml("stiff-flop-module")
         .unwrap()
-        .replace("load_point_mm = \"tracked\"", "load_point_mm = \"tip\"");
+        .replace(
+            "load_point_mm = [0.0, 14.5, 0.0]",
+            "load_point_mm = \"tip\"",
+        );
     let tip = back.rows[1].loads(&Robot::from_toml_str(&text_tip, "tip").unwrap());
     assert_eq!(tip.forces[0].point_tip_m, [0.0; 3]);
 

@@ -308,10 +308,10 @@ fn assert_same_robot(a: &Robot, b: &Robot, rel: f64) {
     }
 }
 
-/// `load_point_mm`: a point (mm, tip frame), "tracked", "tip" or absent (the tip); anything else
+/// `load_point_mm`: a point (mm, tip frame), "tip" or absent (the tip); anything else
 /// is refused naming the module and the field.
 #[test]
-fn load_point_is_a_point_the_tracked_point_or_the_tip() {
+fn load_point_is_a_point_or_the_tip() {
     let with = |extra: &str| {
         GOOD.replace(
             "mass_g = 25.0",
@@ -326,7 +326,12 @@ fn load_point_is_a_point_the_tracked_point_or_the_tip() {
     };
     assert_eq!(lp(""), [0.0; 3]);
     assert_eq!(lp("load_point_mm = \"tip\""), [0.0; 3]);
-    assert_eq!(lp("load_point_mm = \"tracked\""), [0.0, 0.0145, 0.001]);
+    // Not tied to the tracked point: a load point is where the force acts.
+    let bad = problems(&with("load_point_mm = \"tracked\""));
+    assert_any(
+        &bad,
+        &["module 1", "load_point_mm = \"tracked\"", "\"tip\""],
+    );
     let p = lp("load_point_mm = [1.0, 2.0, -3.0]");
     for (a, b) in p.iter().zip([0.001, 0.002, -0.003]) {
         assert_close(*a, b, 1e-15);
@@ -336,7 +341,10 @@ fn load_point_is_a_point_the_tracked_point_or_the_tip() {
         [0.0, 0.0145, 0.0]
     );
     let bad = problems(&with("load_point_mm = \"sensor\""));
-    assert_any(&bad, &["module 1", "load_point_mm = \"sensor\"", "tracked"]);
+    assert_any(
+        &bad,
+        &["module 1", "load_point_mm = \"sensor\"", "[x, y, z]"],
+    );
     let nan = problems(&with("load_point_mm = [0.0, nan, 0.0]"));
     assert_any(&nan, &["module 1", "load_point_mm", "finite"]);
 }
