@@ -27,8 +27,9 @@ with the tip (orientation relative to sample 0); with --rest-point-mm, displacem
 0 added to that point (the repository's processing uses module length + sensor length on the
 axis); loads = sensor reading - sample 0's, rotated into the world frame.
 Frames and points of the output columns:
-  x_mm,y_mm,z_mm        world (model axes, origin at the module's base), the tracked point:
-                        the tip coil minus the coil offset, i.e. the sensor's far end
+  x_mm,y_mm,z_mm        world frame (model axes, origin at the module's base): the tip coil
+                        minus the coil offset; with --rest-point-mm 0,58.5,0 the force sensor's
+                        far end (the tracked point of the built-in stiff-flop-module)
   p1_kpa..p3_kpa        gauge pressures of channels p0,p1,p2
   fx_n,fy_n,fz_n        world frame; the force acts at the load point
   mx_nmm,my_nmm,mz_nmm  world frame, the sensor's moment (a free moment on the module)
