@@ -91,10 +91,11 @@ impl Job for BoundedInverse {
             .enumerate()
             .map(|(n, m)| BoundedTarget::new(n, m.values.map(|v| v / 1e3)))
             .collect();
-        match self
-            .arm
-            .bounded_inverse_statics(&targets, &pose.loads(), &BoundedOptions::default())
-        {
+        match self.arm.bounded_inverse_statics(
+            &targets,
+            &pose.loads(self.arm.robot()),
+            &BoundedOptions::default(),
+        ) {
             Ok(sol) => PoseOut {
                 rows: (0..sol.pressures_pa.len())
                     .map(|n| {
@@ -171,7 +172,7 @@ pub fn jacobian(robot: &str, pressures: &str, out: Option<&Path>) -> anyhow::Res
             .collect();
         let value = match arm.jacobians_at_pressures(
             &p,
-            &pose.loads(),
+            &pose.loads(arm.robot()),
             &ForwardOptions::default(),
             n - 1,
         ) {

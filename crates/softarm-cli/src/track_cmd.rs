@@ -43,7 +43,7 @@ pub fn run(
     let Some(first) = steps.first() else {
         return Err(Malformed(format!("{path}: no step in the path")).into());
     };
-    let loads = first.loads();
+    let loads = first.loads(arm.robot());
     let targets: Vec<Vec<BoundedTarget>> = steps
         .iter()
         .map(|s| {

@@ -31,6 +31,8 @@
 //! max_pressure_kpa = 100.0           # default 100
 //! min_pressure_kpa = 0.0             # default 0; lowest pressure the bounded inverse may send
 //! tracked_point_mm = [0.0, 0.0, 0.0] # optional, tip frame; default the tip itself
+//! load_point_mm = [0.0, 0.0, 0.0]    # optional, tip frame, or "tip"; default the tip:
+//!                                    # where a measured force acts when its row gives no point
 //! notes = "free text"                # optional
 //!
 //! [[module.chamber]]                 # one table per chamber ...
@@ -188,6 +190,13 @@ pub struct ModuleSpec {
         deserialize_with = "three::optional"
     )]
     pub tracked_point_mm: Option<[f64; 3]>,
+    /// Default point of application of a measured force, module tip frame: a point \[mm\] or
+    /// `"tip"`; default the tip. Used for every force of a data set or batch row that gives no
+    /// `load_point_*_mm` of its own. A point of its own, not tied to `tracked_point_mm`: where a
+    /// force acts is a property of the load (a sensor's far end), while fitting the tracked point
+    /// corrects where a marker sits.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub load_point_mm: Option<LoadPointSpec>,
     /// Free text (provenance); not kept in the [`Robot`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub notes: Option<String>,
@@ -200,6 +209,40 @@ pub struct ModuleSpec {
     /// Rigid bodies fixed to the module's tip (`[[module.tip_body]]` tables).
     #[serde(rename = "tip_body", default, skip_serializing_if = "Vec::is_empty")]
     pub tip_bodies: Vec<TipBodySpec>,
+}
+
+/// The `load_point_mm` key of a module: a point in the tip frame \[mm\] or a named point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum LoadPointSpec {
+    /// A point in the module's tip frame \[mm\].
+    Point([f64; 3]),
+    /// `"tip"`: the tip itself.
+    Named(String),
+}
+
+/// Resolves and checks a module's `load_point_mm` (tip frame, m); `None` after a problem.
+fn resolve_load_point(
+    ctx: &str,
+    spec: Option<&LoadPointSpec>,
+    ck: &mut Checker,
+) -> Option<[f64; 3]> {
+    match spec {
+        None => Some([0.0; 3]),
+        Some(LoadPointSpec::Point(p)) => ck.finite3(ctx, "load_point_mm", *p).then(|| p.map(mm)),
+        Some(LoadPointSpec::Named(name)) => match name.as_str() {
+            "tip" => Some([0.0; 3]),
+            other => {
+                ck.push(
+                    ctx,
+                    format!(
+                        "load_point_mm = {other:?}: expected a point [x, y, z] in mm or \"tip\""
+                    ),
+                );
+                None
+            }
+        },
+    }
 }
 
 /// One `[[module.chamber]]` table.
@@ -598,6 +641,7 @@ fn build_module(
         );
         return None;
     }
+    let load_point_m = resolve_load_point(&ctx, m.load_point_mm.as_ref(), ck);
     let mut radii_ok = outer_ok && passage_ok;
     if radii_ok && m.passage_radius_mm >= m.outer_radius_mm {
         ck.push(
@@ -845,6 +889,7 @@ fn build_module(
         chambers: chambers.into_iter().map(|c| c.chamber).collect(),
         tip_bodies,
         tracked_point_m: m.tracked_point_mm.unwrap_or([0.0; 3]).map(mm),
+        load_point_m: load_point_m?,
         section: section?,
     };
     if modulus_ok {
@@ -1060,6 +1105,8 @@ impl Robot {
                     min_pressure_kpa: m.min_pressure_pa / 1e3,
                     tracked_point_mm: (m.tracked_point_m != [0.0; 3])
                         .then(|| m.tracked_point_m.map(m_to_mm)),
+                    load_point_mm: (m.load_point_m != [0.0; 3])
+                        .then(|| LoadPointSpec::Point(m.load_point_m.map(m_to_mm))),
                     notes: None,
                     chambers: m
                         .chambers
