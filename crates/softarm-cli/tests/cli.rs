@@ -921,6 +921,46 @@ fn an_unreachable_pose_is_a_status_row_and_the_run_goes_on() {
 }
 
 #[test]
+fn a_forward_solve_that_does_not_converge_is_a_status_row_with_exit_1() {
+    let dir = temp_dir("not-converged");
+    // 30 kPa on one channel of the soft stiff-flop-2016 module 1 (E ≈ 17 kPa): Newton runs into
+    // the domain guard. Pose 2 is an ordinary equilibrium.
+    let csv = "pose,module,p1_kpa,p2_kpa,p3_kpa\n1,1,30,0,0\n1,2,0,0,0\n2,1,1,0,0\n2,2,0,0,0\n";
+    let file = write(&dir, "p.csv", csv);
+    let out = dir.join("out.csv");
+    let o = softarm(&[
+        "forward",
+        "--robot",
+        "stiff-flop-2016",
+        "--pressures",
+        &file,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    // The run is complete: the output is written, every pose has its rows.
+    let rows = csv_rows(&std::fs::read_to_string(&out).unwrap());
+    assert_eq!(rows.len(), 4);
+    for r in &rows[..2] {
+        assert_eq!(r["converged"], "false");
+        assert!(r["status"].contains("domain"), "{}", r["status"]);
+        for key in ["x_mm", "y_mm", "z_mm", "min_eigenvalue"] {
+            assert!(num(r, key).is_finite(), "{key} = {}", r[key]);
+        }
+    }
+    for r in &rows[2..] {
+        assert_eq!(r["converged"], "true");
+        assert_eq!(r["status"], "");
+    }
+    let err = stderr(&o);
+    let last = err.trim_end().lines().last().unwrap();
+    assert!(
+        last.starts_with("1 of 2 poses failed: 1 not converged"),
+        "{last}"
+    );
+}
+
+#[test]
 fn unstable_equilibria_are_flagged_but_converged() {
     let dir = temp_dir("unstable");
     // The upright arm under 15 kPa in every channel: an equilibrium, but a buckling one.
