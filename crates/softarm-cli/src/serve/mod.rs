@@ -96,12 +96,18 @@ pub fn run(options: &Options) -> anyhow::Result<ExitCode> {
     let addr = listener
         .local_addr()
         .context("the server has no local address")?;
-    println!(
-        "softarm viewer: http://{addr}/  (robot {}; Ctrl-C stops)",
-        options.robot
-    );
-    use std::io::Write;
-    std::io::stdout().flush().ok();
+    {
+        // A closed or full stdout must not stop the server (println! would panic): the URL line
+        // is lost then, the server runs on.
+        use std::io::Write;
+        let mut stdout = std::io::stdout().lock();
+        let _ = writeln!(
+            stdout,
+            "softarm viewer: http://{addr}/  (robot {}; Ctrl-C stops)",
+            options.robot
+        );
+        let _ = stdout.flush();
+    }
     let app = Arc::new(App {
         robots,
         gate: ComputeGate::new(computation_slots(), MAX_QUEUED_COMPUTATIONS, MAX_QUEUE_WAIT),
