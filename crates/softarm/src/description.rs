@@ -8,6 +8,11 @@
 //! tip body (all counted from 1), the field as written in the file and the offending value. Inside
 //! the library a [`Robot`] is trusted.
 //!
+//! Every value is checked in SI after conversion against the accepted ranges of
+//! [`crate::limits`] (where the model's formulas stay finite), vectors must have exactly three
+//! components, and the derived quantities (masses, the section, each chamber at rest) must be
+//! finite: a description that validates is one every computation can work with.
+//!
 //! # File form
 //! ```toml
 //! name = "paper-arm"
@@ -24,7 +29,10 @@
 //! weight_n = 0.38259                 # exactly one of weight_n, mass_g, density_kg_m3
 //! twist_deg = -31.2                  # default 0
 //! max_pressure_kpa = 100.0           # default 100
+//! min_pressure_kpa = 0.0             # default 0; lowest pressure the bounded inverse may send
 //! tracked_point_mm = [0.0, 0.0, 0.0] # optional, tip frame; default the tip itself
+//! load_point_mm = [0.0, 0.0, 0.0]    # optional, tip frame, or "tip"; default the tip:
+//!                                    # where a measured force acts when its row gives no point
 //! notes = "free text"                # optional
 //!
 //! [[module.chamber]]                 # one table per chamber ...
@@ -109,6 +117,10 @@ fn default_gravity() -> [f64; 3] {
     DEFAULT_GRAVITY_M_S2
 }
 
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
 fn default_max_pressure() -> f64 {
     DEFAULT_MAX_PRESSURE_KPA
 }
@@ -167,6 +179,10 @@ pub struct ModuleSpec {
     /// Largest admissible channel pressure \[kPa\] (gauge), > 0; default 100.
     #[serde(default = "default_max_pressure")]
     pub max_pressure_kpa: f64,
+    /// Smallest admissible channel pressure \[kPa\] (gauge; negative = vacuum), finite and
+    /// `≤ max_pressure_kpa`; default 0. Bounds the pressures of the bounded inverse statics.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub min_pressure_kpa: f64,
     /// Tracked point (a marker) in the module's tip frame \[mm\]; default the tip itself.
     #[serde(
         default,
@@ -174,6 +190,13 @@ pub struct ModuleSpec {
         deserialize_with = "three::optional"
     )]
     pub tracked_point_mm: Option<[f64; 3]>,
+    /// Default point of application of a measured force, module tip frame: a point \[mm\] or
+    /// `"tip"`; default the tip. Used for every force of a data set or batch row that gives no
+    /// `load_point_*_mm` of its own. A point of its own, not tied to `tracked_point_mm`: where a
+    /// force acts is a property of the load (a sensor's far end), while fitting the tracked point
+    /// corrects where a marker sits.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub load_point_mm: Option<LoadPointSpec>,
     /// Free text (provenance); not kept in the [`Robot`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub notes: Option<String>,
@@ -186,6 +209,40 @@ pub struct ModuleSpec {
     /// Rigid bodies fixed to the module's tip (`[[module.tip_body]]` tables).
     #[serde(rename = "tip_body", default, skip_serializing_if = "Vec::is_empty")]
     pub tip_bodies: Vec<TipBodySpec>,
+}
+
+/// The `load_point_mm` key of a module: a point in the tip frame \[mm\] or a named point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum LoadPointSpec {
+    /// A point in the module's tip frame \[mm\].
+    Point([f64; 3]),
+    /// `"tip"`: the tip itself.
+    Named(String),
+}
+
+/// Resolves and checks a module's `load_point_mm` (tip frame, m); `None` after a problem.
+fn resolve_load_point(
+    ctx: &str,
+    spec: Option<&LoadPointSpec>,
+    ck: &mut Checker,
+) -> Option<[f64; 3]> {
+    match spec {
+        None => Some([0.0; 3]),
+        Some(LoadPointSpec::Point(p)) => ck.finite3(ctx, "load_point_mm", *p).then(|| p.map(mm)),
+        Some(LoadPointSpec::Named(name)) => match name.as_str() {
+            "tip" => Some([0.0; 3]),
+            other => {
+                ck.push(
+                    ctx,
+                    format!(
+                        "load_point_mm = {other:?}: expected a point [x, y, z] in mm or \"tip\""
+                    ),
+                );
+                None
+            }
+        },
+    }
 }
 
 /// One `[[module.chamber]]` table.
@@ -535,6 +592,27 @@ fn build_module(
             "kPa",
         );
     }
+    if ck.finite(&ctx, "min_pressure_kpa", m.min_pressure_kpa)
+        && ck.range(
+            &ctx,
+            "min_pressure_kpa",
+            m.min_pressure_kpa,
+            m.min_pressure_kpa * 1e3,
+            (-limits::MAX_PRESSURE_PA, limits::MAX_PRESSURE_PA),
+            1e-3,
+            "kPa",
+        )
+        && m.max_pressure_kpa > 0.0
+        && m.min_pressure_kpa > m.max_pressure_kpa
+    {
+        ck.push(
+            &ctx,
+            format!(
+                "min_pressure_kpa = {} must not exceed max_pressure_kpa = {}",
+                m.min_pressure_kpa, m.max_pressure_kpa
+            ),
+        );
+    }
     if let Some(p) = m.tracked_point_mm {
         ck.offset(&ctx, "tracked_point_mm", p);
     }
@@ -563,6 +641,7 @@ fn build_module(
         );
         return None;
     }
+    let load_point_m = resolve_load_point(&ctx, m.load_point_mm.as_ref(), ck);
     let mut radii_ok = outer_ok && passage_ok;
     if radii_ok && m.passage_radius_mm >= m.outer_radius_mm {
         ck.push(
@@ -806,9 +885,11 @@ fn build_module(
         mass_kg,
         twist_rad: m.twist_deg.to_radians(),
         max_pressure_pa: m.max_pressure_kpa * 1e3,
+        min_pressure_pa: m.min_pressure_kpa * 1e3,
         chambers: chambers.into_iter().map(|c| c.chamber).collect(),
         tip_bodies,
         tracked_point_m: m.tracked_point_mm.unwrap_or([0.0; 3]).map(mm),
+        load_point_m: load_point_m?,
         section: section?,
     };
     if modulus_ok {
@@ -1018,8 +1099,11 @@ impl Robot {
                     density_kg_m3: None,
                     twist_deg: m.twist_rad.to_degrees(),
                     max_pressure_kpa: m.max_pressure_pa / 1e3,
+                    min_pressure_kpa: m.min_pressure_pa / 1e3,
                     tracked_point_mm: (m.tracked_point_m != [0.0; 3])
                         .then(|| m.tracked_point_m.map(m_to_mm)),
+                    load_point_mm: (m.load_point_m != [0.0; 3])
+                        .then(|| LoadPointSpec::Point(m.load_point_m.map(m_to_mm))),
                     notes: None,
                     chambers: m
                         .chambers

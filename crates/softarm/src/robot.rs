@@ -111,12 +111,18 @@ pub struct Module {
     pub twist_rad: f64,
     /// Largest admissible channel pressure \[Pa\] (gauge).
     pub max_pressure_pa: f64,
+    /// Smallest admissible channel pressure \[Pa\] (gauge, `≤ max_pressure_pa`; default 0): the
+    /// lower bound of the bounded inverse statics.
+    pub min_pressure_pa: f64,
     /// The chambers; each belongs to one of the [`CHANNELS`] channels.
     pub chambers: Vec<Chamber>,
     /// Rigid bodies fixed to the tip.
     pub tip_bodies: Vec<TipBody>,
     /// Point tracked on this module (a marker), tip frame \[m\]; `[0, 0, 0]` = the tip itself.
     pub tracked_point_m: [f64; 3],
+    /// Default point of application of a measured force on this module, tip frame \[m\] (where
+    /// a data set or batch row gives a force without its own point); `[0, 0, 0]` = the tip.
+    pub load_point_m: [f64; 3],
     /// Cross-section geometry and the section integral chosen for it (`auto` resolved).
     pub section: Section,
 }

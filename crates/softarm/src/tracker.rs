@@ -13,6 +13,12 @@
 //! quaternion). Logs of loaded experiments add `fx_n, fy_n, fz_n, mx_nmm, my_nmm, mz_nmm`: the
 //! force/torque sensor on the tip, in the tip frame (all six or none).
 //!
+//! Every cell must be a finite number; pressures, positions, forces and torques must lie within
+//! the library's accepted magnitudes ([`crate::limits`]: 1e4 bar, 1e7 mm, 1e9 N, 1e12 N·mm), and
+//! the tip quaternion within [`QUATERNION_NORM_TOLERANCE`] of unit norm (a zero or tiny one is a
+//! logging fault, not a rotation) — otherwise an error names the line and the column(s). The
+//! converted values of an import are checked finite before they become a data set.
+//!
 //! # Conversion (what [`convert`] does to one averaged sample)
 //! With sample 0 (the first row, t = 0) as the reference ("tare"):
 //! * **pressures**: gauge = absolute − sample 0's reading, bar → Pa; channels p0, p1, p2 become
@@ -35,7 +41,10 @@
 //!   converted; `R_rel = I` there). With `None` the positions are absolute tip-minus-base vectors,
 //!   which include the unknown placement of the base coil relative to the module's base.
 //! * **loads** (logs with force/torque columns): reading − sample 0's reading (tare), rotated into
-//!   the world frame: `f = M R_rel (f_s − f_s0)`, moments likewise (N·mm in the log).
+//!   the world frame: `f = M R_rel (f_s − f_s0)`, moments likewise (N·mm in the log). The force
+//!   acts at [`Conversion::load_point_tip_m`] of the module's tip frame, by default the sensor's
+//!   far end [`SENSOR_FAR_END_M`] (0, 14.5, 0) mm, as in the repository's processing: the 14.5 mm
+//!   lever adds a bending moment that a force at the tip would lose.
 //!
 //! # Averaging
 //! [`TrackerLog::average`] takes the samples with `|t − t0| ≤ w/2` and averages every column
@@ -127,13 +136,22 @@ pub struct Conversion {
     pub coil_offset_tip_m: [f64; 3],
     /// Where sample 0 (t = 0) is placed, world frame \[m\]; `None` = absolute tip − base.
     pub rest_point_m: Option<[f64; 3]>,
+    /// Where the sensor's wrench acts, module tip frame, model axes \[m\] (written to the
+    /// `load_point_*_mm` columns); `None` = no point recorded (the robot's default load point).
+    pub load_point_tip_m: Option<[f64; 3]>,
 }
+
+/// The far end of the STIFF-FLOP force/torque sensor and mount, module tip frame, model axes
+/// \[m\]: 14.5 mm along the module axis beyond the tip, where the repository's processing applies
+/// the measured wrench.
+pub const SENSOR_FAR_END_M: [f64; 3] = [0.0, 0.0145, 0.0];
 
 impl Default for Conversion {
     fn default() -> Self {
         Conversion {
             coil_offset_tip_m: REPOSITORY_COIL_OFFSET_M,
             rest_point_m: None,
+            load_point_tip_m: Some(SENSOR_FAR_END_M),
         }
     }
 }
@@ -456,6 +474,7 @@ pub fn convert(reference: &LogSample, sample: &LogSample, conversion: &Conversio
             Some(TipLoad {
                 force_world_n: [f[0], f[1], f[2]],
                 moment_world_nm: [mo[0], mo[1], mo[2]],
+                point_tip_m: conversion.load_point_tip_m,
             })
         }
         _ => None,

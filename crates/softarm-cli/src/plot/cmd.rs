@@ -29,6 +29,23 @@ pub enum PlotCommand {
     /// Measured versus predicted pressures per trial and channel, and tip position errors.
     #[command(after_help = PLOT_HELP)]
     Validation(ValidationArgs),
+    /// The reachable tracked points of a `softarm workspace` CSV in the front, side and top
+    /// views, coloured by module.
+    #[command(after_help = PLOT_HELP)]
+    Workspace(WorkspaceArgs),
+}
+
+/// `softarm plot workspace`.
+#[derive(Debug, Args)]
+pub struct WorkspaceArgs {
+    /// The robot's name for the title (a built-in name or TOML file).
+    #[arg(long)]
+    pub robot: String,
+    /// The CSV of `softarm workspace`.
+    #[arg(long, value_name = "WS.csv")]
+    pub workspace: String,
+    #[command(flatten)]
+    pub output: Output,
 }
 
 /// Output options shared by every figure.
@@ -139,6 +156,7 @@ pub fn run(command: PlotCommand) -> anyhow::Result<ExitCode> {
         PlotCommand::Section(a) => &a.output,
         PlotCommand::Actuator(a) => &a.output,
         PlotCommand::Validation(a) => &a.output,
+        PlotCommand::Workspace(a) => &a.output,
     };
     let width = check_width(out.width_px)?;
     let (robot, file) = match &command {
@@ -146,6 +164,7 @@ pub fn run(command: PlotCommand) -> anyhow::Result<ExitCode> {
         PlotCommand::Section(a) => (&a.robot, Some(a.file.source().file())),
         PlotCommand::Actuator(a) => (&a.robot, None),
         PlotCommand::Validation(a) => (&a.robot, Some(a.data.as_str())),
+        PlotCommand::Workspace(a) => (&a.robot, Some(a.workspace.as_str())),
     };
     let inputs: Vec<&Path> = robot_file(robot)
         .into_iter()
@@ -182,6 +201,10 @@ pub fn run(command: PlotCommand) -> anyhow::Result<ExitCode> {
         }
         PlotCommand::Validation(a) => {
             let fig = super::validation::ValidationFigure::new(&a.robot, &a.data, &a.caption)?;
+            save(&fig, file_out, &out.out, width)?;
+        }
+        PlotCommand::Workspace(a) => {
+            let fig = super::workspace::WorkspaceFigure::from_csv(&a.robot, &a.workspace)?;
             save(&fig, file_out, &out.out, width)?;
         }
     }

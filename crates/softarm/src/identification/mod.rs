@@ -25,6 +25,14 @@
 //! **Uncertainty.** The standard error of each parameter is `sqrt(s² (JᵀJ)⁻¹_ii)` with
 //! `s² = ‖r‖²/(m − n)` (m residuals, n parameters) at the solution: the usual linearised estimate,
 //! in the parameter's unit.
+//!
+//! **Checks of the solution.** A run that meets a convergence criterion is still not a fit when
+//! a parameter is not determined inside the model's accepted ranges (one standard error, or 0.1 %
+//! of the value, away from the fitted value the description is refused: the optimum lies at or
+//! beyond the edge of the model, e.g. E → 0 against measured pressures that are all zero) —
+//! [`LmTermination::Degenerate`] — or when forward statics at the measured pressures fails on
+//! more than half of the training trials — [`LmTermination::ModelFailsAtSolution`]. Both count as
+//! not converged; [`Identification::diagnosis`] names the parameter or the trials.
 
 use nalgebra::{DMatrix, DVector, SVector};
 use num_dual::{Dual64, DualSVec64};
@@ -286,6 +294,11 @@ pub fn identify(
         .evaluate_full(&x0, true)
         .map_err(IdentificationError::Start)?;
     let j0 = j0.expect("Jacobian requested");
+    if let Some(v) = r0.iter().chain(j0.iter()).find(|v| !v.is_finite()) {
+        return Err(IdentificationError::Start(format!(
+            "a residual or Jacobian entry at the start values is {v} (not finite)"
+        )));
+    }
     for (i, p) in params.iter().enumerate() {
         // Effect of a change by the parameter's own magnitude, in objective units (kPa or mm):
         // below 1e-9 it is rounding in the difference stencil, not an influence.
@@ -412,7 +425,7 @@ fn check_solution(
         .trials
         .iter()
         .filter(|t| {
-            !arm.forward_statics(&t.pressures_pa(), &t.loads(), forward)
+            !arm.forward_statics(&t.pressures_pa(), &t.loads(arm.robot()), forward)
                 .is_ok_and(|s| s.converged)
         })
         .map(|t| t.id.as_str())
@@ -789,7 +802,7 @@ fn pressure_trial(
     jacobian: bool,
 ) -> Result<TrialEval, String> {
     let robot = arm.robot();
-    let loads = trial.loads();
+    let loads = trial.loads(arm.robot());
     let twists: Vec<f64> = robot.modules.iter().map(|m| m.twist_rad).collect();
     let markers: Vec<[f64; 3]> = robot.modules.iter().map(|m| m.tracked_point_m).collect();
     let pts: Vec<Vec3<f64>> = trial
@@ -855,7 +868,7 @@ fn position_trial(
     forward: &ForwardOptions,
     warm: &Option<Vec<[f64; 3]>>,
 ) -> Result<TrialEval, String> {
-    let loads = trial.loads();
+    let loads = trial.loads(arm.robot());
     let pressures = trial.pressures_pa();
     let solve = |start: Option<Vec<[f64; 3]>>| {
         let opts = ForwardOptions {
