@@ -67,7 +67,7 @@ fuzz_target!(|data: &[u8]| {
                 .iter()
                 .map(|r| r.values.map(|v| v / 1e3))
                 .collect();
-            match arm.inverse_statics(&points, &pose.loads()) {
+            match arm.inverse_statics(&points, &pose.loads(arm.robot())) {
                 Ok(sol) => {
                     for (m, (module, spec)) in
                         sol.modules.iter().zip(&arm.robot().modules).enumerate()
@@ -104,7 +104,7 @@ fuzz_target!(|data: &[u8]| {
                 max_iterations: FORWARD_ITERATIONS,
                 ..ForwardOptions::default()
             };
-            match arm.forward_statics(&pressures, &pose.loads(), &options) {
+            match arm.forward_statics(&pressures, &pose.loads(arm.robot()), &options) {
                 Ok(sol) => {
                     let what = format!("forward pose {:?}", pose.id);
                     if sol.converged {

@@ -58,6 +58,9 @@ fuzz_target!(|data: &[u8]| {
             if let Some(load) = &r.load {
                 assert_finite(&format!("{what} force"), &load.force_world_n);
                 assert_finite(&format!("{what} moment"), &load.moment_world_nm);
+                if let Some(point) = &load.point_tip_m {
+                    assert_finite(&format!("{what} load point"), point);
+                }
             }
         }
     }
@@ -73,7 +76,8 @@ fuzz_target!(|data: &[u8]| {
             Ok(()) => {
                 assert_eq!(modules, arm.module_count());
                 for trial in ds.rows.iter().take(INVERSE_TRIALS) {
-                    match arm.inverse_statics(&trial.positions_world_m(), &trial.loads()) {
+                    match arm.inverse_statics(&trial.positions_world_m(), &trial.loads(arm.robot()))
+                    {
                         Ok(sol) => {
                             for (m, module) in sol.modules.iter().enumerate() {
                                 let what = format!("trial {:?} module {}", trial.id, m + 1);

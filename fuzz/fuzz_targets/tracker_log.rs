@@ -89,6 +89,9 @@ fuzz_target!(|data: &[u8]| {
                         if let Some(load) = &r.load {
                             assert_finite(&format!("{what} force"), &load.force_world_n);
                             assert_finite(&format!("{what} moment"), &load.moment_world_nm);
+                            if let Some(point) = &load.point_tip_m {
+                                assert_finite(&format!("{what} load point"), point);
+                            }
                         }
                     }
                 }

@@ -209,6 +209,7 @@ pub fn assert_same_dataset(what: &str, a: &softarm::DataSet, b: &softarm::DataSe
             for (load, out) in [(&ra.load, &mut xa), (&rb.load, &mut xb)] {
                 if let Some(l) = load {
                     out.extend(l.force_world_n.iter().chain(&l.moment_world_nm));
+                    out.extend(l.point_tip_m.iter().flatten());
                 }
             }
             for (x, y) in xa.iter().zip(&xb) {
