@@ -229,7 +229,7 @@ pub enum DataSetError {
         problem: &'static str,
     },
     /// The rows of a trial disagree on the split.
-    #[error("{origin}: line {line}, column {column_index} (split): trial {trial:?} is {first:?} on line {first_line} but {value:?} here")]
+    #[error("{origin}: line {line}, column {column_index} (split): trial {} is {first:?} on line {first_line} but {value:?} here", excerpt(.trial))]
     SplitMismatch {
         /// File name.
         origin: String,
@@ -247,7 +247,7 @@ pub enum DataSetError {
         value: &'static str,
     },
     /// The same (trial, module) twice.
-    #[error("{origin}: line {line}, column {column_index} (module): trial {trial:?} gives module {module} twice (first on line {first_line})")]
+    #[error("{origin}: line {line}, column {column_index} (module): trial {} gives module {module} twice (first on line {first_line})", excerpt(.trial))]
     DuplicateModule {
         /// File name.
         origin: String,
@@ -263,7 +263,7 @@ pub enum DataSetError {
         first_line: u64,
     },
     /// A trial lacks a module (that other trials, or the robot, have).
-    #[error("{origin}: line {line}: trial {trial:?} has no row for module {module} (every trial must give modules 1..={modules})")]
+    #[error("{origin}: line {line}: trial {} has no row for module {module} (every trial must give modules 1..={modules})", excerpt(.trial))]
     MissingModule {
         /// File name.
         origin: String,
@@ -276,8 +276,22 @@ pub enum DataSetError {
         /// Modules expected.
         modules: usize,
     },
+    /// A trial has fewer modules than the robot it is checked against.
+    #[error("{origin}: trial {} has no row for module {module}, but robot {} has {modules} module{}", excerpt(.trial), excerpt(.robot), if *modules == 1 { "" } else { "s" })]
+    ModuleMissingForRobot {
+        /// File name.
+        origin: String,
+        /// Trial id.
+        trial: String,
+        /// The first missing module (from 1).
+        module: usize,
+        /// Robot name.
+        robot: String,
+        /// Modules of the robot.
+        modules: usize,
+    },
     /// A module number beyond the robot.
-    #[error("{origin}: trial {trial:?} gives module {module}, but robot {robot:?} has {modules} module{}", if *modules == 1 { "" } else { "s" })]
+    #[error("{origin}: trial {} gives module {module}, but robot {} has {modules} module{}", excerpt(.trial), excerpt(.robot), if *modules == 1 { "" } else { "s" })]
     ModuleBeyondRobot {
         /// File name.
         origin: String,
@@ -681,11 +695,11 @@ impl DataSet {
                 });
             }
             if t.modules.len() < n {
-                return Err(DataSetError::MissingModule {
+                return Err(DataSetError::ModuleMissingForRobot {
                     origin: origin.to_string(),
-                    line: 0,
                     trial: t.id.clone(),
                     module: t.modules.len() + 1,
+                    robot: robot.name.clone(),
                     modules: n,
                 });
             }

@@ -629,3 +629,25 @@ fn a_huge_module_number_in_a_data_set_is_an_error_without_a_huge_allocation() {
     assert!(e.to_string().starts_with("d.csv: "), "{e}");
     assert!(start.elapsed() < std::time::Duration::from_secs(1));
 }
+
+/// A data set's messages quote trial ids as short excerpts, also when checked against a robot
+/// (which names the robot, not a line).
+#[test]
+fn long_trial_ids_are_quoted_as_excerpts() {
+    let id = "t".repeat(3000);
+    let text = format!("trial,module,x_mm,y_mm,z_mm,p1_kpa,p2_kpa,p3_kpa\n{id},1,0,58,0,1,2,3\n");
+    let one = softarm::DataSet::from_csv_str(&text, "d.csv").unwrap();
+    let robot = softarm::Robot::load("stiff-flop-2016").unwrap();
+    let e = one.check_against(&robot, "d.csv").unwrap_err().to_string();
+    assert!(e.len() < 200, "{} characters: {e}", e.len());
+    assert!(e.contains("has no row for module 2"), "{e}");
+    assert!(
+        e.contains("stiff-flop-2016") && !e.contains("line 0"),
+        "{e}"
+    );
+    let dup = format!("{text}{id},1,0,58,0,1,2,3\n");
+    let e = softarm::DataSet::from_csv_str(&dup, "d.csv")
+        .unwrap_err()
+        .to_string();
+    assert!(e.len() < 200 && e.contains("twice"), "{e}");
+}
