@@ -158,6 +158,7 @@ Output: a JSON array, one object per pose:
 
 /// `softarm jacobian`.
 pub fn jacobian(robot: &str, pressures: &str, out: Option<&Path>) -> anyhow::Result<ExitCode> {
+    let output = open_output(out, robot, &[pressures])?;
     let arm = load_arm(robot)?;
     let n = arm.module_count();
     let poses = batch::read_poses(pressures, ["p1_kpa", "p2_kpa", "p3_kpa"], n)?;
@@ -169,12 +170,22 @@ pub fn jacobian(robot: &str, pressures: &str, out: Option<&Path>) -> anyhow::Res
             .iter()
             .map(|m| m.values.map(|v| v * 1e3))
             .collect();
-        let value = match arm.jacobians_at_pressures(
-            &p,
-            &pose.loads(),
-            &ForwardOptions::default(),
-            n - 1,
-        ) {
+        let solved = arm
+            .jacobians_at_pressures(&p, &pose.loads(), &ForwardOptions::default(), n - 1)
+            .map_err(|e| e.to_string())
+            .and_then(|j| {
+                // JSON has no NaN: a non-finite derivative (a singular stiffness) is a failed
+                // pose, not a silent `null` inside a matrix.
+                let finite = j.tracked_world_m.iter().flatten().all(|v| v.is_finite())
+                    && j.dx_dp.iter().all(|v| v.is_finite())
+                    && j.dx_df.iter().all(|v| v.is_finite());
+                if finite {
+                    Ok(j)
+                } else {
+                    Err("a derivative is not finite (singular stiffness)".to_string())
+                }
+            });
+        let value = match solved {
             Ok(j) => {
                 serde_json::json!({
                     "pose": pose.id,
@@ -191,7 +202,7 @@ pub fn jacobian(robot: &str, pressures: &str, out: Option<&Path>) -> anyhow::Res
                 serde_json::json!({
                     "pose": pose.id,
                     "converged": false,
-                    "status": e.to_string(),
+                    "status": e,
                     "tracked_mm": null,
                     "dx_dp_mm_per_kpa": null,
                     "dx_df_mm_per_n": null,
@@ -201,7 +212,7 @@ pub fn jacobian(robot: &str, pressures: &str, out: Option<&Path>) -> anyhow::Res
         rows.push(value);
     }
     let text = serde_json::to_string_pretty(&rows)? + "\n";
-    write_whole(out, robot, &[pressures], &text)?;
+    write_whole(output, &text)?;
     diag!("{failed} of {} poses failed", poses.len());
     Ok(if failed == 0 {
         ExitCode::SUCCESS
@@ -222,19 +233,19 @@ fn matrix<M: std::ops::Index<(usize, usize), Output = f64>>(
         .collect()
 }
 
-/// Writes `text` to `out` (standard output when `None`) whole or not at all, refusing an `out`
-/// that is one of the command's inputs: the robot file (when `robot` names one) and `inputs`.
-pub fn write_whole(
-    out: Option<&Path>,
-    robot: &str,
-    inputs: &[&str],
-    text: &str,
-) -> anyhow::Result<()> {
+/// The output of a command that writes one text at the end: `out` (standard output when
+/// `None`), refused before any computation when it is one of the command's inputs (the robot
+/// file, when `robot` names one, and `inputs`). Write with [`write_whole`].
+pub fn open_output(out: Option<&Path>, robot: &str, inputs: &[&str]) -> anyhow::Result<Output> {
     let inputs: Vec<&Path> = robot_file(robot)
         .into_iter()
         .chain(inputs.iter().map(Path::new))
         .collect();
-    let mut output = Output::create(out, &inputs)?;
+    Output::create(out, &inputs)
+}
+
+/// Writes `text` to `output` whole or not at all.
+pub fn write_whole(mut output: Output, text: &str) -> anyhow::Result<()> {
     output.write_all(text.as_bytes())?;
     output.commit()
 }

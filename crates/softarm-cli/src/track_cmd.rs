@@ -8,7 +8,7 @@ use softarm::statics::BoundedOptions;
 use softarm::statics::BoundedTarget;
 
 use crate::batch;
-use crate::bounded_cmd::{active_text, write_whole};
+use crate::bounded_cmd::{active_text, open_output, write_whole};
 use crate::input::Malformed;
 use crate::output::diag;
 use crate::robot_cmd::load_arm;
@@ -30,6 +30,7 @@ pub fn run(
     max_step_kpa: Option<f64>,
     out: Option<&Path>,
 ) -> anyhow::Result<ExitCode> {
+    let output = open_output(out, robot, &[path])?;
     let arm = load_arm(robot)?;
     if let Some(s) = max_step_kpa {
         if !(s.is_finite() && s > 0.0) {
@@ -84,8 +85,9 @@ pub fn run(
         for n in 0..sol.pressures_pa.len() {
             let p = sol.pressures_pa[n];
             let x = sol.tracked_world_m[n];
-            let r = sol.residual_m[n].unwrap_or(f64::NAN);
-            worst = worst.max(r);
+            // Every module is targeted, so every module has a residual; an empty cell otherwise.
+            let r = sol.residual_m[n];
+            worst = worst.max(r.unwrap_or(0.0));
             if let Some(prev) = previous {
                 for k in 0..3 {
                     largest_step = largest_step.max((p[k] - prev[n][k]).abs());
@@ -101,7 +103,7 @@ pub fn run(
                 num(x[0] * 1e3),
                 num(x[1] * 1e3),
                 num(x[2] * 1e3),
-                num(r * 1e3),
+                r.map_or(String::new(), |r| num(r * 1e3)),
                 active_text(&sol.active[n]),
                 sol.converged.to_string(),
                 sol.termination.to_string(),
@@ -110,7 +112,7 @@ pub fn run(
         previous = Some(&sol.pressures_pa);
     }
     let text = String::from_utf8(w.into_inner()?)?;
-    write_whole(out, robot, &[path], &text)?;
+    write_whole(output, &text)?;
     diag!(
         "{} steps: largest error {:.4} mm, largest pressure step {:.4} kPa; {failed} did not converge",
         steps.len(),

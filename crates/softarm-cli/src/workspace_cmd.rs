@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use softarm::loads::{Loads, PointForce};
 
-use crate::bounded_cmd::write_whole;
+use crate::bounded_cmd::{open_output, write_whole};
 use crate::fmt::f64_str;
 use crate::input::Malformed;
 use crate::output::diag;
@@ -42,6 +42,7 @@ pub fn run(
     force_n: Option<&str>,
     out: Option<&Path>,
 ) -> anyhow::Result<ExitCode> {
+    let output = open_output(out, robot, &[])?;
     let arm = load_arm(robot)?;
     if samples == 0 {
         return Err(Malformed("--samples 0: give at least one sample".into()).into());
@@ -73,7 +74,7 @@ pub fn run(
             text.push('\n');
         }
     }
-    write_whole(out, robot, &[], &text)?;
+    write_whole(output, &text)?;
     diag!("{} of {samples} samples converged", points.len());
     Ok(ExitCode::SUCCESS)
 }

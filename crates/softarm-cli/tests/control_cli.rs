@@ -400,3 +400,353 @@ fn workspace_samples_are_equilibria_within_the_bounds() {
     let out = softarm(&["workspace", "--robot", CLOSED_2, "--force-n", "1,2"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// Runs softarm with stdout on `stdout` and stdin empty; kills it after `limit` (then panics).
+fn softarm_to(args: &[&str], stdout: std::process::Stdio, limit: std::time::Duration) -> Output {
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_softarm"))
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(stdout)
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("running softarm");
+    let start = std::time::Instant::now();
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            return child.wait_with_output().unwrap();
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            panic!("softarm {args:?} ran longer than {limit:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+}
+
+fn stderr_text(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// The inputs of every new command in `dir`: a path of targets, pressures, a robot file and a
+/// workspace CSV.
+fn control_inputs(dir: &Path) -> [String; 4] {
+    let path = write(
+        dir,
+        "path.csv",
+        "pose,module,x_mm,y_mm,z_mm\n1,1,0,0,30\n1,2,0,0,60\n2,1,1,0,30\n2,2,2,0,60\n",
+    );
+    let pressures = write(
+        dir,
+        "pressures.csv",
+        "pose,module,p1_kpa,p2_kpa,p3_kpa\n1,1,10,0,0\n1,2,0,10,0\n",
+    );
+    let robot = write(
+        dir,
+        "robot.toml",
+        &std::fs::read_to_string(CLOSED_2).unwrap(),
+    );
+    let workspace = write(
+        dir,
+        "ws.csv",
+        "sample,module,p1_kpa,p2_kpa,p3_kpa,x_mm,y_mm,z_mm\n1,1,0,0,0,0,0,30\n1,2,0,0,0,0,0,60\n",
+    );
+    [path, pressures, robot, workspace]
+}
+
+#[test]
+fn an_output_naming_an_input_is_refused_and_the_input_left_byte_identical() {
+    let dir = temp_dir("same");
+    let [path, pressures, robot, workspace] = control_inputs(&dir.0);
+    // The figure's extension chooses its format: a workspace CSV named like a figure.
+    let workspace_svg = write(
+        &dir.0,
+        "ws.svg",
+        &std::fs::read_to_string(&workspace).unwrap(),
+    );
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec![
+                "track", "--robot", CLOSED_2, "--path", &path, "--out", &path,
+            ],
+            &path,
+        ),
+        (
+            vec!["track", "--robot", &robot, "--path", &path, "--out", &robot],
+            &robot,
+        ),
+        (
+            vec![
+                "jacobian",
+                "--robot",
+                CLOSED_2,
+                "--pressures",
+                &pressures,
+                "--out",
+                &pressures,
+            ],
+            &pressures,
+        ),
+        (
+            vec![
+                "inverse",
+                "--bounded",
+                "--robot",
+                CLOSED_2,
+                "--poses",
+                &path,
+                "--out",
+                &path,
+            ],
+            &path,
+        ),
+        (
+            vec![
+                "workspace",
+                "--robot",
+                &robot,
+                "--samples",
+                "4",
+                "--out",
+                &robot,
+            ],
+            &robot,
+        ),
+        (
+            vec![
+                "plot",
+                "workspace",
+                "--robot",
+                CLOSED_2,
+                "--workspace",
+                &workspace_svg,
+                "--out",
+                &workspace_svg,
+            ],
+            &workspace_svg,
+        ),
+    ];
+    for (args, input) in cases {
+        let before = std::fs::read(input).unwrap();
+        let o = softarm(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr_text(&o));
+        assert!(
+            stderr_text(&o).contains("refusing to overwrite an input"),
+            "{args:?}: {}",
+            stderr_text(&o)
+        );
+        assert_eq!(std::fs::read(input).unwrap(), before, "{args:?}");
+    }
+    // Nothing but the inputs in the directory: no temporary file left behind.
+    let mut names: Vec<String> = std::fs::read_dir(&dir.0)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "path.csv",
+            "pressures.csv",
+            "robot.toml",
+            "ws.csv",
+            "ws.svg"
+        ]
+    );
+}
+
+#[test]
+fn input_without_line_breaks_fails_at_once_in_the_new_commands() {
+    let dir = temp_dir("zero");
+    let [path, _, _, _] = control_inputs(&dir.0);
+    let figure = dir.0.join("f.svg");
+    let figure = figure.to_str().unwrap();
+    let row = "/dev/zero: line 1: a row longer than 65536 bytes (64 KiB)";
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["track", "--robot", CLOSED_2, "--path", "/dev/zero"],
+            row,
+        ),
+        (
+            vec!["jacobian", "--robot", CLOSED_2, "--pressures", "/dev/zero"],
+            row,
+        ),
+        (
+            vec![
+                "inverse",
+                "--bounded",
+                "--robot",
+                CLOSED_2,
+                "--poses",
+                "/dev/zero",
+            ],
+            row,
+        ),
+        (
+            vec!["track", "--robot", "/dev/zero", "--path", &path],
+            "/dev/zero: line 1: a line longer than 65536 bytes (64 KiB)",
+        ),
+        (
+            vec!["workspace", "--robot", "/dev/zero"],
+            "/dev/zero: line 1: a line longer than 65536 bytes (64 KiB)",
+        ),
+        (
+            vec![
+                "plot",
+                "workspace",
+                "--robot",
+                CLOSED_2,
+                "--workspace",
+                "/dev/zero",
+                "--out",
+                figure,
+            ],
+            "/dev/zero: line 1, column 1: a cell longer than 1024 bytes (1 KiB)",
+        ),
+    ];
+    for (args, message) in cases {
+        let start = std::time::Instant::now();
+        let o = softarm_to(
+            &args,
+            std::process::Stdio::null(),
+            std::time::Duration::from_secs(20),
+        );
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr_text(&o));
+        assert!(
+            stderr_text(&o).contains(message),
+            "{args:?}: {}",
+            stderr_text(&o)
+        );
+        assert!(stderr_text(&o).len() < 400, "{}", stderr_text(&o));
+        // At most one line's worth of reading (generous for a loaded machine).
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(10),
+            "{args:?}: {:?}",
+            start.elapsed()
+        );
+    }
+    assert!(!Path::new(figure).exists());
+}
+
+#[test]
+fn a_closed_pipe_on_stdout_exits_quietly_in_the_new_commands() {
+    let dir = temp_dir("pipe");
+    let [path, pressures, _, _] = control_inputs(&dir.0);
+    let commands: Vec<Vec<&str>> = vec![
+        vec!["track", "--robot", CLOSED_2, "--path", &path],
+        vec!["jacobian", "--robot", CLOSED_2, "--pressures", &pressures],
+        vec![
+            "inverse",
+            "--bounded",
+            "--robot",
+            CLOSED_2,
+            "--poses",
+            &path,
+        ],
+        vec!["workspace", "--robot", CLOSED_2, "--samples", "20"],
+    ];
+    for args in commands {
+        let (reader, writer) = std::io::pipe().unwrap();
+        // The reader is gone before the first byte is written: every write fails with EPIPE.
+        drop(reader);
+        let o = softarm_to(
+            &args,
+            std::process::Stdio::from(writer),
+            std::time::Duration::from_secs(60),
+        );
+        let err = stderr_text(&o);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {err}");
+        assert!(!err.contains("error"), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn non_finite_numbers_in_the_inputs_are_refused_naming_the_field() {
+    let dir = temp_dir("finite");
+    let nan_path = write(
+        &dir.0,
+        "nan.csv",
+        "pose,module,x_mm,y_mm,z_mm\n1,1,0,0,30\n1,2,0,0,NaN\n",
+    );
+    let inf_pressures = write(
+        &dir.0,
+        "inf.csv",
+        "pose,module,p1_kpa,p2_kpa,p3_kpa\n1,1,10,inf,0\n1,2,0,10,0\n",
+    );
+    let long = "9".repeat(500);
+    let bad_workspace = write(
+        &dir.0,
+        "ws.csv",
+        &format!(
+            "sample,module,p1_kpa,p2_kpa,p3_kpa,x_mm,y_mm,z_mm\n1,1,0,0,0,0,0,30\n1,2,0,0,0,0,1e{long},60\n"
+        ),
+    );
+    let bad_module = write(
+        &dir.0,
+        "wm.csv",
+        "sample,module,p1_kpa,p2_kpa,p3_kpa,x_mm,y_mm,z_mm\n1,1.5,0,0,0,0,0,30\n",
+    );
+    let figure = dir.0.join("f.svg");
+    let figure = figure.to_str().unwrap();
+    let cases: Vec<(Vec<&str>, String)> = vec![
+        (
+            vec!["track", "--robot", CLOSED_2, "--path", &nan_path],
+            format!("{nan_path}: line 3, column z_mm: \"NaN\" is not a finite number"),
+        ),
+        (
+            vec!["inverse", "--bounded", "--robot", CLOSED_2, "--poses", &nan_path],
+            format!("{nan_path}: line 3, column z_mm: \"NaN\" is not a finite number"),
+        ),
+        (
+            vec!["jacobian", "--robot", CLOSED_2, "--pressures", &inf_pressures],
+            format!("{inf_pressures}: line 2, column p2_kpa: \"inf\" is not a finite number"),
+        ),
+        (
+            vec!["workspace", "--robot", CLOSED_2, "--force-n", "0,nan,0"],
+            "--force-n \"0,nan,0\": give three finite numbers FX,FY,FZ [N]".to_string(),
+        ),
+        (
+            vec![
+                "plot",
+                "workspace",
+                "--robot",
+                CLOSED_2,
+                "--workspace",
+                &bad_workspace,
+                "--out",
+                figure,
+            ],
+            format!(
+                "{bad_workspace}: line 3, column y_mm: \"1e{}\"… (502 bytes) is not a finite number",
+                &long[..38]
+            ),
+        ),
+        (
+            vec![
+                "plot",
+                "workspace",
+                "--robot",
+                CLOSED_2,
+                "--workspace",
+                &bad_module,
+                "--out",
+                figure,
+            ],
+            format!(
+                "{bad_module}: line 2, column module: \"1.5\" is not a module number 1..=64"
+            ),
+        ),
+    ];
+    for (args, message) in cases {
+        let o = softarm(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr_text(&o));
+        assert!(
+            stderr_text(&o).contains(&message),
+            "{args:?}: {}",
+            stderr_text(&o)
+        );
+        assert!(stderr_text(&o).len() < 400, "{}", stderr_text(&o));
+    }
+    assert!(!Path::new(figure).exists());
+}

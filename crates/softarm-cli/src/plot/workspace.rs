@@ -1,12 +1,14 @@
 //! `softarm plot workspace`: the point cloud of a `softarm workspace` CSV in the front, side and
 //! top views (one scale \[mm\]), coloured by module.
 
+use std::path::Path;
+
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::shape::VIEWS;
 use super::style::{colour, padded, plot_dims, titled, Figure, Scale};
-use crate::input::Malformed;
+use crate::input::{excerpt, malformed, read_text, Limits, Malformed};
 
 const MARGIN: f64 = 12.0;
 const X_LABELS: f64 = 45.0;
@@ -21,37 +23,61 @@ pub struct WorkspaceFigure {
 }
 
 impl WorkspaceFigure {
-    /// Reads a `softarm workspace` CSV (`sample,module,…,x_mm,y_mm,z_mm`).
+    /// Reads a `softarm workspace` CSV (`sample,module,…,x_mm,y_mm,z_mm`) through the bounded
+    /// reader: rows, cells and the file are limited as for a tracker log (a 10⁶-sample
+    /// workspace of a two-module arm is about 200 MB), so input without line breaks fails at
+    /// once.
     ///
     /// # Errors
-    /// [`Malformed`] for an unreadable file, missing columns or bad numbers.
+    /// [`Malformed`] naming file, line and column (with a short excerpt of a bad value) for an
+    /// unreadable file, a missing column, a number that is not finite or a module out of range.
     pub fn from_csv(robot: &str, path: &str) -> Result<WorkspaceFigure, Malformed> {
-        let mut rdr = csv::Reader::from_path(path)
-            .map_err(|e| Malformed(format!("cannot read {path}: {e}")))?;
+        let text = read_text(Path::new(path), "workspace CSV", Limits::LOG)?;
+        let mut rdr = csv::ReaderBuilder::new()
+            .flexible(true)
+            .from_reader(text.as_bytes());
         let headers = rdr
             .headers()
-            .map_err(|e| Malformed(format!("{path}: {e}")))?
+            .map_err(|e| malformed!("{path}: line 1: {e}"))?
             .clone();
-        let col = |name: &str| {
+        let col = |name: &'static str| {
             headers
                 .iter()
-                .position(|h| h == name)
-                .ok_or_else(|| Malformed(format!("{path}: no column {name}")))
+                .position(|h| h.trim() == name)
+                .map(|k| (k, name))
+                .ok_or_else(|| malformed!("{path}: line 1: no column {name}"))
         };
         let cols = [col("module")?, col("x_mm")?, col("y_mm")?, col("z_mm")?];
         let mut modules: Vec<Vec<[f64; 3]>> = Vec::new();
-        for (line, rec) in rdr.records().enumerate() {
-            let rec = rec.map_err(|e| Malformed(format!("{path}: {e}")))?;
-            let num = |c: usize| -> Result<f64, Malformed> {
-                rec.get(c)
-                    .and_then(|v| v.trim().parse::<f64>().ok())
-                    .filter(|v| v.is_finite())
-                    .ok_or_else(|| Malformed(format!("{path}, line {}: a bad number", line + 2)))
-            };
-            let m = num(cols[0])? as usize;
-            if m == 0 || m > 64 {
-                return Err(Malformed(format!("{path}, line {}: module {m}", line + 2)));
+        let mut rec = csv::StringRecord::new();
+        loop {
+            match rdr.read_record(&mut rec) {
+                Ok(true) => {}
+                Ok(false) => break,
+                Err(e) => {
+                    let line = e.position().map_or(0, |p| p.line());
+                    return Err(malformed!("{path}: line {line}: {e}"));
+                }
             }
+            let line = rec.position().map_or(0, |p| p.line());
+            let num = |(c, name): (usize, &str)| -> Result<f64, Malformed> {
+                let cell = rec.get(c).unwrap_or("").trim();
+                match cell.parse::<f64>() {
+                    Ok(v) if v.is_finite() => Ok(v),
+                    _ => Err(malformed!(
+                        "{path}: line {line}, column {name}: {} is not a finite number",
+                        excerpt(cell)
+                    )),
+                }
+            };
+            let m = num(cols[0])?;
+            if !(m.fract() == 0.0 && (1.0..=64.0).contains(&m)) {
+                return Err(malformed!(
+                    "{path}: line {line}, column module: {} is not a module number 1..=64",
+                    excerpt(rec.get(cols[0].0).unwrap_or(""))
+                ));
+            }
+            let m = m as usize;
             if modules.len() < m {
                 modules.resize(m, Vec::new());
             }
@@ -62,7 +88,7 @@ impl WorkspaceFigure {
             ]);
         }
         if modules.iter().all(Vec::is_empty) {
-            return Err(Malformed(format!("{path}: no sample")));
+            return Err(malformed!("{path}: no sample"));
         }
         Ok(WorkspaceFigure {
             title: format!("Workspace of {robot}: tracked points within the pressure bounds"),
