@@ -580,3 +580,94 @@ fn robot_file_at_start_up() {
     assert_eq!(out.status.code(), Some(2), "{out:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `/api/inverse_bounded` against `Arm::bounded_inverse_statics` (bit for bit: JSON numbers are
+/// shortest round-trip): a reachable target gives the exact inverse, one outside the workspace
+/// the nearest reachable point with pressures within the bounds and a non-zero residual.
+#[test]
+fn inverse_bounded_equals_the_library() {
+    use softarm::statics::{BoundedOptions, BoundedTarget};
+    let server = serve(&["--robot", "stiff-flop-2016"]);
+    let lib = arm("stiff-flop-2016");
+    for tips_mm in [
+        [[2.0, 20.5, 1.0], [6.0, 47.0, 2.0]],
+        [[0.0, 21.0, 0.0], [150.0, 10.0, 0.0]],
+    ] {
+        let (status, got) = post(
+            &server.addr,
+            "/api/inverse_bounded",
+            &json!({ "tips_mm": tips_mm }),
+        );
+        assert_eq!(status, 200, "{got}");
+        let targets: Vec<BoundedTarget> = tips_mm
+            .iter()
+            .enumerate()
+            .map(|(n, p)| BoundedTarget::new(n, p.map(|v| v / 1e3)))
+            .collect();
+        let want = lib
+            .bounded_inverse_statics(&targets, &Loads::none(), &BoundedOptions::default())
+            .unwrap();
+        for n in 0..2 {
+            let p: Vec<f64> = want.pressures_pa[n].iter().map(|v| v / 1e3).collect();
+            assert_eq!(floats(&got["pressures_kpa"][n]), p);
+            let x: Vec<f64> = want.tracked_world_m[n].iter().map(|v| v * 1e3).collect();
+            assert_eq!(floats(&got["achieved_mm"][n]), x);
+            assert_eq!(
+                got["residual_mm"][n].as_f64().unwrap(),
+                want.residual_m[n].unwrap() * 1e3
+            );
+            assert_eq!(floats(&got["targets_mm"][n]), tips_mm[n].to_vec());
+            assert!(p
+                .iter()
+                .all(|&v| (0.0..=lib.robot().modules[n].max_pressure_pa / 1e3).contains(&v)));
+        }
+        assert_eq!(got["converged"], json!(want.converged));
+        assert_eq!(got["status"], json!(want.termination.to_string()));
+        assert!(got["shape"].is_array(), "{got}");
+    }
+    let (_, far) = post(
+        &server.addr,
+        "/api/inverse_bounded",
+        &json!({"tips_mm": [[0.0, 21.0, 0.0], [150.0, 10.0, 0.0]]}),
+    );
+    assert!(far["residual_mm"][1].as_f64().unwrap() > 10.0, "{far}");
+    // Bad input is a 400 naming the problem.
+    let (status, err) = post(
+        &server.addr,
+        "/api/inverse_bounded",
+        &json!({"tips_mm": [[0.0, 21.0]]}),
+    );
+    assert_eq!(status, 400);
+    assert!(err["error"].as_str().unwrap().contains("tips_mm"), "{err}");
+}
+
+/// `/api/workspace` against `Arm::workspace`, and its size limit.
+#[test]
+fn workspace_equals_the_library_and_is_bounded() {
+    let server = serve(&["--robot", "stiff-flop-2016"]);
+    let lib = arm("stiff-flop-2016");
+    let (status, got) = post(&server.addr, "/api/workspace", &json!({"points": 50}));
+    assert_eq!(status, 200, "{got}");
+    let want = lib.workspace(50, &Loads::none()).unwrap();
+    assert_eq!(got["samples"], json!(50));
+    assert_eq!(got["converged"], json!(want.len()));
+    for n in 0..2 {
+        let pts = got["points_mm"][n].as_array().unwrap();
+        assert_eq!(pts.len(), want.len());
+        for (p, s) in pts.iter().zip(&want) {
+            let x: Vec<f64> = s.tracked_world_m[n].iter().map(|v| v * 1e3).collect();
+            assert_eq!(floats(p), x);
+        }
+    }
+    for points in [0, 10_001, usize::MAX] {
+        let (status, err) = post(&server.addr, "/api/workspace", &json!({ "points": points }));
+        assert_eq!(status, 400, "{points}: {err}");
+        assert!(
+            err["error"]
+                .as_str()
+                .unwrap()
+                .contains("points must be 1..=10000"),
+            "{err}"
+        );
+    }
+}

@@ -15,7 +15,7 @@ use serde_json::{json, Value};
 use softarm::kinematics::Arc;
 use softarm::loads::Loads;
 use softarm::shape::{arm_shape, in_section, SectionMap, SectionOutlines, ShapeOptions};
-use softarm::statics::{Arm, ForwardOptions};
+use softarm::statics::{Arm, BoundedOptions, BoundedTarget, ForwardOptions};
 use softarm::{Robot, RobotSpec};
 
 use crate::robot_cmd;
@@ -96,6 +96,27 @@ struct InverseRequest {
     #[serde(default)]
     rings: Option<usize>,
 }
+
+/// `POST /api/workspace`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WorkspaceRequest {
+    robot: Option<String>,
+    #[serde(default = "yes")]
+    gravity: bool,
+    #[serde(default)]
+    tip_forces_n: Option<Vec<Vec<f64>>>,
+    #[serde(default)]
+    tip_moments_nmm: Option<Vec<Vec<f64>>>,
+    /// Pressure samples (each gives one point per module).
+    #[serde(default)]
+    points: Option<usize>,
+}
+
+/// Workspace samples when the request does not say.
+const DEFAULT_WORKSPACE_SAMPLES: usize = 2000;
+/// Most workspace points (samples × modules) in one answer: each is a forward solve.
+pub const MAX_WORKSPACE_POINTS: usize = 20_000;
 
 /// `POST /api/section`.
 #[derive(Debug, Deserialize)]
@@ -463,6 +484,66 @@ impl Robots {
             "ends_mm": sol.modules.iter().map(|m| mm(&m.tip_world_m)).collect::<Vec<_>>(),
         });
         Ok(with_shape(answer, drawn).to_string())
+    }
+
+    /// `POST /api/inverse_bounded`: channel pressures \[kPa\] within each module's
+    /// `[min_pressure_kpa, max_pressure_kpa]` whose equilibrium brings the tracked points closest
+    /// to `tips_mm` (the exact inverse when that is within the bounds, else the nearest reachable
+    /// point), with the achieved points and their distance from the targets.
+    pub fn inverse_bounded(&self, body: &str) -> Result<String, String> {
+        let req: InverseRequest = parse(body)?;
+        let tips_mm = triples("tips_mm", &req.tips_mm)?;
+        let arm = self.arm(&req.robot, req.gravity)?;
+        let loads = tip_loads(arm.module_count(), &req.tip_forces_n, &req.tip_moments_nmm)?;
+        let drawing = drawing(arm.robot(), req.samples, req.rings)?;
+        let targets: Vec<BoundedTarget> = tips_mm
+            .iter()
+            .enumerate()
+            .map(|(n, p)| BoundedTarget::new(n, p.map(|v| v / 1e3)))
+            .collect();
+        let sol = arm
+            .bounded_inverse_statics(&targets, &loads, &BoundedOptions::default())
+            .map_err(|e| e.to_string())?;
+        let drawn = shape(arm.robot(), &sol.q, &drawing);
+        let answer = json!({
+            "pressures_kpa": sol.pressures_pa.iter().map(|p| p.map(|v| v / 1e3)).collect::<Vec<_>>(),
+            "targets_mm": tips_mm,
+            "achieved_mm": sol.tracked_world_m.iter().map(mm).collect::<Vec<_>>(),
+            "residual_mm": sol.residual_m.iter().map(|r| r.map(|v| v * 1e3)).collect::<Vec<_>>(),
+            "active_bounds": sol.active.iter().map(crate::bounded_cmd::active_text).collect::<Vec<_>>(),
+            "q": sol.q,
+            "converged": sol.converged,
+            "status": sol.termination.to_string(),
+        });
+        Ok(with_shape(answer, drawn).to_string())
+    }
+
+    /// `POST /api/workspace`: tracked points \[mm\] of `points` pressure samples within the
+    /// bounds (the corners of the pressure box, then a Halton sequence), per module, for the
+    /// 3-D view's overlay.
+    pub fn workspace(&self, body: &str) -> Result<String, String> {
+        let req: WorkspaceRequest = parse(body)?;
+        let arm = self.arm(&req.robot, req.gravity)?;
+        let loads = tip_loads(arm.module_count(), &req.tip_forces_n, &req.tip_moments_nmm)?;
+        let samples = req.points.unwrap_or(DEFAULT_WORKSPACE_SAMPLES);
+        let n = arm.module_count();
+        if samples == 0 || samples.saturating_mul(n) > MAX_WORKSPACE_POINTS {
+            return Err(format!(
+                "points must be 1..={} for this {n}-module robot (at most {MAX_WORKSPACE_POINTS} \
+                 points per answer), got {samples}",
+                MAX_WORKSPACE_POINTS / n
+            ));
+        }
+        let points = arm.workspace(samples, &loads).map_err(|e| e.to_string())?;
+        let per_module: Vec<Vec<[f64; 3]>> = (0..n)
+            .map(|m| points.iter().map(|s| mm(&s.tracked_world_m[m])).collect())
+            .collect();
+        Ok(json!({
+            "samples": samples,
+            "converged": points.len(),
+            "points_mm": per_module,
+        })
+        .to_string())
     }
 
     /// `POST /api/section`: Rivlin's flexure map of one module's cross-section at (κ, φ, l) and

@@ -311,6 +311,8 @@ enum Endpoint {
     Describe,
     Forward,
     Inverse,
+    InverseBounded,
+    Workspace,
     Section,
 }
 
@@ -320,6 +322,8 @@ impl Endpoint {
             "/api/robot" => Some(Endpoint::Describe),
             "/api/forward" => Some(Endpoint::Forward),
             "/api/inverse" => Some(Endpoint::Inverse),
+            "/api/inverse_bounded" => Some(Endpoint::InverseBounded),
+            "/api/workspace" => Some(Endpoint::Workspace),
             "/api/section" => Some(Endpoint::Section),
             _ => None,
         }
@@ -330,6 +334,8 @@ impl Endpoint {
             Endpoint::Describe => robots.describe(body),
             Endpoint::Forward => robots.forward(body),
             Endpoint::Inverse => robots.inverse(body),
+            Endpoint::InverseBounded => robots.inverse_bounded(body),
+            Endpoint::Workspace => robots.workspace(body),
             Endpoint::Section => robots.section(body),
         }
     }
