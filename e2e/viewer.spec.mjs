@@ -184,11 +184,34 @@ async function main() {
     const targets = await page.evaluate(() => window.viewer.state.targets);
     const movedBy = Math.hypot(...targets[modules - 1].map((v, i) => v - startTarget[i]));
     check('dragging moves the target', movedBy > 1, `${movedBy.toFixed(3)} mm`);
-    const [istatus, inv] = await api(base, '/api/inverse', { robot: await page.evaluate(() => window.viewer.state.robot), tips_mm: targets });
-    check('API answers the same inverse request', istatus === 200, JSON.stringify(inv).slice(0, 300));
-    const shownP = await page.$$eval('#inverse-pressures tbody tr', (rows) => rows.map((tr) => [...tr.querySelectorAll('td[data-k]')].map((td) => ({ value: Number(td.dataset.value), bad: td.classList.contains('bad') }))));
-    check('displayed pressures equal the API', istatus === 200 && shownP.length === modules && shownP.every((r, n) => r.every((c, k) => c.value === inv.pressures_kpa[n][k])), JSON.stringify(shownP));
-    check('infeasible pressures are marked exactly when the API says so', istatus === 200 && shownP.every((r, n) => r.some((c) => c.bad) === !inv.feasible[n]));
+    const robotKey = await page.evaluate(() => window.viewer.state.robot);
+    const [istatus, inv] = await api(base, '/api/inverse_bounded', { robot: robotKey, tips_mm: targets });
+    check('API answers the same bounded inverse request', istatus === 200, JSON.stringify(inv).slice(0, 300));
+    const readInverse = () => page.$$eval('#inverse-pressures tbody tr', (rows) => rows.map((tr) => [...tr.querySelectorAll('td[data-k]')].map((td) => ({ k: td.dataset.k, value: Number(td.dataset.value), bad: td.classList.contains('bad') }))));
+    const shownP = await readInverse();
+    check('inverse mode uses the bounded inverse by default: displayed pressures and misses equal the API', istatus === 200 && shownP.length === modules && shownP.every((r, n) => r.slice(0, 3).every((c, k) => c.value === inv.pressures_kpa[n][k]) && r[3].k === 'residual' && r[3].value === inv.residual_mm[n]), JSON.stringify(shownP));
+    check('bounded pressures are never marked infeasible', shownP.every((r) => r.every((c) => !c.bad)));
+    check('the reachable point found is drawn for every module', (await page.locator('g.achieved').count()) === modules);
+    // The exact inverse on request: infeasible pressures are marked exactly when the API says so.
+    const nx = await answeredCount(page);
+    await page.click('#inverse-bounded');
+    await settle(page, nx + 1);
+    const [estatus, exact] = await api(base, '/api/inverse', { robot: robotKey, tips_mm: targets });
+    const shownE = await readInverse();
+    check('unbounded: displayed pressures equal /api/inverse', estatus === 200 && shownE.every((r, n) => r.every((c, k) => c.value === exact.pressures_kpa[n][k])), JSON.stringify(shownE));
+    check('infeasible pressures are marked exactly when the API says so', estatus === 200 && shownE.every((r, n) => r.some((c) => c.bad) === !exact.feasible[n]));
+    const ny = await answeredCount(page);
+    await page.click('#inverse-bounded');
+    await settle(page, ny + 1);
+    // The workspace overlay: one dot per point of the API's cloud.
+    await page.click('#workspace-overlay');
+    await page.waitForFunction(() => window.viewer.state.workspace !== null && window.viewer.idle(), null, { timeout: 30000 });
+    const wsBody = await page.evaluate(() => window.viewer.state.workspaceBody);
+    const [wstatus, ws] = await api(base, '/api/workspace', wsBody);
+    const dots = await page.locator('circle.workspace-dot').count();
+    check('workspace overlay: a dot per reachable point of /api/workspace', wstatus === 200 && dots === ws.points_mm.flat().length && dots > 0, `${dots} dots`);
+    await page.click('#workspace-overlay');
+    check('workspace overlay can be hidden', (await page.locator('circle.workspace-dot').count()) === 0);
     const targetInput = Number(await page.inputValue(`#t-${modules}-x`));
     check('target coordinates shown in the inputs', Math.abs(targetInput - targets[modules - 1][0]) < 0.006);
     const shot = await page.screenshot({ path: path.join(outDir, 'viewer.png') });
@@ -209,7 +232,7 @@ async function main() {
     const header = csv[0].split(',');
     const last = csv[modules].split(',');
     check('CSV export: header and one row per module', csv.length === modules + 1 && header[1] === 'p1_kpa' && header[4] === 'x_mm', csv[0]);
-    check('CSV export holds the inverse pressures and targets', Number(last[1]) === inv.pressures_kpa[modules - 1][0] && Number(last[4]) === targets[modules - 1][0], csv[modules]);
+    check('CSV export holds the bounded pressures, targets and misses', Number(last[1]) === inv.pressures_kpa[modules - 1][0] && Number(last[4]) === targets[modules - 1][0] && header[10] === 'residual_mm' && Number(last[10]) === inv.residual_mm[modules - 1], csv[modules]);
     const svg = (await saved('#export-svg')).toString();
     check('SVG export is an SVG document of the view', svg.startsWith('<?xml') && svg.includes('<svg') && (svg.match(/<line /g) || []).length > 100, svg.slice(0, 80));
     const png = await saved('#export-png');

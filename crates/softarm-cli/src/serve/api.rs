@@ -511,7 +511,7 @@ impl Robots {
             "achieved_mm": sol.tracked_world_m.iter().map(mm).collect::<Vec<_>>(),
             "residual_mm": sol.residual_m.iter().map(|r| r.map(|v| v * 1e3)).collect::<Vec<_>>(),
             "active_bounds": sol.active.iter().map(crate::bounded_cmd::active_text).collect::<Vec<_>>(),
-            "q": sol.q,
+            "modules": sol.q.iter().map(|q| arc_json(&Arc::from_q(&(*q).into()), q)).collect::<Vec<_>>(),
             "converged": sol.converged,
             "status": sol.termination.to_string(),
         });

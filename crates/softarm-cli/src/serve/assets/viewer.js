@@ -22,7 +22,10 @@ const S = {
   targets: [],        // mm, per module (inverse mode)
   selected: 0,        // module whose target is dragged
   forward: null,      // last /api/forward answer
-  inverse: null,      // last /api/inverse answer
+  inverse: null,      // last /api/inverse or /api/inverse_bounded answer
+  bounded: true,      // inverse mode: pressures within the bounds (/api/inverse_bounded)
+  workspace: null,    // last /api/workspace answer, drawn as dots when `showWorkspace`
+  showWorkspace: false,
   shown: null,        // the answer drawn (forward or inverse)
   camera: { yaw: -35 * DEG, pitch: 18 * DEG, scale: 4, pan: [0, 0] },
   section: null,      // last /api/section answer
@@ -36,7 +39,7 @@ const solver = channel();    // forward and inverse statics
 const sectioner = channel(); // the section view
 window.viewer = {
   state: S, solver, sectioner,
-  idle: () => [solver, sectioner].every((c) => !c.inFlight && !c.pending),
+  idle: () => [solver, sectioner, window.viewer.workspacer].every((c) => !c || (!c.inFlight && !c.pending)),
 };
 
 async function post(path, body) {
@@ -80,7 +83,8 @@ function solve() {
   if (!S.desc) return;
   if (S.mode === 'inverse') {
     const body = Object.assign(loadsBody(), { tips_mm: S.targets.map((t) => t.slice()) });
-    submit({ path: '/api/inverse', body, done: showInverse, failed: () => setStatus('fail', 'inverse statics: no solution for these targets (see the message)') });
+    const path = S.bounded ? '/api/inverse_bounded' : '/api/inverse';
+    submit({ path, body, done: showInverse, failed: () => setStatus('fail', 'inverse statics: no solution for these targets (see the message)') });
   } else {
     const body = Object.assign(loadsBody(), { pressures_kpa: S.pressures.map((p) => p.slice()) });
     submit({ path: '/api/forward', body, done: showForward, failed: () => setStatus('fail', 'forward statics failed') });
@@ -112,12 +116,25 @@ async function loadRobot(robot) {
   S.desc = desc;
   S.pressures = desc.modules.map(() => [0, 0, 0]);
   S.load.module = desc.modules.length - 1;
-  S.forward = S.inverse = S.shown = S.section = null;
+  S.forward = S.inverse = S.shown = S.section = S.workspace = null;
   S.targets = [];
   buildControls();
   resetView();
   setMode(S.mode === 'inverse' ? 'forward' : S.mode);
   solve();
+  if (S.showWorkspace) requestWorkspace();
+}
+
+// The workspace overlay: fetched once per robot, gravity and load (its own request channel).
+const workspacer = channel();
+window.viewer.workspacer = workspacer;
+function requestWorkspace() {
+  if (!S.desc || !S.showWorkspace) return;
+  const body = loadsBody();
+  delete body.rings;
+  body.points = Math.max(1, Math.min(1500, Math.floor(20000 / S.desc.modules.length)));
+  S.workspaceBody = body;
+  submit({ path: '/api/workspace', body, done: (data) => { S.workspace = data; draw(); } }, workspacer);
 }
 
 function buildControls() {
@@ -213,12 +230,25 @@ function bindControls() {
     try { await loadRobot(key); } catch (err) { showError(err.message); }
   });
   document.querySelectorAll('#modes button').forEach((b) => b.addEventListener('click', () => setMode(b.dataset.mode)));
-  $('gravity').addEventListener('change', (e) => { S.gravity = e.target.checked; solve(); });
-  $('load-module').addEventListener('change', (e) => { S.load.module = Number(e.target.value); solve(); });
+  $('gravity').addEventListener('change', (e) => { S.gravity = e.target.checked; S.workspace = null; solve(); requestWorkspace(); });
+  $('inverse-bounded').addEventListener('change', (e) => {
+    S.bounded = e.target.checked;
+    $('inverse-hint-exact').hidden = S.bounded;
+    $('inverse-hint-bounded').hidden = !S.bounded;
+    solve();
+  });
+  $('workspace-overlay').addEventListener('change', (e) => {
+    S.showWorkspace = e.target.checked;
+    if (S.showWorkspace && !S.workspace) requestWorkspace();
+    draw();
+  });
+  $('load-module').addEventListener('change', (e) => { S.load.module = Number(e.target.value); S.workspace = null; solve(); requestWorkspace(); });
   ['fx', 'fy', 'fz'].forEach((a, i) => $(`load-${a}`).addEventListener('input', (e) => {
     const v = Number(e.target.value);
     S.load.force[i] = Number.isFinite(v) ? v : 0;
+    S.workspace = null;
     solve();
+    requestWorkspace();
   }));
   $('zero-pressures').addEventListener('click', () => { setSliders(S.pressures.map(() => [0, 0, 0])); solve(); });
   $('reset-view').addEventListener('click', () => { resetView(); draw(); });
@@ -298,15 +328,26 @@ function showInverse(data, body) {
   if (data.shape) S.shown = data;
   showPose(body.tips_mm, data.modules);
   const table = $('inverse-pressures');
+  const bounded = 'residual_mm' in data;
   const rows = data.pressures_kpa.map((p, n) => {
     const max = S.desc.modules[n].max_pressure_kpa;
+    const last = bounded
+      ? `<td data-k="residual" data-value="${data.residual_mm[n]}">${fmt(data.residual_mm[n], 2)}</td>`
+      : `<td>${data.feasible[n] ? 'yes' : '<b style="color:var(--bad)">no</b>'}</td>`;
     return `<tr id="inv-${n + 1}"><td>${n + 1}</td>` + p.map((v, k) => {
       const bad = v < -1e-6 || v > max + 1e-6;
-      return `<td data-k="p${k + 1}" data-value="${v}" class="${bad ? 'bad' : ''}">${fmt(v, 2)}</td>`;
-    }).join('') + `<td>${data.feasible[n] ? 'yes' : '<b style="color:var(--bad)">no</b>'}</td></tr>`;
+      const at = bounded && data.active_bounds[n].includes(`p${k + 1}=`) ? ' title="at a bound"' : '';
+      return `<td data-k="p${k + 1}" data-value="${v}" class="${bad ? 'bad' : ''}"${at}>${fmt(v, 2)}</td>`;
+    }).join('') + last + '</tr>';
   });
-  table.innerHTML = '<thead><tr><th>module</th><th>p1</th><th>p2</th><th>p3</th><th>feasible</th></tr></thead><tbody>' + rows.join('') + '</tbody>';
-  if (data.all_feasible) setStatus('', 'inverse statics: every pressure within 0 … limit');
+  table.innerHTML = `<thead><tr><th>module</th><th>p1</th><th>p2</th><th>p3</th><th>${bounded ? 'miss mm' : 'feasible'}</th></tr></thead><tbody>` + rows.join('') + '</tbody>';
+  if (bounded) {
+    const worst = Math.max(...data.residual_mm.map((r) => r ?? 0));
+    const at = data.active_bounds.filter((a) => a).length;
+    if (!data.converged) setStatus('warn', `bounded inverse: not converged (${data.status}); nearest point ${fmt(worst, 2)} mm away`);
+    else if (worst < 1e-6) setStatus('', `bounded inverse: targets reached (${data.status})${at ? ', some pressures at a bound' : ''}`);
+    else setStatus('warn', `bounded inverse: nearest reachable point ${fmt(worst, 2)} mm from the target (${data.status})`);
+  } else if (data.all_feasible) setStatus('', 'inverse statics: every pressure within 0 … limit');
   else setStatus('warn', 'inverse statics: infeasible pressures (shown in red)');
   if (data.shape_error) $('status').textContent += ` · not drawn: ${data.shape_error}`;
   syncTargetInputs();
@@ -439,8 +480,30 @@ function draw() {
     });
   }
 
-  // Targets (inverse mode): draggable.
+  // The workspace overlay: one small dot per reachable tracked point, in the module's colour.
+  if (S.showWorkspace && S.workspace && S.desc) {
+    S.workspace.points_mm.forEach((pts, n) => {
+      const colour = MODULE_COLOURS[n % 6];
+      for (const x of pts) {
+        const p = project(x);
+        items.push({ d: p[2], s: `<circle class="workspace-dot" cx="${p[0].toFixed(1)}" cy="${p[1].toFixed(1)}" r="1.3" fill="${colour}" opacity="0.35"/>` });
+      }
+    });
+  }
+
+  // Targets (inverse mode): draggable; with the bounded inverse, a ring at the reachable point
+  // found and a dashed line from the target to it.
   const targets = [];
+  if (S.mode === 'inverse' && S.inverse && S.inverse.achieved_mm) {
+    S.inverse.achieved_mm.forEach((a, n) => {
+      const t = S.targets[n];
+      if (!t) return;
+      const pa = project(a), pt = project(t);
+      const colour = MODULE_COLOURS[n % 6];
+      targets.push(`<g class="achieved" id="achieved-${n + 1}"><line x1="${pt[0].toFixed(1)}" y1="${pt[1].toFixed(1)}" x2="${pa[0].toFixed(1)}" y2="${pa[1].toFixed(1)}" stroke="${colour}" stroke-width="1.2" stroke-dasharray="4 3"/>` +
+        `<circle cx="${pa[0].toFixed(1)}" cy="${pa[1].toFixed(1)}" r="6" fill="none" stroke="${colour}" stroke-width="2"><title>reached ${fmt(S.inverse.residual_mm[n], 2)} mm from the target</title></circle></g>`);
+    });
+  }
   if (S.mode === 'inverse') {
     S.targets.forEach((t, n) => {
       const p = project(t);
@@ -618,9 +681,12 @@ function exportCsv() {
   const pressures = inverse ? S.inverse.pressures_kpa : S.pressures;
   const tips = inverse ? S.targets : S.forward.tips_mm;
   const modules = S.shown.modules;
-  const rows = ['module,p1_kpa,p2_kpa,p3_kpa,x_mm,y_mm,z_mm,kappa_per_m,phi_deg,length_mm,' + (inverse ? 'feasible' : 'converged')];
+  const bounded = inverse && 'residual_mm' in S.inverse;
+  const last = bounded ? 'residual_mm' : (inverse ? 'feasible' : 'converged');
+  const rows = ['module,p1_kpa,p2_kpa,p3_kpa,x_mm,y_mm,z_mm,kappa_per_m,phi_deg,length_mm,' + last];
   modules.forEach((m, n) => {
-    rows.push([n + 1, ...pressures[n], ...tips[n], m.kappa_per_m, m.phi_deg, m.length_mm, inverse ? S.inverse.feasible[n] : S.forward.converged].join(','));
+    const v = bounded ? S.inverse.residual_mm[n] : (inverse ? S.inverse.feasible[n] : S.forward.converged);
+    rows.push([n + 1, ...pressures[n], ...tips[n], m.kappa_per_m, m.phi_deg, m.length_mm, v].join(','));
   });
   download(`softarm-${S.desc.name}-pose.csv`, 'text/csv', rows.join('\n') + '\n');
 }
