@@ -5,13 +5,17 @@ use std::path::PathBuf;
 use pyo3::prelude::*;
 use rayon::prelude::*;
 use softarm::math::Vec3;
-use softarm::statics::{Arm, ForwardOptions};
+use softarm::statics::{
+    ActiveBound, Arm, BoundedOptions, BoundedSolution, BoundedTarget, ForwardOptions,
+};
 use softarm::{DescriptionError, Robot, RobotSpec};
 
 use crate::arrays::{array, flatten, triples, Triples};
 use crate::errors;
 use crate::loads::batch_loads;
-use crate::results::{EnergyResult, ForwardResult, InverseResult};
+use crate::results::{
+    BoundedResult, EnergyResult, ForwardResult, InverseResult, JacobianResult, WorkspaceResult,
+};
 
 /// Batches smaller than this run on the calling thread: handing a few poses to the thread pool
 /// costs more than computing them.
@@ -604,4 +608,358 @@ impl PyArm {
         )?;
         Ok((tips, tracked))
     }
+
+    /// Bounded inverse statics: the channel pressures within each module's
+    /// `[min_pressure, max_pressure]` whose equilibrium brings the tracked points of `modules`
+    /// closest to their targets (weighted least squares; the exact inverse whenever that is
+    /// within the bounds; otherwise the nearest reachable point, not an error).
+    ///
+    /// targets: world positions of the targeted modules' tracked points, (n_poses, k, 3) or
+    ///     (k, 3), in `units` ("m" or "mm"); k = len(modules).
+    /// loads: None or {"forces": N, "moments": N·m} as for inverse_statics.
+    /// modules: the targeted modules (from 0), default all, in the order of `targets`.
+    /// weights: weight (> 0) of each targeted module's squared error, default 1.
+    /// reference: pressures p_ref (Pa), (n_modules, 3), of the regularisation
+    ///     ½ ρ² ‖p − p_ref‖² (default the lower bounds).
+    /// regularization: ρ (m/Pa), 0 (default) = none.
+    /// start: warm-start pressures (Pa), (n_modules, 3), e.g. the previous step's.
+    /// max_step: largest change of any channel pressure from `start` (Pa); needs `start`.
+    /// max_iterations, tolerance: limits of the solver (tolerance: its stationarity test).
+    ///
+    /// Returns a BoundedResult (pressures Pa, achieved and residual in `units`, active bounds,
+    /// q, converged, termination). Raises ValueError with the library's message for bad input
+    /// (a bad shape, a non-finite number, weights ≤ 0, a module out of range, ...).
+    #[pyo3(signature = (targets, units = "m", loads = None, modules = None, weights = None, reference = None, regularization = 0.0, start = None, max_step = None, max_iterations = 100, tolerance = 1e-8))]
+    #[allow(clippy::too_many_arguments)]
+    fn inverse_statics_bounded(
+        &self,
+        py: Python<'_>,
+        targets: &Bound<'_, PyAny>,
+        units: &str,
+        loads: Option<&Bound<'_, PyAny>>,
+        modules: Option<Vec<usize>>,
+        weights: Option<Vec<f64>>,
+        reference: Option<&Bound<'_, PyAny>>,
+        regularization: f64,
+        start: Option<&Bound<'_, PyAny>>,
+        max_step: Option<f64>,
+        max_iterations: usize,
+        tolerance: f64,
+    ) -> PyResult<BoundedResult> {
+        let scale = metres_per(units)?;
+        let n = self.modules();
+        let modules = modules.unwrap_or_else(|| (0..n).collect());
+        let k = modules.len();
+        if k == 0 {
+            return Err(errors::value("modules: give at least one targeted module"));
+        }
+        let weights = match weights {
+            None => vec![1.0; k],
+            Some(w) if w.len() == k => w,
+            Some(w) => {
+                return Err(errors::value(format!(
+                    "weights has {} entries, modules has {k}",
+                    w.len()
+                )))
+            }
+        };
+        let targets = triples(targets, "targets", k, scale)?;
+        let loads = batch_loads(loads, n, targets.poses, targets.single)?;
+        let options = BoundedOptions {
+            regularization_m_per_pa: regularization,
+            reference_pa: module_pressures(reference, "reference", n)?,
+            start_pa: module_pressures(start, "start", n)?,
+            start_q: None,
+            max_step_pa: max_step,
+            max_iterations,
+            tolerance,
+        };
+        let arm = &self.arm;
+        let results = map_poses(py, targets.poses, |i| {
+            let pose: Vec<BoundedTarget> = targets
+                .pose(i)
+                .iter()
+                .zip(&modules)
+                .zip(&weights)
+                .map(|((x, &module), &weight)| BoundedTarget {
+                    module,
+                    point_world_m: *x,
+                    weight,
+                })
+                .collect();
+            arm.bounded_inverse_statics(&pose, loads.pose(i), &options)
+        });
+        let sols = PyArm::first_error(results, targets.single)?;
+        bounded_result(py, &sols, &modules, n, targets.single, 1.0 / scale)
+    }
+
+    /// A path of targets tracked by bounded inverse statics: each step starts from the previous
+    /// step's pressures and equilibrium (one continuous solution branch) and, with `max_step`,
+    /// no channel pressure changes by more than that between steps.
+    ///
+    /// path: targets of every module's tracked point at successive steps, (n_steps, n_modules,
+    ///     3), in `units` ("m" or "mm").
+    /// loads: None or {"forces": N, "moments": N·m}, each (n_modules, 3), for every step.
+    /// max_step: largest pressure change per step (Pa), default none.
+    ///
+    /// Returns a BoundedResult with the steps as its pose axis. Raises ValueError for bad input.
+    #[pyo3(signature = (path, units = "m", loads = None, max_step = None, max_iterations = 100, tolerance = 1e-8))]
+    #[allow(clippy::too_many_arguments)]
+    fn track(
+        &self,
+        py: Python<'_>,
+        path: &Bound<'_, PyAny>,
+        units: &str,
+        loads: Option<&Bound<'_, PyAny>>,
+        max_step: Option<f64>,
+        max_iterations: usize,
+        tolerance: f64,
+    ) -> PyResult<BoundedResult> {
+        let scale = metres_per(units)?;
+        let n = self.modules();
+        let path = triples(path, "path", n, scale)?;
+        if path.single {
+            return Err(errors::value(format!(
+                "path must have shape (n_steps, {n}, 3)"
+            )));
+        }
+        let loads = batch_loads(loads, n, 1, true)?;
+        let options = BoundedOptions {
+            max_step_pa: max_step,
+            max_iterations,
+            tolerance,
+            ..BoundedOptions::default()
+        };
+        let steps: Vec<Vec<BoundedTarget>> = (0..path.poses)
+            .map(|i| {
+                path.pose(i)
+                    .iter()
+                    .enumerate()
+                    .map(|(m, x)| BoundedTarget::new(m, *x))
+                    .collect()
+            })
+            .collect();
+        let arm = &self.arm;
+        let sols = py
+            .detach(|| arm.track_path(&steps, loads.pose(0), &options))
+            .map_err(|e| errors::value(e.to_string()))?;
+        let modules: Vec<usize> = (0..n).collect();
+        bounded_result(py, &sols, &modules, n, false, 1.0 / scale)
+    }
+
+    /// Jacobians of the equilibrium under given pressures, exact by implicit differentiation:
+    /// the tracked points against the channel pressures (dX/dp, m/Pa) and against a world-frame
+    /// force at one module's tip (the compliance dX/dF, m/N).
+    ///
+    /// pressures: gauge channel pressures (Pa), (n_poses, n_modules, 3) or (n_modules, 3).
+    /// loads: None or {"forces": N, "moments": N·m} as for inverse_statics.
+    /// force_module: the module (from 0) whose tip the force acts on, default the last.
+    ///
+    /// Returns a JacobianResult. Raises ValueError for bad input or a pose whose forward
+    /// statics does not converge (by index).
+    #[pyo3(signature = (pressures, loads = None, force_module = None, max_iterations = 100, tolerance = 1e-13))]
+    fn jacobian(
+        &self,
+        py: Python<'_>,
+        pressures: &Bound<'_, PyAny>,
+        loads: Option<&Bound<'_, PyAny>>,
+        force_module: Option<usize>,
+        max_iterations: usize,
+        tolerance: f64,
+    ) -> PyResult<JacobianResult> {
+        let n = self.modules();
+        let force_module = force_module.unwrap_or(n - 1);
+        if force_module >= n {
+            return Err(errors::value(format!(
+                "force_module {force_module} does not exist (modules count from 0; the robot has {n})"
+            )));
+        }
+        let p = triples(pressures, "pressures", n, 1.0)?;
+        let loads = batch_loads(loads, n, p.poses, p.single)?;
+        let options = ForwardOptions {
+            max_iterations,
+            tolerance,
+            start: None,
+        };
+        let arm = &self.arm;
+        let results = map_poses(py, p.poses, |i| {
+            arm.jacobians_at_pressures(p.pose(i), loads.pose(i), &options, force_module)
+        });
+        let sols = PyArm::first_error(results, p.single)?;
+        Ok(JacobianResult {
+            dx_dp: array(
+                py,
+                sols.iter()
+                    .flat_map(|s| row_major(&s.dx_dp, 3 * n, 3 * n))
+                    .collect(),
+                p.shape(&[3 * n, 3 * n]),
+            )?,
+            dx_df: array(
+                py,
+                sols.iter()
+                    .flat_map(|s| row_major(&s.dx_df, 3 * n, 3))
+                    .collect(),
+                p.shape(&[3 * n, 3]),
+            )?,
+            tracked: array(
+                py,
+                flatten(
+                    sols.iter().flat_map(|s| s.tracked_world_m.iter().copied()),
+                    1.0,
+                ),
+                p.shape(&[n, 3]),
+            )?,
+            q: array(
+                py,
+                flatten(sols.iter().flat_map(|s| s.q.iter().copied()), 1.0),
+                p.shape(&[n, 3]),
+            )?,
+            force_module,
+        })
+    }
+
+    /// The workspace: `samples` pressure vectors over the box of each module's bounds (its
+    /// corners first, then a Halton sequence) and the tracked points of the equilibria they
+    /// produce, under gravity and the optional loads (each (n_modules, 3)).
+    ///
+    /// Returns a WorkspaceResult (pressures Pa, tracked m); samples whose forward statics does
+    /// not converge are left out. Raises ValueError for bad input.
+    #[pyo3(signature = (samples, loads = None))]
+    fn workspace(
+        &self,
+        py: Python<'_>,
+        samples: usize,
+        loads: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<WorkspaceResult> {
+        let n = self.modules();
+        if samples == 0 {
+            return Err(errors::value("samples must be at least 1"));
+        }
+        let loads = batch_loads(loads, n, 1, true)?;
+        let arm = &self.arm;
+        let points = py
+            .detach(|| arm.workspace(samples, loads.pose(0)))
+            .map_err(|e| errors::value(e.to_string()))?;
+        let shape = vec![points.len(), n, 3];
+        Ok(WorkspaceResult {
+            pressures: array(
+                py,
+                flatten(
+                    points.iter().flat_map(|s| s.pressures_pa.iter().copied()),
+                    1.0,
+                ),
+                shape.clone(),
+            )?,
+            tracked: array(
+                py,
+                flatten(
+                    points
+                        .iter()
+                        .flat_map(|s| s.tracked_world_m.iter().copied()),
+                    1.0,
+                ),
+                shape,
+            )?,
+        })
+    }
+}
+
+/// The entries of a `rows × cols` matrix in row-major order (NumPy's; the library's matrices
+/// are column-major).
+fn row_major<M: std::ops::Index<(usize, usize), Output = f64>>(
+    m: &M,
+    rows: usize,
+    cols: usize,
+) -> Vec<f64> {
+    (0..rows)
+        .flat_map(|r| (0..cols).map(move |c| m[(r, c)]))
+        .collect()
+}
+
+/// Optional per-module pressures (Pa) `(n_modules, 3)` of one argument.
+fn module_pressures(
+    value: Option<&Bound<'_, PyAny>>,
+    what: &str,
+    n: usize,
+) -> PyResult<Option<Vec<[f64; 3]>>> {
+    match value.filter(|v| !v.is_none()) {
+        None => Ok(None),
+        Some(v) => {
+            let t = triples(v, what, n, 1.0)?;
+            if !t.single {
+                return Err(errors::value(format!("{what} must have shape ({n}, 3)")));
+            }
+            Ok(Some(t.data))
+        }
+    }
+}
+
+/// The arrays of a [`BoundedResult`]; positions times `out_scale` (m → the call's units).
+fn bounded_result(
+    py: Python<'_>,
+    sols: &[BoundedSolution],
+    modules: &[usize],
+    n: usize,
+    single: bool,
+    out_scale: f64,
+) -> PyResult<BoundedResult> {
+    let shape = |trailing: &[usize]| {
+        let mut s = if single { vec![] } else { vec![sols.len()] };
+        s.extend_from_slice(trailing);
+        s
+    };
+    let residual: Vec<f64> = sols
+        .iter()
+        .flat_map(|s| {
+            modules
+                .iter()
+                .map(move |&m| s.residual_m[m].unwrap_or(0.0) * out_scale)
+        })
+        .collect();
+    let active: Vec<i8> = sols
+        .iter()
+        .flat_map(|s| s.active.iter().flatten())
+        .map(|a| match a {
+            ActiveBound::Lower => -1,
+            ActiveBound::Free => 0,
+            ActiveBound::Upper => 1,
+        })
+        .collect();
+    let termination: Vec<String> = sols.iter().map(|s| s.termination.to_string()).collect();
+    let termination = if single {
+        termination[0]
+            .clone()
+            .into_pyobject(py)?
+            .into_any()
+            .unbind()
+    } else {
+        termination.into_pyobject(py)?.into_any().unbind()
+    };
+    Ok(BoundedResult {
+        pressures: array(
+            py,
+            flatten(
+                sols.iter().flat_map(|s| s.pressures_pa.iter().copied()),
+                1.0,
+            ),
+            shape(&[n, 3]),
+        )?,
+        achieved: array(
+            py,
+            flatten(
+                sols.iter().flat_map(|s| s.tracked_world_m.iter().copied()),
+                out_scale,
+            ),
+            shape(&[n, 3]),
+        )?,
+        residual: array(py, residual, shape(&[modules.len()]))?,
+        active: array(py, active, shape(&[n, 3]))?,
+        q: array(
+            py,
+            flatten(sols.iter().flat_map(|s| s.q.iter().copied()), 1.0),
+            shape(&[n, 3]),
+        )?,
+        converged: array(py, sols.iter().map(|s| s.converged).collect(), shape(&[]))?,
+        termination,
+    })
 }

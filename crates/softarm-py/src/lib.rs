@@ -34,5 +34,8 @@ fn _softarm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<results::ForwardResult>()?;
     m.add_class::<results::EnergyResult>()?;
     m.add_class::<identify::IdentifyResult>()?;
+    m.add_class::<results::BoundedResult>()?;
+    m.add_class::<results::JacobianResult>()?;
+    m.add_class::<results::WorkspaceResult>()?;
     Ok(())
 }

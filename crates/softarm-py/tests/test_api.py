@@ -265,7 +265,16 @@ def test_stubs_and_docstrings_describe_the_module():
     assert (package / "py.typed").is_file()
     tree = ast.parse((package / "_softarm.pyi").read_text())
     classes = {c.name: c for c in tree.body if isinstance(c, ast.ClassDef)}
-    assert set(classes) == {"Arm", "InverseResult", "ForwardResult", "EnergyResult", "IdentifyResult"}
+    assert set(classes) == {
+        "Arm",
+        "InverseResult",
+        "ForwardResult",
+        "EnergyResult",
+        "IdentifyResult",
+        "BoundedResult",
+        "JacobianResult",
+        "WorkspaceResult",
+    }
     for name, node in classes.items():
         stubbed = {f.name for f in node.body if isinstance(f, ast.FunctionDef)}
         runtime = {a for a in dir(getattr(softarm, name)) if not a.startswith("_")}

@@ -19,20 +19,26 @@ released.
 
 from ._softarm import (
     Arm,
+    BoundedResult,
     EnergyResult,
     ForwardResult,
     IdentifyResult,
     InverseResult,
+    JacobianResult,
+    WorkspaceResult,
     __version__,
     builtin_names,
 )
 
 __all__ = [
     "Arm",
+    "BoundedResult",
     "EnergyResult",
     "ForwardResult",
     "IdentifyResult",
     "InverseResult",
+    "JacobianResult",
+    "WorkspaceResult",
     "__version__",
     "builtin_names",
 ]

@@ -118,6 +118,60 @@ class EnergyResult:
     def potential(self) -> NDArray[np.float64]:
         """Total potential Π = Σ (W_S + Σ W_C − Σ p v_C) + V, J: (n_poses,)."""
 
+class BoundedResult:
+    """Result of Arm.inverse_statics_bounded and Arm.track (k = number of targeted modules)."""
+
+    @property
+    def pressures(self) -> NDArray[np.float64]:
+        """Channel pressures within [min_pressure, max_pressure], Pa: (n_poses, n_modules, 3)."""
+    @property
+    def achieved(self) -> NDArray[np.float64]:
+        """Tracked points of the equilibrium, call's units: (n_poses, n_modules, 3)."""
+    @property
+    def residual(self) -> NDArray[np.float64]:
+        """Distance from the target of each targeted module, call's units: (n_poses, k)."""
+    @property
+    def active(self) -> NDArray[np.int8]:
+        """Channels at a bound: -1 lower, +1 upper, 0 free: (n_poses, n_modules, 3)."""
+    @property
+    def q(self) -> NDArray[np.float64]:
+        """Equilibrium configuration (Θx rad, Θz rad, l m): (n_poses, n_modules, 3)."""
+    @property
+    def converged(self) -> NDArray[np.bool_]:
+        """The solver met its conditions: (n_poses,)."""
+    @property
+    def termination(self) -> Union[List[str], str]:
+        """Why the solver stopped, per pose ("exact", "reached", "nearest", ...)."""
+
+class JacobianResult:
+    """Result of Arm.jacobian: exact derivatives of the equilibrium."""
+
+    @property
+    def dx_dp(self) -> NDArray[np.float64]:
+        """dX/dp, m/Pa: (n_poses, 3 n_modules, 3 n_modules), rows x,y,z per module."""
+    @property
+    def dx_df(self) -> NDArray[np.float64]:
+        """Compliance dX/dF, m/N, force at force_module's tip: (n_poses, 3 n_modules, 3)."""
+    @property
+    def tracked(self) -> NDArray[np.float64]:
+        """Tracked points of the equilibrium, m: (n_poses, n_modules, 3)."""
+    @property
+    def q(self) -> NDArray[np.float64]:
+        """Equilibrium configuration (Θx rad, Θz rad, l m): (n_poses, n_modules, 3)."""
+    @property
+    def force_module(self) -> int:
+        """Module (from 0) whose tip the force of dx_df acts on."""
+
+class WorkspaceResult:
+    """Result of Arm.workspace (samples whose forward statics fails are left out)."""
+
+    @property
+    def pressures(self) -> NDArray[np.float64]:
+        """Sampled channel pressures, Pa: (n_samples, n_modules, 3)."""
+    @property
+    def tracked(self) -> NDArray[np.float64]:
+        """Tracked points of the equilibria, m: (n_samples, n_modules, 3)."""
+
 class Arm:
     """A soft continuum arm (validated robot description) ready for statics.
 
@@ -206,3 +260,51 @@ class Arm:
         Pa, "units": "m"|"mm", "trial": ids, "split": [...]}. Raises ValueError for bad input;
         a fit that does not converge is returned with converged = False.
         """
+    def inverse_statics_bounded(
+        self,
+        targets: ArrayLike,
+        units: Units = "m",
+        loads: Optional[Loads] = None,
+        modules: Optional[List[int]] = None,
+        weights: Optional[List[float]] = None,
+        reference: Optional[ArrayLike] = None,
+        regularization: float = 0.0,
+        start: Optional[ArrayLike] = None,
+        max_step: Optional[float] = None,
+        max_iterations: int = 100,
+        tolerance: float = 1e-8,
+    ) -> BoundedResult:
+        """Pressures (Pa) within the bounds whose equilibrium comes closest to `targets`.
+
+        targets: (n_poses, k, 3) or (k, 3) in `units`, k = len(modules) (default all, from
+        0); weights > 0; reference/start: (n_modules, 3) Pa; regularization ρ in m/Pa;
+        max_step in Pa (needs start). The exact inverse where it is within the bounds, else
+        the nearest reachable point. Bad input raises ValueError.
+        """
+    def track(
+        self,
+        path: ArrayLike,
+        units: Units = "m",
+        loads: Optional[Loads] = None,
+        max_step: Optional[float] = None,
+        max_iterations: int = 100,
+        tolerance: float = 1e-8,
+    ) -> BoundedResult:
+        """Bounded inverse along a path (n_steps, n_modules, 3), warm-started step to step.
+
+        max_step: largest pressure change per step, Pa. Bad input raises ValueError.
+        """
+    def jacobian(
+        self,
+        pressures: ArrayLike,
+        loads: Optional[Loads] = None,
+        force_module: Optional[int] = None,
+        max_iterations: int = 100,
+        tolerance: float = 1e-13,
+    ) -> JacobianResult:
+        """dX/dp (m/Pa) and dX/dF (m/N) at the equilibrium under `pressures` (Pa).
+
+        A pose whose forward statics does not converge raises ValueError (by index).
+        """
+    def workspace(self, samples: int, loads: Optional[Loads] = None) -> WorkspaceResult:
+        """Tracked points (m) of `samples` pressure vectors (Pa) sampled within the bounds."""
