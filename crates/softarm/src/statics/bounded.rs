@@ -258,7 +258,18 @@ struct Problem<'a> {
     hi: DVector<f64>,
     rho: f64,
     reference: DVector<f64>,
+    /// Equilibrium tolerance of forward statics \[N\]: its `tolerance ×` the arm's force scale.
+    force_tolerance: f64,
 }
+
+/// The least relative damping λ after a rejected trial step.
+const MIN_DAMPING_AFTER_REJECTION: f64 = 1e-2;
+
+/// Chord iterations allowed before falling back to full Newton.
+const CHORD_ITERATIONS: usize = 12;
+/// Required reduction of the residual per chord iteration (a slower contraction means the
+/// stiffness has changed too much since it was factorised).
+const CHORD_CONTRACTION: f64 = 0.5;
 
 fn flatten(p: &[[f64; CHANNELS]]) -> DVector<f64> {
     DVector::from_iterator(CHANNELS * p.len(), p.iter().flatten().copied())
@@ -417,6 +428,7 @@ impl<'a> Problem<'a> {
             hi,
             rho,
             reference,
+            force_tolerance: ForwardOptions::default().tolerance * arm.force_scale(),
         })
     }
 
@@ -469,8 +481,72 @@ impl<'a> Problem<'a> {
         })
     }
 
-    /// Jacobian of the residual vector with respect to p at an iterate.
-    fn jacobian(&self, it: &Iterate) -> Result<DMatrix<f64>, ControlError> {
+    /// The equilibrium for p by the chord (simplified Newton) method from `start` with the
+    /// factorised stiffness `lu` of a nearby iterate: residual evaluations only, then the
+    /// stiffness once at the result. It stops at the tolerance of forward statics (so its result
+    /// is an equilibrium to the same precision) and gives `None` when the iteration does not
+    /// contract fast or leaves the domain — the caller then solves by full Newton.
+    fn evaluate_chord(
+        &self,
+        p: &DVector<f64>,
+        start: Vec<Vec3<f64>>,
+        lu: &nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    ) -> Option<Iterate> {
+        let pressures = unflatten(p);
+        let mut q = start;
+        let mut r = self.arm.residual(&q, &pressures, self.loads);
+        let mut converged = false;
+        for _ in 0..CHORD_ITERATIONS {
+            let norm = r.amax();
+            if !norm.is_finite() {
+                return None;
+            }
+            if norm <= self.force_tolerance {
+                converged = true;
+                break;
+            }
+            let step = lu.solve(&(-&r))?;
+            let trial: Vec<Vec3<f64>> = q
+                .iter()
+                .enumerate()
+                .map(|(n, q)| q + step.fixed_rows::<3>(3 * n))
+                .collect();
+            self.arm.check_pose(&trial).ok()?;
+            let rt = self.arm.residual(&trial, &pressures, self.loads);
+            if !(rt.amax() <= CHORD_CONTRACTION * norm || rt.amax() <= self.force_tolerance) {
+                return None;
+            }
+            q = trial;
+            r = rt;
+        }
+        if !converged {
+            return None;
+        }
+        let k = self.arm.residual_jacobian(&q, &pressures, self.loads);
+        let frames = ArmFrames::new(&self.arm.robot, &q);
+        let x: Vec<[f64; 3]> = frames
+            .tips
+            .iter()
+            .zip(&self.arm.markers)
+            .map(|(t, m)| t.apply(&Vec3::from(*m)).into())
+            .collect();
+        if !x.iter().flatten().all(|v| v.is_finite()) {
+            return None;
+        }
+        let e = self.residual(&x, p);
+        Some(Iterate {
+            k,
+            f: 0.5 * e.norm_squared(),
+            q,
+            x,
+            e,
+            p: p.clone(),
+        })
+    }
+
+    /// Jacobian of the residual vector with respect to p at an iterate, and `dQ/dp` there (the
+    /// predictor of the next trial's equilibrium).
+    fn jacobian(&self, it: &Iterate) -> Result<(DMatrix<f64>, DMatrix<f64>), ControlError> {
         let jac = self.arm.jacobians_with_stiffness(&it.q, it.k.clone(), 0)?;
         let mut j = DMatrix::zeros(self.residual_len(), self.lo.len());
         for (r, (m, _, sw)) in self.targets.iter().enumerate() {
@@ -483,7 +559,27 @@ impl<'a> Problem<'a> {
                 j[(off + i, i)] = self.rho;
             }
         }
-        Ok(j)
+        Ok((j, jac.dq_dp))
+    }
+
+    /// The first-order prediction `Q + (dQ/dp) (p_trial − p)` of the equilibrium at `trial` from
+    /// the iterate `it`, when it lies in the model's domain: a warm start that leaves forward
+    /// statics only the second-order remainder to remove (it still converges to the full
+    /// tolerance, so the trial is an equilibrium exactly as from any other start).
+    fn predict(
+        &self,
+        it: &Iterate,
+        dq_dp: &DMatrix<f64>,
+        trial: &DVector<f64>,
+    ) -> Option<Vec<Vec3<f64>>> {
+        let dq = dq_dp * (trial - &it.p);
+        let q: Vec<Vec3<f64>> =
+            it.q.iter()
+                .enumerate()
+                .map(|(n, q)| q + dq.fixed_rows::<3>(3 * n))
+                .collect();
+        let finite = q.iter().all(|q| q.iter().all(|v| v.is_finite()));
+        (finite && self.arm.check_pose(&q).is_ok()).then_some(q)
     }
 
     fn tracking_error(&self, x: &[[f64; 3]]) -> f64 {
@@ -576,8 +672,10 @@ impl Arm {
             .as_ref()
             .map(|s| s.iter().map(|q| Vec3::from(*q)).collect());
         let mut candidates: Vec<StartPoint> = Vec::new();
-        if let Some((p, _)) = exact_start {
-            candidates.push((p, warm_q.clone()));
+        if let Some((p, q)) = exact_start {
+            // The exact inverse's configuration is an equilibrium of the unclamped pressures:
+            // near the clamped one's when no warm start is given.
+            candidates.push((p, warm_q.clone().or(Some(q))));
         }
         if let Some(s) = &options.start_pa {
             candidates.push((problem.clamp(&flatten(s)), warm_q.clone()));
@@ -613,7 +711,8 @@ impl Arm {
         };
         let mut lambda = 1e-6;
         let mut iterations = 0;
-        let mut jac = problem.jacobian(&cur)?;
+        let (mut jac, mut dq_dp) = problem.jacobian(&cur)?;
+        let mut lu = cur.k.clone().lu();
         let termination = loop {
             let g = jac.transpose() * &cur.e;
             let free = free_channels(&problem, &cur.p, &g);
@@ -658,7 +757,14 @@ impl Arm {
                     lambda *= 8.0;
                     continue;
                 }
-                if let Some(it) = problem.evaluate(trial, Some(&cur.q)) {
+                let evaluated = match problem.predict(&cur, &dq_dp, &trial) {
+                    Some(start) => problem
+                        .evaluate_chord(&trial, start.clone(), &lu)
+                        .or_else(|| problem.evaluate(trial.clone(), Some(&start)))
+                        .or_else(|| problem.evaluate(trial, Some(&cur.q))),
+                    None => problem.evaluate(trial, Some(&cur.q)),
+                };
+                if let Some(it) = evaluated {
                     if it.f < cur.f {
                         accepted = Some(it);
                         break;
@@ -669,12 +775,15 @@ impl Arm {
                 if stationarity(&jac, &cur.e, &g, &free) <= FLOOR_STATIONARITY {
                     break;
                 }
-                lambda *= 8.0;
+                // Damping far below the diagonal leaves the step almost the Gauss–Newton one: a
+                // rejected step is retried with a damping that changes it visibly.
+                lambda = (lambda * 8.0).max(MIN_DAMPING_AFTER_REJECTION);
             }
             match accepted {
                 Some(it) => {
                     cur = it;
-                    jac = problem.jacobian(&cur)?;
+                    (jac, dq_dp) = problem.jacobian(&cur)?;
+                    lu = cur.k.clone().lu();
                     lambda = (lambda / 27.0).max(1e-12);
                 }
                 // No visible decrease: stationary to the precision of the equilibrium solves

@@ -129,6 +129,16 @@ impl ForwardSolution {
 }
 
 impl Arm {
+    /// Force scale of the equilibrium tolerance: `E·A` of the stiffest module \[N\].
+    pub(crate) fn force_scale(&self) -> f64 {
+        self.robot
+            .modules
+            .iter()
+            .map(|m| m.youngs_modulus_pa * m.section.area_m2)
+            .fold(0.0, f64::max)
+            .max(1e-12)
+    }
+
     /// Residual `∂Π/∂Q − Q_M` at Q, stacked (3N).
     pub fn residual(
         &self,
@@ -273,15 +283,7 @@ impl Arm {
                 .collect(),
         };
         self.check_pose(&qs)?;
-        // Force scale for the tolerance: E·A of the stiffest module [N].
-        let force_scale = self
-            .robot
-            .modules
-            .iter()
-            .map(|m| m.youngs_modulus_pa * m.section.area_m2)
-            .fold(0.0, f64::max)
-            .max(1e-12);
-        let tol = options.tolerance * force_scale;
+        let tol = options.tolerance * self.force_scale();
         // A cold start without external loads begins at the rest pose, whose residual and
         // Jacobian are linear in p and precomputed.
         let from_rest =
