@@ -266,7 +266,9 @@ struct Problem<'a> {
 const MIN_DAMPING_AFTER_REJECTION: f64 = 1e-2;
 
 /// Chord iterations allowed before falling back to full Newton.
-const CHORD_ITERATIONS: usize = 12;
+const CHORD_ITERATIONS: usize = 16;
+/// Stiffness refactorisations allowed in one chord solve.
+const CHORD_REFRESHES: usize = 3;
 /// Required reduction of the residual per chord iteration (a slower contraction means the
 /// stiffness has changed too much since it was factorised).
 const CHORD_CONTRACTION: f64 = 0.5;
@@ -482,10 +484,12 @@ impl<'a> Problem<'a> {
     }
 
     /// The equilibrium for p by the chord (simplified Newton) method from `start` with the
-    /// factorised stiffness `lu` of a nearby iterate: residual evaluations only, then the
-    /// stiffness once at the result. It stops at the tolerance of forward statics (so its result
-    /// is an equilibrium to the same precision) and gives `None` when the iteration does not
-    /// contract fast or leaves the domain — the caller then solves by full Newton.
+    /// factorised stiffness `lu` of a nearby iterate: residual evaluations only while they contract
+    /// fast; when one does not, the stiffness is refactorised at the current point (a Newton step),
+    /// at most [`CHORD_REFRESHES`] times; then the stiffness once at the result. It stops at the
+    /// tolerance of forward statics (so its result is an equilibrium to the same precision) and
+    /// gives `None` when the iteration fails to decrease the residual or leaves the domain — the
+    /// caller then solves by full Newton with its line search.
     fn evaluate_chord(
         &self,
         p: &DVector<f64>,
@@ -495,6 +499,8 @@ impl<'a> Problem<'a> {
         let pressures = unflatten(p);
         let mut q = start;
         let mut r = self.arm.residual(&q, &pressures, self.loads);
+        let mut refreshed: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>> = None;
+        let mut refreshes = 0;
         let mut converged = false;
         for _ in 0..CHORD_ITERATIONS {
             let norm = r.amax();
@@ -505,7 +511,7 @@ impl<'a> Problem<'a> {
                 converged = true;
                 break;
             }
-            let step = lu.solve(&(-&r))?;
+            let step = refreshed.as_ref().unwrap_or(lu).solve(&(-&r))?;
             let trial: Vec<Vec3<f64>> = q
                 .iter()
                 .enumerate()
@@ -513,11 +519,20 @@ impl<'a> Problem<'a> {
                 .collect();
             self.arm.check_pose(&trial).ok()?;
             let rt = self.arm.residual(&trial, &pressures, self.loads);
-            if !(rt.amax() <= CHORD_CONTRACTION * norm || rt.amax() <= self.force_tolerance) {
+            let rnorm = rt.amax();
+            if rnorm <= CHORD_CONTRACTION * norm || rnorm <= self.force_tolerance {
+                q = trial;
+                r = rt;
+                continue;
+            }
+            if refreshes >= CHORD_REFRESHES || !(rnorm < norm) {
                 return None;
             }
+            // A decrease too slow for the old stiffness: keep it and refactorise here.
             q = trial;
             r = rt;
+            refreshes += 1;
+            refreshed = Some(self.arm.residual_jacobian(&q, &pressures, self.loads).lu());
         }
         if !converged {
             return None;
