@@ -27,10 +27,17 @@
 //!   `g = Jᵀe`. At each iterate the active set is the channels at a bound whose gradient points out
 //!   of the box (`g_i > 0` at `lo`, `g_i < 0` at `hi`); the step solves
 //!   `(J_Fᵀ J_F + λ D_F) δ_F = −g_F` on the free channels, is projected onto the box, and is
-//!   accepted only if f decreases (every trial is a converged forward solve, warm-started from the
-//!   current equilibrium, so every accepted iterate is an equilibrium). As λ grows the projected
+//!   accepted only if f decreases (every trial is an equilibrium solved to the tolerance of forward
+//!   statics, so every accepted iterate is an equilibrium). As λ grows the projected
 //!   step tends to a short projected-gradient step, which decreases f whenever the iterate is not
 //!   stationary; so the iteration stops only at a point where no descent is possible.
+//! * **Cost.** A trial's equilibrium starts from the first-order prediction
+//!   `Q + (dQ/dp) δp` (the Jacobian's own `dQ/dp`) and is solved by the chord method with the
+//!   current iterate's factorised `K`: residual evaluations only, the stiffness refactorised only
+//!   when the contraction is slow, then `K` once at the result for the next Jacobian. Full Newton
+//!   (forward statics with its line search) is the fallback. The first iterate starts from the
+//!   exact inverse's configuration, and a rejected step is retried with a damping of at least
+//!   1e-2 of the diagonal (below that the step barely changes).
 //! * **Stopping** is the first-order (KKT) condition of the box problem: on the free channels the
 //!   gradient vanishes (`|g_i| ≤ tol · ‖J_:,i‖ ‖e‖`, a scale-free angle test), and every channel at a
 //!   bound has a multiplier of the right sign (`g_i ≥ 0` at `lo`, `≤ 0` at `hi`: pushing the
