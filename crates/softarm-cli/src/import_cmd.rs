@@ -123,13 +123,6 @@ pub fn stiff_flop_log(r: &Request) -> anyhow::Result<ExitCode> {
         .rest_point_mm
         .map(|t| triple(t, "--rest-point-mm"))
         .transpose()?;
-    if let Some(out) = r.out {
-        if let (Ok(a), Ok(b)) = (out.canonicalize(), r.log.canonicalize()) {
-            if a == b {
-                return Err(malformed!("--out {} is the input log", out.display()).into());
-            }
-        }
-    }
     if !r.sensor_length_mm.is_finite() {
         return Err(malformed!(
             "--sensor-length-mm: {} is not a finite number",

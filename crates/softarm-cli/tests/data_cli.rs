@@ -547,7 +547,11 @@ fn load1_import_places_the_wrench_at_the_sensor_far_end() {
     assert!((near - 8.81).abs() < 0.01, "{near}");
     let o = import_load1(Path::new(LOAD1_LOG), &[]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("is the input log"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("is the input") && stderr(&o).contains("refusing to overwrite"),
+        "{}",
+        stderr(&o)
+    );
     let o = import_load1(&dir.join("nan.csv"), &["--sensor-length-mm", "NaN"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--sensor-length-mm"), "{}", stderr(&o));
@@ -604,7 +608,10 @@ fn validate_trials_lists_channels_force_and_errors() {
     assert!(table.contains(
         "trial  split  module  channels  force_n  pressure_mae_kpa  pressure_max_kpa  tip_mm"
     ));
-    assert_eq!(table.lines().count(), 4 + 2 + 1 + 11, "{table}");
+    assert!(table.contains("bounded inverse (pressures within the bounds)"));
+    // The module table (4 lines), the bounded inverse's lines (4), a blank line and the
+    // per-trial heading (2), the per-trial column heading and the 11 trials.
+    assert_eq!(table.lines().count(), 4 + 4 + 2 + 1 + 11, "{table}");
 }
 
 fn json_str(s: &str) -> Value {
