@@ -8,6 +8,7 @@ pub mod identification;
 pub mod kinematics;
 pub mod limits;
 pub mod loads;
+pub mod material;
 pub mod math;
 pub mod robot;
 pub mod section;

@@ -143,7 +143,7 @@ fn horner_n(x: f64, coef: &[f64], n: usize) -> f64 {
 
 /// Series length for |ε|: the omitted terms stay below ~1e-18 (k² times that for φ″).
 #[inline(always)]
-fn phi_terms(e: f64) -> usize {
+pub(super) fn phi_terms(e: f64) -> usize {
     let a = e.abs();
     if a < 0.003 {
         8

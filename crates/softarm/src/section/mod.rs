@@ -37,10 +37,12 @@ pub struct Disc {
 }
 
 mod boundary;
+mod powers;
 mod slices;
 
 use boundary::boundary_nodes;
 pub use boundary::BOUNDARY_POINTS_PER_ARC;
+pub use powers::SectionPowers;
 use slices::SliceRule;
 pub use slices::CHORD_POINTS_PER_PIECE;
 

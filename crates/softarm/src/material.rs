@@ -1,0 +1,391 @@
+//! Hyperelastic materials beyond neo-Hookean for the body (`docs/model-extensions.md`).
+//!
+//! Rivlin's flexure is a universal deformation of incompressible isotropic materials, so the
+//! flexure map and the invariant `I1 − 3` of MODEL.md §3 stay; only the energy density changes.
+//! **Yeoh**: `W = C1(I1 − 3) + C2(I1 − 3)² + C3(I1 − 3)³` with `C1 = E/6`, so E keeps its
+//! meaning (the small-strain stiffness): the higher terms are of fourth and sixth order in the
+//! strain and leave the stiffness at rest unchanged. The body energy is
+//! `W_S = l_i [ (E/6) ∫u dA + C2 ∫u² dA + C3 ∫u³ dA ]`, `u = I1 − 3`, with the section integrals
+//! of [`SectionPowers`](crate::section::SectionPowers).
+
+use crate::body::Body;
+use crate::math::{c, Scalar, Vec3};
+
+/// Strain-energy density of the silicone.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Material {
+    /// `W = (E/6)(I1 − 3)` (the paper's model).
+    #[default]
+    NeoHookean,
+    /// `W = (E/6)(I1 − 3) + C2(I1 − 3)² + C3(I1 − 3)³`.
+    Yeoh {
+        /// `C2` \[Pa\].
+        c2_pa: f64,
+        /// `C3` \[Pa\].
+        c3_pa: f64,
+    },
+}
+
+/// A material parameter outside its valid range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("material.{field} = {value}: {reason}")]
+pub struct MaterialError {
+    /// The description's field name (e.g. `c2_kpa`).
+    pub field: &'static str,
+    /// Its value in the field's unit.
+    pub value: f64,
+    /// Why it is refused.
+    pub reason: String,
+}
+
+impl Material {
+    /// Checks the parameters (kPa in messages, as the description writes them): finite, and
+    /// `dW/du = C1 + 2C2 u + 3C3 u² > 0` for every `u = I1 − 3 ≥ 0` (positive definite at rest,
+    /// energy monotone in I1 over the whole reachable range): `C3 ≥ 0`, and `C2 ≥ 0` or
+    /// (`C3 > 0` and `C2² < 3 C1 C3`).
+    ///
+    /// # Errors
+    /// [`MaterialError`] naming the field.
+    pub fn validate(&self, youngs_modulus_pa: f64) -> Result<(), MaterialError> {
+        let Material::Yeoh { c2_pa, c3_pa } = *self else {
+            return Ok(());
+        };
+        let err = |field, value_pa: f64, reason: &str| MaterialError {
+            field,
+            value: value_pa / 1e3,
+            reason: reason.into(),
+        };
+        if !c2_pa.is_finite() {
+            return Err(err("c2_kpa", c2_pa, "must be finite"));
+        }
+        if !c3_pa.is_finite() {
+            return Err(err("c3_kpa", c3_pa, "must be finite"));
+        }
+        if c3_pa < 0.0 {
+            return Err(err(
+                "c3_kpa",
+                c3_pa,
+                "must be ≥ 0: with C3 < 0 the energy decreases in I1 at large strain",
+            ));
+        }
+        let c1 = youngs_modulus_pa / 6.0;
+        if c2_pa < 0.0 && !(c2_pa * c2_pa < 3.0 * c1 * c3_pa) {
+            return Err(err(
+                "c2_kpa",
+                c2_pa,
+                &format!(
+                    "a negative C2 needs C2² < 3·C1·C3 (C1 = E/6 = {:.6} kPa, C3 = {:.6} kPa): otherwise dW/dI1 = C1 + 2C2(I1−3) + 3C3(I1−3)² vanishes at a reachable strain",
+                    c1 / 1e3,
+                    c3_pa / 1e3
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// `W_S` \[J\] of `body` at q = (Θx, Θz, l) with this material (unchecked: call
+    /// [`Body::check`] first). Neo-Hookean is [`Body::energy`] itself, and so is Yeoh with
+    /// `C2 = C3 = 0`.
+    pub fn body_energy<S: Scalar>(&self, body: &Body, q: &Vec3<S>) -> S {
+        let nh = body.energy(q);
+        match *self {
+            Material::Yeoh { c2_pa, c3_pa } if c2_pa != 0.0 || c3_pa != 0.0 => {
+                let [_, u2, u3] = yeoh_higher_integrals(body, q);
+                nh + (u2 * c::<S>(c2_pa) + u3 * c::<S>(c3_pa)) * c::<S>(body.initial_length_m)
+            }
+            _ => nh,
+        }
+    }
+}
+
+/// `∫_Ω (I1 − 3)^n dA`, n = 1, 2, 3 \[m²\], at q = (Θx, Θz, l) by the section's mode.
+pub fn yeoh_higher_integrals<S: Scalar>(body: &Body, q: &Vec3<S>) -> [S; 3] {
+    let l = q[2];
+    let lambda1 = l / c::<S>(body.initial_length_m);
+    let inv_l = l.recip();
+    let a = [-(q[0] * inv_l), q[1] * inv_l];
+    body.section.powers(lambda1, a).invariant_powers(lambda1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::gauss_legendre;
+    use crate::robot::{BodyEnergyForm, SectionMode};
+    use crate::section::{Disc, Section};
+    use nalgebra::SVector;
+    use num_dual::{gradient, hessian, Dual2SVec64, DualSVec64};
+    use std::f64::consts::PI;
+
+    const E: f64 = 17324.0;
+
+    fn triad(rc: f64, r: f64, first: f64) -> Vec<Disc> {
+        (0..3)
+            .map(|j| {
+                let psi = first + 2.0 * PI * j as f64 / 3.0;
+                Disc {
+                    centre_m: [rc * psi.cos(), -rc * psi.sin()],
+                    radius_m: r,
+                }
+            })
+            .collect()
+    }
+
+    fn section(mode: SectionMode, holes: Vec<Disc>) -> Section {
+        Section::new(0.0141, 0.0025, holes, mode).0.unwrap()
+    }
+
+    fn body(section: &Section) -> Body<'_> {
+        Body {
+            section,
+            initial_length_m: 0.02,
+            youngs_modulus_pa: E,
+            form: BodyEnergyForm::Exact,
+        }
+    }
+
+    fn q_of(theta: f64, phi: f64, l: f64) -> Vec3<f64> {
+        Vec3::new(theta * phi.cos(), theta * phi.sin(), l)
+    }
+
+    /// `∫ (I1 − 3)^n dA` over a full disc by 2-D polar Gauss quadrature (independent of the
+    /// closed forms and of the boundary rule).
+    fn disc_by_polar_quadrature(lambda1: f64, a: [f64; 2], centre: [f64; 2], r: f64) -> [f64; 3] {
+        let (radial, angular) = (gauss_legendre(60), gauss_legendre(120));
+        let mut total = [0.0; 3];
+        for &(u, wu) in &radial {
+            let rho = 0.5 * r * (u + 1.0);
+            for &(v, wv) in &angular {
+                let t = PI * (v + 1.0);
+                let (x, z) = (centre[0] + rho * t.cos(), centre[1] + rho * t.sin());
+                let eta = a[0] * x + a[1] * z;
+                let f = lambda1 * lambda1 - 2.0
+                    + 2.0 * lambda1 * eta
+                    + 1.0 / (lambda1 * (lambda1 + 2.0 * eta));
+                let w = 0.5 * r * wu * PI * wv * rho;
+                total[0] += w * f;
+                total[1] += w * f * f;
+                total[2] += w * f * f * f;
+            }
+        }
+        total
+    }
+
+    fn section_by_polar_quadrature(s: &Section, lambda1: f64, a: [f64; 2]) -> [f64; 3] {
+        let mut want = disc_by_polar_quadrature(lambda1, a, [0.0, 0.0], s.outer_radius_m);
+        let mut sub = |c: [f64; 2], r: f64| {
+            let d = disc_by_polar_quadrature(lambda1, a, c, r);
+            for n in 0..3 {
+                want[n] -= d[n];
+            }
+        };
+        sub([0.0, 0.0], s.passage_radius_m);
+        for h in &s.holes {
+            sub(h.centre_m, h.radius_m);
+        }
+        want
+    }
+
+    /// Poses from rest to 80 % of the fold limit `κ r_So = λ1/2`, in several directions.
+    fn poses() -> Vec<Vec3<f64>> {
+        let mut out = vec![];
+        for (fold, phi, lambda1) in [
+            (0.0, 0.0, 1.0),
+            (0.0, 0.0, 1.3),
+            (0.0, 0.0, 0.8),
+            (1e-7, 0.4, 1.05),
+            (0.2, 0.7, 1.1),
+            (0.5, -2.3, 0.95),
+            (0.8, 2.9, 1.25),
+        ] {
+            let l = 0.02 * lambda1;
+            out.push(q_of(fold * 0.5 * lambda1 / 0.0141 * l, phi, l));
+        }
+        out
+    }
+
+    fn y_of(q: &Vec3<f64>) -> (f64, [f64; 2]) {
+        (q[2] / 0.02, [-q[0] / q[2], q[1] / q[2]])
+    }
+
+    #[test]
+    fn closed_and_chord_powers_match_polar_quadrature() {
+        let closed = section(SectionMode::Closed, triad(0.008, 0.003, 0.3));
+        let chord = section(SectionMode::Chord, triad(0.008, 0.003, 0.3));
+        for q in poses() {
+            let (lambda1, a) = y_of(&q);
+            let want = section_by_polar_quadrature(&closed, lambda1, a);
+            for s in [&closed, &chord] {
+                let got = s.powers(lambda1, a).invariant_powers(lambda1);
+                for n in 0..3 {
+                    // u^n vanishes at rest to order 2n in the strain, while the Laurent form
+                    // sums terms of size ∼20 A: near rest its absolute rounding is ∼1e-14 A, so
+                    // the scale is floored at 0.1 A (1e-13 A absolute; a Yeoh energy error of
+                    // 1e-13 of the natural unit C1·l_i·A when C2, C3 ≲ C1).
+                    let floor = 1e-1 * s.area_m2;
+                    assert!(
+                        (got[n] - want[n]).abs() <= 1e-12 * want[n].abs().max(floor),
+                        "{:?} q = {q:?} n = {}: {} vs {}",
+                        s.mode,
+                        n + 1,
+                        got[n],
+                        want[n]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn first_power_is_the_neo_hookean_section_integral() {
+        for s in [
+            section(SectionMode::Closed, triad(0.008, 0.003, 0.0)),
+            section(SectionMode::Chord, triad(0.0122, 0.0092, 0.0)), // protruding holes
+        ] {
+            let b = body(&s);
+            for q in poses() {
+                let want = b.section_integral(&q);
+                let got = yeoh_higher_integrals(&b, &q)[0];
+                assert!(
+                    (got - want).abs() <= 1e-13 * want.abs().max(1e-2 * s.area_m2),
+                    "{got} vs {want}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn chord_powers_with_protruding_holes_match_the_slice_rule_first_power() {
+        // The boundary rule's K1 for a protruding-hole section equals the slice rule's (an
+        // independent quadrature of the same clipped section).
+        let s = section(SectionMode::Chord, triad(0.0122, 0.0092, 0.0));
+        for q in poses() {
+            let (lambda1, a) = y_of(&q);
+            let got = s.chord_powers(lambda1, a).inverse[0];
+            let want = s.chord_inverse_integral_slices(lambda1, a);
+            assert!((got - want).abs() <= 1e-12 * want, "{got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn yeoh_with_zero_higher_terms_is_neo_hookean_exactly() {
+        let s = section(SectionMode::Chord, triad(0.0122, 0.0092, 0.0));
+        let b = body(&s);
+        let m = Material::Yeoh {
+            c2_pa: 0.0,
+            c3_pa: 0.0,
+        };
+        for q in poses() {
+            assert_eq!(m.body_energy(&b, &q), b.energy(&q));
+            let (_, g, h) = hessian(|q: SVector<Dual2SVec64<3>, 3>| m.body_energy(&b, &q), &q);
+            let (_, g0, h0) = hessian(|q: SVector<Dual2SVec64<3>, 3>| b.energy(&q), &q);
+            assert_eq!((g, h), (g0, h0));
+        }
+    }
+
+    #[test]
+    fn stiffness_at_rest_is_the_neo_hookean_one() {
+        let m = Material::Yeoh {
+            c2_pa: 0.5 * E,
+            c3_pa: 0.2 * E,
+        };
+        for s in [
+            section(SectionMode::Closed, triad(0.008, 0.003, 0.3)),
+            section(SectionMode::Chord, triad(0.0122, 0.0092, 0.0)),
+        ] {
+            let b = body(&s);
+            let rest = SVector::from([0.0, 0.0, 0.02]);
+            let (w, g, h) = hessian(|q: SVector<Dual2SVec64<3>, 3>| m.body_energy(&b, &q), &rest);
+            let (w0, g0, h0) = hessian(|q: SVector<Dual2SVec64<3>, 3>| b.energy(&q), &rest);
+            let natural = E / 6.0 * 0.02 * s.area_m2;
+            assert!(
+                (w - w0).abs() <= 1e-12 * natural,
+                "energy at rest {w} vs {w0}"
+            );
+            assert!((g - g0).norm() <= 1e-12 * h0.norm() * 0.02, "{g} vs {g0}");
+            assert!(
+                (h - h0).norm() <= 1e-10 * h0.norm(),
+                "{:?}: rel {:e}",
+                s.mode,
+                (h - h0).norm() / h0.norm()
+            );
+            // Away from rest the higher terms stiffen the body.
+            let bent = q_of(0.5, 0.3, 0.022);
+            assert!(m.body_energy(&b, &bent) > b.energy(&bent) * 1.001);
+        }
+    }
+
+    #[test]
+    fn ad_derivatives_match_central_differences() {
+        let m = Material::Yeoh {
+            c2_pa: 0.4 * E,
+            c3_pa: 0.1 * E,
+        };
+        for s in [
+            section(SectionMode::Closed, triad(0.008, 0.003, 0.0)),
+            section(SectionMode::Chord, triad(0.0122, 0.0092, 0.0)),
+        ] {
+            let b = body(&s);
+            let f = |q: &Vec3<f64>| m.body_energy(&b, q);
+            for q0 in [
+                q_of(0.0, 0.0, 0.02),
+                q_of(0.3, 0.8, 0.022),
+                q_of(0.5, -2.2, 0.019),
+            ] {
+                let (_, g, h) = hessian(|q: SVector<Dual2SVec64<3>, 3>| m.body_energy(&b, &q), &q0);
+                let (_, g1) = gradient(|q: SVector<DualSVec64<3>, 3>| m.body_energy(&b, &q), &q0);
+                assert!((g - g1).norm() <= 1e-12 * g.norm().max(1e-12));
+                for i in 0..3 {
+                    let step = if i == 2 { 1e-6 } else { 1e-5 };
+                    let (mut qp, mut qm) = (q0, q0);
+                    qp[i] += step;
+                    qm[i] -= step;
+                    let fd = (f(&qp) - f(&qm)) / (2.0 * step);
+                    let scale = g.norm().max(h.norm() * 1e-3);
+                    assert!(
+                        (fd - g[i]).abs() <= 1e-6 * scale,
+                        "q = {q0} ∂{i}: {fd} vs {}",
+                        g[i]
+                    );
+                    let (_, gp) =
+                        gradient(|q: SVector<DualSVec64<3>, 3>| m.body_energy(&b, &q), &qp);
+                    let (_, gm) =
+                        gradient(|q: SVector<DualSVec64<3>, 3>| m.body_energy(&b, &q), &qm);
+                    let fdh = (gp - gm) / (2.0 * step);
+                    assert!(
+                        (fdh - h.column(i)).norm() <= 1e-6 * h.norm(),
+                        "Hessian column {i}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn invalid_parameters_are_refused_with_the_field_named() {
+        let yeoh = |c2_kpa: f64, c3_kpa: f64| Material::Yeoh {
+            c2_pa: c2_kpa * 1e3,
+            c3_pa: c3_kpa * 1e3,
+        };
+        let c1_kpa = E / 6e3;
+        for (m, field) in [
+            (yeoh(f64::NAN, 0.0), "c2_kpa"),
+            (yeoh(0.0, f64::INFINITY), "c3_kpa"),
+            (yeoh(1.0, -0.1), "c3_kpa"),
+            (yeoh(-0.1, 0.0), "c2_kpa"),
+            (yeoh(-(3.0f64 * c1_kpa * 1.0).sqrt() * 1.001, 1.0), "c2_kpa"),
+        ] {
+            let e = m.validate(E).unwrap_err();
+            assert_eq!(e.field, field, "{e}");
+            assert!(e.to_string().contains(field));
+        }
+        for m in [
+            Material::NeoHookean,
+            yeoh(0.0, 0.0),
+            yeoh(2.0, 0.0),
+            yeoh(-(3.0f64 * c1_kpa * 1.0).sqrt() * 0.999, 1.0),
+        ] {
+            assert!(m.validate(E).is_ok(), "{m:?}");
+        }
+    }
+}
