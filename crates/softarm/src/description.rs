@@ -33,6 +33,10 @@
 //! tracked_point_mm = [0.0, 0.0, 0.0] # optional, tip frame; default the tip itself
 //! load_point_mm = [0.0, 0.0, 0.0]    # optional, tip frame, or "tip"; default the tip:
 //!                                    # where a measured force acts when its row gives no point
+//! material = { model = "yeoh", c2_kpa = 0.5, c3_kpa = 0.0 }
+//!                                    # optional; default { model = "neo-hookean" } (the
+//!                                    # paper's); Yeoh adds C2 (I1−3)² + C3 (I1−3)³ to the
+//!                                    # body's (E/6)(I1−3): see docs/model-extensions.md
 //! notes = "free text"                # optional
 //!
 //! [[module.chamber]]                 # one table per chamber ...
@@ -149,6 +153,79 @@ pub struct RobotSpec {
     pub modules: Vec<ModuleSpec>,
 }
 
+/// Which strain-energy density a module's body has.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MaterialModel {
+    /// `W = (E/6)(I1 − 3)`.
+    NeoHookean,
+    /// `W = (E/6)(I1 − 3) + C2 (I1 − 3)² + C3 (I1 − 3)³`.
+    Yeoh,
+}
+
+/// A module's `material = { model = …, … }` table (file form of
+/// [`Material`](crate::material::Material)).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    /// `"neo-hookean"` or `"yeoh"`.
+    pub model: MaterialModel,
+    /// Yeoh `C2` \[kPa\]; default 0 (yeoh only).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub c2_kpa: f64,
+    /// Yeoh `C3` \[kPa\], ≥ 0; default 0 (yeoh only).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub c3_kpa: f64,
+}
+
+impl MaterialSpec {
+    /// The file form of a validated material.
+    pub fn of(material: &crate::material::Material) -> MaterialSpec {
+        match *material {
+            crate::material::Material::NeoHookean => MaterialSpec {
+                model: MaterialModel::NeoHookean,
+                c2_kpa: 0.0,
+                c3_kpa: 0.0,
+            },
+            crate::material::Material::Yeoh { c2_pa, c3_pa } => MaterialSpec {
+                model: MaterialModel::Yeoh,
+                c2_kpa: c2_pa / 1e3,
+                c3_kpa: c3_pa / 1e3,
+            },
+        }
+    }
+
+    /// Validates the table against the module's Young's modulus \[Pa\] and converts it to SI.
+    ///
+    /// # Errors
+    /// [`MaterialError`](crate::material::MaterialError) naming the field (`c2_kpa`, `c3_kpa`).
+    pub fn to_material(
+        &self,
+        youngs_modulus_pa: f64,
+    ) -> Result<crate::material::Material, crate::material::MaterialError> {
+        let material = match self.model {
+            MaterialModel::NeoHookean => {
+                for (field, value) in [("c2_kpa", self.c2_kpa), ("c3_kpa", self.c3_kpa)] {
+                    if value != 0.0 {
+                        return Err(crate::material::MaterialError {
+                            field,
+                            value,
+                            reason: "applies to model = \"yeoh\" only".into(),
+                        });
+                    }
+                }
+                crate::material::Material::NeoHookean
+            }
+            MaterialModel::Yeoh => crate::material::Material::Yeoh {
+                c2_pa: self.c2_kpa * 1e3,
+                c3_pa: self.c3_kpa * 1e3,
+            },
+        };
+        material.validate(youngs_modulus_pa)?;
+        Ok(material)
+    }
+}
+
 /// One `[[module]]` table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -197,6 +274,9 @@ pub struct ModuleSpec {
     /// corrects where a marker sits.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub load_point_mm: Option<LoadPointSpec>,
+    /// Strain-energy density of the body; default neo-Hookean (see [`MaterialSpec`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub material: Option<MaterialSpec>,
     /// Free text (provenance); not kept in the [`Robot`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub notes: Option<String>,
@@ -874,6 +954,17 @@ fn build_module(
         section = s;
     }
 
+    let material = match &m.material {
+        None => Some(crate::material::Material::NeoHookean),
+        Some(spec) if modulus_ok => match spec.to_material(m.youngs_modulus_kpa * 1e3) {
+            Ok(material) => Some(material),
+            Err(e) => {
+                ck.push(&ctx, e.to_string());
+                None
+            }
+        },
+        Some(_) => None,
+    };
     if ck.problems.len() > start {
         return None;
     }
@@ -891,6 +982,7 @@ fn build_module(
         tracked_point_m: m.tracked_point_mm.unwrap_or([0.0; 3]).map(mm),
         load_point_m: load_point_m?,
         section: section?,
+        material: material?,
     };
     if modulus_ok {
         check_derived(&ctx, &module, chamber_model, ck);
@@ -1107,6 +1199,8 @@ impl Robot {
                         .then(|| m.tracked_point_m.map(m_to_mm)),
                     load_point_mm: (m.load_point_m != [0.0; 3])
                         .then(|| LoadPointSpec::Point(m.load_point_m.map(m_to_mm))),
+                    material: (m.material != crate::material::Material::NeoHookean)
+                        .then(|| MaterialSpec::of(&m.material)),
                     notes: None,
                     chambers: m
                         .chambers

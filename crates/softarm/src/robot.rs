@@ -125,6 +125,8 @@ pub struct Module {
     pub load_point_m: [f64; 3],
     /// Cross-section geometry and the section integral chosen for it (`auto` resolved).
     pub section: Section,
+    /// Strain-energy density of the body (validated; default neo-Hookean).
+    pub material: crate::material::Material,
 }
 
 /// A validated arm: modules from the base (index 0) to the tip.

@@ -767,3 +767,53 @@ fn load_reads_files_and_reports_unknown_names() {
         other => panic!("a directory is not a description: {other:?}"),
     }
 }
+
+/// The `material` switch: default neo-Hookean, Yeoh parsed to SI and written back, invalid
+/// parameters refused with the field named.
+#[test]
+fn material_switch_parses_round_trips_and_refuses_bad_parameters() {
+    let base = builtin_toml("stiff-flop-module").unwrap();
+    let with = |line: &str| base.replacen("[[module]]", &format!("[[module]]\n{line}"), 1);
+    let robot = Robot::from_toml_str(&base, "t").unwrap();
+    assert_eq!(
+        robot.modules[0].material,
+        softarm::material::Material::NeoHookean
+    );
+    let yeoh = Robot::from_toml_str(
+        &with(r#"material = { model = "yeoh", c2_kpa = 1.5, c3_kpa = 0.25 }"#),
+        "t",
+    )
+    .unwrap();
+    assert_eq!(
+        yeoh.modules[0].material,
+        softarm::material::Material::Yeoh {
+            c2_pa: 1500.0,
+            c3_pa: 250.0
+        }
+    );
+    let back = Robot::from_spec(&yeoh.to_spec(), "back").unwrap();
+    assert_eq!(back.modules[0].material, yeoh.modules[0].material);
+    for (line, needles) in [
+        (
+            r#"material = { model = "yeoh", c2_kpa = -1.0 }"#,
+            &["module 1", "material.c2_kpa", "C2²"][..],
+        ),
+        (
+            r#"material = { model = "yeoh", c3_kpa = -0.5 }"#,
+            &["material.c3_kpa", "≥ 0"][..],
+        ),
+        (
+            r#"material = { model = "neo-hookean", c2_kpa = 1.0 }"#,
+            &["material.c2_kpa", "yeoh"][..],
+        ),
+        (
+            r#"material = { model = "yeoh", c2_kpa = inf }"#,
+            &["material.c2_kpa", "finite"][..],
+        ),
+    ] {
+        assert_any(&problems(&with(line)), needles);
+    }
+    // An unknown model or key is a parse error naming it.
+    let e = parse_error(&with(r#"material = { model = "ogden" }"#));
+    assert!(e.contains("ogden") || e.contains("model"), "{e}");
+}

@@ -450,3 +450,32 @@ fn the_fitted_description_holds_the_fitted_values_and_bounds_hold() {
     );
     assert!(r.rms < 1e-6, "{}", r.rms);
 }
+
+/// A Yeoh body (`material = { model = "yeoh", … }`): its C2 is identifiable through the generic
+/// field path `material.c2_kpa`, with the Jacobian checked against finite differences.
+#[test]
+fn jacobians_agree_with_finite_differences_yeoh_material() {
+    let yeoh = |c2_kpa: f64| {
+        with_module(&spec_of(CLOSED_2), |m, _| {
+            m.material = Some(softarm::description::MaterialSpec {
+                model: softarm::description::MaterialModel::Yeoh,
+                c2_kpa,
+                c3_kpa: 0.5,
+            })
+        })
+    };
+    let data = synthetic(&yeoh(6.0), 6, 20e3, 0.0, 0.0, 3);
+    let start = with_module(&yeoh(9.0), |m, _| m.youngs_modulus_kpa *= 1.05);
+    let fit = "material.c2_kpa,material.c3_kpa@1,youngs_modulus_kpa";
+    check_jacobian(&start, &data, fit, Objective::Pressure, 1e-6);
+    // C3 moves the tracked points by ∼1e-6 m/kPa at these strains: its position column is at the
+    // finite differences' noise floor through forward statics (2e-5 of the column), so the
+    // position objective is checked on C2 and E.
+    check_jacobian(
+        &start,
+        &data,
+        "material.c2_kpa,youngs_modulus_kpa",
+        Objective::Position,
+        1e-6,
+    );
+}

@@ -386,7 +386,7 @@ impl Arm {
         if let Some(t) = self.module_taylor(n, q, &[0.0; CHANNELS]) {
             return t;
         }
-        let mut u = self.body(n).energy(q);
+        let mut u = self.robot.modules[n].material.body_energy(&self.body(n), q);
         for (j, geo) in self.chambers[n].iter().enumerate() {
             u += chamber_term(geo, self.stretch(n, j, q), 0.0);
         }
@@ -414,7 +414,7 @@ impl Arm {
             return t;
         }
         let m = &self.robot.modules[n];
-        let mut pi = self.body(n).energy(q);
+        let mut pi = m.material.body_energy(&self.body(n), q);
         for (j, (ch, geo)) in m.chambers.iter().zip(&self.chambers[n]).enumerate() {
             pi += chamber_term(geo, self.stretch(n, j, q), pressures_pa[ch.channel]);
         }
@@ -449,7 +449,9 @@ impl Arm {
         pressures_pa: &[f64; CHANNELS],
         order: usize,
     ) -> Option<crate::section::Taylor3> {
-        if self.robot.options.body_energy != crate::robot::BodyEnergyForm::Exact {
+        if self.robot.options.body_energy != crate::robot::BodyEnergyForm::Exact
+            || self.robot.modules[n].material != crate::material::Material::NeoHookean
+        {
             return None;
         }
         if order <= 1 {
@@ -531,7 +533,9 @@ impl Arm {
     /// Elastic energy `W_S + Σ W_C` \[J\] of module n and its gradient in q (exact, in f64: the
     /// same expansion as the dual-number path, without the lift). Unchecked.
     pub fn elastic_energy_gradient(&self, n: usize, q: &Vec3<f64>) -> (f64, Vec3<f64>) {
-        if self.robot.options.body_energy != crate::robot::BodyEnergyForm::Exact {
+        if self.robot.options.body_energy != crate::robot::BodyEnergyForm::Exact
+            || self.robot.modules[n].material != crate::material::Material::NeoHookean
+        {
             return gradient(|q: SVector<DualSVec64<3>, 3>| self.elastic_energy(n, &q), q);
         }
         let (value, grad) = self.module_gradient_f64(n, [q[0], q[1], q[2]], &[0.0; CHANNELS]);
@@ -602,7 +606,7 @@ impl Arm {
         let (_, grad_q) = gradient(|q: SVector<DualSVec64<3>, 3>| self.elastic_energy(n, &q), q);
         let grad_l = self.channel_map[n].1.transpose() * grad_q;
         ModuleEnergies {
-            w_s_j: self.body(n).energy(q),
+            w_s_j: self.robot.modules[n].material.body_energy(&self.body(n), q),
             w_c_j: stretches
                 .iter()
                 .zip(geo)
