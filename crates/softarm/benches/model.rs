@@ -4,6 +4,7 @@
 //! |---|---|
 //! | `energy_gradient/closed` — W_S + Σ W_C and its q-gradient, one module, closed section | ≤ 200 ns |
 //! | `energy_gradient/chord` — the same, stiff-flop-2016 module 1 (chord section) | ≤ 5 µs |
+//! | `energy_gradient/closed_yeoh`, `…/chord_yeoh` — the same with a Yeoh body | ≤ 2× the neo-Hookean case |
 //! | `inverse/closed_2_modules` — one pose, tips → pressures | ≤ 2 µs |
 //! | `inverse/chord_2_modules` — the same on stiff-flop-2016 | — |
 //! | `forward/closed_2_modules` — pressures → equilibrium from the straight pose | ≤ 30 µs |
@@ -81,6 +82,18 @@ fn chord_arm() -> Arm {
     arm
 }
 
+/// The same arm with a Yeoh body (C2 = 0.3 E, C3 = 0.05 E) in every module.
+fn yeoh(arm: Arm) -> Arm {
+    let mut robot = arm.robot().clone();
+    for m in &mut robot.modules {
+        m.material = softarm::material::Material::Yeoh {
+            c2_pa: 0.3 * m.youngs_modulus_pa,
+            c3_pa: 0.05 * m.youngs_modulus_pa,
+        };
+    }
+    Arm::from_description(robot).unwrap()
+}
+
 /// q of a module from (θ, φ, λ).
 fn q_of(arm: &Arm, n: usize, theta: f64, phi: f64, lambda: f64) -> Vec3<f64> {
     let l = lambda * arm.robot().modules[n].length_m;
@@ -131,7 +144,12 @@ fn batch(arm: &Arm) -> Vec<Vec<[f64; 3]>> {
 
 fn energy_gradient(c: &mut Criterion) {
     let mut g = c.benchmark_group("energy_gradient");
-    for (name, arm) in [("closed", closed_arm()), ("chord", chord_arm())] {
+    for (name, arm) in [
+        ("closed", closed_arm()),
+        ("chord", chord_arm()),
+        ("closed_yeoh", yeoh(closed_arm())),
+        ("chord_yeoh", yeoh(chord_arm())),
+    ] {
         let q = q_of(&arm, 0, 0.3, 0.7, 1.05);
         // Through num-dual's `gradient` of the generic function …
         g.bench_function(format!("{name}_dual"), |b| {

@@ -26,38 +26,58 @@ struct Variant {
     fit: &'static str,
     /// The measured force at the sensor's far end (the data set's load points) or at the tip.
     lever: bool,
+    /// A Yeoh body (start `C2` \[kPa\], `C3 = 0`) instead of the paper's neo-Hookean one.
+    yeoh_c2_start_kpa: Option<f64>,
 }
 
-const VARIANTS: [Variant; 6] = [
+const VARIANTS: [Variant; 8] = [
     Variant {
         name: "paper model (E, twist), wrench at the sensor's far end",
         fit: "youngs_modulus_kpa,twist_deg",
         lever: true,
+        yeoh_c2_start_kpa: None,
     },
     Variant {
         name: "paper model (E, twist), wrench at the tip (lever lost)",
         fit: "youngs_modulus_kpa,twist_deg",
         lever: false,
+        yeoh_c2_start_kpa: None,
     },
     Variant {
         name: "+ coil offset x, z",
         fit: "youngs_modulus_kpa,twist_deg,tracked_point_mm.x,tracked_point_mm.z",
         lever: true,
+        yeoh_c2_start_kpa: None,
     },
     Variant {
         name: "+ effective braid angle",
         fit: "youngs_modulus_kpa,twist_deg,chamber.braid_angle_deg",
         lever: true,
+        yeoh_c2_start_kpa: None,
     },
     Variant {
         name: "+ module length",
         fit: "youngs_modulus_kpa,twist_deg,length_mm",
         lever: true,
+        yeoh_c2_start_kpa: None,
     },
     Variant {
         name: "+ effective braid angle + module length",
         fit: "youngs_modulus_kpa,twist_deg,chamber.braid_angle_deg,length_mm",
         lever: true,
+        yeoh_c2_start_kpa: None,
+    },
+    Variant {
+        name: "+ Yeoh body C2 (stiffening at large strain)",
+        fit: "youngs_modulus_kpa,twist_deg,material.c2_kpa=0:",
+        lever: true,
+        yeoh_c2_start_kpa: Some(1.0),
+    },
+    Variant {
+        name: "+ Yeoh body C2 + effective braid angle + length",
+        fit: "youngs_modulus_kpa,twist_deg,chamber.braid_angle_deg,length_mm,material.c2_kpa=0:",
+        lever: true,
+        yeoh_c2_start_kpa: Some(1.0),
     },
 ];
 
@@ -113,8 +133,18 @@ fn main() -> ExitCode {
     let mut scores = Vec::new();
     for v in &VARIANTS {
         let requests = ParameterRequest::parse_list(v.fit).unwrap();
+        let mut start = spec.clone();
+        if let Some(c2_kpa) = v.yeoh_c2_start_kpa {
+            for m in &mut start.modules {
+                m.material = Some(softarm::description::MaterialSpec {
+                    model: softarm::description::MaterialModel::Yeoh,
+                    c2_kpa,
+                    c3_kpa: 0.0,
+                });
+            }
+        }
         let fit = identify(
-            &spec,
+            &start,
             &noload,
             &train,
             &requests,
