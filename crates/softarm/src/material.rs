@@ -87,13 +87,17 @@ impl Material {
     /// [`Body::check`] first). Neo-Hookean is [`Body::energy`] itself, and so is Yeoh with
     /// `C2 = C3 = 0`.
     pub fn body_energy<S: Scalar>(&self, body: &Body, q: &Vec3<S>) -> S {
-        let nh = body.energy(q);
         match *self {
             Material::Yeoh { c2_pa, c3_pa } if c2_pa != 0.0 || c3_pa != 0.0 => {
-                let [_, u2, u3] = yeoh_higher_integrals(body, q);
-                nh + (u2 * c::<S>(c2_pa) + u3 * c::<S>(c3_pa)) * c::<S>(body.initial_length_m)
+                // One pass over the section for all three powers (its first power is the
+                // neo-Hookean integral, equal to Body::section_integral to rounding).
+                let [u1, u2, u3] = yeoh_higher_integrals(body, q);
+                (u1 * c::<S>(body.youngs_modulus_pa / 6.0)
+                    + u2 * c::<S>(c2_pa)
+                    + u3 * c::<S>(c3_pa))
+                    * c::<S>(body.initial_length_m)
             }
-            _ => nh,
+            _ => body.energy(q),
         }
     }
 }
@@ -232,6 +236,32 @@ mod tests {
                         want[n]
                     );
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn lifted_chord_powers_equal_the_direct_dual_form() {
+        let s = section(SectionMode::Chord, triad(0.0122, 0.0092, 0.0));
+        for q0 in poses() {
+            let w = |q: &Vec3<Dual2SVec64<3>>| {
+                let lambda1 = q[2] / 0.02;
+                let a = [-(q[0] / q[2]), q[1] / q[2]];
+                let p = s.chord_powers(lambda1, a);
+                let d = s.chord_powers_direct(lambda1, a);
+                (p.invariant_powers(lambda1), d.invariant_powers(lambda1))
+            };
+            for n in 0..3 {
+                let (v, g, h) = hessian(|q: SVector<Dual2SVec64<3>, 3>| w(&q).0[n], &q0);
+                let (vd, gd, hd) = hessian(|q: SVector<Dual2SVec64<3>, 3>| w(&q).1[n], &q0);
+                let scale = 1e-1 * s.area_m2;
+                assert!((v - vd).abs() <= 1e-12 * vd.abs().max(scale), "{v} vs {vd}");
+                assert!((g - gd).norm() <= 1e-12 * gd.norm().max(scale / 0.02));
+                assert!(
+                    (h - hd).norm() <= 1e-11 * hd.norm().max(scale / 4e-4),
+                    "n = {}: {h} vs {hd}",
+                    n + 1
+                );
             }
         }
     }
