@@ -176,6 +176,17 @@ fn main() -> ExitCode {
             .map(|p| format!("{} = {:.2} ± {:.2}", p.name, p.value, p.std_error))
             .collect();
         println!("    {}", fitted.join(", "));
+        if !fit.converged() {
+            println!(
+                "    not a fit ({:?}{}): not eligible for the choice",
+                fit.termination,
+                if fit.diagnosis.is_empty() {
+                    String::new()
+                } else {
+                    format!(": {}", fit.diagnosis)
+                }
+            );
+        }
         scores.push(Scores {
             converged: fit.converged(),
             noload_test_tip_mm: te.tip_mae_mm,

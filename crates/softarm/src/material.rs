@@ -267,6 +267,34 @@ mod tests {
     }
 
     #[test]
+    fn lifted_closed_powers_equal_the_direct_dual_form() {
+        let s = section(SectionMode::Closed, triad(0.008, 0.003, 0.3));
+        for q0 in poses() {
+            let w = |q: &Vec3<DualSVec64<3>>, direct: bool| {
+                let lambda1 = q[2] / 0.02;
+                let a = [-(q[0] / q[2]), q[1] / q[2]];
+                let p = if direct {
+                    s.closed_powers_direct(lambda1, a)
+                } else {
+                    s.closed_powers(lambda1, a)
+                };
+                p.invariant_powers(lambda1)
+            };
+            for n in 0..3 {
+                let (v, g) = gradient(|q: SVector<DualSVec64<3>, 3>| w(&q, false)[n], &q0);
+                let (vd, gd) = gradient(|q: SVector<DualSVec64<3>, 3>| w(&q, true)[n], &q0);
+                let scale = 1e-1 * s.area_m2;
+                assert!((v - vd).abs() <= 1e-12 * vd.abs().max(scale), "{v} vs {vd}");
+                assert!(
+                    (g - gd).norm() <= 1e-12 * gd.norm().max(scale / 0.02),
+                    "n = {}: {g} vs {gd}",
+                    n + 1
+                );
+            }
+        }
+    }
+
+    #[test]
     fn first_power_is_the_neo_hookean_section_integral() {
         for s in [
             section(SectionMode::Closed, triad(0.008, 0.003, 0.0)),
@@ -364,7 +392,12 @@ mod tests {
             ] {
                 let (_, g, h) = hessian(|q: SVector<Dual2SVec64<3>, 3>| m.body_energy(&b, &q), &q0);
                 let (_, g1) = gradient(|q: SVector<DualSVec64<3>, 3>| m.body_energy(&b, &q), &q0);
-                assert!((g - g1).norm() <= 1e-12 * g.norm().max(1e-12));
+                // Two evaluations (lifted f64 first-order path, scalar carried through): equal to
+                // rounding, floored at rest (where g = 0) by the Hessian times a strain of 1e-3.
+                assert!(
+                    (g - g1).norm() <= 1e-12 * g.norm().max(h.norm() * 2e-5),
+                    "{g} vs {g1}"
+                );
                 for i in 0..3 {
                     let step = if i == 2 { 1e-6 } else { 1e-5 };
                     let (mut qp, mut qm) = (q0, q0);

@@ -82,8 +82,81 @@ impl Section {
         }
     }
 
-    /// [`SectionPowers`] by full-disc subtraction (closed section only).
+    /// [`SectionPowers`] by full-disc subtraction (closed section only). For first-order scalars
+    /// (gradients, the hot path) the inverse powers come with closed-form first derivatives in f64
+    /// and are lifted once ([`closed_inverse_powers_gradient`](Self::closed_inverse_powers_gradient));
+    /// otherwise the scalar type is carried through
+    /// ([`closed_powers_direct`](Self::closed_powers_direct)).
     pub fn closed_powers<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> SectionPowers<S> {
+        if S::NDERIV != 1 {
+            return self.closed_powers_direct(lambda1, a);
+        }
+        let k2 = a[0] * a[0] + a[1] * a[1];
+        let mut m = [S::zero(); 4];
+        let mut add = |sign: f64, centre: [f64; 2], r: f64| {
+            let area = sign * PI * r * r;
+            let eta0 = a[0] * S::from(centre[0]) + a[1] * S::from(centre[1]);
+            let spread = k2 * S::from(r * r / 4.0);
+            m[0] += S::from(area);
+            m[1] += eta0 * S::from(area);
+            m[2] += (eta0 * eta0 + spread) * S::from(area);
+            m[3] += eta0 * (eta0 * eta0 + spread * S::from(3.0)) * S::from(area);
+        };
+        for d in &self.closed_discs {
+            add(d.weight_m2.signum(), d.centre_m, (d.four_r2 / 4.0).sqrt());
+        }
+        let y = [lambda1.re(), a[0].re(), a[1].re()];
+        let inverse = self
+            .closed_inverse_powers_gradient(y)
+            .map(|t| t.lift(lambda1, a, y));
+        SectionPowers {
+            moments: m,
+            inverse,
+        }
+    }
+
+    /// `K1, K2, K3` of the closed section with their gradients in `y = (λ1, a_X, a_Z)` (f64). Per
+    /// disc, with `u = λ1 + 2a·c`, `k = κ²`, `c = 4R²`, `w = √(u² − ck)`:
+    /// `∂_u K1 = −K2`, `∂_k K1 = πR² c/(w(u + w)²)`; `∂_u K2 = −2K3`,
+    /// `∂_k K2 = πR² c(u + 2w)/(w³(u + w)²)`; `∂_u K3 = −3πR² u/w⁵`, `∂_k K3 = 3πR² c/(2w⁵)`;
+    /// `u_y = (1, 2c_X, 2c_Z)`, `k_y = (0, 2a_X, 2a_Z)`.
+    pub fn closed_inverse_powers_gradient(&self, y: [f64; 3]) -> [Taylor3; 3] {
+        let k2 = y[1] * y[1] + y[2] * y[2];
+        let mut out = [Taylor3 {
+            value: 0.0,
+            grad: [0.0; 3],
+            hess: [0.0; 6],
+            order: 1,
+        }; 3];
+        for d in &self.closed_discs {
+            let area = 0.5 * d.weight_m2; // ±πR²
+            let c = d.four_r2;
+            let [cx, cz] = d.centre_m;
+            let u = y[0] + 2.0 * (y[1] * cx + y[2] * cz);
+            let w = (u * u - c * k2).sqrt();
+            let iw = 1.0 / w;
+            let t = 1.0 / (u + w);
+            let iw3 = iw * iw * iw;
+            let k = [2.0 * area * t, 2.0 * area * t * iw, area * iw3];
+            let du = [-k[1], -2.0 * k[2], -3.0 * area * u * iw3 * iw * iw];
+            let dk = [
+                area * c * iw * t * t,
+                area * c * (u + 2.0 * w) * iw3 * t * t,
+                1.5 * area * c * iw3 * iw * iw,
+            ];
+            for (o, ((kv, ku), kk)) in out.iter_mut().zip(k.iter().zip(&du).zip(&dk)) {
+                o.value += kv;
+                o.grad[0] += ku;
+                o.grad[1] += ku * 2.0 * cx + kk * 2.0 * y[1];
+                o.grad[2] += ku * 2.0 * cz + kk * 2.0 * y[2];
+            }
+        }
+        out
+    }
+
+    /// [`closed_powers`](Self::closed_powers) with the scalar type carried through every
+    /// operation (any derivative order; the reference in tests).
+    pub fn closed_powers_direct<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> SectionPowers<S> {
         let k2 = a[0] * a[0] + a[1] * a[1];
         let mut m = [S::zero(); 4];
         let mut k = [S::zero(); 3];
