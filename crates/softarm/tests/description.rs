@@ -774,7 +774,7 @@ fn load_reads_files_and_reports_unknown_names() {
 fn material_switch_parses_round_trips_and_refuses_bad_parameters() {
     let base = builtin_toml("stiff-flop-module").unwrap();
     let with = |line: &str| base.replacen("[[module]]", &format!("[[module]]\n{line}"), 1);
-    let robot = Robot::from_toml_str(&base, "t").unwrap();
+    let robot = Robot::from_toml_str(base, "t").unwrap();
     assert_eq!(
         robot.modules[0].material,
         softarm::material::Material::NeoHookean

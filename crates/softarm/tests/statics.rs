@@ -1691,3 +1691,31 @@ fn absurd_pressures_do_not_panic() {
         }
     }
 }
+
+/// A Yeoh body (C2 = 0.3 E, C3 = 0.05 E) in both sections: forward statics of the inverse closes,
+/// as for the neo-Hookean body (the statics take the material's energy through the generic path).
+#[test]
+fn forward_of_inverse_closes_with_a_yeoh_body() {
+    let yeoh = |arm: Arm| {
+        let mut robot = arm.robot().clone();
+        for m in &mut robot.modules {
+            m.material = softarm::material::Material::Yeoh {
+                c2_pa: 0.3 * m.youngs_modulus_pa,
+                c3_pa: 0.05 * m.youngs_modulus_pa,
+            };
+        }
+        Arm::from_description(robot).unwrap()
+    };
+    pose_round_trips(
+        "2-module closed, Yeoh",
+        &yeoh(triad_arm(&ARM3[..2], UPRIGHT)),
+        12,
+        &some_loads(2),
+    );
+    pose_round_trips(
+        "stiff-flop-2016 (chord), Yeoh",
+        &yeoh(builtin("stiff-flop-2016")),
+        12,
+        &Loads::none(),
+    );
+}
