@@ -449,9 +449,11 @@ impl Arm {
         pressures_pa: &[f64; CHANNELS],
         order: usize,
     ) -> Option<crate::section::Taylor3> {
-        if self.robot.options.body_energy != crate::robot::BodyEnergyForm::Exact
-            || self.robot.modules[n].material != crate::material::Material::NeoHookean
-        {
+        if self.robot.options.body_energy != crate::robot::BodyEnergyForm::Exact {
+            return None;
+        }
+        // Other materials: first order through the f64 chambers below; second order generic.
+        if order >= 2 && self.robot.modules[n].material != crate::material::Material::NeoHookean {
             return None;
         }
         if order <= 1 {
@@ -504,8 +506,17 @@ impl Arm {
         q0: [f64; 3],
         pressures_pa: &[f64; CHANNELS],
     ) -> (f64, [f64; 3]) {
-        let (mut value, mut grad) = self.body(n).energy_gradient_q(q0);
         let m = &self.robot.modules[n];
+        let (mut value, mut grad) = if m.material == crate::material::Material::NeoHookean {
+            self.body(n).energy_gradient_q(q0)
+        } else {
+            let body = self.body(n);
+            let (v, g) = gradient(
+                |q: SVector<DualSVec64<3>, 3>| m.material.body_energy(&body, &q),
+                &Vec3::from(q0),
+            );
+            (v, [g[0], g[1], g[2]])
+        };
         let il = 1.0 / m.length_m;
         // Σ_j f′(λ_j) ∂l_j/∂q (times 1/l_i below); ∂l_j/∂l = 1.
         let mut gl = [0.0; 3];
@@ -533,9 +544,7 @@ impl Arm {
     /// Elastic energy `W_S + Σ W_C` \[J\] of module n and its gradient in q (exact, in f64: the
     /// same expansion as the dual-number path, without the lift). Unchecked.
     pub fn elastic_energy_gradient(&self, n: usize, q: &Vec3<f64>) -> (f64, Vec3<f64>) {
-        if self.robot.options.body_energy != crate::robot::BodyEnergyForm::Exact
-            || self.robot.modules[n].material != crate::material::Material::NeoHookean
-        {
+        if self.robot.options.body_energy != crate::robot::BodyEnergyForm::Exact {
             return gradient(|q: SVector<DualSVec64<3>, 3>| self.elastic_energy(n, &q), q);
         }
         let (value, grad) = self.module_gradient_f64(n, [q[0], q[1], q[2]], &[0.0; CHANNELS]);
