@@ -386,7 +386,7 @@ impl Arm {
         if let Some(t) = self.module_taylor(n, q, &[0.0; CHANNELS]) {
             return t;
         }
-        let mut u = self.body(n).energy(q);
+        let mut u = self.robot.modules[n].material.body_energy(&self.body(n), q);
         for (j, geo) in self.chambers[n].iter().enumerate() {
             u += chamber_term(geo, self.stretch(n, j, q), 0.0);
         }
@@ -414,7 +414,7 @@ impl Arm {
             return t;
         }
         let m = &self.robot.modules[n];
-        let mut pi = self.body(n).energy(q);
+        let mut pi = m.material.body_energy(&self.body(n), q);
         for (j, (ch, geo)) in m.chambers.iter().zip(&self.chambers[n]).enumerate() {
             pi += chamber_term(geo, self.stretch(n, j, q), pressures_pa[ch.channel]);
         }
@@ -450,6 +450,10 @@ impl Arm {
         order: usize,
     ) -> Option<crate::section::Taylor3> {
         if self.robot.options.body_energy != crate::robot::BodyEnergyForm::Exact {
+            return None;
+        }
+        // Other materials: first order through the f64 chambers below; second order generic.
+        if order >= 2 && self.robot.modules[n].material != crate::material::Material::NeoHookean {
             return None;
         }
         if order <= 1 {
@@ -502,8 +506,17 @@ impl Arm {
         q0: [f64; 3],
         pressures_pa: &[f64; CHANNELS],
     ) -> (f64, [f64; 3]) {
-        let (mut value, mut grad) = self.body(n).energy_gradient_q(q0);
         let m = &self.robot.modules[n];
+        let (mut value, mut grad) = if m.material == crate::material::Material::NeoHookean {
+            self.body(n).energy_gradient_q(q0)
+        } else {
+            let body = self.body(n);
+            let (v, g) = gradient(
+                |q: SVector<DualSVec64<3>, 3>| m.material.body_energy(&body, &q),
+                &Vec3::from(q0),
+            );
+            (v, [g[0], g[1], g[2]])
+        };
         let il = 1.0 / m.length_m;
         // Σ_j f′(λ_j) ∂l_j/∂q (times 1/l_i below); ∂l_j/∂l = 1.
         let mut gl = [0.0; 3];
@@ -602,7 +615,7 @@ impl Arm {
         let (_, grad_q) = gradient(|q: SVector<DualSVec64<3>, 3>| self.elastic_energy(n, &q), q);
         let grad_l = self.channel_map[n].1.transpose() * grad_q;
         ModuleEnergies {
-            w_s_j: self.body(n).energy(q),
+            w_s_j: self.robot.modules[n].material.body_energy(&self.body(n), q),
             w_c_j: stretches
                 .iter()
                 .zip(geo)

@@ -1,0 +1,318 @@
+//! The section integrals that higher powers of the Rivlin invariant need (hyperelastic models
+//! beyond neo-Hookean, `docs/model-extensions.md`).
+//!
+//! With `s = λ1 + 2η` and `t = λ1 s`, the invariant of MODEL.md §3 is `I1 − 3 = t + 1/t − 2`, so
+//! `(I1 − 3)^n` is a Laurent polynomial in t of degrees −n..n. Its section integral needs the
+//! moments `M_j = ∫_Ω η^j dA` (j ≤ n) and the inverse powers `K_m = ∫_Ω s^(−m) dA` (m ≤ n):
+//!
+//! * **closed section**: per disc (centre c, radius R, `η0 = a·c`, `s0 = λ1 + 2η0`,
+//!   `w = √(s0² − 4R²κ²)`): `M2 = πR²(η0² + κ²R²/4)`, `M3 = πR²(η0³ + 3η0κ²R²/4)`,
+//!   `K1 = 2πR²/(s0 + w)`, `K2 = −∂K1/∂s0 = 2πR²/(w(s0 + w))`, `K3 = −½∂K2/∂s0 = πR²/w³`;
+//! * **chord section** (boundary rule): a homogeneous polynomial of degree k integrates as
+//!   `∫ p dA = ∮ p (P·n) ds/(k + 2)`, and `∫ f(ε) dA = ∮ ψ(ε) (P·n) ds` with `ε = 2η/λ1` and
+//!   `ψ(ε) = ε⁻² ∫₀^ε τ f(τ) dτ`: for `f = (1 + ε)^(−m)`, `ψ1 = φ = (ε − ln(1 + ε))/ε²`,
+//!   `ψ2 = 1/(1 + ε) − φ`, `ψ3 = 1/(2(1 + ε)²)` — all analytic at ε = 0, without cancellation.
+//!
+//! Both carry the scalar type through every operation (any derivative order).
+
+use super::boundary::{phi_log, phi_log1, phi_terms, PHI};
+use super::{Section, Taylor3};
+use crate::math::Scalar;
+use crate::robot::SectionMode;
+use std::f64::consts::PI;
+
+/// Section integrals in `y = (λ1, a_X, a_Z)`: moments and inverse powers (see module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SectionPowers<S> {
+    /// `M_j = ∫_Ω η^j dA`, j = 0..=3 \[m^(2)\] (η is dimensionless).
+    pub moments: [S; 4],
+    /// `K_m = ∫_Ω (λ1 + 2η)^(−m) dA`, m = 1..=3 \[m²\].
+    pub inverse: [S; 3],
+}
+
+impl<S: Scalar> SectionPowers<S> {
+    /// `∫_Ω (I1 − 3)^n dA` for n = 1, 2, 3 \[m²\], from `t = λ1² + 2λ1η`:
+    /// `u = t + 1/t − 2`, `u² = t² + t⁻² − 4(t + t⁻¹) + 6`,
+    /// `u³ = t³ + t⁻³ − 6(t² + t⁻²) + 15(t + t⁻¹) − 20`.
+    pub fn invariant_powers(&self, lambda1: S) -> [S; 3] {
+        let [m0, m1, m2, m3] = self.moments;
+        let al = lambda1 * lambda1;
+        let be = lambda1 * S::from(2.0);
+        let t1 = al * m0 + be * m1;
+        let t2 = al * al * m0 + al * be * m1 * S::from(2.0) + be * be * m2;
+        let t3 = al * al * al * m0
+            + al * al * be * m1 * S::from(3.0)
+            + al * be * be * m2 * S::from(3.0)
+            + be * be * be * m3;
+        let il = lambda1.recip();
+        let n1 = self.inverse[0] * il;
+        let n2 = self.inverse[1] * il * il;
+        let n3 = self.inverse[2] * il * il * il;
+        let p1 = t1 + n1;
+        let p2 = t2 + n2;
+        [
+            p1 - m0 * S::from(2.0),
+            p2 - p1 * S::from(4.0) + m0 * S::from(6.0),
+            t3 + n3 - p2 * S::from(6.0) + p1 * S::from(15.0) - m0 * S::from(20.0),
+        ]
+    }
+}
+
+/// `φ(ε) = (ε − ln(1 + ε))/ε²` for any scalar: its series near 0 (the tiers of the f64 rule).
+fn phi_scalar<S: Scalar>(e: S) -> S {
+    let r = e.re();
+    if r.abs() < 0.1 {
+        let n = phi_terms(r);
+        let mut acc = S::zero();
+        for &c in PHI[..n].iter().rev() {
+            acc = acc * e + S::from(c);
+        }
+        acc
+    } else {
+        (e - (S::one() + e).ln()) / (e * e)
+    }
+}
+
+impl Section {
+    /// [`SectionPowers`] by the section's resolved mode.
+    pub fn powers<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> SectionPowers<S> {
+        match self.mode {
+            SectionMode::Chord => self.chord_powers(lambda1, a),
+            SectionMode::Closed | SectionMode::Auto => self.closed_powers(lambda1, a),
+        }
+    }
+
+    /// [`SectionPowers`] by full-disc subtraction (closed section only). For first-order scalars
+    /// (gradients, the hot path) the inverse powers come with closed-form first derivatives in f64
+    /// and are lifted once ([`closed_inverse_powers_gradient`](Self::closed_inverse_powers_gradient));
+    /// otherwise the scalar type is carried through
+    /// ([`closed_powers_direct`](Self::closed_powers_direct)).
+    pub fn closed_powers<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> SectionPowers<S> {
+        if S::NDERIV != 1 {
+            return self.closed_powers_direct(lambda1, a);
+        }
+        let k2 = a[0] * a[0] + a[1] * a[1];
+        let mut m = [S::zero(); 4];
+        let mut add = |sign: f64, centre: [f64; 2], r: f64| {
+            let area = sign * PI * r * r;
+            let eta0 = a[0] * S::from(centre[0]) + a[1] * S::from(centre[1]);
+            let spread = k2 * S::from(r * r / 4.0);
+            m[0] += S::from(area);
+            m[1] += eta0 * S::from(area);
+            m[2] += (eta0 * eta0 + spread) * S::from(area);
+            m[3] += eta0 * (eta0 * eta0 + spread * S::from(3.0)) * S::from(area);
+        };
+        for d in &self.closed_discs {
+            add(d.weight_m2.signum(), d.centre_m, (d.four_r2 / 4.0).sqrt());
+        }
+        let y = [lambda1.re(), a[0].re(), a[1].re()];
+        let inverse = self
+            .closed_inverse_powers_gradient(y)
+            .map(|t| t.lift(lambda1, a, y));
+        SectionPowers {
+            moments: m,
+            inverse,
+        }
+    }
+
+    /// `K1, K2, K3` of the closed section with their gradients in `y = (λ1, a_X, a_Z)` (f64). Per
+    /// disc, with `u = λ1 + 2a·c`, `k = κ²`, `c = 4R²`, `w = √(u² − ck)`:
+    /// `∂_u K1 = −K2`, `∂_k K1 = πR² c/(w(u + w)²)`; `∂_u K2 = −2K3`,
+    /// `∂_k K2 = πR² c(u + 2w)/(w³(u + w)²)`; `∂_u K3 = −3πR² u/w⁵`, `∂_k K3 = 3πR² c/(2w⁵)`;
+    /// `u_y = (1, 2c_X, 2c_Z)`, `k_y = (0, 2a_X, 2a_Z)`.
+    pub fn closed_inverse_powers_gradient(&self, y: [f64; 3]) -> [Taylor3; 3] {
+        let k2 = y[1] * y[1] + y[2] * y[2];
+        let mut out = [Taylor3 {
+            value: 0.0,
+            grad: [0.0; 3],
+            hess: [0.0; 6],
+            order: 1,
+        }; 3];
+        for d in &self.closed_discs {
+            let area = 0.5 * d.weight_m2; // ±πR²
+            let c = d.four_r2;
+            let [cx, cz] = d.centre_m;
+            let u = y[0] + 2.0 * (y[1] * cx + y[2] * cz);
+            let w = (u * u - c * k2).sqrt();
+            let iw = 1.0 / w;
+            let t = 1.0 / (u + w);
+            let iw3 = iw * iw * iw;
+            let k = [2.0 * area * t, 2.0 * area * t * iw, area * iw3];
+            let du = [-k[1], -2.0 * k[2], -3.0 * area * u * iw3 * iw * iw];
+            let dk = [
+                area * c * iw * t * t,
+                area * c * (u + 2.0 * w) * iw3 * t * t,
+                1.5 * area * c * iw3 * iw * iw,
+            ];
+            for (o, ((kv, ku), kk)) in out.iter_mut().zip(k.iter().zip(&du).zip(&dk)) {
+                o.value += kv;
+                o.grad[0] += ku;
+                o.grad[1] += ku * 2.0 * cx + kk * 2.0 * y[1];
+                o.grad[2] += ku * 2.0 * cz + kk * 2.0 * y[2];
+            }
+        }
+        out
+    }
+
+    /// [`closed_powers`](Self::closed_powers) with the scalar type carried through every
+    /// operation (any derivative order; the reference in tests).
+    pub fn closed_powers_direct<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> SectionPowers<S> {
+        let k2 = a[0] * a[0] + a[1] * a[1];
+        let mut m = [S::zero(); 4];
+        let mut k = [S::zero(); 3];
+        let mut add = |sign: f64, centre: [f64; 2], r: f64| {
+            let area = sign * PI * r * r;
+            let eta0 = a[0] * S::from(centre[0]) + a[1] * S::from(centre[1]);
+            let spread = k2 * S::from(r * r / 4.0);
+            m[0] += S::from(area);
+            m[1] += eta0 * S::from(area);
+            m[2] += (eta0 * eta0 + spread) * S::from(area);
+            m[3] += eta0 * (eta0 * eta0 + spread * S::from(3.0)) * S::from(area);
+            let s0 = lambda1 + eta0 * S::from(2.0);
+            let w = (s0 * s0 - k2 * S::from(4.0 * r * r)).sqrt();
+            let inv_sum = (s0 + w).recip();
+            let inv_w = w.recip();
+            k[0] += inv_sum * S::from(2.0 * area);
+            k[1] += inv_sum * inv_w * S::from(2.0 * area);
+            k[2] += inv_w * inv_w * inv_w * S::from(area);
+        };
+        add(1.0, [0.0, 0.0], self.outer_radius_m);
+        if self.passage_radius_m > 0.0 {
+            add(-1.0, [0.0, 0.0], self.passage_radius_m);
+        }
+        for hole in &self.holes {
+            add(-1.0, hole.centre_m, hole.radius_m);
+        }
+        SectionPowers {
+            moments: m,
+            inverse: k,
+        }
+    }
+
+    /// [`SectionPowers`] by the boundary rule (any section; the model's rule for chord sections).
+    /// `M0` and `M1` are the section's own area and first moment (the same rule). For first- and
+    /// second-order scalars the boundary sums are formed in f64 with closed-form derivatives of
+    /// ψ and lifted once (exact to second order, like the neo-Hookean rule); otherwise the
+    /// scalar type is carried through ([`chord_powers_direct`](Self::chord_powers_direct)).
+    pub fn chord_powers<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> SectionPowers<S> {
+        let order = S::NDERIV;
+        if order == 0 || order > 2 {
+            return self.chord_powers_direct(lambda1, a);
+        }
+        let y = [lambda1.re(), a[0].re(), a[1].re()];
+        let (sums, taylors) = self.chord_boundary_sums(y, order);
+        let il = lambda1.recip();
+        let [f1, f2, f3] = taylors.map(|t| t.lift(lambda1, a, y));
+        SectionPowers {
+            moments: self.chord_moments(a, &sums),
+            inverse: [f1 * il, f2 * il * il, f3 * il * il * il],
+        }
+    }
+
+    /// `M0..M3` from the boundary sums `Σ w (X², XZ, Z², X³, X²Z, XZ², Z³)`.
+    fn chord_moments<S: Scalar>(&self, a: [S; 2], sums: &[f64; 7]) -> [S; 4] {
+        let m = self.first_moment_m3;
+        let (ax, az) = (a[0], a[1]);
+        let [xx, xz, zz, xxx, xxz, xzz, zzz] = sums.map(S::from);
+        let m2 = (ax * ax * xx + ax * az * xz * S::from(2.0) + az * az * zz) * S::from(0.25);
+        let m3 = (ax * ax * ax * xxx
+            + ax * ax * az * xxz * S::from(3.0)
+            + ax * az * az * xzz * S::from(3.0)
+            + az * az * az * zzz)
+            * S::from(0.2);
+        [
+            S::from(self.area_m2),
+            ax * S::from(m[0]) + az * S::from(m[1]),
+            m2,
+            m3,
+        ]
+    }
+
+    /// The boundary sums of the polynomial moments and, as [`Taylor3`] in `y = (λ1, a_X, a_Z)`,
+    /// `F_m = Σ w ψ_m(ε)` (so that `K_m = λ1^(−m) F_m`), `ε = 2(a_X X + a_Z Z)/λ1`:
+    /// `F_y = Σ w ψ′ ε_y`, `F_yy = Σ w (ψ″ ε_y ε_yᵀ + ψ′ ε_yy)` with
+    /// `ε_y = (−ε, 2X, 2Z)/λ1`, `ε_λλ = 2ε/λ1²`, `ε_λa = −ε_a/λ1`, `ε_aa = 0`.
+    pub fn chord_boundary_sums(&self, y: [f64; 3], order: usize) -> ([f64; 7], [Taylor3; 3]) {
+        let il = 1.0 / y[0];
+        let (bx, bz) = (2.0 * y[1] * il, 2.0 * y[2] * il);
+        let mut sums = [0.0; 7];
+        let mut out = [Taylor3 {
+            value: 0.0,
+            grad: [0.0; 3],
+            hess: [0.0; 6],
+            order: order.min(2),
+        }; 3];
+        for &[x, z, w] in &self.boundary {
+            let (x2, z2) = (x * x, z * z);
+            sums[0] += w * x2;
+            sums[1] += w * x * z;
+            sums[2] += w * z2;
+            sums[3] += w * x2 * x;
+            sums[4] += w * x2 * z;
+            sums[5] += w * x * z2;
+            sums[6] += w * z2 * z;
+            let e = bx * x + bz * z;
+            let (f0, f1, f2) = if order >= 2 { phi_log(e) } else { phi_log1(e) };
+            let inv = 1.0 / (1.0 + e);
+            let inv2 = inv * inv;
+            // (ψ, ψ′, ψ″) for m = 1, 2, 3.
+            let psi = [
+                (f0, f1, f2),
+                (inv - f0, -inv2 - f1, 2.0 * inv2 * inv - f2),
+                (0.5 * inv2, -inv2 * inv, 3.0 * inv2 * inv2),
+            ];
+            let de = [-e * il, 2.0 * x * il, 2.0 * z * il];
+            for (t, &(p0, p1, p2)) in out.iter_mut().zip(&psi) {
+                t.value += w * p0;
+                let wp1 = w * p1;
+                for i in 0..3 {
+                    t.grad[i] += wp1 * de[i];
+                }
+                if order >= 2 {
+                    let wp2 = w * p2;
+                    let mut idx = 0;
+                    for i in 0..3 {
+                        for j in i..3 {
+                            let d2e = match (i, j) {
+                                (0, 0) => 2.0 * e * il * il,
+                                (0, j) => -de[j] * il,
+                                _ => 0.0,
+                            };
+                            t.hess[idx] += wp2 * de[i] * de[j] + wp1 * d2e;
+                            idx += 1;
+                        }
+                    }
+                }
+            }
+        }
+        (sums, out)
+    }
+
+    /// [`chord_powers`](Self::chord_powers) with the scalar type carried through every node (any
+    /// derivative order; the reference in tests).
+    pub fn chord_powers_direct<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> SectionPowers<S> {
+        let il = lambda1.recip();
+        let (bx, bz) = (a[0] * il * S::from(2.0), a[1] * il * S::from(2.0));
+        let mut sums = [0.0; 7];
+        let (mut k1, mut k2, mut k3) = (S::zero(), S::zero(), S::zero());
+        for &[x, z, w] in &self.boundary {
+            let (x2, z2) = (x * x, z * z);
+            for (acc, v) in sums
+                .iter_mut()
+                .zip([x2, x * z, z2, x2 * x, x2 * z, x * z2, z2 * z])
+            {
+                *acc += w * v;
+            }
+            let e = bx * S::from(x) + bz * S::from(z);
+            let phi = phi_scalar(e);
+            let inv1 = (S::one() + e).recip();
+            k1 += phi * S::from(w);
+            k2 += (inv1 - phi) * S::from(w);
+            k3 += inv1 * inv1 * S::from(0.5 * w);
+        }
+        SectionPowers {
+            moments: self.chord_moments(a, &sums),
+            inverse: [k1 * il, k2 * il * il, k3 * il * il * il],
+        }
+    }
+}
