@@ -278,8 +278,12 @@ fn absurd_length_slow_loris_and_hostile_robots_leave_forward_answered_within_a_s
             let (status, deadline) = if i % 2 == 0 { (0, 5) } else { (408, 10) };
             assert_eq!(cut.status, status, "slow client {i} after {:?}", cut.after);
             let deadline = Duration::from_secs(deadline);
+            // The server's timer starts when it accepts the connection, which can be a little
+            // before this client's clock starts (after `connect` returns): a cut-off up to
+            // 250 ms early on this clock is the deadline on the server's.
             assert!(
-                cut.after >= deadline && cut.after < deadline + Duration::from_secs(3),
+                cut.after + Duration::from_millis(250) >= deadline
+                    && cut.after < deadline + Duration::from_secs(3),
                 "slow client {i} cut off after {:?}, expected {deadline:?}",
                 cut.after
             );
