@@ -13,7 +13,7 @@ use softarm::statics::{
 
 use crate::batch::{self, Cell, Job, PoseIn, PoseOut};
 use crate::output::{diag, Output};
-use crate::robot_cmd::{load_arm, robot_file};
+use crate::robot_cmd::load_arm;
 
 /// Extra help of `softarm inverse --bounded`.
 pub const BOUNDED_HELP: &str = "\
@@ -135,11 +135,7 @@ pub fn inverse_bounded(
     out: Option<&Path>,
     json: bool,
 ) -> anyhow::Result<ExitCode> {
-    let inputs: Vec<&Path> = robot_file(robot)
-        .into_iter()
-        .chain([Path::new(poses)])
-        .collect();
-    let output = Output::create(out, &inputs)?;
+    let output = Output::for_command(out, robot, &[poses])?;
     let job = BoundedInverse {
         arm: load_arm(robot)?,
     };
@@ -159,7 +155,7 @@ Output: a JSON array, one object per pose:
 
 /// `softarm jacobian`.
 pub fn jacobian(robot: &str, pressures: &str, out: Option<&Path>) -> anyhow::Result<ExitCode> {
-    let output = open_output(out, robot, &[pressures])?;
+    let output = Output::for_command(out, robot, &[pressures])?;
     let arm = load_arm(robot)?;
     let n = arm.module_count();
     let poses = batch::read_poses(pressures, ["p1_kpa", "p2_kpa", "p3_kpa"], n)?;
@@ -237,17 +233,6 @@ fn matrix<M: std::ops::Index<(usize, usize), Output = f64>>(
     (0..rows)
         .map(|r| (0..cols).map(|c| m[(r, c)] * scale).collect())
         .collect()
-}
-
-/// The output of a command that writes one text at the end: `out` (standard output when
-/// `None`), refused before any computation when it is one of the command's inputs (the robot
-/// file, when `robot` names one, and `inputs`). Write with [`write_whole`].
-pub fn open_output(out: Option<&Path>, robot: &str, inputs: &[&str]) -> anyhow::Result<Output> {
-    let inputs: Vec<&Path> = robot_file(robot)
-        .into_iter()
-        .chain(inputs.iter().map(Path::new))
-        .collect();
-    Output::create(out, &inputs)
 }
 
 /// Writes `text` to `output` whole or not at all.

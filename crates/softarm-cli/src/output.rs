@@ -212,6 +212,19 @@ impl Output {
         Ok(out)
     }
 
+    /// [`Output::create`] for a command that reads the robot `robot` (a built-in name or a
+    /// file, which then counts as an input) and the files `inputs`.
+    ///
+    /// # Errors
+    /// As [`Output::create`].
+    pub fn for_command(out: Option<&Path>, robot: &str, inputs: &[&str]) -> anyhow::Result<Output> {
+        let inputs: Vec<&Path> = crate::robot_cmd::robot_file(robot)
+            .into_iter()
+            .chain(inputs.iter().map(Path::new))
+            .collect();
+        Output::create(out, &inputs)
+    }
+
     /// The destination as given (`standard output` or the path).
     pub fn name(&self) -> &str {
         &self.name

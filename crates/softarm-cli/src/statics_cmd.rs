@@ -8,7 +8,7 @@ use softarm::statics::{Arm, ForwardOptions, StaticsError};
 
 use crate::batch::{self, Cell, Job, PoseIn, PoseOut};
 use crate::output::Output;
-use crate::robot_cmd::{load_arm, robot_file};
+use crate::robot_cmd::load_arm;
 
 /// Extra help of `softarm inverse`.
 pub const INVERSE_HELP: &str = "\
@@ -215,11 +215,7 @@ pub fn inverse(
     out: Option<&Path>,
     json: bool,
 ) -> anyhow::Result<ExitCode> {
-    let inputs: Vec<&Path> = robot_file(robot)
-        .into_iter()
-        .chain([Path::new(poses)])
-        .collect();
-    let output = Output::create(out, &inputs)?;
+    let output = Output::for_command(out, robot, &[poses])?;
     let job = Inverse {
         arm: load_arm(robot)?,
     };
@@ -233,11 +229,7 @@ pub fn forward(
     out: Option<&Path>,
     json: bool,
 ) -> anyhow::Result<ExitCode> {
-    let inputs: Vec<&Path> = robot_file(robot)
-        .into_iter()
-        .chain([Path::new(pressures)])
-        .collect();
-    let output = Output::create(out, &inputs)?;
+    let output = Output::for_command(out, robot, &[pressures])?;
     let job = Forward {
         arm: load_arm(robot)?,
         options: ForwardOptions::default(),

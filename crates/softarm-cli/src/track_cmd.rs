@@ -8,9 +8,9 @@ use softarm::statics::BoundedOptions;
 use softarm::statics::BoundedTarget;
 
 use crate::batch;
-use crate::bounded_cmd::{active_text, open_output, write_whole};
+use crate::bounded_cmd::{active_text, write_whole};
 use crate::input::Malformed;
-use crate::output::diag;
+use crate::output::{diag, Output};
 use crate::robot_cmd::load_arm;
 
 /// Extra help of `softarm track`.
@@ -30,7 +30,7 @@ pub fn run(
     max_step_kpa: Option<f64>,
     out: Option<&Path>,
 ) -> anyhow::Result<ExitCode> {
-    let output = open_output(out, robot, &[path])?;
+    let output = Output::for_command(out, robot, &[path])?;
     let arm = load_arm(robot)?;
     if let Some(s) = max_step_kpa {
         if !(s.is_finite() && s > 0.0) {

@@ -6,10 +6,10 @@ use std::process::ExitCode;
 
 use softarm::loads::{Loads, PointForce};
 
-use crate::bounded_cmd::{open_output, write_whole};
+use crate::bounded_cmd::write_whole;
 use crate::fmt::f64_str;
 use crate::input::Malformed;
-use crate::output::diag;
+use crate::output::{diag, Output};
 use crate::robot_cmd::load_arm;
 
 /// Extra help of `softarm workspace`.
@@ -42,7 +42,7 @@ pub fn run(
     force_n: Option<&str>,
     out: Option<&Path>,
 ) -> anyhow::Result<ExitCode> {
-    let output = open_output(out, robot, &[])?;
+    let output = Output::for_command(out, robot, &[])?;
     let arm = load_arm(robot)?;
     if samples == 0 {
         return Err(Malformed("--samples 0: give at least one sample".into()).into());
