@@ -403,3 +403,20 @@ fn the_api_refuses_overflowing_robots_and_loads() {
     }
     let _ = RobotSpec::from_toml_str(&robot, "r").unwrap();
 }
+
+/// The API quotes the JSON parser's message cut short: serde names an unknown key whole, and a
+/// request may carry a key of any length (a fuzz finding).
+#[test]
+fn the_api_cuts_long_parser_messages() {
+    let robots = Robots::new("stiff-flop-module").unwrap();
+    let key = "k".repeat(5000);
+    let body = format!("{{\"{key}\": 1, \"pressures_kpa\": [[0, 0, 0]]}}");
+    let e = robots.forward(&body).unwrap_err();
+    assert!(e.starts_with("bad request JSON: unknown field"), "{e}");
+    assert!(e.chars().count() < 400, "{} characters", e.chars().count());
+    assert!(e.ends_with("(message cut) at line 1 column 5003"), "{e}");
+    // A short message is passed on whole.
+    let e = robots.forward("{\"x\": 1}").unwrap_err();
+    assert!(e.starts_with("bad request JSON: unknown field `x`"), "{e}");
+    assert!(!e.contains("cut"), "{e}");
+}

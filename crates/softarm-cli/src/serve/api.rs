@@ -148,8 +148,23 @@ fn yes() -> bool {
     true
 }
 
+/// Longest parser message an answer quotes \[characters\]: serde quotes an unknown key whole,
+/// and a request may carry one of any length.
+const MAX_PARSE_MESSAGE_CHARS: usize = 300;
+
 fn parse<'a, T: Deserialize<'a>>(body: &'a str) -> Result<T, String> {
-    serde_json::from_str(body).map_err(|e| format!("bad request JSON: {e}"))
+    serde_json::from_str(body).map_err(|e| {
+        let message = e.to_string();
+        match message.char_indices().nth(MAX_PARSE_MESSAGE_CHARS) {
+            None => format!("bad request JSON: {message}"),
+            Some((cut, _)) => format!(
+                "bad request JSON: {}… (message cut) at line {} column {}",
+                &message[..cut],
+                e.line(),
+                e.column()
+            ),
+        }
+    })
 }
 
 fn mm(p: &[f64; 3]) -> [f64; 3] {
