@@ -49,9 +49,10 @@ use rayon::prelude::*;
 use softarm::loads::{Loads, ModuleWrench};
 use softarm::Robot;
 
-use crate::fmt::{push_csv_text, push_f64, push_json_f64, push_json_text};
+use crate::fmt::{push_csv_text, push_f64, push_json_f64, push_json_text, push_u64};
 use crate::input::{
     check_cells, excerpt, excerpt_n, malformed, violation_in, BoundedReader, Limits, Malformed,
+    MAX_CELL_BYTES,
 };
 use crate::output::{diag, Output};
 
@@ -295,11 +296,10 @@ fn layout(
     })
 }
 
-/// A pose whose rows are being read.
+/// A pose whose rows are being read (the rows themselves are in [`PoseReader::slots`]).
 struct Building {
     id: String,
     last_line: u64,
-    rows: Vec<Option<ModuleRow>>,
 }
 
 /// Reads poses from a CSV, checking every rule of the [module docs](self).
@@ -312,6 +312,8 @@ struct PoseReader<R: Read> {
     headers: ByteRecord,
     record: ByteRecord,
     pending: Option<Building>,
+    /// The rows of the pending pose so far, by module: one buffer for the whole file.
+    slots: Vec<Option<ModuleRow>>,
 }
 
 impl<R: Read> PoseReader<R> {
@@ -321,11 +323,15 @@ impl<R: Read> PoseReader<R> {
         value_cols: [&'static str; 3],
         modules: usize,
     ) -> Result<Self, Malformed> {
-        let mut rdr = csv::ReaderBuilder::new()
-            .has_headers(true)
-            .trim(csv::Trim::All)
-            .from_reader(src);
-        let headers = rdr.byte_headers().map_err(|e| csv_error(file, &e))?.clone();
+        // Cells are trimmed where they are read ([`PoseReader::cell`]): the csv crate's
+        // `Trim::All` copies every record into a newly allocated one.
+        let mut rdr = csv::ReaderBuilder::new().has_headers(true).from_reader(src);
+        let headers: ByteRecord = rdr
+            .byte_headers()
+            .map_err(|e| csv_error(file, &e))?
+            .iter()
+            .map(<[u8]>::trim_ascii)
+            .collect();
         check_cells(file, 1, &headers, &ByteRecord::new())?;
         let layout = layout(file, &headers, value_cols)?;
         Ok(PoseReader {
@@ -337,6 +343,7 @@ impl<R: Read> PoseReader<R> {
             headers,
             record: ByteRecord::new(),
             pending: None,
+            slots: vec![None; modules],
         })
     }
 
@@ -344,27 +351,47 @@ impl<R: Read> PoseReader<R> {
         malformed!("{}: line {line}, column {col}: {msg}", self.file)
     }
 
+    /// Cell `idx` of the current record without its leading and trailing ASCII white space
+    /// (empty when the record is shorter).
+    fn cell(&self, idx: usize) -> &[u8] {
+        self.record.get(idx).unwrap_or_default().trim_ascii()
+    }
+
     fn text(&self, line: u64, idx: usize, col: &str) -> Result<&str, Malformed> {
-        let bytes = self.record.get(idx).unwrap_or_default();
-        std::str::from_utf8(bytes).map_err(|_| self.cell_error(line, col, "not valid UTF-8"))
+        std::str::from_utf8(self.cell(idx))
+            .map_err(|_| self.cell_error(line, col, "not valid UTF-8"))
     }
 
     fn number(&self, line: u64, idx: usize, col: &str, optional: bool) -> Result<f64, Malformed> {
-        let s = self.text(line, idx, col)?;
-        if s.is_empty() {
+        let bytes = self.cell(idx);
+        if bytes.is_empty() {
             return if optional {
                 Ok(0.0)
             } else {
                 Err(self.cell_error(line, col, "empty cell (a number is required)"))
             };
         }
-        match s.parse::<f64>() {
-            Ok(v) if v.is_finite() => Ok(v),
-            Ok(_) => {
+        match parse_f64(bytes) {
+            Some(v) if v.is_finite() => Ok(v),
+            // Only ASCII parses: the text of a parsed cell is valid UTF-8.
+            Some(_) => {
+                let s = self.text(line, idx, col)?;
                 Err(self.cell_error(line, col, format!("{} is not a finite number", excerpt(s))))
             }
-            Err(_) => Err(self.cell_error(line, col, format!("{} is not a number", excerpt(s)))),
+            None => {
+                let s = self.text(line, idx, col)?;
+                Err(self.cell_error(line, col, format!("{} is not a number", excerpt(s))))
+            }
         }
+    }
+
+    /// [`check_cells`] on the trimmed cells of the current record.
+    fn check_record_cells(&self, line: u64) -> Result<(), Malformed> {
+        if self.record.iter().all(|c| c.len() <= MAX_CELL_BYTES) {
+            return Ok(());
+        }
+        let trimmed: ByteRecord = self.record.iter().map(<[u8]>::trim_ascii).collect();
+        check_cells(&self.file, line, &trimmed, &self.headers)
     }
 
     /// The row's load point \[m\]: all three cells or none.
@@ -391,14 +418,15 @@ impl<R: Read> PoseReader<R> {
         }
     }
 
-    fn finish(&self, b: Building) -> Result<PoseIn, Malformed> {
-        if b.rows.iter().any(Option::is_none) {
+    /// The pose `b` from its rows in [`PoseReader::slots`], which are emptied for the next.
+    fn finish(&mut self, b: Building) -> Result<PoseIn, Malformed> {
+        if self.slots.iter().any(Option::is_none) {
             let given: Vec<String> = (0..self.modules)
-                .filter(|&m| b.rows[m].is_some())
+                .filter(|&m| self.slots[m].is_some())
                 .map(|m| (m + 1).to_string())
                 .collect();
             let missing: Vec<String> = (0..self.modules)
-                .filter(|&m| b.rows[m].is_none())
+                .filter(|&m| self.slots[m].is_none())
                 .map(|m| (m + 1).to_string())
                 .collect();
             return Err(self.cell_error(
@@ -415,7 +443,7 @@ impl<R: Read> PoseReader<R> {
         }
         Ok(PoseIn {
             id: b.id,
-            modules: b.rows.into_iter().flatten().collect(),
+            modules: self.slots.iter_mut().filter_map(Option::take).collect(),
         })
     }
 
@@ -434,7 +462,7 @@ impl<R: Read> PoseReader<R> {
                 return Ok((!chunk.is_empty()).then_some(chunk));
             }
             let line = self.record.position().map_or(0, |p| p.line());
-            check_cells(&self.file, line, &self.record, &self.headers)?;
+            self.check_record_cells(line)?;
             let id = self.text(line, self.layout.pose, "pose")?;
             if id.is_empty() {
                 return Err(self.cell_error(line, "pose", "empty pose id"));
@@ -451,14 +479,13 @@ impl<R: Read> PoseReader<R> {
                         ),
                     ));
                 }
-                let new = Building {
-                    id,
-                    last_line: line,
-                    rows: vec![None; self.modules],
-                };
-                if let Some(done) = self.pending.replace(new) {
+                if let Some(done) = self.pending.take() {
                     chunk.push(self.finish(done)?);
                 }
+                self.pending = Some(Building {
+                    id,
+                    last_line: line,
+                });
             }
             let module = self.module(line)?;
             let mut row = ModuleRow {
@@ -481,9 +508,8 @@ impl<R: Read> PoseReader<R> {
                 }
             }
             row.load_point_m = self.load_point(line)?;
-            let b = self.pending.as_mut().ok_or_else(|| malformed!("no pose"))?;
-            if b.rows[module].is_some() {
-                let id = b.id.clone();
+            if self.slots[module].is_some() {
+                let id = self.pending.as_ref().map_or("", |b| &b.id);
                 return Err(self.cell_error(
                     line,
                     "module",
@@ -494,8 +520,10 @@ impl<R: Read> PoseReader<R> {
                     ),
                 ));
             }
-            b.rows[module] = Some(row);
-            b.last_line = line;
+            self.slots[module] = Some(row);
+            if let Some(b) = self.pending.as_mut() {
+                b.last_line = line;
+            }
             if chunk.len() >= max {
                 return Ok(Some(chunk));
             }
@@ -523,6 +551,15 @@ impl<R: Read> PoseReader<R> {
             )),
         }
     }
+}
+
+/// A number cell as `f64`, nearest to the decimal value, or `None` when `bytes` is not a number:
+/// the same numbers `str::parse::<f64>` accepts (optional sign, digits with an optional point and
+/// exponent, `inf`, `infinity`, `nan` in any case) and the same value, bit for bit, parsed by
+/// fast-float2 (Eisel–Lemire with an exact fallback), several times faster on the 17-digit
+/// numbers that softarm itself writes.
+pub fn parse_f64(bytes: &[u8]) -> Option<f64> {
+    fast_float2::parse::<f64, _>(bytes).ok()
 }
 
 fn csv_error(file: &str, e: &csv::Error) -> Malformed {
@@ -556,14 +593,15 @@ fn render(s: &mut Vec<u8>, pose: &PoseIn, out: &PoseOut, columns: &[&str], json:
             }
             s.extend_from_slice(b"{\"pose\": ");
             push_json_text(s, &pose.id);
-            s.extend_from_slice(format!(", \"module\": {}", m + 1).as_bytes());
+            s.extend_from_slice(b", \"module\": ");
+            push_u64(s, m as u64 + 1);
             for (col, cell) in columns.iter().zip(cells) {
                 s.extend_from_slice(b", \"");
                 s.extend_from_slice(col.as_bytes());
                 s.extend_from_slice(b"\": ");
                 match cell {
                     Cell::Num(x) => push_json_f64(s, *x),
-                    Cell::Int(i) => s.extend_from_slice(i.to_string().as_bytes()),
+                    Cell::Int(i) => push_u64(s, *i),
                     Cell::Bool(b) => s.extend_from_slice(if *b { b"true" } else { b"false" }),
                     Cell::Text(t) => push_json_text(s, t),
                     Cell::Empty => s.extend_from_slice(b"null"),
@@ -573,12 +611,12 @@ fn render(s: &mut Vec<u8>, pose: &PoseIn, out: &PoseOut, columns: &[&str], json:
         } else {
             push_csv_text(s, &pose.id);
             s.push(b',');
-            s.extend_from_slice((m + 1).to_string().as_bytes());
+            push_u64(s, m as u64 + 1);
             for cell in cells {
                 s.push(b',');
                 match cell {
                     Cell::Num(x) => push_f64(s, *x),
-                    Cell::Int(i) => s.extend_from_slice(i.to_string().as_bytes()),
+                    Cell::Int(i) => push_u64(s, *i),
                     Cell::Bool(b) => s.extend_from_slice(if *b { b"true" } else { b"false" }),
                     Cell::Text(t) => push_csv_text(s, t),
                     Cell::Empty => {}
@@ -830,6 +868,62 @@ mod tests {
         assert!(e.0.contains("missing columns pose, module"), "{e}");
         let e = read_all("pose,module,x_mm,y_mm,z_mm,x_mm\n", 1).unwrap_err();
         assert!(e.0.contains("x_mm appears 2 times"), "{e}");
+    }
+
+    #[test]
+    fn cells_are_trimmed_before_they_are_read_and_measured() {
+        let pad = " \t".repeat(600);
+        let text = format!(
+            " pose , module ,x_mm,\ty_mm\t,z_mm\n{pad}p{pad},{pad}1{pad}, 1.5 ,\t-2e-3\t,{pad}7{pad}\n"
+        );
+        let poses = read_all(&text, 1).unwrap();
+        assert_eq!(poses.len(), 1);
+        assert_eq!(poses[0].id, "p");
+        assert_eq!(poses[0].modules[0].values, [1.5, -2e-3, 7.0]);
+        // Over the cell limit after trimming: refused, naming the line and the column.
+        let long = "1".repeat(MAX_CELL_BYTES + 1);
+        let e = read_all(&format!("pose,module,x_mm,y_mm,z_mm\np,1,0,{long},0\n"), 1).unwrap_err();
+        assert!(e.0.contains("line 2, column y_mm: a cell longer than"), "{e}");
+        let e = read_all("pose,module,x_mm,y_mm,z_mm\np,1,0,\u{e9},0\n", 1).unwrap_err();
+        assert!(e.0.contains("\"\u{e9}\" is not a number"), "{e}");
+    }
+
+    /// Whether `s` is refused, non-finite, or which `f64` it is.
+    fn class(parsed: Option<f64>) -> Option<Option<u64>> {
+        parsed.map(|v| v.is_finite().then(|| v.to_bits()))
+    }
+
+    #[test]
+    fn parse_f64_accepts_what_str_parse_accepts() {
+        for s in [
+            "0", "-0", "+1", "1.", ".5", "-.5e-3", "1e5", "1E+5", "1e", "1e+", "e5", ".", "-", "+",
+            "", "inf", "-Infinity", "+INF", "nan", "NaN", "-nan", "infinit", "1_000", "0x10", "1,5",
+            "1e400", "-1e400", "1e-400", "2.2250738585072011e-308", "4.9406564584124654e-324",
+            "179769313486231570000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000000.0",
+            "0.30000000000000004", "00012.5000", "1 2", "١",
+        ] {
+            assert_eq!(class(parse_f64(s.as_bytes())), class(s.parse().ok()), "{s:?}");
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(2000))]
+
+        #[test]
+        fn parse_f64_agrees_with_str_parse_on_number_like_text(
+            s in "[+-]?[0-9]{0,25}(\\.[0-9]{0,25})?([eE][+-]?[0-9]{0,4})?|[-+.0-9eEinfatyINFATY]{0,10}",
+        ) {
+            proptest::prop_assert_eq!(class(parse_f64(s.as_bytes())), class(s.parse().ok()), "{:?}", s);
+        }
+
+        #[test]
+        fn printed_numbers_parse_back_bit_for_bit(bits in proptest::prelude::any::<u64>()) {
+            let x = f64::from_bits(bits);
+            proptest::prop_assume!(x.is_finite());
+            let mut text = Vec::new();
+            push_f64(&mut text, x);
+            proptest::prop_assert_eq!(parse_f64(&text).map(f64::to_bits), Some(bits));
+        }
     }
 
     #[test]

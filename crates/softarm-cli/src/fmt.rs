@@ -1,19 +1,24 @@
 //! Number and text formatting shared by every command.
 //!
 //! Numbers are written with the shortest decimal form that parses back to the same `f64` (the
-//! Ryū algorithm, through serde_json, which already depends on it): plain notation for moderate
-//! magnitudes, exponent notation (`1.2345e-7`) otherwise, so nothing is ever truncated and no
-//! line holds hundreds of zeros. Ryū is about three times faster than `{}` here, which matters
-//! when a batch writes ten numbers per row for millions of rows.
+//! Żmij algorithm of the `zmij` crate, the one serde_json uses, so a number reads the same in CSV
+//! and JSON output): plain notation for moderate magnitudes, exponent notation (`1.2345e-7`)
+//! otherwise, so nothing is ever truncated and no line holds hundreds of zeros. A batch writes
+//! ten numbers per row for millions of rows: about 220 instructions per 17-digit number
+//! (callgrind), written straight into the output buffer.
 
 /// Appends `x` in shortest round-trip form (`NaN`, `inf`, `-inf` for non-finite values).
 pub fn push_f64(out: &mut Vec<u8>, x: f64) {
     if x.is_finite() {
-        // Writing a finite f64 into a Vec cannot fail.
-        let _ = serde_json::to_writer(&mut *out, &x);
+        out.extend_from_slice(zmij::Buffer::new().format_finite(x).as_bytes());
     } else {
         out.extend_from_slice(x.to_string().as_bytes());
     }
+}
+
+/// Appends `n` in decimal.
+pub fn push_u64(out: &mut Vec<u8>, n: u64) {
+    out.extend_from_slice(itoa::Buffer::new().format(n).as_bytes());
 }
 
 /// `x` in shortest round-trip form.
