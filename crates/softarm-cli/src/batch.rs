@@ -6,7 +6,9 @@
 //! columns [`LOAD_COLUMNS`] (force on the module \[N\] and moment \[N·mm\] on its tip, world
 //! frame; a missing column or an empty cell in one means 0) and [`LOAD_POINT_COLUMNS`] (where the
 //! force acts, in the module's **tip frame** \[mm\]; all three or none per row; none = the robot's
-//! default load point, `load_point_mm` of its description, default the tip). Cells are trimmed.
+//! default load point, `load_point_mm` of its description, default the tip). Cells are trimmed
+//! (ASCII white space); numbers are what `str::parse::<f64>` accepts, to the same value
+//! ([`parse_f64`]).
 //!
 //! * `pose` is any non-empty text; the rows of one pose are contiguous and give every module of
 //!   the robot exactly once (`module` = 1 … N from the base, any order within the pose).
