@@ -885,7 +885,10 @@ mod tests {
         // Over the cell limit after trimming: refused, naming the line and the column.
         let long = "1".repeat(MAX_CELL_BYTES + 1);
         let e = read_all(&format!("pose,module,x_mm,y_mm,z_mm\np,1,0,{long},0\n"), 1).unwrap_err();
-        assert!(e.0.contains("line 2, column y_mm: a cell longer than"), "{e}");
+        assert!(
+            e.0.contains("line 2, column y_mm: a cell longer than"),
+            "{e}"
+        );
         let e = read_all("pose,module,x_mm,y_mm,z_mm\np,1,0,\u{e9},0\n", 1).unwrap_err();
         assert!(e.0.contains("\"\u{e9}\" is not a number"), "{e}");
     }
