@@ -517,7 +517,7 @@ impl<R: Read> PoseReader<R> {
                     "module",
                     format!(
                         "duplicate row for pose {}, module {}",
-                        excerpt(&id),
+                        excerpt(id),
                         module + 1
                     ),
                 ));
