@@ -558,8 +558,9 @@ impl<R: Read> PoseReader<R> {
 /// A number cell as `f64`, nearest to the decimal value, or `None` when `bytes` is not a number:
 /// the same numbers `str::parse::<f64>` accepts (optional sign, digits with an optional point and
 /// exponent, `inf`, `infinity`, `nan` in any case) and the same value, bit for bit, parsed by
-/// fast-float2 (Eisel–Lemire with an exact fallback), several times faster on the 17-digit
-/// numbers that softarm itself writes.
+/// fast-float2 (Eisel–Lemire with an exact fallback): about 230 instructions for a 17-digit
+/// number such as softarm itself writes, against 280 for `str::parse` on a `&str` checked as
+/// UTF-8 first.
 pub fn parse_f64(bytes: &[u8]) -> Option<f64> {
     fast_float2::parse::<f64, _>(bytes).ok()
 }
@@ -893,7 +894,7 @@ mod tests {
         assert!(e.0.contains("\"\u{e9}\" is not a number"), "{e}");
     }
 
-    /// Whether `s` is refused, non-finite, or which `f64` it is.
+    /// A parse result as: refused (`None`), not finite (`Some(None)`), or the bits of the `f64`.
     fn class(parsed: Option<f64>) -> Option<Option<u64>> {
         parsed.map(|v| v.is_finite().then(|| v.to_bits()))
     }
@@ -928,6 +929,8 @@ mod tests {
             let mut text = Vec::new();
             push_f64(&mut text, x);
             proptest::prop_assert_eq!(parse_f64(&text).map(f64::to_bits), Some(bits));
+            let text = String::from_utf8(text).unwrap();
+            proptest::prop_assert_eq!(text.parse::<f64>().map(f64::to_bits), Ok(bits), "{}", text);
         }
     }
 
