@@ -57,6 +57,7 @@ use crate::input::{
     MAX_CELL_BYTES,
 };
 use crate::output::{diag, Output};
+use crate::records::Records;
 
 /// Poses read, computed and written at a time.
 pub const CHUNK_POSES: usize = 4096;
@@ -306,13 +307,12 @@ struct Building {
 
 /// Reads poses from a CSV, checking every rule of the [module docs](self).
 struct PoseReader<R: Read> {
-    rdr: csv::Reader<R>,
+    records: Records<R>,
     file: String,
     layout: Layout,
     modules: usize,
     seen: PoseIdSet,
     headers: ByteRecord,
-    record: ByteRecord,
     pending: Option<Building>,
     /// The rows of the pending pose so far, by module: one buffer for the whole file.
     slots: Vec<Option<ModuleRow>>,
@@ -325,25 +325,20 @@ impl<R: Read> PoseReader<R> {
         value_cols: [&'static str; 3],
         modules: usize,
     ) -> Result<Self, Malformed> {
-        // Cells are trimmed where they are read ([`PoseReader::cell`]): the csv crate's
-        // `Trim::All` copies every record into a newly allocated one.
-        let mut rdr = csv::ReaderBuilder::new().has_headers(true).from_reader(src);
-        let headers: ByteRecord = rdr
-            .byte_headers()
-            .map_err(|e| csv_error(file, &e))?
-            .iter()
-            .map(<[u8]>::trim_ascii)
-            .collect();
+        // Cells are trimmed where they are read ([`PoseReader::cell`]), not copied into a
+        // trimmed record as the csv crate's `Trim::All` does.
+        let mut records = Records::new(src);
+        records.next_record().map_err(|e| read_error(file, &e))?;
+        let headers: ByteRecord = records.iter().map(<[u8]>::trim_ascii).collect();
         check_cells(file, 1, &headers, &ByteRecord::new())?;
         let layout = layout(file, &headers, value_cols)?;
         Ok(PoseReader {
-            rdr,
+            records,
             file: file.to_string(),
             layout,
             modules,
             seen: PoseIdSet::default(),
             headers,
-            record: ByteRecord::new(),
             pending: None,
             slots: vec![None; modules],
         })
@@ -356,7 +351,7 @@ impl<R: Read> PoseReader<R> {
     /// Cell `idx` of the current record without its leading and trailing ASCII white space
     /// (empty when the record is shorter).
     fn cell(&self, idx: usize) -> &[u8] {
-        self.record.get(idx).unwrap_or_default().trim_ascii()
+        self.records.get(idx).unwrap_or_default().trim_ascii()
     }
 
     fn text(&self, line: u64, idx: usize, col: &str) -> Result<&str, Malformed> {
@@ -389,10 +384,10 @@ impl<R: Read> PoseReader<R> {
 
     /// [`check_cells`] on the trimmed cells of the current record.
     fn check_record_cells(&self, line: u64) -> Result<(), Malformed> {
-        if self.record.iter().all(|c| c.len() <= MAX_CELL_BYTES) {
+        if self.records.iter().all(|c| c.len() <= MAX_CELL_BYTES) {
             return Ok(());
         }
-        let trimmed: ByteRecord = self.record.iter().map(<[u8]>::trim_ascii).collect();
+        let trimmed: ByteRecord = self.records.iter().map(<[u8]>::trim_ascii).collect();
         check_cells(&self.file, line, &trimmed, &self.headers)
     }
 
@@ -454,16 +449,24 @@ impl<R: Read> PoseReader<R> {
         let mut chunk = Vec::with_capacity(max);
         loop {
             let more = self
-                .rdr
-                .read_byte_record(&mut self.record)
-                .map_err(|e| csv_error(&self.file, &e))?;
+                .records
+                .next_record()
+                .map_err(|e| read_error(&self.file, &e))?;
             if !more {
                 if let Some(b) = self.pending.take() {
                     chunk.push(self.finish(b)?);
                 }
                 return Ok((!chunk.is_empty()).then_some(chunk));
             }
-            let line = self.record.position().map_or(0, |p| p.line());
+            let line = self.records.line();
+            if self.records.len() != self.headers.len() {
+                return Err(malformed!(
+                    "{}: line {line}: {} field(s), but the header has {}",
+                    self.file,
+                    self.records.len(),
+                    self.headers.len()
+                ));
+            }
             self.check_record_cells(line)?;
             let id = self.text(line, self.layout.pose, "pose")?;
             if id.is_empty() {
@@ -565,24 +568,10 @@ pub fn parse_f64(bytes: &[u8]) -> Option<f64> {
     fast_float2::parse::<f64, _>(bytes).ok()
 }
 
-fn csv_error(file: &str, e: &csv::Error) -> Malformed {
-    match e.kind() {
-        csv::ErrorKind::Io(io) => match violation_in(io) {
-            Some(v) => v.clone(),
-            None => malformed!("cannot read {file}: {io}"),
-        },
-        csv::ErrorKind::UnequalLengths {
-            pos,
-            expected_len,
-            len,
-        } => malformed!(
-            "{file}: line {}: {len} field(s), but the header has {expected_len}",
-            pos.as_ref().map_or(0, |p| p.line())
-        ),
-        _ => match e.position() {
-            Some(p) => malformed!("{file}: line {}: {e}", p.line()),
-            None => malformed!("{file}: {e}"),
-        },
+fn read_error(file: &str, e: &std::io::Error) -> Malformed {
+    match violation_in(e) {
+        Some(v) => v.clone(),
+        None => malformed!("cannot read {file}: {e}"),
     }
 }
 

@@ -13,6 +13,7 @@ pub mod import_cmd;
 pub mod input;
 pub mod output;
 pub mod plot;
+pub mod records;
 pub mod robot_cmd;
 pub mod serve;
 pub mod statics_cmd;
