@@ -232,7 +232,7 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    /// Every record of `text` as (line, fields), or the first error, read with the csv crate.
+    /// Every record of `text` as (line, fields), read by the csv crate.
     fn by_csv(text: &[u8]) -> Vec<(u64, Vec<Vec<u8>>)> {
         let mut rdr = csv::ReaderBuilder::new()
             .has_headers(false)
