@@ -222,6 +222,26 @@ fn recovers(
         result.rms < result.start_rms,
         "{objective:?}: no improvement"
     );
+    // One forward solve per train trial at the start and at each point the solver tries (at most
+    // one per step); an accepted point gets its Jacobian from that solve. Solving it again for
+    // the Jacobian would add one solve per trial and accepted step (jacobian_evaluations − 1),
+    // more than this bound allows once two steps are accepted.
+    let (n, steps) = (train.len(), result.iterations);
+    match objective {
+        Objective::Position => {
+            assert!(
+                result.jacobian_evaluations >= 3,
+                "fewer than two accepted steps: {result:?}"
+            );
+            assert!(
+                result.forward_solves <= n * (1 + steps),
+                "{} forward solves for {n} trials and {steps} steps ({} accepted)",
+                result.forward_solves,
+                result.jacobian_evaluations - 1
+            );
+        }
+        Objective::Pressure => assert_eq!(result.forward_solves, 0),
+    }
     for (p, &t) in result.parameters.iter().zip(truth_values) {
         assert!(
             p.std_error.is_finite() && p.std_error > 0.0,

@@ -114,6 +114,13 @@ pub trait LeastSquares {
         jacobian: bool,
     ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), String>;
 
+    /// `∂r/∂x` at x, called right after `evaluate(x, false)` succeeded: a problem that keeps the
+    /// model solutions of that evaluation forms the Jacobian from them instead of solving again.
+    fn jacobian_at_last(&mut self, x: &[f64]) -> Result<DMatrix<f64>, String> {
+        let (_, j) = self.evaluate(x, true)?;
+        Ok(j.expect("Jacobian requested"))
+    }
+
     /// Called after a step is accepted (warm starts).
     fn accept(&mut self) {}
 }
@@ -216,15 +223,15 @@ pub fn minimize_from(
             _ => (-1.0, None),
         };
         match r_new {
-            Some((_, c)) if rho > 0.0 => {
+            Some((r_acc, c)) if rho > 0.0 => {
                 let decrease = cost - c;
-                let (r_acc, jac) = match problem.evaluate(&x_new, true) {
+                // The Jacobian at the point just evaluated: the residuals are those of that
+                // evaluation, the model is not solved again.
+                let jac = match problem.jacobian_at_last(&x_new) {
                     // A Jacobian with a number that is not finite would poison every later step.
-                    Ok((r2, Some(j2))) if r2.iter().chain(j2.iter()).all(|v| v.is_finite()) => {
-                        (r2, j2)
-                    }
+                    Ok(j2) if j2.iter().all(|v| v.is_finite()) => j2,
                     _ => {
-                        // Evaluated once without the Jacobian but not with it: treat as rejected.
+                        // The residuals could be evaluated but not the Jacobian: treat as rejected.
                         mu = Some(mu_now * nu);
                         nu *= 2.0;
                         continue;
@@ -278,6 +285,57 @@ mod tests {
                 jacobian.then(|| DMatrix::from_row_slice(2, 2, &[-20.0 * x[0], 10.0, -1.0, 0.0]));
             Ok((r, j))
         }
+    }
+
+    /// Rosenbrock counting its residual evaluations, with a Jacobian from the last evaluation.
+    #[derive(Default)]
+    struct CountingRosenbrock {
+        evaluations: usize,
+        last: Option<Vec<f64>>,
+    }
+    impl LeastSquares for CountingRosenbrock {
+        fn evaluate(
+            &mut self,
+            x: &[f64],
+            jacobian: bool,
+        ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), String> {
+            self.evaluations += 1;
+            self.last = Some(x.to_vec());
+            Rosenbrock.evaluate(x, jacobian)
+        }
+        fn jacobian_at_last(&mut self, x: &[f64]) -> Result<DMatrix<f64>, String> {
+            assert_eq!(
+                self.last.as_deref(),
+                Some(x),
+                "not the point evaluated last"
+            );
+            Ok(Rosenbrock.evaluate(x, true)?.1.expect("Jacobian requested"))
+        }
+    }
+
+    #[test]
+    fn an_accepted_point_is_evaluated_once() {
+        let inf = f64::INFINITY;
+        let mut problem = CountingRosenbrock::default();
+        let res = minimize(
+            &mut problem,
+            &[-1.2, 1.0],
+            &[-inf, -inf],
+            &[inf, inf],
+            &LmOptions::default(),
+        )
+        .unwrap();
+        assert!(res.termination.converged(), "{:?}", res.termination);
+        let accepted = res.jacobian_evaluations - 1;
+        assert!(accepted >= 5, "{accepted} accepted steps");
+        // The start, then at most one evaluation per step; evaluating an accepted point again for
+        // its Jacobian would add `accepted`.
+        assert!(
+            problem.evaluations <= 1 + res.iterations,
+            "{} evaluations for {} steps ({accepted} accepted)",
+            problem.evaluations,
+            res.iterations
+        );
     }
 
     #[test]
