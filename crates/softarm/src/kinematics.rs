@@ -172,28 +172,107 @@ pub fn twist_frames(twists_rad: &[f64]) -> Vec<Transform<f64>> {
     twists_rad.iter().map(|&tw| Transform::rot_y(tw)).collect()
 }
 
-/// Walks the chain from the base (`F_1 = Ry(φb_1)`, `F_{n+1} = F_n T_n Ry(φb_{n+1})`): `q_of(n,
-/// F_n)` gives module n's configuration from its base frame; the links are appended to `out`.
+/// The recurrence of the chain (MODEL.md §2), the one definition every walk of the arm uses:
+/// `F_1 = Ry(φb_1)`, tip `F_n T_n(q_n)`, `F_{n+1} = F_n T_n Ry(φb_{n+1})`. Generic over the
+/// scalar (frames with derivatives in q or in the twists) and over where the module's local tip
+/// transform `T_n` comes from (computed alone, or fused with its Jacobians in f64).
+#[derive(Debug, Clone, Copy)]
+pub struct ChainWalk<S: Scalar> {
+    base: Transform<S>,
+}
+
+impl<S: Scalar> ChainWalk<S> {
+    /// The walk at module 1, whose base frame is its twist frame `Ry(φb_1)`.
+    pub fn new(first_twist: Transform<S>) -> Self {
+        ChainWalk { base: first_twist }
+    }
+
+    /// Base frame `F_n` (world) of the module to be placed next.
+    pub fn base(&self) -> &Transform<S> {
+        &self.base
+    }
+
+    /// Places the next module, its local tip transform `T_n` given: returns its base frame `F_n`
+    /// and tip frame `F_n T_n` (world), and moves on to the next module, whose twist frame is
+    /// `next_twist` (`None` after the last module).
+    pub fn place(
+        &mut self,
+        local_tip: &Transform<S>,
+        next_twist: Option<&Transform<S>>,
+    ) -> (Transform<S>, Transform<S>) {
+        let base = self.base;
+        let tip = base.compose(local_tip);
+        if let Some(tw) = next_twist {
+            self.base = tip.compose(tw);
+        } else {
+            self.base = tip;
+        }
+        (base, tip)
+    }
+}
+
+/// Frames of the arm at configuration `qs`: base frames of the modules and their tip frames.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmFrames<S: Scalar> {
+    /// Base frame of each module (world), `F_n`.
+    pub bases: Vec<Transform<S>>,
+    /// Tip frame of each module (world), `F_n T_n`, before the next module's twist.
+    pub tips: Vec<Transform<S>>,
+}
+
+impl<S: Scalar> ArmFrames<S> {
+    /// Chains the modules of `robot` at `qs` ([`ChainWalk`]). The twists are constants: `Ry` in
+    /// f64, lifted (no sin/cos of dual numbers).
+    pub fn new(robot: &crate::robot::Robot, qs: &[Vec3<S>]) -> Self {
+        let twist = |k: usize| {
+            robot.modules.get(k).map(|m| Transform {
+                rotation: rot_y(m.twist_rad).map(S::from),
+                translation: Vec3::zeros(),
+            })
+        };
+        Self::walk(qs, twist)
+    }
+
+    /// [`ArmFrames::new`] with the module twists `φb` \[rad\] as scalars of the computation (one
+    /// per module), for derivatives with respect to the twists.
+    pub fn with_twists(twists_rad: &[S], qs: &[Vec3<S>]) -> Self {
+        Self::walk(qs, |k| twists_rad.get(k).map(|&tw| Transform::rot_y(tw)))
+    }
+
+    /// The walk with the twist frame of module k from `twist(k)` (`None` past the last module).
+    fn walk(qs: &[Vec3<S>], twist: impl Fn(usize) -> Option<Transform<S>>) -> Self {
+        let n = qs.len();
+        let (mut bases, mut tips) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        let mut walk = ChainWalk::new(twist(0).expect("a robot has at least one module"));
+        for (k, q) in qs.iter().enumerate() {
+            let (base, tip) = walk.place(&tip_transform(q), twist(k + 1).as_ref());
+            bases.push(base);
+            tips.push(tip);
+        }
+        ArmFrames { bases, tips }
+    }
+}
+
+/// Walks the chain in f64 with the fused [`ModuleKinematics`] of each module ([`ChainWalk`]):
+/// `q_of(n, F_n)` gives module n's configuration from its base frame; the links are appended to
+/// `out`.
 fn walk_chain<E>(
     twist_frames: &[Transform<f64>],
     count: usize,
     mut q_of: impl FnMut(usize, &Transform<f64>) -> Result<Vec3<f64>, E>,
     out: &mut Vec<ChainLink>,
 ) -> Result<(), E> {
-    let mut f = twist_frames[0];
+    let mut walk = ChainWalk::new(twist_frames[0]);
     for n in 0..count {
-        let q = q_of(n, &f)?;
+        let q = q_of(n, walk.base())?;
         let kinematics = ModuleKinematics::new(&q);
-        let tip = f.compose(&kinematics.tip);
+        let (base, tip) = walk.place(&kinematics.tip, twist_frames.get(n + 1));
         out.push(ChainLink {
             q,
-            base: f,
+            base,
             tip,
             kinematics,
         });
-        if let Some(tw) = twist_frames.get(n + 1) {
-            f = tip.compose(tw);
-        }
     }
     Ok(())
 }
@@ -387,21 +466,15 @@ pub fn q_from_local_tip<S: Scalar>(p: &Vec3<S>) -> Result<Vec3<S>, DomainError> 
 }
 
 /// Base frames of every module and the arm tip frame: `F_1 = Ry(φb_1)`,
-/// `F_{n+1} = F_n · T_n(q_n) · Ry(φb_{n+1})`. Returns `N + 1` frames: the base frames of modules
-/// 1..N and, last, the tip frame of module N (`F_N · T_N`, no twist).
+/// `F_{n+1} = F_n · T_n(q_n) · Ry(φb_{n+1})` ([`ChainWalk`]). Returns `N + 1` frames: the base
+/// frames of modules 1..N and, last, the tip frame of module N (`F_N · T_N`, no twist).
 pub fn chain<S: Scalar>(twists_rad: &[f64], qs: &[Vec3<S>]) -> Vec<Transform<S>> {
     debug_assert_eq!(twists_rad.len(), qs.len());
-    let mut out = Vec::with_capacity(qs.len() + 1);
-    let mut f = Transform::rot_y(c::<S>(twists_rad[0]));
-    for (n, q) in qs.iter().enumerate() {
-        out.push(f);
-        let tip = f.compose(&tip_transform(q));
-        f = match twists_rad.get(n + 1) {
-            Some(&tw) => tip.compose(&Transform::rot_y(c::<S>(tw))),
-            None => tip,
-        };
-    }
-    out.push(f);
+    let frames = ArmFrames::walk(qs, |k| {
+        twists_rad.get(k).map(|&tw| Transform::rot_y(c::<S>(tw)))
+    });
+    let mut out = frames.bases;
+    out.extend(frames.tips.last().copied());
     out
 }
 
@@ -630,6 +703,57 @@ mod tests {
         ];
         let back = q_from_world_points(&[-0.5, 0.04], &[[0.0; 3]; 2], &tips).unwrap();
         assert!((back[0] - q1).norm() < 1e-14 && (back[1] - q2).norm() < 1e-14);
+    }
+
+    /// The f64 walk with fused kinematics (inverse statics' hot path), the generic frames and
+    /// [`chain`] are the same chain: equal to rounding, 1e-14 in the rotations and 1e-16 m in the
+    /// positions of a 0.1 m arm (the fused tip transform shares its series with the Jacobians).
+    #[test]
+    fn the_fused_f64_walk_equals_the_generic_frames() {
+        let twists = [0.3, -0.5, 1.1];
+        let qs = [
+            q_of(0.4, 1.0, 0.022),
+            q_of(0.0, 0.0, 0.03),
+            q_of(2.2, -2.5, 0.041),
+        ];
+        let mut links = Vec::new();
+        chain_links(&twist_frames(&twists), &qs, &mut links);
+        let frames = ArmFrames::with_twists(&twists, &qs);
+        let lifted = chain(&twists, &qs);
+        assert_eq!(links.len(), 3);
+        assert_eq!(lifted.len(), 4);
+        let close = |a: &Transform<f64>, b: &Transform<f64>, what: &str| {
+            assert!(
+                (a.rotation - b.rotation).amax() < 1e-14
+                    && (a.translation - b.translation).amax() < 1e-16,
+                "{what}: {a:?} vs {b:?}"
+            );
+        };
+        for (k, link) in links.iter().enumerate() {
+            close(&link.base, &frames.bases[k], "base frame");
+            close(&link.tip, &frames.tips[k], "tip frame");
+            close(&lifted[k], &frames.bases[k], "chain base frame");
+        }
+        close(&lifted[3], &frames.tips[2], "arm tip frame");
+        // With the twists as dual numbers, the value part is the same chain and the derivative
+        // is that of the frames with respect to the middle module's twist.
+        let h = 1e-6;
+        let dual: Vec<num_dual::Dual64> = twists
+            .iter()
+            .enumerate()
+            .map(|(k, &t)| num_dual::Dual64::new(t, if k == 1 { 1.0 } else { 0.0 }))
+            .collect();
+        let qd: Vec<Vec3<num_dual::Dual64>> = qs.iter().map(|q| q.map(Into::into)).collect();
+        let fd = ArmFrames::with_twists(&dual, &qd);
+        let shifted = |d: f64| {
+            let mut t = twists;
+            t[1] += d;
+            ArmFrames::with_twists(&t, &qs).tips[2].translation
+        };
+        let diff = (shifted(h) - shifted(-h)) / (2.0 * h);
+        let ad = fd.tips[2].translation.map(|v| v.eps);
+        assert!((ad - diff).amax() < 1e-9, "{ad:?} vs {diff:?}");
+        close(&fd.tips[2].re(), &frames.tips[2], "dual tip frame");
     }
 
     #[test]

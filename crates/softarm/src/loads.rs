@@ -7,12 +7,14 @@
 //!   `Q_i = M·ω_i` with `[ω_i]× = (∂R/∂q_i) Rᵀ`. A rotation of module m moves every frame distal
 //!   to it rigidly, so `Q_m = (Σ_{n ≥ m} M_n) · A_m J_ω(q_m)`, `A_m` = rotation of module m's base frame.
 
+/// The frames of the chain, defined in [`kinematics`](crate::kinematics); re-exported here,
+/// where the loads are evaluated on them.
+pub use crate::kinematics::ArmFrames;
 use crate::kinematics::{
-    arc_transform, tip_angular_jacobian, tip_kinematics, tip_position_jacobian, tip_transform,
-    ChainLink, Transform,
+    arc_transform, tip_angular_jacobian, tip_kinematics, tip_position_jacobian, ChainLink,
 };
 use crate::limits;
-use crate::math::{c, mul3tv, rot_y, Scalar, Vec3};
+use crate::math::{c, mul3tv, Scalar, Vec3};
 use crate::robot::Robot;
 
 /// A force applied at a point fixed to a module's tip frame.
@@ -114,13 +116,24 @@ impl Loads {
 
     /// Every number finite and within the accepted magnitudes ([`crate::limits`]: forces,
     /// moments, points of application), every module index below `modules`.
-    pub fn check(&self, modules: usize) -> Result<(), String> {
+    ///
+    /// # Errors
+    /// The first [`LoadsError`] found.
+    pub fn check(&self, modules: usize) -> Result<(), LoadsError> {
+        let beyond = |module: usize, quantity, unit, value: f64, limit| LoadsError::BeyondLimit {
+            module,
+            quantity,
+            unit,
+            value,
+            limit,
+        };
         for f in &self.forces {
             if f.module >= modules {
-                return Err(format!(
-                    "a force is applied to module {}, but the robot has {modules}",
-                    f.module + 1
-                ));
+                return Err(LoadsError::NoSuchModule {
+                    load: "force",
+                    module: f.module,
+                    modules,
+                });
             }
             if !f
                 .force_world_n
@@ -128,108 +141,94 @@ impl Loads {
                 .chain(&f.point_tip_m)
                 .all(|v| v.is_finite())
             {
-                return Err(format!(
-                    "module {}: force or its point is not finite",
-                    f.module + 1
-                ));
+                return Err(LoadsError::NotFinite {
+                    module: f.module,
+                    quantity: "force or its point",
+                });
             }
             if let Some(v) = f
                 .force_world_n
                 .iter()
                 .find(|v| !limits::within(**v, limits::MAX_FORCE_N))
             {
-                return Err(format!(
-                    "module {}: force component {v:e} N beyond the accepted magnitude {:e} N",
-                    f.module + 1,
-                    limits::MAX_FORCE_N
-                ));
+                return Err(beyond(f.module, "force", "N", *v, limits::MAX_FORCE_N));
             }
             if let Some(v) = f
                 .point_tip_m
                 .iter()
                 .find(|v| !limits::within(**v, limits::MAX_POSITION_M))
             {
-                return Err(format!(
-                    "module {}: point of application component {v:e} m beyond the accepted magnitude {:e} m",
-                    f.module + 1,
-                    limits::MAX_POSITION_M
+                return Err(beyond(
+                    f.module,
+                    "point of application",
+                    "m",
+                    *v,
+                    limits::MAX_POSITION_M,
                 ));
             }
         }
         for m in &self.moments {
             if m.module >= modules {
-                return Err(format!(
-                    "a moment is applied to module {}, but the robot has {modules}",
-                    m.module + 1
-                ));
+                return Err(LoadsError::NoSuchModule {
+                    load: "moment",
+                    module: m.module,
+                    modules,
+                });
             }
             if !m.moment_world_nm.iter().all(|v| v.is_finite()) {
-                return Err(format!("module {}: moment is not finite", m.module + 1));
+                return Err(LoadsError::NotFinite {
+                    module: m.module,
+                    quantity: "moment",
+                });
             }
             if let Some(v) = m
                 .moment_world_nm
                 .iter()
                 .find(|v| !limits::within(**v, limits::MAX_MOMENT_NM))
             {
-                return Err(format!(
-                    "module {}: moment component {v:e} N·m beyond the accepted magnitude {:e} N·m",
-                    m.module + 1,
-                    limits::MAX_MOMENT_NM
-                ));
+                return Err(beyond(m.module, "moment", "N·m", *v, limits::MAX_MOMENT_NM));
             }
         }
         Ok(())
     }
 }
 
-/// Frames of the arm at configuration `qs`: base frames of the modules and their tip frames.
-pub struct ArmFrames<S: Scalar> {
-    /// Base frame of each module (world).
-    pub bases: Vec<Transform<S>>,
-    /// Tip frame of each module (world), before the next module's twist.
-    pub tips: Vec<Transform<S>>,
-}
-
-impl<S: Scalar> ArmFrames<S> {
-    /// Chains the modules (MODEL.md §2): `F_1 = Ry(φb_1)`, tip `F_n T_n`, `F_{n+1} = F_n T_n Ry(φb_{n+1})`.
-    pub fn new(robot: &Robot, qs: &[Vec3<S>]) -> Self {
-        let n = qs.len();
-        let (mut bases, mut tips) = (Vec::with_capacity(n), Vec::with_capacity(n));
-        // The twists are constants: Ry in f64, lifted (no dual sin/cos).
-        let twist = |a: f64| Transform {
-            rotation: rot_y(a).map(S::from),
-            translation: Vec3::zeros(),
-        };
-        let mut f = twist(robot.modules[0].twist_rad);
-        for (k, q) in qs.iter().enumerate() {
-            let tip = f.compose(&tip_transform(q));
-            bases.push(f);
-            tips.push(tip);
-            if let Some(next) = robot.modules.get(k + 1) {
-                f = tip.compose(&twist(next.twist_rad));
-            }
-        }
-        ArmFrames { bases, tips }
-    }
-}
-
-impl<S: Scalar> ArmFrames<S> {
-    /// [`ArmFrames::new`] with the module twists `φb` \[rad\] as scalars of the computation (one
-    /// per module), for derivatives with respect to the twists.
-    pub fn with_twists(twists_rad: &[S], qs: &[Vec3<S>]) -> Self {
-        let n = qs.len();
-        let (mut bases, mut tips) = (Vec::with_capacity(n), Vec::with_capacity(n));
-        let mut f = Transform::rot_y(twists_rad[0]);
-        for (k, q) in qs.iter().enumerate() {
-            let tip = f.compose(&tip_transform(q));
-            bases.push(f);
-            tips.push(tip);
-            if let Some(&next) = twists_rad.get(k + 1) {
-                f = tip.compose(&Transform::rot_y(next));
-            }
-        }
-        ArmFrames { bases, tips }
-    }
+/// Loads that cannot be applied to a robot ([`Loads::check`]). Modules are 0-based here and
+/// printed from 1.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LoadsError {
+    /// A load on a module the robot does not have.
+    #[error("a {load} is applied to module {}, but the robot has {modules}", module + 1)]
+    NoSuchModule {
+        /// `force` or `moment`.
+        load: &'static str,
+        /// Module index (0-based).
+        module: usize,
+        /// The robot's module count.
+        modules: usize,
+    },
+    /// A number that is not finite.
+    #[error("module {}: {quantity} is not finite", module + 1)]
+    NotFinite {
+        /// Module index (0-based).
+        module: usize,
+        /// `force or its point` or `moment`.
+        quantity: &'static str,
+    },
+    /// A component beyond the accepted magnitude ([`crate::limits`]).
+    #[error("module {}: {quantity} component {value:e} {unit} beyond the accepted magnitude {limit:e} {unit}", module + 1)]
+    BeyondLimit {
+        /// Module index (0-based).
+        module: usize,
+        /// `force`, `point of application` or `moment`.
+        quantity: &'static str,
+        /// Its unit (N, m, N·m).
+        unit: &'static str,
+        /// The component.
+        value: f64,
+        /// The accepted magnitude.
+        limit: f64,
+    },
 }
 
 /// Potential of gravity (modules and tip bodies) and of the point forces, `V` \[J\].
@@ -572,8 +571,87 @@ mod tests {
     use nalgebra::SVector;
     use num_dual::{gradient, DualSVec64};
 
-    /// The virtual-work sweep equals −∇V (AD through the chain) plus the moment forces, on a
-    /// three-module arm with tip bodies, point forces off the tip and moments.
+    #[test]
+    fn bad_loads_are_typed_errors_naming_the_module() {
+        let force = |module, force_world_n, point_tip_m| Loads {
+            forces: vec![PointForce {
+                module,
+                point_tip_m,
+                force_world_n,
+            }],
+            moments: vec![],
+        };
+        let moment = |module, moment_world_nm| Loads {
+            forces: vec![],
+            moments: vec![TipMoment {
+                module,
+                moment_world_nm,
+            }],
+        };
+        let cases = [
+            (
+                force(2, [1.0; 3], [0.0; 3]).check(2),
+                LoadsError::NoSuchModule {
+                    load: "force",
+                    module: 2,
+                    modules: 2,
+                },
+                "a force is applied to module 3, but the robot has 2".to_string(),
+            ),
+            (
+                force(1, [1.0, f64::NAN, 0.0], [0.0; 3]).check(2),
+                LoadsError::NotFinite {
+                    module: 1,
+                    quantity: "force or its point",
+                },
+                "module 2: force or its point is not finite".to_string(),
+            ),
+            (
+                force(0, [0.0; 3], [0.0, 0.0, 2.0 * limits::MAX_POSITION_M]).check(2),
+                LoadsError::BeyondLimit {
+                    module: 0,
+                    quantity: "point of application",
+                    unit: "m",
+                    value: 2.0 * limits::MAX_POSITION_M,
+                    limit: limits::MAX_POSITION_M,
+                },
+                format!(
+                    "module 1: point of application component {:e} m beyond the accepted magnitude {:e} m",
+                    2.0 * limits::MAX_POSITION_M,
+                    limits::MAX_POSITION_M
+                ),
+            ),
+            (
+                moment(0, [0.0, f64::INFINITY, 0.0]).check(1),
+                LoadsError::NotFinite {
+                    module: 0,
+                    quantity: "moment",
+                },
+                "module 1: moment is not finite".to_string(),
+            ),
+            (
+                moment(0, [-3.0 * limits::MAX_MOMENT_NM, 0.0, 0.0]).check(1),
+                LoadsError::BeyondLimit {
+                    module: 0,
+                    quantity: "moment",
+                    unit: "N·m",
+                    value: -3.0 * limits::MAX_MOMENT_NM,
+                    limit: limits::MAX_MOMENT_NM,
+                },
+                format!(
+                    "module 1: moment component {:e} N·m beyond the accepted magnitude {:e} N·m",
+                    -3.0 * limits::MAX_MOMENT_NM,
+                    limits::MAX_MOMENT_NM
+                ),
+            ),
+        ];
+        for (got, error, message) in cases {
+            assert_eq!(got, Err(error));
+            assert_eq!(got.unwrap_err().to_string(), message);
+        }
+        assert_eq!(force(1, [1.0; 3], [0.01; 3]).check(2), Ok(()));
+    }
+
     #[test]
     fn load_stiffness_equals_the_ad_jacobian_of_the_generalized_forces() {
         let (robot, qs, loads) = three_module_case();
@@ -798,6 +876,8 @@ mod tests {
         }
     }
 
+    /// The virtual-work sweep equals −∇V (AD through the chain) plus the moment forces, on a
+    /// three-module arm with tip bodies, point forces off the tip and moments.
     #[test]
     fn generalized_forces_equal_minus_the_gradient_of_v_plus_moments() {
         let (robot, qs, loads) = three_module_case();

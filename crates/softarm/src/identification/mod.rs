@@ -16,7 +16,7 @@
 //! description itself (the model's numbers are f64 precomputations of the description): exact for
 //! parameters that enter affinely (E, masses, weights, density, tip-body offsets, tracked points:
 //! a one-sided difference of any step is exact) and for the module twists (a dual number in the
-//! twists of the chain, [`ArmFrames::with_twists`](crate::loads::ArmFrames::with_twists): only the loads and the tracked points depend on
+//! twists of the chain, [`ArmFrames::with_twists`](crate::kinematics::ArmFrames::with_twists): only the loads and the tracked points depend on
 //! them); by a fourth-order central difference of the closed-form equations otherwise (lengths,
 //! radii, braid angles, gravity) — no solver inside the difference, so their relative error is
 //! ~1e-10. The identification tests compare the whole Jacobian with finite differences through

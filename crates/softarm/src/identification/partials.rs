@@ -6,7 +6,8 @@ use nalgebra::{DMatrix, DVector, SVector};
 use num_dual::{Dual64, DualSVec64};
 
 use super::problem::Problem;
-use crate::loads::{generalized_forces_in_frames, ArmFrames, Loads};
+use crate::kinematics::ArmFrames;
+use crate::loads::{generalized_forces_in_frames, Loads};
 use crate::math::{Scalar, Vec3};
 use crate::robot::{Robot, CHANNELS};
 use crate::statics::Arm;

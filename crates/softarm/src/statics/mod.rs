@@ -680,7 +680,7 @@ impl Arm {
         }
         loads
             .check(self.module_count())
-            .map_err(StaticsError::Loads)
+            .map_err(|e| StaticsError::Loads(e.to_string()))
     }
 }
 
