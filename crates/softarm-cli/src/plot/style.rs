@@ -163,21 +163,29 @@ impl Scale {
     pub fn i(&self, v: f64) -> i32 {
         self.px(v) as i32
     }
+    /// Font size \[px\] of a text `px` high at 1000 px width, scaled: a whole, even number of
+    /// pixels. plotters' bitmap text places each glyph at `size/2 + top` truncated towards zero,
+    /// which rounds tall glyphs down and glyphs below mid-height (`.`, `,`) up when `size/2` has a
+    /// fraction: a decimal point then sits a pixel above the baseline, a raised dot at small
+    /// sizes. With `size/2` whole every glyph shares the baseline.
+    pub fn font_px(&self, px: f64) -> f64 {
+        2.0 * (0.5 * px * self.0).round().max(2.0)
+    }
     /// Title font.
     pub fn title(&self) -> TextStyle<'static> {
-        (FONT, 22.0 * self.0).into_font().color(&BLACK)
+        (FONT, self.font_px(22.0)).into_font().color(&BLACK)
     }
     /// Panel caption font.
     pub fn caption(&self) -> TextStyle<'static> {
-        (FONT, 17.0 * self.0).into_font().color(&BLACK)
+        (FONT, self.font_px(17.0)).into_font().color(&BLACK)
     }
     /// Axis description font.
     pub fn label(&self) -> TextStyle<'static> {
-        (FONT, 15.0 * self.0).into_font().color(&BLACK)
+        (FONT, self.font_px(15.0)).into_font().color(&BLACK)
     }
     /// Tick labels, legend, notes.
     pub fn small(&self) -> TextStyle<'static> {
-        (FONT, 13.0 * self.0).into_font().color(&BLACK)
+        (FONT, self.font_px(13.0)).into_font().color(&BLACK)
     }
 }
 
@@ -294,6 +302,60 @@ mod tests {
         let e = format_of(Path::new("b.jpg")).unwrap_err();
         assert!(e.0.contains("unknown extension .jpg"), "{e}");
         assert!(format_of(Path::new("b")).is_err());
+    }
+
+    /// The dark pixels (x, y) of `text` drawn in `style` on a white bitmap.
+    fn ink(text: &str, style: &TextStyle<'_>) -> Vec<(usize, usize)> {
+        let (w, h) = (400usize, 300usize);
+        let mut rgb = vec![0u8; w * h * 3];
+        {
+            let root =
+                BitMapBackend::with_buffer(&mut rgb, (w as u32, h as u32)).into_drawing_area();
+            root.fill(&WHITE).unwrap();
+            root.draw_text(text, style, (10, 10)).unwrap();
+            root.present().unwrap();
+        }
+        (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .filter(|&(x, y)| rgb[(y * w + x) * 3] < 200)
+            .collect()
+    }
+
+    #[test]
+    fn decimal_points_sit_on_the_baseline_in_bitmaps() {
+        register().unwrap();
+        for width_px in [640, 800, 1000, 1234, 1500, 2000, 3000] {
+            let scale = Scale(width_px as f64 / 1000.0);
+            for (name, style) in [
+                ("title", scale.title()),
+                ("caption", scale.caption()),
+                ("label", scale.label()),
+                ("small", scale.small()),
+            ] {
+                // The point is the ink of "1." that "1" does not have.
+                let one = ink("1", &style);
+                let dot: Vec<(usize, usize)> = ink("1.", &style)
+                    .into_iter()
+                    .filter(|p| !one.contains(p))
+                    .collect();
+                assert!(
+                    !dot.is_empty(),
+                    "{name} at {width_px} px: no decimal point drawn"
+                );
+                let bottom = |ps: &[(usize, usize)]| ps.iter().map(|p| p.1).max().unwrap();
+                let top = |ps: &[(usize, usize)]| ps.iter().map(|p| p.1).min().unwrap();
+                assert_eq!(
+                    bottom(&dot),
+                    bottom(&one),
+                    "{name} at {width_px} px (font {} px): the point's lowest row is not the digit's",
+                    scale.font_px(13.0)
+                );
+                assert!(
+                    2 * top(&dot) > top(&one) + bottom(&one),
+                    "{name} at {width_px} px: the point reaches above mid-height"
+                );
+            }
+        }
     }
 
     #[test]
