@@ -3,9 +3,11 @@
 //!
 //! * **3-D shape** (MODEL.md §2): each module's backbone arc, its chamber axes, cross-section rings
 //!   at a few stations, tip-body centres of mass and the tracked point, all in the world frame
-//!   \[m\], from the frames of [`ArmFrames`] and [`arc_transform`]. A chamber axis is the arc of
-//!   its section offset `c_j` carried by the moving frame, so its length is the model's chamber
-//!   length `l_j = l − r_Cj (Θx cos ψ_j + Θz sin ψ_j)` ([`chamber_length`]).
+//!   \[m\], from the frames of [`ArmFrames`] and [`arc_transform`]. A chamber axis is the arc
+//!   through the centre of the deformed chamber disc (its section offset `c_j` moved by the
+//!   flexure map below) carried by the moving frame, so that it runs inside the deformed rings; the
+//!   model's chamber length `l_j = l − r_Cj (Θx cos ψ_j + Θz sin ψ_j)` ([`chamber_length`]) is
+//!   the length of the arc at the undeformed offset.
 //! * **Deformed cross-section** (MODEL.md §3): Rivlin's flexure map [`SectionMap`] of the initial
 //!   section onto the deformed one (the body outline, the passage and the chamber discs, moved and
 //!   stretched), and the strain-energy density `(E/6)(I1 − 3)` at a point, whose integral over the
@@ -131,16 +133,22 @@ pub fn backbone(base: &Transform<f64>, q: &Vec3<f64>, points: usize) -> Vec<[f64
     arc_points(base, q, [0.0; 3], points)
 }
 
-/// The axis of chamber `chamber` (index into `Module::chambers`), world frame \[m\]: the section
-/// offset `c_j` carried along the arc (its length is [`chamber_length`]).
+/// The axis of chamber `chamber` (index into `Module::chambers`), world frame \[m\]: the centre of
+/// the deformed chamber disc, the section offset `c_j` mapped by the module's flexure map `map`
+/// (the same at every station), carried along the arc. So it runs through the chambers of the
+/// deformed rings; its length is that of Rivlin's fibre through `c_j`, `l_i λ_a(c_j)`. (The
+/// model's chamber length [`chamber_length`], linear in q, is the arc at the undeformed offset.)
 pub fn chamber_axis(
     base: &Transform<f64>,
+    map: &SectionMap,
     module: &Module,
     chamber: usize,
     q: &Vec3<f64>,
     points: usize,
 ) -> Vec<[f64; 3]> {
-    arc_points(base, q, module.chambers[chamber].centre_m(), points)
+    let c = module.chambers[chamber].centre_m();
+    let d = map.map_unchecked([c[0], c[2]]);
+    arc_points(base, q, [d[0], c[1], d[1]], points)
 }
 
 /// `n` points (n ≥ 3) of the circle of `radius_m` about `centre_m = (X, Z)` \[m\], counter-clockwise
@@ -217,6 +225,7 @@ pub fn arm_shape(
     let mut modules = Vec::with_capacity(qs.len());
     for (n, (m, q)) in robot.modules.iter().zip(&qs).enumerate() {
         let (base, tip) = (frames.bases[n], frames.tips[n]);
+        let map = SectionMap::new(m, q).map_err(|e| e.in_module(n + 1))?;
         let ring_fractions: Vec<f64> = match options.rings {
             0 => vec![],
             1 => vec![0.0],
@@ -233,7 +242,7 @@ pub fn arm_shape(
             tip,
             backbone_m: backbone(&base, q, options.arc_points),
             chamber_axes_m: (0..m.chambers.len())
-                .map(|j| chamber_axis(&base, m, j, q, options.arc_points))
+                .map(|j| chamber_axis(&base, &map, m, j, q, options.arc_points))
                 .collect(),
             rings_m,
             ring_fractions,
@@ -473,8 +482,9 @@ mod tests {
         );
     }
 
-    /// A chamber axis is as long as the model's chamber length `l_j` (to the polyline's chord
-    /// error, < 1e-6 relative at 400 points).
+    /// The arc at a chamber's undeformed offset is as long as the model's chamber length `l_j`
+    /// (to the polyline's chord error, < 1e-6 relative at 400 points); the drawn axis, at the
+    /// deformed offset, as long as Rivlin's fibre through the chamber centre, `l_i λ_a(c_j)`.
     #[test]
     fn chamber_axes_have_the_model_chamber_lengths() {
         let r = robot("stiff-flop-module");
@@ -489,18 +499,86 @@ mod tests {
             },
         )
         .unwrap();
+        let map = SectionMap::new(m, &Vec3::from(q)).unwrap();
         for j in 0..m.chambers.len() {
-            let got = polyline_length(&shape.modules[0].chamber_axes_m[j]);
+            let c = m.chambers[j].centre_m();
+            let undeformed = arc_points(&Transform::identity(), &Vec3::from(q), c, 400);
+            let got = polyline_length(&undeformed);
             let want = model_chamber_length(m, j, &q);
             assert!(
                 (got - want).abs() < 1e-6 * want,
                 "chamber {j}: {got} vs {want}"
+            );
+            let got = polyline_length(&shape.modules[0].chamber_axes_m[j]);
+            let want = m.length_m * map.axial_stretch([c[0], c[2]]).unwrap();
+            assert!(
+                (got - want).abs() < 1e-6 * want,
+                "chamber {j} axis: {got} vs Rivlin's fibre {want}"
             );
         }
         let straight = arm_shape(&r, &[[0.0, 0.0, 0.044]], &ShapeOptions::default()).unwrap();
         let axis = &straight.modules[0].chamber_axes_m[0];
         let c = m.chambers[0].centre_m();
         assert!(dist(axis[0], c) < 1e-15 && dist(axis[40], [c[0], 0.044, c[2]]) < 1e-15);
+    }
+
+    /// The chamber axes run through the deformed chamber discs of the section at every ring
+    /// station (within 2 % of `r_oi` of the centroid of the mapped disc), also where the module is
+    /// stretched so far that the undeformed offset lies outside the deformed disc.
+    #[test]
+    fn chamber_axes_run_through_the_deformed_chambers() {
+        let r = robot("stiff-flop-module");
+        let m = &r.modules[0];
+        let l_i = m.length_m;
+        for q in [
+            q_of(0.0, 0.0, 1.6 * l_i),
+            q_of(0.6, 0.4, 1.5 * l_i),
+            q_of(0.9, -2.0, 1.1 * l_i),
+        ] {
+            let options = ShapeOptions {
+                rings: 5,
+                ..ShapeOptions::default()
+            };
+            let shape = arm_shape(&r, &[q], &options).unwrap();
+            let ms = &shape.modules[0];
+            let qv = Vec3::from(q);
+            let map = SectionMap::new(m, &qv).unwrap();
+            let discs = SectionOutlines::new(m, 256).deformed(&map).chamber_outer;
+            let mut outside = 0;
+            for (j, disc) in discs.iter().enumerate() {
+                let n = disc.len() as f64;
+                let centroid = [
+                    disc.iter().map(|p| p[0]).sum::<f64>() / n,
+                    disc.iter().map(|p| p[1]).sum::<f64>() / n,
+                ];
+                let r_oi = m.chambers[j].outer_radius_m;
+                let c = m.chambers[j].centre_m();
+                if (c[0] - centroid[0]).hypot(c[2] - centroid[1]) > r_oi {
+                    outside += 1;
+                }
+                let axis = &ms.chamber_axes_m[j];
+                for &f in &ms.ring_fractions {
+                    let k = (f * (axis.len() - 1) as f64).round() as usize;
+                    let frame = ms.base.compose(&arc_transform(&qv, f));
+                    let local = frame.apply_inverse(&Vec3::from(axis[k]));
+                    assert!(
+                        local[1].abs() < 1e-15,
+                        "{q:?} chamber {j}: off the section plane"
+                    );
+                    let off = (local[0] - centroid[0]).hypot(local[2] - centroid[1]);
+                    assert!(
+                        off < 0.02 * r_oi,
+                        "{q:?} chamber {j} at t/l = {f}: {off} m from the deformed disc's centre"
+                    );
+                }
+            }
+            if q[2] > 1.5 * l_i {
+                assert!(
+                    outside > 0,
+                    "{q:?}: no undeformed chamber offset outside its disc"
+                );
+            }
+        }
     }
 
     /// At θ = 0 the flexure map is the pure stretch x* = x/λ1 along d, z unchanged; identity at
