@@ -232,7 +232,7 @@ fn import_of_bad_logs_exits_2_with_a_clear_message() {
 }
 
 /// Synthetic data from forward statics: validation is exact, the JSON has exactly the keys of
-/// the issue (plus counts), the table has one line per split and module.
+/// the README's validation section (plus counts), the table has one line per split and module.
 #[test]
 fn validate_json_keys_and_exact_synthetic_data() {
     let arm = Arm::from_description(Robot::load("stiff-flop-module").unwrap()).unwrap();

@@ -1,4 +1,4 @@
-//! Bounded inverse statics and Jacobians (targets of the control issue):
+//! Bounded inverse statics and Jacobians (the targets of the control features):
 //!
 //! | benchmark | target |
 //! |---|---|

@@ -1,4 +1,4 @@
-//! Benchmarks of the hot paths (STYLE.md practice 12; targets from issues 2 and 3):
+//! Benchmarks of the hot paths (targets: the README's Speed table):
 //!
 //! | benchmark | target |
 //! |---|---|

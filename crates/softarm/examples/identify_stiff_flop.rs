@@ -1,4 +1,4 @@
-//! The paper's experiment as a worked example (issue 4): identify the real STIFF-FLOP module on
+//! The paper's experiment as a worked example: identify the real STIFF-FLOP module on
 //! the train trials of `examples/stiff-flop-noload-dataset.csv` (imported from
 //! `../shared/data/stiff-flop-noload.csv`, see examples/README.md) and validate on the test trials.
 //!

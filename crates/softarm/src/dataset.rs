@@ -1,5 +1,5 @@
 //! Measured data sets: trials of (tracked-point positions, channel pressures, tip loads), the
-//! input of validation and identification (issue 4).
+//! input of validation and identification.
 //!
 //! # The tidy CSV format
 //! One row per (trial, module), a header row, columns found by header name in any order, cells

@@ -107,7 +107,7 @@ const BUILTIN_NAMES: &[&str] = &["stiff-flop-2016", "stiff-flop-module"];
 /// Names of the built-in robot descriptions (usable with [`Robot::load`]).
 ///
 /// * `stiff-flop-2016`: the paper's two-module arm, Table 1 with errata E11/E12 (MODEL.md §10).
-/// * `stiff-flop-module`: the real hanging single module of the measured data (`data/README.md`).
+/// * `stiff-flop-module`: the real hanging single module of the measured data set (see the README).
 pub fn builtin_names() -> &'static [&'static str] {
     BUILTIN_NAMES
 }

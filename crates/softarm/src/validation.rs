@@ -1,4 +1,4 @@
-//! Validation of a robot against measured data (issue 4): how well the model reproduces each
+//! Validation of a robot against measured data: how well the model reproduces each
 //! trial of a [`DataSet`].
 //!
 //! Per trial, two independent error measures:

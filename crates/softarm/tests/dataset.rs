@@ -1,4 +1,4 @@
-//! Data sets, the import of STIFF-FLOP tracker logs and validation (issue 4, the parts without
+//! Data sets, the import of STIFF-FLOP tracker logs and validation (the parts without
 //! parameter derivatives).
 //!
 //! The real log is `../shared/data/stiff-flop-noload.csv` and its published equilibria

@@ -1,4 +1,4 @@
-//! Identification (issue 4): Jacobians against finite differences through the solvers, recovery
+//! Identification: Jacobians against finite differences through the solvers, recovery
 //! of known parameters from synthetic noisy data (both objectives, one and two modules), and the
 //! errors for bad input.
 
@@ -309,7 +309,7 @@ fn recovers_known_parameters_two_modules_both_objectives() {
     };
     let fit = "youngs_modulus_kpa@each,twist_deg@1";
     let values = [48.0, 36.0, truth_twist];
-    // 15 trials: the issue's identification size.
+    // 15 trials: the identification size of the speed target (README, Speed).
     let data = synthetic(&truth, 15, 12e3, 100.0, 0.0, 21);
     recovers(&start, &data, fit, Objective::Pressure, &values, 0.2);
     let data = synthetic(&truth, 15, 12e3, 0.0, 5e-5, 22);

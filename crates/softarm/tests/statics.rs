@@ -1,4 +1,4 @@
-//! Statics of multi-module arms (MODEL.md §5–6; issue 3, "How it must be shown to work"): round
+//! Statics of multi-module arms (MODEL.md §5–6): round
 //! trips on random poses and pressures, a ladder of physics checks, the exact Jacobian against
 //! finite differences, convergence of forward statics over the pressure range of the built-in
 //! robots, unstable equilibria and bad input.
@@ -586,7 +586,7 @@ fn negative_pressures_are_solved_and_reported_infeasible() {
     );
 }
 
-/// Warm start (issue 3): started at its own solution, forward statics stops at once with the same
+/// Warm start: started at its own solution, forward statics stops at once with the same
 /// pose; started from a nearby pose it converges to the same equilibrium.
 #[test]
 fn warm_start_from_the_solution_stops_at_once() {
@@ -986,7 +986,7 @@ fn tip_moment_residual_matches_virtual_work_of_the_rotation() {
     assert!(r.amax() <= 1e-7 * qm.amax(), "{r} vs {qm}");
 }
 
-/// Issue 3 / STYLE.md ladder: an N-module arm with only module 1 pressurised and massless distal
+/// The ladder of physics checks: an N-module arm with only module 1 pressurised and massless distal
 /// modules is the one-module arm: module 1's pose (forward) and pressures (inverse) are those of
 /// the arm made of module 1 alone, and the distal modules stay straight at rest length with zero
 /// pressure. Gravity on (module 1 and its tip body have mass).

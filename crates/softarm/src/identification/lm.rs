@@ -1,8 +1,8 @@
 //! Bounded Levenberg–Marquardt for small least-squares problems.
 //!
 //! Written here because the released crates do not fit: `levenberg-marquardt` 0.15 needs
-//! nalgebra 0.34 (a second, incompatible matrix type next to our 0.35) and argmin has no LM
-//! (`../shared/ECOSYSTEM.md`). Method: Marquardt's scaled damping `(JᵀJ + μ diag(JᵀJ)) δ = −Jᵀr`
+//! nalgebra 0.34 (a second, incompatible matrix type next to our 0.35) and argmin has no LM.
+//! Method: Marquardt's scaled damping `(JᵀJ + μ diag(JᵀJ)) δ = −Jᵀr`
 //! (invariant to the parameters' units), Nielsen's update of μ from the gain ratio, and bounds by
 //! projection with an active set: a parameter on a bound whose gradient pushes outward is held
 //! for the step, so the step in the free parameters is still a descent step.

@@ -1,4 +1,4 @@
-//! Fit parameters: numeric fields of a robot description addressed by name (issue 4).
+//! Fit parameters: numeric fields of a robot description addressed by name.
 //!
 //! A parameter is written `FIELD[@SCOPE][=LOW:HIGH]`:
 //! * `FIELD` is a key of a `[[module]]` table (`youngs_modulus_kpa`, `twist_deg`, `length_mm`,
