@@ -4,8 +4,8 @@
 
 use softarm::dataset::{DataSet, ModuleRecord, Split, TipLoad, Trial};
 use softarm::identification::{
-    identify, train_indices, IdentificationError, IdentificationProblem, IdentifyOptions,
-    LmTermination, Objective, ParameterRequest, TrainSelection,
+    identify, train_indices, EvaluationError, IdentificationError, IdentificationProblem,
+    IdentifyOptions, LmTermination, Objective, ParameterRequest, TrainSelection,
 };
 use softarm::statics::{Arm, ForwardOptions};
 use softarm::{Robot, RobotSpec};
@@ -314,6 +314,57 @@ fn recovers_known_parameters_two_modules_both_objectives() {
     recovers(&start, &data, fit, Objective::Pressure, &values, 0.2);
     let data = synthetic(&truth, 15, 12e3, 0.0, 5e-5, 22);
     recovers(&start, &data, fit, Objective::Position, &values, 0.2);
+}
+
+/// A parameter point where the model cannot be evaluated is a typed error: an invalid
+/// description names the field, a trial the solver could not solve names the trial.
+#[test]
+fn evaluation_errors_are_typed() {
+    let spec = builtin_spec("stiff-flop-module");
+    let data = small_data();
+    let train: Vec<usize> = (0..data.rows.len()).collect();
+    for objective in [Objective::Pressure, Objective::Position] {
+        let options = IdentifyOptions {
+            objective,
+            ..IdentifyOptions::default()
+        };
+        let requests = ParameterRequest::parse_list("youngs_modulus_kpa").unwrap();
+        let mut problem =
+            IdentificationProblem::new(&spec, &data, &train, &requests, &options).unwrap();
+        let e = problem.residuals(&[-5.0]).unwrap_err();
+        assert!(
+            matches!(e, EvaluationError::Description(_)),
+            "{objective:?}: {e:?}"
+        );
+        assert!(e.to_string().contains("youngs_modulus_kpa"), "{e}");
+        // A module 1e-3 as long cannot reach the measured tracked points (pressure objective);
+        // forward statics with one Newton iteration does not converge (position objective).
+        let options = IdentifyOptions {
+            forward: ForwardOptions {
+                max_iterations: 1,
+                ..ForwardOptions::default()
+            },
+            ..options
+        };
+        let requests = ParameterRequest::parse_list("length_mm").unwrap();
+        let mut problem =
+            IdentificationProblem::new(&spec, &data, &train, &requests, &options).unwrap();
+        let length = match objective {
+            Objective::Pressure => 0.044,
+            Objective::Position => 44.0,
+        };
+        match problem.residuals(&[length]) {
+            Err(EvaluationError::Trial { trial, solver, .. }) => {
+                assert_eq!(trial, data.rows[0].id);
+                let want = match objective {
+                    Objective::Pressure => "inverse statics",
+                    Objective::Position => "forward statics",
+                };
+                assert_eq!(solver, want);
+            }
+            other => panic!("{objective:?}: {other:?}"),
+        }
+    }
 }
 
 fn small_data() -> DataSet {

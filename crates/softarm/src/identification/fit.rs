@@ -36,7 +36,7 @@ pub fn identify(
     let x0: Vec<f64> = params.iter().map(|p| p.start).collect();
     let (r0, j0) = problem
         .evaluate_full(&x0, true)
-        .map_err(IdentificationError::Start)?;
+        .map_err(|e| IdentificationError::Start(e.to_string()))?;
     let j0 = j0.expect("Jacobian requested");
     if let Some(v) = r0.iter().chain(j0.iter()).find(|v| !v.is_finite()) {
         return Err(IdentificationError::Start(format!(
@@ -156,7 +156,7 @@ fn check_solution(
                         p.name,
                         x[i],
                         std[i],
-                        e.lines().last().unwrap_or("").trim()
+                        e.to_string().lines().last().unwrap_or("").trim()
                     ),
                 ));
             }
@@ -164,7 +164,7 @@ fn check_solution(
     }
     let arm = match problem.arm_at(x) {
         Ok(arm) => arm,
-        Err(e) => return Some((LmTermination::ModelFailsAtSolution, e)),
+        Err(e) => return Some((LmTermination::ModelFailsAtSolution, e.to_string())),
     };
     let failed: Vec<&str> = problem
         .trials

@@ -104,19 +104,21 @@ pub struct LmResult {
     pub termination: LmTermination,
 }
 
+/// Residuals at a point and, when requested, their Jacobian `∂r/∂x`.
+pub type Evaluation = (DVector<f64>, Option<DMatrix<f64>>);
+
 /// The problem: residuals and, on request, the Jacobian at x. `Err` = the model cannot be
 /// evaluated there (the step is rejected; at the start it is the caller's error).
 pub trait LeastSquares {
+    /// Why the problem cannot be evaluated at a point.
+    type Error;
+
     /// Residuals at x; with `jacobian`, also `∂r/∂x`.
-    fn evaluate(
-        &mut self,
-        x: &[f64],
-        jacobian: bool,
-    ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), String>;
+    fn evaluate(&mut self, x: &[f64], jacobian: bool) -> Result<Evaluation, Self::Error>;
 
     /// `∂r/∂x` at x, called right after `evaluate(x, false)` succeeded: a problem that keeps the
     /// model solutions of that evaluation forms the Jacobian from them instead of solving again.
-    fn jacobian_at_last(&mut self, x: &[f64]) -> Result<DMatrix<f64>, String> {
+    fn jacobian_at_last(&mut self, x: &[f64]) -> Result<DMatrix<f64>, Self::Error> {
         let (_, j) = self.evaluate(x, true)?;
         Ok(j.expect("Jacobian requested"))
     }
@@ -129,13 +131,13 @@ pub trait LeastSquares {
 ///
 /// # Errors
 /// The problem's message when it cannot be evaluated at `x0`.
-pub fn minimize(
-    problem: &mut impl LeastSquares,
+pub fn minimize<P: LeastSquares>(
+    problem: &mut P,
     x0: &[f64],
     lower: &[f64],
     upper: &[f64],
     options: &LmOptions,
-) -> Result<LmResult, String> {
+) -> Result<LmResult, P::Error> {
     let (r0, j0) = problem.evaluate(x0, true)?;
     problem.accept();
     Ok(minimize_from(
@@ -275,11 +277,8 @@ mod tests {
     /// Rosenbrock as least squares: r = (10 (x2 − x1²), 1 − x1); minimum (1, 1).
     struct Rosenbrock;
     impl LeastSquares for Rosenbrock {
-        fn evaluate(
-            &mut self,
-            x: &[f64],
-            jacobian: bool,
-        ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), String> {
+        type Error = std::convert::Infallible;
+        fn evaluate(&mut self, x: &[f64], jacobian: bool) -> Result<Evaluation, Self::Error> {
             let r = DVector::from_vec(vec![10.0 * (x[1] - x[0] * x[0]), 1.0 - x[0]]);
             let j =
                 jacobian.then(|| DMatrix::from_row_slice(2, 2, &[-20.0 * x[0], 10.0, -1.0, 0.0]));
@@ -294,16 +293,13 @@ mod tests {
         last: Option<Vec<f64>>,
     }
     impl LeastSquares for CountingRosenbrock {
-        fn evaluate(
-            &mut self,
-            x: &[f64],
-            jacobian: bool,
-        ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), String> {
+        type Error = std::convert::Infallible;
+        fn evaluate(&mut self, x: &[f64], jacobian: bool) -> Result<Evaluation, Self::Error> {
             self.evaluations += 1;
             self.last = Some(x.to_vec());
             Rosenbrock.evaluate(x, jacobian)
         }
-        fn jacobian_at_last(&mut self, x: &[f64]) -> Result<DMatrix<f64>, String> {
+        fn jacobian_at_last(&mut self, x: &[f64]) -> Result<DMatrix<f64>, Self::Error> {
             assert_eq!(
                 self.last.as_deref(),
                 Some(x),

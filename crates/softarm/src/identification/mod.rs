@@ -42,7 +42,7 @@
 
 use crate::dataset::{DataSet, Split};
 use crate::error::DescriptionError;
-use crate::statics::ForwardOptions;
+use crate::statics::{ForwardOptions, StaticsError};
 
 mod fit;
 pub mod lm;
@@ -155,6 +155,39 @@ pub enum IdentificationError {
     /// A parameter has no influence on the residuals.
     #[error("fit parameter `{0}` does not change the residuals (its Jacobian column is zero): it cannot be identified from these data with this objective")]
     NoEffect(String),
+}
+
+/// Why the model cannot be evaluated at a parameter point (the solver then rejects the step; at
+/// the start values it is [`IdentificationError::Start`]).
+#[derive(Debug, thiserror::Error)]
+pub enum EvaluationError {
+    /// The description with the parameter values written in does not read back.
+    #[error(transparent)]
+    Spec(#[from] toml::de::Error),
+    /// The description with the parameter values is not valid.
+    #[error(transparent)]
+    Description(#[from] DescriptionError),
+    /// The model cannot be built from it.
+    #[error(transparent)]
+    Model(#[from] StaticsError),
+    /// No difference stencil about the value stays within valid descriptions.
+    #[error("parameter {parameter} = {value}: the description is invalid at every nearby value")]
+    NoValidNeighbourhood {
+        /// Parameter name.
+        parameter: String,
+        /// Its value (file unit).
+        value: f64,
+    },
+    /// A train trial cannot be evaluated.
+    #[error("trial {trial:?}: {solver}: {reason}")]
+    Trial {
+        /// Trial id.
+        trial: String,
+        /// `inverse statics` (pressure objective) or `forward statics` (position objective).
+        solver: &'static str,
+        /// What failed (a domain error, no convergence, a singular Jacobian).
+        reason: String,
+    },
 }
 
 /// Selects the train trials (indices into `data.rows`).

@@ -9,7 +9,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::partials::{parameter_partials, tracked_points_jacobian, Perturbed};
-use super::Objective;
+use super::{EvaluationError, Objective};
 use crate::dataset::Trial;
 use crate::loads::Loads;
 use crate::math::Vec3;
@@ -50,14 +50,14 @@ pub(super) fn evaluate(
     trial: &Trial,
     forward: &ForwardOptions,
     warm: &Option<Vec<[f64; 3]>>,
-) -> Result<TrialPoint, String> {
+) -> Result<TrialPoint, EvaluationError> {
     match objective {
         Objective::Pressure => pressure_residuals(arm, trial),
         Objective::Position => position_residuals(arm, trial, forward, warm),
     }
 }
 
-fn pressure_residuals(arm: &Arm, trial: &Trial) -> Result<TrialPoint, String> {
+fn pressure_residuals(arm: &Arm, trial: &Trial) -> Result<TrialPoint, EvaluationError> {
     let robot = arm.robot();
     let loads = trial.loads(robot);
     let twists: Vec<f64> = robot.modules.iter().map(|m| m.twist_rad).collect();
@@ -67,7 +67,11 @@ fn pressure_residuals(arm: &Arm, trial: &Trial) -> Result<TrialPoint, String> {
         .iter()
         .map(|p| Vec3::from(*p))
         .collect();
-    let fail = |e: String| format!("trial {:?}: inverse statics: {e}", trial.id);
+    let fail = |reason: String| EvaluationError::Trial {
+        trial: trial.id.clone(),
+        solver: "inverse statics",
+        reason,
+    };
     let qs = crate::kinematics::q_from_world_points(&twists, &markers, &pts)
         .map_err(|e| fail(e.to_string()))?;
     let sol = arm
@@ -96,7 +100,7 @@ fn position_residuals(
     trial: &Trial,
     forward: &ForwardOptions,
     warm: &Option<Vec<[f64; 3]>>,
-) -> Result<TrialPoint, String> {
+) -> Result<TrialPoint, EvaluationError> {
     let loads = trial.loads(arm.robot());
     let pressures = trial.pressures_pa();
     let mut forward_solves = 0;
@@ -108,7 +112,11 @@ fn position_residuals(
         };
         arm.forward_statics(&pressures, &loads, &opts)
     };
-    let fail = |e: String| format!("trial {:?}: forward statics: {e}", trial.id);
+    let fail = |reason: String| EvaluationError::Trial {
+        trial: trial.id.clone(),
+        solver: "forward statics",
+        reason,
+    };
     let mut sol = solve(warm.clone()).map_err(|e| fail(e.to_string()))?;
     if !sol.converged && warm.is_some() {
         sol = solve(None).map_err(|e| fail(e.to_string()))?;
@@ -139,7 +147,7 @@ pub(super) fn jacobian(
     trial: &Trial,
     point: &TrialPoint,
     perturbed: &[Perturbed],
-) -> Result<DMatrix<f64>, String> {
+) -> Result<DMatrix<f64>, EvaluationError> {
     let (qs, pressures, loads) = (&point.qs, &point.pressures, &point.loads);
     let n = qs.len();
     let partials = parameter_partials(arm, perturbed, qs, pressures, loads);
@@ -165,10 +173,11 @@ pub(super) fn jacobian(
                 }
             }
             if !jac.iter().all(|v| v.is_finite()) {
-                return Err(format!(
-                    "trial {:?}: inverse statics: singular kinematic or pressure Jacobian",
-                    trial.id
-                ));
+                return Err(EvaluationError::Trial {
+                    trial: trial.id.clone(),
+                    solver: "inverse statics",
+                    reason: "singular kinematic or pressure Jacobian".into(),
+                });
             }
         }
         Objective::Position => {
@@ -179,10 +188,11 @@ pub(super) fn jacobian(
                 jac.set_column(i, &col);
             }
             if !jac.iter().all(|v| v.is_finite()) {
-                return Err(format!(
-                    "trial {:?}: forward statics: singular stiffness at the equilibrium",
-                    trial.id
-                ));
+                return Err(EvaluationError::Trial {
+                    trial: trial.id.clone(),
+                    solver: "forward statics",
+                    reason: "singular stiffness at the equilibrium".into(),
+                });
             }
         }
     }

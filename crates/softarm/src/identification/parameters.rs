@@ -478,8 +478,8 @@ pub(crate) fn spec_with(
     table: &toml::Value,
     params: &[Parameter],
     values: &[f64],
-) -> Result<RobotSpec, String> {
+) -> Result<RobotSpec, toml::de::Error> {
     let mut t = table.clone();
     apply(&mut t, params, values);
-    t.try_into::<RobotSpec>().map_err(|e| e.to_string())
+    t.try_into::<RobotSpec>()
 }

@@ -6,6 +6,7 @@ use nalgebra::{DMatrix, DVector, SVector};
 use num_dual::{Dual64, DualSVec64};
 
 use super::problem::Problem;
+use super::EvaluationError;
 use crate::kinematics::ArmFrames;
 use crate::loads::{generalized_forces_in_frames, Loads};
 use crate::math::{Scalar, Vec3};
@@ -34,7 +35,7 @@ pub(super) fn perturbed(
     x: &[f64],
     i: usize,
     base: &Arm,
-) -> Result<Perturbed, String> {
+) -> Result<Perturbed, EvaluationError> {
     let p = &problem.params[i];
     if p.field == "twist_deg" {
         return Ok(Perturbed::Twist(p.modules.clone()));
@@ -95,10 +96,10 @@ pub(super) fn perturbed(
             return Ok(Perturbed::Stencil(arms));
         }
     }
-    Err(format!(
-        "parameter {} = {}: the description is invalid at every nearby value",
-        p.name, x[i]
-    ))
+    Err(EvaluationError::NoValidNeighbourhood {
+        parameter: p.name.clone(),
+        value: x[i],
+    })
 }
 
 /// `(∂R/∂θ, ∂X/∂θ)` at (Q, p) for every parameter (per file unit).

@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use super::objectives::{self, TrialPoint};
 use super::parameters::{self, resolve, Parameter, ParameterRequest};
 use super::partials::{perturbed, Perturbed};
-use super::{lm, IdentificationError, IdentifyOptions, Objective};
+use super::{lm, EvaluationError, IdentificationError, IdentifyOptions, Objective};
 use crate::dataset::{DataSet, Trial};
 use crate::description::RobotSpec;
 use crate::robot::Robot;
@@ -85,7 +85,7 @@ impl<'a> IdentificationProblem<'a> {
     /// # Errors
     /// The reason the model cannot be evaluated there (invalid description, a trial outside the
     /// domain, forward statics not converged).
-    pub fn residuals(&mut self, values: &[f64]) -> Result<DVector<f64>, String> {
+    pub fn residuals(&mut self, values: &[f64]) -> Result<DVector<f64>, EvaluationError> {
         self.problem.residuals_at(values)
     }
 
@@ -96,7 +96,7 @@ impl<'a> IdentificationProblem<'a> {
     pub fn residuals_and_jacobian(
         &mut self,
         values: &[f64],
-    ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+    ) -> Result<(DVector<f64>, DMatrix<f64>), EvaluationError> {
         let (r, j) = self.problem.evaluate_full(values, true)?;
         Ok((r, j.expect("Jacobian requested")))
     }
@@ -127,18 +127,18 @@ struct Evaluated {
 
 impl Problem<'_> {
     /// The model at parameter values `x` (file units).
-    pub(super) fn arm_at(&self, x: &[f64]) -> Result<Arm, String> {
+    pub(super) fn arm_at(&self, x: &[f64]) -> Result<Arm, EvaluationError> {
         let spec = parameters::spec_with(&self.table, &self.params, x)?;
-        let robot = Robot::from_spec(&spec, "robot description").map_err(|e| e.to_string())?;
-        Arm::from_description(robot).map_err(|e| e.to_string())
+        let robot = Robot::from_spec(&spec, "robot description")?;
+        Ok(Arm::from_description(robot)?)
     }
 
     /// Residuals over the train trials at `x`: one model solve per trial, kept for the Jacobian.
-    pub(super) fn residuals_at(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+    pub(super) fn residuals_at(&mut self, x: &[f64]) -> Result<DVector<f64>, EvaluationError> {
         self.last = None;
         let arm = self.arm_at(x)?;
         let (objective, forward) = (self.objective, &self.forward);
-        let points: Vec<Result<TrialPoint, String>> = self
+        let points: Vec<Result<TrialPoint, EvaluationError>> = self
             .trials
             .par_iter()
             .zip(&self.warm)
@@ -166,7 +166,7 @@ impl Problem<'_> {
 
     /// The Jacobian of the residuals at `x`, from the solutions of the last evaluation when it was
     /// at `x` (otherwise `x` is evaluated first).
-    pub(super) fn jacobian_at(&mut self, x: &[f64]) -> Result<DMatrix<f64>, String> {
+    pub(super) fn jacobian_at(&mut self, x: &[f64]) -> Result<DMatrix<f64>, EvaluationError> {
         if self.last.as_ref().is_none_or(|l| l.x != x) {
             self.residuals_at(x)?;
         }
@@ -194,7 +194,7 @@ impl Problem<'_> {
         &mut self,
         x: &[f64],
         jacobian: bool,
-    ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), String> {
+    ) -> Result<lm::Evaluation, EvaluationError> {
         let r = self.residuals_at(x)?;
         let j = if jacobian {
             Some(self.jacobian_at(x)?)
@@ -206,15 +206,13 @@ impl Problem<'_> {
 }
 
 impl lm::LeastSquares for Problem<'_> {
-    fn evaluate(
-        &mut self,
-        x: &[f64],
-        jacobian: bool,
-    ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), String> {
+    type Error = EvaluationError;
+
+    fn evaluate(&mut self, x: &[f64], jacobian: bool) -> Result<lm::Evaluation, EvaluationError> {
         self.evaluate_full(x, jacobian)
     }
 
-    fn jacobian_at_last(&mut self, x: &[f64]) -> Result<DMatrix<f64>, String> {
+    fn jacobian_at_last(&mut self, x: &[f64]) -> Result<DMatrix<f64>, EvaluationError> {
         self.jacobian_at(x)
     }
 
