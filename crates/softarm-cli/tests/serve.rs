@@ -166,7 +166,7 @@ fn forward_equals_the_library() {
 
 /// The drawn shape follows the chain: each backbone starts at the previous module's end and ends
 /// at its own (`ends_mm`), one axis per chamber, the requested number of rings, and a chamber axis
-/// as long as the model's chamber length (the polyline of 200 chords: ≤ 1e-4 relative).
+/// as long as the deformed chamber's fibre (the polyline of 200 chords: ≤ 1e-4 relative).
 #[test]
 fn shape_follows_the_chain() {
     let server = serve(&[]);
@@ -195,7 +195,11 @@ fn shape_follows_the_chain() {
         assert_eq!(axes.len(), robot.modules[n].chambers.len());
         let q: Vec<f64> = floats(&got["modules"][n]["q"]);
         let c = robot.modules[n].chambers[0].centre_m();
-        let l_model = q[2] - (c[0] * q[0] - c[2] * q[1]);
+        // The axis runs through the deformed chamber: Rivlin's fibre through the chamber centre,
+        // of stretch λ_a = √(λ1² + 2λ1η), η = −(Θx X − Θz Z)/l (MODEL.md §3).
+        let lambda1 = q[2] / robot.modules[n].length_m;
+        let eta = -(c[0] * q[0] - c[2] * q[1]) / q[2];
+        let l_model = robot.modules[n].length_m * (lambda1 * lambda1 + 2.0 * lambda1 * eta).sqrt();
         let a = floats(&axes[0]);
         let l_drawn: f64 = a
             .chunks(3)
