@@ -1,4 +1,4 @@
-//! Benchmarks of the hot paths (STYLE.md practice 12; targets from issues 2 and 3):
+//! Benchmarks of the hot paths (targets: the README's Speed table):
 //!
 //! | benchmark | target |
 //! |---|---|
@@ -21,7 +21,8 @@ use nalgebra::SVector;
 use num_dual::{gradient, DualSVec64};
 use rayon::prelude::*;
 use softarm::kinematics::Arc;
-use softarm::loads::{ArmFrames, Loads};
+use softarm::kinematics::ArmFrames;
+use softarm::loads::Loads;
 use softarm::math::Vec3;
 use softarm::statics::{Arm, ForwardOptions};
 use softarm::{Robot, SectionMode};

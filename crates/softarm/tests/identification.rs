@@ -1,11 +1,11 @@
-//! Identification (issue 4): Jacobians against finite differences through the solvers, recovery
+//! Identification: Jacobians against finite differences through the solvers, recovery
 //! of known parameters from synthetic noisy data (both objectives, one and two modules), and the
 //! errors for bad input.
 
 use softarm::dataset::{DataSet, ModuleRecord, Split, TipLoad, Trial};
 use softarm::identification::{
-    identify, train_indices, IdentificationError, IdentificationProblem, IdentifyOptions,
-    LmTermination, Objective, ParameterRequest, TrainSelection,
+    identify, train_indices, EvaluationError, IdentificationError, IdentificationProblem,
+    IdentifyOptions, LmTermination, Objective, ParameterRequest, TrainSelection,
 };
 use softarm::statics::{Arm, ForwardOptions};
 use softarm::{Robot, RobotSpec};
@@ -222,6 +222,26 @@ fn recovers(
         result.rms < result.start_rms,
         "{objective:?}: no improvement"
     );
+    // One forward solve per train trial at the start and at each point the solver tries (at most
+    // one per step); an accepted point gets its Jacobian from that solve. Solving it again for
+    // the Jacobian would add one solve per trial and accepted step (jacobian_evaluations − 1),
+    // more than this bound allows once two steps are accepted.
+    let (n, steps) = (train.len(), result.iterations);
+    match objective {
+        Objective::Position => {
+            assert!(
+                result.jacobian_evaluations >= 3,
+                "fewer than two accepted steps: {result:?}"
+            );
+            assert!(
+                result.forward_solves <= n * (1 + steps),
+                "{} forward solves for {n} trials and {steps} steps ({} accepted)",
+                result.forward_solves,
+                result.jacobian_evaluations - 1
+            );
+        }
+        Objective::Pressure => assert_eq!(result.forward_solves, 0),
+    }
     for (p, &t) in result.parameters.iter().zip(truth_values) {
         assert!(
             p.std_error.is_finite() && p.std_error > 0.0,
@@ -289,11 +309,62 @@ fn recovers_known_parameters_two_modules_both_objectives() {
     };
     let fit = "youngs_modulus_kpa@each,twist_deg@1";
     let values = [48.0, 36.0, truth_twist];
-    // 15 trials: the issue's identification size.
+    // 15 trials: the identification size of the speed target (README, Speed).
     let data = synthetic(&truth, 15, 12e3, 100.0, 0.0, 21);
     recovers(&start, &data, fit, Objective::Pressure, &values, 0.2);
     let data = synthetic(&truth, 15, 12e3, 0.0, 5e-5, 22);
     recovers(&start, &data, fit, Objective::Position, &values, 0.2);
+}
+
+/// A parameter point where the model cannot be evaluated is a typed error: an invalid
+/// description names the field, a trial the solver could not solve names the trial.
+#[test]
+fn evaluation_errors_are_typed() {
+    let spec = builtin_spec("stiff-flop-module");
+    let data = small_data();
+    let train: Vec<usize> = (0..data.rows.len()).collect();
+    for objective in [Objective::Pressure, Objective::Position] {
+        let options = IdentifyOptions {
+            objective,
+            ..IdentifyOptions::default()
+        };
+        let requests = ParameterRequest::parse_list("youngs_modulus_kpa").unwrap();
+        let mut problem =
+            IdentificationProblem::new(&spec, &data, &train, &requests, &options).unwrap();
+        let e = problem.residuals(&[-5.0]).unwrap_err();
+        assert!(
+            matches!(e, EvaluationError::Description(_)),
+            "{objective:?}: {e:?}"
+        );
+        assert!(e.to_string().contains("youngs_modulus_kpa"), "{e}");
+        // A module 1e-3 as long cannot reach the measured tracked points (pressure objective);
+        // forward statics with one Newton iteration does not converge (position objective).
+        let options = IdentifyOptions {
+            forward: ForwardOptions {
+                max_iterations: 1,
+                ..ForwardOptions::default()
+            },
+            ..options
+        };
+        let requests = ParameterRequest::parse_list("length_mm").unwrap();
+        let mut problem =
+            IdentificationProblem::new(&spec, &data, &train, &requests, &options).unwrap();
+        let length = match objective {
+            Objective::Pressure => 0.044,
+            Objective::Position => 44.0,
+        };
+        match problem.residuals(&[length]) {
+            Err(EvaluationError::Trial { trial, solver, .. }) => {
+                assert_eq!(trial, data.rows[0].id);
+                let want = match objective {
+                    Objective::Pressure => "inverse statics",
+                    Objective::Position => "forward statics",
+                };
+                assert_eq!(solver, want);
+            }
+            other => panic!("{objective:?}: {other:?}"),
+        }
+    }
 }
 
 fn small_data() -> DataSet {

@@ -1,8 +1,8 @@
 //! Bounded Levenberg–Marquardt for small least-squares problems.
 //!
 //! Written here because the released crates do not fit: `levenberg-marquardt` 0.15 needs
-//! nalgebra 0.34 (a second, incompatible matrix type next to our 0.35) and argmin has no LM
-//! (`../shared/ECOSYSTEM.md`). Method: Marquardt's scaled damping `(JᵀJ + μ diag(JᵀJ)) δ = −Jᵀr`
+//! nalgebra 0.34 (a second, incompatible matrix type next to our 0.35) and argmin has no LM.
+//! Method: Marquardt's scaled damping `(JᵀJ + μ diag(JᵀJ)) δ = −Jᵀr`
 //! (invariant to the parameters' units), Nielsen's update of μ from the gain ratio, and bounds by
 //! projection with an active set: a parameter on a bound whose gradient pushes outward is held
 //! for the step, so the step in the free parameters is still a descent step.
@@ -104,15 +104,24 @@ pub struct LmResult {
     pub termination: LmTermination,
 }
 
+/// Residuals at a point and, when requested, their Jacobian `∂r/∂x`.
+pub type Evaluation = (DVector<f64>, Option<DMatrix<f64>>);
+
 /// The problem: residuals and, on request, the Jacobian at x. `Err` = the model cannot be
 /// evaluated there (the step is rejected; at the start it is the caller's error).
 pub trait LeastSquares {
+    /// Why the problem cannot be evaluated at a point.
+    type Error;
+
     /// Residuals at x; with `jacobian`, also `∂r/∂x`.
-    fn evaluate(
-        &mut self,
-        x: &[f64],
-        jacobian: bool,
-    ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), String>;
+    fn evaluate(&mut self, x: &[f64], jacobian: bool) -> Result<Evaluation, Self::Error>;
+
+    /// `∂r/∂x` at x, called right after `evaluate(x, false)` succeeded: a problem that keeps the
+    /// model solutions of that evaluation forms the Jacobian from them instead of solving again.
+    fn jacobian_at_last(&mut self, x: &[f64]) -> Result<DMatrix<f64>, Self::Error> {
+        let (_, j) = self.evaluate(x, true)?;
+        Ok(j.expect("Jacobian requested"))
+    }
 
     /// Called after a step is accepted (warm starts).
     fn accept(&mut self) {}
@@ -122,13 +131,13 @@ pub trait LeastSquares {
 ///
 /// # Errors
 /// The problem's message when it cannot be evaluated at `x0`.
-pub fn minimize(
-    problem: &mut impl LeastSquares,
+pub fn minimize<P: LeastSquares>(
+    problem: &mut P,
     x0: &[f64],
     lower: &[f64],
     upper: &[f64],
     options: &LmOptions,
-) -> Result<LmResult, String> {
+) -> Result<LmResult, P::Error> {
     let (r0, j0) = problem.evaluate(x0, true)?;
     problem.accept();
     Ok(minimize_from(
@@ -216,15 +225,15 @@ pub fn minimize_from(
             _ => (-1.0, None),
         };
         match r_new {
-            Some((_, c)) if rho > 0.0 => {
+            Some((r_acc, c)) if rho > 0.0 => {
                 let decrease = cost - c;
-                let (r_acc, jac) = match problem.evaluate(&x_new, true) {
+                // The Jacobian at the point just evaluated: the residuals are those of that
+                // evaluation, the model is not solved again.
+                let jac = match problem.jacobian_at_last(&x_new) {
                     // A Jacobian with a number that is not finite would poison every later step.
-                    Ok((r2, Some(j2))) if r2.iter().chain(j2.iter()).all(|v| v.is_finite()) => {
-                        (r2, j2)
-                    }
+                    Ok(j2) if j2.iter().all(|v| v.is_finite()) => j2,
                     _ => {
-                        // Evaluated once without the Jacobian but not with it: treat as rejected.
+                        // The residuals could be evaluated but not the Jacobian: treat as rejected.
                         mu = Some(mu_now * nu);
                         nu *= 2.0;
                         continue;
@@ -268,16 +277,61 @@ mod tests {
     /// Rosenbrock as least squares: r = (10 (x2 − x1²), 1 − x1); minimum (1, 1).
     struct Rosenbrock;
     impl LeastSquares for Rosenbrock {
-        fn evaluate(
-            &mut self,
-            x: &[f64],
-            jacobian: bool,
-        ) -> Result<(DVector<f64>, Option<DMatrix<f64>>), String> {
+        type Error = std::convert::Infallible;
+        fn evaluate(&mut self, x: &[f64], jacobian: bool) -> Result<Evaluation, Self::Error> {
             let r = DVector::from_vec(vec![10.0 * (x[1] - x[0] * x[0]), 1.0 - x[0]]);
             let j =
                 jacobian.then(|| DMatrix::from_row_slice(2, 2, &[-20.0 * x[0], 10.0, -1.0, 0.0]));
             Ok((r, j))
         }
+    }
+
+    /// Rosenbrock counting its residual evaluations, with a Jacobian from the last evaluation.
+    #[derive(Default)]
+    struct CountingRosenbrock {
+        evaluations: usize,
+        last: Option<Vec<f64>>,
+    }
+    impl LeastSquares for CountingRosenbrock {
+        type Error = std::convert::Infallible;
+        fn evaluate(&mut self, x: &[f64], jacobian: bool) -> Result<Evaluation, Self::Error> {
+            self.evaluations += 1;
+            self.last = Some(x.to_vec());
+            Rosenbrock.evaluate(x, jacobian)
+        }
+        fn jacobian_at_last(&mut self, x: &[f64]) -> Result<DMatrix<f64>, Self::Error> {
+            assert_eq!(
+                self.last.as_deref(),
+                Some(x),
+                "not the point evaluated last"
+            );
+            Ok(Rosenbrock.evaluate(x, true)?.1.expect("Jacobian requested"))
+        }
+    }
+
+    #[test]
+    fn an_accepted_point_is_evaluated_once() {
+        let inf = f64::INFINITY;
+        let mut problem = CountingRosenbrock::default();
+        let res = minimize(
+            &mut problem,
+            &[-1.2, 1.0],
+            &[-inf, -inf],
+            &[inf, inf],
+            &LmOptions::default(),
+        )
+        .unwrap();
+        assert!(res.termination.converged(), "{:?}", res.termination);
+        let accepted = res.jacobian_evaluations - 1;
+        assert!(accepted >= 5, "{accepted} accepted steps");
+        // The start, then at most one evaluation per step; evaluating an accepted point again for
+        // its Jacobian would add `accepted`.
+        assert!(
+            problem.evaluations <= 1 + res.iterations,
+            "{} evaluations for {} steps ({accepted} accepted)",
+            problem.evaluations,
+            res.iterations
+        );
     }
 
     #[test]
