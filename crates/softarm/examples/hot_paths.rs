@@ -1,0 +1,165 @@
+//! A deterministic loop over the model's hot calls, for instruction counts under callgrind
+//! (load-independent, unlike wall-clock benchmarks on a shared machine):
+//!
+//! ```text
+//! cargo build --release -p softarm --example hot_paths
+//! valgrind --tool=callgrind --callgrind-out-file=/dev/null target/release/examples/hot_paths energy_closed 0
+//! valgrind --tool=callgrind --callgrind-out-file=/dev/null target/release/examples/hot_paths energy_closed 1000
+//! ```
+//!
+//! The difference of the two totals (`Collected`), divided by the iteration count, is the count
+//! per call. Calls: `energy_closed`, `energy_chord` (W_S + Σ W_C and its q-gradient of one module,
+//! the f64 path), `energy_closed_dual`, `energy_chord_dual` (the same through num-dual's
+//! `gradient`), `inverse_closed`, `inverse_chord` (one two-module pose), `forward_closed` (one
+//! two-module pose from the straight pose). Without arguments every call runs 20 times (a smoke
+//! run in well under a second) and the example prints a checksum.
+
+use std::hint::black_box;
+
+use nalgebra::SVector;
+use num_dual::{gradient, DualSVec64};
+use softarm::kinematics::Arc;
+use softarm::loads::{ArmFrames, Loads};
+use softarm::math::Vec3;
+use softarm::statics::{Arm, ForwardOptions};
+use softarm::Robot;
+
+/// Two closed-section triad modules (the `closed_2_modules` arm of `benches/model.rs`).
+const CLOSED_2: &str = r#"
+name = "closed-triad-2"
+gravity_m_s2 = [0.0, -9.81, 0.0]
+section = "closed"
+
+[[module]]
+length_mm = 20.0
+outer_radius_mm = 14.1
+passage_radius_mm = 2.5
+youngs_modulus_kpa = 17.324
+mass_g = 6.0
+twist_deg = -31.2
+[module.chamber_triad]
+axis_radius_mm = 8.0
+inner_radius_mm = 2.0
+outer_radius_mm = 3.0
+braid_angle_deg = 89.9
+[[module.tip_body]]
+mass_g = 3.0
+offset_mm = [0.0, 4.0, 0.0]
+
+[[module]]
+length_mm = 25.0
+outer_radius_mm = 14.1
+passage_radius_mm = 2.5
+youngs_modulus_kpa = 17.324
+mass_g = 5.0
+twist_deg = 2.4
+[module.chamber_triad]
+axis_radius_mm = 8.0
+inner_radius_mm = 2.0
+outer_radius_mm = 3.0
+braid_angle_deg = 89.9
+"#;
+
+/// q of module n from (θ, φ, λ).
+fn q_of(arm: &Arm, n: usize, theta: f64, phi: f64, lambda: f64) -> Vec3<f64> {
+    let l = lambda * arm.robot().modules[n].length_m;
+    Arc {
+        kappa_per_m: theta / l,
+        phi_rad: phi,
+        length_m: l,
+    }
+    .to_q()
+}
+
+/// World tips of the bent two-module pose of the benchmarks.
+fn pose(arm: &Arm) -> Vec<[f64; 3]> {
+    let qs = [q_of(arm, 0, 0.3, 0.7, 1.05), q_of(arm, 1, 0.25, -1.2, 1.1)];
+    ArmFrames::new(arm.robot(), &qs)
+        .tips
+        .iter()
+        .map(|t| [t.translation[0], t.translation[1], t.translation[2]])
+        .collect()
+}
+
+/// Runs `call` `iterations` times; returns a checksum of its results.
+fn run(call: &str, iterations: usize, closed: &Arm, chord: &Arm) -> f64 {
+    let none = Loads::none();
+    let mut sum = 0.0;
+    match call {
+        "energy_closed" | "energy_chord" => {
+            let arm = if call == "energy_closed" { closed } else { chord };
+            let q = q_of(arm, 0, 0.3, 0.7, 1.05);
+            for _ in 0..iterations {
+                sum += arm.elastic_energy_gradient(0, black_box(&q)).1[0];
+            }
+        }
+        "energy_closed_dual" | "energy_chord_dual" => {
+            let arm = if call == "energy_closed_dual" {
+                closed
+            } else {
+                chord
+            };
+            let q = q_of(arm, 0, 0.3, 0.7, 1.05);
+            for _ in 0..iterations {
+                let (_, g) = gradient(
+                    |q: SVector<DualSVec64<3>, 3>| arm.elastic_energy(0, &q),
+                    black_box(&q),
+                );
+                sum += g[0];
+            }
+        }
+        "inverse_closed" | "inverse_chord" => {
+            let arm = if call == "inverse_closed" {
+                closed
+            } else {
+                chord
+            };
+            let tips = pose(arm);
+            for _ in 0..iterations {
+                let s = arm.inverse_statics(black_box(&tips), &none).unwrap();
+                sum += s.modules[0].pressures_pa[0];
+            }
+        }
+        "forward_closed" => {
+            let p = [[6e3, 2e3, 4e3], [3e3, 7e3, 1e3]];
+            let options = ForwardOptions::default();
+            for _ in 0..iterations {
+                let s = closed
+                    .forward_statics(black_box(&p), &none, &options)
+                    .unwrap();
+                assert!(s.converged);
+                sum += s.tips_world_m[1][0];
+            }
+        }
+        other => {
+            eprintln!("unknown call {other}");
+            std::process::exit(2);
+        }
+    }
+    sum
+}
+
+fn main() {
+    let closed = Arm::from_description(Robot::from_toml_str(CLOSED_2, "closed").unwrap()).unwrap();
+    let chord = Arm::from_description(Robot::load("stiff-flop-2016").unwrap()).unwrap();
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if let [call, iterations] = args.as_slice() {
+        let Ok(n) = iterations.parse::<usize>() else {
+            eprintln!("the iteration count must be a whole number, not {iterations}");
+            std::process::exit(2);
+        };
+        println!("{call} × {n}: {:e}", run(call, n, &closed, &chord));
+        return;
+    }
+    for call in [
+        "energy_closed",
+        "energy_chord",
+        "energy_closed_dual",
+        "energy_chord_dual",
+        "inverse_closed",
+        "inverse_chord",
+        "forward_closed",
+    ] {
+        println!("{call}: {:e}", run(call, 20, &closed, &chord));
+    }
+}
