@@ -87,7 +87,11 @@ fn run(call: &str, iterations: usize, closed: &Arm, chord: &Arm) -> f64 {
     let mut sum = 0.0;
     match call {
         "energy_closed" | "energy_chord" => {
-            let arm = if call == "energy_closed" { closed } else { chord };
+            let arm = if call == "energy_closed" {
+                closed
+            } else {
+                chord
+            };
             let q = q_of(arm, 0, 0.3, 0.7, 1.05);
             for _ in 0..iterations {
                 sum += arm.elastic_energy_gradient(0, black_box(&q)).1[0];

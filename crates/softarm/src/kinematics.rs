@@ -295,8 +295,15 @@ fn position_jacobian<S: Scalar>(tx: S, tz: S, l: S, sc: S, cc: S, dsc: S, dcc: S
 
 /// Arc length of a chamber \[m\]: `l_j = l − r_Cj (Θx cos ψ_j + Θz sin ψ_j)` (linear in q).
 pub fn chamber_length<S: Scalar>(q: &Vec3<S>, chamber: &Chamber) -> S {
-    let g = chamber_length_gradient(chamber);
-    q[0] * c::<S>(g[0]) + q[1] * c::<S>(g[1]) + q[2]
+    chamber_length_from_gradient(q, &chamber_length_gradient(chamber))
+}
+
+/// `l_j = ∂l_j/∂q · q` \[m\] from a precomputed [`chamber_length_gradient`]: the definition of
+/// the chamber length (and, divided by `l_i`, of the chamber stretch `λ_j`) that every
+/// evaluation uses.
+#[inline]
+pub fn chamber_length_from_gradient<S: Scalar>(q: &Vec3<S>, gradient: &[f64; 3]) -> S {
+    q[0] * c::<S>(gradient[0]) + q[1] * c::<S>(gradient[1]) + q[2]
 }
 
 /// `∂l_j/∂q` = `(−r_C cos ψ, −r_C sin ψ, 1)`.

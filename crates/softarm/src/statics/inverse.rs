@@ -195,14 +195,11 @@ impl Arm {
         b: &Vec3<f64>,
     ) -> Result<Vec3<f64>, StaticsError> {
         if let Some((g_inv_t, chamber_of)) = &self.direct_solve[n] {
-            let il = 1.0 / self.robot.modules[n].length_m;
             let x = g_inv_t * b;
             let mut p = Vec3::zeros();
             for k in 0..CHANNELS {
                 let j = chamber_of[k];
-                let g = &self.length_gradients[n][j];
-                let lambda = (q[0] * g[0] + q[1] * g[1] + q[2]) * il;
-                p[k] = x[k] / self.chambers[n][j].dvolume_dlength(lambda);
+                p[k] = x[k] / self.chambers[n][j].dvolume_dlength(self.stretch(n, j, q));
             }
             return Ok(p);
         }

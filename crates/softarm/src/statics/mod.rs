@@ -16,7 +16,7 @@
 use crate::body::Body;
 use crate::chamber::ChamberGeometry;
 use crate::error::DomainError;
-use crate::kinematics::{chamber_length, chamber_length_gradient};
+use crate::kinematics::{chamber_length_from_gradient, chamber_length_gradient};
 use crate::loads::{generalized_forces_and_frames, loads_potential, ArmFrames, Loads};
 use crate::math::{Scalar, Vec3};
 use crate::robot::{Robot, CHANNELS};
@@ -142,14 +142,29 @@ pub struct ModuleEnergies {
     pub grad_elastic_q: [f64; 3],
 }
 
-/// `l_j = ∂l_j/∂q · q` (linear in q).
-#[inline]
-fn chamber_length_with(q: &Vec3<f64>, g: &[f64; 3]) -> f64 {
-    q[0] * g[0] + q[1] * g[1] + q[2]
+/// `f(λ) = W_C(λ) − p v_C(λ)` of one chamber and its first two derivatives in the stretch
+/// (the second only for `order` 2), in f64: the closed-form first derivative
+/// ([`ChamberGeometry::energy_volume_derivatives`]) for order ≤ 1, f64 second-order duals in the
+/// single variable λ through the definition ([`ChamberGeometry::energy_and_volume`]) for order 2.
+#[inline(always)]
+fn chamber_expansion(
+    geo: &ChamberGeometry,
+    lambda: f64,
+    pressure_pa: f64,
+    order: usize,
+) -> [f64; 3] {
+    if order <= 1 {
+        let [w, dw, v, dv] = geo.energy_volume_derivatives(lambda);
+        return [w - pressure_pa * v, dw - pressure_pa * dv, 0.0];
+    }
+    let x = num_dual::Dual2_64::from(lambda).derivative();
+    let (w, v) = geo.energy_and_volume(x);
+    let f = w - v * pressure_pa;
+    [f.re, f.v1, f.v2]
 }
 
-/// `W_C(λ) − p v_C(λ)` of one chamber. For first- and second-order scalars it is evaluated on
-/// f64 second-order duals in the single variable λ (linear in q) and lifted once — exact to
+/// `W_C(λ) − p v_C(λ)` of one chamber. For first- and second-order scalars it is expanded in f64
+/// in the single variable λ (linear in q, [`chamber_expansion`]) and lifted once — exact to
 /// second order and ~3× cheaper than carrying 3-variable duals through the chamber formulas.
 #[inline]
 fn chamber_term<S: Scalar>(geo: &ChamberGeometry, lambda: S, pressure_pa: f64) -> S {
@@ -157,14 +172,8 @@ fn chamber_term<S: Scalar>(geo: &ChamberGeometry, lambda: S, pressure_pa: f64) -
         let (w, v) = geo.energy_and_volume(lambda);
         return w - v * S::from(pressure_pa);
     }
-    if S::NDERIV == 1 {
-        let [w, dw, v, dv] = geo.energy_volume_derivatives(lambda.re());
-        return crate::math::lift2(lambda, w - pressure_pa * v, dw - pressure_pa * dv, 0.0);
-    }
-    let x = num_dual::Dual2_64::from(lambda.re()).derivative();
-    let (w, v) = geo.energy_and_volume(x);
-    let f = w - v * pressure_pa;
-    crate::math::lift2(lambda, f.re, f.v1, f.v2)
+    let [f0, f1, f2] = chamber_expansion(geo, lambda.re(), pressure_pa, S::NDERIV);
+    crate::math::lift2(lambda, f0, f1, f2)
 }
 
 impl Arm {
@@ -376,8 +385,7 @@ impl Arm {
     /// Stretch `λ_j = l_j / l_i` of chamber j of module n (precomputed `∂l_j/∂q`).
     #[inline]
     fn stretch<S: Scalar>(&self, n: usize, j: usize, q: &Vec3<S>) -> S {
-        let g = &self.length_gradients[n][j];
-        (q[0] * S::from(g[0]) + q[1] * S::from(g[1]) + q[2])
+        chamber_length_from_gradient(q, &self.length_gradients[n][j])
             * S::from(1.0 / self.robot.modules[n].length_m)
     }
 
@@ -466,35 +474,63 @@ impl Arm {
             });
         }
         let mut t = self.body(n).energy_taylor_q(q0, order);
+        self.add_chamber_terms(
+            n,
+            q0,
+            pressures_pa,
+            order,
+            &mut t.value,
+            &mut t.grad,
+            &mut t.hess,
+        );
+        Some(t)
+    }
+
+    /// Adds `Σ_j (W_C,j − p v_C,j)` of module n to a value, gradient and (order 2) Hessian in q,
+    /// from each chamber's expansion in its stretch `λ_j` (linear in q): `∂λ_j/∂q = g_j/l_i`,
+    /// so the gradient gains `f′ g_j/l_i` and the Hessian `f″ g_j g_jᵀ/l_i²`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn add_chamber_terms(
+        &self,
+        n: usize,
+        q0: [f64; 3],
+        pressures_pa: &[f64; CHANNELS],
+        order: usize,
+        value: &mut f64,
+        grad: &mut [f64; 3],
+        hess: &mut [f64; 6],
+    ) {
         let m = &self.robot.modules[n];
         let il = 1.0 / m.length_m;
+        let q = Vec3::from(q0);
+        // Σ_j f′(λ_j) ∂l_j/∂q (times 1/l_i below); ∂l_j/∂l = 1.
+        let mut gl = [0.0; 3];
         for ((ch, geo), g) in m
             .chambers
             .iter()
             .zip(&self.chambers[n])
             .zip(&self.length_gradients[n])
         {
-            let lam = (g[0] * q0[0] + g[1] * q0[1] + q0[2]) * il;
-            let p = pressures_pa[ch.channel];
-            let x = num_dual::Dual2_64::from(lam).derivative();
-            let (w, v) = geo.energy_and_volume(x);
-            let f = w - v * p;
-            t.value += f.re;
-            let (f1, f2) = (f.v1, f.v2);
-            for i in 0..3 {
-                t.grad[i] += f1 * g[i] * il;
-            }
+            let lambda = chamber_length_from_gradient(&q, g) * il;
+            let [f0, f1, f2] = chamber_expansion(geo, lambda, pressures_pa[ch.channel], order);
+            *value += f0;
+            gl[0] += f1 * g[0];
+            gl[1] += f1 * g[1];
+            gl[2] += f1;
             if order == 2 {
                 let mut idx = 0;
-                for i in 0..3 {
-                    for j in i..3 {
-                        t.hess[idx] += f2 * g[i] * g[j] * il * il;
+                for a in 0..3 {
+                    for b in a..3 {
+                        hess[idx] += f2 * g[a] * g[b] * il * il;
                         idx += 1;
                     }
                 }
             }
         }
-        Some(t)
+        for i in 0..3 {
+            grad[i] += gl[i] * il;
+        }
     }
 
     /// Value and gradient in q of `W_S + Σ_j (W_C,j − p v_C,j)` (exact body form), in f64: the
@@ -517,27 +553,7 @@ impl Arm {
             );
             (v, [g[0], g[1], g[2]])
         };
-        let il = 1.0 / m.length_m;
-        // Σ_j f′(λ_j) ∂l_j/∂q (times 1/l_i below); ∂l_j/∂l = 1.
-        let mut gl = [0.0; 3];
-        for ((ch, geo), g) in m
-            .chambers
-            .iter()
-            .zip(&self.chambers[n])
-            .zip(&self.length_gradients[n])
-        {
-            let lam = (g[0] * q0[0] + g[1] * q0[1] + q0[2]) * il;
-            let p = pressures_pa[ch.channel];
-            let [w, dw, v, dv] = geo.energy_volume_derivatives(lam);
-            value += w - p * v;
-            let f1 = dw - p * dv;
-            gl[0] += f1 * g[0];
-            gl[1] += f1 * g[1];
-            gl[2] += f1;
-        }
-        for i in 0..3 {
-            grad[i] += gl[i] * il;
-        }
+        self.add_chamber_terms(n, q0, pressures_pa, 1, &mut value, &mut grad, &mut [0.0; 6]);
         (value, grad)
     }
 
@@ -609,8 +625,13 @@ impl Arm {
 
     fn module_energies_unchecked(&self, n: usize, q: &Vec3<f64>) -> ModuleEnergies {
         let m = &self.robot.modules[n];
-        let lengths: Vec<f64> = m.chambers.iter().map(|ch| chamber_length(q, ch)).collect();
-        let stretches: Vec<f64> = lengths.iter().map(|l| l / m.length_m).collect();
+        let lengths: Vec<f64> = self.length_gradients[n]
+            .iter()
+            .map(|g| chamber_length_from_gradient(q, g))
+            .collect();
+        let stretches: Vec<f64> = (0..m.chambers.len())
+            .map(|j| self.stretch(n, j, q))
+            .collect();
         let geo = &self.chambers[n];
         let (_, grad_q) = gradient(|q: SVector<DualSVec64<3>, 3>| self.elastic_energy(n, &q), q);
         let grad_l = self.channel_map[n].1.transpose() * grad_q;
@@ -648,13 +669,14 @@ impl Arm {
     pub fn pressure_matrix(&self, n: usize, q: &Vec3<f64>) -> M3 {
         let m = &self.robot.modules[n];
         let mut a = M3::zeros();
-        for ((ch, geo), g) in m
+        for (j, ((ch, geo), g)) in m
             .chambers
             .iter()
             .zip(&self.chambers[n])
             .zip(&self.length_gradients[n])
+            .enumerate()
         {
-            let dv = geo.dvolume_dlength(chamber_length_with(q, g) / m.length_m);
+            let dv = geo.dvolume_dlength(self.stretch(n, j, q));
             for i in 0..3 {
                 a[(i, ch.channel)] += dv * g[i];
             }
