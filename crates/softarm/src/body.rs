@@ -26,16 +26,6 @@ pub struct Body<'a> {
     pub form: BodyEnergyForm,
 }
 
-/// `J(η0, R) / (π R²)`: the disc integral of `I1 − 3` per unit area (see module docs).
-pub fn disc_integral_per_area<S: Scalar>(lambda1: S, kappa_sq: S, eta0: S, radius_m: f64) -> S {
-    let two = c::<S>(2.0);
-    let beta1 = S::one() + two * eta0 / lambda1;
-    let g2 = c::<S>(4.0 * radius_m * radius_m) * kappa_sq / (lambda1 * lambda1);
-    lambda1 * lambda1 - two
-        + two * lambda1 * eta0
-        + two / (lambda1 * lambda1 * (beta1 + (beta1 * beta1 - g2).sqrt()))
-}
-
 impl Body<'_> {
     /// Checks `λ1 + 2η > 0` on the whole section (`κ r_So < λ1/2`, MODEL.md §7).
     pub fn check(&self, q: &Vec3<f64>) -> Result<(), DomainError> {
@@ -68,99 +58,114 @@ impl Body<'_> {
         }
     }
 
-    /// `∫_Ω (I1 − 3) dA` \[m²\] by the section's resolved mode.
+    /// The flexure coordinates `y = (λ1, a_X, a_Z) = (l/l_i, −Θx/l, Θz/l)` of q: the module's
+    /// axial stretch and the gradient `a` of `η = a·P` over the section \[1/m\] (`|a| = κ`).
+    pub fn flexure_coordinates<S: Scalar>(&self, q: &Vec3<S>) -> (S, [S; 2]) {
+        let l = q[2];
+        let inv_l = l.recip();
+        (
+            l / c::<S>(self.initial_length_m),
+            [-(q[0] * inv_l), q[1] * inv_l],
+        )
+    }
+
+    /// `∫_Ω (I1 − 3) dA` \[m²\] by the section's resolved mode — the definition of the exact body
+    /// energy (`W_S = (E/6) l_i` times this).
     ///
     /// Σ over the section of `λ1² − 2 + 2λ1η + 1/(λ1(λ1 + 2η))` =
     /// `(λ1² − 2) A + 2 λ1 a·m1 + K/λ1`, `K = ∫ dA/(λ1 + 2η)` by the closed form of the discs or the
-    /// chord (boundary) rule. As a function of `y = (λ1, a_X, a_Z)` its value and derivatives are
-    /// formed in f64 from K's and lifted once (exact to second order).
+    /// chord (boundary) rule ([`Section::inverse_integral`], which expands K in f64 and lifts it
+    /// once for first- and second-order scalars).
     pub fn section_integral<S: Scalar>(&self, q: &Vec3<S>) -> S {
         let sec = self.section;
-        let l = q[2];
-        let lambda1 = l / c::<S>(self.initial_length_m);
-        let inv_l = l.recip();
-        let a = [-(q[0] * inv_l), q[1] * inv_l];
-        if S::NDERIV > 2 {
-            let m = sec.first_moment_m3;
-            return (lambda1 * lambda1 - c::<S>(2.0)) * c::<S>(sec.area_m2)
-                + c::<S>(2.0) * lambda1 * (a[0] * c::<S>(m[0]) + a[1] * c::<S>(m[1]))
-                + sec.inverse_integral(lambda1, a) / lambda1;
-        }
-        let y = [lambda1.re(), a[0].re(), a[1].re()];
-        self.integral_taylor_y(y, S::NDERIV).lift(lambda1, a, y)
-    }
-
-    /// `∫_Ω (I1 − 3) dA` as a [`Taylor3`] in `y = (λ1, a_X, a_Z)` (f64).
-    pub fn integral_taylor_y(&self, y: [f64; 3], order: usize) -> Taylor3 {
-        let sec = self.section;
+        let (lambda1, a) = self.flexure_coordinates(q);
         let m = sec.first_moment_m3;
-        let k = sec.inverse_taylor(y, order);
-        let (lam, area) = (y[0], sec.area_m2);
-        let am = y[1] * m[0] + y[2] * m[1];
-        let il = 1.0 / lam;
-        let value = (lam * lam - 2.0) * area + 2.0 * lam * am + k.value * il;
-        let (kg, kh) = (k.grad, k.hess);
-        // I_λ = 2λA + 2a·m + K_λ/λ − K/λ²;  I_a = 2λ m + K_a/λ.
-        let grad = [
-            2.0 * lam * area + 2.0 * am + kg[0] * il - k.value * il * il,
-            2.0 * lam * m[0] + kg[1] * il,
-            2.0 * lam * m[1] + kg[2] * il,
-        ];
-        // I_λλ = 2A + K_λλ/λ − 2K_λ/λ² + 2K/λ³;  I_λa = 2m + K_λa/λ − K_a/λ²;  I_aa = K_aa/λ.
-        let hess = [
-            2.0 * area + kh[0] * il - 2.0 * kg[0] * il * il + 2.0 * k.value * il * il * il,
-            2.0 * m[0] + kh[1] * il - kg[1] * il * il,
-            2.0 * m[1] + kh[2] * il - kg[2] * il * il,
-            kh[3] * il,
-            kh[4] * il,
-            kh[5] * il,
-        ];
-        Taylor3 {
-            value,
-            grad,
-            hess,
-            order: k.order,
-        }
+        (lambda1 * lambda1 - c::<S>(2.0)) * c::<S>(sec.area_m2)
+            + c::<S>(2.0) * lambda1 * (a[0] * c::<S>(m[0]) + a[1] * c::<S>(m[1]))
+            + sec.inverse_integral(lambda1, a) / lambda1
     }
 
-    /// `W_S` (exact form) as a [`Taylor3`] in q = (Θx, Θz, l) (f64): the integral's expansion in
-    /// y chained through `y(q) = (l/l_i, −Θx/l, Θz/l)`: `g_q = Jᵀ g_y`,
-    /// `H_q = Jᵀ H_y J + Σ_k g_y,k ∇²y_k`.
+    /// `W_S` \[J\] (exact form) and its gradient in q = (Θx, Θz, l) \[J/rad, J/rad, J/m\], f64: the
+    /// first-order part of [`energy_taylor_q`](Self::energy_taylor_q), the hot path of inverse
+    /// statics.
+    #[inline]
+    pub fn energy_gradient_q(&self, q: [f64; 3]) -> (f64, [f64; 3]) {
+        let t = self.energy_taylor_q(q, 1);
+        (t.value, t.grad)
+    }
+
+    /// `W_S` (exact form) as a [`Taylor3`] in q = (Θx, Θz, l), f64: value, gradient and (for
+    /// `order` 2) Hessian — the closed-form derivatives of [`section_integral`](Self::section_integral),
+    /// which is the definition (tests compare the two by AD). With
+    /// `I(y) = (λ1² − 2)A + 2λ1 a·m + K/λ1` in `y = (λ1, a_X, a_Z) = (l/l_i, −Θx/l, Θz/l)`:
+    /// `I_λ = 2λ1 A + 2a·m + K_λ/λ1 − K/λ1²`, `I_a = 2λ1 m + K_a/λ1`;
+    /// `I_λλ = 2A + K_λλ/λ1 − 2K_λ/λ1² + 2K/λ1³`, `I_λa = 2m + K_λa/λ1 − K_a/λ1²`,
+    /// `I_aa = K_aa/λ1`; chained through `J = ∂y/∂q` (sparse): `g_Θx = −I_aX/l`, `g_Θz = I_aZ/l`,
+    /// `g_l = I_λ/l_i − (a·I_a)/l`, `H_q = Jᵀ H_y J + Σ_k I_y,k ∇²y_k`.
+    #[inline(always)]
     pub fn energy_taylor_q(&self, q: [f64; 3], order: usize) -> Taylor3 {
+        let sec = self.section;
         let (tx, tz, l) = (q[0], q[1], q[2]);
-        let il = 1.0 / l;
-        let y = [l / self.initial_length_m, -tx * il, tz * il];
-        if order < 2 {
-            let (value, grad) = self.energy_gradient_q(q);
-            return Taylor3 {
+        let li = self.initial_length_m;
+        // 1/l_i does not depend on q: off the critical path.
+        let (il, ili) = (1.0 / l, 1.0 / li);
+        let y = [l * ili, -tx * il, tz * il];
+        let k = if order >= 2 {
+            sec.inverse_hessian(y)
+        } else {
+            let (value, grad) = sec.inverse_gradient(y);
+            Taylor3 {
                 value,
                 grad,
                 hess: [0.0; 6],
-                order,
-            };
-        }
-        let t = self.integral_taylor_y(y, order);
-        let pf = self.youngs_modulus_pa / 6.0 * self.initial_length_m;
-        // J = ∂y/∂q (rows y, columns q).
-        let j = [
-            [0.0, 0.0, 1.0 / self.initial_length_m],
-            [-il, 0.0, tx * il * il],
-            [0.0, il, -tz * il * il],
+                order: 1,
+            }
+        };
+        let (lam, area, m) = (y[0], sec.area_m2, sec.first_moment_m3);
+        let ilam = li * il;
+        let am = y[1] * m[0] + y[2] * m[1];
+        let k_lam = k.value * ilam;
+        let value = (lam * lam - 2.0) * area + 2.0 * lam * am + k_lam;
+        let i_lam = 2.0 * lam * area + 2.0 * am + (k.grad[0] - k_lam) * ilam;
+        let i_ax = 2.0 * lam * m[0] + k.grad[1] * ilam;
+        let i_az = 2.0 * lam * m[1] + k.grad[2] * ilam;
+        let pf = self.youngs_modulus_pa / 6.0 * li;
+        let pf_l = pf * il;
+        let grad = [
+            -pf_l * i_ax,
+            pf_l * i_az,
+            pf * i_lam * ili - pf_l * (y[1] * i_ax + y[2] * i_az),
         ];
-        let gy = t.grad;
-        let mut grad = [0.0; 3];
-        for c in 0..3 {
-            grad[c] = pf * (0..3).map(|r| j[r][c] * gy[r]).sum::<f64>();
-        }
         let mut hess = [0.0; 6];
-        if t.order >= 2 {
+        if order >= 2 {
+            let (kg, kh) = (k.grad, k.hess);
+            let il2 = ilam * ilam;
+            let hy = [
+                2.0 * area + kh[0] * ilam - 2.0 * kg[0] * il2 + 2.0 * k.value * il2 * ilam,
+                2.0 * m[0] + kh[1] * ilam - kg[1] * il2,
+                2.0 * m[1] + kh[2] * ilam - kg[2] * il2,
+                kh[3] * ilam,
+                kh[4] * ilam,
+                kh[5] * ilam,
+            ];
+            let hy_at = |i: usize, j: usize| {
+                let (i, j) = if i <= j { (i, j) } else { (j, i) };
+                hy[[[0, 1, 2], [1, 3, 4], [2, 4, 5]][i][j]]
+            };
+            let gy = [i_lam, i_ax, i_az];
+            // J = ∂y/∂q (rows y, columns q).
+            let j = [
+                [0.0, 0.0, ili],
+                [-il, 0.0, tx * il * il],
+                [0.0, il, -tz * il * il],
+            ];
             // ∇²y1: (Θx,l) = 1/l², (l,l) = −2Θx/l³; ∇²y2: (Θz,l) = −1/l², (l,l) = 2Θz/l³.
-            let il2 = il * il;
+            let ql2 = il * il;
             let curv = |a: usize, b: usize| -> f64 {
                 match (a, b) {
-                    (0, 2) | (2, 0) => gy[1] * il2,
-                    (1, 2) | (2, 1) => -gy[2] * il2,
-                    (2, 2) => (-2.0 * tx * gy[1] + 2.0 * tz * gy[2]) * il2 * il,
+                    (0, 2) => gy[1] * ql2,
+                    (1, 2) => -gy[2] * ql2,
+                    (2, 2) => (-2.0 * tx * gy[1] + 2.0 * tz * gy[2]) * ql2 * il,
                     _ => 0.0,
                 }
             };
@@ -170,7 +175,7 @@ impl Body<'_> {
                     let mut v = curv(a, b);
                     for r in 0..3 {
                         for s in 0..3 {
-                            v += j[r][a] * t.h(r, s) * j[s][b];
+                            v += j[r][a] * hy_at(r, s) * j[s][b];
                         }
                     }
                     hess[idx] = pf * v;
@@ -179,50 +184,11 @@ impl Body<'_> {
             }
         }
         Taylor3 {
-            value: pf * t.value,
+            value: pf * value,
             grad,
             hess,
-            order: t.order,
+            order: order.min(2),
         }
-    }
-
-    /// `W_S` \[J\] (exact form) and its gradient in q = (Θx, Θz, l) \[J/rad, J/rad, J/m\], f64: the
-    /// first-order part of [`energy_taylor_q`](Self::energy_taylor_q) written out, the hot path
-    /// of inverse statics. With `I = (λ1² − 2)A + 2λ1 a·m + K/λ1` and `J = ∂y/∂q` sparse:
-    /// `g_Θx = −I_aX/l`, `g_Θz = I_aZ/l`, `g_l = I_λ/l_i − (a·I_a)/l`.
-    #[inline]
-    pub fn energy_gradient_q(&self, q: [f64; 3]) -> (f64, [f64; 3]) {
-        let sec = self.section;
-        let (tx, tz, l) = (q[0], q[1], q[2]);
-        let li = self.initial_length_m;
-        // 1/l_i does not depend on q: off the critical path.
-        let (il, ili) = (1.0 / l, 1.0 / li);
-        let y = [l * ili, -tx * il, tz * il];
-        let (k_value, k_grad) = match sec.mode {
-            crate::robot::SectionMode::Chord => {
-                let k = sec.inverse_taylor(y, 1);
-                (k.value, k.grad)
-            }
-            _ => sec.closed_inverse_gradient(y),
-        };
-        let (lam, area, m) = (y[0], sec.area_m2, sec.first_moment_m3);
-        let ilam = li * il;
-        let am = y[1] * m[0] + y[2] * m[1];
-        let k_lam = k_value * ilam;
-        let value = (lam * lam - 2.0) * area + 2.0 * lam * am + k_lam;
-        let i_lam = 2.0 * lam * area + 2.0 * am + (k_grad[0] - k_lam) * ilam;
-        let i_ax = 2.0 * lam * m[0] + k_grad[1] * ilam;
-        let i_az = 2.0 * lam * m[1] + k_grad[2] * ilam;
-        let pf = self.youngs_modulus_pa / 6.0 * li;
-        let pf_l = pf * il;
-        (
-            pf * value,
-            [
-                -pf_l * i_ax,
-                pf_l * i_az,
-                pf * i_lam * ili - pf_l * (y[1] * i_ax + y[2] * i_az),
-            ],
-        )
     }
 
     /// The paper's binomial form (Eq. 26 with errata E6–E8), for a hollow cylinder `r_Si..r_So`
@@ -234,9 +200,8 @@ impl Body<'_> {
     /// (`T = atanh(ε)/ε`, `T₂ = (T − 1 − ε²/3)/ε⁴`), which equals the printed form for κ > 0 and is
     /// its limit at κ = 0, where the printed form is 0·∞.
     pub fn paper_energy<S: Scalar>(&self, q: &Vec3<S>) -> S {
-        let l = q[2];
-        let lambda1 = l / c::<S>(self.initial_length_m);
-        let kappa_sq = (q[0] * q[0] + q[1] * q[1]) / (l * l);
+        let (lambda1, a) = self.flexure_coordinates(q);
+        let kappa_sq = a[0] * a[0] + a[1] * a[1];
         let l2 = lambda1 * lambda1;
         let w = |r: f64| -> S {
             if r == 0.0 {
@@ -277,6 +242,17 @@ mod tests {
     use num_dual::{gradient, hessian, Dual2SVec64, DualSVec64};
     use proptest::prelude::*;
     use std::f64::consts::PI;
+
+    /// `J(η0, R) / (π R²)`: the disc integral of `I1 − 3` per unit area (module docs), written
+    /// independently of the section's closed form: the oracle of the polar-quadrature tests.
+    fn disc_integral_per_area<S: Scalar>(lambda1: S, kappa_sq: S, eta0: S, radius_m: f64) -> S {
+        let two = c::<S>(2.0);
+        let beta1 = S::one() + two * eta0 / lambda1;
+        let g2 = c::<S>(4.0 * radius_m * radius_m) * kappa_sq / (lambda1 * lambda1);
+        lambda1 * lambda1 - two
+            + two * lambda1 * eta0
+            + two / (lambda1 * lambda1 * (beta1 + (beta1 * beta1 - g2).sqrt()))
+    }
 
     fn triad(rc: f64, r: f64, first: f64) -> Vec<Disc> {
         (0..3)
@@ -560,6 +536,78 @@ mod tests {
                         );
                     }
                 }
+            }
+        }
+    }
+
+    /// The f64 closed-form derivatives ([`Body::energy_taylor_q`], the hot paths) against AD of the
+    /// definition ([`Body::section_integral`]): second-order duals (the same K expansion lifted,
+    /// so the assembly and the chain through y(q) are checked exactly), and third-order duals
+    /// along a direction, which carry the scalar through everything (K's formula for the closed
+    /// section, the slice rule for the chord section: ~1e-14 apart).
+    #[test]
+    fn closed_form_derivatives_equal_ad_of_the_definition() {
+        let (closed, chord) = sections(0.0141, 0.0025, triad(0.008, 0.003, 0.4));
+        for s in [&closed, &chord] {
+            let b = body(s);
+            for q0 in [
+                q_of(0.0, 0.0, 0.02),
+                q_of(0.3, 0.8, 0.022),
+                q_of(0.5, -2.2, 0.019),
+            ] {
+                let t = b.energy_taylor_q([q0[0], q0[1], q0[2]], 2);
+                let (v, g, h) = hessian(|q: SVector<Dual2SVec64<3>, 3>| b.energy(&q), &q0);
+                // At rest W_S = 0: floor the scale at the natural energy unit (E/6)·l_i·A.
+                let scale = v.abs().max(17324.0 / 6.0 * 0.02 * s.area_m2);
+                assert!((t.value - v).abs() <= 1e-14 * scale, "{} vs {v}", t.value);
+                for i in 0..3 {
+                    assert!(
+                        (t.grad[i] - g[i]).abs() <= 1e-13 * g.norm().max(scale),
+                        "∂{i}: {} vs {}",
+                        t.grad[i],
+                        g[i]
+                    );
+                    for j in 0..3 {
+                        assert!(
+                            (t.h(i, j) - h[(i, j)]).abs() <= 1e-12 * h.norm(),
+                            "∂{i}∂{j}: {} vs {}",
+                            t.h(i, j),
+                            h[(i, j)]
+                        );
+                    }
+                }
+                let (v1, g1) = b.energy_gradient_q([q0[0], q0[1], q0[2]]);
+                // The first-order path (one division per disc for K) equals the second-order one
+                // to rounding.
+                assert!((v1 - t.value).abs() <= 1e-14 * scale);
+                for i in 0..3 {
+                    assert!((g1[i] - t.grad[i]).abs() <= 1e-13 * g.norm().max(scale));
+                }
+                let dir = Vec3::new(0.3, -0.2, 0.004);
+                let (f, d1, d2, _) = num_dual::third_derivative(
+                    |x: num_dual::Dual3_64| {
+                        let q = q0.map(num_dual::Dual3_64::from)
+                            + dir.map(num_dual::Dual3_64::from) * x;
+                        b.energy(&q)
+                    },
+                    0.0,
+                );
+                let gv: f64 = (0..3).map(|i| t.grad[i] * dir[i]).sum();
+                let mut vhv = 0.0;
+                for i in 0..3 {
+                    for j in 0..3 {
+                        vhv += dir[i] * t.h(i, j) * dir[j];
+                    }
+                }
+                assert!((t.value - f).abs() <= 1e-12 * scale, "{} vs {f}", t.value);
+                assert!(
+                    (gv - d1).abs() <= 1e-12 * d1.abs().max(scale),
+                    "{gv} vs {d1}"
+                );
+                assert!(
+                    (vhv - d2).abs() <= 1e-11 * d2.abs().max(scale),
+                    "{vhv} vs {d2}"
+                );
             }
         }
     }

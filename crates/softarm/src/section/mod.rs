@@ -226,86 +226,45 @@ impl Section {
         }
     }
 
-    /// `∫_Ω dA / (λ1 + 2 a·P)` by full-disc subtraction: each disc (centre c, radius R)
-    /// contributes `±2πR² t`, `t = 1/(u + √(u² − 4R²κ²))`, `u = λ1 + 2 a·c`, `κ² = |a|²` — the
-    /// last term of MODEL.md's `J(x0, R)`. As a function of `y = (λ1, a_X, a_Z)` its value,
-    /// gradient and Hessian come from closed-form derivatives of t in (u, κ²) (f64) and are lifted
-    /// once, like the chord rules. Valid for the closed section only (disjoint interior holes).
+    /// `∫_Ω dA / (λ1 + 2 a·P)` by full-disc subtraction — the definition of the closed form: each
+    /// disc (centre c, radius R) contributes `±2πR² t`, `t = 1/(u + √(u² − 4R²κ²))`,
+    /// `u = λ1 + 2 a·c`, `κ² = |a|²` — the last term of MODEL.md's `J(x0, R)`. Valid for the closed
+    /// section only (disjoint interior holes). First-order scalars (gradients, the hot path) take
+    /// the closed-form gradient [`closed_inverse_gradient`](Self::closed_inverse_gradient) in f64,
+    /// second-order scalars (Newton's Hessians) the closed-form second derivatives
+    /// [`closed_inverse_hessian`](Self::closed_inverse_hessian), each lifted once; every other
+    /// scalar (f64 values, third order) is carried through the formula.
     pub fn closed_inverse_integral<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
-        if S::NDERIV == 0 || S::NDERIV > 2 {
-            return self.closed_inverse_integral_direct(lambda1, a);
-        }
-        let y = [lambda1.re(), a[0].re(), a[1].re()];
-        self.closed_inverse_taylor(y, S::NDERIV).lift(lambda1, a, y)
-    }
-
-    /// Value, gradient and (for `order` ≥ 2) Hessian in y of
-    /// [`closed_inverse_integral`](Self::closed_inverse_integral), in f64.
-    pub fn closed_inverse_taylor(&self, y: [f64; 3], order: usize) -> Taylor3 {
-        if order < 2 {
-            let (value, grad) = self.closed_inverse_gradient(y);
-            return Taylor3 {
-                value,
-                grad,
-                hess: [0.0; 6],
-                order,
-            };
-        }
-        let second = order >= 2;
-        let k2 = y[1] * y[1] + y[2] * y[2];
-        let dk = [0.0, 2.0 * y[1], 2.0 * y[2]];
-        let (mut k0, mut g, mut h) = (0.0, [0.0; 3], [0.0; 6]);
-        let mut add = |sign: f64, centre: [f64; 2], r: f64| {
-            let wgt = sign * 2.0 * PI * r * r;
-            let cr = 4.0 * r * r;
-            let u = y[0] + 2.0 * (y[1] * centre[0] + y[2] * centre[1]);
-            let d = (u * u - cr * k2).sqrt();
-            let t = 1.0 / (u + d);
-            k0 += wgt * t;
-            let du = [1.0, 2.0 * centre[0], 2.0 * centre[1]];
-            // t_u = −t/D, t_k = c t²/(2D); t_uu = 1/D³, t_uk = −(c t/(2D²))(t + 1/D),
-            // t_kk = (c² t²/(2D²))(t + 1/(2D)).
-            let t_u = -t / d;
-            let t_k = cr * t * t / (2.0 * d);
-            for i in 0..3 {
-                g[i] += wgt * (t_u * du[i] + t_k * dk[i]);
-            }
-            if !second {
-                return;
-            }
-            let t_uu = 1.0 / (d * d * d);
-            let t_uk = -(cr * t / (2.0 * d * d)) * (t + 1.0 / d);
-            let t_kk = (cr * cr * t * t / (2.0 * d * d)) * (t + 0.5 / d);
-            let mut idx = 0;
-            for i in 0..3 {
-                for j in i..3 {
-                    let d2k = if i == j && i > 0 { 2.0 } else { 0.0 };
-                    h[idx] += wgt
-                        * (t_uu * du[i] * du[j]
-                            + t_uk * (du[i] * dk[j] + dk[i] * du[j])
-                            + t_kk * dk[i] * dk[j]
-                            + t_k * d2k);
-                    idx += 1;
+        if S::NDERIV == 1 || S::NDERIV == 2 {
+            let y = [lambda1.re(), a[0].re(), a[1].re()];
+            let t = if S::NDERIV == 1 {
+                let (value, grad) = self.closed_inverse_gradient(y);
+                Taylor3 {
+                    value,
+                    grad,
+                    hess: [0.0; 6],
+                    order: 1,
                 }
-            }
-        };
-        add(1.0, [0.0, 0.0], self.outer_radius_m);
-        if self.passage_radius_m > 0.0 {
-            add(-1.0, [0.0, 0.0], self.passage_radius_m);
+            } else {
+                self.closed_inverse_hessian(y)
+            };
+            return t.lift(lambda1, a, y);
         }
-        for hole in &self.holes {
-            add(-1.0, hole.centre_m, hole.radius_m);
+        let kappa_sq = a[0] * a[0] + a[1] * a[1];
+        let mut total = S::zero();
+        for disc in &self.closed_discs {
+            let [cx, cz] = disc.centre_m;
+            let u = lambda1 + (a[0] * S::from(cx) + a[1] * S::from(cz)) * S::from(2.0);
+            let d = (u * u - kappa_sq * S::from(disc.four_r2)).sqrt();
+            total += (u + d).recip() * S::from(disc.weight_m2);
         }
-        Taylor3 {
-            value: k0,
-            grad: g,
-            hess: h,
-            order: order.min(2),
-        }
+        total
     }
 
-    /// The value and gradient in y of [`closed_inverse_taylor`](Self::closed_inverse_taylor) (the hot
-    /// path of energy gradients): per disc one square root and one division, as with
+    /// Value and gradient in `y = (λ1, a_X, a_Z)` of
+    /// [`closed_inverse_integral`](Self::closed_inverse_integral) in f64: its closed-form first
+    /// derivative (tests compare it with AD of the definition), the hot path of energy gradients.
+    /// Per disc one square root and one division: with `D = √(u² − cκ²)`, `c = 4R²`,
     /// `ρ = 1/(D (u + D))` one has `t = D ρ`, `t_u = −ρ` and `t_k = c t ρ/2`; the κ² parts of the
     /// gradient are summed once over the discs.
     #[inline]
@@ -330,32 +289,72 @@ impl Section {
         (k0, [g0, 2.0 * gx + gk * y[1], 2.0 * gz + gk * y[2]])
     }
 
-    /// [`inverse_integral`](Self::inverse_integral) as f64 value, gradient and Hessian in
-    /// `y = (λ1, a_X, a_Z)`.
-    pub fn inverse_taylor(&self, y: [f64; 3], order: usize) -> Taylor3 {
-        match self.mode {
-            SectionMode::Chord => self.chord_inverse_taylor(y, order),
-            SectionMode::Closed | SectionMode::Auto => self.closed_inverse_taylor(y, order),
+    /// Value, gradient and Hessian in `y = (λ1, a_X, a_Z)` of
+    /// [`closed_inverse_integral`](Self::closed_inverse_integral) in f64: its closed-form second
+    /// derivatives (tests compare them with AD of the definition), for the Hessians of forward
+    /// statics. Per disc `t(u, k)`, `u = λ1 + 2a·c`, `k = κ²`, `c = 4R²`, `D = √(u² − ck)`:
+    /// `t_u = −t/D`, `t_k = c t²/(2D)`; `t_uu = 1/D³`, `t_uk = −(c t/(2D²))(t + 1/D)`,
+    /// `t_kk = (c² t²/(2D²))(t + 1/(2D))`; `u_y = (1, 2c_X, 2c_Z)`, `k_y = (0, 2a_X, 2a_Z)`.
+    pub fn closed_inverse_hessian(&self, y: [f64; 3]) -> Taylor3 {
+        let k2 = y[1] * y[1] + y[2] * y[2];
+        let dk = [0.0, 2.0 * y[1], 2.0 * y[2]];
+        let (mut k0, mut g, mut h) = (0.0, [0.0; 3], [0.0; 6]);
+        for disc in &self.closed_discs {
+            let (wgt, cr, [cx, cz]) = (disc.weight_m2, disc.four_r2, disc.centre_m);
+            let u = y[0] + 2.0 * (y[1] * cx + y[2] * cz);
+            let d = (u * u - cr * k2).sqrt();
+            let t = 1.0 / (u + d);
+            k0 += wgt * t;
+            let du = [1.0, 2.0 * cx, 2.0 * cz];
+            let t_u = -t / d;
+            let t_k = cr * t * t / (2.0 * d);
+            for i in 0..3 {
+                g[i] += wgt * (t_u * du[i] + t_k * dk[i]);
+            }
+            let t_uu = 1.0 / (d * d * d);
+            let t_uk = -(cr * t / (2.0 * d * d)) * (t + 1.0 / d);
+            let t_kk = (cr * cr * t * t / (2.0 * d * d)) * (t + 0.5 / d);
+            let mut idx = 0;
+            for i in 0..3 {
+                for j in i..3 {
+                    let d2k = if i == j && i > 0 { 2.0 } else { 0.0 };
+                    h[idx] += wgt
+                        * (t_uu * du[i] * du[j]
+                            + t_uk * (du[i] * dk[j] + dk[i] * du[j])
+                            + t_kk * dk[i] * dk[j]
+                            + t_k * d2k);
+                    idx += 1;
+                }
+            }
+        }
+        Taylor3 {
+            value: k0,
+            grad: g,
+            hess: h,
+            order: 2,
         }
     }
 
-    /// [`closed_inverse_integral`](Self::closed_inverse_integral) with the scalar type carried
-    /// through every operation (any derivative order; the reference in tests).
-    pub fn closed_inverse_integral_direct<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
-        let kappa_sq = a[0] * a[0] + a[1] * a[1];
-        let term = |u: S, r: f64| {
-            let d = (u * u - kappa_sq * S::from(4.0 * r * r)).sqrt();
-            (u + d).recip() * S::from(2.0 * PI * r * r)
-        };
-        let mut t = term(lambda1, self.outer_radius_m);
-        if self.passage_radius_m > 0.0 {
-            t -= term(lambda1, self.passage_radius_m);
+    /// [`inverse_integral`](Self::inverse_integral)'s value, gradient and Hessian in
+    /// `y = (λ1, a_X, a_Z)`, f64, by the section's resolved mode.
+    pub fn inverse_hessian(&self, y: [f64; 3]) -> Taylor3 {
+        match self.mode {
+            SectionMode::Chord => self.chord_inverse_taylor(y, 2),
+            SectionMode::Closed | SectionMode::Auto => self.closed_inverse_hessian(y),
         }
-        for h in &self.holes {
-            let eta0 = a[0] * S::from(h.centre_m[0]) + a[1] * S::from(h.centre_m[1]);
-            t -= term(lambda1 + eta0 * S::from(2.0), h.radius_m);
+    }
+
+    /// [`inverse_integral`](Self::inverse_integral)'s value and gradient in
+    /// `y = (λ1, a_X, a_Z)`, f64, by the section's resolved mode.
+    #[inline]
+    pub fn inverse_gradient(&self, y: [f64; 3]) -> (f64, [f64; 3]) {
+        match self.mode {
+            SectionMode::Chord => {
+                let k = self.chord_inverse_taylor(y, 1);
+                (k.value, k.grad)
+            }
+            SectionMode::Closed | SectionMode::Auto => self.closed_inverse_gradient(y),
         }
-        t
     }
 
     /// Number of boundary-rule nodes.
@@ -585,10 +584,13 @@ mod tests {
         }
     }
 
+    /// The first-order hot path (one division per disc) against AD of the definition: a
+    /// second-order dual takes the formula itself (only first-order scalars take the hot path),
+    /// and its gradient is exact.
     #[test]
-    fn lifted_closed_form_equals_the_direct_dual_form() {
+    fn closed_form_gradient_equals_ad_of_the_definition() {
         use nalgebra::SVector;
-        use num_dual::{hessian, Dual2SVec64};
+        use num_dual::{gradient, hessian, Dual2SVec64, DualSVec64};
         let s = Section::new(0.0141, 0.0025, triad(0.008, 0.003), SectionMode::Closed)
             .0
             .unwrap();
@@ -598,49 +600,45 @@ mod tests {
             [0.95, -20.0, 12.0],
             [1.2, 0.0, 30.0],
         ] {
-            let f = |v: SVector<Dual2SVec64<3>, 3>| s.closed_inverse_integral(v[0], [v[1], v[2]]);
-            let g = |v: SVector<Dual2SVec64<3>, 3>| {
-                s.closed_inverse_integral_direct(v[0], [v[1], v[2]])
-            };
-            let (v1, g1, h1) = hessian(f, &SVector::from(y));
-            let (v2, g2, h2) = hessian(g, &SVector::from(y));
-            assert!((v1 - v2).abs() <= 1e-15 * v2.abs(), "{v1} vs {v2}");
-            assert!(
-                (g1 - g2).norm() <= 1e-14 * g2.norm().max(v2),
-                "{g1} vs {g2}"
-            );
-            assert!(
-                (h1 - h2).norm() <= 1e-13 * h2.norm().max(v2),
-                "{h1} vs {h2}"
-            );
-        }
-    }
-
-    /// The first-order hot path (one division per disc) against the direct dual-number form.
-    #[test]
-    fn first_order_closed_form_equals_the_direct_dual_form() {
-        use nalgebra::SVector;
-        use num_dual::{gradient, DualSVec64};
-        let s = Section::new(0.0141, 0.0025, triad(0.008, 0.003), SectionMode::Closed)
-            .0
-            .unwrap();
-        for y in [
-            [1.0, 0.0, 0.0],
-            [1.1, 5.0, -3.0],
-            [0.95, -20.0, 12.0],
-            [1.2, 0.0, 30.0],
-        ] {
-            let t = s.closed_inverse_taylor(y, 1);
-            let (v, g) = gradient(
-                |v: SVector<DualSVec64<3>, 3>| s.closed_inverse_integral_direct(v[0], [v[1], v[2]]),
+            let (value, grad) = s.closed_inverse_gradient(y);
+            let (v, g, _) = hessian(
+                |v: SVector<Dual2SVec64<3>, 3>| s.closed_inverse_integral(v[0], [v[1], v[2]]),
                 &SVector::from(y),
             );
-            assert!((t.value - v).abs() <= 1e-15 * v.abs(), "{} vs {v}", t.value);
+            assert!((value - v).abs() <= 1e-15 * v.abs(), "{value} vs {v}");
             assert!(
-                (SVector::from(t.grad) - g).norm() <= 1e-14 * g.norm().max(v),
-                "{:?} vs {g}",
-                t.grad
+                (SVector::from(grad) - g).norm() <= 1e-14 * g.norm().max(v),
+                "{grad:?} vs {g}"
             );
+            // Third-order duals take the formula itself: value, gradient and Hessian of the
+            // closed-form second derivatives against them (directional, along a fixed v).
+            let t = s.closed_inverse_hessian(y);
+            let v3 = [0.3, -0.7, 0.5];
+            let (_, d1, d2, _) = num_dual::third_derivative(
+                |x: num_dual::Dual3_64| {
+                    let at = |i: usize| num_dual::Dual3_64::from(y[i]) + x * v3[i];
+                    s.closed_inverse_integral(at(0), [at(1), at(2)])
+                },
+                0.0,
+            );
+            let gv: f64 = (0..3).map(|i| t.grad[i] * v3[i]).sum();
+            let mut vhv = 0.0;
+            for i in 0..3 {
+                for j in 0..3 {
+                    vhv += v3[i] * t.h(i, j) * v3[j];
+                }
+            }
+            assert!((t.value - v).abs() <= 1e-15 * v.abs());
+            assert!((gv - d1).abs() <= 1e-14 * g.norm().max(v), "{gv} vs {d1}");
+            assert!((vhv - d2).abs() <= 1e-13 * d2.abs().max(v), "{vhv} vs {d2}");
+            // First-order duals: the lifted hot path, the same numbers.
+            let (v1, g1) = gradient(
+                |v: SVector<DualSVec64<3>, 3>| s.closed_inverse_integral(v[0], [v[1], v[2]]),
+                &SVector::from(y),
+            );
+            assert!(v1 == value && SVector::from(grad) == g1);
+            let v0: f64 = s.closed_inverse_integral(y[0], [y[1], y[2]]);
+            assert!((v0 - v).abs() <= 1e-15 * v.abs());
         }
     }
 
