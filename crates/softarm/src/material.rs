@@ -104,10 +104,7 @@ impl Material {
 
 /// `∫_Ω (I1 − 3)^n dA`, n = 1, 2, 3 \[m²\], at q = (Θx, Θz, l) by the section's mode.
 pub fn yeoh_higher_integrals<S: Scalar>(body: &Body, q: &Vec3<S>) -> [S; 3] {
-    let l = q[2];
-    let lambda1 = l / c::<S>(body.initial_length_m);
-    let inv_l = l.recip();
-    let a = [-(q[0] * inv_l), q[1] * inv_l];
+    let (lambda1, a) = body.flexure_coordinates(q);
     body.section.powers(lambda1, a).invariant_powers(lambda1)
 }
 
@@ -266,23 +263,27 @@ mod tests {
         }
     }
 
+    /// First-order duals take the closed-form gradients of the inverse powers (lifted);
+    /// second-order duals carry the scalar through the definition: their gradients agree.
     #[test]
     fn lifted_closed_powers_equal_the_direct_dual_form() {
         let s = section(SectionMode::Closed, triad(0.008, 0.003, 0.3));
         for q0 in poses() {
-            let w = |q: &Vec3<DualSVec64<3>>, direct: bool| {
-                let lambda1 = q[2] / 0.02;
-                let a = [-(q[0] / q[2]), q[1] / q[2]];
-                let p = if direct {
-                    s.closed_powers_direct(lambda1, a)
-                } else {
-                    s.closed_powers(lambda1, a)
-                };
-                p.invariant_powers(lambda1)
-            };
             for n in 0..3 {
-                let (v, g) = gradient(|q: SVector<DualSVec64<3>, 3>| w(&q, false)[n], &q0);
-                let (vd, gd) = gradient(|q: SVector<DualSVec64<3>, 3>| w(&q, true)[n], &q0);
+                let (v, g) = gradient(
+                    |q: SVector<DualSVec64<3>, 3>| {
+                        let (lambda1, a) = body(&s).flexure_coordinates(&q);
+                        s.closed_powers(lambda1, a).invariant_powers(lambda1)[n]
+                    },
+                    &q0,
+                );
+                let (vd, gd, _) = hessian(
+                    |q: SVector<Dual2SVec64<3>, 3>| {
+                        let (lambda1, a) = body(&s).flexure_coordinates(&q);
+                        s.closed_powers(lambda1, a).invariant_powers(lambda1)[n]
+                    },
+                    &q0,
+                );
                 let scale = 1e-1 * s.area_m2;
                 assert!((v - vd).abs() <= 1e-12 * vd.abs().max(scale), "{v} vs {vd}");
                 assert!(

@@ -226,9 +226,10 @@ impl Section {
         }
     }
 
-    /// `∫_Ω dA / (λ1 + 2 a·P)` by full-disc subtraction — the definition of the closed form: each
-    /// disc (centre c, radius R) contributes `±2πR² t`, `t = 1/(u + √(u² − 4R²κ²))`,
-    /// `u = λ1 + 2 a·c`, `κ² = |a|²` — the last term of MODEL.md's `J(x0, R)`. Valid for the closed
+    /// `∫_Ω dA / (λ1 + 2 a·P)` by full-disc subtraction, `K1` of
+    /// [`closed_inverse_powers`](Self::closed_inverse_powers) (the definition): each disc (centre c,
+    /// radius R) contributes `±2πR² t`, `t = 1/(u + √(u² − 4R²κ²))`, `u = λ1 + 2 a·c`, `κ² = |a|²`
+    /// — the last term of MODEL.md's `J(x0, R)`. Valid for the closed
     /// section only (disjoint interior holes). First-order scalars (gradients, the hot path) take
     /// the closed-form gradient [`closed_inverse_gradient`](Self::closed_inverse_gradient) in f64,
     /// second-order scalars (Newton's Hessians) the closed-form second derivatives
@@ -250,15 +251,7 @@ impl Section {
             };
             return t.lift(lambda1, a, y);
         }
-        let kappa_sq = a[0] * a[0] + a[1] * a[1];
-        let mut total = S::zero();
-        for disc in &self.closed_discs {
-            let [cx, cz] = disc.centre_m;
-            let u = lambda1 + (a[0] * S::from(cx) + a[1] * S::from(cz)) * S::from(2.0);
-            let d = (u * u - kappa_sq * S::from(disc.four_r2)).sqrt();
-            total += (u + d).recip() * S::from(disc.weight_m2);
-        }
-        total
+        self.closed_inverse_powers(lambda1, a)[0]
     }
 
     /// Value and gradient in `y = (λ1, a_X, a_Z)` of

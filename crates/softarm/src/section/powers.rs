@@ -19,7 +19,6 @@ use super::boundary::{phi_log, phi_log1, phi_terms, PHI};
 use super::{Section, Taylor3};
 use crate::math::Scalar;
 use crate::robot::SectionMode;
-use std::f64::consts::PI;
 
 /// Section integrals in `y = (λ1, a_X, a_Z)`: moments and inverse powers (see module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -82,37 +81,61 @@ impl Section {
         }
     }
 
-    /// [`SectionPowers`] by full-disc subtraction (closed section only). For first-order scalars
-    /// (gradients, the hot path) the inverse powers come with closed-form first derivatives in f64
-    /// and are lifted once ([`closed_inverse_powers_gradient`](Self::closed_inverse_powers_gradient));
-    /// otherwise the scalar type is carried through
-    /// ([`closed_powers_direct`](Self::closed_powers_direct)).
+    /// [`SectionPowers`] by full-disc subtraction (closed section only): the moments
+    /// ([`closed_moments`](Self::closed_moments)) and the inverse powers
+    /// ([`closed_inverse_powers`](Self::closed_inverse_powers), the definition). For first-order
+    /// scalars (gradients, the hot path) the inverse powers come from their closed-form first
+    /// derivatives in f64 ([`closed_inverse_powers_gradient`](Self::closed_inverse_powers_gradient)),
+    /// lifted once.
     pub fn closed_powers<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> SectionPowers<S> {
-        if S::NDERIV != 1 {
-            return self.closed_powers_direct(lambda1, a);
+        let inverse = if S::NDERIV == 1 {
+            let y = [lambda1.re(), a[0].re(), a[1].re()];
+            self.closed_inverse_powers_gradient(y)
+                .map(|t| t.lift(lambda1, a, y))
+        } else {
+            self.closed_inverse_powers(lambda1, a)
+        };
+        SectionPowers {
+            moments: self.closed_moments(a),
+            inverse,
         }
+    }
+
+    /// `M_j = ∫_Ω η^j dA`, j = 0..=3, of the closed section: per disc (centre c, radius R,
+    /// `η0 = a·c`) `±πR² (1, η0, η0² + κ²R²/4, η0³ + 3η0κ²R²/4)`.
+    pub fn closed_moments<S: Scalar>(&self, a: [S; 2]) -> [S; 4] {
         let k2 = a[0] * a[0] + a[1] * a[1];
         let mut m = [S::zero(); 4];
-        let mut add = |sign: f64, centre: [f64; 2], r: f64| {
-            let area = sign * PI * r * r;
-            let eta0 = a[0] * S::from(centre[0]) + a[1] * S::from(centre[1]);
-            let spread = k2 * S::from(r * r / 4.0);
+        for d in &self.closed_discs {
+            let area = 0.5 * d.weight_m2; // ±πR²
+            let eta0 = a[0] * S::from(d.centre_m[0]) + a[1] * S::from(d.centre_m[1]);
+            let spread = k2 * S::from(d.four_r2 / 16.0);
             m[0] += S::from(area);
             m[1] += eta0 * S::from(area);
             m[2] += (eta0 * eta0 + spread) * S::from(area);
             m[3] += eta0 * (eta0 * eta0 + spread * S::from(3.0)) * S::from(area);
-        };
+        }
+        m
+    }
+
+    /// `K_m = ∫_Ω (λ1 + 2a·P)^(−m) dA`, m = 1, 2, 3, of the closed section — the definition of the
+    /// closed form (K1 is [`closed_inverse_integral`](Self::closed_inverse_integral)): per disc,
+    /// `s0 = λ1 + 2a·c`, `w = √(s0² − 4R²κ²)`: `K1 = 2πR²/(s0 + w)`, `K2 = 2πR²/(w(s0 + w))`,
+    /// `K3 = πR²/w³` (signed as the disc).
+    pub fn closed_inverse_powers<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> [S; 3] {
+        let k2 = a[0] * a[0] + a[1] * a[1];
+        let mut k = [S::zero(); 3];
         for d in &self.closed_discs {
-            add(d.weight_m2.signum(), d.centre_m, (d.four_r2 / 4.0).sqrt());
+            let [cx, cz] = d.centre_m;
+            let s0 = lambda1 + (a[0] * S::from(cx) + a[1] * S::from(cz)) * S::from(2.0);
+            let w = (s0 * s0 - k2 * S::from(d.four_r2)).sqrt();
+            let inv_sum = (s0 + w).recip();
+            let inv_w = w.recip();
+            k[0] += inv_sum * S::from(d.weight_m2);
+            k[1] += inv_sum * inv_w * S::from(d.weight_m2);
+            k[2] += inv_w * inv_w * inv_w * S::from(0.5 * d.weight_m2);
         }
-        let y = [lambda1.re(), a[0].re(), a[1].re()];
-        let inverse = self
-            .closed_inverse_powers_gradient(y)
-            .map(|t| t.lift(lambda1, a, y));
-        SectionPowers {
-            moments: m,
-            inverse,
-        }
+        k
     }
 
     /// `K1, K2, K3` of the closed section with their gradients in `y = (λ1, a_X, a_Z)` (f64). Per
@@ -152,41 +175,6 @@ impl Section {
             }
         }
         out
-    }
-
-    /// [`closed_powers`](Self::closed_powers) with the scalar type carried through every
-    /// operation (any derivative order; the reference in tests).
-    pub fn closed_powers_direct<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> SectionPowers<S> {
-        let k2 = a[0] * a[0] + a[1] * a[1];
-        let mut m = [S::zero(); 4];
-        let mut k = [S::zero(); 3];
-        let mut add = |sign: f64, centre: [f64; 2], r: f64| {
-            let area = sign * PI * r * r;
-            let eta0 = a[0] * S::from(centre[0]) + a[1] * S::from(centre[1]);
-            let spread = k2 * S::from(r * r / 4.0);
-            m[0] += S::from(area);
-            m[1] += eta0 * S::from(area);
-            m[2] += (eta0 * eta0 + spread) * S::from(area);
-            m[3] += eta0 * (eta0 * eta0 + spread * S::from(3.0)) * S::from(area);
-            let s0 = lambda1 + eta0 * S::from(2.0);
-            let w = (s0 * s0 - k2 * S::from(4.0 * r * r)).sqrt();
-            let inv_sum = (s0 + w).recip();
-            let inv_w = w.recip();
-            k[0] += inv_sum * S::from(2.0 * area);
-            k[1] += inv_sum * inv_w * S::from(2.0 * area);
-            k[2] += inv_w * inv_w * inv_w * S::from(area);
-        };
-        add(1.0, [0.0, 0.0], self.outer_radius_m);
-        if self.passage_radius_m > 0.0 {
-            add(-1.0, [0.0, 0.0], self.passage_radius_m);
-        }
-        for hole in &self.holes {
-            add(-1.0, hole.centre_m, hole.radius_m);
-        }
-        SectionPowers {
-            moments: m,
-            inverse: k,
-        }
     }
 
     /// [`SectionPowers`] by the boundary rule (any section; the model's rule for chord sections).
