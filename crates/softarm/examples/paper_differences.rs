@@ -86,25 +86,25 @@ fn eq26_as_printed(e: f64, lambda1: f64, kappa: f64, r: f64) -> f64 {
 
 /// Eq. 30 as printed (chamber wall, λ2 ≈ 1), `w_C(r)` [J], in real arithmetic.
 fn eq30_as_printed(g: &ChamberGeometry, lambda1: f64, r: f64) -> f64 {
-    let (ri2, root) = (g.outer_radius_m, (1.0 - lambda1).sqrt());
+    let (ri2, root) = (g.outer_radius_m(), (1.0 - lambda1).sqrt());
     let bracket = r * (2.0 + lambda1.powi(3))
         - ri2 * root * (r / (ri2 * root)).atanh()
         - ri2 * ri2 * (lambda1 - 1.0) / r;
-    2.0 * PI * g.initial_length_m * g.youngs_modulus_pa / (6.0 * lambda1) * bracket
+    2.0 * PI * g.initial_length_m() * g.youngs_modulus_pa() / (6.0 * lambda1) * bracket
 }
 
 /// Eqs. 33–34 as printed: `π l0 λ1 √((r_ii² − r_oi²)/λ1 + r_oi² (λ1² cos²γ0 − 1)²/sin⁴γ0)`
 /// (braided; simplified: `… + r_oi²`). Its units are m², not m³.
 fn volume_as_printed<S: Scalar>(g: &ChamberGeometry, lambda1: S) -> S {
-    let (ri2, ro2) = (g.inner_radius_m.powi(2), g.outer_radius_m.powi(2));
-    let (sn, cs) = g.braid_angle_rad.sin_cos();
+    let (ri2, ro2) = (g.inner_radius_m().powi(2), g.outer_radius_m().powi(2));
+    let (sn, cs) = g.braid_angle_rad().sin_cos();
     let t = lambda1 * lambda1 * c::<S>(cs * cs) - S::one();
-    let braid = match g.model {
+    let braid = match g.model() {
         ChamberModel::Braided => t * t / c::<S>(sn.powi(4)),
         ChamberModel::Simplified => S::one(),
     };
     let inside = c::<S>(ri2 - ro2) / lambda1 + braid * c::<S>(ro2);
-    lambda1 * inside.sqrt() * c::<S>(PI * g.initial_length_m)
+    lambda1 * inside.sqrt() * c::<S>(PI * g.initial_length_m())
 }
 
 /// The printed tip transform `Ry(φ) Rz(θ) Ry(−φ)`, `Rz(θ) = [[cθ, −sθ, 0], [sθ, cθ, 0], [0, 0, 1]]`.
@@ -249,7 +249,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut rows = Vec::new();
     for l1 in [0.9, 1.1, 1.3] {
         let printed = |r| eq30_as_printed(&simple, l1, r);
-        let wp = printed(simple.outer_radius_m) - printed(simple.inner_radius_m);
+        let wp = printed(simple.outer_radius_m()) - printed(simple.inner_radius_m());
         rows.push(row(
             s(l1),
             &[wp, simple.energy(l1), braided.energy(l1)].map(|w| w * 1e6),

@@ -15,21 +15,22 @@ use crate::robot::{Chamber, ChamberModel};
 use std::f64::consts::PI;
 
 /// Parameters of one chamber as the energy needs them (SI). Build it with [`new`](Self::new) or
-/// [`from_parts`](Self::from_parts) (they cache the braid's trigonometry).
+/// [`from_parts`](Self::from_parts); the fields are read through accessors, because the braid's
+/// trigonometry and the constants of the hot path are cached from them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ChamberGeometry {
     /// `l_i` \[m\]: initial length of the module (and of the chamber).
-    pub initial_length_m: f64,
+    initial_length_m: f64,
     /// `r_ii` \[m\].
-    pub inner_radius_m: f64,
+    inner_radius_m: f64,
     /// `r_oi` \[m\].
-    pub outer_radius_m: f64,
+    outer_radius_m: f64,
     /// `γ0` \[rad\].
-    pub braid_angle_rad: f64,
+    braid_angle_rad: f64,
     /// `E` \[Pa\].
-    pub youngs_modulus_pa: f64,
+    youngs_modulus_pa: f64,
     /// Braided or simplified (λ2 = 1).
-    pub model: ChamberModel,
+    model: ChamberModel,
     /// `cos²γ0` and `sin²γ0`.
     cos2: f64,
     sin2: f64,
@@ -107,6 +108,36 @@ impl ChamberGeometry {
         }
     }
 
+    /// `l_i` \[m\]: initial length of the module (and of the chamber).
+    pub fn initial_length_m(&self) -> f64 {
+        self.initial_length_m
+    }
+
+    /// `r_ii` \[m\]: lumen radius.
+    pub fn inner_radius_m(&self) -> f64 {
+        self.inner_radius_m
+    }
+
+    /// `r_oi` \[m\]: outer radius of the wall (the braid).
+    pub fn outer_radius_m(&self) -> f64 {
+        self.outer_radius_m
+    }
+
+    /// `γ0` \[rad\]: braid angle.
+    pub fn braid_angle_rad(&self) -> f64 {
+        self.braid_angle_rad
+    }
+
+    /// `E` \[Pa\].
+    pub fn youngs_modulus_pa(&self) -> f64 {
+        self.youngs_modulus_pa
+    }
+
+    /// Braided or simplified (λ2 = 1).
+    pub fn model(&self) -> ChamberModel {
+        self.model
+    }
+
     /// `λ2²` at axial stretch `λ1`.
     pub fn lambda2_sq<S: Scalar>(&self, lambda1: S) -> S {
         match self.model {
@@ -177,7 +208,14 @@ impl ChamberGeometry {
         self.energy_and_volume(lambda1).0
     }
 
-    /// `(W_C [J], v_C [m³])` at stretch `λ1`, sharing `c = r_oi²(λ1 λ2² − 1)` (`v_C = π l_i (r_ii² + c)`).
+    /// `v_C = π l_i (r_ii² + c)` \[m³\] from `c = r_oi²(λ1 λ2² − 1)`.
+    fn volume_of_c<S: Scalar>(&self, cc: S) -> S {
+        (cc + c::<S>(self.inner_radius_m.powi(2))) * c::<S>(PI * self.initial_length_m)
+    }
+
+    /// `(W_C [J], v_C [m³])` at stretch `λ1`, sharing `c = r_oi²(λ1 λ2² − 1)` — the definition of
+    /// the chamber's energy and volume (the f64 derivatives below are its closed-form
+    /// derivatives, tested against AD).
     pub fn energy_and_volume<S: Scalar>(&self, lambda1: S) -> (S, S) {
         let (ri2, ro2) = (self.inner_radius_m.powi(2), self.outer_radius_m.powi(2));
         let cc = self.c_coef(lambda1);
@@ -188,8 +226,7 @@ impl ChamberGeometry {
         let axial = (lambda1 * lambda1 - c::<S>(3.0) + inv * c::<S>(2.0)) * c::<S>(ro2 - ri2);
         let w = (axial + cc * inv * log)
             * c::<S>(self.youngs_modulus_pa / 6.0 * self.initial_length_m * PI);
-        let v = (cc + c::<S>(ri2)) * c::<S>(PI * self.initial_length_m);
-        (w, v)
+        (w, self.volume_of_c(cc))
     }
 
     /// `(W_C, dW_C/dλ1, v_C, dv_C/dλ1)` at stretch `λ1` in closed form (f64), for the first-order
@@ -232,12 +269,11 @@ impl ChamberGeometry {
 
     /// `v_C` \[m³\]: volume enclosed by the chamber at stretch `λ1`.
     pub fn volume<S: Scalar>(&self, lambda1: S) -> S {
-        let (ri2, ro2) = (self.inner_radius_m.powi(2), self.outer_radius_m.powi(2));
-        (c::<S>(ri2 - ro2) + lambda1 * self.lambda2_sq(lambda1) * c::<S>(ro2))
-            * c::<S>(PI * self.initial_length_m)
+        self.volume_of_c(self.c_coef(lambda1))
     }
 
-    /// `dv_C/dl_j` \[m²\] = `(1/l_i) dv_C/dλ1`.
+    /// `dv_C/dl_j` \[m²\] = `(1/l_i) dv_C/dλ1`: the closed-form derivative of
+    /// [`volume`](Self::volume) (tested against AD).
     pub fn dvolume_dlength<S: Scalar>(&self, lambda1: S) -> S {
         let ro2 = self.outer_radius_m.powi(2);
         match self.model {
