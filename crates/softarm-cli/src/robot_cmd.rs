@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use softarm::statics::Arm;
-use softarm::{DescriptionError, Robot, RobotSpec, SectionMode};
+use softarm::{DescriptionError, Robot, RobotSpec, SectionKind, SectionMode};
 
 use crate::input::{read_text, Limits};
 use crate::output::{diag, Output};
@@ -79,6 +79,13 @@ fn section_name(mode: SectionMode) -> &'static str {
     }
 }
 
+fn section_kind_name(kind: SectionKind) -> &'static str {
+    match kind {
+        SectionKind::Closed => "closed",
+        SectionKind::Chord => "chord",
+    }
+}
+
 /// `softarm robot list`: one built-in robot per line, name first.
 pub fn list() -> anyhow::Result<ExitCode> {
     let mut out = Output::stdout();
@@ -99,9 +106,9 @@ pub fn show_text(robot: &Robot) -> anyhow::Result<String> {
         out.push_str(&format!(
             "# module {}: section = {} (requested {}), section area = {} mm², mass = {} g, tip bodies = {} g, {} chamber(s)\n",
             n + 1,
-            section_name(m.section.mode),
+            section_kind_name(m.section.kind()),
             section_name(robot.options.section),
-            m.section.area_m2 * 1e6,
+            m.section.area_m2() * 1e6,
             m.mass_kg * 1e3,
             tip_g,
             m.chambers.len(),

@@ -1038,8 +1038,10 @@ fn same_robot(a: &Robot, b: &Robot) {
     same_value(&ta, &tb, "");
     assert_eq!(a.warnings, b.warnings);
     for (ma, mb) in a.modules.iter().zip(&b.modules) {
-        assert_eq!(ma.section.mode, mb.section.mode);
-        assert!((ma.section.area_m2 - mb.section.area_m2).abs() <= 1e-12 * ma.section.area_m2);
+        assert_eq!(ma.section.kind(), mb.section.kind());
+        assert!(
+            (ma.section.area_m2() - mb.section.area_m2()).abs() <= 1e-12 * ma.section.area_m2()
+        );
     }
 }
 

@@ -24,7 +24,7 @@ use softarm::kinematics::Arc;
 use softarm::loads::{ArmFrames, Loads};
 use softarm::math::Vec3;
 use softarm::statics::{Arm, ForwardOptions};
-use softarm::{Robot, SectionMode};
+use softarm::{Robot, SectionKind};
 
 /// Two closed-section triad modules (r_So 14.1, r_Si 2.5, r_C 8, r_ii 2, r_oi 3 mm, E 17.324 kPa).
 const CLOSED_2: &str = r#"
@@ -68,7 +68,7 @@ fn closed_arm() -> Arm {
         .robot()
         .modules
         .iter()
-        .all(|m| m.section.mode == SectionMode::Closed));
+        .all(|m| m.section.kind() == SectionKind::Closed));
     arm
 }
 
@@ -78,7 +78,7 @@ fn chord_arm() -> Arm {
         .robot()
         .modules
         .iter()
-        .all(|m| m.section.mode == SectionMode::Chord));
+        .all(|m| m.section.kind() == SectionKind::Chord));
     arm
 }
 

@@ -15,7 +15,7 @@ use softarm::loads::{ArmFrames, Loads};
 use softarm::math::{c, rot_y, Scalar, Vec3};
 use softarm::section::Section;
 use softarm::statics::Arm;
-use softarm::{BodyEnergyForm, ChamberModel, Module, Robot, SectionMode};
+use softarm::{BodyEnergyForm, ChamberModel, Module, Robot, SectionKind};
 use std::f64::consts::PI;
 
 /// A number with five significant digits; NaN and ∞ spelled out.
@@ -135,9 +135,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     robot.warnings.iter().for_each(|w| println!("- {w}"));
 
     // ------------------------------------------------------------ body energy (E4–E8)
-    let cyl = Section::new(ro, ri, vec![], SectionMode::Closed)
-        .0
-        .ok_or("annulus")?;
+    let cyl = Section::new(ro, ri, vec![], SectionKind::Closed)?;
     let body = |section, form| body_of(m1, section, form);
     let code = body(&m1.section, BodyEnergyForm::Exact);
     let (exact, paper) = (
@@ -206,7 +204,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     table(head, &[bending, axial]);
 
     println!("### E4: I1 instead of I1 − 3\n");
-    let offset = c::<DualSVec64<3>>(e1 / 6.0 * li * 3.0 * m1.section.area_m2);
+    let offset = c::<DualSVec64<3>>(e1 / 6.0 * li * 3.0 * m1.section.area_m2());
     let (mut dw, mut dg) = (Vec::new(), 0.0f64);
     for q in &qs {
         let (w1, g1) = gradient(|q: SVector<DualSVec64<3>, 3>| code.energy(&q) + offset, q);
@@ -385,12 +383,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let nums = [
             protrusion,
             full * 1e6,
-            m.section.area_m2 * 1e6,
+            m.section.area_m2() * 1e6,
             k_full,
             k_axial,
         ];
         rows.push(row(
-            format!("module {} ({:?})", n + 1, m.section.mode),
+            format!("module {} ({:?})", n + 1, m.section.kind()),
             &nums,
         ));
     }

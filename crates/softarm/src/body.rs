@@ -38,7 +38,7 @@ impl Body<'_> {
             ));
         }
         let lambda1 = l / self.initial_length_m;
-        let kr = q[0].hypot(q[1]) / l * self.section.outer_radius_m;
+        let kr = q[0].hypot(q[1]) / l * self.section.outer_radius_m();
         if !(kr < 0.5 * lambda1) {
             return Err(DomainError::new(
                 "κ·r_So",
@@ -79,8 +79,8 @@ impl Body<'_> {
     pub fn section_integral<S: Scalar>(&self, q: &Vec3<S>) -> S {
         let sec = self.section;
         let (lambda1, a) = self.flexure_coordinates(q);
-        let m = sec.first_moment_m3;
-        (lambda1 * lambda1 - c::<S>(2.0)) * c::<S>(sec.area_m2)
+        let m = sec.first_moment_m3();
+        (lambda1 * lambda1 - c::<S>(2.0)) * c::<S>(sec.area_m2())
             + c::<S>(2.0) * lambda1 * (a[0] * c::<S>(m[0]) + a[1] * c::<S>(m[1]))
             + sec.inverse_integral(lambda1, a) / lambda1
     }
@@ -121,7 +121,7 @@ impl Body<'_> {
                 order: 1,
             }
         };
-        let (lam, area, m) = (y[0], sec.area_m2, sec.first_moment_m3);
+        let (lam, area, m) = (y[0], sec.area_m2(), sec.first_moment_m3());
         let ilam = li * il;
         let am = y[1] * m[0] + y[2] * m[1];
         let k_lam = k.value * ilam;
@@ -213,7 +213,7 @@ impl Body<'_> {
                 - c::<S>(8.0 * r * r) * kappa_sq * atanh_c_rest(e2) / (l2 * l2);
             bracket * c::<S>(r * r)
         };
-        (w(self.section.outer_radius_m) - w(self.section.passage_radius_m))
+        (w(self.section.outer_radius_m()) - w(self.section.passage_radius_m()))
             * c::<S>(self.youngs_modulus_pa / 6.0 * self.initial_length_m)
     }
 }
@@ -236,8 +236,7 @@ pub fn paper_printed_w(youngs_modulus_pa: f64, lambda1: f64, kappa_per_m: f64, r
 mod tests {
     use super::*;
     use crate::math::gauss_legendre;
-    use crate::robot::SectionMode;
-    use crate::section::Disc;
+    use crate::section::{Disc, SectionKind};
     use nalgebra::SVector;
     use num_dual::{gradient, hessian, Dual2SVec64, DualSVec64};
     use proptest::prelude::*;
@@ -267,10 +266,8 @@ mod tests {
     }
 
     fn sections(ro: f64, ri: f64, holes: Vec<Disc>) -> (Section, Section) {
-        let closed = Section::new(ro, ri, holes.clone(), SectionMode::Closed)
-            .0
-            .unwrap();
-        let chord = Section::new(ro, ri, holes, SectionMode::Chord).0.unwrap();
+        let closed = Section::new(ro, ri, holes.clone(), SectionKind::Closed).unwrap();
+        let chord = Section::new(ro, ri, holes, SectionKind::Chord).unwrap();
         (closed, chord)
     }
 
@@ -342,7 +339,7 @@ mod tests {
             let (wc, wh) = (bc.energy(&q), bh.energy(&q));
             // Near rest both forms carry the rounding of λ1² − 2 + 1/λ1²: floor the scale at 1 % of
             // the natural energy unit (E/6)·l_i·A.
-            let natural = 17324.0 / 6.0 * 0.02 * closed.area_m2;
+            let natural = 17324.0 / 6.0 * 0.02 * closed.area_m2();
             prop_assert!((wc - wh).abs() <= 1e-12 * wc.abs().max(1e-2 * natural), "closed {} chord {}", wc, wh);
         }
     }
@@ -373,7 +370,7 @@ mod tests {
         ] {
             let q = q_of(theta, phi, 0.02 * lambda1);
             let (wc, wh) = (body(&closed).energy(&q), body(&chord).energy(&q));
-            let natural = 17324.0 / 6.0 * 0.02 * closed.area_m2;
+            let natural = 17324.0 / 6.0 * 0.02 * closed.area_m2();
             assert!(
                 (wc - wh).abs() <= 1e-14 * wc.abs().max(natural),
                 "θ = {theta}: {wc} vs {wh}"
@@ -388,9 +385,7 @@ mod tests {
     fn chord_section_with_protruding_holes_matches_clipped_polar_quadrature() {
         let (ro, ri) = (0.0141, 0.0025);
         let holes = triad(0.0122, 0.0092, 0.0); // Table 1 module 1: holes protrude (E13)
-        let chord = Section::new(ro, ri, holes.clone(), SectionMode::Chord)
-            .0
-            .unwrap();
+        let chord = Section::new(ro, ri, holes.clone(), SectionKind::Chord).unwrap();
         for (theta, phi, lambda1) in [
             (0.0, 0.0, 1.0),
             (0.0, 0.0, 1.2),
@@ -496,9 +491,8 @@ mod tests {
             0.0141,
             0.0025,
             triad(0.0122, 0.0092, 0.0),
-            SectionMode::Chord,
+            SectionKind::Chord,
         )
-        .0
         .unwrap();
         for s in [&closed, &chord, &protruding] {
             for form in [BodyEnergyForm::Exact, BodyEnergyForm::Paper] {
@@ -558,7 +552,7 @@ mod tests {
                 let t = b.energy_taylor_q([q0[0], q0[1], q0[2]], 2);
                 let (v, g, h) = hessian(|q: SVector<Dual2SVec64<3>, 3>| b.energy(&q), &q0);
                 // At rest W_S = 0: floor the scale at the natural energy unit (E/6)·l_i·A.
-                let scale = v.abs().max(17324.0 / 6.0 * 0.02 * s.area_m2);
+                let scale = v.abs().max(17324.0 / 6.0 * 0.02 * s.area_m2());
                 assert!((t.value - v).abs() <= 1e-14 * scale, "{} vs {v}", t.value);
                 for i in 0..3 {
                     assert!(
@@ -615,7 +609,7 @@ mod tests {
     #[test]
     fn paper_form_matches_the_printed_equation_and_overstates_bending_by_18_8_percent() {
         let (ro, ri) = (0.0141, 0.0025);
-        let s = Section::new(ro, ri, vec![], SectionMode::Closed).0.unwrap();
+        let s = Section::new(ro, ri, vec![], SectionKind::Closed).unwrap();
         let b = Body {
             form: BodyEnergyForm::Paper,
             ..body(&s)
@@ -650,9 +644,7 @@ mod tests {
 
     #[test]
     fn folding_the_section_is_a_domain_error() {
-        let s = Section::new(0.0141, 0.0025, vec![], SectionMode::Closed)
-            .0
-            .unwrap();
+        let s = Section::new(0.0141, 0.0025, vec![], SectionKind::Closed).unwrap();
         let b = body(&s);
         // κ r_So = λ1/2 exactly at θ = l/(2 r_So)
         let l = 0.02;

@@ -78,7 +78,7 @@ use crate::robot::{
     BodyEnergyForm, Chamber, ChamberModel, ModelOptions, Module, Robot, SectionMode, TipBody,
     CHANNELS,
 };
-use crate::section::{Disc, Section};
+use crate::section::{Disc, Section, SectionKind};
 
 /// Default gravity of a description \[m/s²\], world frame: an upright arm.
 pub const DEFAULT_GRAVITY_M_S2: [f64; 3] = [0.0, -9.81, 0.0];
@@ -935,23 +935,30 @@ fn build_module(
                     radius_m: c.chamber.outer_radius_m,
                 }
             })
-            .collect();
-        let (s, findings) = Section::new(
-            mm(m.outer_radius_mm),
-            mm(m.passage_radius_mm),
-            holes,
-            requested,
-        );
-        for e in findings.errors {
-            let hint = if e.contains("outside the body") {
-                " (check axis_radius_mm, the chamber's outer_radius_mm and the module's outer_radius_mm)"
-            } else {
-                ""
-            };
-            ck.push(&ctx, format!("{e}{hint}"));
-        }
+            .collect::<Vec<_>>();
+        let (ro, ri) = (mm(m.outer_radius_mm), mm(m.passage_radius_mm));
+        let findings = Section::survey(ro, ri, &holes);
+        // `auto` is resolved here: the closed form where it applies, else the chord rule.
+        let kind = match requested {
+            SectionMode::Closed => SectionKind::Closed,
+            SectionMode::Chord => SectionKind::Chord,
+            SectionMode::Auto if findings.closed_form_applies => SectionKind::Closed,
+            SectionMode::Auto => SectionKind::Chord,
+        };
         warnings.extend(findings.warnings.into_iter().map(|w| format!("{ctx}: {w}")));
-        section = s;
+        match Section::new(ro, ri, holes, kind) {
+            Ok(s) => section = Some(s),
+            Err(e) => {
+                for p in e.problems {
+                    let hint = if p.contains("outside the body") {
+                        " (check axis_radius_mm, the chamber's outer_radius_mm and the module's outer_radius_mm)"
+                    } else {
+                        ""
+                    };
+                    ck.push(&ctx, format!("{p}{hint}"));
+                }
+            }
+        }
     }
 
     let material = match &m.material {
@@ -998,15 +1005,15 @@ fn build_module(
 /// refused here.
 fn check_derived(ctx: &str, module: &Module, chamber_model: ChamberModel, ck: &mut Checker) {
     let s = &module.section;
-    if !(s.area_m2.is_finite()
-        && s.area_m2 > 0.0
-        && s.first_moment_m3.iter().all(|v| v.is_finite()))
+    if !(s.area_m2().is_finite()
+        && s.area_m2() > 0.0
+        && s.first_moment_m3().iter().all(|v| v.is_finite()))
     {
         ck.push(
             ctx,
             format!(
                 "the cross-section's area {:e} m² or first moment [{:e}, {:e}] m³ is not a positive finite number (outer_radius_mm, passage_radius_mm, the chambers' radii)",
-                s.area_m2, s.first_moment_m3[0], s.first_moment_m3[1]
+                s.area_m2(), s.first_moment_m3()[0], s.first_moment_m3()[1]
             ),
         );
     }

@@ -23,5 +23,6 @@ pub use error::{DescriptionError, DomainError};
 pub use robot::{
     BodyEnergyForm, Chamber, ChamberModel, ModelOptions, Module, Robot, SectionMode, TipBody,
 };
+pub use section::SectionKind;
 pub use tracker::{TrackerError, TrackerLog};
 pub use validation::{validate, ValidationError, ValidationReport};

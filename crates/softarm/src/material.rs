@@ -112,8 +112,8 @@ pub fn yeoh_higher_integrals<S: Scalar>(body: &Body, q: &Vec3<S>) -> [S; 3] {
 mod tests {
     use super::*;
     use crate::math::gauss_legendre;
-    use crate::robot::{BodyEnergyForm, SectionMode};
-    use crate::section::{Disc, Section};
+    use crate::robot::BodyEnergyForm;
+    use crate::section::{Disc, Section, SectionKind};
     use nalgebra::SVector;
     use num_dual::{gradient, hessian, Dual2SVec64, DualSVec64};
     use std::f64::consts::PI;
@@ -132,8 +132,8 @@ mod tests {
             .collect()
     }
 
-    fn section(mode: SectionMode, holes: Vec<Disc>) -> Section {
-        Section::new(0.0141, 0.0025, holes, mode).0.unwrap()
+    fn section(kind: SectionKind, holes: Vec<Disc>) -> Section {
+        Section::new(0.0141, 0.0025, holes, kind).unwrap()
     }
 
     fn body(section: &Section) -> Body<'_> {
@@ -173,15 +173,15 @@ mod tests {
     }
 
     fn section_by_polar_quadrature(s: &Section, lambda1: f64, a: [f64; 2]) -> [f64; 3] {
-        let mut want = disc_by_polar_quadrature(lambda1, a, [0.0, 0.0], s.outer_radius_m);
+        let mut want = disc_by_polar_quadrature(lambda1, a, [0.0, 0.0], s.outer_radius_m());
         let mut sub = |c: [f64; 2], r: f64| {
             let d = disc_by_polar_quadrature(lambda1, a, c, r);
             for n in 0..3 {
                 want[n] -= d[n];
             }
         };
-        sub([0.0, 0.0], s.passage_radius_m);
-        for h in &s.holes {
+        sub([0.0, 0.0], s.passage_radius_m());
+        for h in s.holes() {
             sub(h.centre_m, h.radius_m);
         }
         want
@@ -211,8 +211,8 @@ mod tests {
 
     #[test]
     fn closed_and_chord_powers_match_polar_quadrature() {
-        let closed = section(SectionMode::Closed, triad(0.008, 0.003, 0.3));
-        let chord = section(SectionMode::Chord, triad(0.008, 0.003, 0.3));
+        let closed = section(SectionKind::Closed, triad(0.008, 0.003, 0.3));
+        let chord = section(SectionKind::Chord, triad(0.008, 0.003, 0.3));
         for q in poses() {
             let (lambda1, a) = y_of(&q);
             let want = section_by_polar_quadrature(&closed, lambda1, a);
@@ -223,11 +223,11 @@ mod tests {
                     // sums terms of size ∼20 A: near rest its absolute rounding is ∼1e-14 A, so
                     // the scale is floored at 0.1 A (1e-13 A absolute; a Yeoh energy error of
                     // 1e-13 of the natural unit C1·l_i·A when C2, C3 ≲ C1).
-                    let floor = 1e-1 * s.area_m2;
+                    let floor = 1e-1 * s.area_m2();
                     assert!(
                         (got[n] - want[n]).abs() <= 1e-12 * want[n].abs().max(floor),
                         "{:?} q = {q:?} n = {}: {} vs {}",
-                        s.mode,
+                        s.kind(),
                         n + 1,
                         got[n],
                         want[n]
@@ -239,7 +239,7 @@ mod tests {
 
     #[test]
     fn lifted_chord_powers_equal_the_direct_dual_form() {
-        let s = section(SectionMode::Chord, triad(0.0122, 0.0092, 0.0));
+        let s = section(SectionKind::Chord, triad(0.0122, 0.0092, 0.0));
         for q0 in poses() {
             let w = |q: &Vec3<Dual2SVec64<3>>| {
                 let lambda1 = q[2] / 0.02;
@@ -251,7 +251,7 @@ mod tests {
             for n in 0..3 {
                 let (v, g, h) = hessian(|q: SVector<Dual2SVec64<3>, 3>| w(&q).0[n], &q0);
                 let (vd, gd, hd) = hessian(|q: SVector<Dual2SVec64<3>, 3>| w(&q).1[n], &q0);
-                let scale = 1e-1 * s.area_m2;
+                let scale = 1e-1 * s.area_m2();
                 assert!((v - vd).abs() <= 1e-12 * vd.abs().max(scale), "{v} vs {vd}");
                 assert!((g - gd).norm() <= 1e-12 * gd.norm().max(scale / 0.02));
                 assert!(
@@ -267,7 +267,7 @@ mod tests {
     /// second-order duals carry the scalar through the definition: their gradients agree.
     #[test]
     fn lifted_closed_powers_equal_the_direct_dual_form() {
-        let s = section(SectionMode::Closed, triad(0.008, 0.003, 0.3));
+        let s = section(SectionKind::Closed, triad(0.008, 0.003, 0.3));
         for q0 in poses() {
             for n in 0..3 {
                 let (v, g) = gradient(
@@ -284,7 +284,7 @@ mod tests {
                     },
                     &q0,
                 );
-                let scale = 1e-1 * s.area_m2;
+                let scale = 1e-1 * s.area_m2();
                 assert!((v - vd).abs() <= 1e-12 * vd.abs().max(scale), "{v} vs {vd}");
                 assert!(
                     (g - gd).norm() <= 1e-12 * gd.norm().max(scale / 0.02),
@@ -298,15 +298,15 @@ mod tests {
     #[test]
     fn first_power_is_the_neo_hookean_section_integral() {
         for s in [
-            section(SectionMode::Closed, triad(0.008, 0.003, 0.0)),
-            section(SectionMode::Chord, triad(0.0122, 0.0092, 0.0)), // protruding holes
+            section(SectionKind::Closed, triad(0.008, 0.003, 0.0)),
+            section(SectionKind::Chord, triad(0.0122, 0.0092, 0.0)), // protruding holes
         ] {
             let b = body(&s);
             for q in poses() {
                 let want = b.section_integral(&q);
                 let got = yeoh_higher_integrals(&b, &q)[0];
                 assert!(
-                    (got - want).abs() <= 1e-13 * want.abs().max(1e-2 * s.area_m2),
+                    (got - want).abs() <= 1e-13 * want.abs().max(1e-2 * s.area_m2()),
                     "{got} vs {want}"
                 );
             }
@@ -317,7 +317,7 @@ mod tests {
     fn chord_powers_with_protruding_holes_match_the_slice_rule_first_power() {
         // The boundary rule's K1 for a protruding-hole section equals the slice rule's (an
         // independent quadrature of the same clipped section).
-        let s = section(SectionMode::Chord, triad(0.0122, 0.0092, 0.0));
+        let s = section(SectionKind::Chord, triad(0.0122, 0.0092, 0.0));
         for q in poses() {
             let (lambda1, a) = y_of(&q);
             let got = s.chord_powers(lambda1, a).inverse[0];
@@ -328,7 +328,7 @@ mod tests {
 
     #[test]
     fn yeoh_with_zero_higher_terms_is_neo_hookean_exactly() {
-        let s = section(SectionMode::Chord, triad(0.0122, 0.0092, 0.0));
+        let s = section(SectionKind::Chord, triad(0.0122, 0.0092, 0.0));
         let b = body(&s);
         let m = Material::Yeoh {
             c2_pa: 0.0,
@@ -349,14 +349,14 @@ mod tests {
             c3_pa: 0.2 * E,
         };
         for s in [
-            section(SectionMode::Closed, triad(0.008, 0.003, 0.3)),
-            section(SectionMode::Chord, triad(0.0122, 0.0092, 0.0)),
+            section(SectionKind::Closed, triad(0.008, 0.003, 0.3)),
+            section(SectionKind::Chord, triad(0.0122, 0.0092, 0.0)),
         ] {
             let b = body(&s);
             let rest = SVector::from([0.0, 0.0, 0.02]);
             let (w, g, h) = hessian(|q: SVector<Dual2SVec64<3>, 3>| m.body_energy(&b, &q), &rest);
             let (w0, g0, h0) = hessian(|q: SVector<Dual2SVec64<3>, 3>| b.energy(&q), &rest);
-            let natural = E / 6.0 * 0.02 * s.area_m2;
+            let natural = E / 6.0 * 0.02 * s.area_m2();
             assert!(
                 (w - w0).abs() <= 1e-12 * natural,
                 "energy at rest {w} vs {w0}"
@@ -365,7 +365,7 @@ mod tests {
             assert!(
                 (h - h0).norm() <= 1e-10 * h0.norm(),
                 "{:?}: rel {:e}",
-                s.mode,
+                s.kind(),
                 (h - h0).norm() / h0.norm()
             );
             // Away from rest the higher terms stiffen the body.
@@ -381,8 +381,8 @@ mod tests {
             c3_pa: 0.1 * E,
         };
         for s in [
-            section(SectionMode::Closed, triad(0.008, 0.003, 0.0)),
-            section(SectionMode::Chord, triad(0.0122, 0.0092, 0.0)),
+            section(SectionKind::Closed, triad(0.008, 0.003, 0.0)),
+            section(SectionKind::Chord, triad(0.0122, 0.0092, 0.0)),
         ] {
             let b = body(&s);
             let f = |q: &Vec3<f64>| m.body_energy(&b, q);

@@ -6,7 +6,9 @@
 
 use crate::section::Section;
 
-/// How the body cross-section integral `∫_Ω (I1 − 3) dA` is evaluated (MODEL.md §3).
+/// How the description asks the body cross-section integral `∫_Ω (I1 − 3) dA` to be evaluated
+/// (MODEL.md §3); the description layer resolves it per module into a
+/// [`SectionKind`](crate::section::SectionKind) (`auto`: closed where the closed form applies).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum SectionMode {

@@ -427,8 +427,8 @@ mod tests {
     use crate::body::Body;
     use crate::kinematics::{chain, tip_transform};
     use crate::math::gauss_legendre;
-    use crate::robot::{BodyEnergyForm, SectionMode};
-    use crate::section::{Disc, Section};
+    use crate::robot::BodyEnergyForm;
+    use crate::section::{Disc, Section, SectionKind};
 
     fn robot(name: &str) -> Robot {
         Robot::load(name).unwrap()
@@ -580,11 +580,10 @@ mod tests {
             m.outer_radius_m,
             m.passage_radius_m,
             holes,
-            SectionMode::Closed,
+            SectionKind::Closed,
         )
-        .0
         .unwrap();
-        assert_eq!(section.mode, SectionMode::Closed);
+        assert_eq!(section.kind(), SectionKind::Closed);
         let body = Body {
             section: &section,
             initial_length_m: m.length_m,

@@ -3,7 +3,7 @@
 use std::f64::consts::PI;
 
 use softarm::description::{builtin_names, builtin_toml, RobotSpec};
-use softarm::{DescriptionError, Robot, SectionMode};
+use softarm::{DescriptionError, Robot, SectionKind, SectionMode};
 
 /// Relative comparison with an absolute floor (for values that are zero).
 fn close(a: f64, b: f64, rel: f64) -> bool {
@@ -99,7 +99,7 @@ fn every_builtin_loads_and_has_its_toml() {
 fn good_description_is_valid_and_closed() {
     let r = Robot::from_toml_str(GOOD, "good").unwrap();
     assert!(r.warnings.is_empty(), "{:?}", r.warnings);
-    assert_eq!(r.modules[0].section.mode, SectionMode::Closed);
+    assert_eq!(r.modules[0].section.kind(), SectionKind::Closed);
     // Defaults.
     assert_eq!(r.gravity_m_s2, [0.0, -9.81, 0.0]);
     assert_eq!(r.options.section, SectionMode::Auto);
@@ -158,7 +158,7 @@ fn stiff_flop_2016_is_table_1_in_si() {
 
     // E13: the holes protrude on both modules, auto resolves to the chord section.
     for m in &r.modules {
-        assert_eq!(m.section.mode, SectionMode::Chord);
+        assert_eq!(m.section.kind(), SectionKind::Chord);
     }
     assert_eq!(r.warnings.len(), 6, "{:#?}", r.warnings);
     assert_eq!(
@@ -255,7 +255,7 @@ fn stiff_flop_module_is_the_measured_module() {
     // auto resolves to the chord section, with one warning per pair.
     let d = 2.0 * 0.0085 * phi_o.sin();
     assert!(d < 0.006 && (d - 0.005_905_835).abs() < 1e-9, "{d}");
-    assert_eq!(m.section.mode, SectionMode::Chord);
+    assert_eq!(m.section.kind(), SectionKind::Chord);
     assert_eq!(r.warnings.len(), 3, "{:#?}", r.warnings);
     assert!(r
         .warnings
@@ -303,8 +303,8 @@ fn assert_same_robot(a: &Robot, b: &Robot, rel: f64) {
                 assert_close(t.offset_m[i], u.offset_m[i], rel);
             }
         }
-        assert_eq!(m.section.mode, n.section.mode);
-        assert_close(m.section.area_m2, n.section.area_m2, 1e3 * rel);
+        assert_eq!(m.section.kind(), n.section.kind());
+        assert_close(m.section.area_m2(), n.section.area_m2(), 1e3 * rel);
     }
 }
 
@@ -544,7 +544,7 @@ fn protruding_holes_are_refused_as_closed_and_resolved_to_chord_by_auto() {
     assert_any(&p, &["module 1", "section = \"closed\""]);
 
     let r = Robot::from_toml_str(&protruding, "auto").unwrap();
-    assert_eq!(r.modules[0].section.mode, SectionMode::Chord);
+    assert_eq!(r.modules[0].section.kind(), SectionKind::Chord);
     assert_eq!(r.warnings.len(), 3, "{:#?}", r.warnings);
     assert!(r
         .warnings

@@ -24,7 +24,7 @@ use softarm::kinematics::{chamber_length, tip_transform, Arc};
 use softarm::loads::{ArmFrames, Loads, PointForce, TipMoment};
 use softarm::math::Vec3;
 use softarm::statics::{Arm, ForwardOptions, ForwardSolution, StaticsError, Termination};
-use softarm::{builtin_toml, Robot, SectionMode};
+use softarm::{builtin_toml, Robot, SectionKind};
 
 // ------------------------------------------------------------------------------------ robots
 
@@ -99,7 +99,7 @@ fn arm_from(text: &str) -> Arm {
 fn triad_arm(mods: &[Mod], gravity: [f64; 3]) -> Arm {
     let arm = arm_from(&triad_toml(mods, gravity));
     for m in &arm.robot().modules {
-        assert_eq!(m.section.mode, SectionMode::Closed);
+        assert_eq!(m.section.kind(), SectionKind::Closed);
     }
     assert!(
         arm.robot().warnings.is_empty(),
@@ -459,7 +459,7 @@ fn forward_of_inverse_closes_chord_section_stiff_flop_2016() {
         .robot()
         .modules
         .iter()
-        .all(|m| m.section.mode == SectionMode::Chord));
+        .all(|m| m.section.kind() == SectionKind::Chord));
     pose_round_trips("stiff-flop-2016 (chord)", &arm, 24, &Loads::none());
 }
 
@@ -1246,7 +1246,7 @@ fn forward_over_the_pressure_range(
         .robot()
         .modules
         .iter()
-        .map(|m| m.youngs_modulus_pa * m.section.area_m2)
+        .map(|m| m.youngs_modulus_pa * m.section.area_m2())
         .fold(0.0, f64::max);
     let tol = options.tolerance * force_scale;
     let converged = Cell::new(0usize);

@@ -130,7 +130,7 @@ fn module_energies_volumes_and_chamber_lengths() {
                         &format!("{tag} dv_C/dl{j}"),
                     );
                 }
-                let wscale = module.youngs_modulus_pa * module.length_m * module.section.area_m2;
+                let wscale = module.youngs_modulus_pa * module.length_m * module.section.area_m2();
                 close(e.w_s_j, f(&m[key]), wscale, &format!("{tag} {key}"));
                 checked += 1;
             }

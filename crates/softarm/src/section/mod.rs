@@ -24,7 +24,6 @@
 //! The geometry and the quadrature nodes are f64 constants computed once per module.
 
 use crate::math::Scalar;
-use crate::robot::SectionMode;
 use std::f64::consts::PI;
 
 /// A disc in the section plane: centre `(X, Z)` \[m\] in the module frame, radius \[m\].
@@ -46,21 +45,33 @@ pub use powers::SectionPowers;
 use slices::SliceRule;
 pub use slices::CHORD_POINTS_PER_PIECE;
 
-/// The cross-section of one module: geometry and the resolved integration mode.
+/// How the section integral is evaluated (MODEL.md §3): the description's `section = "auto"` is
+/// resolved to one of these before a [`Section`] is built.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SectionKind {
+    /// Full-disc subtraction in closed form (holes inside the annulus and disjoint).
+    Closed,
+    /// The boundary rule over the true section (holes clipped to the body); always valid.
+    Chord,
+}
+
+/// The cross-section of one module: geometry and its integration kind. Built and checked once
+/// by [`Section::new`]; read through accessors, because the area, the first moment and the
+/// quadrature nodes are derived from the geometry.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Section {
     /// `r_So` \[m\].
-    pub outer_radius_m: f64,
+    outer_radius_m: f64,
     /// `r_Si` \[m\] (0 = solid).
-    pub passage_radius_m: f64,
+    passage_radius_m: f64,
     /// Chamber discs (radius `r_oi`, centre `c_j`).
-    pub holes: Vec<Disc>,
-    /// `Closed` or `Chord` (never `Auto`).
-    pub mode: SectionMode,
-    /// True area of Ω \[m²\].
-    pub area_m2: f64,
+    holes: Vec<Disc>,
+    /// Closed form or boundary rule.
+    kind: SectionKind,
+    /// Area of Ω \[m²\].
+    area_m2: f64,
     /// First moment `∫_Ω (X, Z) dA` \[m³\].
-    pub first_moment_m3: [f64; 2],
+    first_moment_m3: [f64; 2],
     /// The slice rule (cross-check only): built on first use.
     slices: std::sync::OnceLock<SliceRule>,
     /// Boundary quadrature of ∂Ω: (X, Z, weight = w·(P·n)·ds).
@@ -80,28 +91,35 @@ struct ClosedDisc {
     centre_m: [f64; 2],
 }
 
-/// What validation of a section found.
+/// What the geometric checks of a section found ([`Section::survey`]).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SectionFindings {
-    /// Fatal problems (the section cannot be used as requested).
+    /// Fatal problems (no section can be built).
     pub errors: Vec<String>,
     /// Worth knowing, not fatal.
     pub warnings: Vec<String>,
+    /// Whether the closed form applies: every chamber disc inside the annulus, the discs disjoint.
+    pub closed_form_applies: bool,
+}
+
+/// A section that cannot be built as asked: the problems, each a sentence.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}", .problems.join("; "))]
+pub struct SectionError {
+    /// The problems found (a chamber disc outside the body, the closed form asked where it does
+    /// not apply).
+    pub problems: Vec<String>,
 }
 
 const TOUCH_TOL: f64 = 1e-9; // relative: distances this close to tangency count as touching
 
 impl Section {
-    /// Builds and checks a section (MODEL.md §7). `requested = Auto` resolves to `Closed` when the
-    /// holes lie inside the annulus and are disjoint, else to `Chord`.
+    /// The geometric checks of a section (MODEL.md §7): chamber discs outside the body (fatal),
+    /// protruding, touching, cutting the passage or overlapping (warnings, and the closed form
+    /// does not apply).
     ///
     /// Radii must already be known positive (`r_So > 0`, `0 ≤ r_Si < r_So`, hole radii > 0).
-    pub fn new(
-        outer_radius_m: f64,
-        passage_radius_m: f64,
-        holes: Vec<Disc>,
-        requested: SectionMode,
-    ) -> (Option<Section>, SectionFindings) {
+    pub fn survey(outer_radius_m: f64, passage_radius_m: f64, holes: &[Disc]) -> SectionFindings {
         let mut f = SectionFindings::default();
         let ro = outer_radius_m;
         let ri = passage_radius_m;
@@ -160,26 +178,39 @@ impl Section {
                 }
             }
         }
-        let mode = match requested {
-            SectionMode::Closed if !closed_ok => {
-                f.errors.push(
-                    "section = \"closed\" needs every chamber disc inside the annulus and the discs disjoint; use \"chord\" or \"auto\"".into(),
-                );
-                return (None, f);
-            }
-            SectionMode::Closed => SectionMode::Closed,
-            SectionMode::Chord => SectionMode::Chord,
-            SectionMode::Auto if closed_ok => SectionMode::Closed,
-            SectionMode::Auto => SectionMode::Chord,
-        };
-        if !f.errors.is_empty() {
-            return (None, f);
+        f.closed_form_applies = closed_ok;
+        f
+    }
+
+    /// Builds a section of the given kind (its warnings are [`survey`](Self::survey)'s).
+    ///
+    /// Radii must already be known positive (`r_So > 0`, `0 ≤ r_Si < r_So`, hole radii > 0).
+    ///
+    /// # Errors
+    /// [`SectionError`] when a chamber disc lies outside the body, or `kind` is
+    /// [`SectionKind::Closed`] where the closed form does not apply.
+    pub fn new(
+        outer_radius_m: f64,
+        passage_radius_m: f64,
+        holes: Vec<Disc>,
+        kind: SectionKind,
+    ) -> Result<Section, SectionError> {
+        let (ro, ri) = (outer_radius_m, passage_radius_m);
+        let findings = Section::survey(ro, ri, &holes);
+        let mut problems = findings.errors;
+        if kind == SectionKind::Closed && !findings.closed_form_applies {
+            problems.push(
+                "section = \"closed\" needs every chamber disc inside the annulus and the discs disjoint; use \"chord\" or \"auto\"".into(),
+            );
+        }
+        if !problems.is_empty() {
+            return Err(SectionError { problems });
         }
         let (boundary, b_area, b_moment) = boundary_nodes(ro, ri, &holes, BOUNDARY_POINTS_PER_ARC);
         // Closed: the exact area and first moment of the discs (the closed form stays independent
         // of the quadratures). Chord: those of the boundary rule that evaluates it, so that the
         // straight pose cancels to rounding.
-        let (area_m2, first_moment_m3) = if mode == SectionMode::Closed {
+        let (area_m2, first_moment_m3) = if kind == SectionKind::Closed {
             let mut area = PI * (ro * ro - ri * ri);
             let mut m1 = [0.0, 0.0];
             for h in &holes {
@@ -202,27 +233,57 @@ impl Section {
             closed_discs.push(disc(-1.0, [0.0, 0.0], ri));
         }
         closed_discs.extend(holes.iter().map(|h| disc(-1.0, h.centre_m, h.radius_m)));
-        let section = Section {
+        Ok(Section {
             closed_discs,
             outer_radius_m: ro,
             passage_radius_m: ri,
             holes,
-            mode,
+            kind,
             area_m2,
             first_moment_m3,
             boundary,
             slices: std::sync::OnceLock::new(),
-        };
-        (Some(section), f)
+        })
     }
 
-    /// `∫_Ω dA / (λ1 + 2 a·P)` \[m²\] by the section's resolved mode: the closed form of the discs
+    /// `r_So` \[m\]: outer radius of the body.
+    pub fn outer_radius_m(&self) -> f64 {
+        self.outer_radius_m
+    }
+
+    /// `r_Si` \[m\]: radius of the central passage (0 = solid).
+    pub fn passage_radius_m(&self) -> f64 {
+        self.passage_radius_m
+    }
+
+    /// The chamber discs (radius `r_oi`, centre `c_j`).
+    pub fn holes(&self) -> &[Disc] {
+        &self.holes
+    }
+
+    /// Closed form or boundary rule.
+    pub fn kind(&self) -> SectionKind {
+        self.kind
+    }
+
+    /// Area of Ω \[m²\]: the exact one of the discs for the closed kind, the boundary rule's for
+    /// the chord kind (so that the straight pose cancels to rounding).
+    pub fn area_m2(&self) -> f64 {
+        self.area_m2
+    }
+
+    /// First moment `∫_Ω (X, Z) dA` \[m³\] (as [`area_m2`](Self::area_m2)).
+    pub fn first_moment_m3(&self) -> [f64; 2] {
+        self.first_moment_m3
+    }
+
+    /// `∫_Ω dA / (λ1 + 2 a·P)` \[m²\] by the section's kind: the closed form of the discs
     /// ([`closed_inverse_integral`](Self::closed_inverse_integral)) or the boundary rule
     /// ([`chord_inverse_integral`](Self::chord_inverse_integral)).
     pub fn inverse_integral<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
-        match self.mode {
-            SectionMode::Chord => self.chord_inverse_integral(lambda1, a),
-            SectionMode::Closed | SectionMode::Auto => self.closed_inverse_integral(lambda1, a),
+        match self.kind {
+            SectionKind::Chord => self.chord_inverse_integral(lambda1, a),
+            SectionKind::Closed => self.closed_inverse_integral(lambda1, a),
         }
     }
 
@@ -329,24 +390,24 @@ impl Section {
     }
 
     /// [`inverse_integral`](Self::inverse_integral)'s value, gradient and Hessian in
-    /// `y = (λ1, a_X, a_Z)`, f64, by the section's resolved mode.
+    /// `y = (λ1, a_X, a_Z)`, f64, by the section's kind.
     pub fn inverse_hessian(&self, y: [f64; 3]) -> Taylor3 {
-        match self.mode {
-            SectionMode::Chord => self.chord_inverse_taylor(y, 2),
-            SectionMode::Closed | SectionMode::Auto => self.closed_inverse_hessian(y),
+        match self.kind {
+            SectionKind::Chord => self.chord_inverse_taylor(y, 2),
+            SectionKind::Closed => self.closed_inverse_hessian(y),
         }
     }
 
     /// [`inverse_integral`](Self::inverse_integral)'s value and gradient in
-    /// `y = (λ1, a_X, a_Z)`, f64, by the section's resolved mode.
+    /// `y = (λ1, a_X, a_Z)`, f64, by the section's kind.
     #[inline]
     pub fn inverse_gradient(&self, y: [f64; 3]) -> (f64, [f64; 3]) {
-        match self.mode {
-            SectionMode::Chord => {
+        match self.kind {
+            SectionKind::Chord => {
                 let k = self.chord_inverse_taylor(y, 1);
                 (k.value, k.grad)
             }
-            SectionMode::Closed | SectionMode::Auto => self.closed_inverse_gradient(y),
+            SectionKind::Closed => self.closed_inverse_gradient(y),
         }
     }
 
@@ -445,10 +506,11 @@ mod tests {
 
     #[test]
     fn area_of_a_closed_section_is_the_annulus_minus_the_discs() {
-        let (s, f) = Section::new(0.0141, 0.0025, triad(0.008, 0.003), SectionMode::Auto);
-        let s = s.unwrap();
+        let f = Section::survey(0.0141, 0.0025, &triad(0.008, 0.003));
         assert!(f.errors.is_empty() && f.warnings.is_empty(), "{f:?}");
-        assert_eq!(s.mode, SectionMode::Closed);
+        assert!(f.closed_form_applies);
+        let s = Section::new(0.0141, 0.0025, triad(0.008, 0.003), SectionKind::Closed).unwrap();
+        assert_eq!(s.kind(), SectionKind::Closed);
         let want = PI * (0.0141f64.powi(2) - 0.0025f64.powi(2) - 3.0 * 0.003f64.powi(2));
         assert!(
             (s.area_m2 - want).abs() < 1e-14 * want,
@@ -461,12 +523,13 @@ mod tests {
     #[test]
     fn protruding_holes_resolve_to_chord_and_are_refused_as_closed() {
         let holes = triad(0.0122, 0.0092);
-        let (s, f) = Section::new(0.0141, 0.0025, holes.clone(), SectionMode::Auto);
-        assert_eq!(s.unwrap().mode, SectionMode::Chord);
+        let f = Section::survey(0.0141, 0.0025, &holes);
+        assert!(!f.closed_form_applies && f.errors.is_empty());
         assert_eq!(f.warnings.len(), 3, "{f:?}");
-        let (s, f) = Section::new(0.0141, 0.0025, holes, SectionMode::Closed);
-        assert!(s.is_none());
-        assert!(f.errors[0].contains("closed"), "{f:?}");
+        assert!(Section::new(0.0141, 0.0025, holes.clone(), SectionKind::Chord).is_ok());
+        let e = Section::new(0.0141, 0.0025, holes, SectionKind::Closed).unwrap_err();
+        assert_eq!(e.problems.len(), 1, "{e}");
+        assert!(e.problems[0].contains("closed"), "{e}");
     }
 
     #[test]
@@ -478,7 +541,7 @@ mod tests {
             centre_m: [ro, 0.0],
             radius_m: r,
         }];
-        let (s, _) = Section::new(ro, 0.0, holes, SectionMode::Chord);
+        let s = Section::new(ro, 0.0, holes, SectionKind::Chord);
         let d = ro;
         let lens = r * r * ((d * d + r * r - ro * ro) / (2.0 * d * r)).acos()
             + ro * ro * ((d * d + ro * ro - r * r) / (2.0 * d * ro)).acos()
@@ -494,7 +557,7 @@ mod tests {
     fn accumulated_taylor_form_equals_the_direct_dual_form() {
         use nalgebra::SVector;
         use num_dual::{hessian, Dual2SVec64};
-        let (s, _) = Section::new(0.0141, 0.0025, triad(0.0122, 0.0092), SectionMode::Chord);
+        let s = Section::new(0.0141, 0.0025, triad(0.0122, 0.0092), SectionKind::Chord);
         let s = s.unwrap();
         for y in [
             [1.0, 0.0, 0.0],
@@ -534,7 +597,7 @@ mod tests {
             (0.0125, 0.0045, overlapping),
         ];
         for (ro, ri, holes) in geometries {
-            let s = Section::new(ro, ri, holes, SectionMode::Chord).0.unwrap();
+            let s = Section::new(ro, ri, holes, SectionKind::Chord).unwrap();
             for fold in [0.0, 0.3, 0.7, 0.9] {
                 for dir in [0.0, 1.0, 2.5] {
                     let l1 = 1.05;
@@ -584,9 +647,7 @@ mod tests {
     fn closed_form_gradient_equals_ad_of_the_definition() {
         use nalgebra::SVector;
         use num_dual::{gradient, hessian, Dual2SVec64, DualSVec64};
-        let s = Section::new(0.0141, 0.0025, triad(0.008, 0.003), SectionMode::Closed)
-            .0
-            .unwrap();
+        let s = Section::new(0.0141, 0.0025, triad(0.008, 0.003), SectionKind::Closed).unwrap();
         for y in [
             [1.0, 0.0, 0.0],
             [1.1, 5.0, -3.0],
@@ -680,8 +741,10 @@ mod tests {
             centre_m: [0.03, 0.0],
             radius_m: 0.002,
         }];
-        let (s, f) = Section::new(0.01, 0.0, holes, SectionMode::Auto);
-        assert!(s.is_none());
-        assert!(f.errors[0].contains("outside the body"));
+        assert!(Section::survey(0.01, 0.0, &holes).errors[0].contains("outside the body"));
+        for kind in [SectionKind::Closed, SectionKind::Chord] {
+            let e = Section::new(0.01, 0.0, holes.clone(), kind).unwrap_err();
+            assert!(e.problems[0].contains("outside the body"), "{e}");
+        }
     }
 }

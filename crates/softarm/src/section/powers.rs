@@ -16,9 +16,8 @@
 //! Both carry the scalar type through every operation (any derivative order).
 
 use super::boundary::{phi_log, phi_log1, phi_terms, PHI};
-use super::{Section, Taylor3};
+use super::{Section, SectionKind, Taylor3};
 use crate::math::Scalar;
-use crate::robot::SectionMode;
 
 /// Section integrals in `y = (λ1, a_X, a_Z)`: moments and inverse powers (see module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -73,11 +72,11 @@ fn phi_scalar<S: Scalar>(e: S) -> S {
 }
 
 impl Section {
-    /// [`SectionPowers`] by the section's resolved mode.
+    /// [`SectionPowers`] by the section's kind.
     pub fn powers<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> SectionPowers<S> {
-        match self.mode {
-            SectionMode::Chord => self.chord_powers(lambda1, a),
-            SectionMode::Closed | SectionMode::Auto => self.closed_powers(lambda1, a),
+        match self.kind {
+            SectionKind::Chord => self.chord_powers(lambda1, a),
+            SectionKind::Closed => self.closed_powers(lambda1, a),
         }
     }
 

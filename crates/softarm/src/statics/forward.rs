@@ -134,7 +134,7 @@ impl Arm {
         self.robot
             .modules
             .iter()
-            .map(|m| m.youngs_modulus_pa * m.section.area_m2)
+            .map(|m| m.youngs_modulus_pa * m.section.area_m2())
             .fold(0.0, f64::max)
             .max(1e-12)
     }

@@ -372,7 +372,7 @@ impl Arm {
         let ok = q.iter().all(|v| v.is_finite())
             && s < two_pi_sq * margin
             && l > 0.0
-            && s * m.section.outer_radius_m.powi(2) < fold * fold * margin
+            && s * m.section.outer_radius_m().powi(2) < fold * fold * margin
             && (0..self.chambers[n].len())
                 .all(|j| self.chambers[n][j].in_domain(self.stretch(n, j, q)));
         if ok {
