@@ -6,42 +6,40 @@ use crate::math::{gauss_legendre, Scalar};
 use std::f64::consts::PI;
 
 impl Section {
-    /// `∫_Ω dA / (λ1 + 2 a·P)` by the boundary rule (the evaluation used by the model).
+    /// `∫_Ω dA / (λ1 + 2 a·P)` by the boundary rule (the evaluation used by the model) — the
+    /// definition of the chord section's integral.
     ///
     /// With `G = P φ(b·P/λ1)/λ1`, `b = 2a`, `φ(ε) = (ε − ln(1 + ε))/ε²` (analytic at 0), `div G =
     /// 1/(λ1 + b·P)`, so by the divergence theorem the area integral is `∮_∂Ω (P·n) φ(ε)/λ1 ds`: a
-    /// smooth integrand on the circular arcs of ∂Ω, integrated by Gauss–Legendre per arc. Value,
-    /// gradient and Hessian in `y = (λ1, a_X, a_Z)` are accumulated in f64 (closed-form
-    /// derivatives of φ) and lifted once, like [`chord_inverse_integral_slices`](Self::chord_inverse_integral_slices),
-    /// which is the independent cross-check (tests compare the two and the closed section).
+    /// smooth integrand on the circular arcs of ∂Ω, integrated by Gauss–Legendre per arc,
+    /// `K = Σ w φ(ε)/λ1`. For first- and second-order scalars the value, gradient and Hessian in
+    /// `y = (λ1, a_X, a_Z)` are accumulated in f64 by the closed-form derivatives of φ
+    /// ([`chord_inverse_taylor`](Self::chord_inverse_taylor)) and lifted once; other scalars are
+    /// carried through every node. The slice rule
+    /// [`chord_inverse_integral_slices`](Self::chord_inverse_integral_slices) is the independent
+    /// cross-check (tests compare the two and the closed section).
     pub fn chord_inverse_integral<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
-        if S::NDERIV > 2 {
-            return self.chord_inverse_integral_direct(lambda1, a);
+        if S::NDERIV == 1 || S::NDERIV == 2 {
+            let y = [lambda1.re(), a[0].re(), a[1].re()];
+            return self.chord_inverse_taylor(y, S::NDERIV).lift(lambda1, a, y);
         }
-        let y = [lambda1.re(), a[0].re(), a[1].re()];
-        self.chord_inverse_taylor(y, S::NDERIV).lift(lambda1, a, y)
+        let il = lambda1.recip();
+        let (bx, bz) = (a[0] * il * S::from(2.0), a[1] * il * S::from(2.0));
+        let mut sum = S::zero();
+        for &[x, z, w] in &self.boundary {
+            sum += phi_scalar(bx * S::from(x) + bz * S::from(z)) * S::from(w);
+        }
+        sum * il
     }
 
-    /// Value, gradient and (for `order` ≥ 2) Hessian in `y = (λ1, a_X, a_Z)` of the boundary rule
-    /// of [`chord_inverse_integral`](Self::chord_inverse_integral), in f64.
+    /// Value, gradient and (for `order` 2) Hessian in `y = (λ1, a_X, a_Z)` of the boundary rule
+    /// of [`chord_inverse_integral`](Self::chord_inverse_integral), in f64: its closed-form
+    /// derivatives (tests compare them with AD of the definition). `order` is 1 or 2.
     pub fn chord_inverse_taylor(&self, y: [f64; 3], order: usize) -> Taylor3 {
         let inv = 1.0 / y[0];
         let (bx, bz) = (2.0 * y[1] * inv, 2.0 * y[2] * inv); // b/λ1
         let (k0, g, h);
         match order {
-            0 => {
-                let sum: f64 = self
-                    .boundary
-                    .iter()
-                    .map(|&[x, z, w]| w * phi_log0(bx * x + bz * z))
-                    .sum();
-                return Taylor3 {
-                    value: sum * inv,
-                    grad: [0.0; 3],
-                    hess: [0.0; 6],
-                    order: 0,
-                };
-            }
             1 => {
                 // F = φ/α; F_α = −(φ + εφ′)/α²; F_b = φ′ P/α² (∂/∂a = 2 ∂/∂b).
                 let (mut s0, mut sa, mut sx, mut sz) = (0.0, 0.0, 0.0, 0.0);
@@ -173,11 +171,16 @@ pub(super) fn phi_log(e: f64) -> (f64, f64, f64) {
     }
 }
 
-/// `φ` alone.
-#[inline]
-pub(super) fn phi_log0(e: f64) -> f64 {
-    if e.abs() < 0.1 {
-        horner_n(e, &PHI, phi_terms(e))
+/// `φ(ε) = (ε − ln(1 + ε))/ε²` for any scalar: the series near 0 with the tiers of the f64
+/// rule ([`phi_terms`]), the closed form from |ε| = 0.1.
+pub(super) fn phi_scalar<S: Scalar>(e: S) -> S {
+    let r = e.re();
+    if r.abs() < 0.1 {
+        let mut acc = S::zero();
+        for &c in PHI[..phi_terms(r)].iter().rev() {
+            acc = acc * e + S::from(c);
+        }
+        acc
     } else {
         (e - e.ln_1p()) / (e * e)
     }

@@ -488,7 +488,7 @@ impl Taylor3 {
 
 #[cfg(test)]
 mod tests {
-    use super::boundary::{phi_log, phi_log0, phi_log1, PHI};
+    use super::boundary::{phi_log, phi_log1, phi_scalar, PHI};
     use super::*;
     use std::f64::consts::PI;
 
@@ -554,7 +554,7 @@ mod tests {
     }
 
     #[test]
-    fn accumulated_taylor_form_equals_the_direct_dual_form() {
+    fn accumulated_taylor_form_equals_the_slice_rule() {
         use nalgebra::SVector;
         use num_dual::{hessian, Dual2SVec64};
         let s = Section::new(0.0141, 0.0025, triad(0.0122, 0.0092), SectionKind::Chord);
@@ -567,12 +567,67 @@ mod tests {
         ] {
             let f = |v: SVector<Dual2SVec64<3>, 3>| s.chord_inverse_integral(v[0], [v[1], v[2]]);
             let g =
-                |v: SVector<Dual2SVec64<3>, 3>| s.chord_inverse_integral_direct(v[0], [v[1], v[2]]);
+                |v: SVector<Dual2SVec64<3>, 3>| s.chord_inverse_integral_slices(v[0], [v[1], v[2]]);
             let (v1, g1, h1) = hessian(f, &SVector::from(y));
             let (v2, g2, h2) = hessian(g, &SVector::from(y));
             assert!((v1 - v2).abs() <= 1e-14 * v2.abs(), "{v1} vs {v2}");
             assert!((g1 - g2).norm() <= 1e-13 * g2.norm(), "{g1} vs {g2}");
             assert!((h1 - h2).norm() <= 1e-12 * h2.norm(), "{h1} vs {h2}");
+            let v0: f64 = s.chord_inverse_integral(y[0], [y[1], y[2]]);
+            assert!((v0 - v2).abs() <= 1e-14 * v2.abs());
+        }
+    }
+
+    /// The boundary rule's closed-form derivatives (first- and second-order duals, lifted) against
+    /// AD of its definition (third-order duals carry the scalar through every node), along
+    /// fixed directions; f64 values against the same definition.
+    #[test]
+    fn boundary_rule_derivatives_equal_ad_of_the_definition() {
+        use nalgebra::SVector;
+        use num_dual::{gradient, hessian, Dual2SVec64, Dual3_64, DualSVec64};
+        let s = Section::new(0.0141, 0.0025, triad(0.0122, 0.0092), SectionKind::Chord).unwrap();
+        for y in [
+            [1.0, 0.0, 0.0],
+            [1.1, 5.0, -3.0],
+            [0.95, -20.0, 12.0],
+            [1.2, 0.0, 30.0],
+        ] {
+            let (v2, g2, h2) = hessian(
+                |v: SVector<Dual2SVec64<3>, 3>| s.chord_inverse_integral(v[0], [v[1], v[2]]),
+                &SVector::from(y),
+            );
+            let (v1, g1) = gradient(
+                |v: SVector<DualSVec64<3>, 3>| s.chord_inverse_integral(v[0], [v[1], v[2]]),
+                &SVector::from(y),
+            );
+            for dir in [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.2, -3.0, 5.0]] {
+                let (f, d1, d2, _) = num_dual::third_derivative(
+                    |x: Dual3_64| {
+                        let at = |i: usize| Dual3_64::from(y[i]) + x * dir[i];
+                        s.chord_inverse_integral(at(0), [at(1), at(2)])
+                    },
+                    0.0,
+                );
+                let d = SVector::from(dir);
+                assert!((v2 - f).abs() <= 1e-14 * f.abs(), "{v2} vs {f}");
+                assert!((v1 - f).abs() <= 1e-14 * f.abs(), "{v1} vs {f}");
+                let scale = g2.norm().max(f);
+                assert!(
+                    (g2.dot(&d) - d1).abs() <= 1e-13 * scale,
+                    "{} vs {d1}",
+                    g2.dot(&d)
+                );
+                assert!(
+                    (g1.dot(&d) - d1).abs() <= 1e-13 * scale,
+                    "{} vs {d1}",
+                    g1.dot(&d)
+                );
+                let dhd = (d.transpose() * h2 * d)[0];
+                assert!(
+                    (dhd - d2).abs() <= 1e-12 * h2.norm().max(f),
+                    "{dhd} vs {d2}"
+                );
+            }
             let v0: f64 = s.chord_inverse_integral(y[0], [y[1], y[2]]);
             assert!((v0 - v2).abs() <= 1e-14 * v2.abs());
         }
@@ -716,7 +771,7 @@ mod tests {
             assert!((f1 - t1).abs() < 1e-16, "φ′({e}): {f1} vs {t1}");
             assert!((f2 - t2).abs() < 1e-15, "φ″({e}): {f2} vs {t2}");
             let (g0, g1, _) = phi_log1(e);
-            assert!(g0 == f0 && g1 == f1 && phi_log0(e) == f0);
+            assert!(g0 == f0 && g1 == f1 && phi_scalar(e) == f0);
         }
         // The series and the closed form agree where they switch (|ε| = 0.1).
         for e in [0.0999999f64, -0.0999999] {

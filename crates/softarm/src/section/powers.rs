@@ -15,7 +15,7 @@
 //!
 //! Both carry the scalar type through every operation (any derivative order).
 
-use super::boundary::{phi_log, phi_log1, phi_terms, PHI};
+use super::boundary::{phi_log, phi_log1, phi_scalar};
 use super::{Section, SectionKind, Taylor3};
 use crate::math::Scalar;
 
@@ -53,21 +53,6 @@ impl<S: Scalar> SectionPowers<S> {
             p2 - p1 * S::from(4.0) + m0 * S::from(6.0),
             t3 + n3 - p2 * S::from(6.0) + p1 * S::from(15.0) - m0 * S::from(20.0),
         ]
-    }
-}
-
-/// `φ(ε) = (ε − ln(1 + ε))/ε²` for any scalar: its series near 0 (the tiers of the f64 rule).
-fn phi_scalar<S: Scalar>(e: S) -> S {
-    let r = e.re();
-    if r.abs() < 0.1 {
-        let n = phi_terms(r);
-        let mut acc = S::zero();
-        for &c in PHI[..n].iter().rev() {
-            acc = acc * e + S::from(c);
-        }
-        acc
-    } else {
-        (e - (S::one() + e).ln()) / (e * e)
     }
 }
 

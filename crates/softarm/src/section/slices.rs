@@ -1,10 +1,8 @@
 //! The slice rule of the chord section (the independent cross-check of the boundary rule): Ω
 //! sliced along the fixed X axis, exact in Z, Gauss–Legendre in X (see the parent module).
 
-use super::{Disc, Section, Taylor3};
-use crate::math::{
-    atanh_c, atanh_c_taylor, atanh_c_taylor0, atanh_c_taylor1, gauss_legendre, Scalar,
-};
+use super::{Disc, Section};
+use crate::math::{atanh_c, gauss_legendre, Scalar};
 
 /// Gauss points per piece of the chord quadrature. Pieces are bisected until the rule agrees with
 /// its bisection to ~1e-16 of r_So² on probe integrals (`chord_stations`); the closed and chord sections
@@ -29,86 +27,12 @@ pub(super) struct Station {
 }
 
 impl Section {
-    /// `∫_Ω dA / (λ1 + 2 a·P)` by the chord quadrature (exact in Z, Gauss in X), where
-    /// `a = (a_X, a_Z)` \[1/m\] is the gradient of η = κx over the section.
-    ///
-    /// The integral is a function of the three numbers `y = (λ1, a_X, a_Z)`: its value, gradient
-    /// and Hessian in y are accumulated in f64 over the stations (closed-form derivatives of each
-    /// interval's integral) and lifted to the scalar type once by its second-order Taylor
-    /// expansion — exact for every scalar up to second order, and 4–10× faster than carrying dual
-    /// numbers through every station.
+    /// `∫_Ω dA / (λ1 + 2 a·P)` by the slice rule (exact in Z, Gauss in X), where
+    /// `a = (a_X, a_Z)` \[1/m\] is the gradient of η = κx over the section: the independent
+    /// cross-check of the boundary rule [`chord_inverse_integral`](Self::chord_inverse_integral)
+    /// (tests only compare the two; the model never evaluates this). The scalar type is carried
+    /// through every station (any derivative order).
     pub fn chord_inverse_integral_slices<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
-        if S::NDERIV > 2 {
-            return self.chord_inverse_integral_direct(lambda1, a);
-        }
-        let y = [lambda1.re(), a[0].re(), a[1].re()];
-        let order = S::NDERIV;
-        let (mut k0, mut g, mut h) = (0.0, [0.0; 3], [0.0; 6]);
-        match order {
-            0 => {
-                for &[x, wt, zm, hw] in &self.slice_rule().cells {
-                    let inv = 1.0 / (y[0] + 2.0 * (y[1] * x + y[2] * zm));
-                    let u = 2.0 * hw * y[2] * inv;
-                    k0 += wt * 2.0 * hw * inv * atanh_c_taylor0(u * u);
-                }
-            }
-            1 => {
-                for &[x, wt, zm, hw] in &self.slice_rule().cells {
-                    let inv = 1.0 / (y[0] + 2.0 * (y[1] * x + y[2] * zm));
-                    let c2h = 2.0 * hw * inv;
-                    let u = c2h * y[2];
-                    let w = u * u;
-                    let (t0, t1) = atanh_c_taylor1(w);
-                    k0 += wt * c2h * t0;
-                    // ∂I/∂D and ∂I/∂a for I(D, a) = (2h/D) T(w), w = (2ha/D)².
-                    let i_d = -wt * c2h * inv * (t0 + 2.0 * w * t1);
-                    let i_a = wt * 16.0 * hw * hw * hw * inv * inv * inv * y[2] * t1;
-                    g[0] += i_d;
-                    g[1] += i_d * 2.0 * x;
-                    g[2] += i_d * 2.0 * zm + i_a;
-                }
-            }
-            _ => {
-                for &[x, wt, zm, hw] in &self.slice_rule().cells {
-                    let inv = 1.0 / (y[0] + 2.0 * (y[1] * x + y[2] * zm));
-                    let c2h = 2.0 * hw * inv;
-                    let u = c2h * y[2];
-                    let w = u * u;
-                    let (t0, t1, t2) = atanh_c_taylor(w);
-                    k0 += wt * c2h * t0;
-                    let i_d = -wt * c2h * inv * (t0 + 2.0 * w * t1);
-                    let h3 = wt * 16.0 * hw * hw * hw * inv * inv * inv;
-                    let i_a = h3 * y[2] * t1;
-                    let cv = [1.0, 2.0 * x, 2.0 * zm];
-                    g[0] += i_d;
-                    g[1] += i_d * cv[1];
-                    g[2] += i_d * cv[2] + i_a;
-                    let i_dd =
-                        wt * 4.0 * hw * inv * inv * inv * (t0 + 5.0 * w * t1 + 2.0 * w * w * t2);
-                    let i_da = -h3 * inv * y[2] * (3.0 * t1 + 2.0 * w * t2);
-                    let i_aa = h3 * (t1 + 2.0 * w * t2);
-                    // H = I_DD c cᵀ + I_Da (c e3ᵀ + e3 cᵀ) + I_aa e3 e3ᵀ, upper triangle (00 01 02 11 12 22).
-                    h[0] += i_dd;
-                    h[1] += i_dd * cv[1];
-                    h[2] += i_dd * cv[2] + i_da;
-                    h[3] += i_dd * cv[1] * cv[1];
-                    h[4] += i_dd * cv[1] * cv[2] + i_da * cv[1];
-                    h[5] += i_dd * cv[2] * cv[2] + 2.0 * i_da * cv[2] + i_aa;
-                }
-            }
-        }
-        Taylor3 {
-            value: k0,
-            grad: g,
-            hess: h,
-            order,
-        }
-        .lift(lambda1, a, y)
-    }
-
-    /// The same integral with the scalar type carried through every station (any derivative
-    /// order; the reference for [`chord_inverse_integral`](Self::chord_inverse_integral)).
-    pub fn chord_inverse_integral_direct<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
         let two = S::from(2.0);
         let ax2 = a[0] * two;
         let az = a[1];

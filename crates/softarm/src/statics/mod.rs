@@ -755,9 +755,9 @@ mod tests {
                         0.0,
                     );
                     let value: f64 = arm.module_potential(n, &q0, &p);
-                    // For the chord section the generic path integrates by the slice rule and the
-                    // fast path by the boundary rule: they agree to ~1e-14. Floors: 1e-12 of the
-                    // energy scale of these poses (~1e-3 J).
+                    // For the chord section both take the boundary rule (the generic path node by
+                    // node, the fast path by its f64 derivatives). Floors: 1e-12 of the energy
+                    // scale of these poses (~1e-3 J).
                     assert!(
                         (value - f).abs() <= 1e-13 * f.abs() + 1e-16,
                         "{value} vs {f}"
