@@ -538,7 +538,7 @@ mod tests {
     /// definition ([`Body::section_integral`]): second-order duals (the same K expansion lifted,
     /// so the assembly and the chain through y(q) are checked exactly), and third-order duals
     /// along a direction, which carry the scalar through everything (K's formula for the closed
-    /// section, the slice rule for the chord section: ~1e-14 apart).
+    /// section, the boundary rule node by node for the chord section).
     #[test]
     fn closed_form_derivatives_equal_ad_of_the_definition() {
         let (closed, chord) = sections(0.0141, 0.0025, triad(0.008, 0.003, 0.4));
