@@ -10,7 +10,8 @@
 //! The difference of the two totals (`Collected`), divided by the iteration count, is the count
 //! per call. Calls: `energy_closed`, `energy_chord` (W_S + Σ W_C and its q-gradient of one module,
 //! the f64 path), `energy_closed_dual`, `energy_chord_dual` (the same through num-dual's
-//! `gradient`), `inverse_closed`, `inverse_chord` (one two-module pose), `forward_closed` (one
+//! `gradient`), `energy_closed_yeoh`, `energy_chord_yeoh` (the f64 path with a Yeoh body),
+//! `inverse_closed`, `inverse_chord` (one two-module pose), `forward_closed` (one
 //! two-module pose from the straight pose). Without arguments every call runs 20 times (a smoke
 //! run in well under a second) and the example prints a checksum.
 
@@ -81,11 +82,31 @@ fn pose(arm: &Arm) -> Vec<[f64; 3]> {
         .collect()
 }
 
+/// The same description with a Yeoh body in every module (C2 = 5 kPa, C3 = 1 kPa).
+fn yeoh(toml: &str) -> Arm {
+    let text = toml.replace(
+        "[[module]]\n",
+        "[[module]]\nmaterial = { model = \"yeoh\", c2_kpa = 5.0, c3_kpa = 1.0 }\n",
+    );
+    Arm::from_description(Robot::from_toml_str(&text, "yeoh").unwrap()).unwrap()
+}
+
 /// Runs `call` `iterations` times; returns a checksum of its results.
 fn run(call: &str, iterations: usize, closed: &Arm, chord: &Arm) -> f64 {
     let none = Loads::none();
     let mut sum = 0.0;
     match call {
+        "energy_closed_yeoh" | "energy_chord_yeoh" => {
+            let arm = if call == "energy_closed_yeoh" {
+                yeoh(CLOSED_2)
+            } else {
+                yeoh(&softarm::builtin_toml("stiff-flop-2016").unwrap())
+            };
+            let q = q_of(&arm, 0, 0.3, 0.7, 1.05);
+            for _ in 0..iterations {
+                sum += arm.elastic_energy_gradient(0, black_box(&q)).1[0];
+            }
+        }
         "energy_closed" | "energy_chord" => {
             let arm = if call == "energy_closed" {
                 closed
@@ -160,6 +181,8 @@ fn main() {
         "energy_chord",
         "energy_closed_dual",
         "energy_chord_dual",
+        "energy_closed_yeoh",
+        "energy_chord_yeoh",
         "inverse_closed",
         "inverse_chord",
         "forward_closed",
