@@ -100,7 +100,7 @@ fn run(call: &str, iterations: usize, closed: &Arm, chord: &Arm) -> f64 {
             let arm = if call == "energy_closed_yeoh" {
                 yeoh(CLOSED_2)
             } else {
-                yeoh(&softarm::builtin_toml("stiff-flop-2016").unwrap())
+                yeoh(softarm::builtin_toml("stiff-flop-2016").unwrap())
             };
             let q = q_of(&arm, 0, 0.3, 0.7, 1.05);
             for _ in 0..iterations {

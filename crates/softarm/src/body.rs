@@ -49,6 +49,18 @@ impl Body<'_> {
         Ok(())
     }
 
+    /// The conditions of [`check`](Self::check) as a predicate for hot paths that build the error
+    /// only on failure, `κ r_So < λ1/2` as `θ² r_So² < (l²/(2 l_i))²` with a 1e-12 margin:
+    /// inside the margin it answers `false` and the caller's full check decides.
+    #[inline]
+    pub fn in_domain(&self, q: &Vec3<f64>) -> bool {
+        let l = q[2];
+        let fold = 0.5 * l * l / self.initial_length_m;
+        l > 0.0
+            && (q[0] * q[0] + q[1] * q[1]) * self.section.outer_radius_m().powi(2)
+                < fold * fold * (1.0 - 1e-12)
+    }
+
     /// `W_S` \[J\] at q = (Θx, Θz, l); unchecked (call [`check`](Self::check) on the value first).
     pub fn energy<S: Scalar>(&self, q: &Vec3<S>) -> S {
         let prefactor = c::<S>(self.youngs_modulus_pa / 6.0 * self.initial_length_m);
@@ -655,5 +667,16 @@ mod tests {
         assert!(b.check(&q_of(l / (2.0 * 0.0141) * 0.999, 0.0, l)).is_ok());
         assert!(b.check(&q_of(0.0, 0.0, -0.01)).is_err());
         assert!(b.check(&q_of(f64::NAN, 0.0, 0.02)).is_err());
+        // The predicate agrees with the check outside its 1e-12 margin.
+        for (theta, l) in [
+            (l / (2.0 * 0.0141) * 1.0001, l),
+            (l / (2.0 * 0.0141) * 0.999, l),
+            (0.0, -0.01),
+            (f64::NAN, 0.02),
+            (0.3, 0.02),
+        ] {
+            let q = q_of(theta, 0.0, l);
+            assert_eq!(b.in_domain(&q), b.check(&q).is_ok(), "θ = {theta}, l = {l}");
+        }
     }
 }

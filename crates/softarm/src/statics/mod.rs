@@ -363,16 +363,12 @@ impl Arm {
     /// conditions as a predicate, θ and `κ r_So` compared squared with a 1e-12 margin (inside it
     /// the full check decides, so the answer is the full check's).
     pub(crate) fn check_module_fast(&self, n: usize, q: &Vec3<f64>) -> Result<(), DomainError> {
-        let m = &self.robot.modules[n];
-        let (s, l) = (q[0] * q[0] + q[1] * q[1], q[2]);
+        let s = q[0] * q[0] + q[1] * q[1];
         let margin = 1.0 - 1e-12;
         let two_pi_sq = 4.0 * std::f64::consts::PI * std::f64::consts::PI;
-        // κ r_So < λ1/2 ⟺ θ r_So < l²/(2 l_i).
-        let fold = 0.5 * l * l / m.length_m;
         let ok = q.iter().all(|v| v.is_finite())
             && s < two_pi_sq * margin
-            && l > 0.0
-            && s * m.section.outer_radius_m().powi(2) < fold * fold * margin
+            && self.body(n).in_domain(q)
             && (0..self.chambers[n].len())
                 .all(|j| self.chambers[n][j].in_domain(self.stretch(n, j, q)));
         if ok {
