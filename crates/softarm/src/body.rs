@@ -598,13 +598,7 @@ mod tests {
                     },
                     0.0,
                 );
-                let gv: f64 = (0..3).map(|i| t.grad[i] * dir[i]).sum();
-                let mut vhv = 0.0;
-                for i in 0..3 {
-                    for j in 0..3 {
-                        vhv += dir[i] * t.h(i, j) * dir[j];
-                    }
-                }
+                let (gv, vhv) = t.directional([dir[0], dir[1], dir[2]]);
                 assert!((t.value - f).abs() <= 1e-12 * scale, "{} vs {f}", t.value);
                 assert!(
                     (gv - d1).abs() <= 1e-12 * d1.abs().max(scale),

@@ -447,6 +447,19 @@ impl Taylor3 {
         self.lift(x[0], [x[1], x[2]], x0)
     }
 
+    /// The first two directional derivatives along v, `(g·v, vᵀHv)` (for tests against AD along
+    /// a line).
+    #[cfg(test)]
+    pub(crate) fn directional(&self, v: [f64; 3]) -> (f64, f64) {
+        let mut vhv = 0.0;
+        for i in 0..3 {
+            for j in 0..3 {
+                vhv += v[i] * self.h(i, j) * v[j];
+            }
+        }
+        ((0..3).map(|i| self.grad[i] * v[i]).sum(), vhv)
+    }
+
     /// Hessian entry (i, j) of the upper-triangular storage.
     pub fn h(&self, i: usize, j: usize) -> f64 {
         let (i, j) = if i <= j { (i, j) } else { (j, i) };
@@ -730,13 +743,7 @@ mod tests {
                 },
                 0.0,
             );
-            let gv: f64 = (0..3).map(|i| t.grad[i] * v3[i]).sum();
-            let mut vhv = 0.0;
-            for i in 0..3 {
-                for j in 0..3 {
-                    vhv += v3[i] * t.h(i, j) * v3[j];
-                }
-            }
+            let (gv, vhv) = t.directional(v3);
             assert!((t.value - v).abs() <= 1e-15 * v.abs());
             assert!((gv - d1).abs() <= 1e-14 * g.norm().max(v), "{gv} vs {d1}");
             assert!((vhv - d2).abs() <= 1e-13 * d2.abs().max(v), "{vhv} vs {d2}");
