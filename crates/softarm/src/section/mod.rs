@@ -24,7 +24,6 @@
 //! The geometry and the quadrature nodes are f64 constants computed once per module.
 
 use crate::math::Scalar;
-use crate::robot::SectionMode;
 use std::f64::consts::PI;
 
 /// A disc in the section plane: centre `(X, Z)` \[m\] in the module frame, radius \[m\].
@@ -46,21 +45,33 @@ pub use powers::SectionPowers;
 use slices::SliceRule;
 pub use slices::CHORD_POINTS_PER_PIECE;
 
-/// The cross-section of one module: geometry and the resolved integration mode.
+/// How the section integral is evaluated (MODEL.md §3): the description's `section = "auto"` is
+/// resolved to one of these before a [`Section`] is built.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SectionKind {
+    /// Full-disc subtraction in closed form (holes inside the annulus and disjoint).
+    Closed,
+    /// The boundary rule over the true section (holes clipped to the body); always valid.
+    Chord,
+}
+
+/// The cross-section of one module: geometry and its integration kind. Built and checked once
+/// by [`Section::new`]; read through accessors, because the area, the first moment and the
+/// quadrature nodes are derived from the geometry.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Section {
     /// `r_So` \[m\].
-    pub outer_radius_m: f64,
+    outer_radius_m: f64,
     /// `r_Si` \[m\] (0 = solid).
-    pub passage_radius_m: f64,
+    passage_radius_m: f64,
     /// Chamber discs (radius `r_oi`, centre `c_j`).
-    pub holes: Vec<Disc>,
-    /// `Closed` or `Chord` (never `Auto`).
-    pub mode: SectionMode,
-    /// True area of Ω \[m²\].
-    pub area_m2: f64,
+    holes: Vec<Disc>,
+    /// Closed form or boundary rule.
+    kind: SectionKind,
+    /// Area of Ω \[m²\].
+    area_m2: f64,
     /// First moment `∫_Ω (X, Z) dA` \[m³\].
-    pub first_moment_m3: [f64; 2],
+    first_moment_m3: [f64; 2],
     /// The slice rule (cross-check only): built on first use.
     slices: std::sync::OnceLock<SliceRule>,
     /// Boundary quadrature of ∂Ω: (X, Z, weight = w·(P·n)·ds).
@@ -80,28 +91,35 @@ struct ClosedDisc {
     centre_m: [f64; 2],
 }
 
-/// What validation of a section found.
+/// What the geometric checks of a section found ([`Section::survey`]).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SectionFindings {
-    /// Fatal problems (the section cannot be used as requested).
+    /// Fatal problems (no section can be built).
     pub errors: Vec<String>,
     /// Worth knowing, not fatal.
     pub warnings: Vec<String>,
+    /// Whether the closed form applies: every chamber disc inside the annulus, the discs disjoint.
+    pub closed_form_applies: bool,
+}
+
+/// A section that cannot be built as asked: the problems, each a sentence.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}", .problems.join("; "))]
+pub struct SectionError {
+    /// The problems found (a chamber disc outside the body, the closed form asked where it does
+    /// not apply).
+    pub problems: Vec<String>,
 }
 
 const TOUCH_TOL: f64 = 1e-9; // relative: distances this close to tangency count as touching
 
 impl Section {
-    /// Builds and checks a section (MODEL.md §7). `requested = Auto` resolves to `Closed` when the
-    /// holes lie inside the annulus and are disjoint, else to `Chord`.
+    /// The geometric checks of a section (MODEL.md §7): chamber discs outside the body (fatal),
+    /// protruding, touching, cutting the passage or overlapping (warnings, and the closed form
+    /// does not apply).
     ///
     /// Radii must already be known positive (`r_So > 0`, `0 ≤ r_Si < r_So`, hole radii > 0).
-    pub fn new(
-        outer_radius_m: f64,
-        passage_radius_m: f64,
-        holes: Vec<Disc>,
-        requested: SectionMode,
-    ) -> (Option<Section>, SectionFindings) {
+    pub fn survey(outer_radius_m: f64, passage_radius_m: f64, holes: &[Disc]) -> SectionFindings {
         let mut f = SectionFindings::default();
         let ro = outer_radius_m;
         let ri = passage_radius_m;
@@ -160,26 +178,39 @@ impl Section {
                 }
             }
         }
-        let mode = match requested {
-            SectionMode::Closed if !closed_ok => {
-                f.errors.push(
-                    "section = \"closed\" needs every chamber disc inside the annulus and the discs disjoint; use \"chord\" or \"auto\"".into(),
-                );
-                return (None, f);
-            }
-            SectionMode::Closed => SectionMode::Closed,
-            SectionMode::Chord => SectionMode::Chord,
-            SectionMode::Auto if closed_ok => SectionMode::Closed,
-            SectionMode::Auto => SectionMode::Chord,
-        };
-        if !f.errors.is_empty() {
-            return (None, f);
+        f.closed_form_applies = closed_ok;
+        f
+    }
+
+    /// Builds a section of the given kind (its warnings are [`survey`](Self::survey)'s).
+    ///
+    /// Radii must already be known positive (`r_So > 0`, `0 ≤ r_Si < r_So`, hole radii > 0).
+    ///
+    /// # Errors
+    /// [`SectionError`] when a chamber disc lies outside the body, or `kind` is
+    /// [`SectionKind::Closed`] where the closed form does not apply.
+    pub fn new(
+        outer_radius_m: f64,
+        passage_radius_m: f64,
+        holes: Vec<Disc>,
+        kind: SectionKind,
+    ) -> Result<Section, SectionError> {
+        let (ro, ri) = (outer_radius_m, passage_radius_m);
+        let findings = Section::survey(ro, ri, &holes);
+        let mut problems = findings.errors;
+        if kind == SectionKind::Closed && !findings.closed_form_applies {
+            problems.push(
+                "section = \"closed\" needs every chamber disc inside the annulus and the discs disjoint; use \"chord\" or \"auto\"".into(),
+            );
+        }
+        if !problems.is_empty() {
+            return Err(SectionError { problems });
         }
         let (boundary, b_area, b_moment) = boundary_nodes(ro, ri, &holes, BOUNDARY_POINTS_PER_ARC);
         // Closed: the exact area and first moment of the discs (the closed form stays independent
         // of the quadratures). Chord: those of the boundary rule that evaluates it, so that the
         // straight pose cancels to rounding.
-        let (area_m2, first_moment_m3) = if mode == SectionMode::Closed {
+        let (area_m2, first_moment_m3) = if kind == SectionKind::Closed {
             let mut area = PI * (ro * ro - ri * ri);
             let mut m1 = [0.0, 0.0];
             for h in &holes {
@@ -202,110 +233,92 @@ impl Section {
             closed_discs.push(disc(-1.0, [0.0, 0.0], ri));
         }
         closed_discs.extend(holes.iter().map(|h| disc(-1.0, h.centre_m, h.radius_m)));
-        let section = Section {
+        Ok(Section {
             closed_discs,
             outer_radius_m: ro,
             passage_radius_m: ri,
             holes,
-            mode,
+            kind,
             area_m2,
             first_moment_m3,
             boundary,
             slices: std::sync::OnceLock::new(),
-        };
-        (Some(section), f)
+        })
     }
 
-    /// `∫_Ω dA / (λ1 + 2 a·P)` \[m²\] by the section's resolved mode: the closed form of the discs
+    /// `r_So` \[m\]: outer radius of the body.
+    pub fn outer_radius_m(&self) -> f64 {
+        self.outer_radius_m
+    }
+
+    /// `r_Si` \[m\]: radius of the central passage (0 = solid).
+    pub fn passage_radius_m(&self) -> f64 {
+        self.passage_radius_m
+    }
+
+    /// The chamber discs (radius `r_oi`, centre `c_j`).
+    pub fn holes(&self) -> &[Disc] {
+        &self.holes
+    }
+
+    /// Closed form or boundary rule.
+    pub fn kind(&self) -> SectionKind {
+        self.kind
+    }
+
+    /// Area of Ω \[m²\]: the exact one of the discs for the closed kind, the boundary rule's for
+    /// the chord kind (so that the straight pose cancels to rounding).
+    pub fn area_m2(&self) -> f64 {
+        self.area_m2
+    }
+
+    /// First moment `∫_Ω (X, Z) dA` \[m³\] (as [`area_m2`](Self::area_m2)).
+    pub fn first_moment_m3(&self) -> [f64; 2] {
+        self.first_moment_m3
+    }
+
+    /// `∫_Ω dA / (λ1 + 2 a·P)` \[m²\] by the section's kind: the closed form of the discs
     /// ([`closed_inverse_integral`](Self::closed_inverse_integral)) or the boundary rule
     /// ([`chord_inverse_integral`](Self::chord_inverse_integral)).
     pub fn inverse_integral<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
-        match self.mode {
-            SectionMode::Chord => self.chord_inverse_integral(lambda1, a),
-            SectionMode::Closed | SectionMode::Auto => self.closed_inverse_integral(lambda1, a),
+        match self.kind {
+            SectionKind::Chord => self.chord_inverse_integral(lambda1, a),
+            SectionKind::Closed => self.closed_inverse_integral(lambda1, a),
         }
     }
 
-    /// `∫_Ω dA / (λ1 + 2 a·P)` by full-disc subtraction: each disc (centre c, radius R)
-    /// contributes `±2πR² t`, `t = 1/(u + √(u² − 4R²κ²))`, `u = λ1 + 2 a·c`, `κ² = |a|²` — the
-    /// last term of MODEL.md's `J(x0, R)`. As a function of `y = (λ1, a_X, a_Z)` its value,
-    /// gradient and Hessian come from closed-form derivatives of t in (u, κ²) (f64) and are lifted
-    /// once, like the chord rules. Valid for the closed section only (disjoint interior holes).
+    /// `∫_Ω dA / (λ1 + 2 a·P)` by full-disc subtraction, `K1` of
+    /// [`closed_inverse_powers`](Self::closed_inverse_powers) (the definition): each disc (centre c,
+    /// radius R) contributes `±2πR² t`, `t = 1/(u + √(u² − 4R²κ²))`, `u = λ1 + 2 a·c`, `κ² = |a|²`
+    /// — the last term of MODEL.md's `J(x0, R)`. Valid for the closed
+    /// section only (disjoint interior holes). First-order scalars (gradients, the hot path) take
+    /// the closed-form gradient [`closed_inverse_gradient`](Self::closed_inverse_gradient) in f64,
+    /// second-order scalars (Newton's Hessians) the closed-form second derivatives
+    /// [`closed_inverse_hessian`](Self::closed_inverse_hessian), each lifted once; every other
+    /// scalar (f64 values, third order) is carried through the formula.
     pub fn closed_inverse_integral<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
-        if S::NDERIV == 0 || S::NDERIV > 2 {
-            return self.closed_inverse_integral_direct(lambda1, a);
-        }
-        let y = [lambda1.re(), a[0].re(), a[1].re()];
-        self.closed_inverse_taylor(y, S::NDERIV).lift(lambda1, a, y)
-    }
-
-    /// Value, gradient and (for `order` ≥ 2) Hessian in y of
-    /// [`closed_inverse_integral`](Self::closed_inverse_integral), in f64.
-    pub fn closed_inverse_taylor(&self, y: [f64; 3], order: usize) -> Taylor3 {
-        if order < 2 {
-            let (value, grad) = self.closed_inverse_gradient(y);
-            return Taylor3 {
-                value,
-                grad,
-                hess: [0.0; 6],
-                order,
-            };
-        }
-        let second = order >= 2;
-        let k2 = y[1] * y[1] + y[2] * y[2];
-        let dk = [0.0, 2.0 * y[1], 2.0 * y[2]];
-        let (mut k0, mut g, mut h) = (0.0, [0.0; 3], [0.0; 6]);
-        let mut add = |sign: f64, centre: [f64; 2], r: f64| {
-            let wgt = sign * 2.0 * PI * r * r;
-            let cr = 4.0 * r * r;
-            let u = y[0] + 2.0 * (y[1] * centre[0] + y[2] * centre[1]);
-            let d = (u * u - cr * k2).sqrt();
-            let t = 1.0 / (u + d);
-            k0 += wgt * t;
-            let du = [1.0, 2.0 * centre[0], 2.0 * centre[1]];
-            // t_u = −t/D, t_k = c t²/(2D); t_uu = 1/D³, t_uk = −(c t/(2D²))(t + 1/D),
-            // t_kk = (c² t²/(2D²))(t + 1/(2D)).
-            let t_u = -t / d;
-            let t_k = cr * t * t / (2.0 * d);
-            for i in 0..3 {
-                g[i] += wgt * (t_u * du[i] + t_k * dk[i]);
-            }
-            if !second {
-                return;
-            }
-            let t_uu = 1.0 / (d * d * d);
-            let t_uk = -(cr * t / (2.0 * d * d)) * (t + 1.0 / d);
-            let t_kk = (cr * cr * t * t / (2.0 * d * d)) * (t + 0.5 / d);
-            let mut idx = 0;
-            for i in 0..3 {
-                for j in i..3 {
-                    let d2k = if i == j && i > 0 { 2.0 } else { 0.0 };
-                    h[idx] += wgt
-                        * (t_uu * du[i] * du[j]
-                            + t_uk * (du[i] * dk[j] + dk[i] * du[j])
-                            + t_kk * dk[i] * dk[j]
-                            + t_k * d2k);
-                    idx += 1;
+        if S::NDERIV == 1 || S::NDERIV == 2 {
+            let y = [lambda1.re(), a[0].re(), a[1].re()];
+            let t = if S::NDERIV == 1 {
+                let (value, grad) = self.closed_inverse_gradient(y);
+                Taylor3 {
+                    value,
+                    grad,
+                    hess: [0.0; 6],
+                    order: 1,
                 }
-            }
-        };
-        add(1.0, [0.0, 0.0], self.outer_radius_m);
-        if self.passage_radius_m > 0.0 {
-            add(-1.0, [0.0, 0.0], self.passage_radius_m);
+            } else {
+                self.closed_inverse_hessian(y)
+            };
+            return t.lift(lambda1, a, y);
         }
-        for hole in &self.holes {
-            add(-1.0, hole.centre_m, hole.radius_m);
-        }
-        Taylor3 {
-            value: k0,
-            grad: g,
-            hess: h,
-            order: order.min(2),
-        }
+        self.closed_inverse_powers(lambda1, a)[0]
     }
 
-    /// The value and gradient in y of [`closed_inverse_taylor`](Self::closed_inverse_taylor) (the hot
-    /// path of energy gradients): per disc one square root and one division, as with
+    /// Value and gradient in `y = (λ1, a_X, a_Z)` of
+    /// [`closed_inverse_integral`](Self::closed_inverse_integral) in f64: its closed-form first
+    /// derivative (tests compare it with AD of the definition), the hot path of energy gradients.
+    /// Per disc one square root and one division: with `D = √(u² − cκ²)`, `c = 4R²`,
     /// `ρ = 1/(D (u + D))` one has `t = D ρ`, `t_u = −ρ` and `t_k = c t ρ/2`; the κ² parts of the
     /// gradient are summed once over the discs.
     #[inline]
@@ -330,32 +343,72 @@ impl Section {
         (k0, [g0, 2.0 * gx + gk * y[1], 2.0 * gz + gk * y[2]])
     }
 
-    /// [`inverse_integral`](Self::inverse_integral) as f64 value, gradient and Hessian in
-    /// `y = (λ1, a_X, a_Z)`.
-    pub fn inverse_taylor(&self, y: [f64; 3], order: usize) -> Taylor3 {
-        match self.mode {
-            SectionMode::Chord => self.chord_inverse_taylor(y, order),
-            SectionMode::Closed | SectionMode::Auto => self.closed_inverse_taylor(y, order),
+    /// Value, gradient and Hessian in `y = (λ1, a_X, a_Z)` of
+    /// [`closed_inverse_integral`](Self::closed_inverse_integral) in f64: its closed-form second
+    /// derivatives (tests compare them with AD of the definition), for the Hessians of forward
+    /// statics. Per disc `t(u, k)`, `u = λ1 + 2a·c`, `k = κ²`, `c = 4R²`, `D = √(u² − ck)`:
+    /// `t_u = −t/D`, `t_k = c t²/(2D)`; `t_uu = 1/D³`, `t_uk = −(c t/(2D²))(t + 1/D)`,
+    /// `t_kk = (c² t²/(2D²))(t + 1/(2D))`; `u_y = (1, 2c_X, 2c_Z)`, `k_y = (0, 2a_X, 2a_Z)`.
+    pub fn closed_inverse_hessian(&self, y: [f64; 3]) -> Taylor3 {
+        let k2 = y[1] * y[1] + y[2] * y[2];
+        let dk = [0.0, 2.0 * y[1], 2.0 * y[2]];
+        let (mut k0, mut g, mut h) = (0.0, [0.0; 3], [0.0; 6]);
+        for disc in &self.closed_discs {
+            let (wgt, cr, [cx, cz]) = (disc.weight_m2, disc.four_r2, disc.centre_m);
+            let u = y[0] + 2.0 * (y[1] * cx + y[2] * cz);
+            let d = (u * u - cr * k2).sqrt();
+            let t = 1.0 / (u + d);
+            k0 += wgt * t;
+            let du = [1.0, 2.0 * cx, 2.0 * cz];
+            let t_u = -t / d;
+            let t_k = cr * t * t / (2.0 * d);
+            for i in 0..3 {
+                g[i] += wgt * (t_u * du[i] + t_k * dk[i]);
+            }
+            let t_uu = 1.0 / (d * d * d);
+            let t_uk = -(cr * t / (2.0 * d * d)) * (t + 1.0 / d);
+            let t_kk = (cr * cr * t * t / (2.0 * d * d)) * (t + 0.5 / d);
+            let mut idx = 0;
+            for i in 0..3 {
+                for j in i..3 {
+                    let d2k = if i == j && i > 0 { 2.0 } else { 0.0 };
+                    h[idx] += wgt
+                        * (t_uu * du[i] * du[j]
+                            + t_uk * (du[i] * dk[j] + dk[i] * du[j])
+                            + t_kk * dk[i] * dk[j]
+                            + t_k * d2k);
+                    idx += 1;
+                }
+            }
+        }
+        Taylor3 {
+            value: k0,
+            grad: g,
+            hess: h,
+            order: 2,
         }
     }
 
-    /// [`closed_inverse_integral`](Self::closed_inverse_integral) with the scalar type carried
-    /// through every operation (any derivative order; the reference in tests).
-    pub fn closed_inverse_integral_direct<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
-        let kappa_sq = a[0] * a[0] + a[1] * a[1];
-        let term = |u: S, r: f64| {
-            let d = (u * u - kappa_sq * S::from(4.0 * r * r)).sqrt();
-            (u + d).recip() * S::from(2.0 * PI * r * r)
-        };
-        let mut t = term(lambda1, self.outer_radius_m);
-        if self.passage_radius_m > 0.0 {
-            t -= term(lambda1, self.passage_radius_m);
+    /// [`inverse_integral`](Self::inverse_integral)'s value, gradient and Hessian in
+    /// `y = (λ1, a_X, a_Z)`, f64, by the section's kind.
+    pub fn inverse_hessian(&self, y: [f64; 3]) -> Taylor3 {
+        match self.kind {
+            SectionKind::Chord => self.chord_inverse_taylor(y, 2),
+            SectionKind::Closed => self.closed_inverse_hessian(y),
         }
-        for h in &self.holes {
-            let eta0 = a[0] * S::from(h.centre_m[0]) + a[1] * S::from(h.centre_m[1]);
-            t -= term(lambda1 + eta0 * S::from(2.0), h.radius_m);
+    }
+
+    /// [`inverse_integral`](Self::inverse_integral)'s value and gradient in
+    /// `y = (λ1, a_X, a_Z)`, f64, by the section's kind.
+    #[inline]
+    pub fn inverse_gradient(&self, y: [f64; 3]) -> (f64, [f64; 3]) {
+        match self.kind {
+            SectionKind::Chord => {
+                let k = self.chord_inverse_taylor(y, 1);
+                (k.value, k.grad)
+            }
+            SectionKind::Closed => self.closed_inverse_gradient(y),
         }
-        t
     }
 
     /// Number of boundary-rule nodes.
@@ -392,6 +445,19 @@ impl Taylor3 {
     /// Lift by the input vector itself: `f + g·δ + ½ δᵀHδ`, `δ = x − x0` (see [`lift`](Self::lift)).
     pub fn lift_vec<S: Scalar>(&self, x: &crate::math::Vec3<S>, x0: [f64; 3]) -> S {
         self.lift(x[0], [x[1], x[2]], x0)
+    }
+
+    /// The first two directional derivatives along v, `(g·v, vᵀHv)` (for tests against AD along
+    /// a line).
+    #[cfg(test)]
+    pub(crate) fn directional(&self, v: [f64; 3]) -> (f64, f64) {
+        let mut vhv = 0.0;
+        for i in 0..3 {
+            for j in 0..3 {
+                vhv += v[i] * self.h(i, j) * v[j];
+            }
+        }
+        ((0..3).map(|i| self.grad[i] * v[i]).sum(), vhv)
     }
 
     /// Hessian entry (i, j) of the upper-triangular storage.
@@ -435,7 +501,7 @@ impl Taylor3 {
 
 #[cfg(test)]
 mod tests {
-    use super::boundary::{phi_log, phi_log0, phi_log1, PHI};
+    use super::boundary::{phi_log, phi_log1, phi_scalar, PHI};
     use super::*;
     use std::f64::consts::PI;
 
@@ -453,10 +519,11 @@ mod tests {
 
     #[test]
     fn area_of_a_closed_section_is_the_annulus_minus_the_discs() {
-        let (s, f) = Section::new(0.0141, 0.0025, triad(0.008, 0.003), SectionMode::Auto);
-        let s = s.unwrap();
+        let f = Section::survey(0.0141, 0.0025, &triad(0.008, 0.003));
         assert!(f.errors.is_empty() && f.warnings.is_empty(), "{f:?}");
-        assert_eq!(s.mode, SectionMode::Closed);
+        assert!(f.closed_form_applies);
+        let s = Section::new(0.0141, 0.0025, triad(0.008, 0.003), SectionKind::Closed).unwrap();
+        assert_eq!(s.kind(), SectionKind::Closed);
         let want = PI * (0.0141f64.powi(2) - 0.0025f64.powi(2) - 3.0 * 0.003f64.powi(2));
         assert!(
             (s.area_m2 - want).abs() < 1e-14 * want,
@@ -469,12 +536,13 @@ mod tests {
     #[test]
     fn protruding_holes_resolve_to_chord_and_are_refused_as_closed() {
         let holes = triad(0.0122, 0.0092);
-        let (s, f) = Section::new(0.0141, 0.0025, holes.clone(), SectionMode::Auto);
-        assert_eq!(s.unwrap().mode, SectionMode::Chord);
+        let f = Section::survey(0.0141, 0.0025, &holes);
+        assert!(!f.closed_form_applies && f.errors.is_empty());
         assert_eq!(f.warnings.len(), 3, "{f:?}");
-        let (s, f) = Section::new(0.0141, 0.0025, holes, SectionMode::Closed);
-        assert!(s.is_none());
-        assert!(f.errors[0].contains("closed"), "{f:?}");
+        assert!(Section::new(0.0141, 0.0025, holes.clone(), SectionKind::Chord).is_ok());
+        let e = Section::new(0.0141, 0.0025, holes, SectionKind::Closed).unwrap_err();
+        assert_eq!(e.problems.len(), 1, "{e}");
+        assert!(e.problems[0].contains("closed"), "{e}");
     }
 
     #[test]
@@ -486,7 +554,7 @@ mod tests {
             centre_m: [ro, 0.0],
             radius_m: r,
         }];
-        let (s, _) = Section::new(ro, 0.0, holes, SectionMode::Chord);
+        let s = Section::new(ro, 0.0, holes, SectionKind::Chord);
         let d = ro;
         let lens = r * r * ((d * d + r * r - ro * ro) / (2.0 * d * r)).acos()
             + ro * ro * ((d * d + ro * ro - r * r) / (2.0 * d * ro)).acos()
@@ -499,10 +567,10 @@ mod tests {
     }
 
     #[test]
-    fn accumulated_taylor_form_equals_the_direct_dual_form() {
+    fn accumulated_taylor_form_equals_the_slice_rule() {
         use nalgebra::SVector;
         use num_dual::{hessian, Dual2SVec64};
-        let (s, _) = Section::new(0.0141, 0.0025, triad(0.0122, 0.0092), SectionMode::Chord);
+        let s = Section::new(0.0141, 0.0025, triad(0.0122, 0.0092), SectionKind::Chord);
         let s = s.unwrap();
         for y in [
             [1.0, 0.0, 0.0],
@@ -512,12 +580,67 @@ mod tests {
         ] {
             let f = |v: SVector<Dual2SVec64<3>, 3>| s.chord_inverse_integral(v[0], [v[1], v[2]]);
             let g =
-                |v: SVector<Dual2SVec64<3>, 3>| s.chord_inverse_integral_direct(v[0], [v[1], v[2]]);
+                |v: SVector<Dual2SVec64<3>, 3>| s.chord_inverse_integral_slices(v[0], [v[1], v[2]]);
             let (v1, g1, h1) = hessian(f, &SVector::from(y));
             let (v2, g2, h2) = hessian(g, &SVector::from(y));
             assert!((v1 - v2).abs() <= 1e-14 * v2.abs(), "{v1} vs {v2}");
             assert!((g1 - g2).norm() <= 1e-13 * g2.norm(), "{g1} vs {g2}");
             assert!((h1 - h2).norm() <= 1e-12 * h2.norm(), "{h1} vs {h2}");
+            let v0: f64 = s.chord_inverse_integral(y[0], [y[1], y[2]]);
+            assert!((v0 - v2).abs() <= 1e-14 * v2.abs());
+        }
+    }
+
+    /// The boundary rule's closed-form derivatives (first- and second-order duals, lifted) against
+    /// AD of its definition (third-order duals carry the scalar through every node), along
+    /// fixed directions; f64 values against the same definition.
+    #[test]
+    fn boundary_rule_derivatives_equal_ad_of_the_definition() {
+        use nalgebra::SVector;
+        use num_dual::{gradient, hessian, Dual2SVec64, Dual3_64, DualSVec64};
+        let s = Section::new(0.0141, 0.0025, triad(0.0122, 0.0092), SectionKind::Chord).unwrap();
+        for y in [
+            [1.0, 0.0, 0.0],
+            [1.1, 5.0, -3.0],
+            [0.95, -20.0, 12.0],
+            [1.2, 0.0, 30.0],
+        ] {
+            let (v2, g2, h2) = hessian(
+                |v: SVector<Dual2SVec64<3>, 3>| s.chord_inverse_integral(v[0], [v[1], v[2]]),
+                &SVector::from(y),
+            );
+            let (v1, g1) = gradient(
+                |v: SVector<DualSVec64<3>, 3>| s.chord_inverse_integral(v[0], [v[1], v[2]]),
+                &SVector::from(y),
+            );
+            for dir in [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.2, -3.0, 5.0]] {
+                let (f, d1, d2, _) = num_dual::third_derivative(
+                    |x: Dual3_64| {
+                        let at = |i: usize| Dual3_64::from(y[i]) + x * dir[i];
+                        s.chord_inverse_integral(at(0), [at(1), at(2)])
+                    },
+                    0.0,
+                );
+                let d = SVector::from(dir);
+                assert!((v2 - f).abs() <= 1e-14 * f.abs(), "{v2} vs {f}");
+                assert!((v1 - f).abs() <= 1e-14 * f.abs(), "{v1} vs {f}");
+                let scale = g2.norm().max(f);
+                assert!(
+                    (g2.dot(&d) - d1).abs() <= 1e-13 * scale,
+                    "{} vs {d1}",
+                    g2.dot(&d)
+                );
+                assert!(
+                    (g1.dot(&d) - d1).abs() <= 1e-13 * scale,
+                    "{} vs {d1}",
+                    g1.dot(&d)
+                );
+                let dhd = (d.transpose() * h2 * d)[0];
+                assert!(
+                    (dhd - d2).abs() <= 1e-12 * h2.norm().max(f),
+                    "{dhd} vs {d2}"
+                );
+            }
             let v0: f64 = s.chord_inverse_integral(y[0], [y[1], y[2]]);
             assert!((v0 - v2).abs() <= 1e-14 * v2.abs());
         }
@@ -542,7 +665,7 @@ mod tests {
             (0.0125, 0.0045, overlapping),
         ];
         for (ro, ri, holes) in geometries {
-            let s = Section::new(ro, ri, holes, SectionMode::Chord).0.unwrap();
+            let s = Section::new(ro, ri, holes, SectionKind::Chord).unwrap();
             for fold in [0.0, 0.3, 0.7, 0.9] {
                 for dir in [0.0, 1.0, 2.5] {
                     let l1 = 1.05;
@@ -585,62 +708,53 @@ mod tests {
         }
     }
 
+    /// The first-order hot path (one division per disc) against AD of the definition: a
+    /// second-order dual takes the formula itself (only first-order scalars take the hot path),
+    /// and its gradient is exact.
     #[test]
-    fn lifted_closed_form_equals_the_direct_dual_form() {
+    fn closed_form_gradient_equals_ad_of_the_definition() {
         use nalgebra::SVector;
-        use num_dual::{hessian, Dual2SVec64};
-        let s = Section::new(0.0141, 0.0025, triad(0.008, 0.003), SectionMode::Closed)
-            .0
-            .unwrap();
+        use num_dual::{gradient, hessian, Dual2SVec64, DualSVec64};
+        let s = Section::new(0.0141, 0.0025, triad(0.008, 0.003), SectionKind::Closed).unwrap();
         for y in [
             [1.0, 0.0, 0.0],
             [1.1, 5.0, -3.0],
             [0.95, -20.0, 12.0],
             [1.2, 0.0, 30.0],
         ] {
-            let f = |v: SVector<Dual2SVec64<3>, 3>| s.closed_inverse_integral(v[0], [v[1], v[2]]);
-            let g = |v: SVector<Dual2SVec64<3>, 3>| {
-                s.closed_inverse_integral_direct(v[0], [v[1], v[2]])
-            };
-            let (v1, g1, h1) = hessian(f, &SVector::from(y));
-            let (v2, g2, h2) = hessian(g, &SVector::from(y));
-            assert!((v1 - v2).abs() <= 1e-15 * v2.abs(), "{v1} vs {v2}");
-            assert!(
-                (g1 - g2).norm() <= 1e-14 * g2.norm().max(v2),
-                "{g1} vs {g2}"
-            );
-            assert!(
-                (h1 - h2).norm() <= 1e-13 * h2.norm().max(v2),
-                "{h1} vs {h2}"
-            );
-        }
-    }
-
-    /// The first-order hot path (one division per disc) against the direct dual-number form.
-    #[test]
-    fn first_order_closed_form_equals_the_direct_dual_form() {
-        use nalgebra::SVector;
-        use num_dual::{gradient, DualSVec64};
-        let s = Section::new(0.0141, 0.0025, triad(0.008, 0.003), SectionMode::Closed)
-            .0
-            .unwrap();
-        for y in [
-            [1.0, 0.0, 0.0],
-            [1.1, 5.0, -3.0],
-            [0.95, -20.0, 12.0],
-            [1.2, 0.0, 30.0],
-        ] {
-            let t = s.closed_inverse_taylor(y, 1);
-            let (v, g) = gradient(
-                |v: SVector<DualSVec64<3>, 3>| s.closed_inverse_integral_direct(v[0], [v[1], v[2]]),
+            let (value, grad) = s.closed_inverse_gradient(y);
+            let (v, g, _) = hessian(
+                |v: SVector<Dual2SVec64<3>, 3>| s.closed_inverse_integral(v[0], [v[1], v[2]]),
                 &SVector::from(y),
             );
-            assert!((t.value - v).abs() <= 1e-15 * v.abs(), "{} vs {v}", t.value);
+            assert!((value - v).abs() <= 1e-15 * v.abs(), "{value} vs {v}");
             assert!(
-                (SVector::from(t.grad) - g).norm() <= 1e-14 * g.norm().max(v),
-                "{:?} vs {g}",
-                t.grad
+                (SVector::from(grad) - g).norm() <= 1e-14 * g.norm().max(v),
+                "{grad:?} vs {g}"
             );
+            // Third-order duals take the formula itself: value, gradient and Hessian of the
+            // closed-form second derivatives against them (directional, along a fixed v).
+            let t = s.closed_inverse_hessian(y);
+            let v3 = [0.3, -0.7, 0.5];
+            let (_, d1, d2, _) = num_dual::third_derivative(
+                |x: num_dual::Dual3_64| {
+                    let at = |i: usize| num_dual::Dual3_64::from(y[i]) + x * v3[i];
+                    s.closed_inverse_integral(at(0), [at(1), at(2)])
+                },
+                0.0,
+            );
+            let (gv, vhv) = t.directional(v3);
+            assert!((t.value - v).abs() <= 1e-15 * v.abs());
+            assert!((gv - d1).abs() <= 1e-14 * g.norm().max(v), "{gv} vs {d1}");
+            assert!((vhv - d2).abs() <= 1e-13 * d2.abs().max(v), "{vhv} vs {d2}");
+            // First-order duals: the lifted hot path, the same numbers.
+            let (v1, g1) = gradient(
+                |v: SVector<DualSVec64<3>, 3>| s.closed_inverse_integral(v[0], [v[1], v[2]]),
+                &SVector::from(y),
+            );
+            assert!(v1 == value && SVector::from(grad) == g1);
+            let v0: f64 = s.closed_inverse_integral(y[0], [y[1], y[2]]);
+            assert!((v0 - v).abs() <= 1e-15 * v.abs());
         }
     }
 
@@ -664,7 +778,7 @@ mod tests {
             assert!((f1 - t1).abs() < 1e-16, "φ′({e}): {f1} vs {t1}");
             assert!((f2 - t2).abs() < 1e-15, "φ″({e}): {f2} vs {t2}");
             let (g0, g1, _) = phi_log1(e);
-            assert!(g0 == f0 && g1 == f1 && phi_log0(e) == f0);
+            assert!(g0 == f0 && g1 == f1 && phi_scalar(e) == f0);
         }
         // The series and the closed form agree where they switch (|ε| = 0.1).
         for e in [0.0999999f64, -0.0999999] {
@@ -689,8 +803,10 @@ mod tests {
             centre_m: [0.03, 0.0],
             radius_m: 0.002,
         }];
-        let (s, f) = Section::new(0.01, 0.0, holes, SectionMode::Auto);
-        assert!(s.is_none());
-        assert!(f.errors[0].contains("outside the body"));
+        assert!(Section::survey(0.01, 0.0, &holes).errors[0].contains("outside the body"));
+        for kind in [SectionKind::Closed, SectionKind::Chord] {
+            let e = Section::new(0.01, 0.0, holes.clone(), kind).unwrap_err();
+            assert!(e.problems[0].contains("outside the body"), "{e}");
+        }
     }
 }
