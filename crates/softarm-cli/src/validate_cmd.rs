@@ -64,7 +64,7 @@ pub fn table(report: &ValidationReport) -> String {
         for m in rows {
             out.push_str(&format!(
                 "{name:<5}  {:>6}  {:>6}  {:>16}  {:>16}  {:>10}  {:>10}  {:>14}  {:>14}\n",
-                m.module,
+                m.module.number(),
                 m.trials,
                 fmt(m.pressure_mae_kpa),
                 fmt(m.pressure_max_kpa),
@@ -80,7 +80,7 @@ pub fn table(report: &ValidationReport) -> String {
         for m in rows {
             out.push_str(&format!(
                 "{name:<5}  module {}  {} / {}\n",
-                m.module,
+                m.module.number(),
                 fmt(m.bounded_pressure_mae_kpa),
                 fmt(m.bounded_pressure_max_kpa)
             ));
@@ -103,7 +103,7 @@ pub fn trials_table(rows: &[TrialRow]) -> String {
             "{:<5}  {:<5}  {:>6}  {:>8}  {:>7.4}  {:>16}  {:>16}  {:>6}\n",
             r.trial,
             r.split.as_str(),
-            r.module,
+            r.module.number(),
             r.pressurised_channels,
             r.force_n,
             opt(r.pressure_mae_kpa),

@@ -1,5 +1,7 @@
 //! Typed errors of the library, one enum per concern.
 
+use crate::module_index::ModuleIndex;
+
 /// A robot description that cannot be read or is not physical (MODEL.md §7).
 #[derive(Debug, thiserror::Error)]
 pub enum DescriptionError {
@@ -39,10 +41,10 @@ pub enum DescriptionError {
 
 /// A configuration outside the model's domain (MODEL.md §7, per evaluation).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{}{quantity} = {value:.6e}: {requirement}", module.map(|m| format!("module {}: ", m + 1)).unwrap_or_default())]
+#[error("{}{quantity} = {value:.6e}: {requirement}", module.map(|m| format!("{m}: ")).unwrap_or_default())]
 pub struct DomainError {
-    /// Module index (0-based; printed from 1), when known.
-    pub module: Option<usize>,
+    /// The module, when known.
+    pub module: Option<ModuleIndex>,
     /// The offending quantity (e.g. `κ·r_So`, `λ2² of chamber 2`).
     pub quantity: String,
     /// Its value.
@@ -62,8 +64,8 @@ impl DomainError {
         }
     }
 
-    /// Attach the module index (0-based) if none is attached yet.
-    pub fn in_module(mut self, module: usize) -> Self {
+    /// Attach the module if none is attached yet.
+    pub fn in_module(mut self, module: ModuleIndex) -> Self {
         self.module.get_or_insert(module);
         self
     }

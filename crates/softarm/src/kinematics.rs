@@ -13,6 +13,7 @@ use crate::math::{
     atanh_c, c, cos_d_c, mul33, mul3tv, mul3v, rot_y, sin_cos_c, sin_cos_c_d, trig_all,
     trig_all_with_half, Mat3, Scalar, Vec3,
 };
+use crate::module_index::ModuleIndex;
 use crate::robot::Chamber;
 use std::f64::consts::PI;
 
@@ -220,9 +221,8 @@ pub fn chain_from_world_points<P: Copy + Into<Vec3<f64>>>(
         |n, f| {
             let p: &Vec3<f64> = &points_world_m[n].into();
             if !p.iter().all(|v| v.is_finite()) {
-                return Err(
-                    DomainError::new("tip position", f64::NAN, "must be finite").in_module(n)
-                );
+                return Err(DomainError::new("tip position", f64::NAN, "must be finite")
+                    .in_module(ModuleIndex::new(n)));
             }
             let local = f.apply_inverse(p);
             let marker = Vec3::from(markers_m[n]);
@@ -231,7 +231,7 @@ pub fn chain_from_world_points<P: Copy + Into<Vec3<f64>>>(
             } else {
                 q_from_local_marker(&local, &marker)
             }
-            .map_err(|e| e.in_module(n))
+            .map_err(|e| e.in_module(ModuleIndex::new(n)))
         },
         out,
     )

@@ -10,6 +10,7 @@ pub mod limits;
 pub mod loads;
 pub mod material;
 pub mod math;
+pub mod module_index;
 pub mod robot;
 pub mod section;
 pub mod shape;
@@ -20,6 +21,7 @@ pub mod validation;
 pub use dataset::{DataSet, DataSetError, ModuleRecord, Split, TipLoad, Trial};
 pub use description::{builtin_names, builtin_toml, RobotSpec};
 pub use error::{DescriptionError, DomainError};
+pub use module_index::ModuleIndex;
 pub use robot::{
     BodyEnergyForm, Chamber, ChamberModel, ModelOptions, Module, Robot, SectionMode, TipBody,
 };

@@ -24,6 +24,7 @@ use crate::error::DomainError;
 use crate::kinematics::{arc_transform, chamber_length, Arc, Transform};
 use crate::loads::ArmFrames;
 use crate::math::Vec3;
+use crate::module_index::ModuleIndex;
 use crate::robot::{Module, Robot};
 use std::f64::consts::PI;
 
@@ -102,11 +103,13 @@ fn arr(v: &Vec3<f64>) -> [f64; 3] {
 /// Checks a configuration: finite, `l > 0`, and the section not folded (`κ r_So < λ1/2`).
 fn check_q(module: &Module, q: &Vec3<f64>, n: usize) -> Result<(), DomainError> {
     if !q.iter().all(|v| v.is_finite()) {
-        return Err(DomainError::new("q", f64::NAN, "must be finite").in_module(n + 1));
+        return Err(
+            DomainError::new("q", f64::NAN, "must be finite").in_module(ModuleIndex::new(n))
+        );
     }
     SectionMap::new(module, q)
         .map(|_| ())
-        .map_err(|e| e.in_module(n + 1))
+        .map_err(|e| e.in_module(ModuleIndex::new(n)))
 }
 
 /// Points `base · T(f·q) · offset` along a module for `f = 0 … 1` (`points` ≥ 2).
@@ -226,7 +229,7 @@ pub fn arm_shape(
             .iter()
             .map(|&f| section_ring(&base, m, q, f, options.ring_points))
             .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| e.in_module(n + 1))?;
+            .map_err(|e| e.in_module(ModuleIndex::new(n)))?;
         let (tip_bodies_m, tracked_point_m) = tip_points(&tip, m);
         modules.push(ModuleShape {
             base,
@@ -680,5 +683,29 @@ mod tests {
         assert!(e.to_string().contains("κ·r_So"), "{e}");
         let m = &r.modules[0];
         assert!(in_section(m, [0.012, 0.0]) && !in_section(m, [0.0, 0.0]));
+    }
+
+    /// A bad configuration of the second module is reported as module 2 (index 1), whichever
+    /// check refuses it.
+    #[test]
+    fn bad_configurations_name_their_module() {
+        let r = robot("stiff-flop-2016");
+        let o = ShapeOptions::default();
+        let ok = [0.0, 0.0, r.modules[0].length_m];
+        for (bad, quantity) in [
+            ([f64::NAN, 0.0, 0.04], "q = NaN"),
+            ([0.0, 0.0, -0.04], ""),
+            ([3.0, 0.0, 0.044], "κ·r_So"),
+        ] {
+            match arm_shape(&r, &[ok, bad], &o) {
+                Err(ShapeError::Domain(e)) => {
+                    assert_eq!(e.module, Some(ModuleIndex::new(1)), "{e}");
+                    let text = e.to_string();
+                    assert!(text.starts_with("module 2: "), "{text}");
+                    assert!(text.contains(quantity), "{text}");
+                }
+                other => panic!("expected a domain error, got {other:?}"),
+            }
+        }
     }
 }

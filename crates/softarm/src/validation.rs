@@ -17,6 +17,7 @@
 //! ([`ValidationReport::failures`]) and left out of that measure only; when no trial of a group
 //! could be computed the figures are NaN. Trials are computed in parallel (rayon).
 
+use crate::module_index::ModuleIndex;
 use rayon::prelude::*;
 
 use crate::dataset::{DataSet, Split, Trial};
@@ -46,8 +47,8 @@ pub struct TrialFailure {
 /// Errors of one module over a group of trials.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ModuleErrors {
-    /// Module (from 1).
-    pub module: usize,
+    /// The module (serialised as its number, from 1).
+    pub module: ModuleIndex,
     /// Mean absolute pressure error over (trial, channel) \[kPa\].
     pub pressure_mae_kpa: f64,
     /// Largest absolute pressure error \[kPa\].
@@ -222,7 +223,7 @@ pub fn aggregate(
             let (bounded_pressure_mae_kpa, bounded_pressure_max_kpa) = mean_max(&b);
             let (tip_mae_mm, tip_max_mm) = mean_max(&t);
             ModuleErrors {
-                module: n + 1,
+                module: ModuleIndex::new(n),
                 pressure_mae_kpa,
                 pressure_max_kpa,
                 bounded_pressure_mae_kpa,
@@ -312,8 +313,8 @@ pub struct TrialRow {
     pub trial: String,
     /// The trial's split.
     pub split: Split,
-    /// Module (from 1).
-    pub module: usize,
+    /// The module (serialised as its number, from 1).
+    pub module: ModuleIndex,
     /// Channels with a measured pressure above [`PRESSURISED_ABOVE_KPA`].
     pub pressurised_channels: usize,
     /// Magnitude of the measured force on the module \[N\] (0 without a load).
@@ -339,7 +340,7 @@ pub fn trial_rows(data: &DataSet, errors: &[TrialErrors]) -> Vec<TrialRow> {
                 TrialRow {
                     trial: t.id.clone(),
                     split: t.split,
-                    module: n + 1,
+                    module: ModuleIndex::new(n),
                     pressurised_channels: t.pressurised_channels(n, PRESSURISED_ABOVE_KPA * 1e3),
                     force_n: t.force_magnitude_n(n),
                     pressure_mae_kpa: p.map(|p| p.iter().sum::<f64>() / p.len() as f64),
@@ -382,7 +383,7 @@ mod tests {
         let rows = trial_rows(&DataSet { rows: vec![trial] }, &[errors]);
         assert_eq!(rows.len(), 1);
         let r = &rows[0];
-        assert_eq!((r.module, r.pressurised_channels), (1, 2));
+        assert_eq!((r.module.number(), r.pressurised_channels), (1, 2));
         assert!((r.force_n - 0.5).abs() < 1e-15);
         assert_eq!(r.pressure_mae_kpa, Some(3.0));
         assert_eq!(r.pressure_max_kpa, Some(6.0));

@@ -11,7 +11,7 @@ use softarm::statics::{
     ActiveBound, Arm, BoundedOptions, BoundedSolution, BoundedTarget, BoundedTermination,
     ControlError, ForwardOptions, StaticsError,
 };
-use softarm::{builtin_toml, Robot};
+use softarm::{builtin_toml, ModuleIndex, Robot};
 
 const CLOSED_2: &str = include_str!("robots/closed-triad-2.toml");
 
@@ -462,23 +462,42 @@ fn bad_input_is_a_typed_error() {
         t.weight = w;
         assert!(matches!(
             solve(&[t], &d).unwrap_err(),
-            ControlError::Weight { module: 2, .. }
+            ControlError::Weight { module, .. } if module.number() == 2
         ));
     }
     assert!(matches!(
         solve(&[BoundedTarget::new(2, ok)], &d).unwrap_err(),
         ControlError::TargetModule {
-            module: 3,
+            module,
             modules: 2
-        }
+        } if module.number() == 3
     ));
+    // The messages name the module people number (the target's 0-based index + 1).
+    let mut t = BoundedTarget::new(1, ok);
+    t.weight = -1.0;
+    assert_eq!(
+        solve(&[t], &d).unwrap_err().to_string(),
+        "module 2: target weight -1 must be a positive finite number"
+    );
+    assert_eq!(
+        solve(&[BoundedTarget::new(2, ok)], &d)
+            .unwrap_err()
+            .to_string(),
+        "module 3 does not exist (the robot has 2)"
+    );
+    assert_eq!(
+        solve(&[BoundedTarget::new(1, ok), BoundedTarget::new(1, ok)], &d)
+            .unwrap_err()
+            .to_string(),
+        "module 2 has more than one target"
+    );
     assert!(matches!(
         solve(&[BoundedTarget::new(0, ok), BoundedTarget::new(0, ok)], &d).unwrap_err(),
-        ControlError::DuplicateTarget { module: 1 }
+        ControlError::DuplicateTarget { module } if module.number() == 1
     ));
     assert!(matches!(
         solve(&[BoundedTarget::new(0, [f64::NAN, 0.0, 0.0])], &d).unwrap_err(),
-        ControlError::Statics(StaticsError::NotFinite { module: 1, .. })
+        ControlError::Statics(StaticsError::NotFinite { module, .. }) if module.number() == 1
     ));
     for o in [
         BoundedOptions {
@@ -539,7 +558,7 @@ fn bad_input_is_a_typed_error() {
         arm.bounded_inverse_statics(&[BoundedTarget::new(0, ok)], &loads, &d)
             .unwrap_err(),
         ControlError::Bounds {
-            module: 2,
+            module: ModuleIndex::from_number(2).unwrap(),
             min_kpa: 150.0,
             max_kpa: 100.0
         }
@@ -642,12 +661,12 @@ fn jacobian_input_errors() {
     assert!(matches!(
         arm.equilibrium_jacobians(&q, &[[0.0; 3]; 2], &loads, 2)
             .unwrap_err(),
-        ControlError::TargetModule { module: 3, .. }
+        ControlError::TargetModule { module, .. } if module.number() == 3
     ));
     assert!(matches!(
         arm.equilibrium_jacobians(&q, &[[f64::NAN, 0.0, 0.0], [0.0; 3]], &loads, 1)
             .unwrap_err(),
-        ControlError::Statics(StaticsError::NotFinite { module: 1, .. })
+        ControlError::Statics(StaticsError::NotFinite { module, .. }) if module.number() == 1
     ));
     assert!(matches!(
         arm.equilibrium_jacobians(&q[..1], &[[0.0; 3]; 2], &loads, 1)

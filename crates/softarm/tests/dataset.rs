@@ -841,7 +841,12 @@ fn validation_of_exact_synthetic_data_is_exact_and_one_kpa_off_is_one_kpa() {
         assert_eq!(group.len(), 1);
         let m = &group[0];
         assert_eq!(
-            (m.module, m.trials, m.inverse_failed, m.forward_failed),
+            (
+                m.module.number(),
+                m.trials,
+                m.inverse_failed,
+                m.forward_failed
+            ),
             (1, trials, 0, 0)
         );
         assert!(

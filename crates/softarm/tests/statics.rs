@@ -24,7 +24,7 @@ use softarm::kinematics::{chamber_length, tip_transform, Arc};
 use softarm::loads::{ArmFrames, Loads, PointForce, TipMoment};
 use softarm::math::Vec3;
 use softarm::statics::{Arm, ForwardOptions, ForwardSolution, StaticsError, Termination};
-use softarm::{builtin_toml, Robot, SectionMode};
+use softarm::{builtin_toml, ModuleIndex, Robot, SectionMode};
 
 // ------------------------------------------------------------------------------------ robots
 
@@ -1450,7 +1450,11 @@ fn a_tall_soft_upright_arm_is_flagged_unstable() {
 
 fn domain_quantity(r: Result<impl Debug, StaticsError>) -> (Option<usize>, String, String) {
     match r {
-        Err(StaticsError::Domain(e)) => (e.module, e.quantity.clone(), e.to_string()),
+        Err(StaticsError::Domain(e)) => (
+            e.module.map(ModuleIndex::index),
+            e.quantity.clone(),
+            e.to_string(),
+        ),
         other => panic!("expected a domain error, got {other:?}"),
     }
 }
@@ -1500,6 +1504,54 @@ fn wrong_module_counts_are_refused() {
     );
 }
 
+/// Each input error of the statics names the module at fault: the second of two here, whose
+/// 0-based index is 1 and whose message says `module 2` (the message starts with it, so that
+/// `module 1` or `module 3` cannot pass).
+#[test]
+fn statics_errors_name_the_module_at_fault() {
+    let arm = triad_arm(&ARM3[..2], UPRIGHT);
+    let none = Loads::none();
+    let opts = ForwardOptions::default();
+    let second = ModuleIndex::new(1);
+    let expect = |e: StaticsError, text: &str| {
+        let module = match &e {
+            StaticsError::NotFinite { module, .. } => Some(*module),
+            StaticsError::Domain(d) => d.module,
+            other => panic!("unexpected error {other:?}"),
+        };
+        assert_eq!(module, Some(second), "{e}");
+        assert!(e.to_string().starts_with(text), "{e}");
+    };
+    expect(
+        arm.forward_statics(&[[0.0; 3], [0.0, f64::NAN, 0.0]], &none, &opts)
+            .unwrap_err(),
+        "module 2: pressure is not a finite number",
+    );
+    let mut tips = tracked_points(&arm, &rest_pose(&arm, 1.0));
+    tips[1][0] = f64::INFINITY;
+    expect(
+        arm.inverse_statics(&tips, &none).unwrap_err(),
+        "module 2: tip position is not a finite number",
+    );
+    tips[1][0] = 1e300;
+    expect(
+        arm.inverse_statics(&tips, &none).unwrap_err(),
+        "module 2: tip position [m] = 1.000000e300",
+    );
+    let mut qs = rest_pose(&arm, 1.0);
+    qs[1][2] = -0.01;
+    expect(arm.inverse_statics_q(&qs, &none).unwrap_err(), "module 2: ");
+    let start = ForwardOptions {
+        start: Some(vec![[0.0, 0.0, 0.02], [f64::NAN, 0.0, 0.025]]),
+        ..ForwardOptions::default()
+    };
+    expect(
+        arm.forward_statics(&[[0.0; 3]; 2], &none, &start)
+            .unwrap_err(),
+        "module 2: start configuration q is not a finite number",
+    );
+}
+
 #[test]
 fn non_finite_inputs_are_refused() {
     let arm = triad_arm(&ARM3[..2], UPRIGHT);
@@ -1507,14 +1559,18 @@ fn non_finite_inputs_are_refused() {
     let opts = ForwardOptions::default();
     for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
         match arm.forward_statics(&[[0.0; 3], [1e3, bad, 0.0]], &none, &opts) {
-            Err(StaticsError::NotFinite { module: 2, what }) => assert!(what.contains("pressure")),
+            Err(StaticsError::NotFinite { module, what }) if module.number() == 2 => {
+                assert!(what.contains("pressure"))
+            }
             other => panic!("expected NotFinite, got {other:?}"),
         }
         let tips = tracked_points(&arm, &rest_pose(&arm, 1.0));
         let mut bad_tips = tips.clone();
         bad_tips[0][2] = bad;
         match arm.inverse_statics(&bad_tips, &none) {
-            Err(StaticsError::NotFinite { module: 1, what }) => assert!(what.contains("tip")),
+            Err(StaticsError::NotFinite { module, what }) if module.number() == 1 => {
+                assert!(what.contains("tip"))
+            }
             other => panic!("expected NotFinite, got {other:?}"),
         }
         // A non-finite configuration is outside the domain.

@@ -60,7 +60,7 @@ impl SectionFigure {
     ) -> anyhow::Result<SectionFigure> {
         let m = &robot.modules[n];
         let q = Vec3::from(pose.qs[n]);
-        let map = SectionMap::new(m, &q).map_err(|e| e.in_module(n + 1))?;
+        let map = SectionMap::new(m, &q).map_err(|e| e.in_module(softarm::ModuleIndex::new(n)))?;
         let initial = SectionOutlines::new(m, CIRCLE_POINTS);
         let deformed = initial.deformed(&map);
         let (nr, nt) = CELLS;

@@ -49,6 +49,7 @@
 use super::{Arm, ForwardOptions, StaticsError, FEASIBILITY_SLACK};
 use crate::loads::{ArmFrames, Loads};
 use crate::math::Vec3;
+use crate::module_index::ModuleIndex;
 use crate::robot::CHANNELS;
 use nalgebra::{DMatrix, DVector};
 
@@ -62,24 +63,24 @@ pub enum ControlError {
     #[error("no target given: name at least one module's tracked point")]
     NoTargets,
     /// A module number outside the robot.
-    #[error("module {module} does not exist (the robot has {modules})")]
+    #[error("{module} does not exist (the robot has {modules})")]
     TargetModule {
-        /// Module (from 1).
-        module: usize,
+        /// The module named.
+        module: ModuleIndex,
         /// Modules of the robot.
         modules: usize,
     },
     /// Two targets for one module.
-    #[error("module {module} has more than one target")]
+    #[error("{module} has more than one target")]
     DuplicateTarget {
-        /// Module (from 1).
-        module: usize,
+        /// The module.
+        module: ModuleIndex,
     },
     /// A weight that is not a positive finite number.
-    #[error("module {module}: target weight {value} must be a positive finite number")]
+    #[error("{module}: target weight {value} must be a positive finite number")]
     Weight {
-        /// Module (from 1).
-        module: usize,
+        /// The module.
+        module: ModuleIndex,
         /// The weight given.
         value: f64,
     },
@@ -94,10 +95,10 @@ pub enum ControlError {
         requirement: &'static str,
     },
     /// Pressure bounds with `min > max`.
-    #[error("module {module}: min pressure {min_kpa} kPa exceeds max pressure {max_kpa} kPa")]
+    #[error("{module}: min pressure {min_kpa} kPa exceeds max pressure {max_kpa} kPa")]
     Bounds {
-        /// Module (from 1).
-        module: usize,
+        /// The module.
+        module: ModuleIndex,
         /// Lower bound \[kPa\].
         min_kpa: f64,
         /// Upper bound \[kPa\].
@@ -306,7 +307,7 @@ fn check_pressures(
     for (n, v) in p.iter().enumerate() {
         if !v.iter().all(|x| x.is_finite()) {
             return Err(StaticsError::NotFinite {
-                module: n + 1,
+                module: ModuleIndex::new(n),
                 what,
             }
             .into());
@@ -332,25 +333,25 @@ impl<'a> Problem<'a> {
         for t in targets {
             if t.module >= nmod {
                 return Err(ControlError::TargetModule {
-                    module: t.module + 1,
+                    module: ModuleIndex::new(t.module),
                     modules: nmod,
                 });
             }
             if seen[t.module] {
                 return Err(ControlError::DuplicateTarget {
-                    module: t.module + 1,
+                    module: ModuleIndex::new(t.module),
                 });
             }
             seen[t.module] = true;
             if !(t.weight.is_finite() && t.weight > 0.0) {
                 return Err(ControlError::Weight {
-                    module: t.module + 1,
+                    module: ModuleIndex::new(t.module),
                     value: t.weight,
                 });
             }
             if !t.point_world_m.iter().all(|v| v.is_finite()) {
                 return Err(StaticsError::NotFinite {
-                    module: t.module + 1,
+                    module: ModuleIndex::new(t.module),
                     what: "target position",
                 }
                 .into());
@@ -378,7 +379,7 @@ impl<'a> Problem<'a> {
         for (n, m) in arm.robot.modules.iter().enumerate() {
             if !(m.min_pressure_pa <= m.max_pressure_pa) {
                 return Err(ControlError::Bounds {
-                    module: n + 1,
+                    module: ModuleIndex::new(n),
                     min_kpa: m.min_pressure_pa / 1e3,
                     max_kpa: m.max_pressure_pa / 1e3,
                 });

@@ -7,6 +7,7 @@ use crate::kinematics::Arc;
 use crate::limits;
 use crate::loads::{load_stiffness, ArmFrames, Loads};
 use crate::math::Vec3;
+use crate::module_index::ModuleIndex;
 use crate::robot::CHANNELS;
 use nalgebra::{DMatrix, DVector, SVector};
 use num_dual::{hessian, Dual2SVec64};
@@ -93,7 +94,7 @@ impl ForwardSolution {
     /// (an overflow inside the model is never returned as a number).
     fn check_finite(&self) -> Result<(), StaticsError> {
         let bad = |module: usize, quantity: &str, value: f64| StaticsError::NotFiniteResult {
-            module: module + 1,
+            module: ModuleIndex::new(module),
             quantity: quantity.to_string(),
             value,
         };
@@ -233,7 +234,7 @@ impl Arm {
         for (n, p) in pressures_pa.iter().enumerate() {
             if !p.iter().all(|v| v.is_finite()) {
                 return Err(StaticsError::NotFinite {
-                    module: n + 1,
+                    module: ModuleIndex::new(n),
                     what: "pressure",
                 });
             }
@@ -251,7 +252,7 @@ impl Arm {
                             limits::MAX_PRESSURE_PA
                         ),
                     )
-                    .in_module(n),
+                    .in_module(ModuleIndex::new(n)),
                 ));
             }
         }
@@ -269,7 +270,7 @@ impl Arm {
                     .find(|(_, q)| !q.iter().all(|v| v.is_finite()))
                 {
                     return Err(StaticsError::NotFinite {
-                        module: n + 1,
+                        module: ModuleIndex::new(n),
                         what: "start configuration q",
                     });
                 }

@@ -6,6 +6,7 @@ use crate::kinematics::{chain_from_world_points, chain_links, Arc, ChainLink};
 use crate::limits;
 use crate::loads::{generalized_forces_on_chain, Loads};
 use crate::math::Vec3;
+use crate::module_index::ModuleIndex;
 use crate::robot::CHANNELS;
 
 /// Result of inverse statics for one module.
@@ -53,7 +54,7 @@ impl Arm {
         for (n, p) in points_world_m.iter().enumerate() {
             if !p.iter().all(|v| v.is_finite()) {
                 return Err(StaticsError::NotFinite {
-                    module: n + 1,
+                    module: ModuleIndex::new(n),
                     what: "tip position",
                 });
             }
@@ -71,7 +72,7 @@ impl Arm {
                             limits::MAX_POSITION_M
                         ),
                     )
-                    .in_module(n),
+                    .in_module(ModuleIndex::new(n)),
                 ));
             }
         }
@@ -144,14 +145,14 @@ impl Arm {
             // number (a NaN compares false against both feasibility bounds below).
             if let Some(k) = (0..CHANNELS).find(|&k| !p[k].is_finite()) {
                 return Err(StaticsError::NotFiniteResult {
-                    module: n + 1,
+                    module: ModuleIndex::new(n),
                     quantity: format!("p{}", k + 1),
                     value: p[k],
                 });
             }
             if let Some(v) = m.tip_world_m.iter().find(|v| !v.is_finite()) {
                 return Err(StaticsError::NotFiniteResult {
-                    module: n + 1,
+                    module: ModuleIndex::new(n),
                     quantity: "tip position".into(),
                     value: *v,
                 });
@@ -209,7 +210,9 @@ impl Arm {
         self.pressure_matrix(n, q)
             .lu()
             .solve(b)
-            .ok_or(StaticsError::SingularLayout { module: n + 1 })
+            .ok_or(StaticsError::SingularLayout {
+                module: ModuleIndex::new(n),
+            })
     }
 }
 

@@ -17,6 +17,7 @@ use super::bounded::ControlError;
 use super::{Arm, ForwardOptions};
 use crate::loads::{ArmFrames, Loads};
 use crate::math::Vec3;
+use crate::module_index::ModuleIndex;
 use crate::robot::CHANNELS;
 use nalgebra::{DMatrix, SVector};
 use num_dual::DualSVec64;
@@ -117,14 +118,14 @@ impl Arm {
         self.validate_inputs(pressures_pa.len(), loads)?;
         if force_module >= nmod {
             return Err(ControlError::TargetModule {
-                module: force_module + 1,
+                module: ModuleIndex::new(force_module),
                 modules: nmod,
             });
         }
         for (n, p) in pressures_pa.iter().enumerate() {
             if !p.iter().all(|v| v.is_finite()) {
                 return Err(super::StaticsError::NotFinite {
-                    module: n + 1,
+                    module: ModuleIndex::new(n),
                     what: "pressure",
                 }
                 .into());

@@ -19,6 +19,7 @@ use crate::error::DomainError;
 use crate::kinematics::{chamber_length, chamber_length_gradient};
 use crate::loads::{generalized_forces_and_frames, loads_potential, ArmFrames, Loads};
 use crate::math::{Scalar, Vec3};
+use crate::module_index::ModuleIndex;
 use crate::robot::{Robot, CHANNELS};
 use nalgebra::{DMatrix, DVector, Matrix3, SVector};
 use num_dual::{gradient, hessian, Dual2SVec64, DualSVec64};
@@ -55,21 +56,19 @@ pub enum StaticsError {
         got: usize,
     },
     /// A non-finite number in the input.
-    #[error("module {module}: {what} is not a finite number")]
+    #[error("{module}: {what} is not a finite number")]
     NotFinite {
-        /// Module (from 1).
-        module: usize,
+        /// The module.
+        module: ModuleIndex,
         /// Which input.
         what: &'static str,
     },
     /// A result that is not a finite number: the model overflowed at this input. Never returned
     /// as a number.
-    #[error(
-        "module {module}: {quantity} = {value} is not finite (the model overflowed at this input)"
-    )]
+    #[error("{module}: {quantity} = {value} is not finite (the model overflowed at this input)")]
     NotFiniteResult {
-        /// Module (from 1).
-        module: usize,
+        /// The module.
+        module: ModuleIndex,
         /// The quantity (`p1`, `q`, `min_eigenvalue`, …).
         quantity: String,
         /// Its value (NaN or ±inf).
@@ -82,10 +81,10 @@ pub enum StaticsError {
     #[error(transparent)]
     Domain(#[from] DomainError),
     /// The channel layout of a module cannot be inverted (A singular).
-    #[error("module {module}: the chamber layout gives a singular pressure matrix A (the channels cannot hold this pose)")]
+    #[error("{module}: the chamber layout gives a singular pressure matrix A (the channels cannot hold this pose)")]
     SingularLayout {
-        /// Module (from 1).
-        module: usize,
+        /// The module.
+        module: ModuleIndex,
     },
 }
 
@@ -201,9 +200,9 @@ impl Arm {
                         members.iter().map(|gr| gr[i]).sum::<f64>() / members.len().max(1) as f64;
                 }
             }
-            let inv = g
-                .try_inverse()
-                .ok_or(StaticsError::SingularLayout { module: n + 1 })?;
+            let inv = g.try_inverse().ok_or(StaticsError::SingularLayout {
+                module: ModuleIndex::new(n),
+            })?;
             channel_map.push((g, inv));
             length_gradients.push(grads);
         }
@@ -327,7 +326,7 @@ impl Arm {
 
     /// Checks module n's configuration against the model's domain (MODEL.md §7).
     pub fn check_module(&self, n: usize, q: &Vec3<f64>) -> Result<(), DomainError> {
-        let fail = |e: DomainError| e.in_module(n);
+        let fail = |e: DomainError| e.in_module(ModuleIndex::new(n));
         if !q.iter().all(|v| v.is_finite()) {
             return Err(fail(DomainError::new("q", f64::NAN, "must be finite")));
         }
@@ -584,7 +583,7 @@ impl Arm {
                 value,
                 "must be a finite number (the model overflowed at this pose)",
             )
-            .in_module(n))
+            .in_module(ModuleIndex::new(n)))
         };
         for (name, values) in [
             ("chamber length l_j [m]", &e.chamber_lengths_m),
