@@ -32,6 +32,7 @@
 //! Inside the library everything is SI (m, Pa, N, N·m); the file units are converted at the
 //! boundary, so a write–read round trip reproduces the numbers to a few ulp.
 
+use crate::module_index::ModuleIndex;
 use std::collections::HashMap;
 use std::io::{Read, Write};
 use std::path::Path;
@@ -247,7 +248,7 @@ pub enum DataSetError {
         value: &'static str,
     },
     /// The same (trial, module) twice.
-    #[error("{origin}: line {line}, column {column_index} (module): trial {} gives module {module} twice (first on line {first_line})", excerpt(.trial))]
+    #[error("{origin}: line {line}, column {column_index} (module): trial {} gives {module} twice (first on line {first_line})", excerpt(.trial))]
     DuplicateModule {
         /// File name.
         origin: String,
@@ -257,13 +258,13 @@ pub enum DataSetError {
         column_index: usize,
         /// Trial id.
         trial: String,
-        /// Module (from 1).
-        module: usize,
+        /// The module.
+        module: ModuleIndex,
         /// Line of the first occurrence.
         first_line: u64,
     },
     /// A trial lacks a module (that other trials, or the robot, have).
-    #[error("{origin}: line {line}: trial {} has no row for module {module} (every trial must give modules 1..={modules})", excerpt(.trial))]
+    #[error("{origin}: line {line}: trial {} has no row for {module} (every trial must give modules 1..={modules})", excerpt(.trial))]
     MissingModule {
         /// File name.
         origin: String,
@@ -271,34 +272,34 @@ pub enum DataSetError {
         line: u64,
         /// Trial id.
         trial: String,
-        /// The missing module (from 1).
-        module: usize,
+        /// The missing module.
+        module: ModuleIndex,
         /// Modules expected.
         modules: usize,
     },
     /// A trial has fewer modules than the robot it is checked against.
-    #[error("{origin}: trial {} has no row for module {module}, but robot {} has {modules} module{}", excerpt(.trial), excerpt(.robot), if *modules == 1 { "" } else { "s" })]
+    #[error("{origin}: trial {} has no row for {module}, but robot {} has {modules} module{}", excerpt(.trial), excerpt(.robot), if *modules == 1 { "" } else { "s" })]
     ModuleMissingForRobot {
         /// File name.
         origin: String,
         /// Trial id.
         trial: String,
-        /// The first missing module (from 1).
-        module: usize,
+        /// The first missing module.
+        module: ModuleIndex,
         /// Robot name.
         robot: String,
         /// Modules of the robot.
         modules: usize,
     },
     /// A module number beyond the robot.
-    #[error("{origin}: trial {} gives module {module}, but robot {} has {modules} module{}", excerpt(.trial), excerpt(.robot), if *modules == 1 { "" } else { "s" })]
+    #[error("{origin}: trial {} gives {module}, but robot {} has {modules} module{}", excerpt(.trial), excerpt(.robot), if *modules == 1 { "" } else { "s" })]
     ModuleBeyondRobot {
         /// File name.
         origin: String,
         /// Trial id.
         trial: String,
-        /// The module (from 1).
-        module: usize,
+        /// The module.
+        module: ModuleIndex,
         /// Robot name.
         robot: String,
         /// Modules of the robot.
@@ -390,7 +391,7 @@ struct PartialTrial {
     id: String,
     first_line: u64,
     split: Split,
-    modules: HashMap<usize, (ModuleRecord, u64)>,
+    modules: HashMap<ModuleIndex, (ModuleRecord, u64)>,
 }
 
 impl DataSet {
@@ -456,8 +457,11 @@ impl DataSet {
             if id.is_empty() {
                 return Err(bad(&record, c_trial, "empty trial id"));
             }
-            let module = match cell(c_module).parse::<usize>() {
-                Ok(m) if m >= 1 => m,
+            let module = match cell(c_module)
+                .parse::<usize>()
+                .map(ModuleIndex::from_number)
+            {
+                Ok(Some(m)) => m,
                 _ => return Err(bad(&record, c_module, "not a module number (1, 2, …)")),
             };
             let num = |col: usize| parse_finite(cell(col)).map_err(|p| bad(&record, col, p));
@@ -617,7 +621,7 @@ impl DataSet {
         }
         let modules = order
             .iter()
-            .flat_map(|t| t.modules.keys().copied())
+            .flat_map(|t| t.modules.keys().map(|m| m.number()))
             .max()
             .unwrap_or(0);
         let mut rows = Vec::with_capacity(order.len());
@@ -625,7 +629,7 @@ impl DataSet {
             // At most as many records as the trial has rows: `modules` comes from a cell and may
             // be huge (the loop stops at the first missing module).
             let mut recs = Vec::with_capacity(modules.min(t.modules.len()));
-            for m in 1..=modules {
+            for m in (0..modules).map(ModuleIndex::new) {
                 match t.modules.remove(&m) {
                     Some((rec, _)) => recs.push(rec),
                     None => {
@@ -689,7 +693,7 @@ impl DataSet {
                 return Err(DataSetError::ModuleBeyondRobot {
                     origin: origin.to_string(),
                     trial: t.id.clone(),
-                    module: n + 1,
+                    module: ModuleIndex::new(n),
                     robot: robot.name.clone(),
                     modules: n,
                 });
@@ -698,7 +702,7 @@ impl DataSet {
                 return Err(DataSetError::ModuleMissingForRobot {
                     origin: origin.to_string(),
                     trial: t.id.clone(),
-                    module: t.modules.len() + 1,
+                    module: ModuleIndex::new(t.modules.len()),
                     robot: robot.name.clone(),
                     modules: n,
                 });

@@ -13,7 +13,7 @@ use softarm::tracker::{
     REPOSITORY_COIL_OFFSET_M,
 };
 use softarm::validation::{validate, FailedStatics};
-use softarm::Robot;
+use softarm::{ModuleIndex, Robot};
 
 const LOG: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
@@ -790,6 +790,46 @@ fn data_set_is_checked_against_the_robot() {
     assert!(e.contains("has no row for module 2"), "{e}");
     assert!(one.check_against(&robot, "one.csv").is_ok());
     assert!(DataSet::default().check_against(&robot, "x").is_err());
+}
+
+/// The module named by each data-set error is the module of the file (numbered from 1 there).
+#[test]
+fn data_set_errors_name_the_module_of_the_file() {
+    let h = "trial,module,x_mm,y_mm,z_mm,p1_kpa,p2_kpa,p3_kpa";
+    let second = ModuleIndex::from_number(2).unwrap();
+    let twice = format!("{h}\n1,1,0,58,0,1,2,3\n1,2,0,58,0,1,2,3\n1,2,0,58,0,1,2,3\n");
+    match DataSet::from_csv_str(&twice, "bad.csv").unwrap_err() {
+        DataSetError::DuplicateModule { module, line, .. } => {
+            assert_eq!((module, line), (second, 4))
+        }
+        other => panic!("expected DuplicateModule, got {other}"),
+    }
+    let gap = format!("{h}\n1,1,0,58,0,1,2,3\n1,3,0,58,0,1,2,3\n");
+    let e = DataSet::from_csv_str(&gap, "bad.csv").unwrap_err();
+    assert!(
+        matches!(e, DataSetError::MissingModule { module, modules: 3, .. } if module == second),
+        "{e}"
+    );
+    assert!(
+        e.to_string()
+            .contains("has no row for module 2 (every trial must give modules 1..=3)"),
+        "{e}"
+    );
+    let one_module = Robot::load("stiff-flop-module").unwrap();
+    let two_modules = Robot::load("stiff-flop-2016").unwrap();
+    let two = DataSet::from_csv_str(
+        &format!("{h}\n1,1,0,58,0,1,2,3\n1,2,0,58,0,1,2,3\n"),
+        "two.csv",
+    )
+    .unwrap();
+    let one = DataSet::from_csv_str(&format!("{h}\n1,1,0,58,0,1,2,3\n"), "one.csv").unwrap();
+    for (data, robot) in [(&two, &one_module), (&one, &two_modules)] {
+        match data.check_against(robot, "x.csv").unwrap_err() {
+            DataSetError::ModuleBeyondRobot { module, .. }
+            | DataSetError::ModuleMissingForRobot { module, .. } => assert_eq!(module, second),
+            other => panic!("expected a module error, got {other}"),
+        }
+    }
 }
 
 // ------------------------------------------------------------------------- validation
