@@ -113,8 +113,8 @@ impl Job for Inverse {
                             Cell::Num(m.arc.kappa_per_m),
                             Cell::Num(m.arc.phi_rad.to_degrees()),
                             Cell::Num(m.arc.length_m * 1e3),
-                            Cell::Bool(m.feasible),
-                            Cell::Text(m.status.clone()),
+                            Cell::Bool(m.feasible()),
+                            Cell::Text(m.infeasibility.to_string()),
                         ]
                     })
                     .collect(),

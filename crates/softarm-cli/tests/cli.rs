@@ -1003,6 +1003,15 @@ fn infeasible_poses_are_not_failures() {
     let rows = csv_rows(&stdout(&o));
     assert_eq!(rows[0]["feasible"], "false");
     assert!(rows[0]["status"].contains("< 0"), "{}", rows[0]["status"]);
+    // The status names each channel below 0 with its pressure in kPa to four decimals.
+    for row in &rows {
+        let want: Vec<String> = (1..=3)
+            .map(|k| (k, num(row, &format!("p{k}_kpa"))))
+            .filter(|(_, p)| *p < 0.0)
+            .map(|(k, p)| format!("channel {k} needs {p:.4} kPa < 0"))
+            .collect();
+        assert_eq!(row["status"], want.join("; "), "{row:?}");
+    }
     assert!(num(&rows[0], "p1_kpa") < 0.0);
     assert!(stderr(&o).trim_end().ends_with("0 of 1 poses failed"));
 }

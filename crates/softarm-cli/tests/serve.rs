@@ -316,7 +316,7 @@ fn inverse_equals_the_library_and_inverts_forward() {
         .map(|v| v / 1e3)
         .collect();
     assert_eq!(floats(&got["pressures_kpa"]), p);
-    assert_eq!(got["feasible"], json!([want.modules[0].feasible]));
+    assert_eq!(got["feasible"], json!([want.modules[0].feasible()]));
     assert_eq!(floats(&got["modules"][0]["q"]), want.modules[0].q.to_vec());
     for (a, b) in p.iter().zip(p_in[0]) {
         assert!((a - b).abs() < 1e-6, "round trip {a} vs {b} kPa");
@@ -331,6 +331,14 @@ fn inverse_equals_the_library_and_inverts_forward() {
     assert_eq!(status, 200, "{far}");
     assert_eq!(far["feasible"], json!([false]));
     assert!(floats(&far["pressures_kpa"]).iter().any(|p| *p < 0.0));
+    // The status names each channel below 0 with its pressure in kPa to four decimals.
+    let want: Vec<String> = floats(&far["pressures_kpa"])
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| **p < 0.0)
+        .map(|(k, p)| format!("channel {} needs {p:.4} kPa < 0", k + 1))
+        .collect();
+    assert_eq!(far["modules"][0]["status"], json!(want.join("; ")));
 }
 
 /// A robot given as TOML text answers like the built-in it copies; a bad description is a 400

@@ -257,7 +257,7 @@ impl PyArm {
             )?,
             feasible: array(
                 py,
-                modules.clone().map(|m| m.feasible).collect(),
+                modules.clone().map(|m| m.feasible()).collect(),
                 tips.shape(&[n]),
             )?,
             q: array(py, flatten(modules.map(|m| m.q), 1.0), tips.shape(&[n, 3]))?,

@@ -445,7 +445,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 format!("{name}, module {}", n + 1),
                 &[x[0], x[1], x[2], p[0], p[1], p[2]],
             );
-            r.push(m.feasible.to_string());
+            r.push(m.feasible().to_string());
             rows.push(r);
         }
     }

@@ -23,7 +23,9 @@ use proptest::test_runner::{Config, TestCaseError, TestRunner};
 use softarm::kinematics::{chamber_length, tip_transform, Arc};
 use softarm::loads::{ArmFrames, Loads, PointForce, TipMoment};
 use softarm::math::Vec3;
-use softarm::statics::{Arm, ForwardOptions, ForwardSolution, StaticsError, Termination};
+use softarm::statics::{
+    Arm, ForwardOptions, ForwardSolution, PressureBound, StaticsError, Termination,
+};
 use softarm::{builtin_toml, ModuleIndex, Robot, SectionMode};
 
 // ------------------------------------------------------------------------------------ robots
@@ -575,14 +577,23 @@ fn negative_pressures_are_solved_and_reported_infeasible() {
         .unwrap();
     assert!(!inv.feasible());
     for (n, m) in inv.modules.iter().enumerate() {
-        assert!(!m.feasible && m.status.contains("< 0"), "{}", m.status);
+        let status = m.infeasibility.to_string();
+        assert!(!m.feasible() && status.contains("< 0"), "{status}");
+        assert!(m
+            .infeasibility
+            .iter()
+            .all(|v| v.bound == PressureBound::Zero
+                && v.pressure_pa == m.pressures_pa[v.channel]
+                && v.pressure_pa < 0.0
+                && v.module == ModuleIndex::new(n)));
         for k in 0..3 {
             assert!((m.pressures_pa[k] - p[n][k]).abs() <= 1e-6);
         }
     }
-    assert!(
-        inv.modules[1].status.contains("channel 1") && !inv.modules[1].status.contains("channel 2")
-    );
+    let status = inv.modules[1].infeasibility.to_string();
+    assert!(status.contains("channel 1") && !status.contains("channel 2"));
+    let infeasible = &inv.modules[1].infeasibility;
+    assert!(infeasible.channel(0).is_some() && infeasible.channel(1).is_none());
 }
 
 /// Warm start (issue 3): started at its own solution, forward statics stops at once with the same
@@ -647,7 +658,30 @@ fn pressures_above_the_limit_are_reported_infeasible() {
         "{:?}",
         m.pressures_pa
     );
-    assert!(!m.feasible && m.status.contains("> max"), "{}", m.status);
+    assert!(
+        !m.feasible() && m.infeasibility.to_string().contains("> max"),
+        "{}",
+        m.infeasibility
+    );
+    // The typed value: every channel above the module's bound, with the pressure the pose
+    // needs; the text is formed from it with four decimals in kPa.
+    let max_pressure_pa = arm.robot().modules[0].max_pressure_pa;
+    let mut text = Vec::new();
+    for k in 0..3 {
+        let v = m.infeasibility.channel(k).unwrap();
+        assert_eq!(v.module, ModuleIndex::new(0));
+        assert_eq!(v.channel, k);
+        assert_eq!(v.pressure_pa, m.pressures_pa[k]);
+        assert_eq!(v.bound, PressureBound::Max { max_pressure_pa });
+        text.push(format!(
+            "channel {} needs {:.4} kPa > max {:.4} kPa",
+            k + 1,
+            m.pressures_pa[k] / 1e3,
+            max_pressure_pa / 1e3
+        ));
+    }
+    assert_eq!(m.infeasibility.iter().count(), 3);
+    assert_eq!(m.infeasibility.to_string(), text.join("; "));
 }
 
 // ------------------------------------------------------------------------- physics ladder

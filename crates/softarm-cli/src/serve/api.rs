@@ -508,13 +508,13 @@ impl Robots {
             .iter()
             .map(|m| {
                 let mut v = arc_json(&m.arc, &m.q);
-                v["status"] = json!(m.status);
+                v["status"] = json!(m.infeasibility.to_string());
                 v
             })
             .collect();
         let answer = json!({
             "pressures_kpa": sol.modules.iter().map(|m| m.pressures_pa.map(|p| p / 1e3)).collect::<Vec<_>>(),
-            "feasible": sol.modules.iter().map(|m| m.feasible).collect::<Vec<_>>(),
+            "feasible": sol.modules.iter().map(|m| m.feasible()).collect::<Vec<_>>(),
             "all_feasible": sol.feasible(),
             "modules": modules,
             "ends_mm": sol.modules.iter().map(|m| mm(&m.tip_world_m)).collect::<Vec<_>>(),

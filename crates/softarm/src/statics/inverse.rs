@@ -8,6 +8,92 @@ use crate::loads::{generalized_forces_on_chain, Loads};
 use crate::math::Vec3;
 use crate::module_index::ModuleIndex;
 use crate::robot::CHANNELS;
+use std::fmt;
+
+/// Which admissible bound a channel pressure is beyond (MODEL.md §7: gauge pressures in
+/// `[0, max_pressure]`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PressureBound {
+    /// Below 0: a chamber cannot pull.
+    Zero,
+    /// Above the module's `max_pressure` \[Pa\].
+    Max {
+        /// The module's largest admissible pressure \[Pa\].
+        max_pressure_pa: f64,
+    },
+}
+
+/// A channel pressure outside `[0, max_pressure]` (beyond [`FEASIBILITY_SLACK`]).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct PressureViolation {
+    /// The module.
+    pub module: ModuleIndex,
+    /// Pressure channel, 0-based (printed from 1).
+    pub channel: usize,
+    /// The pressure the pose needs \[Pa\] (gauge).
+    pub pressure_pa: f64,
+    /// The bound it is beyond.
+    pub bound: PressureBound,
+}
+
+/// `channel 1 needs -3.1000 kPa < 0`, `channel 2 needs 120.0000 kPa > max 100.0000 kPa`.
+impl fmt::Display for PressureViolation {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let kpa = self.pressure_pa / 1e3;
+        write!(f, "channel {} needs {kpa:.4} kPa", self.channel + 1)?;
+        match self.bound {
+            PressureBound::Zero => write!(f, " < 0"),
+            PressureBound::Max { max_pressure_pa } => {
+                write!(f, " > max {:.4} kPa", max_pressure_pa / 1e3)
+            }
+        }
+    }
+}
+
+/// The channels of one module whose pressure is outside `[0, max_pressure]`, by channel (held
+/// inline: a pose costs no allocation, feasible or not).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Infeasibility {
+    by_channel: [Option<PressureViolation>; CHANNELS],
+}
+
+impl Infeasibility {
+    /// No channel outside its bounds.
+    pub fn is_empty(&self) -> bool {
+        self.by_channel.iter().all(Option::is_none)
+    }
+
+    /// The violations, by channel.
+    pub fn iter(&self) -> impl Iterator<Item = &PressureViolation> {
+        self.by_channel.iter().flatten()
+    }
+
+    /// The violation of channel `channel` (0-based), if any.
+    pub fn channel(&self, channel: usize) -> Option<&PressureViolation> {
+        self.by_channel.get(channel).and_then(Option::as_ref)
+    }
+}
+
+/// The violations joined by `; ` (empty when feasible): the `status` of the CLI and the API.
+impl fmt::Display for Infeasibility {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, v) in self.iter().enumerate() {
+            if i > 0 {
+                f.write_str("; ")?;
+            }
+            write!(f, "{v}")?;
+        }
+        Ok(())
+    }
+}
+
+/// Written as the list of violations.
+impl serde::Serialize for Infeasibility {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_seq(self.iter())
+    }
+}
 
 /// Result of inverse statics for one module.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -22,10 +108,16 @@ pub struct ModuleInverse {
     pub tip_rotation: [[f64; 3]; 3],
     /// Tip origin in the world \[m\].
     pub tip_world_m: [f64; 3],
+    /// The channels outside `0 ≤ p ≤ max_pressure` (up to [`FEASIBILITY_SLACK`]); empty when
+    /// feasible.
+    pub infeasibility: Infeasibility,
+}
+
+impl ModuleInverse {
     /// All pressures within `0 ≤ p ≤ max_pressure` (up to [`FEASIBILITY_SLACK`]).
-    pub feasible: bool,
-    /// Why not feasible (empty when feasible).
-    pub status: String,
+    pub fn feasible(&self) -> bool {
+        self.infeasibility.is_empty()
+    }
 }
 
 /// Result of inverse statics for a pose of the arm.
@@ -38,7 +130,7 @@ pub struct InverseSolution {
 impl InverseSolution {
     /// Every module feasible.
     pub fn feasible(&self) -> bool {
-        self.modules.iter().all(|m| m.feasible)
+        self.modules.iter().all(ModuleInverse::feasible)
     }
 }
 
@@ -109,16 +201,14 @@ impl Arm {
         for (n, link) in links.iter().enumerate() {
             self.check_module_fast(n, &link.q)?;
         }
-        // b_n = ∇U_n − Q_n, the elastic part first; the sweep subtracts the loads' part.
         let mut modules: Vec<ModuleInverse> = links
             .iter()
-            .enumerate()
-            .map(|(n, link)| {
+            .map(|link| {
                 let r = link.tip.rotation;
                 let t = link.tip.translation;
                 ModuleInverse {
-                    // Holds b until the solve below.
-                    pressures_pa: self.elastic_energy_gradient(n, &link.q).1.into(),
+                    // Set by the sweep below, which reaches every module once.
+                    pressures_pa: [0.0; CHANNELS],
                     q: link.q.into(),
                     arc: Arc::from_q(&link.q),
                     tip_rotation: [
@@ -127,64 +217,72 @@ impl Arm {
                         [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
                     ],
                     tip_world_m: t.into(),
-                    feasible: true,
-                    status: String::new(),
+                    infeasibility: Infeasibility::default(),
                 }
             })
             .collect();
+        // The sweep from the tip gives each module's generalised load force Q_n once, final:
+        // b_n = ∇U_n − Q_n and the pressures are solved as it goes. It runs tip to base, so the
+        // error kept is the last one met: that of the module nearest the base.
+        let mut failure = None;
         generalized_forces_on_chain(&self.robot, &links, loads, |n, force| {
-            let b = &mut modules[n].pressures_pa;
-            for i in 0..3 {
-                b[i] -= force[i];
+            let b = self.elastic_energy_gradient(n, &links[n].q).1 - force;
+            if let Err(e) = self.module_pressures(n, &links[n].q, &b, &mut modules[n]) {
+                failure = Some(e);
             }
         });
-        for (n, (m, link)) in modules.iter_mut().zip(&links).enumerate() {
-            let b = Vec3::from(m.pressures_pa);
-            let p = self.solve_pressures(n, &link.q, &b)?;
-            // One pass over the result: an overflow inside the model is an error, never a
-            // number (a NaN compares false against both feasibility bounds below).
-            if let Some(k) = (0..CHANNELS).find(|&k| !p[k].is_finite()) {
-                return Err(StaticsError::NotFiniteResult {
-                    module: ModuleIndex::new(n),
-                    quantity: format!("p{}", k + 1),
-                    value: p[k],
-                });
-            }
-            if let Some(v) = m.tip_world_m.iter().find(|v| !v.is_finite()) {
-                return Err(StaticsError::NotFiniteResult {
-                    module: ModuleIndex::new(n),
-                    quantity: "tip position".into(),
-                    value: *v,
-                });
-            }
-            m.pressures_pa = p.into();
-            let pmax = self.robot.modules[n].max_pressure_pa;
-            // Rounding allowance: a pose computed from 0 kPa comes back as −1e-15 kPa.
-            let slack = FEASIBILITY_SLACK * pmax;
-            for (k, pk) in p.iter().enumerate() {
-                if *pk < -slack || *pk > pmax + slack {
-                    let s = &mut m.status;
-                    if s.is_empty() {
-                        s.reserve(120);
-                    } else {
-                        s.push_str("; ");
-                    }
-                    s.push_str("channel ");
-                    s.push(char::from(b'1' + k as u8));
-                    s.push_str(" needs ");
-                    push_fixed4(s, pk / 1e3);
-                    if *pk < -slack {
-                        s.push_str(" kPa < 0");
-                    } else {
-                        s.push_str(" kPa > max ");
-                        push_fixed4(s, pmax / 1e3);
-                        s.push_str(" kPa");
-                    }
-                }
-            }
-            m.feasible = m.status.is_empty();
+        if let Some(e) = failure {
+            return Err(e);
         }
         Ok(InverseSolution { modules })
+    }
+
+    /// Module n's pressures from `A p = b` into `m`, with the channels outside `[0, max_pressure]`.
+    fn module_pressures(
+        &self,
+        n: usize,
+        q: &Vec3<f64>,
+        b: &Vec3<f64>,
+        m: &mut ModuleInverse,
+    ) -> Result<(), StaticsError> {
+        let module = ModuleIndex::new(n);
+        let p = self.solve_pressures(n, q, b)?;
+        // One pass over the result: an overflow inside the model is an error, never a
+        // number (a NaN compares false against both feasibility bounds below).
+        if let Some(k) = (0..CHANNELS).find(|&k| !p[k].is_finite()) {
+            return Err(StaticsError::NotFiniteResult {
+                module,
+                quantity: format!("p{}", k + 1),
+                value: p[k],
+            });
+        }
+        if let Some(v) = m.tip_world_m.iter().find(|v| !v.is_finite()) {
+            return Err(StaticsError::NotFiniteResult {
+                module,
+                quantity: "tip position".into(),
+                value: *v,
+            });
+        }
+        m.pressures_pa = p.into();
+        let max_pressure_pa = self.robot.modules[n].max_pressure_pa;
+        // Rounding allowance: a pose computed from 0 kPa comes back as −1e-15 kPa.
+        let slack = FEASIBILITY_SLACK * max_pressure_pa;
+        for (k, &pressure_pa) in p.iter().enumerate() {
+            let bound = if pressure_pa < -slack {
+                PressureBound::Zero
+            } else if pressure_pa > max_pressure_pa + slack {
+                PressureBound::Max { max_pressure_pa }
+            } else {
+                continue;
+            };
+            m.infeasibility.by_channel[k] = Some(PressureViolation {
+                module,
+                channel: k,
+                pressure_pa,
+                bound,
+            });
+        }
+        Ok(())
     }
 
     /// `A p = b` of module n at q: with one chamber per channel `p_k = (G⁻ᵀ b)_k / (dv_C/dl)_k`
@@ -213,72 +311,5 @@ impl Arm {
             .ok_or(StaticsError::SingularLayout {
                 module: ModuleIndex::new(n),
             })
-    }
-}
-
-/// Appends `format!("{x:.4}")` to `s`: by integer digits when `x·1e4` is far from a rounding tie
-/// and small enough to be exact to 1e-6 (then the digits are those of the exact decimal
-/// rounding), else by the formatter — the same text, without its slow exact-mode path.
-fn push_fixed4(s: &mut String, x: f64) {
-    let v = x.abs() * 1e4;
-    let frac = v - v.floor();
-    if v < 1e10 && (frac - 0.5).abs() > 1e-3 {
-        let mut n = v.round() as u64;
-        // Digits from the last: 4 decimals, the point, then at least one integer digit.
-        let mut digits = [0u8; 24];
-        let mut i = digits.len();
-        let mut k = 0;
-        while k < 5 || n > 0 {
-            if k == 4 {
-                i -= 1;
-                digits[i] = b'.';
-            }
-            i -= 1;
-            digits[i] = b'0' + (n % 10) as u8;
-            n /= 10;
-            k += 1;
-        }
-        if x.is_sign_negative() {
-            s.push('-');
-        }
-        for &d in &digits[i..] {
-            s.push(char::from(d));
-        }
-    } else {
-        use std::fmt::Write;
-        let _ = write!(s, "{x:.4}");
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::push_fixed4;
-
-    #[test]
-    fn fixed4_text_equals_the_formatter() {
-        let mut values = vec![
-            0.0,
-            -0.0,
-            1e-9,
-            -1e-9,
-            0.00005,
-            -0.00005,
-            1.03125,
-            -2.50005,
-            99.99995,
-            100.0,
-            -15.453066617033915,
-            1e7,
-            -3.3e12,
-            f64::NAN,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-        ];
-        values.extend((0..20000).map(|i| (i as f64 * 0.7311 - 7000.0) * 1.0001f64.powi(i % 97)));
-        for x in values {
-            let mut s = String::new();
-            push_fixed4(&mut s, x);
-            assert_eq!(s, format!("{x:.4}"), "x = {x:e}");
-        }
     }
 }

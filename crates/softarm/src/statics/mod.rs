@@ -33,7 +33,9 @@ pub use bounded::{
     ActiveBound, BoundedOptions, BoundedSolution, BoundedTarget, BoundedTermination, ControlError,
 };
 pub use forward::{ForwardOptions, ForwardSolution, Termination};
-pub use inverse::{InverseSolution, ModuleInverse};
+pub use inverse::{
+    Infeasibility, InverseSolution, ModuleInverse, PressureBound, PressureViolation,
+};
 pub use jacobian::EquilibriumJacobians;
 pub use workspace::WorkspaceSample;
 
