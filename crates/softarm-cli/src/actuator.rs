@@ -78,18 +78,18 @@ pub fn run(
     json: bool,
 ) -> anyhow::Result<ExitCode> {
     let robot = load(robot_name)?;
-    let n = module_index(robot_name, module, robot.modules.len())?;
-    let m = &robot.modules[n];
-    if chamber == 0 || chamber > m.chambers.len() {
+    let n = module_index(robot_name, module, robot.modules().len())?;
+    let m = &robot.modules()[n];
+    if chamber == 0 || chamber > m.chambers().len() {
         return Err(malformed!(
             "--chamber {chamber}: module {module} of robot {robot_name} has {} chamber(s), numbered from 1",
-            m.chambers.len()
+            m.chambers().len()
         )
         .into());
     }
     let stretches = parse_range(stretch)?;
-    let ch = &m.chambers[chamber - 1];
-    let geo = |model| ChamberGeometry::new(ch, m.length_m, m.youngs_modulus_pa, model);
+    let ch = &m.chambers()[chamber - 1];
+    let geo = |model| ChamberGeometry::new(ch, m.length_m(), m.youngs_modulus_pa(), model);
     let (braided, simplified) = (geo(ChamberModel::Braided), geo(ChamberModel::Simplified));
     let rows = stretches.iter().map(|&l| {
         let p = |g: &ChamberGeometry| g.free_pressure(l).map(|p| p / 1e3);
@@ -125,13 +125,13 @@ pub fn run(
     writeln!(
         out,
         "robot {}, module {module}, chamber {chamber} (channel {}): r_ii = {} mm, r_oi = {} mm, γ0 = {}°, l_i = {} mm, E = {} kPa",
-        robot.name,
-        ch.channel + 1,
-        f64_str(ch.inner_radius_m * 1e3),
-        f64_str(ch.outer_radius_m * 1e3),
-        f64_str(ch.braid_angle_rad.to_degrees()),
-        f64_str(m.length_m * 1e3),
-        f64_str(m.youngs_modulus_pa / 1e3),
+        robot.name(),
+        ch.channel() + 1,
+        f64_str(ch.inner_radius_m() * 1e3),
+        f64_str(ch.outer_radius_m() * 1e3),
+        f64_str(ch.braid_angle_rad().to_degrees()),
+        f64_str(m.length_m() * 1e3),
+        f64_str(m.youngs_modulus_pa() / 1e3),
     )?;
     writeln!(
         out,

@@ -83,13 +83,13 @@ pub fn run(r: &Request) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     let robot = arm.robot();
-    let module = &robot.modules[n];
+    let module = &robot.modules()[n];
     writeln!(
         out,
         "robot {}, module {} of {}: κ = {} 1/m, φ = {}°, l = {} mm",
-        robot.name,
+        robot.name(),
         r.module,
-        robot.modules.len(),
+        robot.modules().len(),
         f64_str(r.kappa_per_m),
         f64_str(r.phi_deg),
         f64_str(r.length_mm)
@@ -100,7 +100,7 @@ pub fn run(r: &Request) -> anyhow::Result<ExitCode> {
         f64_str(q[0]),
         f64_str(q[1]),
         f64_str(q[2]),
-        f64_str(module.length_m)
+        f64_str(module.length_m())
     )?;
     writeln!(out)?;
     writeln!(out, "W_S [J] (body)            {}", f64_str(e.w_s_j))?;
@@ -118,12 +118,12 @@ pub fn run(r: &Request) -> anyhow::Result<ExitCode> {
         cell_h("W_C [J]"),
         cell_h("v_C [m³]"),
     )?;
-    for (j, ch) in module.chambers.iter().enumerate() {
+    for (j, ch) in module.chambers().iter().enumerate() {
         writeln!(
             out,
             "{:<9}{:<9}{}{}{}{}{}",
             j + 1,
-            ch.channel + 1,
+            ch.channel() + 1,
             cell(e.chamber_lengths_m[j]),
             cell(e.stretches[j]),
             cell(e.w_c_j[j]),

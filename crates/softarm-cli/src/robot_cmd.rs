@@ -84,7 +84,7 @@ pub fn list() -> anyhow::Result<ExitCode> {
     let mut out = Output::stdout();
     for name in softarm::builtin_names() {
         let robot = load(name)?;
-        writeln!(out, "{name}\t{} module(s)", robot.modules.len())?;
+        writeln!(out, "{name}\t{} module(s)", robot.modules().len())?;
     }
     out.commit()?;
     Ok(ExitCode::SUCCESS)
@@ -94,23 +94,26 @@ pub fn list() -> anyhow::Result<ExitCode> {
 pub fn show_text(robot: &Robot) -> anyhow::Result<String> {
     let mut out = toml::to_string(&robot.to_spec()).context("serialising the description")?;
     out.push_str("\n# ---- derived quantities (comments; not part of the description) ----\n");
-    for (n, m) in robot.modules.iter().enumerate() {
-        let tip_g = m.tip_bodies.iter().fold(0.0, |a, b| a + b.mass_kg * 1e3);
+    for (n, m) in robot.modules().iter().enumerate() {
+        let tip_g = m
+            .tip_bodies()
+            .iter()
+            .fold(0.0, |a, b| a + b.mass_kg() * 1e3);
         out.push_str(&format!(
             "# module {}: section = {} (requested {}), section area = {} mm², mass = {} g, tip bodies = {} g, {} chamber(s)\n",
             n + 1,
-            section_name(m.section.mode),
-            section_name(robot.options.section),
-            m.section.area_m2 * 1e6,
-            m.mass_kg * 1e3,
+            section_name(m.section().mode),
+            section_name(robot.options().section),
+            m.section().area_m2 * 1e6,
+            m.mass_kg() * 1e3,
             tip_g,
-            m.chambers.len(),
+            m.chambers().len(),
         ));
     }
-    if robot.warnings.is_empty() {
+    if robot.warnings().is_empty() {
         out.push_str("# warnings: none\n");
     } else {
-        for w in &robot.warnings {
+        for w in robot.warnings() {
             out.push_str(&format!("# warning: {w}\n"));
         }
     }
@@ -135,7 +138,7 @@ pub fn check(file: &str) -> anyhow::Result<ExitCode> {
             return Ok(ExitCode::FAILURE);
         }
     };
-    let warnings = robot.warnings.clone();
+    let warnings = robot.warnings().to_vec();
     if let Err(e) = Arm::from_description(robot) {
         diag!("error: {file}: {e}");
         return Ok(ExitCode::FAILURE);

@@ -1045,10 +1045,12 @@ fn same_robot(a: &Robot, b: &Robot) {
     let ta = toml::Value::try_from(a.to_spec()).unwrap();
     let tb = toml::Value::try_from(b.to_spec()).unwrap();
     same_value(&ta, &tb, "");
-    assert_eq!(a.warnings, b.warnings);
-    for (ma, mb) in a.modules.iter().zip(&b.modules) {
-        assert_eq!(ma.section.mode, mb.section.mode);
-        assert!((ma.section.area_m2 - mb.section.area_m2).abs() <= 1e-12 * ma.section.area_m2);
+    assert_eq!(a.warnings(), b.warnings());
+    for (ma, mb) in a.modules().iter().zip(b.modules()) {
+        assert_eq!(ma.section().mode, mb.section().mode);
+        assert!(
+            (ma.section().area_m2 - mb.section().area_m2).abs() <= 1e-12 * ma.section().area_m2
+        );
     }
 }
 

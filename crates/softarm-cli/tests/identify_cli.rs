@@ -76,7 +76,7 @@ fn identify_writes_the_fitted_description_and_it_validates() {
     )
     .unwrap();
     let fitted = Robot::load(out.to_str().unwrap()).expect("the written description loads");
-    let e_file = fitted.modules[0].youngs_modulus_pa / 1e3;
+    let e_file = fitted.modules()[0].youngs_modulus_pa() / 1e3;
     assert!(
         (e_file - lib.parameters[0].value).abs() <= 1e-9 * e_file,
         "{e_file}"
@@ -88,20 +88,26 @@ fn identify_writes_the_fitted_description_and_it_validates() {
         "/../../examples/stiff-flop-module-fitted.toml"
     ))
     .unwrap();
-    let e_committed = committed.modules[0].youngs_modulus_pa / 1e3;
+    let e_committed = committed.modules()[0].youngs_modulus_pa() / 1e3;
     assert!(
         (e_committed - e_file).abs() <= 1e-6 * e_file,
         "examples/stiff-flop-module-fitted.toml is stale: E {e_committed} vs {e_file} kPa"
     );
-    let twist = fitted.modules[0].twist_rad.to_degrees();
+    let twist = fitted.modules()[0].twist_rad().to_degrees();
     assert!((twist - lib.parameters[1].value).abs() <= 1e-9, "{twist}");
     // Everything else of the description is kept (chambers, tip body, tracked point).
     let builtin = Robot::load("stiff-flop-module").unwrap();
-    assert_eq!(fitted.modules[0].chambers, builtin.modules[0].chambers);
-    assert_eq!(fitted.modules[0].tip_bodies, builtin.modules[0].tip_bodies);
     assert_eq!(
-        fitted.modules[0].tracked_point_m,
-        builtin.modules[0].tracked_point_m
+        fitted.modules()[0].chambers(),
+        builtin.modules()[0].chambers()
+    );
+    assert_eq!(
+        fitted.modules()[0].tip_bodies(),
+        builtin.modules()[0].tip_bodies()
+    );
+    assert_eq!(
+        fitted.modules()[0].tracked_point_m(),
+        builtin.modules()[0].tracked_point_m()
     );
     // `softarm validate` on the fitted file: the test-trial tip error the README reports.
     let v = softarm(&[

@@ -429,11 +429,11 @@ fn actuator_svg_curves_match_the_library() {
     let (ax, bx) = axis_fit(&els, true);
     let (ay, by) = axis_fit(&els, false);
     let robot = Robot::load("stiff-flop-module").unwrap();
-    let m = &robot.modules[0];
+    let m = &robot.modules()[0];
     let g = ChamberGeometry::new(
-        &m.chambers[0],
-        m.length_m,
-        m.youngs_modulus_pa,
+        &m.chambers()[0],
+        m.length_m(),
+        m.youngs_modulus_pa(),
         ChamberModel::Braided,
     );
     let p = g.free_pressure(1.6).unwrap() / 1e3;

@@ -104,7 +104,7 @@ fn forward_equals_the_library() {
     ] {
         let mut robot = Robot::load("stiff-flop-2016").unwrap();
         if !gravity {
-            robot.gravity_m_s2 = [0.0; 3];
+            robot = robot.with_gravity_m_s2([0.0; 3]).unwrap();
         }
         let lib = Arm::from_description(robot).unwrap();
         let loads = match point_mm {
@@ -192,9 +192,9 @@ fn shape_follows_the_chain() {
         }
         assert_eq!(s["rings_mm"].as_array().unwrap().len(), 4);
         let axes = s["chamber_axes_mm"].as_array().unwrap();
-        assert_eq!(axes.len(), robot.modules[n].chambers.len());
+        assert_eq!(axes.len(), robot.modules()[n].chambers().len());
         let q: Vec<f64> = floats(&got["modules"][n]["q"]);
-        let c = robot.modules[n].chambers[0].centre_m();
+        let c = robot.modules()[n].chambers()[0].centre_m();
         let l_model = q[2] - (c[0] * q[0] - c[2] * q[1]);
         let a = floats(&axes[0]);
         let l_drawn: f64 = a
@@ -636,7 +636,7 @@ fn inverse_bounded_equals_the_library() {
             assert_eq!(floats(&got["targets_mm"][n]), tips_mm[n].to_vec());
             assert!(p
                 .iter()
-                .all(|&v| (0.0..=lib.robot().modules[n].max_pressure_pa / 1e3).contains(&v)));
+                .all(|&v| (0.0..=lib.robot().modules()[n].max_pressure_pa() / 1e3).contains(&v)));
         }
         assert_eq!(got["converged"], json!(want.converged));
         assert_eq!(got["status"], json!(want.termination.to_string()));

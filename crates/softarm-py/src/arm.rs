@@ -170,7 +170,7 @@ impl PyArm {
     /// Name of the robot.
     #[getter]
     fn name(&self) -> String {
-        self.arm.robot().name.clone()
+        self.arm.robot().name().to_string()
     }
 
     /// Number of modules.
@@ -185,9 +185,9 @@ impl PyArm {
         let v = self
             .arm
             .robot()
-            .modules
+            .modules()
             .iter()
-            .map(|m| m.max_pressure_pa)
+            .map(|m| m.max_pressure_pa())
             .collect();
         array(py, v, vec![self.modules()])
     }
@@ -198,9 +198,9 @@ impl PyArm {
         let v = self
             .arm
             .robot()
-            .modules
+            .modules()
             .iter()
-            .map(|m| m.length_m)
+            .map(|m| m.length_m())
             .collect();
         array(py, v, vec![self.modules()])
     }
@@ -208,13 +208,13 @@ impl PyArm {
     /// Non-fatal findings of validation (holes protruding from the body, ...).
     #[getter]
     fn warnings(&self) -> Vec<String> {
-        self.arm.robot().warnings.clone()
+        self.arm.robot().warnings().to_vec()
     }
 
     fn __repr__(&self) -> String {
         format!(
             "Arm(name={:?}, n_modules={})",
-            self.arm.robot().name,
+            self.arm.robot().name(),
             self.modules()
         )
     }
@@ -432,9 +432,9 @@ impl PyArm {
         let chambers = self
             .arm
             .robot()
-            .modules
+            .modules()
             .iter()
-            .map(|m| m.chambers.len())
+            .map(|m| m.chambers().len())
             .max()
             .unwrap_or(0);
         let arm = &self.arm;
@@ -577,9 +577,9 @@ impl PyArm {
             let tracked: Vec<[f64; 3]> = frames
                 .tips
                 .iter()
-                .zip(&robot.modules)
+                .zip(robot.modules())
                 .map(|(t, m)| {
-                    let p = t.apply(&Vec3::from(m.tracked_point_m));
+                    let p = t.apply(&Vec3::from(m.tracked_point_m()));
                     [p[0], p[1], p[2]]
                 })
                 .collect();

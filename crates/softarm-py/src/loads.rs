@@ -38,7 +38,7 @@ pub fn batch_loads(
     poses: usize,
     single: bool,
 ) -> PyResult<BatchLoads> {
-    let modules = robot.modules.len();
+    let modules = robot.modules().len();
     let Some(loads) = loads.filter(|l| !l.is_none()) else {
         return Ok(BatchLoads::Shared(Loads::none()));
     };

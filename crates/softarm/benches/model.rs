@@ -66,9 +66,9 @@ fn closed_arm() -> Arm {
     let arm = Arm::from_description(Robot::from_toml_str(CLOSED_2, "bench").unwrap()).unwrap();
     assert!(arm
         .robot()
-        .modules
+        .modules()
         .iter()
-        .all(|m| m.section.mode == SectionMode::Closed));
+        .all(|m| m.section().mode == SectionMode::Closed));
     arm
 }
 
@@ -76,27 +76,30 @@ fn chord_arm() -> Arm {
     let arm = Arm::from_description(Robot::load("stiff-flop-2016").unwrap()).unwrap();
     assert!(arm
         .robot()
-        .modules
+        .modules()
         .iter()
-        .all(|m| m.section.mode == SectionMode::Chord));
+        .all(|m| m.section().mode == SectionMode::Chord));
     arm
 }
 
 /// The same arm with a Yeoh body (C2 = 0.3 E, C3 = 0.05 E) in every module.
 fn yeoh(arm: Arm) -> Arm {
     let mut robot = arm.robot().clone();
-    for m in &mut robot.modules {
-        m.material = softarm::material::Material::Yeoh {
-            c2_pa: 0.3 * m.youngs_modulus_pa,
-            c3_pa: 0.05 * m.youngs_modulus_pa,
+    for (n, m) in arm.robot().modules().iter().enumerate() {
+        let yeoh = softarm::material::Material::Yeoh {
+            c2_pa: 0.3 * m.youngs_modulus_pa(),
+            c3_pa: 0.05 * m.youngs_modulus_pa(),
         };
+        robot = robot
+            .with_material(softarm::ModuleIndex::new(n), yeoh)
+            .unwrap();
     }
     Arm::from_description(robot).unwrap()
 }
 
 /// q of a module from (θ, φ, λ).
 fn q_of(arm: &Arm, n: usize, theta: f64, phi: f64, lambda: f64) -> Vec3<f64> {
-    let l = lambda * arm.robot().modules[n].length_m;
+    let l = lambda * arm.robot().modules()[n].length_m();
     Arc {
         kappa_per_m: theta / l,
         phi_rad: phi,

@@ -79,9 +79,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     let bounds: Vec<(f64, f64)> = model
         .robot()
-        .modules
+        .modules()
         .iter()
-        .map(|m| (m.min_pressure_pa, m.max_pressure_pa))
+        .map(|m| (m.min_pressure_pa(), m.max_pressure_pa()))
         .collect();
     let mu = 2e-7; // damping [m/Pa]: steps of ~1 mm cost like ~5 kPa
     let corrections = 6;

@@ -59,7 +59,7 @@ fn q_of(theta: f64, phi_deg: f64, l: f64) -> Vec3<f64> {
 
 /// The body energy of module `m` over `section`, in the given form.
 fn body_of<'a>(m: &Module, section: &'a Section, form: BodyEnergyForm) -> Body<'a> {
-    let (initial_length_m, youngs_modulus_pa) = (m.length_m, m.youngs_modulus_pa);
+    let (initial_length_m, youngs_modulus_pa) = (m.length_m(), m.youngs_modulus_pa());
     Body {
         section,
         initial_length_m,
@@ -128,18 +128,18 @@ fn inverse_as_printed<S: Scalar>(p: &Vec3<S>) -> (S, S) {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let robot = Robot::load("stiff-flop-2016")?;
     let arm = Arm::from_description(robot.clone())?;
-    let (m1, e1) = (&robot.modules[0], robot.modules[0].youngs_modulus_pa);
-    let (li, ro, ri) = (m1.length_m, m1.outer_radius_m, m1.passage_radius_m);
-    println!("# softarm vs the printed paper: `{}`\n", robot.name);
+    let (m1, e1) = (&robot.modules()[0], robot.modules()[0].youngs_modulus_pa());
+    let (li, ro, ri) = (m1.length_m(), m1.outer_radius_m(), m1.passage_radius_m());
+    println!("# softarm vs the printed paper: `{}`\n", robot.name());
     println!("Validation warnings of the built-in description (E13):\n");
-    robot.warnings.iter().for_each(|w| println!("- {w}"));
+    robot.warnings().iter().for_each(|w| println!("- {w}"));
 
     // ------------------------------------------------------------ body energy (E4–E8)
     let cyl = Section::new(ro, ri, vec![], SectionMode::Closed)
         .0
         .ok_or("annulus")?;
     let body = |section, form| body_of(m1, section, form);
-    let code = body(&m1.section, BodyEnergyForm::Exact);
+    let code = body(m1.section(), BodyEnergyForm::Exact);
     let (exact, paper) = (
         body(&cyl, BodyEnergyForm::Exact),
         body(&cyl, BodyEnergyForm::Paper),
@@ -206,7 +206,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     table(head, &[bending, axial]);
 
     println!("### E4: I1 instead of I1 − 3\n");
-    let offset = c::<DualSVec64<3>>(e1 / 6.0 * li * 3.0 * m1.section.area_m2);
+    let offset = c::<DualSVec64<3>>(e1 / 6.0 * li * 3.0 * m1.section().area_m2);
     let (mut dw, mut dg) = (Vec::new(), 0.0f64);
     for q in &qs {
         let (w1, g1) = gradient(|q: SVector<DualSVec64<3>, 3>| code.energy(&q) + offset, q);
@@ -238,8 +238,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     // ------------------------------------------------------------ chamber (E9, E10, §4)
     let geo = |n: usize, model| {
-        let m = &robot.modules[n];
-        ChamberGeometry::new(&m.chambers[0], m.length_m, m.youngs_modulus_pa, model)
+        let m = &robot.modules()[n];
+        ChamberGeometry::new(&m.chambers()[0], m.length_m(), m.youngs_modulus_pa(), model)
     };
     let (braided, simple) = (
         geo(0, ChamberModel::Braided),
@@ -291,7 +291,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // ------------------------------------------------------------ kinematics (E1–E3, E14)
     println!("## E1: tip rotation Rz(θ) as printed vs Rz(−θ)\n");
     println!("Module 1 bent by θ1 at φ = 0, l = 22 mm; module 2 bent by 0.3 rad at φ = 0, l = 30 mm; twists of Table 1.\n");
-    let tw: Vec<f64> = robot.modules.iter().map(|m| m.twist_rad).collect();
+    let tw: Vec<f64> = robot.modules().iter().map(|m| m.twist_rad()).collect();
     let mut rows = Vec::new();
     for th in [0.1, 0.3, 0.6] {
         let qs = [q_of(th, 0.0, 0.022), q_of(0.3, 0.0, 0.030)];
@@ -373,24 +373,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // ------------------------------------------------------------ Table 1 (E11–E14)
     println!("## E11–E13: Table 1 geometry\n");
     let mut rows = Vec::new();
-    for (n, m) in robot.modules.iter().enumerate() {
-        let (ch, e) = (&m.chambers[0], m.youngs_modulus_pa);
+    for (n, m) in robot.modules().iter().enumerate() {
+        let (ch, e) = (&m.chambers()[0], m.youngs_modulus_pa());
         let sq = |r: f64| r * r;
-        let full =
-            PI * (sq(m.outer_radius_m) - sq(m.passage_radius_m) - 3.0 * sq(ch.outer_radius_m));
-        let b = body_of(m, &m.section, BodyEnergyForm::Exact);
-        let k_axial = hess(&b, &Vec3::new(0.0, 0.0, m.length_m))[(2, 2)];
-        let protrusion = (ch.axis_radius_m + ch.outer_radius_m - m.outer_radius_m) * 1e3;
-        let k_full = 4.0 / 3.0 * e * full / m.length_m;
+        let full = PI
+            * (sq(m.outer_radius_m()) - sq(m.passage_radius_m()) - 3.0 * sq(ch.outer_radius_m()));
+        let b = body_of(m, m.section(), BodyEnergyForm::Exact);
+        let k_axial = hess(&b, &Vec3::new(0.0, 0.0, m.length_m()))[(2, 2)];
+        let protrusion = (ch.axis_radius_m() + ch.outer_radius_m() - m.outer_radius_m()) * 1e3;
+        let k_full = 4.0 / 3.0 * e * full / m.length_m();
         let nums = [
             protrusion,
             full * 1e6,
-            m.section.area_m2 * 1e6,
+            m.section().area_m2 * 1e6,
             k_full,
             k_axial,
         ];
         rows.push(row(
-            format!("module {} ({:?})", n + 1, m.section.mode),
+            format!("module {} ({:?})", n + 1, m.section().mode),
             &nums,
         ));
     }
@@ -428,9 +428,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     ];
     let (mut rows, mut p_max) = (Vec::new(), 0.0f64);
     for (name, mods) in cases {
-        let modules = mods.iter().zip(&robot.modules);
+        let modules = mods.iter().zip(robot.modules());
         let qs: Vec<Vec3<f64>> = modules
-            .map(|(&(t, p, l), m)| q_of(t, p, l * m.length_m))
+            .map(|(&(t, p, l), m)| q_of(t, p, l * m.length_m()))
             .collect();
         let tips: Vec<[f64; 3]> = ArmFrames::new(&robot, &qs)
             .tips

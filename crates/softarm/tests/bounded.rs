@@ -11,7 +11,7 @@ use softarm::statics::{
     ActiveBound, Arm, BoundedOptions, BoundedSolution, BoundedTarget, BoundedTermination,
     ControlError, ForwardOptions, StaticsError,
 };
-use softarm::{builtin_toml, ModuleIndex, Robot};
+use softarm::{builtin_toml, Robot};
 
 const CLOSED_2: &str = include_str!("robots/closed-triad-2.toml");
 
@@ -134,11 +134,11 @@ fn check_optimum(
         sol.termination, sol.stationarity, sol.iterations
     );
     // No pressure leaves the bounds (exactly: the iterates are projected).
-    for (n, m) in arm.robot().modules.iter().enumerate() {
+    for (n, m) in arm.robot().modules().iter().enumerate() {
         for k in 0..3 {
             let p = sol.pressures_pa[n][k];
             assert!(
-                p >= m.min_pressure_pa && p <= m.max_pressure_pa,
+                p >= m.min_pressure_pa() && p <= m.max_pressure_pa(),
                 "module {n} channel {k}: {p} Pa"
             );
         }
@@ -327,7 +327,7 @@ fn a_subset_of_modules_with_weights_and_regularisation() {
 fn single_module_grid_search_does_no_better() {
     let arm = closed_arm(1);
     let loads = Loads::none();
-    let pmax = arm.robot().modules[0].max_pressure_pa;
+    let pmax = arm.robot().modules()[0].max_pressure_pa();
     let steps = 12;
     // Grid of the pressure box, solved in a snake order with warm starts.
     let mut grid = Vec::new();
@@ -394,7 +394,7 @@ fn far_targets_are_answered_with_the_nearest_reachable_point() {
         let r = sol.residual_m[n - 1].unwrap();
         assert!(r > 0.9 && r < 1.3, "{r}");
         // Nearer than the corners of the pressure box.
-        let pmax = arm.robot().modules[0].max_pressure_pa;
+        let pmax = arm.robot().modules()[0].max_pressure_pa();
         for corner in 0..8 {
             let p = [0, 1, 2].map(|k| if corner >> k & 1 == 1 { pmax } else { 0.0 });
             let x = forward(&arm, &vec![p; n], &loads).tracked_world_m[n - 1];
@@ -418,7 +418,7 @@ fn min_pressure_and_a_step_limit_bound_the_result() {
         "youngs_modulus_kpa = 40.0\nmin_pressure_kpa = 4.0\nmax_pressure_kpa = 30.0",
     );
     let arm = arm_from(&text);
-    assert_eq!(arm.robot().modules[1].min_pressure_pa, 4e3);
+    assert_eq!(arm.robot().modules()[1].min_pressure_pa(), 4e3);
     let loads = Loads::none();
     // Made with 2 kPa on two channels: below the new lower bound.
     let fwd = forward(&arm, &[[2e3, 10e3, 20e3], [12e3, 2e3, 6e3]], &loads);
@@ -551,18 +551,8 @@ fn bad_input_is_a_typed_error() {
         err.contains("min_pressure_kpa = NaN: must be a finite number"),
         "{err}"
     );
-    let mut robot = Robot::from_toml_str(CLOSED_2, "t").unwrap();
-    robot.modules[1].min_pressure_pa = 150e3;
-    let arm = Arm::from_description(robot).unwrap();
-    assert_eq!(
-        arm.bounded_inverse_statics(&[BoundedTarget::new(0, ok)], &loads, &d)
-            .unwrap_err(),
-        ControlError::Bounds {
-            module: ModuleIndex::from_number(2).unwrap(),
-            min_kpa: 150.0,
-            max_kpa: 100.0
-        }
-    );
+    // Only the description builds a Robot (its fields are private): `min ≤ max` holds for
+    // every robot the bounded inverse can be given, so it is not re-checked there.
 }
 
 // ------------------------------------------------------------------------------------ Jacobians
@@ -682,7 +672,7 @@ fn jacobian_input_errors() {
 /// step whose generating pressures are within the bounds and within reach of the step limit.
 fn check_path(arm: &Arm, pressures: &[Vec<[f64; 3]>], max_step_pa: f64) -> usize {
     let loads = Loads::none();
-    let pmax = arm.robot().modules[0].max_pressure_pa;
+    let pmax = arm.robot().modules()[0].max_pressure_pa();
     let path: Vec<Vec<BoundedTarget>> = pressures
         .iter()
         .map(|p| all_targets(&forward(arm, p, &loads).tracked_world_m))
@@ -771,7 +761,7 @@ fn line(n: usize, from: f64, to: f64, steps: usize) -> Vec<Vec<[f64; 3]>> {
 fn tracking_a_circle_and_a_line_through_unreachable_space_closed_arm() {
     let arm = closed_arm(2);
     assert!(check_path(&arm, &circle(2, 8e3, 11e3, 16), 9e3) >= 3);
-    let pmax = arm.robot().modules[0].max_pressure_pa;
+    let pmax = arm.robot().modules()[0].max_pressure_pa();
     assert!(check_path(&arm, &line(2, 0.6 * pmax, 1.3 * pmax, 8), 12e3) >= 3);
     assert!(check_path(&arm, &line(2, 30e3, -15e3, 6), 12e3) >= 2);
 }

@@ -611,15 +611,15 @@ fn load_points_round_trip_and_default_to_the_robot_load_point() {
 
     let robot = Robot::load("stiff-flop-module").unwrap();
     assert_eq!(
-        robot.modules[0].load_point_m,
-        robot.modules[0].tracked_point_m
+        robot.modules()[0].load_point_m(),
+        robot.modules()[0].tracked_point_m()
     );
     let own = back.rows[0].loads(&robot);
     assert_eq!(own.forces[0].point_tip_m, p);
     let default = back.rows[1].loads(&robot);
     assert_eq!(
         default.forces[0].point_tip_m,
-        robot.modules[0].tracked_point_m
+        robot.modules()[0].tracked_point_m()
     );
     let text_tip = softarm::description::builtin_toml("stiff-flop-module")
         .unwrap()

@@ -25,7 +25,7 @@ fn problems(text: &str) -> Vec<String> {
             problems
         }
         Err(e) => panic!("expected Invalid, got {e}"),
-        Ok(r) => panic!("expected Invalid, got a robot {:?}", r.name),
+        Ok(r) => panic!("expected Invalid, got a robot {:?}", r.name()),
     }
 }
 
@@ -34,7 +34,7 @@ fn parse_error(text: &str) -> String {
     match Robot::from_toml_str(text, "test.toml") {
         Err(e @ DescriptionError::Parse { .. }) => e.to_string(),
         Err(e) => panic!("expected Parse, got {e}"),
-        Ok(r) => panic!("expected Parse, got a robot {:?}", r.name),
+        Ok(r) => panic!("expected Parse, got a robot {:?}", r.name()),
     }
 }
 
@@ -89,7 +89,7 @@ fn every_builtin_loads_and_has_its_toml() {
     assert_eq!(builtin_names(), ["stiff-flop-2016", "stiff-flop-module"]);
     for name in builtin_names() {
         let robot = Robot::load(name).unwrap_or_else(|e| panic!("{name}: {e}"));
-        assert_eq!(robot.name, *name);
+        assert_eq!(robot.name(), *name);
         assert!(builtin_toml(name).is_some());
     }
     assert!(builtin_toml("no-such-robot").is_none());
@@ -98,102 +98,102 @@ fn every_builtin_loads_and_has_its_toml() {
 #[test]
 fn good_description_is_valid_and_closed() {
     let r = Robot::from_toml_str(GOOD, "good").unwrap();
-    assert!(r.warnings.is_empty(), "{:?}", r.warnings);
-    assert_eq!(r.modules[0].section.mode, SectionMode::Closed);
+    assert!(r.warnings().is_empty(), "{:?}", r.warnings());
+    assert_eq!(r.modules()[0].section().mode, SectionMode::Closed);
     // Defaults.
-    assert_eq!(r.gravity_m_s2, [0.0, -9.81, 0.0]);
-    assert_eq!(r.options.section, SectionMode::Auto);
-    assert_eq!(r.modules[0].max_pressure_pa, 100e3);
-    assert_eq!(r.modules[0].twist_rad, 0.0);
-    assert_eq!(r.modules[0].tracked_point_m, [0.0; 3]);
-    assert!(r.modules[0].tip_bodies.is_empty());
-    assert_close(r.modules[0].mass_kg, 0.025, 1e-15);
+    assert_eq!(r.gravity_m_s2(), [0.0, -9.81, 0.0]);
+    assert_eq!(r.options().section, SectionMode::Auto);
+    assert_eq!(r.modules()[0].max_pressure_pa(), 100e3);
+    assert_eq!(r.modules()[0].twist_rad(), 0.0);
+    assert_eq!(r.modules()[0].tracked_point_m(), [0.0; 3]);
+    assert!(r.modules()[0].tip_bodies().is_empty());
+    assert_close(r.modules()[0].mass_kg(), 0.025, 1e-15);
 }
 
 #[test]
 fn stiff_flop_2016_is_table_1_in_si() {
     let r = Robot::load("stiff-flop-2016").unwrap();
-    assert_eq!(r.gravity_m_s2, [0.0, -9.81, 0.0]);
-    assert_eq!(r.options.section, SectionMode::Auto);
-    assert_eq!(r.modules.len(), 2);
+    assert_eq!(r.gravity_m_s2(), [0.0, -9.81, 0.0]);
+    assert_eq!(r.options().section, SectionMode::Auto);
+    assert_eq!(r.modules().len(), 2);
 
-    let m1 = &r.modules[0];
-    assert_close(m1.length_m, 0.020, 1e-15);
-    assert_close(m1.outer_radius_m, 0.0141, 1e-15);
-    assert_close(m1.passage_radius_m, 0.0025, 1e-15);
-    assert_close(m1.youngs_modulus_pa, 17_324.0, 1e-15);
-    assert!((m1.mass_kg - 0.039).abs() < 1e-12, "{}", m1.mass_kg);
-    assert_close(m1.twist_rad, -31.2 * PI / 180.0, 1e-15);
-    assert_close(m1.max_pressure_pa, 100e3, 1e-15);
-    assert_eq!(m1.chambers.len(), 3);
+    let m1 = &r.modules()[0];
+    assert_close(m1.length_m(), 0.020, 1e-15);
+    assert_close(m1.outer_radius_m(), 0.0141, 1e-15);
+    assert_close(m1.passage_radius_m(), 0.0025, 1e-15);
+    assert_close(m1.youngs_modulus_pa(), 17_324.0, 1e-15);
+    assert!((m1.mass_kg() - 0.039).abs() < 1e-12, "{}", m1.mass_kg());
+    assert_close(m1.twist_rad(), -31.2 * PI / 180.0, 1e-15);
+    assert_close(m1.max_pressure_pa(), 100e3, 1e-15);
+    assert_eq!(m1.chambers().len(), 3);
     let angles_deg = [0.0, 120.0, -120.0];
-    for (j, c) in m1.chambers.iter().enumerate() {
-        assert_eq!(c.channel, j);
-        assert_close(c.angle_rad, angles_deg[j] * PI / 180.0, 1e-15);
-        assert_close(c.axis_radius_m, 0.0122, 1e-15);
-        assert_close(c.inner_radius_m, 0.006, 1e-15);
-        assert_close(c.outer_radius_m, 0.0092, 1e-15);
-        assert_close(c.braid_angle_rad, 89.9 * PI / 180.0, 1e-15);
+    for (j, c) in m1.chambers().iter().enumerate() {
+        assert_eq!(c.channel(), j);
+        assert_close(c.angle_rad(), angles_deg[j] * PI / 180.0, 1e-15);
+        assert_close(c.axis_radius_m(), 0.0122, 1e-15);
+        assert_close(c.inner_radius_m(), 0.006, 1e-15);
+        assert_close(c.outer_radius_m(), 0.0092, 1e-15);
+        assert_close(c.braid_angle_rad(), 89.9 * PI / 180.0, 1e-15);
     }
-    assert_close(m1.chambers[1].angle_rad, 2.0 * PI / 3.0, 1e-15);
-    assert_eq!(m1.tip_bodies.len(), 1);
-    assert!((m1.tip_bodies[0].mass_kg - 0.014).abs() < 1e-12);
-    assert_eq!(m1.tip_bodies[0].offset_m, [0.0; 3]);
+    assert_close(m1.chambers()[1].angle_rad(), 2.0 * PI / 3.0, 1e-15);
+    assert_eq!(m1.tip_bodies().len(), 1);
+    assert!((m1.tip_bodies()[0].mass_kg() - 0.014).abs() < 1e-12);
+    assert_eq!(m1.tip_bodies()[0].offset_m(), [0.0; 3]);
 
-    let m2 = &r.modules[1];
-    assert_close(m2.length_m, 0.0282, 1e-15);
-    assert_close(m2.outer_radius_m, 0.0148, 1e-15);
-    assert_close(m2.passage_radius_m, 0.0073, 1e-15);
-    assert_close(m2.youngs_modulus_pa, 17_317.0, 1e-15);
-    assert!((m2.mass_kg - 0.020).abs() < 1e-12);
-    assert_close(m2.twist_rad, 2.4 * PI / 180.0, 1e-15);
-    assert!(m2.tip_bodies.is_empty());
-    for c in &m2.chambers {
+    let m2 = &r.modules()[1];
+    assert_close(m2.length_m(), 0.0282, 1e-15);
+    assert_close(m2.outer_radius_m(), 0.0148, 1e-15);
+    assert_close(m2.passage_radius_m(), 0.0073, 1e-15);
+    assert_close(m2.youngs_modulus_pa(), 17_317.0, 1e-15);
+    assert!((m2.mass_kg() - 0.020).abs() < 1e-12);
+    assert_close(m2.twist_rad(), 2.4 * PI / 180.0, 1e-15);
+    assert!(m2.tip_bodies().is_empty());
+    for c in m2.chambers() {
         // Erratum E11: inner 3.1 < outer 3.5 mm.
-        assert_close(c.inner_radius_m, 0.0031, 1e-15);
-        assert_close(c.outer_radius_m, 0.0035, 1e-15);
-        assert_close(c.axis_radius_m, 0.0131, 1e-15);
-        assert_close(c.braid_angle_rad, 80.7 * PI / 180.0, 1e-15);
+        assert_close(c.inner_radius_m(), 0.0031, 1e-15);
+        assert_close(c.outer_radius_m(), 0.0035, 1e-15);
+        assert_close(c.axis_radius_m(), 0.0131, 1e-15);
+        assert_close(c.braid_angle_rad(), 80.7 * PI / 180.0, 1e-15);
     }
 
     // E13: the holes protrude on both modules, auto resolves to the chord section.
-    for m in &r.modules {
-        assert_eq!(m.section.mode, SectionMode::Chord);
+    for m in r.modules() {
+        assert_eq!(m.section().mode, SectionMode::Chord);
     }
-    assert_eq!(r.warnings.len(), 6, "{:#?}", r.warnings);
+    assert_eq!(r.warnings().len(), 6, "{:#?}", r.warnings());
     assert_eq!(
-        r.warnings
+        r.warnings()
             .iter()
             .filter(|w| w.starts_with("module 1: "))
             .count(),
         3
     );
     assert_eq!(
-        r.warnings
+        r.warnings()
             .iter()
             .filter(|w| w.starts_with("module 2: "))
             .count(),
         3
     );
-    assert!(r.warnings.iter().all(|w| w.contains("protrudes")));
+    assert!(r.warnings().iter().all(|w| w.contains("protrudes")));
 }
 
 #[test]
 fn stiff_flop_module_is_the_measured_module() {
     let r = Robot::load("stiff-flop-module").unwrap();
-    assert_eq!(r.gravity_m_s2, [0.0, 9.81, 0.0]);
-    assert_eq!(r.modules.len(), 1);
-    let m = &r.modules[0];
-    assert_close(m.length_m, 0.044, 1e-15);
-    assert_close(m.outer_radius_m, 0.0125, 1e-15);
-    assert_close(m.passage_radius_m, 0.0045, 1e-15);
-    assert_close(m.youngs_modulus_pa, 120e3, 1e-15);
-    assert_eq!(m.twist_rad, 0.0);
+    assert_eq!(r.gravity_m_s2(), [0.0, 9.81, 0.0]);
+    assert_eq!(r.modules().len(), 1);
+    let m = &r.modules()[0];
+    assert_close(m.length_m(), 0.044, 1e-15);
+    assert_close(m.outer_radius_m(), 0.0125, 1e-15);
+    assert_close(m.passage_radius_m(), 0.0045, 1e-15);
+    assert_close(m.youngs_modulus_pa(), 120e3, 1e-15);
+    assert_eq!(m.twist_rad(), 0.0);
 
     // Six chambers, two per channel.
-    assert_eq!(m.chambers.len(), 6);
+    assert_eq!(m.chambers().len(), 6);
     for k in 0..3 {
-        assert_eq!(m.chambers.iter().filter(|c| c.channel == k).count(), 2);
+        assert_eq!(m.chambers().iter().filter(|c| c.channel() == k).count(), 2);
     }
     let gamma_deg = 90.0
         - (1.0 - 0.2f64.powi(2) / (2.0 * 3.0f64.powi(2)))
@@ -202,18 +202,18 @@ fn stiff_flop_module_is_the_measured_module() {
     assert!((gamma_deg - 86.18).abs() < 0.005, "{gamma_deg}");
     let phi_o = (1.0 - 3.0f64.powi(2) / (2.0 * 8.5f64.powi(2))).acos();
     let directions_deg = [90.0, -30.0, 210.0];
-    for c in &m.chambers {
-        assert_close(c.braid_angle_rad, gamma_deg.to_radians(), 1e-14);
-        assert_close(c.inner_radius_m, 0.0025, 1e-15);
-        assert_close(c.outer_radius_m, 0.0030, 1e-15);
-        assert_close(c.axis_radius_m, 0.0085, 1e-15);
+    for c in m.chambers() {
+        assert_close(c.braid_angle_rad(), gamma_deg.to_radians(), 1e-14);
+        assert_close(c.inner_radius_m(), 0.0025, 1e-15);
+        assert_close(c.outer_radius_m(), 0.0030, 1e-15);
+        assert_close(c.axis_radius_m(), 0.0085, 1e-15);
     }
     for k in 0..3 {
         let pair: Vec<f64> = m
-            .chambers
+            .chambers()
             .iter()
-            .filter(|c| c.channel == k)
-            .map(|c| c.angle_rad)
+            .filter(|c| c.channel() == k)
+            .map(|c| c.angle_rad())
             .collect();
         assert_close(
             0.5 * (pair[0] + pair[1]),
@@ -224,9 +224,9 @@ fn stiff_flop_module_is_the_measured_module() {
     }
     // Channel 1 (p0): pair at polar angle 90° in the tracker x–y plane, i.e. model (x, z) = (0, −r_C cos φo).
     let c = m
-        .chambers
+        .chambers()
         .iter()
-        .filter(|c| c.channel == 0)
+        .filter(|c| c.channel() == 0)
         .map(|c| c.centre_m())
         .fold([0.0; 3], |a, b| {
             [a[0] + 0.5 * b[0], a[1] + 0.5 * b[1], a[2] + 0.5 * b[2]]
@@ -235,30 +235,30 @@ fn stiff_flop_module_is_the_measured_module() {
 
     // Mass from density: ρ l_i A_solid, A_solid = π(r_So² − r_Si²) − 6 π r_ii².
     let a_solid = PI * (0.0125f64.powi(2) - 0.0045f64.powi(2)) - 6.0 * PI * 0.0025f64.powi(2);
-    assert_close(m.mass_kg, 1820.0 * 0.044 * a_solid, 1e-14);
+    assert_close(m.mass_kg(), 1820.0 * 0.044 * a_solid, 1e-14);
     assert!(
-        (m.mass_kg - 0.024_780_505_860).abs() < 1e-12,
+        (m.mass_kg() - 0.024_780_505_860).abs() < 1e-12,
         "{}",
-        m.mass_kg
+        m.mass_kg()
     );
 
     // Force sensor and mount; tracked point at the far end of the sensor.
-    assert_eq!(m.tip_bodies.len(), 1);
-    assert_close(m.tip_bodies[0].mass_kg, 0.01347, 1e-15);
-    assert_eq!(m.tip_bodies[0].offset_m[0], 0.0);
-    assert_close(m.tip_bodies[0].offset_m[1], 0.00725, 1e-15);
-    assert_eq!(m.tracked_point_m[0], 0.0);
-    assert_close(m.tracked_point_m[1], 0.0145, 1e-15);
-    assert_eq!(m.tracked_point_m[2], 0.0);
+    assert_eq!(m.tip_bodies().len(), 1);
+    assert_close(m.tip_bodies()[0].mass_kg(), 0.01347, 1e-15);
+    assert_eq!(m.tip_bodies()[0].offset_m()[0], 0.0);
+    assert_close(m.tip_bodies()[0].offset_m()[1], 0.00725, 1e-15);
+    assert_eq!(m.tracked_point_m()[0], 0.0);
+    assert_close(m.tracked_point_m()[1], 0.0145, 1e-15);
+    assert_eq!(m.tracked_point_m()[2], 0.0);
 
     // The two discs of a pair sit 2 r_C sin φo = 5.906 mm apart < 2 r_oi = 6 mm: they overlap, so
     // auto resolves to the chord section, with one warning per pair.
     let d = 2.0 * 0.0085 * phi_o.sin();
     assert!(d < 0.006 && (d - 0.005_905_835).abs() < 1e-9, "{d}");
-    assert_eq!(m.section.mode, SectionMode::Chord);
-    assert_eq!(r.warnings.len(), 3, "{:#?}", r.warnings);
+    assert_eq!(m.section().mode, SectionMode::Chord);
+    assert_eq!(r.warnings().len(), 3, "{:#?}", r.warnings());
     assert!(r
-        .warnings
+        .warnings()
         .iter()
         .all(|w| w.starts_with("module 1: ") && w.contains("overlap")));
 
@@ -270,41 +270,41 @@ fn stiff_flop_module_is_the_measured_module() {
 // ----------------------------------------------------------------------------------- round trips
 
 fn assert_same_robot(a: &Robot, b: &Robot, rel: f64) {
-    assert_eq!(a.name, b.name);
-    assert_eq!(a.gravity_m_s2, b.gravity_m_s2);
-    assert_eq!(a.options, b.options);
-    assert_eq!(a.warnings, b.warnings);
-    assert_eq!(a.modules.len(), b.modules.len());
-    for (m, n) in a.modules.iter().zip(&b.modules) {
-        assert_close(m.length_m, n.length_m, rel);
-        assert_close(m.outer_radius_m, n.outer_radius_m, rel);
-        assert_close(m.passage_radius_m, n.passage_radius_m, rel);
-        assert_close(m.youngs_modulus_pa, n.youngs_modulus_pa, rel);
-        assert_close(m.mass_kg, n.mass_kg, rel);
-        assert_close(m.twist_rad, n.twist_rad, rel);
-        assert_close(m.max_pressure_pa, n.max_pressure_pa, rel);
+    assert_eq!(a.name(), b.name());
+    assert_eq!(a.gravity_m_s2(), b.gravity_m_s2());
+    assert_eq!(a.options(), b.options());
+    assert_eq!(a.warnings(), b.warnings());
+    assert_eq!(a.modules().len(), b.modules().len());
+    for (m, n) in a.modules().iter().zip(b.modules()) {
+        assert_close(m.length_m(), n.length_m(), rel);
+        assert_close(m.outer_radius_m(), n.outer_radius_m(), rel);
+        assert_close(m.passage_radius_m(), n.passage_radius_m(), rel);
+        assert_close(m.youngs_modulus_pa(), n.youngs_modulus_pa(), rel);
+        assert_close(m.mass_kg(), n.mass_kg(), rel);
+        assert_close(m.twist_rad(), n.twist_rad(), rel);
+        assert_close(m.max_pressure_pa(), n.max_pressure_pa(), rel);
         for i in 0..3 {
-            assert_close(m.tracked_point_m[i], n.tracked_point_m[i], rel);
-            assert_close(m.load_point_m[i], n.load_point_m[i], rel);
+            assert_close(m.tracked_point_m()[i], n.tracked_point_m()[i], rel);
+            assert_close(m.load_point_m()[i], n.load_point_m()[i], rel);
         }
-        assert_eq!(m.chambers.len(), n.chambers.len());
-        for (c, d) in m.chambers.iter().zip(&n.chambers) {
-            assert_eq!(c.channel, d.channel);
-            assert_close(c.angle_rad, d.angle_rad, rel);
-            assert_close(c.axis_radius_m, d.axis_radius_m, rel);
-            assert_close(c.inner_radius_m, d.inner_radius_m, rel);
-            assert_close(c.outer_radius_m, d.outer_radius_m, rel);
-            assert_close(c.braid_angle_rad, d.braid_angle_rad, rel);
+        assert_eq!(m.chambers().len(), n.chambers().len());
+        for (c, d) in m.chambers().iter().zip(n.chambers()) {
+            assert_eq!(c.channel(), d.channel());
+            assert_close(c.angle_rad(), d.angle_rad(), rel);
+            assert_close(c.axis_radius_m(), d.axis_radius_m(), rel);
+            assert_close(c.inner_radius_m(), d.inner_radius_m(), rel);
+            assert_close(c.outer_radius_m(), d.outer_radius_m(), rel);
+            assert_close(c.braid_angle_rad(), d.braid_angle_rad(), rel);
         }
-        assert_eq!(m.tip_bodies.len(), n.tip_bodies.len());
-        for (t, u) in m.tip_bodies.iter().zip(&n.tip_bodies) {
-            assert_close(t.mass_kg, u.mass_kg, rel);
+        assert_eq!(m.tip_bodies().len(), n.tip_bodies().len());
+        for (t, u) in m.tip_bodies().iter().zip(n.tip_bodies()) {
+            assert_close(t.mass_kg(), u.mass_kg(), rel);
             for i in 0..3 {
-                assert_close(t.offset_m[i], u.offset_m[i], rel);
+                assert_close(t.offset_m()[i], u.offset_m()[i], rel);
             }
         }
-        assert_eq!(m.section.mode, n.section.mode);
-        assert_close(m.section.area_m2, n.section.area_m2, 1e3 * rel);
+        assert_eq!(m.section().mode, n.section().mode);
+        assert_close(m.section().area_m2, n.section().area_m2, 1e3 * rel);
     }
 }
 
@@ -321,8 +321,8 @@ fn load_point_is_a_point_or_the_tip() {
     let lp = |extra: &str| {
         Robot::from_toml_str(&with(extra), "test.toml")
             .unwrap()
-            .modules[0]
-            .load_point_m
+            .modules()[0]
+            .load_point_m()
     };
     assert_eq!(lp(""), [0.0; 3]);
     assert_eq!(lp("load_point_mm = \"tip\""), [0.0; 3]);
@@ -337,7 +337,7 @@ fn load_point_is_a_point_or_the_tip() {
         assert_close(*a, b, 1e-15);
     }
     assert_eq!(
-        Robot::load("stiff-flop-module").unwrap().modules[0].load_point_m,
+        Robot::load("stiff-flop-module").unwrap().modules()[0].load_point_m(),
         [0.0, 0.0145, 0.0]
     );
     let bad = problems(&with("load_point_mm = \"sensor\""));
@@ -415,8 +415,8 @@ channel = 3
 "#;
     let a = Robot::from_toml_str(GOOD, "triad").unwrap();
     let b = Robot::from_toml_str(explicit, "explicit").unwrap();
-    assert_eq!(a.modules[0].chambers, b.modules[0].chambers);
-    assert_eq!(a.modules[0].section, b.modules[0].section);
+    assert_eq!(a.modules()[0].chambers(), b.modules()[0].chambers());
+    assert_eq!(a.modules()[0].section(), b.modules()[0].section());
     assert_same_robot(&a, &b, 0.0);
 
     // The triad is added after explicit chambers, and a non-zero first angle rotates it.
@@ -425,15 +425,18 @@ channel = 3
         "[[module.chamber]]\nangle_deg = 60.0\naxis_radius_mm = 8.0\ninner_radius_mm = 1.0\nouter_radius_mm = 1.5\nbraid_angle_deg = 90.0\nchannel = 2\n\n[module.chamber_triad]\nfirst_angle_deg = 10.0",
     );
     let r = Robot::from_toml_str(&both, "both").unwrap();
-    let ch = &r.modules[0].chambers;
+    let ch = &r.modules()[0].chambers();
     assert_eq!(ch.len(), 4);
-    assert_eq!(ch[0].channel, 1);
-    assert_close(ch[0].angle_rad, PI / 3.0, 1e-15);
-    assert_eq!(ch[0].braid_angle_rad, PI / 2.0);
-    assert_close(ch[1].angle_rad, 10f64.to_radians(), 1e-15);
-    assert_close(ch[2].angle_rad, 130f64.to_radians(), 1e-15);
-    assert_close(ch[3].angle_rad, (-110f64).to_radians(), 1e-15);
-    assert_eq!([ch[1].channel, ch[2].channel, ch[3].channel], [0, 1, 2]);
+    assert_eq!(ch[0].channel(), 1);
+    assert_close(ch[0].angle_rad(), PI / 3.0, 1e-15);
+    assert_eq!(ch[0].braid_angle_rad(), PI / 2.0);
+    assert_close(ch[1].angle_rad(), 10f64.to_radians(), 1e-15);
+    assert_close(ch[2].angle_rad(), 130f64.to_radians(), 1e-15);
+    assert_close(ch[3].angle_rad(), (-110f64).to_radians(), 1e-15);
+    assert_eq!(
+        [ch[1].channel(), ch[2].channel(), ch[3].channel()],
+        [0, 1, 2]
+    );
 }
 
 #[test]
@@ -443,13 +446,13 @@ fn weight_uses_the_gravity_norm_and_falls_back_to_9_81_without_gravity() {
         "name = \"good\"\ngravity_m_s2 = [0.0, 0.0, 4.9]",
     );
     let r = Robot::from_toml_str(&text, "t").unwrap();
-    assert_close(r.modules[0].mass_kg, 0.1, 1e-15);
+    assert_close(r.modules()[0].mass_kg(), 0.1, 1e-15);
     let text = good_with("mass_g", "weight_n = 0.981").replace(
         "name = \"good\"",
         "name = \"good\"\ngravity_m_s2 = [0.0, 0.0, 0.0]",
     );
     let r = Robot::from_toml_str(&text, "t").unwrap();
-    assert_close(r.modules[0].mass_kg, 0.1, 1e-15);
+    assert_close(r.modules()[0].mass_kg(), 0.1, 1e-15);
 }
 
 // ------------------------------------------------------------------------------------ bad input
@@ -544,10 +547,10 @@ fn protruding_holes_are_refused_as_closed_and_resolved_to_chord_by_auto() {
     assert_any(&p, &["module 1", "section = \"closed\""]);
 
     let r = Robot::from_toml_str(&protruding, "auto").unwrap();
-    assert_eq!(r.modules[0].section.mode, SectionMode::Chord);
-    assert_eq!(r.warnings.len(), 3, "{:#?}", r.warnings);
+    assert_eq!(r.modules()[0].section().mode, SectionMode::Chord);
+    assert_eq!(r.warnings().len(), 3, "{:#?}", r.warnings());
     assert!(r
-        .warnings
+        .warnings()
         .iter()
         .all(|w| w.starts_with("module 1: chamber ") && w.contains("protrudes")));
 }
@@ -565,7 +568,7 @@ fn braid_angle_must_be_in_0_90() {
     // 90° itself is allowed (thread purely circumferential).
     let r =
         Robot::from_toml_str(&good_with("braid_angle_deg", "braid_angle_deg = 90.0"), "t").unwrap();
-    assert_eq!(r.modules[0].chambers[0].braid_angle_rad, PI / 2.0);
+    assert_eq!(r.modules()[0].chambers()[0].braid_angle_rad(), PI / 2.0);
 }
 
 #[test]
@@ -638,7 +641,7 @@ fn exactly_one_mass_field_is_required() {
 fn density_gives_the_solid_area_mass() {
     let r = Robot::from_toml_str(&good_with("mass_g", "density_kg_m3 = 1000.0"), "t").unwrap();
     let a_solid = PI * (0.014f64.powi(2) - 0.002f64.powi(2)) - 3.0 * PI * 0.002f64.powi(2);
-    assert_close(r.modules[0].mass_kg, 1000.0 * 0.030 * a_solid, 1e-14);
+    assert_close(r.modules()[0].mass_kg(), 1000.0 * 0.030 * a_solid, 1e-14);
 }
 
 #[test]
@@ -742,7 +745,7 @@ fn load_reads_files_and_reports_unknown_names() {
     let path = dir.join("softarm-description-test.toml");
     std::fs::write(&path, GOOD).unwrap();
     let r = Robot::load(path.to_str().unwrap()).unwrap();
-    assert_eq!(r.name, "good");
+    assert_eq!(r.name(), "good");
 
     let bad = dir.join("softarm-description-test-bad.toml");
     std::fs::write(&bad, good_with("braid_angle_deg", "braid_angle_deg = 95.0")).unwrap();
@@ -776,7 +779,7 @@ fn material_switch_parses_round_trips_and_refuses_bad_parameters() {
     let with = |line: &str| base.replacen("[[module]]", &format!("[[module]]\n{line}"), 1);
     let robot = Robot::from_toml_str(base, "t").unwrap();
     assert_eq!(
-        robot.modules[0].material,
+        robot.modules()[0].material(),
         softarm::material::Material::NeoHookean
     );
     let yeoh = Robot::from_toml_str(
@@ -785,14 +788,14 @@ fn material_switch_parses_round_trips_and_refuses_bad_parameters() {
     )
     .unwrap();
     assert_eq!(
-        yeoh.modules[0].material,
+        yeoh.modules()[0].material(),
         softarm::material::Material::Yeoh {
             c2_pa: 1500.0,
             c3_pa: 250.0
         }
     );
     let back = Robot::from_spec(&yeoh.to_spec(), "back").unwrap();
-    assert_eq!(back.modules[0].material, yeoh.modules[0].material);
+    assert_eq!(back.modules()[0].material(), yeoh.modules()[0].material());
     for (line, needles) in [
         (
             r#"material = { model = "yeoh", c2_kpa = -1.0 }"#,

@@ -223,7 +223,7 @@ fn module_chamber_and_tip_body_counts_are_bounded() {
     assert_problem(&problems(&s), &["257 modules", "at most 256"]);
     let mut s = base.clone();
     s.modules = vec![base.modules[0].clone(); limits::MAX_MODULES];
-    assert_eq!(Robot::from_spec(&s, "t").unwrap().modules.len(), 256);
+    assert_eq!(Robot::from_spec(&s, "t").unwrap().modules().len(), 256);
 
     let mut s = base.clone();
     let c = spec("stiff-flop-module").modules[0].chambers[0].clone();
@@ -256,7 +256,7 @@ fn a_description_at_the_limits_survives_its_round_trip() {
     let again = Robot::from_spec(&robot.to_spec(), "t").unwrap();
     let text = robot.to_spec().to_toml_string();
     assert!(!text.contains("inf") && !text.contains("NaN"), "{text}");
-    assert_eq!(again.modules.len(), 2);
+    assert_eq!(again.modules().len(), 2);
 }
 
 // ------------------------------------------------------------------------- computations
@@ -442,9 +442,9 @@ fn non_finite_energies_are_errors_naming_the_quantity() {
 #[test]
 fn free_chamber_pressures_are_finite_or_errors() {
     let robot = Robot::from_spec(&spec("stiff-flop-module"), "t").unwrap();
-    let m = &robot.modules[0];
+    let m = &robot.modules()[0];
     for model in [ChamberModel::Braided, ChamberModel::Simplified] {
-        let g = ChamberGeometry::new(&m.chambers[0], m.length_m, m.youngs_modulus_pa, model);
+        let g = ChamberGeometry::new(&m.chambers()[0], m.length_m(), m.youngs_modulus_pa(), model);
         for l in [1e-300, 1e-150, 1e-5, 0.5, 1.0, 1.2, 1e150, 1e300] {
             match g.free_pressure(l) {
                 Ok(p) => assert!(p.is_finite(), "{model:?} λ = {l}: {p}"),
@@ -453,9 +453,9 @@ fn free_chamber_pressures_are_finite_or_errors() {
         }
     }
     let g = ChamberGeometry::new(
-        &m.chambers[0],
-        m.length_m,
-        m.youngs_modulus_pa,
+        &m.chambers()[0],
+        m.length_m(),
+        m.youngs_modulus_pa(),
         ChamberModel::Simplified,
     );
     let e = g.free_pressure(1e300).unwrap_err();

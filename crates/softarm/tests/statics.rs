@@ -26,7 +26,7 @@ use softarm::math::Vec3;
 use softarm::statics::{
     Arm, ForwardOptions, ForwardSolution, PressureBound, StaticsError, Termination,
 };
-use softarm::{builtin_toml, ModuleIndex, Robot, SectionMode};
+use softarm::{builtin_toml, ModuleIndex, Robot, RobotSpec, SectionMode};
 
 // ------------------------------------------------------------------------------------ robots
 
@@ -100,13 +100,13 @@ fn arm_from(text: &str) -> Arm {
 
 fn triad_arm(mods: &[Mod], gravity: [f64; 3]) -> Arm {
     let arm = arm_from(&triad_toml(mods, gravity));
-    for m in &arm.robot().modules {
-        assert_eq!(m.section.mode, SectionMode::Closed);
+    for m in arm.robot().modules() {
+        assert_eq!(m.section().mode, SectionMode::Closed);
     }
     assert!(
-        arm.robot().warnings.is_empty(),
+        arm.robot().warnings().is_empty(),
         "{:?}",
-        arm.robot().warnings
+        arm.robot().warnings()
     );
     arm
 }
@@ -172,9 +172,9 @@ fn raw_q() -> impl Strategy<Value = RawQ> {
 
 fn qs_of(arm: &Arm, raw: &[RawQ]) -> Vec<Vec3<f64>> {
     raw.iter()
-        .zip(&arm.robot().modules)
+        .zip(arm.robot().modules())
         .map(|(&(theta, phi, lambda), m)| {
-            let l = lambda * m.length_m;
+            let l = lambda * m.length_m();
             Arc {
                 kappa_per_m: theta / l,
                 phi_rad: phi,
@@ -187,9 +187,9 @@ fn qs_of(arm: &Arm, raw: &[RawQ]) -> Vec<Vec3<f64>> {
 
 fn rest_pose(arm: &Arm, lambda: f64) -> Vec<Vec3<f64>> {
     arm.robot()
-        .modules
+        .modules()
         .iter()
-        .map(|m| Vec3::new(0.0, 0.0, lambda * m.length_m))
+        .map(|m| Vec3::new(0.0, 0.0, lambda * m.length_m()))
         .collect()
 }
 
@@ -199,9 +199,9 @@ fn tracked_points(arm: &Arm, qs: &[Vec3<f64>]) -> Vec<[f64; 3]> {
     frames
         .tips
         .iter()
-        .zip(&arm.robot().modules)
+        .zip(arm.robot().modules())
         .map(|(t, m)| {
-            let p = t.apply(&Vec3::from(m.tracked_point_m));
+            let p = t.apply(&Vec3::from(m.tracked_point_m()));
             [p[0], p[1], p[2]]
         })
         .collect()
@@ -222,8 +222,8 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
 /// Generalised forces with every l-row multiplied by that module's `l_i`: all entries in joules.
 fn in_joules(arm: &Arm, v: &DVector<f64>) -> DVector<f64> {
     let mut out = v.clone();
-    for (n, m) in arm.robot().modules.iter().enumerate() {
-        out[3 * n + 2] *= m.length_m;
+    for (n, m) in arm.robot().modules().iter().enumerate() {
+        out[3 * n + 2] *= m.length_m();
     }
     out
 }
@@ -231,8 +231,8 @@ fn in_joules(arm: &Arm, v: &DVector<f64>) -> DVector<f64> {
 /// The Jacobian in the coordinates (Θx, Θz, l/l_i) of every module: all entries in joules.
 fn jacobian_in_joules(arm: &Arm, k: &DMatrix<f64>) -> DMatrix<f64> {
     let mut d = DMatrix::identity(k.nrows(), k.ncols());
-    for (n, m) in arm.robot().modules.iter().enumerate() {
-        d[(3 * n + 2, 3 * n + 2)] = m.length_m;
+    for (n, m) in arm.robot().modules().iter().enumerate() {
+        d[(3 * n + 2, 3 * n + 2)] = m.length_m();
     }
     &d * k * &d
 }
@@ -240,7 +240,7 @@ fn jacobian_in_joules(arm: &Arm, k: &DMatrix<f64>) -> DMatrix<f64> {
 /// Step of the central differences in coordinate i of module n: `h` for Θ, `h·l_i` for l.
 fn step(arm: &Arm, n: usize, i: usize, h: f64) -> f64 {
     if i == 2 {
-        h * arm.robot().modules[n].length_m
+        h * arm.robot().modules()[n].length_m()
     } else {
         h
     }
@@ -459,9 +459,9 @@ fn forward_of_inverse_closes_chord_section_stiff_flop_2016() {
     let arm = builtin("stiff-flop-2016");
     assert!(arm
         .robot()
-        .modules
+        .modules()
         .iter()
-        .all(|m| m.section.mode == SectionMode::Chord));
+        .all(|m| m.section().mode == SectionMode::Chord));
     pose_round_trips("stiff-flop-2016 (chord)", &arm, 24, &Loads::none());
 }
 
@@ -469,7 +469,7 @@ fn forward_of_inverse_closes_chord_section_stiff_flop_2016() {
 fn forward_of_inverse_closes_with_a_marker_stiff_flop_module() {
     // Tracked point 14.5 mm beyond the tip (marker Newton in the inverse), six chambers in pairs.
     let arm = builtin("stiff-flop-module");
-    assert_ne!(arm.robot().modules[0].tracked_point_m, [0.0; 3]);
+    assert_ne!(arm.robot().modules()[0].tracked_point_m(), [0.0; 3]);
     pose_round_trips("stiff-flop-module (marker)", &arm, 24, &Loads::none());
 }
 
@@ -654,7 +654,7 @@ fn pressures_above_the_limit_are_reported_infeasible() {
     assert!(
         m.pressures_pa
             .iter()
-            .all(|&p| p > arm.robot().modules[0].max_pressure_pa),
+            .all(|&p| p > arm.robot().modules()[0].max_pressure_pa()),
         "{:?}",
         m.pressures_pa
     );
@@ -665,7 +665,7 @@ fn pressures_above_the_limit_are_reported_infeasible() {
     );
     // The typed value: every channel above the module's bound, with the pressure the pose
     // needs; the text is formed from it with four decimals in kPa.
-    let max_pressure_pa = arm.robot().modules[0].max_pressure_pa;
+    let max_pressure_pa = arm.robot().modules()[0].max_pressure_pa();
     let mut text = Vec::new();
     for k in 0..3 {
         let v = m.infeasibility.channel(k).unwrap();
@@ -705,7 +705,7 @@ fn rest_pose_needs_no_pressure_without_gravity() {
                 assert!(
                     p.abs() < 1e-9,
                     "{} module {}: {p:e} Pa at rest",
-                    arm.robot().name,
+                    arm.robot().name(),
                     n + 1
                 );
             }
@@ -742,7 +742,7 @@ fn pure_elongation_needs_equal_pressures() {
                 assert!(
                     (p[k] - p[0]).abs() <= 1e-12 * p[0],
                     "{} module {}: {p:?}",
-                    arm.robot().name,
+                    arm.robot().name(),
                     n + 1
                 );
             }
@@ -774,10 +774,10 @@ fn bending_towards_a_chamber_lowers_its_pressure() {
         for (j, &psi) in directions.iter().enumerate() {
             let qs: Vec<Vec3<f64>> = arm
                 .robot()
-                .modules
+                .modules()
                 .iter()
                 .map(|m| {
-                    let l = 1.1 * m.length_m;
+                    let l = 1.1 * m.length_m();
                     Arc {
                         kappa_per_m: 0.3 / l,
                         phi_rad: psi,
@@ -788,13 +788,13 @@ fn bending_towards_a_chamber_lowers_its_pressure() {
                 .collect();
             let inv = arm.inverse_statics_q(&qs, &Loads::none()).unwrap();
             for (n, m) in inv.modules.iter().enumerate() {
-                let module = &arm.robot().modules[n];
+                let module = &arm.robot().modules()[n];
                 // The convention: channel j's chambers are the shortest, the tip moves towards them.
                 let mean_len = |k: usize| {
                     let members: Vec<f64> = module
-                        .chambers
+                        .chambers()
                         .iter()
-                        .filter(|c| c.channel == k)
+                        .filter(|c| c.channel() == k)
                         .map(|c| chamber_length(&qs[n], c))
                         .collect();
                     members.iter().sum::<f64>() / members.len() as f64
@@ -816,7 +816,7 @@ fn bending_towards_a_chamber_lowers_its_pressure() {
                     assert!(
                         p[j] < p[k],
                         "{} module {}, bent towards channel {}: p = {p:?}",
-                        arm.robot().name,
+                        arm.robot().name(),
                         n + 1,
                         j + 1
                     );
@@ -825,7 +825,7 @@ fn bending_towards_a_chamber_lowers_its_pressure() {
                 assert!(
                     (a - b).abs() <= 1e-9 * a.abs().max(b.abs()),
                     "{} module {}: mirror channels {a} vs {b}",
-                    arm.robot().name,
+                    arm.robot().name(),
                     n + 1
                 );
             }
@@ -858,7 +858,7 @@ fn scaling_e_scales_pressures() {
         ),
     ];
     for (soft, stiff) in &pairs {
-        let name = soft.robot().name.clone();
+        let name = soft.robot().name().to_string();
         run_cases(
             &format!("E scaling, {name}"),
             16,
@@ -1053,7 +1053,7 @@ fn one_active_module_with_massless_distal_modules_is_the_one_module_arm() {
         fs.q[0]
     );
     for n in 1..3 {
-        let rest = Vec3::new(0.0, 0.0, long.robot().modules[n].length_m);
+        let rest = Vec3::new(0.0, 0.0, long.robot().modules()[n].length_m());
         assert!((Vec3::from(fl.q[n]) - rest).norm() < 1e-12, "{:?}", fl.q[n]);
     }
 
@@ -1063,17 +1063,24 @@ fn one_active_module_with_massless_distal_modules_is_the_one_module_arm() {
             .unwrap()
             .replace("weight_n = 0.1962", "weight_n = 0.0"),
     );
-    assert_eq!(chord_long.robot().modules[1].mass_kg, 0.0);
+    assert_eq!(chord_long.robot().modules()[1].mass_kg(), 0.0);
+    // The first module alone, from the same description (a Robot is built only from one).
     let chord_single = {
-        let mut robot = chord_long.robot().clone();
-        robot.modules.truncate(1);
-        Arm::from_description(robot).unwrap()
+        let mut spec = RobotSpec::from_toml_str(
+            &builtin_toml("stiff-flop-2016")
+                .unwrap()
+                .replace("weight_n = 0.1962", "weight_n = 0.0"),
+            "t",
+        )
+        .unwrap();
+        spec.modules.truncate(1);
+        Arm::from_description(Robot::from_spec(&spec, "t").unwrap()).unwrap()
     };
     for (long, single) in [(&long, &single), (&chord_long, &chord_single)] {
         let q1 = Arc {
             kappa_per_m: 12.0,
             phi_rad: 2.0,
-            length_m: 1.07 * long.robot().modules[0].length_m,
+            length_m: 1.07 * long.robot().modules()[0].length_m(),
         }
         .to_q();
         let mut qs = rest_pose(long, 1.0);
@@ -1120,7 +1127,7 @@ fn gravity_on_a_straight_arm_along_its_axis_needs_equal_pressures() {
     for (with, without) in &cases {
         let (with, without) = (arm_from(with), arm_from(without));
         let robot = with.robot();
-        let g_y = robot.gravity_m_s2[1];
+        let g_y = robot.gravity_m_s2()[1];
         for lambda in [1.0, 1.08] {
             let qs = rest_pose(&with, lambda);
             let pg = with.inverse_statics_q(&qs, &Loads::none()).unwrap();
@@ -1131,19 +1138,19 @@ fn gravity_on_a_straight_arm_along_its_axis_needs_equal_pressures() {
                     assert!(
                         (p[k] - p[0]).abs() <= 1e-12 * p[0].abs(),
                         "{} module {}: {p:?}",
-                        robot.name,
+                        robot.name(),
                         n + 1
                     );
                 }
-                let carried: f64 = 0.5 * robot.modules[n].mass_kg
-                    + robot.modules[n + 1..]
+                let carried: f64 = 0.5 * robot.modules()[n].mass_kg()
+                    + robot.modules()[n + 1..]
                         .iter()
-                        .map(|m| m.mass_kg)
+                        .map(|m| m.mass_kg())
                         .sum::<f64>()
-                    + robot.modules[n..]
+                    + robot.modules()[n..]
                         .iter()
-                        .flat_map(|m| &m.tip_bodies)
-                        .map(|b| b.mass_kg)
+                        .flat_map(|m| m.tip_bodies())
+                        .map(|b| b.mass_kg())
                         .sum::<f64>();
                 let area: f64 = with
                     .module_energies(n, &qs[n])
@@ -1156,7 +1163,7 @@ fn gravity_on_a_straight_arm_along_its_axis_needs_equal_pressures() {
                 assert!(
                     (got - want).abs() <= 1e-9 * want.abs(),
                     "{} module {} λ {lambda}: Δp = {got} Pa, weight/area = {want} Pa",
-                    robot.name,
+                    robot.name(),
                     n + 1
                 );
             }
@@ -1278,9 +1285,9 @@ fn forward_over_the_pressure_range(
 ) -> (usize, usize) {
     let force_scale = arm
         .robot()
-        .modules
+        .modules()
         .iter()
-        .map(|m| m.youngs_modulus_pa * m.section.area_m2)
+        .map(|m| m.youngs_modulus_pa() * m.section().area_m2)
         .fold(0.0, f64::max);
     let tol = options.tolerance * force_scale;
     let converged = Cell::new(0usize);
@@ -1333,8 +1340,8 @@ fn forward_over_the_pressure_range(
                 let stretch = sol
                     .arcs
                     .iter()
-                    .zip(&arm.robot().modules)
-                    .map(|(a, m)| a.length_m / m.length_m);
+                    .zip(arm.robot().modules())
+                    .map(|(a, m)| a.length_m / m.length_m());
                 reasons.borrow_mut().push(format!(
                     "converged in {} iterations: p = {:.1?} kPa, θ = {:.3?}, λ = {:.3?}, min eigenvalue {:.3e} N/m",
                     sol.iterations,
@@ -1788,11 +1795,14 @@ fn absurd_pressures_do_not_panic() {
 fn forward_of_inverse_closes_with_a_yeoh_body() {
     let yeoh = |arm: Arm| {
         let mut robot = arm.robot().clone();
-        for m in &mut robot.modules {
-            m.material = softarm::material::Material::Yeoh {
-                c2_pa: 0.3 * m.youngs_modulus_pa,
-                c3_pa: 0.05 * m.youngs_modulus_pa,
+        for (n, m) in arm.robot().modules().iter().enumerate() {
+            let yeoh = softarm::material::Material::Yeoh {
+                c2_pa: 0.3 * m.youngs_modulus_pa(),
+                c3_pa: 0.05 * m.youngs_modulus_pa(),
             };
+            robot = robot
+                .with_material(softarm::ModuleIndex::new(n), yeoh)
+                .unwrap();
         }
         Arm::from_description(robot).unwrap()
     };

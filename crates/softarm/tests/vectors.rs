@@ -94,12 +94,12 @@ fn module_energies_volumes_and_chamber_lengths() {
                 let e = arm.module_energies(n, &q).unwrap();
                 let tag = format!("{} {} module {} ({mode})", name, case["name"], n + 1);
                 let lengths = arr(&m["q"]);
-                let module = &arm.robot().modules[n];
+                let module = &arm.robot().modules()[n];
                 for j in 0..3 {
                     close(
-                        chamber_length(&q, &module.chambers[j]),
+                        chamber_length(&q, &module.chambers()[j]),
                         lengths[j],
-                        module.length_m,
+                        module.length_m(),
                         &format!("{tag} l_{j}"),
                     );
                     close(
@@ -108,9 +108,9 @@ fn module_energies_volumes_and_chamber_lengths() {
                         1.0,
                         &format!("{tag} λ_{j}"),
                     );
-                    let wscale = module.youngs_modulus_pa
-                        * module.length_m
-                        * module.chambers[j].outer_radius_m.powi(2);
+                    let wscale = module.youngs_modulus_pa()
+                        * module.length_m()
+                        * module.chambers()[j].outer_radius_m().powi(2);
                     close(
                         e.w_c_j[j],
                         arr(&m["W_C"])[j],
@@ -130,7 +130,8 @@ fn module_energies_volumes_and_chamber_lengths() {
                         &format!("{tag} dv_C/dl{j}"),
                     );
                 }
-                let wscale = module.youngs_modulus_pa * module.length_m * module.section.area_m2;
+                let wscale =
+                    module.youngs_modulus_pa() * module.length_m() * module.section().area_m2;
                 close(e.w_s_j, f(&m[key]), wscale, &format!("{tag} {key}"));
                 checked += 1;
             }

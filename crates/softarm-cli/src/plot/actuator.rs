@@ -46,23 +46,23 @@ impl ActuatorFigure {
         stretch: &str,
     ) -> anyhow::Result<ActuatorFigure> {
         let robot = load(robot_arg)?;
-        let n = module_index(robot_arg, module, robot.modules.len())?;
-        let m = &robot.modules[n];
-        if chamber == 0 || chamber > m.chambers.len() {
+        let n = module_index(robot_arg, module, robot.modules().len())?;
+        let m = &robot.modules()[n];
+        if chamber == 0 || chamber > m.chambers().len() {
             return Err(malformed!(
                 "--chamber {chamber}: module {module} of robot {robot_arg} has {} chamber(s), numbered from 1",
-                m.chambers.len()
+                m.chambers().len()
             )
             .into());
         }
         let stretches = parse_range(stretch)?;
-        let ch = &m.chambers[chamber - 1];
+        let ch = &m.chambers()[chamber - 1];
         let mut curves = Vec::new();
         for (model, name) in [
             (ChamberModel::Braided, "braided chamber"),
             (ChamberModel::Simplified, "simplified chamber (λ2 = 1)"),
         ] {
-            let g = ChamberGeometry::new(ch, m.length_m, m.youngs_modulus_pa, model);
+            let g = ChamberGeometry::new(ch, m.length_m(), m.youngs_modulus_pa(), model);
             let mut runs = vec![vec![]];
             let mut invalid = 0;
             for &l in &stretches {
@@ -95,11 +95,11 @@ impl ActuatorFigure {
             stretch: (stretches[0], *stretches.last().unwrap()),
             note: format!(
                 "r_ii = {:.2} mm, r_oi = {:.2} mm, γ0 = {:.1}°, l_i = {:.1} mm, E = {:.1} kPa; p = (dW_C/dλ1)/(dv_C/dλ1)",
-                ch.inner_radius_m * 1e3,
-                ch.outer_radius_m * 1e3,
-                ch.braid_angle_rad.to_degrees(),
-                m.length_m * 1e3,
-                m.youngs_modulus_pa / 1e3
+                ch.inner_radius_m() * 1e3,
+                ch.outer_radius_m() * 1e3,
+                ch.braid_angle_rad().to_degrees(),
+                m.length_m() * 1e3,
+                m.youngs_modulus_pa() / 1e3
             ),
         })
     }

@@ -58,13 +58,13 @@ impl SectionFigure {
         n: usize,
         pose: &Solved,
     ) -> anyhow::Result<SectionFigure> {
-        let m = &robot.modules[n];
+        let m = &robot.modules()[n];
         let q = Vec3::from(pose.qs[n]);
         let map = SectionMap::new(m, &q).map_err(|e| e.in_module(softarm::ModuleIndex::new(n)))?;
         let initial = SectionOutlines::new(m, CIRCLE_POINTS);
         let deformed = initial.deformed(&map);
         let (nr, nt) = CELLS;
-        let (r0, r1) = (m.passage_radius_m, m.outer_radius_m);
+        let (r0, r1) = (m.passage_radius_m(), m.outer_radius_m());
         let mut cells = Vec::new();
         let polar = |r: f64, t: f64| [r * t.cos(), r * t.sin()];
         let mm = |p: [f64; 2]| (p[0] * 1e3, p[1] * 1e3);
@@ -88,7 +88,7 @@ impl SectionFigure {
                 else {
                     continue;
                 };
-                let Some(w) = map.energy_density_pa(m.youngs_modulus_pa, probe) else {
+                let Some(w) = map.energy_density_pa(m.youngs_modulus_pa(), probe) else {
                     continue;
                 };
                 let corners = corners_m
@@ -112,7 +112,7 @@ impl SectionFigure {
             .map(|p| p[0].abs().max(p[1].abs()))
             .fold(0.0, f64::max);
         let arc = Arc::from_q(&q);
-        let towards_centre = (arc.kappa_per_m * m.outer_radius_m > 1e-6).then_some(map.direction);
+        let towards_centre = (arc.kappa_per_m * m.outer_radius_m() > 1e-6).then_some(map.direction);
         let channels: Vec<String> = pose.pressures_pa[n]
             .iter()
             .map(|p| format!("{:.2}", p / 1e3))

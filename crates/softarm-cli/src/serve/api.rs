@@ -200,7 +200,7 @@ fn tip_loads(
     moments_nmm: &Option<Vec<Vec<f64>>>,
     points_mm: &Option<Vec<Vec<f64>>>,
 ) -> Result<Loads, String> {
-    let modules = robot.modules.len();
+    let modules = robot.modules().len();
     let mut per_module = vec![ModuleWrench::default(); modules];
     for (what, rows, scale, slot) in [
         ("tip_forces_n", forces_n, 1.0, 0),
@@ -242,9 +242,9 @@ fn drawing(
         return Err(format!("rings must be 0..={MAX_RINGS}, got {rings}"));
     }
     let points: usize = robot
-        .modules
+        .modules()
         .iter()
-        .map(|m| (1 + m.chambers.len()) * (samples + 1) + rings * RING_POINTS)
+        .map(|m| (1 + m.chambers().len()) * (samples + 1) + rings * RING_POINTS)
         .sum();
     if points > MAX_DRAWN_POINTS {
         return Err(format!(
@@ -269,12 +269,12 @@ fn shape(robot: &Robot, qs: &[[f64; 3]], options: &ShapeOptions) -> Result<Value
     let modules = shape
         .modules
         .iter()
-        .zip(&robot.modules)
+        .zip(robot.modules())
         .map(|(s, m)| {
             json!({
                 "backbone_mm": polyline(&s.backbone_m),
                 "chamber_axes_mm": s.chamber_axes_m.iter().map(|a| polyline(a)).collect::<Vec<_>>(),
-                "chamber_channels": m.chambers.iter().map(|c| c.channel + 1).collect::<Vec<_>>(),
+                "chamber_channels": m.chambers().iter().map(|c| c.channel() + 1).collect::<Vec<_>>(),
                 "rings_mm": s.rings_m.iter().map(|r| polyline(r)).collect::<Vec<_>>(),
                 "ring_fractions": s.ring_fractions,
                 "tip_bodies_mm": polyline(&s.tip_bodies_m),
@@ -372,7 +372,7 @@ impl Robots {
         let spec = RobotSpec::from_toml_str(key, ORIGIN).map_err(|e| e.to_string())?;
         within_limits(&spec)?;
         let r = Robot::from_spec(&spec, ORIGIN).map_err(|e| e.to_string())?;
-        Ok((r.name.clone(), r))
+        Ok((r.name().to_string(), r))
     }
 
     /// The prepared arm of a request's `robot`, gravity on or off (cached).
@@ -386,7 +386,7 @@ impl Robots {
         }
         let (name, mut r) = self.robot(robot)?;
         if !gravity {
-            r.gravity_m_s2 = [0.0; 3];
+            r = r.with_gravity_m_s2([0.0; 3]).map_err(|e| e.to_string())?;
         }
         let arm = Shared::new(Arm::from_description(r).map_err(|e| format!("robot {name}: {e}"))?);
         let mut arms = self.lock();
@@ -419,35 +419,35 @@ impl Robots {
         // Statics must work too (a description can validate yet give a singular layout).
         self.arm(&req.robot, true)?;
         let modules: Vec<Value> = r
-            .modules
+            .modules()
             .iter()
             .map(|m| {
                 json!({
-                    "length_mm": m.length_m * 1e3,
-                    "outer_radius_mm": m.outer_radius_m * 1e3,
-                    "passage_radius_mm": m.passage_radius_m * 1e3,
-                    "max_pressure_kpa": m.max_pressure_pa / 1e3,
-                    "twist_deg": m.twist_rad.to_degrees(),
-                    "tracked_point_mm": mm(&m.tracked_point_m),
-                    "chambers": m.chambers.iter().map(|c| json!({
-                        "channel": c.channel + 1,
+                    "length_mm": m.length_m() * 1e3,
+                    "outer_radius_mm": m.outer_radius_m() * 1e3,
+                    "passage_radius_mm": m.passage_radius_m() * 1e3,
+                    "max_pressure_kpa": m.max_pressure_pa() / 1e3,
+                    "twist_deg": m.twist_rad().to_degrees(),
+                    "tracked_point_mm": mm(&m.tracked_point_m()),
+                    "chambers": m.chambers().iter().map(|c| json!({
+                        "channel": c.channel() + 1,
                         "centre_mm": mm(&c.centre_m()),
-                        "inner_radius_mm": c.inner_radius_m * 1e3,
-                        "outer_radius_mm": c.outer_radius_m * 1e3,
+                        "inner_radius_mm": c.inner_radius_m() * 1e3,
+                        "outer_radius_mm": c.outer_radius_m() * 1e3,
                     })).collect::<Vec<_>>(),
-                    "tip_bodies": m.tip_bodies.iter().map(|b| json!({
-                        "mass_g": b.mass_kg * 1e3,
-                        "offset_mm": mm(&b.offset_m),
+                    "tip_bodies": m.tip_bodies().iter().map(|b| json!({
+                        "mass_g": b.mass_kg() * 1e3,
+                        "offset_mm": mm(&b.offset_m()),
                     })).collect::<Vec<_>>(),
                 })
             })
             .collect();
         Ok(json!({
-            "name": r.name,
-            "gravity_m_s2": r.gravity_m_s2,
+            "name": r.name(),
+            "gravity_m_s2": r.gravity_m_s2(),
             "channels": softarm::robot::CHANNELS,
             "modules": modules,
-            "warnings": r.warnings,
+            "warnings": r.warnings(),
         })
         .to_string())
     }
@@ -597,7 +597,7 @@ impl Robots {
     pub fn section(&self, body: &str) -> Result<String, String> {
         let req: SectionRequest = parse(body)?;
         let (_, robot) = self.robot(&req.robot)?;
-        let n = robot.modules.len();
+        let n = robot.modules().len();
         if req.module == 0 || req.module > n {
             return Err(format!("module must be 1..={n}, got {}", req.module));
         }
@@ -617,7 +617,7 @@ impl Robots {
         if cells == 0 || cells > MAX_GRID {
             return Err(format!("grid must be 1..={MAX_GRID}, got {cells}"));
         }
-        let m = &robot.modules[req.module - 1];
+        let m = &robot.modules()[req.module - 1];
         let q = Arc {
             kappa_per_m: req.kappa_per_m,
             phi_rad: req.phi_deg.to_radians(),
@@ -639,7 +639,7 @@ impl Robots {
         };
         // Grid over the initial square [−r_So, r_So]²: node positions after the map, density at
         // cell centres inside Ω (null outside).
-        let r = m.outer_radius_m;
+        let r = m.outer_radius_m();
         let h = 2.0 * r / cells as f64;
         let at = |i: usize, j: usize| [-r + i as f64 * h, -r + j as f64 * h];
         let mut nodes = Vec::with_capacity((cells + 1) * (cells + 1));
@@ -654,7 +654,7 @@ impl Robots {
             for i in 0..cells {
                 let c = [-r + (i as f64 + 0.5) * h, -r + (j as f64 + 0.5) * h];
                 let w = in_section(m, c)
-                    .then(|| map.energy_density_pa(m.youngs_modulus_pa, c))
+                    .then(|| map.energy_density_pa(m.youngs_modulus_pa(), c))
                     .flatten();
                 if let Some(w) = w {
                     lo = lo.min(w);
@@ -669,7 +669,7 @@ impl Robots {
             "lambda1": map.lambda1,
             "kappa_per_m": map.kappa_per_m,
             "direction": map.direction,
-            "youngs_modulus_kpa": m.youngs_modulus_pa / 1e3,
+            "youngs_modulus_kpa": m.youngs_modulus_pa() / 1e3,
             "initial": outlines(&initial),
             "deformed": outlines(&deformed),
             "grid": {
@@ -680,7 +680,7 @@ impl Robots {
             },
             "density_range_kpa": if lo <= hi { json!([lo / 1e3, hi / 1e3]) } else { Value::Null },
             // Midpoint rule of the density over the initial section times l_i: the body energy.
-            "body_energy_j": integral * m.length_m,
+            "body_energy_j": integral * m.length_m(),
         })
         .to_string())
     }

@@ -94,16 +94,6 @@ pub enum ControlError {
         /// What is required.
         requirement: &'static str,
     },
-    /// Pressure bounds with `min > max`.
-    #[error("{module}: min pressure {min_kpa} kPa exceeds max pressure {max_kpa} kPa")]
-    Bounds {
-        /// The module.
-        module: ModuleIndex,
-        /// Lower bound \[kPa\].
-        min_kpa: f64,
-        /// Upper bound \[kPa\].
-        max_kpa: f64,
-    },
     /// The stiffness K is singular at the equilibrium (no Jacobian: a buckling point).
     #[error(
         "the stiffness matrix is singular at this equilibrium (a buckling point): no Jacobian"
@@ -377,13 +367,6 @@ impl<'a> Problem<'a> {
         let mut lo = DVector::zeros(CHANNELS * nmod);
         let mut hi = DVector::zeros(CHANNELS * nmod);
         for (n, m) in arm.robot.modules.iter().enumerate() {
-            if !(m.min_pressure_pa <= m.max_pressure_pa) {
-                return Err(ControlError::Bounds {
-                    module: ModuleIndex::new(n),
-                    min_kpa: m.min_pressure_pa / 1e3,
-                    max_kpa: m.max_pressure_pa / 1e3,
-                });
-            }
             for k in 0..CHANNELS {
                 lo[CHANNELS * n + k] = m.min_pressure_pa;
                 hi[CHANNELS * n + k] = m.max_pressure_pa;
