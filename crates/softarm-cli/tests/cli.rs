@@ -920,6 +920,21 @@ fn an_unreachable_pose_is_a_status_row_and_the_run_goes_on() {
     assert_eq!(last, "1 of 2 poses failed: 1 outside the model's domain");
 }
 
+/// The status of a pose outside the domain names the module at fault: here the second, whose
+/// tip is on module 1's axis below module 1's tip.
+#[test]
+fn an_unreachable_second_module_is_named_module_2() {
+    let dir = temp_dir("unreachable-2");
+    let csv = "pose,module,x_mm,y_mm,z_mm\n1,1,0,20,0\n1,2,0,10,0\n";
+    let (o, _) = inverse_2016(&dir, csv);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let rows = csv_rows(&stdout(&o));
+    assert_eq!(rows.len(), 2);
+    for r in &rows {
+        assert!(r["status"].starts_with("module 2: θ = "), "{}", r["status"]);
+    }
+}
+
 #[test]
 fn a_forward_solve_that_does_not_converge_is_a_status_row_with_exit_1() {
     let dir = temp_dir("not-converged");

@@ -242,6 +242,10 @@ def test_unreachable_and_out_of_domain_poses_raise_value_error(arm):
         arm.inverse_statics(tips)
     with pytest.raises(ValueError, match=r"module 1: θ"):
         arm.inverse_statics(tips[5])
+    # Module 2's tip on module 1's axis below module 1's tip (module 1 straight): module 2 named.
+    tips[3] = [[0.0, 0.02, 0.0], [0.0, 0.01, 0.0]]
+    with pytest.raises(ValueError, match=r"^pose 3: module 2: θ = "):
+        arm.inverse_statics(tips)
     # Bent beyond the fold limit of the flexure map: outside the model's domain.
     far = q[:2].copy()
     far[1, 0] = [1.0, 0.0, arm.lengths[0]]

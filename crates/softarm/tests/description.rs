@@ -820,3 +820,50 @@ fn material_switch_parses_round_trips_and_refuses_bad_parameters() {
     let e = parse_error(&with(r#"material = { model = "ogden" }"#));
     assert!(e.contains("ogden") || e.contains("model"), "{e}");
 }
+
+/// A validated robot is changed only through validating copies: `with_material` checks the
+/// material against the module's Young's modulus and names the module, `with_gravity_m_s2`
+/// checks the vector; the original is untouched.
+#[test]
+fn validated_robots_change_only_through_checked_copies() {
+    use softarm::material::Material;
+    use softarm::ModuleIndex;
+    let robot = Robot::load("stiff-flop-2016").unwrap();
+    let second = ModuleIndex::new(1);
+    let e = robot.modules()[1].youngs_modulus_pa();
+    let yeoh = Material::Yeoh {
+        c2_pa: 0.3 * e,
+        c3_pa: 0.05 * e,
+    };
+    let changed = robot.with_material(second, yeoh).unwrap();
+    assert_eq!(changed.modules()[1].material(), yeoh);
+    assert_eq!(changed.modules()[0].material(), Material::NeoHookean);
+    assert_eq!(robot.modules()[1].material(), Material::NeoHookean);
+    let bad = Material::Yeoh {
+        c2_pa: 0.0,
+        c3_pa: -1e3,
+    };
+    let msg = robot.with_material(second, bad).unwrap_err().to_string();
+    assert!(msg.contains("\n  module 2: material.c3_kpa = -1"), "{msg}");
+    let msg = robot
+        .with_material(ModuleIndex::new(2), yeoh)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("\n  module 3: no such module (the robot has 2)"),
+        "{msg}"
+    );
+
+    let level = robot.with_gravity_m_s2([0.0; 3]).unwrap();
+    assert_eq!(level.gravity_m_s2(), [0.0; 3]);
+    assert_eq!(robot.gravity_m_s2(), [0.0, -9.81, 0.0]);
+    assert_eq!(level.modules()[0].mass_kg(), robot.modules()[0].mass_kg());
+    for g in [
+        [f64::NAN, 0.0, 0.0],
+        [0.0, 1e4, 0.0],
+        [f64::INFINITY, 0.0, 0.0],
+    ] {
+        let msg = robot.with_gravity_m_s2(g).unwrap_err().to_string();
+        assert!(msg.contains("gravity_m_s2 = ["), "{msg}");
+    }
+}
