@@ -74,6 +74,7 @@ use serde::{Deserialize, Serialize};
 use crate::chamber::ChamberGeometry;
 use crate::error::DescriptionError;
 use crate::limits;
+use crate::module_index::ModuleIndex;
 use crate::robot::{
     BodyEnergyForm, Chamber, ChamberModel, ModelOptions, Module, Robot, SectionMode, TipBody,
     CHANNELS,
@@ -644,7 +645,7 @@ fn build_module(
     warnings: &mut Vec<String>,
 ) -> Option<Module> {
     let start = ck.problems.len();
-    let ctx = format!("module {}", index + 1);
+    let ctx = ModuleIndex::new(index).to_string();
     let length_ok = ck.length(&ctx, "length_mm", m.length_mm);
     let outer_ok = ck.length(&ctx, "outer_radius_mm", m.outer_radius_mm);
     let passage_ok = ck.non_negative(&ctx, "passage_radius_mm", m.passage_radius_mm)
