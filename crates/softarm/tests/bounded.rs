@@ -11,7 +11,7 @@ use softarm::statics::{
     ActiveBound, Arm, BoundedOptions, BoundedSolution, BoundedTarget, BoundedTermination,
     ControlError, ForwardOptions, StaticsError,
 };
-use softarm::{builtin_toml, Robot};
+use softarm::{builtin_toml, ModuleIndex, Robot};
 
 const CLOSED_2: &str = include_str!("robots/closed-triad-2.toml");
 
@@ -564,6 +564,7 @@ fn check_jacobians(arm: &Arm, p: &[[f64; 3]], loads: &Loads, force_module: usize
     let jac = arm
         .jacobians_at_pressures(p, loads, &ForwardOptions::default(), force_module)
         .unwrap();
+    assert_eq!(jac.force_module, ModuleIndex::new(force_module));
     let warm = |pp: &[[f64; 3]], l: &Loads| {
         let o = ForwardOptions {
             start: Some(jac.q.clone()),

@@ -35,8 +35,8 @@ pub struct EquilibriumJacobians {
     /// Compliance `dX/dF` \[m/N\], 3N × 3: the tracked points against a world-frame force at
     /// [`force_module`](Self::force_module)'s tip.
     pub dx_df: DMatrix<f64>,
-    /// Module (0-based) whose tip the force of `dx_df` acts on.
-    pub force_module: usize,
+    /// The module whose tip the force of `dx_df` acts on.
+    pub force_module: ModuleIndex,
     /// `dQ/dp` (3N × 3N, rad/Pa and m/Pa).
     pub dq_dp: DMatrix<f64>,
 }
@@ -188,7 +188,7 @@ impl Arm {
             tracked_world_m: positions[..nmod].to_vec(),
             dx_dp: &jxq * &dq_dp,
             dx_df: &jxq * sol.columns(3 * nmod, 3),
-            force_module,
+            force_module: ModuleIndex::new(force_module),
             dq_dp,
         })
     }
