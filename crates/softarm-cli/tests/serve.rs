@@ -452,6 +452,12 @@ fn bad_requests_get_400_with_a_message() {
             json!({"tips_mm": [[0.0, -20.0, 0.0], [0.0, 40.0, 0.0]]}).to_string(),
             "module 1",
         ),
+        (
+            "/api/inverse",
+            // Module 2's tip on module 1's axis below module 1's tip: module 2 is named.
+            json!({"tips_mm": [[0.0, 20.0, 0.0], [0.0, 10.0, 0.0]]}).to_string(),
+            "module 2: θ = ",
+        ),
         ("/api/robot", json!({"robot": 3}).to_string(), "JSON"),
         (
             "/api/robot",

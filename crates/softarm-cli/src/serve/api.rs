@@ -685,3 +685,23 @@ impl Robots {
         .to_string())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A pose that cannot be drawn names the module at fault in `shape_error`: the second here
+    /// (the section of module 2 folded by the flexure map).
+    #[test]
+    fn shape_error_names_the_module_at_fault() {
+        let robot = Robot::load("stiff-flop-2016").unwrap();
+        let l = robot.modules()[0].length_m();
+        let e = shape(
+            &robot,
+            &[[0.0, 0.0, l], [3.0, 0.0, 0.044]],
+            &ShapeOptions::default(),
+        )
+        .unwrap_err();
+        assert!(e.starts_with("module 2: κ·r_So = "), "{e}");
+    }
+}
