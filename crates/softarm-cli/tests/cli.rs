@@ -920,6 +920,21 @@ fn an_unreachable_pose_is_a_status_row_and_the_run_goes_on() {
     assert_eq!(last, "1 of 2 poses failed: 1 outside the model's domain");
 }
 
+/// The status of a pose outside the domain names the module at fault: here the second, whose
+/// tip is on module 1's axis below module 1's tip.
+#[test]
+fn an_unreachable_second_module_is_named_module_2() {
+    let dir = temp_dir("unreachable-2");
+    let csv = "pose,module,x_mm,y_mm,z_mm\n1,1,0,20,0\n1,2,0,10,0\n";
+    let (o, _) = inverse_2016(&dir, csv);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let rows = csv_rows(&stdout(&o));
+    assert_eq!(rows.len(), 2);
+    for r in &rows {
+        assert!(r["status"].starts_with("module 2: θ = "), "{}", r["status"]);
+    }
+}
+
 #[test]
 fn a_forward_solve_that_does_not_converge_is_a_status_row_with_exit_1() {
     let dir = temp_dir("not-converged");
@@ -1003,6 +1018,15 @@ fn infeasible_poses_are_not_failures() {
     let rows = csv_rows(&stdout(&o));
     assert_eq!(rows[0]["feasible"], "false");
     assert!(rows[0]["status"].contains("< 0"), "{}", rows[0]["status"]);
+    // The status names each channel below 0 with its pressure in kPa to four decimals.
+    for row in &rows {
+        let want: Vec<String> = (1..=3)
+            .map(|k| (k, num(row, &format!("p{k}_kpa"))))
+            .filter(|(_, p)| *p < 0.0)
+            .map(|(k, p)| format!("channel {k} needs {p:.4} kPa < 0"))
+            .collect();
+        assert_eq!(row["status"], want.join("; "), "{row:?}");
+    }
     assert!(num(&rows[0], "p1_kpa") < 0.0);
     assert!(stderr(&o).trim_end().ends_with("0 of 1 poses failed"));
 }
@@ -1036,11 +1060,12 @@ fn same_robot(a: &Robot, b: &Robot) {
     let ta = toml::Value::try_from(a.to_spec()).unwrap();
     let tb = toml::Value::try_from(b.to_spec()).unwrap();
     same_value(&ta, &tb, "");
-    assert_eq!(a.warnings, b.warnings);
-    for (ma, mb) in a.modules.iter().zip(&b.modules) {
-        assert_eq!(ma.section.kind(), mb.section.kind());
+    assert_eq!(a.warnings(), b.warnings());
+    for (ma, mb) in a.modules().iter().zip(b.modules()) {
+        assert_eq!(ma.section().kind(), mb.section().kind());
         assert!(
-            (ma.section.area_m2() - mb.section.area_m2()).abs() <= 1e-12 * ma.section.area_m2()
+            (ma.section().area_m2() - mb.section().area_m2()).abs()
+                <= 1e-12 * ma.section().area_m2()
         );
     }
 }

@@ -104,7 +104,7 @@ fn forward_equals_the_library() {
     ] {
         let mut robot = Robot::load("stiff-flop-2016").unwrap();
         if !gravity {
-            robot.gravity_m_s2 = [0.0; 3];
+            robot = robot.with_gravity_m_s2([0.0; 3]).unwrap();
         }
         let lib = Arm::from_description(robot).unwrap();
         let loads = match point_mm {
@@ -192,14 +192,15 @@ fn shape_follows_the_chain() {
         }
         assert_eq!(s["rings_mm"].as_array().unwrap().len(), 4);
         let axes = s["chamber_axes_mm"].as_array().unwrap();
-        assert_eq!(axes.len(), robot.modules[n].chambers.len());
+        assert_eq!(axes.len(), robot.modules()[n].chambers().len());
         let q: Vec<f64> = floats(&got["modules"][n]["q"]);
-        let c = robot.modules[n].chambers[0].centre_m();
+        let c = robot.modules()[n].chambers()[0].centre_m();
         // The axis runs through the deformed chamber: Rivlin's fibre through the chamber centre,
         // of stretch λ_a = √(λ1² + 2λ1η), η = −(Θx X − Θz Z)/l (MODEL.md §3).
-        let lambda1 = q[2] / robot.modules[n].length_m;
+        let lambda1 = q[2] / robot.modules()[n].length_m();
         let eta = -(c[0] * q[0] - c[2] * q[1]) / q[2];
-        let l_model = robot.modules[n].length_m * (lambda1 * lambda1 + 2.0 * lambda1 * eta).sqrt();
+        let l_model =
+            robot.modules()[n].length_m() * (lambda1 * lambda1 + 2.0 * lambda1 * eta).sqrt();
         let a = floats(&axes[0]);
         let l_drawn: f64 = a
             .chunks(3)
@@ -320,7 +321,7 @@ fn inverse_equals_the_library_and_inverts_forward() {
         .map(|v| v / 1e3)
         .collect();
     assert_eq!(floats(&got["pressures_kpa"]), p);
-    assert_eq!(got["feasible"], json!([want.modules[0].feasible]));
+    assert_eq!(got["feasible"], json!([want.modules[0].feasible()]));
     assert_eq!(floats(&got["modules"][0]["q"]), want.modules[0].q.to_vec());
     for (a, b) in p.iter().zip(p_in[0]) {
         assert!((a - b).abs() < 1e-6, "round trip {a} vs {b} kPa");
@@ -335,6 +336,14 @@ fn inverse_equals_the_library_and_inverts_forward() {
     assert_eq!(status, 200, "{far}");
     assert_eq!(far["feasible"], json!([false]));
     assert!(floats(&far["pressures_kpa"]).iter().any(|p| *p < 0.0));
+    // The status names each channel below 0 with its pressure in kPa to four decimals.
+    let want: Vec<String> = floats(&far["pressures_kpa"])
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| **p < 0.0)
+        .map(|(k, p)| format!("channel {} needs {p:.4} kPa < 0", k + 1))
+        .collect();
+    assert_eq!(far["modules"][0]["status"], json!(want.join("; ")));
 }
 
 /// A robot given as TOML text answers like the built-in it copies; a bad description is a 400
@@ -447,6 +456,12 @@ fn bad_requests_get_400_with_a_message() {
             "/api/inverse",
             json!({"tips_mm": [[0.0, -20.0, 0.0], [0.0, 40.0, 0.0]]}).to_string(),
             "module 1",
+        ),
+        (
+            "/api/inverse",
+            // Module 2's tip on module 1's axis below module 1's tip: module 2 is named.
+            json!({"tips_mm": [[0.0, 20.0, 0.0], [0.0, 10.0, 0.0]]}).to_string(),
+            "module 2: θ = ",
         ),
         ("/api/robot", json!({"robot": 3}).to_string(), "JSON"),
         (
@@ -632,7 +647,7 @@ fn inverse_bounded_equals_the_library() {
             assert_eq!(floats(&got["targets_mm"][n]), tips_mm[n].to_vec());
             assert!(p
                 .iter()
-                .all(|&v| (0.0..=lib.robot().modules[n].max_pressure_pa / 1e3).contains(&v)));
+                .all(|&v| (0.0..=lib.robot().modules()[n].max_pressure_pa() / 1e3).contains(&v)));
         }
         assert_eq!(got["converged"], json!(want.converged));
         assert_eq!(got["status"], json!(want.termination.to_string()));

@@ -63,7 +63,7 @@ braid_angle_deg = 89.9
 
 /// q of module n from (θ, φ, λ).
 fn q_of(arm: &Arm, n: usize, theta: f64, phi: f64, lambda: f64) -> Vec3<f64> {
-    let l = lambda * arm.robot().modules[n].length_m;
+    let l = lambda * arm.robot().modules()[n].length_m();
     Arc {
         kappa_per_m: theta / l,
         phi_rad: phi,
