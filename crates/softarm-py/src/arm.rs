@@ -13,6 +13,7 @@ use softarm::{DescriptionError, Robot, RobotSpec};
 use crate::arrays::{array, flatten, triples, Triples};
 use crate::errors;
 use crate::loads::batch_loads;
+use crate::outcomes::{OnError, Outcomes};
 use crate::results::{
     BoundedResult, EnergyResult, ForwardResult, InverseResult, JacobianResult, WorkspaceResult,
 };
@@ -91,6 +92,11 @@ impl PyArm {
             .enumerate()
             .map(|(i, r)| r.map_err(|e| errors::pose(i, single, e)))
             .collect()
+    }
+
+    /// The description as TOML text (what pickling carries).
+    fn toml_text(&self) -> String {
+        self.spec.to_toml_string()
     }
 }
 
@@ -219,6 +225,24 @@ impl PyArm {
         )
     }
 
+    /// Pickling (also `copy.deepcopy`, multiprocessing, Dask): an `Arm` travels as its
+    /// description's TOML text and is rebuilt (validated again) by `Arm.from_toml`.
+    fn __reduce__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+        let rebuild = py.import("softarm._softarm")?.getattr("_arm_from_toml")?;
+        Ok((rebuild, (self.toml_text(),)))
+    }
+
+    /// Two arms are equal when their descriptions are (the same robot, whatever it was built
+    /// from).
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other
+            .cast::<PyArm>()
+            .is_ok_and(|other| other.get().spec == self.spec)
+    }
+
     /// Inverse statics: the channel pressures that hold each module's tracked point (its tip
     /// unless the description sets tracked_point_mm) at the given world positions, under
     /// gravity, tip bodies and the optional tip loads.
@@ -228,17 +252,24 @@ impl PyArm {
     /// loads: None or {"forces": N, "moments": N·m}, world frame, on each module's tip, each
     ///     (n_modules, 3) for every pose or (n_poses, n_modules, 3).
     ///
-    /// Returns an InverseResult: pressures (Pa), feasible (bool per module), q.
-    /// Raises ValueError for a bad shape, a non-finite number, or a pose the arm cannot reach
-    /// or the model does not cover (the first such pose, by index).
-    #[pyo3(signature = (tips, units = "m", loads = None))]
+    /// on_error: "raise" (default): a pose the arm cannot reach or the model does not cover
+    ///     raises ValueError (the first such pose, by index); "nan": such poses get NaN rows
+    ///     (feasible False) and the result's `ok` (bool per pose) and `errors` (the message
+    ///     per pose, None where it succeeded) say which and why.
+    ///
+    /// Returns an InverseResult: pressures (Pa), feasible (bool per module), q, ok, errors.
+    /// Raises ValueError for a bad shape, a non-finite number, a bad `on_error`, or (with
+    /// on_error="raise") a failing pose.
+    #[pyo3(signature = (tips, units = "m", loads = None, on_error = "raise"))]
     fn inverse_statics(
         &self,
         py: Python<'_>,
         tips: &Bound<'_, PyAny>,
         units: &str,
         loads: Option<&Bound<'_, PyAny>>,
+        on_error: &str,
     ) -> PyResult<InverseResult> {
+        let on_error = OnError::parse(on_error)?;
         let scale = metres_per(units)?;
         let n = self.modules();
         let tips = triples(tips, "tips", n, scale)?;
@@ -247,20 +278,22 @@ impl PyArm {
         let results = map_poses(py, tips.poses, |i| {
             arm.inverse_statics(tips.pose(i), loads.pose(i))
         });
-        let sols = PyArm::first_error(results, tips.single)?;
-        let modules = sols.iter().flat_map(|s| &s.modules);
+        let sols = Outcomes::collect(results, tips.single, on_error)?;
+        let triples_of = |f: fn(&softarm::statics::ModuleInverse) -> [f64; 3]| {
+            sols.gather(3 * n, f64::NAN, |s| flatten(s.modules.iter().map(f), 1.0))
+        };
         Ok(InverseResult {
-            pressures: array(
-                py,
-                flatten(modules.clone().map(|m| m.pressures_pa), 1.0),
-                tips.shape(&[n, 3]),
-            )?,
+            pressures: array(py, triples_of(|m| m.pressures_pa), tips.shape(&[n, 3]))?,
             feasible: array(
                 py,
-                modules.clone().map(|m| m.feasible).collect(),
+                sols.gather(n, false, |s| {
+                    s.modules.iter().map(|m| m.feasible).collect::<Vec<_>>()
+                }),
                 tips.shape(&[n]),
             )?,
-            q: array(py, flatten(modules.map(|m| m.q), 1.0), tips.shape(&[n, 3]))?,
+            q: array(py, triples_of(|m| m.q), tips.shape(&[n, 3]))?,
+            ok: sols.ok(py)?,
+            errors: sols.errors(py)?,
         })
     }
 
@@ -274,10 +307,15 @@ impl PyArm {
     ///     force scale E·A).
     /// start: optional start configuration q, (n_modules, 3) or (n_poses, n_modules, 3).
     ///
+    /// on_error: "raise" (default): a pose whose input the library rejects (a pressure beyond
+    ///     the accepted magnitude, a non-finite number, ...) raises ValueError, by index;
+    ///     "nan": such poses get NaN rows, converged False, iterations -1, termination
+    ///     "failed", and the result's `ok`/`errors` say which and why.
+    ///
     /// Returns a ForwardResult (tips, tracked, q, converged, iterations, residual,
-    /// min_eigenvalue, termination). A solve that does not converge is reported in
-    /// `converged`/`termination`, not raised; bad input raises ValueError.
-    #[pyo3(signature = (pressures, loads = None, units = "m", max_iterations = 100, tolerance = 1e-13, start = None))]
+    /// min_eigenvalue, termination, ok, errors). A solve that does not converge is reported
+    /// in `converged`/`termination`, not raised; bad input raises ValueError.
+    #[pyo3(signature = (pressures, loads = None, units = "m", max_iterations = 100, tolerance = 1e-13, start = None, on_error = "raise"))]
     #[allow(clippy::too_many_arguments)]
     fn forward_statics(
         &self,
@@ -288,7 +326,9 @@ impl PyArm {
         max_iterations: usize,
         tolerance: f64,
         start: Option<&Bound<'_, PyAny>>,
+        on_error: &str,
     ) -> PyResult<ForwardResult> {
+        let on_error = OnError::parse(on_error)?;
         let out_scale = 1.0 / metres_per(units)?;
         if !(tolerance > 0.0) || !tolerance.is_finite() {
             return Err(errors::value(format!(
@@ -331,61 +371,40 @@ impl PyArm {
             };
             arm.forward_statics(p.pose(i), loads.pose(i), &options)
         });
-        let sols = PyArm::first_error(results, p.single)?;
+        let sols = Outcomes::collect(results, p.single, on_error)?;
         let per_pose = p.shape(&[]);
-        let termination: Vec<String> = sols.iter().map(|s| s.termination.to_string()).collect();
-        let termination = if p.single {
-            termination[0]
-                .clone()
-                .into_pyobject(py)?
-                .into_any()
-                .unbind()
-        } else {
-            termination.into_pyobject(py)?.into_any().unbind()
-        };
+        let nan = f64::NAN;
         Ok(ForwardResult {
             tips: array(
                 py,
-                flatten(
-                    sols.iter().flat_map(|s| s.tips_world_m.iter().copied()),
-                    out_scale,
-                ),
+                sols.gather(3 * n, nan, |s| {
+                    flatten(s.tips_world_m.iter().copied(), out_scale)
+                }),
                 p.shape(&[n, 3]),
             )?,
             tracked: array(
                 py,
-                flatten(
-                    sols.iter().flat_map(|s| s.tracked_world_m.iter().copied()),
-                    out_scale,
-                ),
+                sols.gather(3 * n, nan, |s| {
+                    flatten(s.tracked_world_m.iter().copied(), out_scale)
+                }),
                 p.shape(&[n, 3]),
             )?,
             q: array(
                 py,
-                flatten(sols.iter().flat_map(|s| s.q.iter().copied()), 1.0),
+                sols.gather(3 * n, nan, |s| flatten(s.q.iter().copied(), 1.0)),
                 p.shape(&[n, 3]),
             )?,
-            converged: array(
-                py,
-                sols.iter().map(|s| s.converged).collect(),
-                per_pose.clone(),
-            )?,
+            converged: array(py, sols.gather(1, false, |s| [s.converged]), per_pose.clone())?,
             iterations: array(
                 py,
-                sols.iter().map(|s| s.iterations as i64).collect(),
+                sols.gather(1, -1, |s| [s.iterations as i64]),
                 per_pose.clone(),
             )?,
-            residual: array(
-                py,
-                sols.iter().map(|s| s.residual).collect(),
-                per_pose.clone(),
-            )?,
-            min_eigenvalue: array(
-                py,
-                sols.iter().map(|s| s.min_eigenvalue).collect(),
-                per_pose,
-            )?,
-            termination,
+            residual: array(py, sols.gather(1, nan, |s| [s.residual]), per_pose.clone())?,
+            min_eigenvalue: array(py, sols.gather(1, nan, |s| [s.min_eigenvalue]), per_pose)?,
+            termination: sols.strings(py, "failed", |s| s.termination.to_string())?,
+            ok: sols.ok(py)?,
+            errors: sols.errors(py)?,
         })
     }
 
@@ -397,17 +416,23 @@ impl PyArm {
     /// loads: None or {"forces": N, "moments": N·m} as for inverse_statics (moments do no
     ///     potential work and are left out of Π).
     ///
-    /// Returns an EnergyResult (body, chambers, volumes, loads, potential; J and m³).
-    /// Raises ValueError for a bad shape, a non-finite number or a configuration outside the
-    /// model's domain.
-    #[pyo3(signature = (q, pressures = None, loads = None))]
+    /// on_error: "raise" (default): a configuration outside the model's domain (or a bad
+    ///     pressure) raises ValueError, by index; "nan": such poses get NaN rows and the
+    ///     result's `ok`/`errors` say which and why.
+    ///
+    /// Returns an EnergyResult (body, chambers, volumes, loads, potential; J and m³; ok,
+    /// errors). Raises ValueError for a bad shape, a bad `on_error` or (with
+    /// on_error="raise") a failing pose.
+    #[pyo3(signature = (q, pressures = None, loads = None, on_error = "raise"))]
     fn energy(
         &self,
         py: Python<'_>,
         q: &Bound<'_, PyAny>,
         pressures: Option<&Bound<'_, PyAny>>,
         loads: Option<&Bound<'_, PyAny>>,
+        on_error: &str,
     ) -> PyResult<EnergyResult> {
+        let on_error = OnError::parse(on_error)?;
         let n = self.modules();
         let q = triples(q, "q", n, 1.0)?;
         let p: Option<Triples> = match pressures.filter(|p| !p.is_none()) {
@@ -486,34 +511,28 @@ impl PyArm {
             }
             Ok((body, walls, volumes, v, pi))
         });
-        let rows = PyArm::first_error(results, q.single)?;
+        let rows = Outcomes::collect(results, q.single, on_error)?;
         let per_pose = q.shape(&[]);
+        let nan = f64::NAN;
         Ok(EnergyResult {
-            body: array(
-                py,
-                rows.iter().flat_map(|r| r.0.iter().copied()).collect(),
-                q.shape(&[n]),
-            )?,
+            body: array(py, rows.gather(n, nan, |r| r.0.clone()), q.shape(&[n]))?,
             chambers: array(
                 py,
-                rows.iter().flat_map(|r| r.1.iter().copied()).collect(),
+                rows.gather(n * chambers, nan, |r| r.1.clone()),
                 q.shape(&[n, chambers]),
             )?,
             volumes: array(
                 py,
-                rows.iter().flat_map(|r| r.2.iter().copied()).collect(),
+                rows.gather(n * chambers, nan, |r| r.2.clone()),
                 q.shape(&[n, chambers]),
             )?,
-            loads: array(py, rows.iter().map(|r| r.3).collect(), per_pose.clone())?,
-            potential: array(py, rows.iter().map(|r| r.4).collect(), per_pose)?,
+            loads: array(py, rows.gather(1, nan, |r| [r.3]), per_pose.clone())?,
+            potential: array(py, rows.gather(1, nan, |r| [r.4]), per_pose)?,
+            ok: rows.ok(py)?,
+            errors: rows.errors(py)?,
         })
     }
 
-    /// Forward kinematics: world positions of each module's tip and tracked point for
-    /// configurations q (Θx rad, Θz rad, l m), (n_poses, n_modules, 3) or (n_modules, 3).
-    ///
-    /// Returns (tips, tracked), each (n_poses, n_modules, 3) in `units` ("m" or "mm"). Their
-    /// `tracked` is what inverse_statics takes. Raises ValueError for a non-finite q.
     /// Identification: fit fields of this arm's description to measured trials (bounded
     /// Levenberg–Marquardt with implicit-differentiation Jacobians, as `softarm identify`).
     ///
@@ -552,6 +571,11 @@ impl PyArm {
         )
     }
 
+    /// Forward kinematics: world positions of each module's tip and tracked point for
+    /// configurations q (Θx rad, Θz rad, l m), (n_poses, n_modules, 3) or (n_modules, 3).
+    ///
+    /// Returns (tips, tracked), each (n_poses, n_modules, 3) in `units` ("m" or "mm"). Their
+    /// `tracked` is what inverse_statics takes. Raises ValueError for a non-finite q.
     #[pyo3(signature = (q, units = "m"))]
     fn forward_kinematics(
         &self,
@@ -626,10 +650,15 @@ impl PyArm {
     /// max_step: largest change of any channel pressure from `start` (Pa); needs `start`.
     /// max_iterations, tolerance: limits of the solver (tolerance: its stationarity test).
     ///
+    /// on_error: "raise" (default): a pose the library rejects raises ValueError, by index;
+    ///     "nan": such poses get NaN rows (active 0, converged False, termination "failed")
+    ///     and the result's `ok`/`errors` say which and why.
+    ///
     /// Returns a BoundedResult (pressures Pa, achieved and residual in `units`, active bounds,
-    /// q, converged, termination). Raises ValueError with the library's message for bad input
-    /// (a bad shape, a non-finite number, weights ≤ 0, a module out of range, ...).
-    #[pyo3(signature = (targets, units = "m", loads = None, modules = None, weights = None, reference = None, regularization = 0.0, start = None, max_step = None, max_iterations = 100, tolerance = 1e-8))]
+    /// q, converged, termination, ok, errors). Raises ValueError with the library's message
+    /// for bad input (a bad shape, a non-finite number, weights ≤ 0, a module out of range,
+    /// ...).
+    #[pyo3(signature = (targets, units = "m", loads = None, modules = None, weights = None, reference = None, regularization = 0.0, start = None, max_step = None, max_iterations = 100, tolerance = 1e-8, on_error = "raise"))]
     #[allow(clippy::too_many_arguments)]
     fn inverse_statics_bounded(
         &self,
@@ -645,7 +674,9 @@ impl PyArm {
         max_step: Option<f64>,
         max_iterations: usize,
         tolerance: f64,
+        on_error: &str,
     ) -> PyResult<BoundedResult> {
+        let on_error = OnError::parse(on_error)?;
         let scale = metres_per(units)?;
         let n = self.modules();
         let modules = modules.unwrap_or_else(|| (0..n).collect());
@@ -689,8 +720,8 @@ impl PyArm {
                 .collect();
             arm.bounded_inverse_statics(&pose, loads.pose(i), &options)
         });
-        let sols = PyArm::first_error(results, targets.single)?;
-        bounded_result(py, &sols, &modules, n, targets.single, 1.0 / scale)
+        let sols = Outcomes::collect(results, targets.single, on_error)?;
+        bounded_result(py, &sols, &modules, n, 1.0 / scale)
     }
 
     /// A path of targets tracked by bounded inverse statics: each step starts from the previous
@@ -744,7 +775,12 @@ impl PyArm {
             .detach(|| arm.track_path(&steps, loads.pose(0), &options))
             .map_err(|e| errors::value(e.to_string()))?;
         let modules: Vec<usize> = (0..n).collect();
-        bounded_result(py, &sols, &modules, n, false, 1.0 / scale)
+        let sols = Outcomes::collect(
+            sols.into_iter().map(Ok::<_, String>).collect(),
+            false,
+            OnError::Raise,
+        )?;
+        bounded_result(py, &sols, &modules, n, 1.0 / scale)
     }
 
     /// Jacobians of the equilibrium under given pressures, exact by implicit differentiation:
@@ -755,9 +791,15 @@ impl PyArm {
     /// loads: None or {"forces": N, "moments": N·m} as for inverse_statics.
     /// force_module: the module (from 0) whose tip the force acts on, default the last.
     ///
-    /// Returns a JacobianResult. Raises ValueError for bad input or a pose whose forward
-    /// statics does not converge (by index).
-    #[pyo3(signature = (pressures, loads = None, force_module = None, max_iterations = 100, tolerance = 1e-13))]
+    /// max_iterations, tolerance: limits of the forward statics solve.
+    /// on_error: "raise" (default): a pose whose forward statics does not converge (or whose
+    ///     input the library rejects) raises ValueError, by index; "nan": such poses get NaN
+    ///     rows and the result's `ok`/`errors` say which and why.
+    ///
+    /// Returns a JacobianResult (dx_dp, dx_df, tracked, q, force_module, ok, errors). Raises
+    /// ValueError for bad input or (with on_error="raise") a failing pose.
+    #[pyo3(signature = (pressures, loads = None, force_module = None, max_iterations = 100, tolerance = 1e-13, on_error = "raise"))]
+    #[allow(clippy::too_many_arguments)]
     fn jacobian(
         &self,
         py: Python<'_>,
@@ -766,7 +808,9 @@ impl PyArm {
         force_module: Option<usize>,
         max_iterations: usize,
         tolerance: f64,
+        on_error: &str,
     ) -> PyResult<JacobianResult> {
+        let on_error = OnError::parse(on_error)?;
         let n = self.modules();
         let force_module = force_module.unwrap_or(n - 1);
         if force_module >= n {
@@ -785,36 +829,34 @@ impl PyArm {
         let results = map_poses(py, p.poses, |i| {
             arm.jacobians_at_pressures(p.pose(i), loads.pose(i), &options, force_module)
         });
-        let sols = PyArm::first_error(results, p.single)?;
+        let sols = Outcomes::collect(results, p.single, on_error)?;
+        let nan = f64::NAN;
         Ok(JacobianResult {
             dx_dp: array(
                 py,
-                sols.iter()
-                    .flat_map(|s| row_major(&s.dx_dp, 3 * n, 3 * n))
-                    .collect(),
+                sols.gather(9 * n * n, nan, |s| row_major(&s.dx_dp, 3 * n, 3 * n)),
                 p.shape(&[3 * n, 3 * n]),
             )?,
             dx_df: array(
                 py,
-                sols.iter()
-                    .flat_map(|s| row_major(&s.dx_df, 3 * n, 3))
-                    .collect(),
+                sols.gather(9 * n, nan, |s| row_major(&s.dx_df, 3 * n, 3)),
                 p.shape(&[3 * n, 3]),
             )?,
             tracked: array(
                 py,
-                flatten(
-                    sols.iter().flat_map(|s| s.tracked_world_m.iter().copied()),
-                    1.0,
-                ),
+                sols.gather(3 * n, nan, |s| {
+                    flatten(s.tracked_world_m.iter().copied(), 1.0)
+                }),
                 p.shape(&[n, 3]),
             )?,
             q: array(
                 py,
-                flatten(sols.iter().flat_map(|s| s.q.iter().copied()), 1.0),
+                sols.gather(3 * n, nan, |s| flatten(s.q.iter().copied(), 1.0)),
                 p.shape(&[n, 3]),
             )?,
-            force_module,
+            force_module: force_module.into_pyobject(py)?.into_any().unbind(),
+            ok: sols.ok(py)?,
+            errors: sols.errors(py)?,
         })
     }
 
@@ -864,6 +906,12 @@ impl PyArm {
     }
 }
 
+/// Rebuilds a pickled `Arm` from its description's TOML text (what `Arm.__reduce__` names).
+#[pyfunction]
+pub fn _arm_from_toml(text: &str) -> PyResult<PyArm> {
+    PyArm::from_toml_text(text, "pickled robot description")
+}
+
 /// The entries of a `rows × cols` matrix in row-major order (NumPy's; the library's matrices
 /// are column-major).
 fn row_major<M: std::ops::Index<(usize, usize), Output = f64>>(
@@ -897,69 +945,53 @@ fn module_pressures(
 /// The arrays of a [`BoundedResult`]; positions times `out_scale` (m → the call's units).
 fn bounded_result(
     py: Python<'_>,
-    sols: &[BoundedSolution],
+    sols: &Outcomes<BoundedSolution>,
     modules: &[usize],
     n: usize,
-    single: bool,
     out_scale: f64,
 ) -> PyResult<BoundedResult> {
-    let shape = |trailing: &[usize]| {
-        let mut s = if single { vec![] } else { vec![sols.len()] };
-        s.extend_from_slice(trailing);
-        s
-    };
-    let residual: Vec<f64> = sols
-        .iter()
-        .flat_map(|s| {
-            modules
-                .iter()
-                .map(move |&m| s.residual_m[m].unwrap_or(0.0) * out_scale)
-        })
-        .collect();
-    let active: Vec<i8> = sols
-        .iter()
-        .flat_map(|s| s.active.iter().flatten())
-        .map(|a| match a {
-            ActiveBound::Lower => -1,
-            ActiveBound::Free => 0,
-            ActiveBound::Upper => 1,
-        })
-        .collect();
-    let termination: Vec<String> = sols.iter().map(|s| s.termination.to_string()).collect();
-    let termination = if single {
-        termination[0]
-            .clone()
-            .into_pyobject(py)?
-            .into_any()
-            .unbind()
-    } else {
-        termination.into_pyobject(py)?.into_any().unbind()
-    };
+    let shape = |trailing: &[usize]| sols.shape(trailing);
+    let nan = f64::NAN;
+    let residual = sols.gather(modules.len(), nan, |s| {
+        modules
+            .iter()
+            .map(|&m| s.residual_m[m].unwrap_or(0.0) * out_scale)
+            .collect::<Vec<_>>()
+    });
+    let active: Vec<i8> = sols.gather(3 * n, 0, |s| {
+        s.active
+            .iter()
+            .flatten()
+            .map(|a| match a {
+                ActiveBound::Lower => -1,
+                ActiveBound::Free => 0,
+                ActiveBound::Upper => 1,
+            })
+            .collect::<Vec<_>>()
+    });
     Ok(BoundedResult {
         pressures: array(
             py,
-            flatten(
-                sols.iter().flat_map(|s| s.pressures_pa.iter().copied()),
-                1.0,
-            ),
+            sols.gather(3 * n, nan, |s| flatten(s.pressures_pa.iter().copied(), 1.0)),
             shape(&[n, 3]),
         )?,
         achieved: array(
             py,
-            flatten(
-                sols.iter().flat_map(|s| s.tracked_world_m.iter().copied()),
-                out_scale,
-            ),
+            sols.gather(3 * n, nan, |s| {
+                flatten(s.tracked_world_m.iter().copied(), out_scale)
+            }),
             shape(&[n, 3]),
         )?,
         residual: array(py, residual, shape(&[modules.len()]))?,
         active: array(py, active, shape(&[n, 3]))?,
         q: array(
             py,
-            flatten(sols.iter().flat_map(|s| s.q.iter().copied()), 1.0),
+            sols.gather(3 * n, nan, |s| flatten(s.q.iter().copied(), 1.0)),
             shape(&[n, 3]),
         )?,
-        converged: array(py, sols.iter().map(|s| s.converged).collect(), shape(&[]))?,
-        termination,
+        converged: array(py, sols.gather(1, false, |s| [s.converged]), shape(&[]))?,
+        termination: sols.strings(py, "failed", |s| s.termination.to_string())?,
+        ok: sols.ok(py)?,
+        errors: sols.errors(py)?,
     })
 }

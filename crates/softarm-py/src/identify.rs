@@ -10,58 +10,45 @@ use softarm::RobotSpec;
 
 use crate::arrays::{array, triples};
 use crate::errors;
+use crate::pickle::result_class;
 
-/// Result of `Arm.identify`.
-#[pyclass(frozen, module = "softarm")]
-pub struct IdentifyResult {
-    /// The fitted robot (an `Arm`).
-    #[pyo3(get)]
-    pub arm: Py<PyAny>,
-    /// One dict per fitted parameter: name, start, value, std_error, lower, upper, at_bound
-    /// (values in the description's units: kPa, deg, mm, g).
-    #[pyo3(get)]
-    pub parameters: Py<PyAny>,
-    /// Correlation matrix of the estimates, float64 (n_parameters, n_parameters).
-    #[pyo3(get)]
-    pub correlation: Py<PyAny>,
-    /// Residuals at the solution (model − measured), float64 (n_train, n_modules, 3), in kPa
-    /// (pressure objective) or mm (position objective).
-    #[pyo3(get)]
-    pub residuals: Py<PyAny>,
-    /// Train trial ids, in order.
-    #[pyo3(get)]
-    pub train_trials: Vec<String>,
-    /// "pressure" or "position".
-    #[pyo3(get)]
-    pub objective: String,
-    /// Root-mean-square residual at the start and at the solution (objective unit).
-    #[pyo3(get)]
-    pub start_rms: f64,
-    /// Root-mean-square residual at the solution (objective unit).
-    #[pyo3(get)]
-    pub rms: f64,
-    /// The solver met a convergence criterion.
-    #[pyo3(get)]
-    pub converged: bool,
-    /// Why the solver stopped.
-    #[pyo3(get)]
-    pub termination: String,
-    /// Solver steps.
-    #[pyo3(get)]
-    pub iterations: usize,
-}
-
-#[pymethods]
-impl IdentifyResult {
-    fn __repr__(&self) -> String {
-        format!(
-            "IdentifyResult(objective={:?}, converged={}, rms {:.6} -> {:.6}, {} trials)",
-            self.objective,
-            if self.converged { "True" } else { "False" },
-            self.start_rms,
-            self.rms,
-            self.train_trials.len()
-        )
+result_class! {
+    /// Result of `Arm.identify`.
+    IdentifyResult {
+        /// The fitted robot (an `Arm`).
+        arm,
+        /// One dict per fitted parameter: name, start, value, std_error, lower, upper, at_bound
+        /// (values in the description's units: kPa, deg, mm, g).
+        parameters,
+        /// Correlation matrix of the estimates, float64 (n_parameters, n_parameters).
+        correlation,
+        /// Residuals at the solution (model − measured), float64 (n_train, n_modules, 3), in
+        /// kPa (pressure objective) or mm (position objective).
+        residuals,
+        /// Train trial ids, in order (a list of str).
+        train_trials,
+        /// "pressure" or "position".
+        objective,
+        /// Root-mean-square residual at the start (objective unit).
+        start_rms,
+        /// Root-mean-square residual at the solution (objective unit).
+        rms,
+        /// The solver met a convergence criterion (a bool).
+        converged,
+        /// Why the solver stopped (a str).
+        termination,
+        /// Solver steps (an int).
+        iterations,
+    }
+    repr(me, py) {
+        Ok(format!(
+            "IdentifyResult(objective={}, converged={}, rms {:.6} -> {:.6}, {} trials)",
+            me.objective.bind(py).repr()?,
+            me.converged.bind(py).repr()?,
+            me.start_rms.bind(py).extract::<f64>()?,
+            me.rms.bind(py).extract::<f64>()?,
+            me.train_trials.bind(py).len()?
+        ))
     }
 }
 
@@ -228,15 +215,23 @@ pub fn run(
             vec![n, n],
         )?,
         residuals: array(py, residuals, vec![fit.residuals.len(), n_modules, 3])?,
-        train_trials: fit.train_trials.clone(),
-        objective: match fit.objective {
-            Objective::Pressure => "pressure".into(),
-            Objective::Position => "position".into(),
-        },
-        start_rms: fit.start_rms,
-        rms: fit.rms,
-        converged: fit.converged(),
-        termination: fit.termination.to_string(),
-        iterations: fit.iterations,
+        train_trials: object(py, fit.train_trials.clone())?,
+        objective: object(
+            py,
+            match fit.objective {
+                Objective::Pressure => "pressure",
+                Objective::Position => "position",
+            },
+        )?,
+        start_rms: object(py, fit.start_rms)?,
+        rms: object(py, fit.rms)?,
+        converged: object(py, fit.converged())?,
+        termination: object(py, fit.termination.to_string())?,
+        iterations: object(py, fit.iterations)?,
     })
+}
+
+/// A Rust value as a Python object.
+fn object<'py, T: IntoPyObject<'py>>(py: Python<'py>, value: T) -> PyResult<Py<PyAny>> {
+    pyo3::IntoPyObjectExt::into_py_any(value, py)
 }

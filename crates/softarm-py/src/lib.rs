@@ -16,6 +16,8 @@ mod arrays;
 mod errors;
 mod identify;
 mod loads;
+mod outcomes;
+mod pickle;
 mod results;
 
 /// Names of the built-in robot descriptions (for `Arm.builtin`).
@@ -29,6 +31,7 @@ fn builtin_names() -> Vec<&'static str> {
 fn _softarm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(builtin_names, m)?)?;
+    m.add_function(wrap_pyfunction!(arm::_arm_from_toml, m)?)?;
     m.add_class::<arm::PyArm>()?;
     m.add_class::<results::InverseResult>()?;
     m.add_class::<results::ForwardResult>()?;
