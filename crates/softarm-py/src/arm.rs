@@ -17,6 +17,7 @@ use crate::outcomes::{OnError, Outcomes};
 use crate::results::{
     BoundedResult, EnergyResult, ForwardResult, InverseResult, JacobianResult, WorkspaceResult,
 };
+use crate::threads;
 
 /// Batches smaller than this run on the calling thread: handing a few poses to the thread pool
 /// costs more than computing them.
@@ -24,7 +25,7 @@ const PARALLEL_MIN_POSES: usize = 32;
 
 /// `f(i)` for every pose i, with the GIL released, in parallel for large batches.
 fn map_poses<T: Send>(py: Python<'_>, poses: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
-    py.detach(|| {
+    threads::detached(py, || {
         if poses < PARALLEL_MIN_POSES {
             (0..poses).map(&f).collect()
         } else {
@@ -227,10 +228,7 @@ impl PyArm {
 
     /// Pickling (also `copy.deepcopy`, multiprocessing, Dask): an `Arm` travels as its
     /// description's TOML text and is rebuilt (validated again) by `Arm.from_toml`.
-    fn __reduce__<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
         let rebuild = py.import("softarm._softarm")?.getattr("_arm_from_toml")?;
         Ok((rebuild, (self.toml_text(),)))
     }
@@ -394,7 +392,11 @@ impl PyArm {
                 sols.gather(3 * n, nan, |s| flatten(s.q.iter().copied(), 1.0)),
                 p.shape(&[n, 3]),
             )?,
-            converged: array(py, sols.gather(1, false, |s| [s.converged]), per_pose.clone())?,
+            converged: array(
+                py,
+                sols.gather(1, false, |s| [s.converged]),
+                per_pose.clone(),
+            )?,
             iterations: array(
                 py,
                 sols.gather(1, -1, |s| [s.iterations as i64]),
@@ -771,8 +773,7 @@ impl PyArm {
             })
             .collect();
         let arm = &self.arm;
-        let sols = py
-            .detach(|| arm.track_path(&steps, loads.pose(0), &options))
+        let sols = threads::detached(py, || arm.track_path(&steps, loads.pose(0), &options))
             .map_err(|e| errors::value(e.to_string()))?;
         let modules: Vec<usize> = (0..n).collect();
         let sols = Outcomes::collect(
@@ -879,8 +880,7 @@ impl PyArm {
         }
         let loads = batch_loads(loads, self.arm.robot(), 1, true)?;
         let arm = &self.arm;
-        let points = py
-            .detach(|| arm.workspace(samples, loads.pose(0)))
+        let points = threads::detached(py, || arm.workspace(samples, loads.pose(0)))
             .map_err(|e| errors::value(e.to_string()))?;
         let shape = vec![points.len(), n, 3];
         Ok(WorkspaceResult {

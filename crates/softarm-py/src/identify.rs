@@ -11,6 +11,7 @@ use softarm::RobotSpec;
 use crate::arrays::{array, triples};
 use crate::errors;
 use crate::pickle::result_class;
+use crate::threads;
 
 result_class! {
     /// Result of `Arm.identify`.
@@ -183,7 +184,7 @@ pub fn run(
         ..IdentifyOptions::default()
     };
     options.lm.max_iterations = max_iterations;
-    let result: Result<Identification, String> = py.detach(|| {
+    let result: Result<Identification, String> = threads::detached(py, || {
         let train = train_indices(&data, &selection).map_err(|e| e.to_string())?;
         identify(spec, &data, &train, &requests, &options).map_err(|e| e.to_string())
     });

@@ -19,6 +19,7 @@ mod loads;
 mod outcomes;
 mod pickle;
 mod results;
+mod threads;
 
 /// Names of the built-in robot descriptions (for `Arm.builtin`).
 #[pyfunction]

@@ -135,7 +135,11 @@ impl<T> Outcomes<T> {
     /// The `errors`: a list of str or None per pose (a str or None for a single-pose input).
     pub fn errors(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         if self.single {
-            Ok(self.errors[0].clone().into_pyobject(py)?.into_any().unbind())
+            Ok(self.errors[0]
+                .clone()
+                .into_pyobject(py)?
+                .into_any()
+                .unbind())
         } else {
             Ok(self.errors.clone().into_pyobject(py)?.into_any().unbind())
         }

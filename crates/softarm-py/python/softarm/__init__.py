@@ -14,7 +14,13 @@ except robot descriptions (unit-suffixed keys such as ``length_mm``) and calls t
 ((2, 3), True)
 
 A batch is an array ``(n_poses, n_modules, 3)``; it is computed in parallel with the GIL
-released.
+released. The batch methods take ``on_error="raise"`` (the default: the first failing pose
+raises ValueError) or ``on_error="nan"`` (failed poses give NaN rows; the result's ``ok`` mask
+and ``errors`` messages say which and why).
+
+``Arm`` and every result pickle (an ``Arm`` as its description's TOML text) and deep-copy, so
+they can be sent to ``multiprocessing``, ``concurrent.futures`` or Dask; ``softarm.sweep`` maps
+an evaluation over many designs or pose chunks, serially or on a Dask cluster.
 """
 
 from ._softarm import (
@@ -29,6 +35,7 @@ from ._softarm import (
     __version__,
     builtin_names,
 )
+from ._sweep import sweep
 
 __all__ = [
     "Arm",
@@ -41,4 +48,5 @@ __all__ = [
     "WorkspaceResult",
     "__version__",
     "builtin_names",
+    "sweep",
 ]
