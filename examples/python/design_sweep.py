@@ -14,12 +14,12 @@ The design is module 1 of the built-in "stiff-flop-2016" arm with a smaller cham
 radius 2.5 mm, outer 3.5 mm) whose axis radius r_C and braid angle γ0 are swept. Each design is
 scored by two numbers:
 
-* **workspace volume** [mm³]: the tracked point X(p) of the module over its pressure box
-  [0, p_max]³. The map p → X is one-to-one there (three chambers at 120°: two bending
-  directions and an elongation), so the volume of the reachable region is ∫ |det dX/dp| dp,
-  computed by the midpoint rule on a samples³ grid of pressures with the exact equilibrium
-  Jacobians of `Arm.jacobian` (m/Pa). A pose whose forward statics fails is left out of the
-  mean (on_error="nan").
+* **workspace volume** [mm³]: the region the tracked point X(p) sweeps over the pressure box
+  [0, p_max]³. Three chambers at 120° give two bending directions and an elongation, so the
+  map p → X is one-to-one and the volume is that of the image of the box: the box is cut
+  into samples³ cells, forward statics (`on_error="nan"`) maps their corners, and each cell's
+  image is measured as six tetrahedra. Cells with a corner that failed or did not converge
+  are left out.
 * **pressure for a 30° bend** [kPa]: channel 1 alone is raised from 0 to p_max (forward statics
   at 41 pressures) and the pressure at which the bend angle θ = √(Θx² + Θz²) reaches 30° is
   interpolated; NaN when p_max does not reach it.
@@ -60,17 +60,38 @@ def design(axis_radius_mm, braid_angle_deg):
     }
 
 
+# The six tetrahedra of a cube (corner k = 4 i + 2 j + l for offsets i, j, l), all sharing the
+# diagonal from corner 0 to corner 7.
+CUBE_TETRAHEDRA = [(0, 1, 3, 7), (0, 3, 2, 7), (0, 2, 6, 7), (0, 6, 4, 7), (0, 4, 5, 7), (0, 5, 1, 7)]
+
+
+def image_volume(points, usable):
+    """Volume [mm³] of the image of a grid of cells: the sum over cells of the volumes of the
+    six tetrahedra of each cell's image (points (n+1, n+1, n+1, 3), mm). Cells with a corner
+    whose solve failed or did not converge are left out."""
+    n = points.shape[0] - 1
+    offsets = [(i, j, k) for i in (0, 1) for j in (0, 1) for k in (0, 1)]
+    corner = [points[i : i + n, j : j + n, k : k + n] for i, j, k in offsets]
+    ok = np.logical_and.reduce([usable[i : i + n, j : j + n, k : k + n] for i, j, k in offsets])
+    total = np.zeros(ok.shape)
+    for a, b, c, d in CUBE_TETRAHEDRA:
+        edges = np.stack([corner[b] - corner[a], corner[c] - corner[a], corner[d] - corner[a]], axis=-1)
+        total += np.abs(np.linalg.det(np.where(ok[..., None, None], edges, 0.0))) / 6.0
+    return float(total[ok].sum()) if ok.any() else float("nan")
+
+
 def evaluate(description, samples=6):
     """Scores of one design: {"volume_mm3": float, "pressure_kpa": float}."""
     arm = softarm.Arm.from_dict(description)
     p_max = float(arm.max_pressures[0])
 
-    # Workspace volume: midpoint rule for ∫ |det dX/dp| dp over [0, p_max]³.
-    mid = (np.arange(samples) + 0.5) / samples * p_max
-    grid = np.stack(np.meshgrid(mid, mid, mid, indexing="ij"), axis=-1).reshape(-1, 1, 3)
-    jac = arm.jacobian(grid, on_error="nan")
-    det = np.abs(np.linalg.det(jac.dx_dp[jac.ok]))  # m³/Pa³, one 3×3 block per pose
-    volume_mm3 = float(det.mean() * p_max**3 * 1e9) if det.size else float("nan")
+    # Workspace volume: the images of the cells of a samples³ grid over the pressure box.
+    corners = np.linspace(0.0, p_max, samples + 1)
+    grid = np.stack(np.meshgrid(corners, corners, corners, indexing="ij"), axis=-1)
+    fwd = arm.forward_statics(grid.reshape(-1, 1, 3), on_error="nan")
+    points = fwd.tracked[:, 0, :].reshape(samples + 1, samples + 1, samples + 1, 3) * 1e3  # mm
+    usable = (fwd.ok & fwd.converged).reshape(samples + 1, samples + 1, samples + 1)
+    volume_mm3 = image_volume(points, usable)
 
     # Pressure of channel 1 for the target bend.
     p1 = np.linspace(0.0, p_max, BEND_STEPS)
@@ -167,14 +188,21 @@ def main():
         print("matplotlib is not installed: no figure (pip install matplotlib)")
         return
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), constrained_layout=True)
-    extent = [args.angles[0], args.angles[-1], args.radii[0], args.radii[-1]]
+    def edges(values):  # cell edges around grid values (for imshow's extent)
+        step = values[1] - values[0] if len(values) > 1 else 1.0
+        return values[0] - step / 2, values[-1] + step / 2
+
+    extent = [*edges(args.angles), *edges(args.radii)]
+    from matplotlib.colors import LogNorm
+
     panels = [
-        ("volume_mm3", "reachable workspace volume [mm³]", "viridis"),
-        ("pressure_kpa", f"channel-1 pressure for a {TARGET_BEND_DEG:g}° bend [kPa]", "magma_r"),
+        ("volume_mm3", "reachable workspace volume [mm³] (log scale)", "viridis", LogNorm()),
+        ("pressure_kpa", f"channel-1 pressure for a {TARGET_BEND_DEG:g}° bend [kPa] (blank: > p_max)", "magma_r", None),
     ]
-    for ax, (key, title, cmap) in zip(axes, panels):
+    for ax, (key, title, cmap, norm) in zip(axes, panels):
         image = ax.imshow(
-            scores[key], origin="lower", aspect="auto", extent=extent, cmap=cmap, interpolation="nearest"
+            scores[key], origin="lower", aspect="auto", extent=extent, cmap=cmap, norm=norm,
+            interpolation="nearest",
         )
         fig.colorbar(image, ax=ax)
         ax.set_xlabel("braid angle γ0 [deg]")

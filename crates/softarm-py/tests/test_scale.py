@@ -302,6 +302,7 @@ def load_example():
     path = REPO / "examples" / "python" / "design_sweep.py"
     spec = importlib.util.spec_from_file_location("design_sweep", path)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
     spec.loader.exec_module(module)
     return module
 
@@ -353,8 +354,8 @@ def test_sweep_on_a_two_worker_local_cluster_equals_a_serial_run(dask_client):
 def test_design_sweep_example_on_a_local_cluster_equals_serial(dask_client):
     example = load_example()
     radii, angles = [6.0, 8.0], [75.0, 85.0]
-    serial = example.run_sweep(radii, angles, samples=24, client=None)
-    remote = example.run_sweep(radii, angles, samples=24, client=dask_client)
+    serial = example.run_sweep(radii, angles, samples=4, client=None)
+    remote = example.run_sweep(radii, angles, samples=4, client=dask_client)
     assert serial.keys() == remote.keys()
     for key in serial:
         assert serial[key].tobytes() == remote[key].tobytes(), key

@@ -3,6 +3,10 @@
 Units: SI (m, Pa gauge, N, N·m, J, rad); positions in "mm" where a call says ``units="mm"``.
 Batch arrays have shape (n_poses, n_modules, 3); a single pose (n_modules, 3) gives results
 without the leading pose axis.
+
+Every class pickles and deep-copies (an Arm as its description's TOML text) and compares equal
+field by field (arrays by dtype, shape and value, NaN equal to NaN). Result constructors take
+the fields in attribute order; they exist for unpickling: results come from Arm's methods.
 """
 
 from os import PathLike
@@ -14,6 +18,9 @@ from numpy.typing import ArrayLike, NDArray
 __version__: str
 
 Units = Literal["m", "mm"]
+OnError = Literal["raise", "nan"]
+"""What a batch does with a failing pose: "raise" (ValueError for the first one, by index) or
+"nan" (NaN rows for it; the result's ok mask and errors messages say which and why)."""
 Loads = Mapping[str, ArrayLike]
 """{"forces": N, "moments": N·m, "points": m}: world-frame forces and moments on each module,
 each force acting at its point in the module's tip frame (without "points": the robot's
@@ -22,6 +29,9 @@ load_point_mm, the tip by default), each of shape (n_modules, 3) (the same for e
 
 def builtin_names() -> List[str]:
     """Names of the built-in robot descriptions (for Arm.builtin)."""
+
+def _arm_from_toml(text: str) -> "Arm":
+    """Rebuilds a pickled Arm (what Arm.__reduce__ names)."""
 
 class InverseResult:
     """Result of Arm.inverse_statics."""
@@ -35,6 +45,13 @@ class InverseResult:
     @property
     def q(self) -> NDArray[np.float64]:
         """Configuration (Θx rad, Θz rad, l m) of each module: (n_poses, n_modules, 3)."""
+    @property
+    def ok(self) -> NDArray[np.bool_]:
+        """The pose was computed: (n_poses,) (all True unless on_error="nan")."""
+    @property
+    def errors(self) -> Union[List[Optional[str]], Optional[str]]:
+        """Why each pose failed (the library's message), None where it did not."""
+    def __eq__(self, other: object) -> bool: ...
 
 class ForwardResult:
     """Result of Arm.forward_statics."""
@@ -62,7 +79,15 @@ class ForwardResult:
         """Smallest stiffness eigenvalue in channel-length coordinates, N/m (< 0: unstable)."""
     @property
     def termination(self) -> Union[List[str], str]:
-        """Why the solver stopped, per pose ("converged", "iteration limit reached", ...)."""
+        """Why the solver stopped, per pose ("converged", "iteration limit reached", ...;
+        "failed" for a pose of on_error="nan" that failed)."""
+    @property
+    def ok(self) -> NDArray[np.bool_]:
+        """The pose was computed: (n_poses,) (all True unless on_error="nan")."""
+    @property
+    def errors(self) -> Union[List[Optional[str]], Optional[str]]:
+        """Why each pose failed (the library's message), None where it did not."""
+    def __eq__(self, other: object) -> bool: ...
 
 class IdentifyResult:
     """Result of Arm.identify."""
@@ -100,6 +125,7 @@ class IdentifyResult:
     @property
     def iterations(self) -> int:
         """Solver steps."""
+    def __eq__(self, other: object) -> bool: ...
 
 class EnergyResult:
     """Result of Arm.energy (modules with fewer chambers are padded with NaN)."""
@@ -119,6 +145,13 @@ class EnergyResult:
     @property
     def potential(self) -> NDArray[np.float64]:
         """Total potential Π = Σ (W_S + Σ W_C − Σ p v_C) + V, J: (n_poses,)."""
+    @property
+    def ok(self) -> NDArray[np.bool_]:
+        """The pose was computed: (n_poses,) (all True unless on_error="nan")."""
+    @property
+    def errors(self) -> Union[List[Optional[str]], Optional[str]]:
+        """Why each pose failed (the library's message), None where it did not."""
+    def __eq__(self, other: object) -> bool: ...
 
 class BoundedResult:
     """Result of Arm.inverse_statics_bounded and Arm.track (k = number of targeted modules)."""
@@ -143,7 +176,14 @@ class BoundedResult:
         """The solver met its conditions: (n_poses,)."""
     @property
     def termination(self) -> Union[List[str], str]:
-        """Why the solver stopped, per pose ("exact", "reached", "nearest", ...)."""
+        """Why the solver stopped, per pose ("exact", "reached", "nearest", ...; "failed")."""
+    @property
+    def ok(self) -> NDArray[np.bool_]:
+        """The pose was computed: (n_poses,) (all True unless on_error="nan")."""
+    @property
+    def errors(self) -> Union[List[Optional[str]], Optional[str]]:
+        """Why each pose failed (the library's message), None where it did not."""
+    def __eq__(self, other: object) -> bool: ...
 
 class JacobianResult:
     """Result of Arm.jacobian: exact derivatives of the equilibrium."""
@@ -163,6 +203,13 @@ class JacobianResult:
     @property
     def force_module(self) -> int:
         """Module (from 0) whose tip the force of dx_df acts on."""
+    @property
+    def ok(self) -> NDArray[np.bool_]:
+        """The pose was computed: (n_poses,) (all True unless on_error="nan")."""
+    @property
+    def errors(self) -> Union[List[Optional[str]], Optional[str]]:
+        """Why each pose failed (the library's message), None where it did not."""
+    def __eq__(self, other: object) -> bool: ...
 
 class WorkspaceResult:
     """Result of Arm.workspace (samples whose forward statics fails are left out)."""
@@ -173,12 +220,20 @@ class WorkspaceResult:
     @property
     def tracked(self) -> NDArray[np.float64]:
         """Tracked points of the equilibria, m: (n_samples, n_modules, 3)."""
+    def __eq__(self, other: object) -> bool: ...
 
 class Arm:
     """A soft continuum arm (validated robot description) ready for statics.
 
     Bad input raises ValueError with the library's message; a failing pose of a batch is
-    named by its index ("pose 17: ...").
+    named by its index ("pose 17: ..."), or, with on_error="nan", gets NaN rows. Pickles as
+    its description (TOML text); two arms are equal when their descriptions are.
+
+    A description (TOML file, text or dict) has the keys of the repository's README "Robot
+    description" section, among them per module the body material:
+    ``material = {"model": "yeoh", "c2_kpa": ..., "c3_kpa": ...}`` (default neo-Hookean, E in
+    youngs_modulus_kpa), ``min_pressure_kpa``/``max_pressure_kpa`` (bounds of the bounded
+    inverse), ``tracked_point_mm`` and ``load_point_mm``.
     """
 
     @staticmethod
@@ -212,16 +267,21 @@ class Arm:
     @property
     def warnings(self) -> List[str]:
         """Non-fatal findings of validation."""
+    def __eq__(self, other: object) -> bool: ...
+    def __reduce__(self) -> Tuple[Any, Tuple[str]]: ...
     def inverse_statics(
         self,
         tips: ArrayLike,
         units: Units = "m",
         loads: Optional[Loads] = None,
+        on_error: OnError = "raise",
     ) -> InverseResult:
         """Channel pressures (Pa) holding each module's tracked point at `tips` (world, `units`).
 
-        tips: (n_poses, n_modules, 3) or (n_modules, 3). Raises ValueError for a bad shape,
-        NaN, or a pose that cannot be reached or lies outside the model's domain.
+        tips: (n_poses, n_modules, 3) or (n_modules, 3). loads: forces N, moments N·m, points
+        m (tip frame). Raises ValueError for a bad shape, or (on_error="raise") a pose that
+        is not finite, cannot be reached or lies outside the model's domain; with
+        on_error="nan" such poses get NaN rows and ok/errors.
         """
     def forward_statics(
         self,
@@ -231,19 +291,23 @@ class Arm:
         max_iterations: int = 100,
         tolerance: float = 1e-13,
         start: Optional[ArrayLike] = None,
+        on_error: OnError = "raise",
     ) -> ForwardResult:
         """Equilibrium pose under gauge channel pressures (Pa), (n_poses, n_modules, 3).
 
-        `units` is the length unit of the returned positions; `start` an optional start q.
-        Non-convergence is reported in the result; bad input raises ValueError.
+        `units` is the length unit of the returned positions; `start` an optional start q
+        (rad, rad, m); tolerance relative to the force scale E·A. Non-convergence is reported
+        in the result; bad input raises ValueError (on_error="nan": NaN rows, ok/errors).
         """
     def energy(
         self,
         q: ArrayLike,
         pressures: Optional[ArrayLike] = None,
         loads: Optional[Loads] = None,
+        on_error: OnError = "raise",
     ) -> EnergyResult:
-        """Energies (J) and chamber volumes (m³) at configurations q (Θx rad, Θz rad, l m)."""
+        """Energies (J) and chamber volumes (m³) at configurations q (Θx rad, Θz rad, l m),
+        with the gas work of `pressures` (Pa) in the potential."""
     def forward_kinematics(
         self, q: ArrayLike, units: Units = "m"
     ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -275,6 +339,7 @@ class Arm:
         max_step: Optional[float] = None,
         max_iterations: int = 100,
         tolerance: float = 1e-8,
+        on_error: OnError = "raise",
     ) -> BoundedResult:
         """Pressures (Pa) within the bounds whose equilibrium comes closest to `targets`.
 
@@ -303,10 +368,13 @@ class Arm:
         force_module: Optional[int] = None,
         max_iterations: int = 100,
         tolerance: float = 1e-13,
+        on_error: OnError = "raise",
     ) -> JacobianResult:
         """dX/dp (m/Pa) and dX/dF (m/N) at the equilibrium under `pressures` (Pa).
 
-        A pose whose forward statics does not converge raises ValueError (by index).
+        A pose whose forward statics does not converge raises ValueError (by index), or with
+        on_error="nan" gets NaN rows and ok/errors.
         """
     def workspace(self, samples: int, loads: Optional[Loads] = None) -> WorkspaceResult:
-        """Tracked points (m) of `samples` pressure vectors (Pa) sampled within the bounds."""
+        """Tracked points (m) of `samples` pressure vectors (Pa) sampled within the bounds
+        (the box's corners, then a Halton sequence); non-converged samples are left out."""
