@@ -29,6 +29,7 @@ needs a Client (or a scheduler address), and every design travels as a plain dic
 """
 
 import argparse
+import logging
 import copy
 import sys
 import time
@@ -158,7 +159,7 @@ def main():
     elif not args.serial:
         from distributed import Client, LocalCluster
 
-        cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, dashboard_address=None)
+        cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, dashboard_address=None, silence_logs=logging.CRITICAL)
         client = Client(cluster)
     start = time.perf_counter()
     try:

@@ -3,6 +3,7 @@ other processes computes bit for bit what it computes here, batches survive bad 
 on_error="nan", and softarm.sweep on a 2-worker Dask LocalCluster equals a serial run exactly."""
 
 import copy
+import logging
 import importlib.util
 import pickle
 import sys
@@ -313,7 +314,7 @@ def dask_client():
         "distributed", reason="dask.distributed not installed (pip install softarm[dask])"
     )
     cluster = distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.CRITICAL
     )
     client = distributed.Client(cluster)
     yield client
