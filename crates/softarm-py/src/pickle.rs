@@ -101,6 +101,7 @@ macro_rules! result_class {
             /// The fields in the order of the attributes (what unpickling calls; results are
             /// made by the methods of `Arm`).
             #[new]
+            #[allow(clippy::too_many_arguments)]
             fn new($($field: pyo3::Py<pyo3::PyAny>),+) -> Self {
                 Self { $($field),+ }
             }

@@ -369,3 +369,47 @@ def test_design_sweep_example_on_a_local_cluster_equals_serial(dask_client):
     for j in range(2):
         if finite[:, j].all():
             assert pressure[1, j] < pressure[0, j]
+
+
+# --- the description's material model from Python ------------------------------------------
+
+
+def test_the_material_model_is_reachable_from_python(arm):
+    q, tips = poses(arm, 6, seed=13, theta=0.6)
+    d = arm.to_dict()
+
+    def with_material(material):
+        e = copy.deepcopy(d)
+        for m in e["module"]:
+            m["material"] = material
+        return softarm.Arm.from_dict(e)
+
+    neo = arm.inverse_statics(tips).pressures
+    # Yeoh with C2 = C3 = 0 is the neo-Hookean body.
+    zero = with_material({"model": "yeoh", "c2_kpa": 0.0, "c3_kpa": 0.0})
+    np.testing.assert_allclose(zero.inverse_statics(tips).pressures, neo, rtol=1e-12, atol=1e-9)
+    # C2 > 0 stiffens the body at large strain: the same poses need more pressure.
+    yeoh = with_material({"model": "yeoh", "c2_kpa": 0.5, "c3_kpa": 0.0})
+    material = yeoh.to_dict()["module"][0]["material"]
+    assert material["model"] == "yeoh" and material["c2_kpa"] == 0.5 and material.get("c3_kpa", 0.0) == 0.0
+    assert pickle.loads(pickle.dumps(yeoh)) == yeoh and yeoh != arm
+    stiffer = yeoh.inverse_statics(tips).pressures
+    assert np.linalg.norm(stiffer) > np.linalg.norm(neo) * (1 + 1e-4)
+    with pytest.raises(ValueError, match="material"):
+        with_material({"model": "yeoh", "c2_kpa": -1.0, "c3_kpa": -1.0})
+
+
+def test_each_method_has_its_own_docstring_with_units():
+    arm_type = softarm.Arm
+    assert arm_type.forward_kinematics.__doc__.startswith("Forward kinematics")
+    assert "Identification" not in arm_type.forward_kinematics.__doc__
+    assert arm_type.identify.__doc__.startswith("Identification")
+    assert "Forward kinematics" not in arm_type.identify.__doc__
+    for name in ("inverse_statics", "forward_statics", "energy", "inverse_statics_bounded", "jacobian"):
+        doc = getattr(arm_type, name).__doc__
+        assert 'on_error: "raise" (default)' in doc and '"nan"' in doc, name
+    assert "m/Pa" in arm_type.jacobian.__doc__ and "Pa" in arm_type.workspace.__doc__
+    assert "Pa" in arm_type.track.__doc__ and "m/Pa" in arm_type.inverse_statics_bounded.__doc__
+    for cls in (softarm.InverseResult, softarm.ForwardResult, softarm.EnergyResult, softarm.BoundedResult, softarm.JacobianResult):
+        assert "on_error" in cls.ok.__doc__ and "None" in cls.errors.__doc__, cls.__name__
+    assert "Dask" in softarm.sweep.__doc__ and "input order" in softarm.sweep.__doc__

@@ -51,7 +51,6 @@ class InverseResult:
     @property
     def errors(self) -> Union[List[Optional[str]], Optional[str]]:
         """Why each pose failed (the library's message), None where it did not."""
-    def __eq__(self, other: object) -> bool: ...
 
 class ForwardResult:
     """Result of Arm.forward_statics."""
@@ -87,7 +86,6 @@ class ForwardResult:
     @property
     def errors(self) -> Union[List[Optional[str]], Optional[str]]:
         """Why each pose failed (the library's message), None where it did not."""
-    def __eq__(self, other: object) -> bool: ...
 
 class IdentifyResult:
     """Result of Arm.identify."""
@@ -125,7 +123,6 @@ class IdentifyResult:
     @property
     def iterations(self) -> int:
         """Solver steps."""
-    def __eq__(self, other: object) -> bool: ...
 
 class EnergyResult:
     """Result of Arm.energy (modules with fewer chambers are padded with NaN)."""
@@ -151,7 +148,6 @@ class EnergyResult:
     @property
     def errors(self) -> Union[List[Optional[str]], Optional[str]]:
         """Why each pose failed (the library's message), None where it did not."""
-    def __eq__(self, other: object) -> bool: ...
 
 class BoundedResult:
     """Result of Arm.inverse_statics_bounded and Arm.track (k = number of targeted modules)."""
@@ -183,7 +179,6 @@ class BoundedResult:
     @property
     def errors(self) -> Union[List[Optional[str]], Optional[str]]:
         """Why each pose failed (the library's message), None where it did not."""
-    def __eq__(self, other: object) -> bool: ...
 
 class JacobianResult:
     """Result of Arm.jacobian: exact derivatives of the equilibrium."""
@@ -209,7 +204,6 @@ class JacobianResult:
     @property
     def errors(self) -> Union[List[Optional[str]], Optional[str]]:
         """Why each pose failed (the library's message), None where it did not."""
-    def __eq__(self, other: object) -> bool: ...
 
 class WorkspaceResult:
     """Result of Arm.workspace (samples whose forward statics fails are left out)."""
@@ -220,7 +214,6 @@ class WorkspaceResult:
     @property
     def tracked(self) -> NDArray[np.float64]:
         """Tracked points of the equilibria, m: (n_samples, n_modules, 3)."""
-    def __eq__(self, other: object) -> bool: ...
 
 class Arm:
     """A soft continuum arm (validated robot description) ready for statics.
@@ -267,8 +260,6 @@ class Arm:
     @property
     def warnings(self) -> List[str]:
         """Non-fatal findings of validation."""
-    def __eq__(self, other: object) -> bool: ...
-    def __reduce__(self) -> Tuple[Any, Tuple[str]]: ...
     def inverse_statics(
         self,
         tips: ArrayLike,
