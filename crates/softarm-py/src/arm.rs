@@ -227,7 +227,8 @@ impl PyArm {
     }
 
     /// Pickling (also `copy.deepcopy`, multiprocessing, Dask): an `Arm` travels as its
-    /// description's TOML text and is rebuilt (validated again) by `Arm.from_toml`.
+    /// description's TOML text and is rebuilt from it (validated again, as `Arm.from_toml`
+    /// does) by `softarm._softarm._arm_from_toml`.
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
         let rebuild = py.import("softarm._softarm")?.getattr("_arm_from_toml")?;
         Ok((rebuild, (self.toml_text(),)))

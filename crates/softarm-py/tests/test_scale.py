@@ -4,6 +4,7 @@ on_error="nan", and softarm.sweep on a 2-worker Dask LocalCluster equals a seria
 
 import copy
 import logging
+import multiprocessing
 import importlib.util
 import pickle
 import sys
@@ -136,13 +137,18 @@ def _inverse_in_worker(arm_and_tips):
     return arm.inverse_statics(tips), arm.forward_statics(arm.inverse_statics(tips).pressures)
 
 
-def test_an_arm_through_a_process_pool_gives_the_same_results_bit_for_bit(arm):
+@pytest.mark.parametrize("start_method", ["fork", "spawn"])
+def test_an_arm_through_a_process_pool_gives_the_same_results_bit_for_bit(arm, start_method):
     chunks = [poses(arm, 40, seed=s)[1] for s in range(4)]
     module = softarm.Arm.builtin("stiff-flop-module")
-    module_tips = module.forward_statics(np.full((30, 1, 3), 30e3) * [1.0, 0.5, 0.0]).tracked
+    module_tips = module.forward_statics(np.full((40, 1, 3), 30e3) * [1.0, 0.5, 0.0]).tracked
     jobs = [(arm, c) for c in chunks] + [(module, module_tips)]
-    with ProcessPoolExecutor(max_workers=2) as pool:
-        remote = list(pool.map(_inverse_in_worker, jobs))
+    # A batch of ≥ 32 poses here first: the parallel pool exists in this process when it
+    # forks, and the forked workers (batches of 40 poses: parallel too) must not wait on it.
+    arm.inverse_statics(chunks[0])
+    context = multiprocessing.get_context(start_method)
+    with ProcessPoolExecutor(max_workers=2, mp_context=context) as pool:
+        remote = list(pool.map(_inverse_in_worker, jobs, timeout=300))
     for (a, tips), (inv, fwd) in zip(jobs, remote):
         assert_same(inv, a.inverse_statics(tips))
         assert_same(fwd, a.forward_statics(a.inverse_statics(tips).pressures))
