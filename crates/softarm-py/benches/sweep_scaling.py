@@ -86,7 +86,11 @@ def main():
         serial_s = min(serial_s, time.perf_counter() - start)
 
     with LocalCluster(
-        n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.CRITICAL
+        n_workers=args.workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=logging.CRITICAL,
     ) as cluster, Client(cluster) as client:
         softarm.sweep(items[: 2 * args.workers], evaluate, client)  # warm-up: imports
         dask_s, remote = np.inf, None

@@ -320,7 +320,11 @@ def dask_client():
         "distributed", reason="dask.distributed not installed (pip install softarm[dask])"
     )
     cluster = distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.CRITICAL
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=logging.CRITICAL,
     )
     client = distributed.Client(cluster)
     yield client
