@@ -242,6 +242,15 @@ impl PyArm {
             .is_ok_and(|other| other.get().spec == self.spec)
     }
 
+    /// A hash consistent with `==` (an `Arm` is immutable): that of its description's TOML
+    /// text.
+    fn __hash__(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let mut hasher = std::collections::hash_map::DefaultHasher::new();
+        self.toml_text().hash(&mut hasher);
+        hasher.finish()
+    }
+
     /// Inverse statics: the channel pressures that hold each module's tracked point (its tip
     /// unless the description sets tracked_point_mm) at the given world positions, under
     /// gravity, tip bodies and the optional tip loads.

@@ -82,6 +82,10 @@ def test_arm_pickles_and_deep_copies_to_an_equal_arm():
             assert again == arm and again.to_dict() == arm.to_dict()
             assert again.name == arm.name and again.warnings == arm.warnings
     assert softarm.Arm.builtin("stiff-flop-2016") != softarm.Arm.builtin("stiff-flop-module")
+    # Hashable, consistently with ==: a set of arms holds each robot once.
+    arms = {softarm.Arm.builtin(n) for n in softarm.builtin_names() * 2}
+    assert len(arms) == 2
+    assert hash(pickle.loads(pickle.dumps(arm))) == hash(arm)
     assert softarm.Arm.builtin("stiff-flop-2016") != "stiff-flop-2016"
     # An edited description is a different arm, and pickles as itself.
     d = softarm.Arm.builtin("stiff-flop-2016").to_dict()
