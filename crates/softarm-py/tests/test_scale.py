@@ -141,6 +141,9 @@ def _inverse_in_worker(arm_and_tips):
     return arm.inverse_statics(tips), arm.forward_statics(arm.inverse_statics(tips).pressures)
 
 
+# Python ≥ 3.12 warns that forking a multi-threaded process may deadlock the child: exactly the
+# case this test shows handled.
+@pytest.mark.filterwarnings("ignore:This process .* is multi-threaded:DeprecationWarning")
 @pytest.mark.parametrize("start_method", ["fork", "spawn"])
 def test_an_arm_through_a_process_pool_gives_the_same_results_bit_for_bit(arm, start_method):
     chunks = [poses(arm, 40, seed=s)[1] for s in range(4)]
