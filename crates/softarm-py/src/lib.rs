@@ -16,7 +16,10 @@ mod arrays;
 mod errors;
 mod identify;
 mod loads;
+mod outcomes;
+mod pickle;
 mod results;
+mod threads;
 
 /// Names of the built-in robot descriptions (for `Arm.builtin`).
 #[pyfunction]
@@ -29,6 +32,7 @@ fn builtin_names() -> Vec<&'static str> {
 fn _softarm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(builtin_names, m)?)?;
+    m.add_function(wrap_pyfunction!(arm::_arm_from_toml, m)?)?;
     m.add_class::<arm::PyArm>()?;
     m.add_class::<results::InverseResult>()?;
     m.add_class::<results::ForwardResult>()?;
