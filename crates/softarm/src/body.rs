@@ -126,12 +126,7 @@ impl Body<'_> {
             sec.inverse_hessian(y)
         } else {
             let (value, grad) = sec.inverse_gradient(y);
-            Taylor3 {
-                value,
-                grad,
-                hess: [0.0; 6],
-                order: 1,
-            }
+            Taylor3::first_order(value, grad)
         };
         let (lam, area, m) = (y[0], sec.area_m2(), sec.first_moment_m3());
         let ilam = li * il;

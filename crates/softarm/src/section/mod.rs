@@ -301,12 +301,7 @@ impl Section {
             let y = [lambda1.re(), a[0].re(), a[1].re()];
             let t = if S::NDERIV == 1 {
                 let (value, grad) = self.closed_inverse_gradient(y);
-                Taylor3 {
-                    value,
-                    grad,
-                    hess: [0.0; 6],
-                    order: 1,
-                }
+                Taylor3::first_order(value, grad)
             } else {
                 self.closed_inverse_hessian(y)
             };
@@ -442,6 +437,16 @@ pub struct Taylor3 {
 }
 
 impl Taylor3 {
+    /// A first-order expansion: value and gradient, no Hessian.
+    pub fn first_order(value: f64, grad: [f64; 3]) -> Taylor3 {
+        Taylor3 {
+            value,
+            grad,
+            hess: [0.0; 6],
+            order: 1,
+        }
+    }
+
     /// Lift by the input vector itself: `f + g·δ + ½ δᵀHδ`, `δ = x − x0` (see [`lift`](Self::lift)).
     pub fn lift_vec<S: Scalar>(&self, x: &crate::math::Vec3<S>, x0: [f64; 3]) -> S {
         self.lift(x[0], [x[1], x[2]], x0)
