@@ -2,87 +2,17 @@
 //! the reference vectors of `../shared/vectors/public.json` (≤ 1e-9 relative, as the file
 //! prescribes), and every kind of bad input.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
+mod common;
 
+use std::path::Path;
+use std::process::Output;
+
+use common::{arm, csv_records, examples, softarm, stderr, stdout, temp_dir, write};
 use serde_json::Value;
 use softarm::kinematics::Arc;
-use softarm::statics::Arm;
 use softarm::Robot;
 
 const REL: f64 = 1e-9;
-
-fn softarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_softarm"))
-        .args(args)
-        .output()
-        .expect("running softarm")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// A fresh directory under the system temp dir, unique per test and process; removed on drop.
-struct TempDir(PathBuf);
-
-impl std::ops::Deref for TempDir {
-    type Target = Path;
-    fn deref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn temp_dir(tag: &str) -> TempDir {
-    static COUNTER: AtomicUsize = AtomicUsize::new(0);
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos());
-    let dir = std::env::temp_dir().join(format!(
-        "softarm-cli-test-{tag}-{}-{n}-{nanos}",
-        std::process::id()
-    ));
-    std::fs::create_dir_all(&dir).unwrap();
-    TempDir(dir)
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.to_str().unwrap().to_string()
-}
-
-fn examples(name: &str) -> String {
-    concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/").to_string() + name
-}
-
-/// Rows of a CSV text as maps column → cell.
-fn csv_rows(text: &str) -> Vec<std::collections::HashMap<String, String>> {
-    let mut rdr = csv::Reader::from_reader(text.as_bytes());
-    let headers = rdr.headers().unwrap().clone();
-    rdr.records()
-        .map(|r| {
-            let r = r.unwrap();
-            headers
-                .iter()
-                .zip(r.iter())
-                .map(|(h, c)| (h.to_string(), c.to_string()))
-                .collect()
-        })
-        .collect()
-}
 
 fn num(row: &std::collections::HashMap<String, String>, col: &str) -> f64 {
     row[col]
@@ -158,7 +88,7 @@ fn energy_json_equals_the_library_to_the_last_bit() {
         ] {
             assert!(v.get(key).is_some(), "{key} missing in {text}");
         }
-        let arm = Arm::from_description(Robot::load(robot).unwrap()).unwrap();
+        let arm = arm(robot);
         let q = Arc {
             kappa_per_m: kappa,
             phi_rad: f64::to_radians(phi),
@@ -167,37 +97,17 @@ fn energy_json_equals_the_library_to_the_last_bit() {
         .to_q();
         let e = arm.module_energies(module - 1, &q).unwrap();
         let tag = format!("{robot} module {module} κ {kappa} φ {phi} l {len}");
-        assert_eq!(
-            bits(&json_numbers(&text, "chamber_lengths_m")),
-            bits(&e.chamber_lengths_m),
-            "{tag}"
-        );
-        assert_eq!(
-            bits(&json_numbers(&text, "stretches")),
-            bits(&e.stretches),
-            "{tag}"
-        );
-        assert_eq!(
-            bits(&json_numbers(&text, "w_s_j")),
-            bits(&[e.w_s_j]),
-            "{tag}"
-        );
-        assert_eq!(bits(&json_numbers(&text, "w_c_j")), bits(&e.w_c_j), "{tag}");
-        assert_eq!(
-            bits(&json_numbers(&text, "v_c_m3")),
-            bits(&e.v_c_m3),
-            "{tag}"
-        );
-        assert_eq!(
-            bits(&json_numbers(&text, "dvc_dl_m2")),
-            bits(&e.dvc_dl_m2),
-            "{tag}"
-        );
-        assert_eq!(
-            bits(&json_numbers(&text, "grad_elastic_j_per_m")),
-            bits(&e.grad_elastic_j_per_m),
-            "{tag}"
-        );
+        for (key, want) in [
+            ("chamber_lengths_m", e.chamber_lengths_m.to_vec()),
+            ("stretches", e.stretches.to_vec()),
+            ("w_s_j", vec![e.w_s_j]),
+            ("w_c_j", e.w_c_j.to_vec()),
+            ("v_c_m3", e.v_c_m3.to_vec()),
+            ("dvc_dl_m2", e.dvc_dl_m2.to_vec()),
+            ("grad_elastic_j_per_m", e.grad_elastic_j_per_m.to_vec()),
+        ] {
+            assert_eq!(bits(&json_numbers(&text, key)), bits(&want), "{tag}: {key}");
+        }
     }
 }
 
@@ -229,7 +139,7 @@ fn energy_table_prints_every_quantity() {
     ] {
         assert!(text.contains(what), "{what} missing:\n{text}");
     }
-    let arm = Arm::from_description(Robot::load("stiff-flop-2016").unwrap()).unwrap();
+    let arm = arm("stiff-flop-2016");
     let q = Arc {
         kappa_per_m: 10.0,
         phi_rad: f64::to_radians(-30.0),
@@ -503,7 +413,7 @@ fn inverse_through_the_cli_reproduces_the_reference_vectors() {
         let poses = write(&dir, &format!("{arm}-{section}-poses.csv"), &csv);
         let o = softarm(&["inverse", "--robot", &robot, "--poses", &poses]);
         assert!(o.status.success(), "{arm} {section}: {}", stderr(&o));
-        let rows = csv_rows(&stdout(&o));
+        let rows = csv_records(&stdout(&o));
         for (i, (name, _, want)) in cases.iter().enumerate() {
             for (n, w) in triples(want).iter().enumerate() {
                 let row = rows
@@ -560,7 +470,7 @@ fn forward_through_the_cli_reproduces_the_reference_vectors() {
         let file = write(&dir, &format!("case-{c}.csv"), &csv);
         let o = softarm(&["forward", "--robot", &robot, "--pressures", &file]);
         assert!(o.status.success(), "{}: {}", case["name"], stderr(&o));
-        let rows = csv_rows(&stdout(&o));
+        let rows = csv_records(&stdout(&o));
         for (n, want) in triples(&fwd["world_tip_positions"]).iter().enumerate() {
             let row = &rows[n];
             assert_eq!(row["module"], (n + 1).to_string());
@@ -614,8 +524,8 @@ fn sample_files_round_trip_and_json_matches_csv() {
             "{}",
             stderr(&o)
         );
-        let inv = csv_rows(&std::fs::read_to_string(&out).unwrap());
-        let given = csv_rows(&std::fs::read_to_string(&pressures).unwrap());
+        let inv = csv_records(&std::fs::read_to_string(&out).unwrap());
+        let given = csv_records(&std::fs::read_to_string(&pressures).unwrap());
         assert_eq!(inv.len(), given.len());
         for (got, want) in inv.iter().zip(&given) {
             assert_eq!(got["pose"], want["pose"]);
@@ -653,7 +563,7 @@ fn sample_files_round_trip_and_json_matches_csv() {
         ]);
         assert!(o.status.success(), "{}", stderr(&o));
         let json: Value = serde_json::from_str(&stdout(&o)).unwrap();
-        let poses_rows = csv_rows(&std::fs::read_to_string(&poses).unwrap());
+        let poses_rows = csv_records(&std::fs::read_to_string(&poses).unwrap());
         for (j, p) in json.as_array().unwrap().iter().zip(&poses_rows) {
             assert_eq!(j["converged"], Value::Bool(true));
             assert!(j["iterations"].as_u64().unwrap() > 0);
@@ -681,8 +591,8 @@ fn tip_loads_reach_the_library() {
         &file,
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let row = &csv_rows(&stdout(&o))[0];
-    let arm = Arm::from_description(Robot::load("stiff-flop-module").unwrap()).unwrap();
+    let row = &csv_records(&stdout(&o))[0];
+    let arm = arm("stiff-flop-module");
     // No load-point columns: the force acts at the robot's default load point (this robot:
     // [0, 14.5, 0] mm, the force sensor's far end).
     let wrench = |point: Option<[f64; 3]>| softarm::loads::ModuleWrench {
@@ -713,7 +623,7 @@ fn tip_loads_reach_the_library() {
             "pose,module,p1_kpa,p2_kpa,p3_kpa\n1,1,10,20,30\n",
         ),
     ]);
-    let free = &csv_rows(&stdout(&o))[0];
+    let free = &csv_records(&stdout(&o))[0];
     assert!((num(free, "x_mm") - num(row, "x_mm")).abs() > 1e-3);
     // Inverse of the loaded pose with the same loads gives the pressures back.
     let csv = format!(
@@ -728,7 +638,7 @@ fn tip_loads_reach_the_library() {
         &write(&dir, "x.csv", &csv),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let inv = &csv_rows(&stdout(&o))[0];
+    let inv = &csv_records(&stdout(&o))[0];
     for (col, want) in [("p1_kpa", 10.0), ("p2_kpa", 20.0), ("p3_kpa", 30.0)] {
         assert!((num(inv, col) - want).abs() < 1e-7, "{col} {}", inv[col]);
     }
@@ -746,7 +656,7 @@ fn tip_loads_reach_the_library() {
         ),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let at_tip = &csv_rows(&stdout(&o))[0];
+    let at_tip = &csv_records(&stdout(&o))[0];
     let sol = arm
         .forward_statics(
             &[[10e3, 20e3, 30e3]],
@@ -791,7 +701,7 @@ fn files_larger_than_a_chunk_keep_their_order() {
     let file = write(&dir, "big.csv", &csv);
     let o = softarm(&["inverse", "--robot", "stiff-flop-module", "--poses", &file]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let out = csv_rows(&stdout(&o));
+    let out = csv_records(&stdout(&o));
     assert_eq!(out.len(), n);
     for (i, r) in out.iter().enumerate() {
         assert_eq!(r["pose"], i.to_string());
@@ -905,7 +815,7 @@ fn an_unreachable_pose_is_a_status_row_and_the_run_goes_on() {
     let csv = "pose,module,x_mm,y_mm,z_mm\n1,1,0,-10,0\n1,2,0,10,0\n2,1,0,20,0\n2,2,0,48.2,0\n";
     let (o, _) = inverse_2016(&dir, csv);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    let rows = csv_rows(&stdout(&o));
+    let rows = csv_records(&stdout(&o));
     assert_eq!(rows.len(), 4);
     for r in &rows[..2] {
         assert_eq!(r["feasible"], "false");
@@ -928,7 +838,7 @@ fn an_unreachable_second_module_is_named_module_2() {
     let csv = "pose,module,x_mm,y_mm,z_mm\n1,1,0,20,0\n1,2,0,10,0\n";
     let (o, _) = inverse_2016(&dir, csv);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    let rows = csv_rows(&stdout(&o));
+    let rows = csv_records(&stdout(&o));
     assert_eq!(rows.len(), 2);
     for r in &rows {
         assert!(r["status"].starts_with("module 2: θ = "), "{}", r["status"]);
@@ -954,7 +864,7 @@ fn a_forward_solve_that_does_not_converge_is_a_status_row_with_exit_1() {
     ]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     // The run is complete: the output is written, every pose has its rows.
-    let rows = csv_rows(&std::fs::read_to_string(&out).unwrap());
+    let rows = csv_records(&std::fs::read_to_string(&out).unwrap());
     assert_eq!(rows.len(), 4);
     for r in &rows[..2] {
         assert_eq!(r["converged"], "false");
@@ -990,7 +900,7 @@ fn unstable_equilibria_are_flagged_but_converged() {
         &file,
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let rows = csv_rows(&stdout(&o));
+    let rows = csv_records(&stdout(&o));
     for r in &rows[..2] {
         assert_eq!(r["converged"], "true");
         assert!(num(r, "min_eigenvalue") < 0.0);
@@ -1015,7 +925,7 @@ fn infeasible_poses_are_not_failures() {
     let csv = "pose,module,x_mm,y_mm,z_mm\n1,1,0,15,0\n1,2,0,35,0\n";
     let (o, _) = inverse_2016(&dir, csv);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let rows = csv_rows(&stdout(&o));
+    let rows = csv_records(&stdout(&o));
     assert_eq!(rows[0]["feasible"], "false");
     assert!(rows[0]["status"].contains("< 0"), "{}", rows[0]["status"]);
     // The status names each channel below 0 with its pressure in kPa to four decimals.

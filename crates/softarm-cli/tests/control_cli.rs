@@ -2,59 +2,18 @@
 //! outputs against the library (bit for bit: numbers are printed shortest round-trip), the path's
 //! step limit, and bad input.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
+use std::path::Path;
+
+use common::{arm, csv_table, softarm, softarm_to, stderr, stdout, temp_dir, write};
 use softarm::loads::Loads;
 use softarm::statics::{Arm, BoundedOptions, BoundedTarget, ForwardOptions};
-use softarm::Robot;
 
 const CLOSED_2: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
     "/../softarm/tests/robots/closed-triad-2.toml"
 );
-
-fn softarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_softarm"))
-        .args(args)
-        .output()
-        .expect("running softarm")
-}
-
-struct TempDir(PathBuf);
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn temp_dir(tag: &str) -> TempDir {
-    let dir =
-        std::env::temp_dir().join(format!("softarm-control-test-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    TempDir(dir)
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.to_str().unwrap().to_string()
-}
-
-fn csv_rows(text: &str) -> (Vec<String>, Vec<Vec<String>>) {
-    let mut rdr = csv::Reader::from_reader(text.as_bytes());
-    let headers = rdr.headers().unwrap().iter().map(String::from).collect();
-    let rows = rdr
-        .records()
-        .map(|r| r.unwrap().iter().map(String::from).collect())
-        .collect();
-    (headers, rows)
-}
-
-fn arm() -> Arm {
-    Arm::from_description(Robot::load(CLOSED_2).unwrap()).unwrap()
-}
 
 const COLUMNS: &[&str] = &[
     "pose",
@@ -95,7 +54,7 @@ fn poses_csv(arm: &Arm, pressures_kpa: &[[[f64; 3]; 2]]) -> (String, Vec<Vec<[f6
 
 #[test]
 fn inverse_bounded_equals_the_library() {
-    let arm = arm();
+    let arm = arm(CLOSED_2);
     let dir = temp_dir("bounded");
     // A feasible pose and one that needs −6 kPa on two channels.
     let (text, points) = poses_csv(
@@ -105,7 +64,7 @@ fn inverse_bounded_equals_the_library() {
             [[-6.0, 12.0, 6.0], [9.0, -6.0, 14.0]],
         ],
     );
-    let poses = write(&dir.0, "poses.csv", &text);
+    let poses = write(&dir, "poses.csv", &text);
     let out = softarm(&[
         "inverse",
         "--bounded",
@@ -114,13 +73,13 @@ fn inverse_bounded_equals_the_library() {
         "--poses",
         &poses,
     ]);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
     assert!(
-        stderr.contains("1 of 2 poses held at a pressure bound"),
-        "{stderr}"
+        err.contains("1 of 2 poses held at a pressure bound"),
+        "{err}"
     );
-    let (headers, rows) = csv_rows(&String::from_utf8_lossy(&out.stdout));
+    let (headers, rows) = csv_table(&stdout(&out));
     assert_eq!(headers, COLUMNS);
     assert_eq!(rows.len(), 4);
     for (i, pose) in points.iter().enumerate() {
@@ -171,8 +130,8 @@ fn track_keeps_the_step_limit_and_reaches_what_is_reachable() {
         "youngs_modulus_kpa = 40.0",
         "youngs_modulus_kpa = 40.0\nmax_pressure_kpa = 40.0",
     );
-    let robot = write(&dir.0, "robot.toml", &text);
-    let arm = Arm::from_description(Robot::load(&robot).unwrap()).unwrap();
+    let robot = write(&dir, "robot.toml", &text);
+    let arm = arm(&robot);
     let p: Vec<[[f64; 3]; 2]> = (0..7)
         .map(|s| {
             let a = 10.0 + 10.0 * s as f64;
@@ -180,8 +139,8 @@ fn track_keeps_the_step_limit_and_reaches_what_is_reachable() {
         })
         .collect();
     let (text, _) = poses_csv(&arm, &p);
-    let path = write(&dir.0, "path.csv", &text);
-    let out_file = dir.0.join("track.csv");
+    let path = write(&dir, "path.csv", &text);
+    let out_file = dir.join("track.csv");
     let out = softarm(&[
         "track",
         "--robot",
@@ -193,10 +152,10 @@ fn track_keeps_the_step_limit_and_reaches_what_is_reachable() {
         "--out",
         out_file.to_str().unwrap(),
     ]);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
-    assert!(stderr.contains("7 steps"), "{stderr}");
-    let (headers, rows) = csv_rows(&std::fs::read_to_string(&out_file).unwrap());
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("7 steps"), "{err}");
+    let (headers, rows) = csv_table(&std::fs::read_to_string(&out_file).unwrap());
     assert_eq!(headers, COLUMNS);
     assert_eq!(rows.len(), 14);
     for s in 0..7 {
@@ -224,19 +183,15 @@ fn track_keeps_the_step_limit_and_reaches_what_is_reachable() {
 
 #[test]
 fn jacobian_json_equals_the_library() {
-    let arm = arm();
+    let arm = arm(CLOSED_2);
     let dir = temp_dir("jacobian");
     let csv = write(
-        &dir.0,
+        &dir,
         "p.csv",
         "pose,module,p1_kpa,p2_kpa,p3_kpa\n1,1,5,12,2\n1,2,9,1,14\n",
     );
     let out = softarm(&["jacobian", "--robot", CLOSED_2, "--pressures", &csv]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}", stderr(&out));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let j = arm
         .jacobians_at_pressures(
@@ -263,7 +218,7 @@ fn jacobian_json_equals_the_library() {
 fn bad_input_exits_2() {
     let dir = temp_dir("bad");
     let path = write(
-        &dir.0,
+        &dir,
         "p.csv",
         "pose,module,x_mm,y_mm,z_mm\n1,1,0,30,0\n1,2,0,60,0\n",
     );
@@ -278,9 +233,9 @@ fn bad_input_exits_2() {
             s,
         ]);
         assert_eq!(out.status.code(), Some(2), "{s}");
-        assert!(String::from_utf8_lossy(&out.stderr).contains("max-step-kpa"));
+        assert!(stderr(&out).contains("max-step-kpa"));
     }
-    let empty = write(&dir.0, "e.csv", "pose,module,x_mm,y_mm,z_mm\n");
+    let empty = write(&dir, "e.csv", "pose,module,x_mm,y_mm,z_mm\n");
     let out = softarm(&["track", "--robot", CLOSED_2, "--path", &empty]);
     assert_eq!(out.status.code(), Some(2));
     let out = softarm(&[
@@ -304,9 +259,9 @@ fn bad_input_exits_2() {
 
 #[test]
 fn workspace_samples_are_equilibria_within_the_bounds() {
-    let arm = arm();
+    let arm = arm(CLOSED_2);
     let dir = temp_dir("workspace");
-    let out_file = dir.0.join("ws.csv");
+    let out_file = dir.join("ws.csv");
     let out = softarm(&[
         "workspace",
         "--robot",
@@ -316,10 +271,10 @@ fn workspace_samples_are_equilibria_within_the_bounds() {
         "--out",
         out_file.to_str().unwrap(),
     ]);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
-    assert!(stderr.contains("70 of 70 samples converged"), "{stderr}");
-    let (headers, rows) = csv_rows(&std::fs::read_to_string(&out_file).unwrap());
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("70 of 70 samples converged"), "{err}");
+    let (headers, rows) = csv_table(&std::fs::read_to_string(&out_file).unwrap());
     assert_eq!(
         headers,
         ["sample", "module", "p1_kpa", "p2_kpa", "p3_kpa", "x_mm", "y_mm", "z_mm"]
@@ -352,7 +307,7 @@ fn workspace_samples_are_equilibria_within_the_bounds() {
         }
     }
     // The figure: three views and a legend, one dot per (sample, module) and view.
-    let svg = dir.0.join("ws.svg");
+    let svg = dir.join("ws.svg");
     let out = softarm(&[
         "plot",
         "workspace",
@@ -363,11 +318,7 @@ fn workspace_samples_are_equilibria_within_the_bounds() {
         "--out",
         svg.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}", stderr(&out));
     let text = std::fs::read_to_string(&svg).unwrap();
     let doc = roxmltree::Document::parse(&text).unwrap();
     let circles = doc
@@ -383,7 +334,7 @@ fn workspace_samples_are_equilibria_within_the_bounds() {
     ] {
         assert!(text.contains(caption), "{caption}");
     }
-    let bad = write(&dir.0, "bad.csv", "sample,module,x_mm\n1,1,0\n");
+    let bad = write(&dir, "bad.csv", "sample,module,x_mm\n1,1,0\n");
     let out = softarm(&[
         "plot",
         "workspace",
@@ -399,33 +350,6 @@ fn workspace_samples_are_equilibria_within_the_bounds() {
     assert_eq!(out.status.code(), Some(2));
     let out = softarm(&["workspace", "--robot", CLOSED_2, "--force-n", "1,2"]);
     assert_eq!(out.status.code(), Some(2));
-}
-
-/// Runs softarm with stdout on `stdout` and stdin empty; kills it after `limit` (then panics).
-fn softarm_to(args: &[&str], stdout: std::process::Stdio, limit: std::time::Duration) -> Output {
-    use std::process::Stdio;
-    let mut child = Command::new(env!("CARGO_BIN_EXE_softarm"))
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(stdout)
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("running softarm");
-    let start = std::time::Instant::now();
-    loop {
-        if child.try_wait().unwrap().is_some() {
-            return child.wait_with_output().unwrap();
-        }
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            panic!("softarm {args:?} ran longer than {limit:?}");
-        }
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
-}
-
-fn stderr_text(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
 /// The inputs of every new command in `dir`: a path of targets, pressures, a robot file and a
@@ -457,10 +381,10 @@ fn control_inputs(dir: &Path) -> [String; 4] {
 #[test]
 fn an_output_naming_an_input_is_refused_and_the_input_left_byte_identical() {
     let dir = temp_dir("same");
-    let [path, pressures, robot, workspace] = control_inputs(&dir.0);
+    let [path, pressures, robot, workspace] = control_inputs(&dir);
     // The figure's extension chooses its format: a workspace CSV named like a figure.
     let workspace_svg = write(
-        &dir.0,
+        &dir,
         "ws.svg",
         &std::fs::read_to_string(&workspace).unwrap(),
     );
@@ -529,16 +453,16 @@ fn an_output_naming_an_input_is_refused_and_the_input_left_byte_identical() {
     for (args, input) in cases {
         let before = std::fs::read(input).unwrap();
         let o = softarm(&args);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr_text(&o));
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
         assert!(
-            stderr_text(&o).contains("refusing to overwrite an input"),
+            stderr(&o).contains("refusing to overwrite an input"),
             "{args:?}: {}",
-            stderr_text(&o)
+            stderr(&o)
         );
         assert_eq!(std::fs::read(input).unwrap(), before, "{args:?}");
     }
     // Nothing but the inputs in the directory: no temporary file left behind.
-    let mut names: Vec<String> = std::fs::read_dir(&dir.0)
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
@@ -558,8 +482,8 @@ fn an_output_naming_an_input_is_refused_and_the_input_left_byte_identical() {
 #[test]
 fn input_without_line_breaks_fails_at_once_in_the_new_commands() {
     let dir = temp_dir("zero");
-    let [path, _, _, _] = control_inputs(&dir.0);
-    let figure = dir.0.join("f.svg");
+    let [path, _, _, _] = control_inputs(&dir);
+    let figure = dir.join("f.svg");
     let figure = figure.to_str().unwrap();
     let row = "/dev/zero: line 1: a row longer than 65536 bytes (64 KiB)";
     let cases: Vec<(Vec<&str>, &str)> = vec![
@@ -611,13 +535,9 @@ fn input_without_line_breaks_fails_at_once_in_the_new_commands() {
             std::process::Stdio::null(),
             std::time::Duration::from_secs(20),
         );
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr_text(&o));
-        assert!(
-            stderr_text(&o).contains(message),
-            "{args:?}: {}",
-            stderr_text(&o)
-        );
-        assert!(stderr_text(&o).len() < 400, "{}", stderr_text(&o));
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(message), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).len() < 400, "{}", stderr(&o));
         // At most one line's worth of reading (generous for a loaded machine).
         assert!(
             start.elapsed() < std::time::Duration::from_secs(10),
@@ -631,7 +551,7 @@ fn input_without_line_breaks_fails_at_once_in_the_new_commands() {
 #[test]
 fn a_closed_pipe_on_stdout_exits_quietly_in_the_new_commands() {
     let dir = temp_dir("pipe");
-    let [path, pressures, _, _] = control_inputs(&dir.0);
+    let [path, pressures, _, _] = control_inputs(&dir);
     let commands: Vec<Vec<&str>> = vec![
         vec!["track", "--robot", CLOSED_2, "--path", &path],
         vec!["jacobian", "--robot", CLOSED_2, "--pressures", &pressures],
@@ -654,7 +574,7 @@ fn a_closed_pipe_on_stdout_exits_quietly_in_the_new_commands() {
             std::process::Stdio::from(writer),
             std::time::Duration::from_secs(60),
         );
-        let err = stderr_text(&o);
+        let err = stderr(&o);
         assert!(!err.contains("panicked"), "{args:?}: {err}");
         assert_eq!(o.status.code(), Some(0), "{args:?}: {err}");
         assert!(!err.contains("error"), "{args:?}: {err}");
@@ -665,29 +585,29 @@ fn a_closed_pipe_on_stdout_exits_quietly_in_the_new_commands() {
 fn non_finite_numbers_in_the_inputs_are_refused_naming_the_field() {
     let dir = temp_dir("finite");
     let nan_path = write(
-        &dir.0,
+        &dir,
         "nan.csv",
         "pose,module,x_mm,y_mm,z_mm\n1,1,0,0,30\n1,2,0,0,NaN\n",
     );
     let inf_pressures = write(
-        &dir.0,
+        &dir,
         "inf.csv",
         "pose,module,p1_kpa,p2_kpa,p3_kpa\n1,1,10,inf,0\n1,2,0,10,0\n",
     );
     let long = "9".repeat(500);
     let bad_workspace = write(
-        &dir.0,
+        &dir,
         "ws.csv",
         &format!(
             "sample,module,p1_kpa,p2_kpa,p3_kpa,x_mm,y_mm,z_mm\n1,1,0,0,0,0,0,30\n1,2,0,0,0,0,1e{long},60\n"
         ),
     );
     let bad_module = write(
-        &dir.0,
+        &dir,
         "wm.csv",
         "sample,module,p1_kpa,p2_kpa,p3_kpa,x_mm,y_mm,z_mm\n1,1.5,0,0,0,0,0,30\n",
     );
-    let figure = dir.0.join("f.svg");
+    let figure = dir.join("f.svg");
     let figure = figure.to_str().unwrap();
     let cases: Vec<(Vec<&str>, String)> = vec![
         (
@@ -740,13 +660,9 @@ fn non_finite_numbers_in_the_inputs_are_refused_naming_the_field() {
     ];
     for (args, message) in cases {
         let o = softarm(&args);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr_text(&o));
-        assert!(
-            stderr_text(&o).contains(&message),
-            "{args:?}: {}",
-            stderr_text(&o)
-        );
-        assert!(stderr_text(&o).len() < 400, "{}", stderr_text(&o));
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(&message), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).len() < 400, "{}", stderr(&o));
     }
     assert!(!Path::new(figure).exists());
 }

@@ -6,70 +6,17 @@
 //! github.com/smhadisadati/TMTDyn; this product includes software developed by the S.M.Hadi
 //! Sadati).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
+mod common;
 
+use std::path::Path;
+use std::process::Output;
+
+use common::{arm, path_str, softarm, stderr, stdout, temp_dir, AT, DATASET, LOG};
 use serde_json::Value;
 use softarm::dataset::{DataSet, ModuleRecord, Split, Trial};
 use softarm::loads::Loads;
-use softarm::statics::{Arm, ForwardOptions};
+use softarm::statics::ForwardOptions;
 use softarm::tracker::{Clock, Conversion, ImportOptions, SplitRule, TrackerLog};
-use softarm::Robot;
-
-const LOG: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../../../shared/data/stiff-flop-noload.csv"
-);
-const EXAMPLE: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../../examples/stiff-flop-noload-dataset.csv"
-);
-const AT: &str = "8.7,15.15,21.7,26.2,31.1,35.1,39.2,44.6,50.9";
-
-fn softarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_softarm"))
-        .args(args)
-        .output()
-        .expect("running softarm")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// A fresh directory under the system temp dir, removed on drop.
-struct TempDir(PathBuf);
-
-impl std::ops::Deref for TempDir {
-    type Target = Path;
-    fn deref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn temp_dir(tag: &str) -> TempDir {
-    static COUNTER: AtomicUsize = AtomicUsize::new(0);
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let dir =
-        std::env::temp_dir().join(format!("softarm-data-cli-{tag}-{}-{n}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    TempDir(dir)
-}
-
-fn path_str(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 /// The committed example is what the importer writes today (tested documentation), and the
 /// command's output is the library's import, byte for byte.
@@ -104,7 +51,7 @@ fn import_regenerates_the_example_data_set() {
         stderr(&o)
     );
     let written = std::fs::read_to_string(&out).unwrap();
-    assert_eq!(written, std::fs::read_to_string(EXAMPLE).unwrap());
+    assert_eq!(written, std::fs::read_to_string(DATASET).unwrap());
     let log = TrackerLog::load(LOG).unwrap();
     let instants: Vec<f64> = AT.split(',').map(|s| s.parse().unwrap()).collect();
     let lib = log
@@ -125,7 +72,7 @@ fn import_regenerates_the_example_data_set() {
         )
         .unwrap();
     assert_eq!(written, lib.dataset.to_csv_string());
-    let d = DataSet::load(EXAMPLE).unwrap();
+    let d = DataSet::load(DATASET).unwrap();
     assert_eq!(d.len(), 9);
     let splits: Vec<Split> = d.rows.iter().map(|t| t.split).collect();
     assert_eq!(splits.iter().filter(|s| **s == Split::Train).count(), 5);
@@ -235,7 +182,7 @@ fn import_of_bad_logs_exits_2_with_a_clear_message() {
 /// the README's validation section (plus counts), the table has one line per split and module.
 #[test]
 fn validate_json_keys_and_exact_synthetic_data() {
-    let arm = Arm::from_description(Robot::load("stiff-flop-module").unwrap()).unwrap();
+    let arm = arm("stiff-flop-module");
     let rows = [[10.0, 0.0, 0.0], [0.0, 40.0, 5.0], [30.0, 30.0, 80.0]]
         .iter()
         .enumerate()
@@ -330,7 +277,7 @@ fn validate_the_real_example_with_the_builtin_module() {
         "--robot",
         "stiff-flop-module",
         "--data",
-        EXAMPLE,
+        DATASET,
         "--json",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -412,7 +359,7 @@ fn validate_bad_data_files_exit_2_with_a_clear_message() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("cannot read data set /nonexistent.csv"));
-    let o = softarm(&["validate", "--robot", "no-such-robot", "--data", EXAMPLE]);
+    let o = softarm(&["validate", "--robot", "no-such-robot", "--data", DATASET]);
     assert_eq!(o.status.code(), Some(2));
 }
 

@@ -5,35 +5,12 @@
 //! Exit status: 1 a computation failed (including `robot check` finding problems), 2 malformed
 //! input.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
+use common::{softarm, stderr, stdout, temp_dir, write};
 use serde_json::Value;
 use softarm::{builtin_toml, RobotSpec};
 use softarm_cli::serve::api::Robots;
-
-fn softarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_softarm"))
-        .args(args)
-        .output()
-        .expect("running softarm")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("softarm-finite-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
-fn write(name: &str, content: &str) -> String {
-    let p = temp(name);
-    std::fs::write(&p, content).unwrap();
-    p.to_string_lossy().into_owned()
-}
 
 /// The module robot's TOML with one `key = …` line (its first occurrence) replaced.
 fn module_with(key: &str, line: &str) -> String {
@@ -68,6 +45,7 @@ const POSE: &str = "pose,module,x_mm,y_mm,z_mm\n1,1,1,44,0\n";
 /// `feasible = true` (and `null` pressures with `--json`).
 #[test]
 fn an_overflowing_modulus_is_refused_by_check_and_every_command() {
+    let dir = temp_dir("modulus");
     for (name, line, field) in [
         (
             "e306.toml",
@@ -82,79 +60,84 @@ fn an_overflowing_modulus_is_refused_by_check_and_every_command() {
         ("l324.toml", "length_mm = 5e-324", "length_mm = 5e-324"),
     ] {
         let key = line.split(' ').next().unwrap();
-        let robot = write(name, &module_with(key, line));
+        let robot = write(&dir, name, &module_with(key, line));
         let out = softarm(&["robot", "check", &robot]);
-        assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
-        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+        let err = stderr(&out);
         assert!(err.contains("module 1") && err.contains(field), "{err}");
 
-        let poses = write("pose.csv", POSE);
+        let poses = write(&dir, "pose.csv", POSE);
         for json in [false, true] {
             let mut args = vec!["inverse", "--robot", &robot, "--poses", &poses];
             if json {
                 args.push("--json");
             }
             let out = softarm(&args);
-            assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
-            assert!(text(&out.stderr).contains(field), "{}", text(&out.stderr));
-            assert!(!text(&out.stdout).contains("true"), "{}", text(&out.stdout));
-            assert_no_non_finite(&text(&out.stdout));
+            assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+            assert!(stderr(&out).contains(field), "{}", stderr(&out));
+            assert!(!stdout(&out).contains("true"), "{}", stdout(&out));
+            assert_no_non_finite(&stdout(&out));
         }
     }
 }
 
 #[test]
 fn robot_check_fails_on_descriptions_the_computations_fail_on() {
+    let dir = temp_dir("check");
     for (line, needle) in [
         ("braid_angle_deg = 1e-300", "braid_angle_deg = 1e-300"),
         ("braid_angle_deg = 40.0", "54.7356"),
         ("density_kg_m3 = 1e300", "density_kg_m3 = 1e300"),
     ] {
         let key = line.split(' ').next().unwrap();
-        let robot = write("check.toml", &module_with(key, line));
+        let robot = write(&dir, "check.toml", &module_with(key, line));
         let out = softarm(&["robot", "check", &robot]);
-        assert_eq!(out.status.code(), Some(1), "{line}: {}", text(&out.stdout));
-        assert!(text(&out.stderr).contains(needle), "{}", text(&out.stderr));
+        assert_eq!(out.status.code(), Some(1), "{line}: {}", stdout(&out));
+        assert!(stderr(&out).contains(needle), "{}", stderr(&out));
     }
     // Four gravity components: a problem for `robot check` (exit 1), a malformed description
     // for the computations (exit 2), naming the field.
     let robot = write(
+        &dir,
         "g4.toml",
         &module_with("gravity_m_s2", "gravity_m_s2 = [0.0, 9.81, 0.0, 5.0]"),
     );
     let out = softarm(&["robot", "check", &robot]);
     assert_eq!(out.status.code(), Some(1));
-    let err = text(&out.stderr);
+    let err = stderr(&out);
     assert!(
         err.contains("gravity_m_s2") && err.contains("3 components"),
         "{err}"
     );
-    let poses = write("pose-g4.csv", POSE);
+    let poses = write(&dir, "pose-g4.csv", POSE);
     let out = softarm(&["inverse", "--robot", &robot, "--poses", &poses]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("3 components"));
+    assert!(stderr(&out).contains("3 components"));
 }
 
 /// `robot show` printed `inf`, which `robot check` then rejected: what `show` prints of an
 /// accepted description at the limits is finite and accepted again.
 #[test]
 fn robot_show_of_a_description_at_the_limits_is_accepted_by_check() {
+    let dir = temp_dir("limits");
     let robot = module_with("youngs_modulus_kpa", "youngs_modulus_kpa = 0.001")
         .replace("mass_g = 13.47", "mass_g = 1e9");
-    let path = write("limits.toml", &robot);
+    let path = write(&dir, "limits.toml", &robot);
     let out = softarm(&["robot", "show", &path]);
-    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
-    let shown = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let shown = stdout(&out);
     assert_no_non_finite(&shown);
-    let again = write("limits-shown.toml", &shown);
+    let again = write(&dir, "limits-shown.toml", &shown);
     let out = softarm(&["robot", "check", &again]);
-    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
 }
 
 /// Load cells of 1e308 gave NaN/±inf pressures with exit 0.
 #[test]
 fn absurd_loads_are_per_pose_failures_naming_the_force() {
+    let dir = temp_dir("loads");
     let poses = write(
+        &dir,
         "loads.csv",
         "pose,module,x_mm,y_mm,z_mm,fx_n\n1,1,1,58,0,1e308\n2,1,1,58,0,0\n",
     );
@@ -164,8 +147,8 @@ fn absurd_loads_are_per_pose_failures_naming_the_force() {
             args.push("--json");
         }
         let out = softarm(&args);
-        assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
-        let stdout = text(&out.stdout);
+        assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+        let stdout = stdout(&out);
         assert_no_non_finite(&stdout);
         if json {
             let rows: Value = serde_json::from_str(&stdout).unwrap();
@@ -193,6 +176,7 @@ fn absurd_loads_are_per_pose_failures_naming_the_force() {
         }
     }
     let pressures = write(
+        &dir,
         "pressures.csv",
         "pose,module,p1_kpa,p2_kpa,p3_kpa,fx_n\n1,1,0,0,0,1e308\n",
     );
@@ -208,9 +192,9 @@ fn absurd_loads_are_per_pose_failures_naming_the_force() {
             args.push("--json");
         }
         let out = softarm(&args);
-        assert_ne!(out.status.code(), Some(0), "{}", text(&out.stdout));
-        assert_no_non_finite(&text(&out.stdout));
-        let all = format!("{}{}", text(&out.stdout), text(&out.stderr));
+        assert_ne!(out.status.code(), Some(0), "{}", stdout(&out));
+        assert_no_non_finite(&stdout(&out));
+        let all = format!("{}{}", stdout(&out), stderr(&out));
         assert!(all.contains("1e308"), "{all}");
     }
 }
@@ -218,7 +202,9 @@ fn absurd_loads_are_per_pose_failures_naming_the_force() {
 /// `energy` printed inf with exit 0 at a configuration where the formulas overflow.
 #[test]
 fn energy_at_an_overflowing_configuration_is_an_error() {
+    let dir = temp_dir("energy");
     let robot = write(
+        &dir,
         "simplified.toml",
         &module_with("chamber_model", "chamber_model = \"simplified\""),
     );
@@ -235,13 +221,9 @@ fn energy_at_an_overflowing_configuration_is_an_error() {
         "--length-mm",
         "1e200",
     ]);
-    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stdout));
-    assert_no_non_finite(&text(&out.stdout));
-    assert!(
-        text(&out.stderr).contains("module 1: "),
-        "{}",
-        text(&out.stderr)
-    );
+    assert_eq!(out.status.code(), Some(1), "{}", stdout(&out));
+    assert_no_non_finite(&stdout(&out));
+    assert!(stderr(&out).contains("module 1: "), "{}", stderr(&out));
 }
 
 /// `actuator` printed inf/NaN: an overflowing stretch is an out-of-domain row naming the
@@ -264,7 +246,7 @@ fn actuator_rows_are_finite_or_name_the_problem() {
             args.push("--json");
         }
         let out = softarm(&args);
-        let stdout = text(&out.stdout);
+        let stdout = stdout(&out);
         if json {
             let rows: Value = serde_json::from_str(&stdout).unwrap();
             for key in ["braided", "simplified"] {
@@ -310,13 +292,14 @@ fn log_line(q: &str, ft: &str) -> String {
 /// from 1e308 forces.
 #[test]
 fn import_refuses_bad_quaternions_and_absurd_forces_and_writes_nothing() {
+    let dir = temp_dir("import");
     for (q, ft, needle) in [
         ("0,0,0,0", "0,0,0,0,0,0", "columns 11..14"),
         ("1e-300,0,0,0", "0,0,0,0,0,0", "unit quaternion"),
         ("1,0,0,0", "1e308,0,0,0,0,0", "column 15 (fx_n)"),
     ] {
-        let log = write("log.csv", &log_line(q, ft));
-        let out_path = temp("imported.csv");
+        let log = write(&dir, "log.csv", &log_line(q, ft));
+        let out_path = dir.join("imported.csv");
         let _ = std::fs::remove_file(&out_path);
         let out = softarm(&[
             "import",
@@ -327,11 +310,11 @@ fn import_refuses_bad_quaternions_and_absurd_forces_and_writes_nothing() {
             "--out",
             out_path.to_str().unwrap(),
         ]);
-        assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
-        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+        let err = stderr(&out);
         assert!(err.contains("line 3") && err.contains(needle), "{err}");
         assert!(!out_path.exists(), "an output was written");
-        assert_no_non_finite(&text(&out.stdout));
+        assert_no_non_finite(&stdout(&out));
     }
 }
 
@@ -340,12 +323,14 @@ fn import_refuses_bad_quaternions_and_absurd_forces_and_writes_nothing() {
 /// nothing written.
 #[test]
 fn identify_reports_a_degenerate_fit_and_writes_nothing() {
+    let dir = temp_dir("identify");
     let data = write(
+        &dir,
         "zero-pressures.csv",
         "trial,module,x_mm,y_mm,z_mm,p1_kpa,p2_kpa,p3_kpa\n\
          1,1,0,54.5,0,0,0,0\n2,1,0.5,55,0,0,0,0\n3,1,0,56,0.5,0,0,0\n4,1,-0.5,57,0,0,0,0\n",
     );
-    let out_path = temp("fitted.toml");
+    let out_path = dir.join("fitted.toml");
     let _ = std::fs::remove_file(&out_path);
     let out = softarm(&[
         "identify",
@@ -358,8 +343,8 @@ fn identify_reports_a_degenerate_fit_and_writes_nothing() {
         "--out",
         out_path.to_str().unwrap(),
     ]);
-    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
-    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let err = stderr(&out);
     assert!(
         err.contains("degenerate") && err.contains("youngs_modulus_kpa"),
         "{err}"

@@ -6,47 +6,28 @@
 //! `../shared/data/stiff-flop-noload.csv` (TMTDyn, github.com/smhadisadati/TMTDyn; this product
 //! includes software developed by the S.M.Hadi Sadati).
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
+use std::process::Output;
+
+use common::{softarm, stderr, stdout, temp_dir, DATASET};
 use serde_json::Value;
 use softarm::identification::{
     identify, train_indices, IdentifyOptions, Objective, ParameterRequest, TrainSelection,
 };
 use softarm::{DataSet, Robot, RobotSpec};
 
-const DATA: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../../examples/stiff-flop-noload-dataset.csv"
-);
-
-fn softarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_softarm"))
-        .args(args)
-        .output()
-        .expect("running softarm")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("softarm-identify-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
 #[test]
 fn identify_writes_the_fitted_description_and_it_validates() {
-    let out = temp("fitted.toml");
+    let dir = temp_dir("fitted");
+    let out = dir.join("fitted.toml");
     let fit = "youngs_modulus_kpa=50:400,twist_deg";
     let o = softarm(&[
         "identify",
         "--robot",
         "stiff-flop-module",
         "--data",
-        DATA,
+        DATASET,
         "--fit",
         fit,
         "--objective",
@@ -55,13 +36,13 @@ fn identify_writes_the_fitted_description_and_it_validates() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", text(&o.stderr));
-    let table = text(&o.stdout);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = stdout(&o);
     assert!(
         table.contains("youngs_modulus_kpa") && table.contains("validation of the fitted robot")
     );
     // The library's fit, for comparison.
-    let data = DataSet::load(DATA).unwrap();
+    let data = DataSet::load(DATASET).unwrap();
     let spec = RobotSpec::load("stiff-flop-module").unwrap();
     let train = train_indices(&data, &TrainSelection::SplitColumn).unwrap();
     let lib = identify(
@@ -115,11 +96,11 @@ fn identify_writes_the_fitted_description_and_it_validates() {
         "--robot",
         out.to_str().unwrap(),
         "--data",
-        DATA,
+        DATASET,
         "--json",
     ]);
-    assert!(v.status.success(), "{}", text(&v.stderr));
-    let j: Value = serde_json::from_str(&text(&v.stdout)).unwrap();
+    assert!(v.status.success(), "{}", stderr(&v));
+    let j: Value = serde_json::from_str(&stdout(&v)).unwrap();
     let test_tip = j["test"][0]["tip_mae_mm"].as_f64().unwrap();
     assert!(test_tip < 2.5, "test tip error {test_tip} mm");
 }
@@ -131,15 +112,15 @@ fn identify_json_reports_values_uncertainties_and_validation() {
         "--robot",
         "stiff-flop-module",
         "--data",
-        DATA,
+        DATASET,
         "--fit",
         "youngs_modulus_kpa,twist_deg",
         "--train",
         "1,3,5,7,9",
         "--json",
     ]);
-    assert!(o.status.success(), "{}", text(&o.stderr));
-    let j: Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert_eq!(j["converged"], Value::Bool(true));
     assert_eq!(j["fit"]["objective"], "pressure");
     assert_eq!(j["fit"]["train_trials"].as_array().unwrap().len(), 5);
@@ -165,48 +146,48 @@ fn identify_json_reports_values_uncertainties_and_validation() {
 
 #[test]
 fn identify_bad_input_is_a_clear_error() {
-    let out = temp("never.toml");
-    let _ = std::fs::remove_file(&out);
+    let dir = temp_dir("bad");
+    let out = dir.join("never.toml");
     let run = |extra: &[&str], data: &str| {
         let mut args = vec!["identify", "--robot", "stiff-flop-module", "--data", data];
         args.extend_from_slice(extra);
         softarm(&args)
     };
     let check = |o: Output, code: i32, needle: &str| {
-        assert_eq!(o.status.code(), Some(code), "{}", text(&o.stderr));
-        let e = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(code), "{}", stderr(&o));
+        let e = stderr(&o);
         assert!(e.contains(needle), "expected {needle:?} in {e:?}");
     };
     check(
-        run(&["--fit", "youngs_modulus"], DATA),
+        run(&["--fit", "youngs_modulus"], DATASET),
         2,
         "no field `youngs_modulus`",
     );
     check(
-        run(&["--fit", "chamber.1.channel"], DATA),
+        run(&["--fit", "chamber.1.channel"], DATASET),
         2,
         "integer setting",
     );
     check(
-        run(&["--fit", "youngs_modulus_kpa=150:200"], DATA),
+        run(&["--fit", "youngs_modulus_kpa=150:200"], DATASET),
         2,
         "outside the bounds",
     );
     check(
-        run(&["--fit", "twist_deg", "--train", "1,42"], DATA),
+        run(&["--fit", "twist_deg", "--train", "1,42"], DATASET),
         2,
         "\"42\" is not in the data set",
     );
     check(
         run(
             &["--fit", "twist_deg", "--train", "1", "--split-column"],
-            DATA,
+            DATASET,
         ),
         2,
         "either --train or --split-column",
     );
     // An empty data set (header only) and a trial missing module 2 of a two-module robot.
-    let empty = temp("empty.csv");
+    let empty = dir.join("empty.csv");
     std::fs::write(&empty, "trial,module,x_mm,y_mm,z_mm,p1_kpa,p2_kpa,p3_kpa\n").unwrap();
     check(
         run(&["--fit", "twist_deg"], empty.to_str().unwrap()),
@@ -218,7 +199,7 @@ fn identify_bad_input_is_a_clear_error() {
         "--robot",
         "stiff-flop-2016",
         "--data",
-        DATA,
+        DATASET,
         "--fit",
         "twist_deg@1",
     ]);
@@ -233,7 +214,7 @@ fn identify_bad_input_is_a_clear_error() {
             "--out",
             out.to_str().unwrap(),
         ],
-        DATA,
+        DATASET,
     );
     check(o, 1, "did not converge");
     assert!(!out.exists(), "a non-converged fit must not write --out");

@@ -3,56 +3,26 @@
 //! drawn geometry against the library (the tip of the drawn arc at the forward-statics tip within
 //! a pixel; the actuator curve at the library's pressure), and bad input.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
+mod common;
 
+use std::process::Output;
+
+use common::{arm, repo, softarm_in, stderr, temp_dir};
 use softarm::chamber::ChamberGeometry;
 use softarm::loads::Loads;
-use softarm::statics::{Arm, ForwardOptions};
+use softarm::statics::ForwardOptions;
 use softarm::validation::validate;
 use softarm::{ChamberModel, DataSet, Robot};
 
+/// Runs `softarm args` in the repository's root (the arguments name example files relative to it).
 fn softarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_softarm"))
-        .args(args)
-        .current_dir(repo())
-        .output()
-        .expect("running softarm")
-}
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// A fresh directory under the system temp dir, unique per test and process; removed on drop.
-struct TempDir(PathBuf);
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn temp_dir(tag: &str) -> TempDir {
-    static COUNTER: AtomicUsize = AtomicUsize::new(0);
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let dir = std::env::temp_dir().join(format!(
-        "softarm-plot-test-{tag}-{}-{n}",
-        std::process::id()
-    ));
-    std::fs::create_dir_all(&dir).unwrap();
-    TempDir(dir)
+    softarm_in(&repo(), args)
 }
 
 /// Runs `softarm plot …` writing `name` in a temp dir; asserts success; returns the file bytes.
 fn plot(args: &[&str], name: &str) -> Vec<u8> {
     let dir = temp_dir("out");
-    let out = dir.0.join(name);
+    let out = dir.join(name);
     let mut all: Vec<&str> = vec!["plot"];
     all.extend(args);
     let out_s = out.to_str().unwrap().to_string();
@@ -284,7 +254,7 @@ fn drawn_tip_is_the_forward_statics_tip() {
         })
         .collect();
     assert_eq!(p.len(), 2);
-    let arm = Arm::from_description(Robot::load("stiff-flop-2016").unwrap()).unwrap();
+    let arm = arm("stiff-flop-2016");
     let sol = arm
         .forward_statics(&p, &Loads::none(), &ForwardOptions::default())
         .unwrap();
@@ -452,7 +422,7 @@ fn validation_svg_shows_bars_means_and_acknowledgement() {
         "val.svg",
     );
     let els = parse_svg(&svg, 1000);
-    let arm = Arm::from_description(Robot::load("stiff-flop-module").unwrap()).unwrap();
+    let arm = arm("stiff-flop-module");
     let report = validate(&arm, &DataSet::load(repo().join(data)).unwrap()).unwrap();
     for t in [
         "p1 measured",
@@ -589,9 +559,9 @@ fn png_outputs_decode_and_are_not_blank() {
 #[test]
 fn bad_input_is_a_clear_error() {
     let dir = temp_dir("bad");
-    let svg = dir.0.join("a.svg");
+    let svg = dir.join("a.svg");
     let svg = svg.to_str().unwrap();
-    let jpg = dir.0.join("a.jpg");
+    let jpg = dir.join("a.jpg");
     let jpg_s = jpg.to_str().unwrap();
     let shape = |extra: &[&str]| {
         let mut a = vec![
@@ -670,5 +640,5 @@ fn bad_input_is_a_clear_error() {
         assert_eq!(o.status.code(), Some(code), "{want}: {}", stderr(&o));
         assert!(stderr(&o).contains(want), "{want:?} not in {}", stderr(&o));
     }
-    assert!(!dir.0.join("a.svg").exists() && !jpg.exists());
+    assert!(!dir.join("a.svg").exists() && !jpg.exists());
 }

@@ -5,103 +5,17 @@
 //! command; input without line breaks (`/dev/zero`) fails at once, and messages quote at most a
 //! short excerpt of a bad value.
 
+mod common;
+
 use std::io::Write;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::path::Path;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-const LOG: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../../../shared/data/stiff-flop-noload.csv"
-);
-const DATASET: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../../examples/stiff-flop-noload-dataset.csv"
-);
-const PRESSURES: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../../examples/stiff-flop-2016-pressures.csv"
-);
-const POSES: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../../examples/stiff-flop-2016-poses.csv"
-);
-const ROBOT: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../../examples/stiff-flop-module-fitted.toml"
-);
-const AT: &str = "8.7,15.15,21.7,26.2,31.1,35.1,39.2,44.6,50.9";
-
-fn softarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_softarm"))
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .expect("running softarm")
-}
-
-/// Runs softarm with stdout on the given sink; kills it after `limit` (then panics).
-fn softarm_to(args: &[&str], stdout: Stdio, limit: Duration) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_softarm"))
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(stdout)
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("running softarm");
-    let start = Instant::now();
-    loop {
-        if child.try_wait().unwrap().is_some() {
-            return child.wait_with_output().unwrap();
-        }
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            panic!("softarm {args:?} ran longer than {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-/// A fresh directory, removed on drop.
-struct TempDir(PathBuf);
-
-impl std::ops::Deref for TempDir {
-    type Target = Path;
-    fn deref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn temp_dir(tag: &str) -> TempDir {
-    static COUNTER: AtomicUsize = AtomicUsize::new(0);
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let dir = std::env::temp_dir().join(format!(
-        "softarm-reliability-{tag}-{}-{n}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    TempDir(dir)
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+use common::{
+    assert_no_panic, examples, path_str, softarm, softarm_to, stderr, stdout, temp_dir, AT,
+    DATASET, LOG,
+};
 
 /// Every file of a directory with its bytes, or a link with its target (names sorted): what
 /// must not change.
@@ -122,17 +36,19 @@ fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
     v
 }
 
-fn assert_no_panic(o: &Output, what: &str) {
-    let err = stderr(o);
-    assert!(!err.contains("panicked"), "{what}: {err}");
-    assert_ne!(o.status.code(), Some(101), "{what}: {err}");
-}
-
 /// A copy of the example files in `dir`: robot.toml, pressures.csv, poses.csv, data.csv, log.csv.
 fn inputs(dir: &Path) {
-    std::fs::copy(ROBOT, dir.join("robot.toml")).unwrap();
-    std::fs::copy(PRESSURES, dir.join("pressures.csv")).unwrap();
-    std::fs::copy(POSES, dir.join("poses.csv")).unwrap();
+    std::fs::copy(
+        examples("stiff-flop-module-fitted.toml"),
+        dir.join("robot.toml"),
+    )
+    .unwrap();
+    std::fs::copy(
+        examples("stiff-flop-2016-pressures.csv"),
+        dir.join("pressures.csv"),
+    )
+    .unwrap();
+    std::fs::copy(examples("stiff-flop-2016-poses.csv"), dir.join("poses.csv")).unwrap();
     std::fs::copy(DATASET, dir.join("data.csv")).unwrap();
     std::fs::copy(LOG, dir.join("log.csv")).unwrap();
 }
@@ -145,7 +61,7 @@ fn an_out_naming_an_input_is_refused_and_every_file_stays_byte_identical() {
     std::fs::hard_link(dir.join("pressures.csv"), dir.join("hard-link.csv")).unwrap();
     std::os::unix::fs::symlink(dir.join("pressures.csv"), dir.join("fig.svg")).unwrap();
     std::os::unix::fs::symlink(dir.join("data.csv"), dir.join("chart.png")).unwrap();
-    let dotted = format!("{}/./pressures.csv", s(&dir));
+    let dotted = format!("{}/./pressures.csv", path_str(&dir));
     let (hard_link, fig, chart) = (d("hard-link.csv"), d("fig.svg"), d("chart.png"));
     let (robot, pressures, poses, data, log) = (
         d("robot.toml"),
@@ -310,7 +226,7 @@ fn standard_input_named_again_as_out_is_refused() {
             "--poses",
             "-",
             "--out",
-            s(&poses),
+            path_str(&poses),
         ])
         .stdin(std::fs::File::open(&poses).unwrap())
         .output()
@@ -327,7 +243,7 @@ fn standard_input_named_again_as_out_is_refused() {
 /// `n` two-module `stiff-flop-2016` poses (the example poses over and over, ids 0 … n − 1),
 /// then a malformed row when `bad`: line 2n + 2, column y_mm.
 fn pose_file(n: usize, bad: bool) -> String {
-    let example = std::fs::read_to_string(POSES).unwrap();
+    let example = std::fs::read_to_string(examples("stiff-flop-2016-poses.csv")).unwrap();
     let rows: Vec<Vec<&str>> = example
         .lines()
         .skip(1)
@@ -360,9 +276,9 @@ fn a_late_malformed_row_leaves_the_previous_output_untouched_and_no_temporary_fi
             "--robot",
             "stiff-flop-2016",
             "--poses",
-            s(&input),
+            path_str(&input),
             "--out",
-            s(&out),
+            path_str(&out),
         ];
         if json {
             args.push("--json");
@@ -399,7 +315,7 @@ fn a_json_array_on_stdout_is_left_unclosed_after_a_malformed_row() {
         "--robot",
         "stiff-flop-2016",
         "--poses",
-        s(&input),
+        path_str(&input),
         "--json",
     ]);
     assert_eq!(o.status.code(), Some(2));
@@ -419,7 +335,7 @@ fn a_json_array_on_stdout_is_left_unclosed_after_a_malformed_row() {
         "--robot",
         "stiff-flop-2016",
         "--poses",
-        s(&input),
+        path_str(&input),
         "--json",
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
@@ -444,9 +360,9 @@ fn failed_poses_complete_the_run_and_the_output_is_kept_with_exit_1() {
         "--robot",
         "stiff-flop-2016",
         "--poses",
-        s(&input),
+        path_str(&input),
         "--out",
-        s(&out),
+        path_str(&out),
     ]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("1 of 2 poses failed"), "{}", stderr(&o));
@@ -459,60 +375,42 @@ fn failed_poses_complete_the_run_and_the_output_is_kept_with_exit_1() {
 fn stdout_commands(dir: &Path) -> Vec<Vec<String>> {
     let d = |n: &str| dir.join(n).to_str().unwrap().to_string();
     let v = |a: &[&str]| a.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let with_json = |mut a: Vec<String>| {
+        a.push("--json".to_string());
+        a
+    };
+    let energy = v(&[
+        "energy",
+        "--robot",
+        "stiff-flop-2016",
+        "--module",
+        "1",
+        "--kappa-per-m",
+        "5",
+        "--phi-deg",
+        "30",
+        "--length-mm",
+        "20",
+    ]);
+    let actuator = v(&[
+        "actuator",
+        "--robot",
+        "stiff-flop-2016",
+        "--module",
+        "1",
+        "--chamber",
+        "1",
+        "--stretch",
+        "1:1.5:0.0001",
+    ]);
     vec![
         v(&["robot", "list"]),
         v(&["robot", "show", "stiff-flop-2016"]),
         v(&["robot", "check", &d("robot.toml")]),
-        v(&[
-            "energy",
-            "--robot",
-            "stiff-flop-2016",
-            "--module",
-            "1",
-            "--kappa-per-m",
-            "5",
-            "--phi-deg",
-            "30",
-            "--length-mm",
-            "20",
-        ]),
-        v(&[
-            "energy",
-            "--robot",
-            "stiff-flop-2016",
-            "--module",
-            "1",
-            "--kappa-per-m",
-            "5",
-            "--phi-deg",
-            "30",
-            "--length-mm",
-            "20",
-            "--json",
-        ]),
-        v(&[
-            "actuator",
-            "--robot",
-            "stiff-flop-2016",
-            "--module",
-            "1",
-            "--chamber",
-            "1",
-            "--stretch",
-            "1:1.5:0.0001",
-        ]),
-        v(&[
-            "actuator",
-            "--robot",
-            "stiff-flop-2016",
-            "--module",
-            "1",
-            "--chamber",
-            "1",
-            "--stretch",
-            "1:1.5:0.0001",
-            "--json",
-        ]),
+        energy.clone(),
+        with_json(energy),
+        actuator.clone(),
+        with_json(actuator),
         v(&[
             "validate",
             "--robot",
@@ -575,7 +473,7 @@ fn a_pipe_closed_after_the_first_line_exits_quietly() {
             "--robot",
             "stiff-flop-2016",
             "--poses",
-            s(&input),
+            path_str(&input),
         ],
         vec![
             "actuator",
@@ -719,15 +617,15 @@ fn a_write_error_midway_keeps_the_previous_file_and_leaves_no_temporary() {
     let script = format!(
         "trap '' XFSZ; ulimit -f 64; exec '{}' inverse --robot stiff-flop-2016 --poses '{}' --out '{}'",
         env!("CARGO_BIN_EXE_softarm"),
-        s(&input),
-        s(&out)
+        path_str(&input),
+        path_str(&out)
     );
     let o = Command::new("sh").args(["-c", &script]).output().unwrap();
     assert_no_panic(&o, "ulimit -f");
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("File too large"), "{}", stderr(&o));
     assert!(
-        stderr(&o).contains(&format!("writing {}", s(&out))),
+        stderr(&o).contains(&format!("writing {}", path_str(&out))),
         "{}",
         stderr(&o)
     );
@@ -853,7 +751,7 @@ fn long_cells_rows_and_files_are_refused_with_short_messages() {
         "--robot",
         "stiff-flop-module",
         "--poses",
-        s(&poses),
+        path_str(&poses),
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
@@ -873,7 +771,7 @@ fn long_cells_rows_and_files_are_refused_with_short_messages() {
         "--robot",
         "stiff-flop-module",
         "--poses",
-        s(&poses),
+        path_str(&poses),
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
@@ -908,7 +806,7 @@ fn long_cells_rows_and_files_are_refused_with_short_messages() {
                 "--robot",
                 "stiff-flop-module",
                 "--poses",
-                s(&poses),
+                path_str(&poses),
             ],
             "line 2, column y_mm",
         ),
@@ -918,12 +816,12 @@ fn long_cells_rows_and_files_are_refused_with_short_messages() {
                 "--robot",
                 "stiff-flop-module",
                 "--data",
-                s(&data),
+                path_str(&data),
             ],
             "line 2, column 6 (p1_kpa)",
         ),
         (
-            vec!["import", "stiff-flop-log", s(&log), "--at", "0.5"],
+            vec!["import", "stiff-flop-log", path_str(&log), "--at", "0.5"],
             "line 5, column",
         ),
     ] {
@@ -940,7 +838,7 @@ fn long_cells_rows_and_files_are_refused_with_short_messages() {
         f.write_all(b"# a comment line of 32 bytes....\n").unwrap();
     }
     drop(f);
-    let o = softarm(&["robot", "show", s(&robot)]);
+    let o = softarm(&["robot", "show", path_str(&robot)]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(
         stderr(&o).contains(
@@ -951,7 +849,7 @@ fn long_cells_rows_and_files_are_refused_with_short_messages() {
     );
     // A TOML parser message quotes the offending line: cut to 160 characters.
     std::fs::write(&robot, format!("name = {}\n", "x".repeat(60_000))).unwrap();
-    let o = softarm(&["robot", "show", s(&robot)]);
+    let o = softarm(&["robot", "show", path_str(&robot)]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("TOML") || stderr(&o).contains("line 1"),
@@ -970,9 +868,9 @@ fn an_out_that_is_a_directory_is_refused_before_any_work() {
         "--robot",
         "stiff-flop-2016",
         "--pressures",
-        s(&dir.join("pressures.csv")),
+        path_str(&dir.join("pressures.csv")),
         "--out",
-        s(&dir),
+        path_str(&dir),
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("is a directory"), "{}", stderr(&o));
@@ -993,9 +891,9 @@ fn a_replaced_output_keeps_its_permissions_and_a_symlink_keeps_pointing_at_it() 
         "--robot",
         "stiff-flop-2016",
         "--pressures",
-        s(&dir.join("pressures.csv")),
+        path_str(&dir.join("pressures.csv")),
         "--out",
-        s(&link),
+        path_str(&link),
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(std::fs::symlink_metadata(&link)

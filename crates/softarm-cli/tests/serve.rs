@@ -3,96 +3,19 @@
 //! bit (same code, same conversions; serde_json round-trips f64 exactly); bad requests get 400 with
 //! `{"error": …}`, oversized bodies 413, and the server keeps answering afterwards.
 
-use std::io::{BufRead, BufReader, Read, Write};
-use std::net::TcpStream;
-use std::process::{Child, Command, Stdio};
-use std::time::Duration;
+mod common;
 
+use common::{arm, floats, post, request, softarm, temp_dir, write, Server};
 use serde_json::{json, Value};
 use softarm::loads::Loads;
 use softarm::statics::{Arm, ForwardOptions};
 use softarm::Robot;
 
-/// A running `softarm serve`, killed on drop.
-struct Server {
-    child: Child,
-    addr: String,
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn serve(args: &[&str]) -> Server {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_softarm"))
-        .args(["serve", "--port", "0"])
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .expect("starting softarm serve");
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let start = line.find("http://").expect("the URL on stdout") + "http://".len();
-    let addr = line[start..].split('/').next().unwrap().to_string();
-    assert!(addr.starts_with("127.0.0.1:"), "binds loopback: {line}");
-    Server { child, addr }
-}
-
-/// One request on a fresh connection: (status, body).
-fn request(addr: &str, method: &str, path: &str, body: &[u8]) -> (u16, String) {
-    let mut s = TcpStream::connect(addr).unwrap();
-    s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
-    let head = format!(
-        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
-        body.len()
-    );
-    s.write_all(head.as_bytes()).unwrap();
-    // The server may answer (413) and stop reading before the whole body is sent.
-    let _ = s.write_all(body);
-    let mut raw = Vec::new();
-    let _ = s.read_to_end(&mut raw);
-    let text = String::from_utf8_lossy(&raw).into_owned();
-    let status: u16 = text
-        .split_whitespace()
-        .nth(1)
-        .and_then(|c| c.parse().ok())
-        .unwrap_or_else(|| panic!("no status line in {text:?}"));
-    let body = text
-        .split_once("\r\n\r\n")
-        .map_or(String::new(), |(_, b)| b.to_string());
-    (status, body)
-}
-
-fn post(addr: &str, path: &str, body: &Value) -> (u16, Value) {
-    let (status, text) = request(addr, "POST", path, body.to_string().as_bytes());
-    let v = serde_json::from_str(&text)
-        .unwrap_or_else(|e| panic!("{e}: {}", &text[..text.len().min(400)]));
-    (status, v)
-}
-
-fn arm(name: &str) -> Arm {
-    Arm::from_description(Robot::load(name).unwrap()).unwrap()
-}
-
-fn floats(v: &Value) -> Vec<f64> {
-    match v {
-        Value::Array(a) => a.iter().flat_map(floats).collect(),
-        Value::Number(n) => vec![n.as_f64().unwrap()],
-        other => panic!("not a number array: {other}"),
-    }
-}
-
 /// `/api/forward` against `Arm::forward_statics` with the same inputs (gravity on and off, a tip
 /// load): tips, (κ, φ, l), flags and eigenvalue equal bit for bit.
 #[test]
 fn forward_equals_the_library() {
-    let server = serve(&[]);
+    let server = Server::start(&[]);
     let pressures_kpa = [[12.0, 3.5, 0.0], [0.0, 40.0, 17.25]];
     let pressures_pa: Vec<[f64; 3]> = pressures_kpa.iter().map(|p| p.map(|v| v * 1e3)).collect();
     for (gravity, force, point_mm) in [
@@ -169,7 +92,7 @@ fn forward_equals_the_library() {
 /// as long as the deformed chamber's fibre (the polyline of 200 chords: ≤ 1e-4 relative).
 #[test]
 fn shape_follows_the_chain() {
-    let server = serve(&[]);
+    let server = Server::start(&[]);
     let (status, got) = post(
         &server.addr,
         "/api/forward",
@@ -227,7 +150,7 @@ fn shape_follows_the_chain() {
 /// error, so ≤ 1%); the density is 0 at rest and the map is the identity there.
 #[test]
 fn section_energy_integrates_to_the_body_energy() {
-    let server = serve(&[]);
+    let server = Server::start(&[]);
     let lib = arm("stiff-flop-2016");
     let (_, fwd) = post(
         &server.addr,
@@ -299,7 +222,7 @@ fn section_energy_integrates_to_the_body_energy() {
 /// answer's tips are the pressures that were put in (≤ 1e-6 kPa).
 #[test]
 fn inverse_equals_the_library_and_inverts_forward() {
-    let server = serve(&["--robot", "stiff-flop-module"]);
+    let server = Server::start(&["--robot", "stiff-flop-module"]);
     let lib = arm("stiff-flop-module");
     let p_in = [[30.0, 10.0, 0.0]];
     let (_, fwd) = post(
@@ -350,7 +273,7 @@ fn inverse_equals_the_library_and_inverts_forward() {
 /// naming the problem.
 #[test]
 fn robot_as_toml_text() {
-    let server = serve(&[]);
+    let server = Server::start(&[]);
     let text = softarm::builtin_toml("stiff-flop-2016").unwrap();
     let body =
         |robot: &str| json!({"robot": robot, "pressures_kpa": [[5.0, 0.0, 0.0], [0.0, 9.0, 0.0]]});
@@ -377,7 +300,7 @@ fn robot_as_toml_text() {
 /// Every kind of bad request: 400 with a JSON error message, and the server still answers.
 #[test]
 fn bad_requests_get_400_with_a_message() {
-    let server = serve(&[]);
+    let server = Server::start(&[]);
     let two = json!([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]);
     let cases: Vec<(&str, String, &str)> = vec![
         (
@@ -492,7 +415,7 @@ fn bad_requests_get_400_with_a_message() {
 /// Bodies over 1 MiB get 413 (declared length and actual bytes); exactly 1 MiB is read.
 #[test]
 fn oversized_bodies_get_413() {
-    let server = serve(&[]);
+    let server = Server::start(&[]);
     let mut big = b"{\"pressures_kpa\": [[0,0,0],[0,0,0]], \"robot\": \"".to_vec();
     big.resize((1 << 20) + 1, b'x');
     let (status, text) = request(&server.addr, "POST", "/api/forward", &big);
@@ -510,7 +433,7 @@ fn oversized_bodies_get_413() {
 /// with the library's tip.
 #[test]
 fn concurrent_requests_are_all_answered() {
-    let server = serve(&[]);
+    let server = Server::start(&[]);
     let lib = arm("stiff-flop-2016");
     let addr = server.addr.clone();
     let results: Vec<(usize, u16, Value)> = std::thread::scope(|s| {
@@ -559,7 +482,7 @@ fn concurrent_requests_are_all_answered() {
 /// The page and its assets are served from the binary; the robot list names the built-ins.
 #[test]
 fn page_and_robot_list() {
-    let server = serve(&[]);
+    let server = Server::start(&[]);
     let (status, html) = request(&server.addr, "GET", "/", b"");
     assert_eq!(status, 200);
     assert!(html.contains("<script src=\"/viewer.js\">"));
@@ -584,12 +507,14 @@ fn page_and_robot_list() {
 /// A robot file given with --robot is served under its path; a bad one stops start-up.
 #[test]
 fn robot_file_at_start_up() {
-    let dir = std::env::temp_dir().join(format!("softarm-serve-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let file = dir.join("arm.toml");
-    std::fs::write(&file, softarm::builtin_toml("stiff-flop-module").unwrap()).unwrap();
-    let path = file.to_str().unwrap();
-    let server = serve(&["--robot", path]);
+    let dir = temp_dir("robot");
+    let file = write(
+        &dir,
+        "arm.toml",
+        &softarm::builtin_toml("stiff-flop-module").unwrap(),
+    );
+    let path = file.as_str();
+    let server = Server::start(&["--robot", path]);
     let (status, text) = request(&server.addr, "GET", "/api/robots", b"");
     assert_eq!(status, 200);
     let v: Value = serde_json::from_str(&text).unwrap();
@@ -600,13 +525,9 @@ fn robot_file_at_start_up() {
         &json!({"pressures_kpa": [[10.0, 0.0, 0.0]]}),
     );
     assert_eq!(status, 200, "{fwd}");
-    std::fs::write(&file, "not = [valid").unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_softarm"))
-        .args(["serve", "--port", "0", "--robot", path])
-        .output()
-        .unwrap();
+    std::fs::write(path, "not = [valid").unwrap();
+    let out = softarm(&["serve", "--port", "0", "--robot", path]);
     assert_eq!(out.status.code(), Some(2), "{out:?}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// `/api/inverse_bounded` against `Arm::bounded_inverse_statics` (bit for bit: JSON numbers are
@@ -615,7 +536,7 @@ fn robot_file_at_start_up() {
 #[test]
 fn inverse_bounded_equals_the_library() {
     use softarm::statics::{BoundedOptions, BoundedTarget};
-    let server = serve(&["--robot", "stiff-flop-2016"]);
+    let server = Server::start(&["--robot", "stiff-flop-2016"]);
     let lib = arm("stiff-flop-2016");
     for tips_mm in [
         [[2.0, 20.5, 1.0], [6.0, 47.0, 2.0]],
@@ -672,7 +593,7 @@ fn inverse_bounded_equals_the_library() {
 /// `/api/workspace` against `Arm::workspace`, and its size limit.
 #[test]
 fn workspace_equals_the_library_and_is_bounded() {
-    let server = serve(&["--robot", "stiff-flop-2016"]);
+    let server = Server::start(&["--robot", "stiff-flop-2016"]);
     let lib = arm("stiff-flop-2016");
     let (status, got) = post(&server.addr, "/api/workspace", &json!({"points": 50}));
     assert_eq!(status, 200, "{got}");

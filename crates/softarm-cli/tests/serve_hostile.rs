@@ -4,16 +4,17 @@
 //! timeout, so a server that stops answering fails the test instead of hanging it. The tests run
 //! one at a time (they time answers; one test's load must not slow another's server).
 
-use std::io::{BufRead, BufReader, Read, Write};
+mod common;
+
+use std::io::{Read, Write};
 use std::net::TcpStream;
-use std::process::{Child, Command, Stdio};
 use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
+use common::{arm, connect, floats, parse_answer, post, Server};
 use serde_json::{json, Value};
 use softarm::loads::Loads;
-use softarm::statics::{Arm, ForwardOptions};
-use softarm::Robot;
+use softarm::statics::ForwardOptions;
 
 /// Held by each test for its whole run.
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
@@ -23,96 +24,9 @@ fn one_at_a_time() -> MutexGuard<'static, ()> {
     ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// A running `softarm serve`, killed on drop.
-struct Server {
-    child: Child,
-    addr: String,
-}
-
-impl Server {
-    fn start() -> Server {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_softarm"))
-            .args(["serve", "--port", "0"])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .expect("starting softarm serve");
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap())
-            .read_line(&mut line)
-            .unwrap();
-        let start = line.find("http://").expect("the URL on stdout") + "http://".len();
-        let addr = line[start..].split('/').next().unwrap().to_string();
-        assert!(addr.starts_with("127.0.0.1:"), "binds loopback: {line}");
-        Server { child, addr }
-    }
-
-    /// The process has not exited.
-    fn assert_running(&mut self) {
-        assert!(
-            self.child.try_wait().unwrap().is_none(),
-            "softarm serve exited"
-        );
-    }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn connect(addr: &str) -> TcpStream {
-    let s = TcpStream::connect(addr).unwrap();
-    s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
-    s.set_write_timeout(Some(Duration::from_secs(60))).unwrap();
-    s
-}
-
-/// The status and body of a raw HTTP answer.
-fn parse_answer(raw: &[u8]) -> (u16, String) {
-    let text = String::from_utf8_lossy(raw).into_owned();
-    let status: u16 = text
-        .split_whitespace()
-        .nth(1)
-        .and_then(|c| c.parse().ok())
-        .unwrap_or_else(|| panic!("no status line in {text:?}"));
-    let body = text
-        .split_once("\r\n\r\n")
-        .map_or(String::new(), |(_, b)| b.to_string());
-    (status, body)
-}
-
-/// One POST on a fresh connection: (status, JSON body).
-fn post(addr: &str, path: &str, body: &Value) -> (u16, Value) {
-    let body = body.to_string();
-    let mut s = connect(addr);
-    let head = format!(
-        "POST {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
-        body.len()
-    );
-    s.write_all(head.as_bytes()).unwrap();
-    let _ = s.write_all(body.as_bytes());
-    let mut raw = Vec::new();
-    let _ = s.read_to_end(&mut raw);
-    let (status, text) = parse_answer(&raw);
-    let v = serde_json::from_str(&text)
-        .unwrap_or_else(|e| panic!("{e}: {}", &text[..text.len().min(400)]));
-    (status, v)
-}
-
-fn floats(v: &Value) -> Vec<f64> {
-    match v {
-        Value::Array(a) => a.iter().flat_map(floats).collect(),
-        Value::Number(n) => vec![n.as_f64().unwrap()],
-        other => panic!("not a number array: {other}"),
-    }
-}
-
 /// The tracked tip of module 2 of stiff-flop-2016 under `pressures_kpa` [mm], by the library.
 fn library_tip(pressures_kpa: &[[f64; 3]; 2]) -> Vec<f64> {
-    let arm = Arm::from_description(Robot::load("stiff-flop-2016").unwrap()).unwrap();
+    let arm = arm("stiff-flop-2016");
     let pa: Vec<[f64; 3]> = pressures_kpa.iter().map(|p| p.map(|v| v * 1e3)).collect();
     let sol = arm
         .forward_statics(&pa, &Loads::none(), &ForwardOptions::default())
@@ -205,7 +119,7 @@ fn slow_loris(addr: &str, in_head: bool, pause: Duration) -> Cut {
 #[test]
 fn absurd_length_slow_loris_and_hostile_robots_leave_forward_answered_within_a_second() {
     let _serial = one_at_a_time();
-    let mut server = Server::start();
+    let mut server = Server::start(&[]);
     let addr = server.addr.clone();
 
     // The absurd Content-Length: 413 at once, without the body being read or allocated.
@@ -304,7 +218,7 @@ fn absurd_length_slow_loris_and_hostile_robots_leave_forward_answered_within_a_s
 #[test]
 fn five_hundred_concurrent_requests_all_answered_correctly() {
     let _serial = one_at_a_time();
-    let mut server = Server::start();
+    let mut server = Server::start(&[]);
     let addr = server.addr.clone();
     let pressures = |k: usize| {
         [
@@ -353,7 +267,7 @@ fn five_hundred_concurrent_requests_all_answered_correctly() {
 #[test]
 fn request_size_limits_give_400_with_the_limit() {
     let _serial = one_at_a_time();
-    let server = Server::start();
+    let server = Server::start(&[]);
     let addr = &server.addr;
     let cases = [
         (long_robot(65, 0), 65, "65 modules"),
@@ -423,7 +337,7 @@ fn request_size_limits_give_400_with_the_limit() {
 #[test]
 fn a_chunked_body_over_the_limit_gets_413() {
     let _serial = one_at_a_time();
-    let mut server = Server::start();
+    let mut server = Server::start(&[]);
     let addr = server.addr.clone();
     let mut s = connect(&addr);
     s.write_all(
@@ -462,7 +376,7 @@ fn a_chunked_body_over_the_limit_gets_413() {
 #[test]
 fn requests_beyond_the_in_flight_limit_get_503_at_once() {
     let _serial = one_at_a_time();
-    let mut server = Server::start();
+    let mut server = Server::start(&[]);
     let addr = server.addr.clone();
     let head = format!(
         "POST /api/forward HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: 100\r\n\r\n{{"
