@@ -7,7 +7,7 @@ mod common;
 use std::path::Path;
 use std::process::Output;
 
-use common::{arm, csv_records, examples, softarm, stderr, stdout, temp_dir, write};
+use common::{arm, assert_fails, csv_records, examples, softarm, stderr, stdout, temp_dir, write};
 use serde_json::Value;
 use softarm::kinematics::Arc;
 use softarm::Robot;
@@ -18,6 +18,28 @@ fn num(row: &std::collections::HashMap<String, String>, col: &str) -> f64 {
     row[col]
         .parse()
         .unwrap_or_else(|_| panic!("{col} = {:?}", row[col]))
+}
+
+/// `softarm forward --robot <robot> --pressures <file>`, with `csv` written to `dir/name`.
+fn forward_csv(dir: &Path, robot: &str, name: &str, csv: &str) -> Output {
+    softarm(&[
+        "forward",
+        "--robot",
+        robot,
+        "--pressures",
+        &write(dir, name, csv),
+    ])
+}
+
+/// `softarm inverse --robot <robot> --poses <file>`, with `csv` written to `dir/name`.
+fn inverse_csv(dir: &Path, robot: &str, name: &str, csv: &str) -> Output {
+    softarm(&[
+        "inverse",
+        "--robot",
+        robot,
+        "--poses",
+        &write(dir, name, csv),
+    ])
 }
 
 // ------------------------------------------------------------------------------------ energy
@@ -202,20 +224,26 @@ fn energy_errors_are_plain_messages() {
 
 // ---------------------------------------------------------------------------------- actuator
 
-#[test]
-fn actuator_curve_of_stiff_flop_2016_module_1() {
-    let o = softarm(&[
+/// `softarm actuator --robot <robot> --module 1 --chamber 1 --stretch <stretch>` and `extra`.
+fn actuator_chamber_1(robot: &str, stretch: &str, extra: &[&str]) -> Output {
+    let mut args = vec![
         "actuator",
         "--robot",
-        "stiff-flop-2016",
+        robot,
         "--module",
         "1",
         "--chamber",
         "1",
         "--stretch",
-        "1.0:1.5:0.05",
-        "--json",
-    ]);
+        stretch,
+    ];
+    args.extend(extra);
+    softarm(&args)
+}
+
+#[test]
+fn actuator_curve_of_stiff_flop_2016_module_1() {
+    let o = actuator_chamber_1("stiff-flop-2016", "1.0:1.5:0.05", &["--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let rows: Value = serde_json::from_str(&stdout(&o)).unwrap();
     let rows = rows.as_array().unwrap();
@@ -230,17 +258,7 @@ fn actuator_curve_of_stiff_flop_2016_module_1() {
         assert!(row["p_simplified_kpa"].as_f64().is_some());
     }
     // The table form shows the same numbers.
-    let o = softarm(&[
-        "actuator",
-        "--robot",
-        "stiff-flop-2016",
-        "--module",
-        "1",
-        "--chamber",
-        "1",
-        "--stretch",
-        "1.5:1.5:0.1",
-    ]);
+    let o = actuator_chamber_1("stiff-flop-2016", "1.5:1.5:0.1", &[]);
     assert!(o.status.success());
     assert!(stdout(&o).contains("4.3785"), "{}", stdout(&o));
 }
@@ -248,17 +266,7 @@ fn actuator_curve_of_stiff_flop_2016_module_1() {
 #[test]
 fn actuator_marks_rows_out_of_domain_and_rejects_bad_ranges() {
     // The module's braid (γ0 ≈ 86.18°) allows dv_C/dl > 0 only up to λ ≈ 8.7.
-    let o = softarm(&[
-        "actuator",
-        "--robot",
-        "stiff-flop-module",
-        "--module",
-        "1",
-        "--chamber",
-        "1",
-        "--stretch",
-        "8:10:1",
-    ]);
+    let o = actuator_chamber_1("stiff-flop-module", "8:10:1", &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = stdout(&o);
     assert_eq!(text.matches("out of domain: ").count(), 2, "{text}");
@@ -270,17 +278,7 @@ fn actuator_marks_rows_out_of_domain_and_rejects_bad_ranges() {
         "1:2",
         "0:10:1e-5",
     ] {
-        let o = softarm(&[
-            "actuator",
-            "--robot",
-            "stiff-flop-2016",
-            "--module",
-            "1",
-            "--chamber",
-            "1",
-            "--stretch",
-            bad,
-        ]);
+        let o = actuator_chamber_1("stiff-flop-2016", bad, &[]);
         assert_eq!(o.status.code(), Some(2), "{bad}");
         assert!(stderr(&o).contains("--stretch"), "{bad}: {}", stderr(&o));
     }
@@ -293,8 +291,7 @@ fn actuator_marks_rows_out_of_domain_and_rejects_bad_ranges() {
         "--chamber",
         "4",
     ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("3 chamber(s)"), "{}", stderr(&o));
+    assert_fails(&o, 2, "3 chamber(s)");
 }
 
 // ------------------------------------------------------------------------- reference vectors
@@ -582,14 +579,7 @@ fn tip_loads_reach_the_library() {
     let dir = temp_dir("loads");
     // One module, a 0.05 N sideways force and a 2 N·mm moment on its tip.
     let csv = "pose,module,p1_kpa,p2_kpa,p3_kpa,fx_n,mz_nmm\n1,1,10,20,30,0.05,2\n";
-    let file = write(&dir, "p.csv", csv);
-    let o = softarm(&[
-        "forward",
-        "--robot",
-        "stiff-flop-module",
-        "--pressures",
-        &file,
-    ]);
+    let o = forward_csv(&dir, "stiff-flop-module", "p.csv", csv);
     assert!(o.status.success(), "{}", stderr(&o));
     let row = &csv_records(&stdout(&o))[0];
     let arm = arm("stiff-flop-module");
@@ -612,17 +602,12 @@ fn tip_loads_reach_the_library() {
     assert_eq!(num(row, "x_mm"), sol.tracked_world_m[0][0] * 1e3);
     assert_eq!(num(row, "z_mm"), sol.tracked_world_m[0][2] * 1e3);
     // Without the loads the pose differs.
-    let o = softarm(&[
-        "forward",
-        "--robot",
+    let o = forward_csv(
+        &dir,
         "stiff-flop-module",
-        "--pressures",
-        &write(
-            &dir,
-            "q.csv",
-            "pose,module,p1_kpa,p2_kpa,p3_kpa\n1,1,10,20,30\n",
-        ),
-    ]);
+        "q.csv",
+        "pose,module,p1_kpa,p2_kpa,p3_kpa\n1,1,10,20,30\n",
+    );
     let free = &csv_records(&stdout(&o))[0];
     assert!((num(free, "x_mm") - num(row, "x_mm")).abs() > 1e-3);
     // Inverse of the loaded pose with the same loads gives the pressures back.
@@ -630,13 +615,7 @@ fn tip_loads_reach_the_library() {
         "pose,module,x_mm,y_mm,z_mm,fx_n,mz_nmm\n1,1,{},{},{},0.05,2\n",
         row["x_mm"], row["y_mm"], row["z_mm"]
     );
-    let o = softarm(&[
-        "inverse",
-        "--robot",
-        "stiff-flop-module",
-        "--poses",
-        &write(&dir, "x.csv", &csv),
-    ]);
+    let o = inverse_csv(&dir, "stiff-flop-module", "x.csv", &csv);
     assert!(o.status.success(), "{}", stderr(&o));
     let inv = &csv_records(&stdout(&o))[0];
     for (col, want) in [("p1_kpa", 10.0), ("p2_kpa", 20.0), ("p3_kpa", 30.0)] {
@@ -644,17 +623,12 @@ fn tip_loads_reach_the_library() {
     }
     // A load point given per row (tip frame, mm) overrides the default: at the tip itself the
     // pose is the library's with the force at the tip, and differs from the default's.
-    let o = softarm(&[
-        "forward",
-        "--robot",
+    let o = forward_csv(
+        &dir,
         "stiff-flop-module",
-        "--pressures",
-        &write(
-            &dir,
-            "tip.csv",
-            "pose,module,p1_kpa,p2_kpa,p3_kpa,fx_n,mz_nmm,load_point_x_mm,load_point_y_mm,load_point_z_mm\n1,1,10,20,30,0.05,2,0,0,0\n",
-        ),
-    ]);
+        "tip.csv",
+        "pose,module,p1_kpa,p2_kpa,p3_kpa,fx_n,mz_nmm,load_point_x_mm,load_point_y_mm,load_point_z_mm\n1,1,10,20,30,0.05,2,0,0,0\n",
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let at_tip = &csv_records(&stdout(&o))[0];
     let sol = arm
@@ -667,23 +641,13 @@ fn tip_loads_reach_the_library() {
     assert_eq!(num(at_tip, "x_mm"), sol.tracked_world_m[0][0] * 1e3);
     assert!((num(at_tip, "x_mm") - num(row, "x_mm")).abs() > 1e-2);
     // A partial load point is malformed input (exit 2) naming line and column.
-    let o = softarm(&[
-        "forward",
-        "--robot",
+    let o = forward_csv(
+        &dir,
         "stiff-flop-module",
-        "--pressures",
-        &write(
-            &dir,
-            "partial.csv",
-            "pose,module,p1_kpa,p2_kpa,p3_kpa,fx_n,load_point_x_mm,load_point_z_mm\n1,1,10,20,30,0.05,0,1\n",
-        ),
-    ]);
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("line 2, column load_point_y_mm"),
-        "{}",
-        stderr(&o)
+        "partial.csv",
+        "pose,module,p1_kpa,p2_kpa,p3_kpa,fx_n,load_point_x_mm,load_point_z_mm\n1,1,10,20,30,0.05,0,1\n",
     );
+    assert_fails(&o, 2, "line 2, column load_point_y_mm");
 }
 
 #[test]
@@ -790,12 +754,7 @@ fn malformed_pose_files_stop_with_file_line_and_column() {
         "--pressures",
         &file,
     ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        stderr(&o).contains("line 2, column p3_kpa"),
-        "{}",
-        stderr(&o)
-    );
+    assert_fails(&o, 2, "line 2, column p3_kpa");
     // A missing input file.
     let o = softarm(&[
         "inverse",
@@ -804,8 +763,7 @@ fn malformed_pose_files_stop_with_file_line_and_column() {
         "--poses",
         "/nonexistent.csv",
     ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("/nonexistent.csv"));
+    assert_fails(&o, 2, "/nonexistent.csv");
 }
 
 #[test]
@@ -891,14 +849,7 @@ fn unstable_equilibria_are_flagged_but_converged() {
     // The upright arm under 15 kPa in every channel: an equilibrium, but a buckling one.
     let csv =
         "pose,module,p1_kpa,p2_kpa,p3_kpa\n1,1,15,15,15\n1,2,15,15,15\n2,1,2,2,2\n2,2,2,2,2\n";
-    let file = write(&dir, "p.csv", csv);
-    let o = softarm(&[
-        "forward",
-        "--robot",
-        "stiff-flop-2016",
-        "--pressures",
-        &file,
-    ]);
+    let o = forward_csv(&dir, "stiff-flop-2016", "p.csv", csv);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let rows = csv_records(&stdout(&o));
     for r in &rows[..2] {
@@ -1048,8 +999,7 @@ fn robot_check_lists_every_problem() {
         "--chamber",
         "1",
     ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("3 problems"));
+    assert_fails(&o, 2, "3 problems");
 }
 
 #[test]

@@ -11,7 +11,7 @@ mod common;
 use std::path::Path;
 use std::process::Output;
 
-use common::{arm, path_str, softarm, stderr, stdout, temp_dir, AT, DATASET, LOG};
+use common::{arm, assert_fails, path_str, softarm, stderr, stdout, temp_dir, AT, DATASET, LOG};
 use serde_json::Value;
 use softarm::dataset::{DataSet, ModuleRecord, Split, Trial};
 use softarm::loads::Loads;
@@ -24,25 +24,7 @@ use softarm::tracker::{Clock, Conversion, ImportOptions, SplitRule, TrackerLog};
 fn import_regenerates_the_example_data_set() {
     let dir = temp_dir("example");
     let out = dir.join("data.csv");
-    let o = softarm(&[
-        "import",
-        "stiff-flop-log",
-        LOG,
-        "--at",
-        AT,
-        "--window-s",
-        "0.5",
-        "--clock",
-        "running-sum",
-        "--coil-offset-mm",
-        "14.514,0,0",
-        "--rest-point-mm",
-        "0,58.5,0",
-        "--split",
-        "alternate",
-        "--out",
-        path_str(&out),
-    ]);
+    let o = import_stiff_flop_log(LOG, AT, "alternate", &out, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
         stderr(&o).matches("10 samples").count(),
@@ -174,8 +156,7 @@ fn import_of_bad_logs_exits_2_with_a_clear_message() {
         assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
     }
     let o = softarm(&["import", "stiff-flop-log", "/nonexistent/log.csv"]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("cannot read tracker log /nonexistent/log.csv"));
+    assert_fails(&o, 2, "cannot read tracker log /nonexistent/log.csv");
 }
 
 /// Synthetic data from forward statics: validation is exact, the JSON has exactly the keys of
@@ -357,8 +338,7 @@ fn validate_bad_data_files_exit_2_with_a_clear_message() {
         "--data",
         "/nonexistent.csv",
     ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("cannot read data set /nonexistent.csv"));
+    assert_fails(&o, 2, "cannot read data set /nonexistent.csv");
     let o = softarm(&["validate", "--robot", "no-such-robot", "--data", DATASET]);
     assert_eq!(o.status.code(), Some(2));
 }
@@ -416,13 +396,16 @@ const LOAD1_EXAMPLE: &str = concat!(
 );
 const LOAD1_AT: &str = "8.9,15.7,18.1,26.7,30,33,36.3,42.4,44.8,52.4,55";
 
-fn import_load1(out: &Path, extra: &[&str]) -> Output {
+/// `softarm import stiff-flop-log <log> --at <at> --split <split> --out <out>` with the settings
+/// of the committed data sets (0.5 s windows, the running-sum clock, the coil offset and rest
+/// point of the STIFF-FLOP set-up), and `extra`.
+fn import_stiff_flop_log(log: &str, at: &str, split: &str, out: &Path, extra: &[&str]) -> Output {
     let mut args = vec![
         "import",
         "stiff-flop-log",
-        LOAD1_LOG,
+        log,
         "--at",
-        LOAD1_AT,
+        at,
         "--window-s",
         "0.5",
         "--clock",
@@ -432,12 +415,17 @@ fn import_load1(out: &Path, extra: &[&str]) -> Output {
         "--rest-point-mm",
         "0,58.5,0",
         "--split",
-        "none",
+        split,
         "--out",
         path_str(out),
     ];
     args.extend_from_slice(extra);
     softarm(&args)
+}
+
+/// [`import_stiff_flop_log`] of the loaded log, unsplit.
+fn import_load1(out: &Path, extra: &[&str]) -> Output {
+    import_stiff_flop_log(LOAD1_LOG, LOAD1_AT, "none", out, extra)
 }
 
 /// The loaded log (Load1; TMTDyn, this product includes software developed by the S.M.Hadi
@@ -500,8 +488,7 @@ fn load1_import_places_the_wrench_at_the_sensor_far_end() {
         stderr(&o)
     );
     let o = import_load1(&dir.join("nan.csv"), &["--sensor-length-mm", "NaN"]);
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("--sensor-length-mm"), "{}", stderr(&o));
+    assert_fails(&o, 2, "--sensor-length-mm");
     assert!(!dir.join("nan.csv").exists());
 }
 

@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{softarm, stderr, stdout, temp_dir, write};
+use common::{assert_fails, softarm, stderr, stdout, temp_dir, write};
 use serde_json::Value;
 use softarm::{builtin_toml, RobotSpec};
 use softarm_cli::serve::api::Robots;
@@ -73,8 +73,7 @@ fn an_overflowing_modulus_is_refused_by_check_and_every_command() {
                 args.push("--json");
             }
             let out = softarm(&args);
-            assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
-            assert!(stderr(&out).contains(field), "{}", stderr(&out));
+            assert_fails(&out, 2, field);
             assert!(!stdout(&out).contains("true"), "{}", stdout(&out));
             assert_no_non_finite(&stdout(&out));
         }
@@ -111,8 +110,7 @@ fn robot_check_fails_on_descriptions_the_computations_fail_on() {
     );
     let poses = write(&dir, "pose-g4.csv", POSE);
     let out = softarm(&["inverse", "--robot", &robot, "--poses", &poses]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(stderr(&out).contains("3 components"));
+    assert_fails(&out, 2, "3 components");
 }
 
 /// `robot show` printed `inf`, which `robot check` then rejected: what `show` prints of an

@@ -13,8 +13,8 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use common::{
-    assert_no_panic, examples, path_str, softarm, softarm_to, stderr, stdout, temp_dir, AT,
-    DATASET, LOG,
+    assert_fails, assert_no_panic, examples, path_str, softarm, softarm_to, stderr, stdout,
+    temp_dir, AT, DATASET, LOG,
 };
 
 /// Every file of a directory with its bytes, or a link with its target (names sorted): what
@@ -231,12 +231,7 @@ fn standard_input_named_again_as_out_is_refused() {
         .stdin(std::fs::File::open(&poses).unwrap())
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("is the input on standard input"),
-        "{}",
-        stderr(&o)
-    );
+    assert_fails(&o, 2, "is the input on standard input");
     assert_eq!(snapshot(&dir), before);
 }
 
@@ -284,12 +279,7 @@ fn a_late_malformed_row_leaves_the_previous_output_untouched_and_no_temporary_fi
             args.push("--json");
         }
         let o = softarm(&args);
-        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-        assert!(
-            stderr(&o).contains("line 20002, column y_mm: \"two\" is not a number"),
-            "{}",
-            stderr(&o)
-        );
+        assert_fails(&o, 2, "line 20002, column y_mm: \"two\" is not a number");
         assert_eq!(snapshot(&dir), before, "json = {json}");
         // Without a previous file, none appears.
         std::fs::remove_file(&out).unwrap();
@@ -364,8 +354,7 @@ fn failed_poses_complete_the_run_and_the_output_is_kept_with_exit_1() {
         "--out",
         path_str(&out),
     ]);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("1 of 2 poses failed"), "{}", stderr(&o));
+    assert_fails(&o, 1, "1 of 2 poses failed");
     let text = std::fs::read_to_string(&out).unwrap();
     assert_eq!(text.lines().count(), 5, "header and four rows: {text}");
     assert_eq!(snapshot(&dir).len(), 2, "no temporary file left");
@@ -622,8 +611,7 @@ fn a_write_error_midway_keeps_the_previous_file_and_leaves_no_temporary() {
     );
     let o = Command::new("sh").args(["-c", &script]).output().unwrap();
     assert_no_panic(&o, "ulimit -f");
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("File too large"), "{}", stderr(&o));
+    assert_fails(&o, 1, "File too large");
     assert!(
         stderr(&o).contains(&format!("writing {}", path_str(&out))),
         "{}",
@@ -725,12 +713,7 @@ fn input_without_line_breaks_fails_at_once_naming_the_limit() {
     }
     // `robot check` reports the same problem with its own status 1.
     let o = softarm(&["robot", "check", "/dev/zero"]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(
-        stderr(&o).contains("a line longer than 65536 bytes"),
-        "{}",
-        stderr(&o)
-    );
+    assert_fails(&o, 1, "a line longer than 65536 bytes");
 }
 
 #[test]
@@ -753,11 +736,10 @@ fn long_cells_rows_and_files_are_refused_with_short_messages() {
         "--poses",
         path_str(&poses),
     ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        stderr(&o).contains("poses.csv: line 2: a row longer than 65536 bytes (64 KiB)"),
-        "{}",
-        stderr(&o)
+    assert_fails(
+        &o,
+        2,
+        "poses.csv: line 2: a row longer than 65536 bytes (64 KiB)",
     );
     assert!(stderr(&o).len() < 400, "{}", stderr(&o));
     // A cell over 1 KiB in a row under 64 KiB: named by its column.
@@ -872,8 +854,7 @@ fn an_out_that_is_a_directory_is_refused_before_any_work() {
         "--out",
         path_str(&dir),
     ]);
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("is a directory"), "{}", stderr(&o));
+    assert_fails(&o, 2, "is a directory");
 }
 
 #[test]

@@ -103,6 +103,13 @@ pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// The run exited with status `code` and its stderr holds `message` (stderr shown on failure).
+pub fn assert_fails(o: &Output, code: i32, message: &str) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(code), "{err}");
+    assert!(err.contains(message), "{message:?} not in: {err}");
+}
+
 /// The run did not panic: no panic message and not Rust's panic exit status 101.
 pub fn assert_no_panic(o: &Output, what: &str) {
     let err = stderr(o);
