@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{arm, floats, post, request, softarm, temp_dir, write, Server};
+use common::{arm, floats, post, post_from_threads, request, softarm, temp_dir, write, Server};
 use serde_json::{json, Value};
 use softarm::loads::Loads;
 use softarm::statics::{Arm, ForwardOptions};
@@ -435,34 +435,12 @@ fn oversized_bodies_get_413() {
 fn concurrent_requests_are_all_answered() {
     let server = Server::start(&[]);
     let lib = arm("stiff-flop-2016");
-    let addr = server.addr.clone();
-    let results: Vec<(usize, u16, Value)> = std::thread::scope(|s| {
-        let handles: Vec<_> = (0..8)
-            .map(|t| {
-                let addr = addr.clone();
-                s.spawn(move || {
-                    (0..25)
-                        .map(|i| {
-                            let k = 25 * t + i;
-                            let p = [
-                                [(k % 10) as f64, 0.0, 0.0],
-                                [0.0, (k / 10) as f64 * 3.0, 0.0],
-                            ];
-                            let (status, v) = post(
-                                &addr,
-                                "/api/forward",
-                                &json!({"pressures_kpa": p, "samples": 2}),
-                            );
-                            (k, status, v)
-                        })
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().unwrap())
-            .collect()
+    let results = post_from_threads(&server.addr, "/api/forward", 8, 200, |k| {
+        let p = [
+            [(k % 10) as f64, 0.0, 0.0],
+            [0.0, (k / 10) as f64 * 3.0, 0.0],
+        ];
+        json!({"pressures_kpa": p, "samples": 2})
     });
     assert_eq!(results.len(), 200);
     for (k, status, v) in results {

@@ -11,7 +11,7 @@ use std::net::TcpStream;
 use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
-use common::{arm, connect, floats, parse_answer, post, Server};
+use common::{arm, connect, floats, parse_answer, post, post_from_threads, Server};
 use serde_json::{json, Value};
 use softarm::loads::Loads;
 use softarm::statics::ForwardOptions;
@@ -219,37 +219,19 @@ fn absurd_length_slow_loris_and_hostile_robots_leave_forward_answered_within_a_s
 fn five_hundred_concurrent_requests_all_answered_correctly() {
     let _serial = one_at_a_time();
     let mut server = Server::start(&[]);
-    let addr = server.addr.clone();
     let pressures = |k: usize| {
         [
             [(k % 20) as f64, 0.0, 1.0],
             [0.0, (k / 20) as f64 * 2.0, 0.0],
         ]
     };
-    let results: Vec<(usize, u16, Value)> = std::thread::scope(|scope| {
-        let handles: Vec<_> = (0..16)
-            .map(|t| {
-                let addr = addr.clone();
-                scope.spawn(move || {
-                    (t..500)
-                        .step_by(16)
-                        .map(|k| {
-                            let (status, v) = post(
-                                &addr,
-                                "/api/forward",
-                                &json!({"pressures_kpa": pressures(k), "samples": 2, "rings": 0}),
-                            );
-                            (k, status, v)
-                        })
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().unwrap())
-            .collect()
-    });
+    let results = post_from_threads(
+        &server.addr,
+        "/api/forward",
+        16,
+        500,
+        |k| json!({"pressures_kpa": pressures(k), "samples": 2, "rings": 0}),
+    );
     assert_eq!(results.len(), 500);
     for (k, status, v) in results {
         assert_eq!(status, 200, "request {k}: {v}");

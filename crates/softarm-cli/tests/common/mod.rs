@@ -296,3 +296,34 @@ pub fn post(addr: &str, path: &str, body: &Value) -> (u16, Value) {
         .unwrap_or_else(|e| panic!("{e}: {}", &text[..text.len().min(400)]));
     (status, v)
 }
+
+/// POSTs `body(k)` to `path` for every k in 0..requests from `threads` threads at once (thread t
+/// sends k = t, t + threads, …): (k, status, JSON answer) of each request.
+pub fn post_from_threads(
+    addr: &str,
+    path: &str,
+    threads: usize,
+    requests: usize,
+    body: impl Fn(usize) -> Value + Sync,
+) -> Vec<(usize, u16, Value)> {
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..threads)
+            .map(|t| {
+                let body = &body;
+                scope.spawn(move || {
+                    (t..requests)
+                        .step_by(threads)
+                        .map(|k| {
+                            let (status, v) = post(addr, path, &body(k));
+                            (k, status, v)
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap())
+            .collect()
+    })
+}
