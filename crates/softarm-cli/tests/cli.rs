@@ -7,7 +7,10 @@ mod common;
 use std::path::Path;
 use std::process::Output;
 
-use common::{arm, assert_fails, csv_records, examples, softarm, stderr, stdout, temp_dir, write};
+use common::{
+    actuator_args, arm, assert_fails, csv_records, examples, softarm, stderr, stdout, temp_dir,
+    write,
+};
 use serde_json::Value;
 use softarm::kinematics::Arc;
 use softarm::Robot;
@@ -226,17 +229,7 @@ fn energy_errors_are_plain_messages() {
 
 /// `softarm actuator --robot <robot> --module 1 --chamber 1 --stretch <stretch>` and `extra`.
 fn actuator_chamber_1(robot: &str, stretch: &str, extra: &[&str]) -> Output {
-    let mut args = vec![
-        "actuator",
-        "--robot",
-        robot,
-        "--module",
-        "1",
-        "--chamber",
-        "1",
-        "--stretch",
-        stretch,
-    ];
+    let mut args = actuator_args(robot, stretch);
     args.extend(extra);
     softarm(&args)
 }

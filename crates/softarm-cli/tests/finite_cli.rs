@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{assert_fails, softarm, stderr, stdout, temp_dir, write};
+use common::{actuator_args, assert_fails, softarm, stderr, stdout, temp_dir, write};
 use serde_json::Value;
 use softarm::{builtin_toml, RobotSpec};
 use softarm_cli::serve::api::Robots;
@@ -229,17 +229,7 @@ fn energy_at_an_overflowing_configuration_is_an_error() {
 #[test]
 fn actuator_rows_are_finite_or_name_the_problem() {
     for json in [false, true] {
-        let mut args = vec![
-            "actuator",
-            "--robot",
-            "stiff-flop-module",
-            "--module",
-            "1",
-            "--chamber",
-            "1",
-            "--stretch",
-            "1e300:1e300:1",
-        ];
+        let mut args = actuator_args("stiff-flop-module", "1e300:1e300:1");
         if json {
             args.push("--json");
         }

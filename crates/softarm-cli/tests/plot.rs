@@ -7,7 +7,7 @@ mod common;
 
 use std::process::Output;
 
-use common::{arm, repo, softarm_in, stderr, temp_dir};
+use common::{actuator_args, arm, repo, softarm_in, stderr, temp_dir};
 use softarm::chamber::ChamberGeometry;
 use softarm::loads::Loads;
 use softarm::statics::ForwardOptions;
@@ -369,17 +369,7 @@ fn section_svg_has_the_expected_elements() {
 #[test]
 fn actuator_svg_curves_match_the_library() {
     let svg = plot(
-        &[
-            "actuator",
-            "--robot",
-            "stiff-flop-module",
-            "--module",
-            "1",
-            "--chamber",
-            "1",
-            "--stretch",
-            "1.0:1.6:0.01",
-        ],
+        &actuator_args("stiff-flop-module", "1.0:1.6:0.01"),
         "act.svg",
     );
     let els = parse_svg(&svg, 1000);

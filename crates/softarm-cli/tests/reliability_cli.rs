@@ -13,8 +13,8 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use common::{
-    assert_fails, assert_no_panic, examples, path_str, softarm, softarm_to, stderr, stdout,
-    temp_dir, AT, DATASET, LOG,
+    actuator_args, assert_fails, assert_no_panic, examples, path_str, softarm, softarm_to, stderr,
+    stdout, temp_dir, AT, DATASET, LOG,
 };
 
 /// Every file of a directory with its bytes, or a link with its target (names sorted): what
@@ -381,17 +381,7 @@ fn stdout_commands(dir: &Path) -> Vec<Vec<String>> {
         "--length-mm",
         "20",
     ]);
-    let actuator = v(&[
-        "actuator",
-        "--robot",
-        "stiff-flop-2016",
-        "--module",
-        "1",
-        "--chamber",
-        "1",
-        "--stretch",
-        "1:1.5:0.0001",
-    ]);
+    let actuator = v(&actuator_args("stiff-flop-2016", "1:1.5:0.0001"));
     vec![
         v(&["robot", "list"]),
         v(&["robot", "show", "stiff-flop-2016"]),
@@ -464,17 +454,7 @@ fn a_pipe_closed_after_the_first_line_exits_quietly() {
             "--poses",
             path_str(&input),
         ],
-        vec![
-            "actuator",
-            "--robot",
-            "stiff-flop-2016",
-            "--module",
-            "1",
-            "--chamber",
-            "1",
-            "--stretch",
-            "1:1.5:0.00001",
-        ],
+        actuator_args("stiff-flop-2016", "1:1.5:0.00001"),
     ] {
         let mut child = Command::new(env!("CARGO_BIN_EXE_softarm"))
             .args(&args)

@@ -489,7 +489,7 @@ fn robot_file_at_start_up() {
     let file = write(
         &dir,
         "arm.toml",
-        &softarm::builtin_toml("stiff-flop-module").unwrap(),
+        softarm::builtin_toml("stiff-flop-module").unwrap(),
     );
     let path = file.as_str();
     let server = Server::start(&["--robot", path]);

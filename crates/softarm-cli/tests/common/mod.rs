@@ -93,6 +93,22 @@ pub fn softarm_to(args: &[&str], stdout: Stdio, limit: Duration) -> Output {
     }
 }
 
+/// The arguments of `softarm actuator` for chamber 1 of module 1 of `robot` over `stretch`
+/// (`from:to:step`).
+pub fn actuator_args<'a>(robot: &'a str, stretch: &'a str) -> Vec<&'a str> {
+    vec![
+        "actuator",
+        "--robot",
+        robot,
+        "--module",
+        "1",
+        "--chamber",
+        "1",
+        "--stretch",
+        stretch,
+    ]
+}
+
 /// The standard output of a run as text (invalid UTF-8 replaced).
 pub fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
