@@ -227,7 +227,7 @@ pub fn floats(v: &Value) -> Vec<f64> {
 
 /// A running `softarm serve` on an ephemeral loopback port, killed on drop.
 pub struct Server {
-    pub child: Child,
+    child: Child,
     /// `127.0.0.1:port`, as printed on its stdout.
     pub addr: String,
 }
