@@ -89,7 +89,10 @@ pub fn run(
     }
     let stretches = parse_range(stretch)?;
     let ch = &m.chambers()[chamber - 1];
-    let geo = |model| ChamberGeometry::new(ch, m.length_m(), m.youngs_modulus_pa(), model);
+    let geo = |model| {
+        ChamberGeometry::new(ch, m.length_m(), m.youngs_modulus_pa(), model)
+            .with_material(m.material())
+    };
     let (braided, simplified) = (geo(ChamberModel::Braided), geo(ChamberModel::Simplified));
     let rows = stretches.iter().map(|&l| {
         let p = |g: &ChamberGeometry| g.free_pressure(l).map(|p| p / 1e3);

@@ -10,6 +10,7 @@
 //! * `v_C = π l_i [ r_ii² − r_oi² + λ1 λ2² r_oi² ]`, `dv_C/dλ1 = π l_i r_oi² (1 − 3 λ1² cos²γ0)/sin²γ0`.
 
 use crate::error::DomainError;
+use crate::material::Material;
 use crate::math::{c, two_atanh, Scalar};
 use crate::robot::{Chamber, ChamberModel};
 use std::f64::consts::PI;
@@ -31,6 +32,8 @@ pub struct ChamberGeometry {
     youngs_modulus_pa: f64,
     /// Braided or simplified (λ2 = 1).
     model: ChamberModel,
+    /// Strain-energy density of the wall (the module's silicone).
+    material: Material,
     /// `cos²γ0` and `sin²γ0`.
     cos2: f64,
     sin2: f64,
@@ -54,6 +57,8 @@ struct HotConstants {
     /// `(E/6) l_i π` \[Pa·m\] and `π l_i` \[m\].
     energy_scale: f64,
     volume_scale: f64,
+    /// `l_i π (C2, C3)` \[Pa·m\] of a Yeoh wall with a nonzero higher term, else `None`.
+    yeoh_scales: Option<[f64; 2]>,
 }
 
 impl ChamberGeometry {
@@ -93,6 +98,7 @@ impl ChamberGeometry {
             braid_angle_rad,
             youngs_modulus_pa,
             model,
+            material: Material::NeoHookean,
             cos2: co * co,
             sin2: s * s,
             hot: HotConstants {
@@ -104,8 +110,28 @@ impl ChamberGeometry {
                 ro2_is2: ro2 / (s * s),
                 energy_scale: youngs_modulus_pa / 6.0 * initial_length_m * PI,
                 volume_scale: PI * initial_length_m,
+                yeoh_scales: None,
             },
         }
+    }
+
+    /// The same chamber with its wall made of `material` (a validated material, as the module's
+    /// body: [`Material::validate`]). The constructors give the paper's neo-Hookean wall.
+    pub fn with_material(mut self, material: Material) -> Self {
+        self.material = material;
+        self.hot.yeoh_scales = match material {
+            Material::Yeoh { c2_pa, c3_pa } if c2_pa != 0.0 || c3_pa != 0.0 => {
+                let scale = self.initial_length_m * PI;
+                Some([scale * c2_pa, scale * c3_pa])
+            }
+            _ => None,
+        };
+        self
+    }
+
+    /// Strain-energy density of the wall.
+    pub fn material(&self) -> Material {
+        self.material
     }
 
     /// `l_i` \[m\]: initial length of the module (and of the chamber).
@@ -224,9 +250,89 @@ impl ChamberGeometry {
         // one logarithm, no cancellation near rest (c → 0).
         let log = (cc * c::<S>((ro2 - ri2) / ri2) / (cc + c::<S>(ro2))).ln_1p();
         let axial = (lambda1 * lambda1 - c::<S>(3.0) + inv * c::<S>(2.0)) * c::<S>(ro2 - ri2);
-        let w = (axial + cc * inv * log)
-            * c::<S>(self.youngs_modulus_pa / 6.0 * self.initial_length_m * PI);
+        let radial = cc * inv * log;
+        let neo_hookean =
+            (axial + radial) * c::<S>(self.youngs_modulus_pa / 6.0 * self.initial_length_m * PI);
+        let w = match self.hot.yeoh_scales {
+            None => neo_hookean,
+            Some([k2, k3]) => {
+                let [u2, u3] = self.wall_higher_powers(lambda1, cc, radial);
+                neo_hookean + u2 * c::<S>(k2) + u3 * c::<S>(k3)
+            }
+        };
         (w, self.volume_of_c(cc))
+    }
+
+    /// `U_n = ∫ u^n dρ` over the wall, n = 2, 3 \[m²\] (`π U_n = ∫ u^n dA`), `ρ = R²` from `r_ii²`
+    /// to `r_oi²`, given `c` and `T1 = (c/λ1) L` (the neo-Hookean radial term). A ring at initial
+    /// radius R has `λ_θ² = (ρ + c)/(λ1 ρ)` and `λ_r² = 1/(λ1² λ_θ²)`, so
+    /// `u = I1 − 3 = A + (c²/λ1)/(ρ(ρ + c))` with `A = λ1² − 3 + 2/λ1`: `u^n` is a binomial in
+    /// A and `T_n = (c²/λ1)^n ∫ (ρ(ρ + c))^(−n) dρ`. With `x = c/(2ρ + c)` (so `s = ρ + c/2 = e/x`,
+    /// `e = c/2`, `ρ(ρ + c) = s² − e²`) the integral is
+    /// `T_n = 2^(2n−1) (c/λ1^n) [P_n(x_i) − P_n(x_o)]`, `P_n(x) = ∫₀^x τ^(2n−2)/(1 − τ²)^n dτ`
+    /// ([`wall_p`]); `T1` is the neo-Hookean `(c/λ1) L` itself. Then
+    /// `U2 = A²Δ + 2A T1 + T2`, `U3 = A³Δ + 3A² T1 + 3A T2 + T3`, `Δ = r_oi² − r_ii²`.
+    fn wall_higher_powers<S: Scalar>(&self, lambda1: S, cc: S, t1: S) -> [S; 2] {
+        let h = &self.hot;
+        let inv = lambda1.recip();
+        let a = lambda1 * lambda1 - c::<S>(3.0) + inv * c::<S>(2.0);
+        let [p2i, p3i] = wall_p(cc / (cc + c::<S>(2.0 * h.ri2)));
+        let [p2o, p3o] = wall_p(cc / (cc + c::<S>(2.0 * h.ro2)));
+        let c_inv = cc * inv;
+        let t2 = c_inv * inv * (p2i - p2o) * c::<S>(8.0);
+        let t3 = c_inv * inv * inv * (p3i - p3o) * c::<S>(32.0);
+        let wall = c::<S>(h.wall);
+        let u2 = a * a * wall + a * t1 * c::<S>(2.0) + t2;
+        let u3 = a * a * a * wall + a * a * t1 * c::<S>(3.0) + a * t2 * c::<S>(3.0) + t3;
+        [u2, u3]
+    }
+
+    /// `(U2, U2′, U3, U3′)` of [`wall_higher_powers`](Self::wall_higher_powers) and their
+    /// derivatives in λ1 in closed form (f64), from `c`, `c′`, `T1`, `T1′`:
+    /// `A′ = 2λ1 − 2/λ1²`, `x′ = 2ρ c′/(2ρ + c)²`, `P_n′(x) = x^(2n−2)/(1 − x²)^n`,
+    /// `T_n′ = 2^(2n−1) λ1^(−n) [(c′ − n c/λ1) ΔP_n + c ΔP_n′]`.
+    #[inline]
+    fn wall_higher_powers_derivatives(
+        &self,
+        lambda1: f64,
+        cc: f64,
+        dc: f64,
+        t1: f64,
+        dt1: f64,
+    ) -> [f64; 4] {
+        let h = &self.hot;
+        let inv = 1.0 / lambda1;
+        let a = lambda1 * lambda1 - 3.0 + 2.0 * inv;
+        let da = 2.0 * lambda1 - 2.0 * inv * inv;
+        // Each end: P2, P3 and dP2/dλ1, dP3/dλ1 through x(c(λ1)).
+        let end = |rho: f64| {
+            let den = 1.0 / (cc + 2.0 * rho);
+            let x = cc * den;
+            let dx = 2.0 * rho * dc * den * den;
+            let [p2, p3] = wall_p(x);
+            let x2 = x * x;
+            let q = 1.0 / (1.0 - x2);
+            let q2x2 = x2 * q * q;
+            [p2, p3, q2x2 * dx, q2x2 * x2 * q * dx]
+        };
+        let [p2i, p3i, d2i, d3i] = end(h.ri2);
+        let [p2o, p3o, d2o, d3o] = end(h.ro2);
+        let (dp2, dp3) = (p2i - p2o, p3i - p3o);
+        let c_inv = cc * inv;
+        let (inv2, inv3) = (8.0 * inv * inv, 32.0 * inv * inv * inv);
+        let t2 = c_inv * inv * dp2 * 8.0;
+        let t3 = c_inv * inv * inv * dp3 * 32.0;
+        let dt2 = inv2 * ((dc - 2.0 * c_inv) * dp2 + cc * (d2i - d2o));
+        let dt3 = inv3 * ((dc - 3.0 * c_inv) * dp3 + cc * (d3i - d3o));
+        let wall = h.wall;
+        let u2 = a * a * wall + a * t1 * 2.0 + t2;
+        let du2 = 2.0 * a * da * wall + 2.0 * (da * t1 + a * dt1) + dt2;
+        let u3 = a * a * a * wall + a * a * t1 * 3.0 + a * t2 * 3.0 + t3;
+        let du3 = 3.0 * a * a * da * wall
+            + 3.0 * (2.0 * a * da * t1 + a * a * dt1)
+            + 3.0 * (da * t2 + a * dt2)
+            + dt3;
+        [u2, du2, u3, du3]
     }
 
     /// `(W_C, dW_C/dλ1, v_C, dv_C/dλ1)` at stretch `λ1` in closed form (f64), for the first-order
@@ -259,11 +365,16 @@ impl ChamberGeometry {
         let log = two_atanh(ck / (den + den_k));
         let dlog = h.k_ro2 * dc / (den * den_k);
         let c_inv = cc * inv;
-        let w = h.energy_scale * ((lambda1 * lambda1 - 3.0 + 2.0 * inv) * h.wall + c_inv * log);
-        let dw = h.energy_scale
-            * ((2.0 * lambda1 - 2.0 * inv * inv) * h.wall
-                + (dc - c_inv) * inv * log
-                + c_inv * dlog);
+        let radial = c_inv * log;
+        let dradial = (dc - c_inv) * inv * log + c_inv * dlog;
+        let mut w = h.energy_scale * ((lambda1 * lambda1 - 3.0 + 2.0 * inv) * h.wall + radial);
+        let mut dw = h.energy_scale * ((2.0 * lambda1 - 2.0 * inv * inv) * h.wall + dradial);
+        if let Some([k2, k3]) = h.yeoh_scales {
+            let [u2, du2, u3, du3] =
+                self.wall_higher_powers_derivatives(lambda1, cc, dc, radial, dradial);
+            w += k2 * u2 + k3 * u3;
+            dw += k2 * du2 + k3 * du3;
+        }
         [w, dw, h.volume_scale * (cc + h.ri2), h.volume_scale * dc]
     }
 
@@ -306,6 +417,59 @@ impl ChamberGeometry {
         }
     }
 }
+
+/// `P2(x) = ∫₀^x τ²/(1 − τ²)² dτ` and `P3(x) = ∫₀^x τ⁴/(1 − τ²)³ dτ` for `|x| < 1` (the radial
+/// integrals of a Yeoh wall, [`ChamberGeometry::wall_higher_powers`]). Closed forms
+/// `P2 = ½(x/(1 − x²) − atanh x)`, `P3 = x/(4(1 − x²)²) − (5/8) x/(1 − x²) + (3/8) atanh x`
+/// cancel to `x³/3` and `x⁵/5` near 0, so for `x² < 1/16` the series
+/// `P2 = x³ Σ_k (k + 1) x^(2k)/(2k + 3)`, `P3 = x⁵ Σ_k ((k + 1)(k + 2)/2) x^(2k)/(2k + 5)`
+/// (16 terms: `(1/16)^16 < 1e-19`) is used; above, the closed forms lose at most
+/// `1.25/x⁴ ≤ 320` ulps.
+pub fn wall_p<S: Scalar>(x: S) -> [S; 2] {
+    let x2 = x * x;
+    if x2.re() < 0.0625 {
+        let (mut s2, mut s3) = (S::zero(), S::zero());
+        for k in (0..WALL_SERIES_TERMS).rev() {
+            s2 = s2 * x2 + c::<S>(WALL_P2_SERIES[k]);
+            s3 = s3 * x2 + c::<S>(WALL_P3_SERIES[k]);
+        }
+        let x3 = x2 * x;
+        [x3 * s2, x3 * x2 * s3]
+    } else {
+        let q = (S::one() - x2).recip();
+        let xq = x * q;
+        // atanh x = ½ ln1p(2x/(1 − x)).
+        let atanh = (x * c::<S>(2.0) / (S::one() - x)).ln_1p() * c::<S>(0.5);
+        [
+            (xq - atanh) * c::<S>(0.5),
+            xq * q * c::<S>(0.25) - xq * c::<S>(0.625) + atanh * c::<S>(0.375),
+        ]
+    }
+}
+
+const WALL_SERIES_TERMS: usize = 16;
+
+/// `(k + 1)/(2k + 3)`: the series of [`wall_p`]'s `P2/x³`.
+const WALL_P2_SERIES: [f64; WALL_SERIES_TERMS] = {
+    let mut a = [0.0; WALL_SERIES_TERMS];
+    let mut k = 0;
+    while k < WALL_SERIES_TERMS {
+        a[k] = (k + 1) as f64 / (2 * k + 3) as f64;
+        k += 1;
+    }
+    a
+};
+
+/// `(k + 1)(k + 2)/(2(2k + 5))`: the series of [`wall_p`]'s `P3/x⁵`.
+const WALL_P3_SERIES: [f64; WALL_SERIES_TERMS] = {
+    let mut a = [0.0; WALL_SERIES_TERMS];
+    let mut k = 0;
+    while k < WALL_SERIES_TERMS {
+        a[k] = ((k + 1) * (k + 2)) as f64 / (2 * (2 * k + 5)) as f64;
+        k += 1;
+    }
+    a
+};
 
 #[cfg(test)]
 mod tests {
@@ -354,6 +518,143 @@ mod tests {
                     (got - want).abs() <= 1e-12 * want.abs() + 1e-25,
                     "{model:?} λ1 = {l1}: {got} vs {want}"
                 );
+            }
+        }
+    }
+
+    fn yeoh(c2_pa: f64, c3_pa: f64) -> Material {
+        Material::Yeoh { c2_pa, c3_pa }
+    }
+
+    /// `∫ u^n dρ` (ρ = R²) over the wall by Gauss–Legendre quadrature in R of the stretches of a
+    /// material ring (independent of the closed form's `u = A + (c²/λ1)/(ρ(ρ + c))`).
+    fn wall_powers_by_quadrature(g: &ChamberGeometry, l1: f64) -> [f64; 3] {
+        let cc = g.outer_radius_m.powi(2) * (l1 * g.lambda2_sq(l1) - 1.0);
+        let (a, b) = (g.inner_radius_m, g.outer_radius_m);
+        let mut out = [0.0; 3];
+        // Two panels: the integrand is steepest at the lumen.
+        let mid = 0.5 * (a + b);
+        for (lo, hi) in [(a, mid), (mid, b)] {
+            for &(u, w) in &crate::math::gauss_legendre(60) {
+                let r0 = 0.5 * (lo + hi) + 0.5 * (hi - lo) * u;
+                let lt2 = (r0 * r0 + cc) / (l1 * r0 * r0);
+                let lr2 = 1.0 / (l1 * l1 * lt2);
+                let i1 = l1 * l1 + lt2 + lr2;
+                let f = i1 - 3.0;
+                let dw = 0.5 * (hi - lo) * w * 2.0 * r0;
+                out[0] += dw * f;
+                out[1] += dw * f * f;
+                out[2] += dw * f * f * f;
+            }
+        }
+        out
+    }
+
+    /// The Yeoh wall's closed form against radial quadrature: each power `∫ u^n dA` and the
+    /// energy, braided (two angles) and simplified, from compression to 45 % stretch.
+    #[test]
+    fn yeoh_wall_powers_match_radial_quadrature() {
+        let (c2, c3) = (0.4 * 17324.0, 0.15 * 17324.0);
+        for model in [ChamberModel::Braided, ChamberModel::Simplified] {
+            for deg in [89.9, 80.7] {
+                let g = with_braid(deg, model).with_material(yeoh(c2, c3));
+                for l1 in [0.9, 0.97, 1.01, 1.03, 1.2, 1.45] {
+                    let want = wall_powers_by_quadrature(&g, l1);
+                    let cc = g.c_coef(l1);
+                    let log = (cc * g.hot.k / (cc + g.hot.ro2)).ln_1p();
+                    let radial = cc / l1 * log;
+                    let u1 = (l1 * l1 - 3.0 + 2.0 / l1) * g.hot.wall + radial;
+                    let [u2, u3] = g.wall_higher_powers(l1, cc, radial);
+                    for (n, (got, want)) in [u1, u2, u3].into_iter().zip(want).enumerate() {
+                        assert!(
+                            (got - want).abs() <= 1e-12 * want.abs(),
+                            "{model:?} {deg}° λ1 = {l1} n = {}: {got} vs {want}",
+                            n + 1
+                        );
+                    }
+                    let energy = g.initial_length_m
+                        * PI
+                        * (17324.0 / 6.0 * want[0] + c2 * want[1] + c3 * want[2]);
+                    let got = g.energy(l1);
+                    assert!(
+                        (got - energy).abs() <= 1e-12 * energy,
+                        "{model:?} {deg}° λ1 = {l1}: {got} vs {energy}"
+                    );
+                    // The higher terms stiffen the wall away from rest.
+                    assert!(got > with_braid(deg, model).energy(l1) * (1.0 + 1e-6));
+                }
+            }
+        }
+    }
+
+    /// Near rest (c → 0) the series branch of P2, P3 keeps full relative accuracy where the
+    /// closed forms cancel; the two branches agree where they meet.
+    #[test]
+    fn wall_p_series_and_closed_forms_agree() {
+        for x in [
+            1e-6, -3e-3, 0.05, 0.2, 0.2499, 0.25, 0.2501, -0.2499, -0.25001, 0.3, -0.6,
+        ] {
+            let [p2, p3] = wall_p(x);
+            // Reference: Gauss–Legendre of the integrands on [0, x] (smooth for |x| ≤ 0.6, no
+            // cancellation at small x).
+            let (mut q2, mut q3) = (0.0, 0.0);
+            for &(u, w) in &crate::math::gauss_legendre(60) {
+                let t = 0.5 * x * (u + 1.0);
+                let d = 1.0 - t * t;
+                q2 += 0.5 * x * w * t * t / (d * d);
+                q3 += 0.5 * x * w * t.powi(4) / (d * d * d);
+            }
+            assert!((p2 - q2).abs() <= 2e-14 * q2.abs(), "P2({x}): {p2} vs {q2}");
+            assert!((p3 - q3).abs() <= 1e-13 * q3.abs(), "P3({x}): {p3} vs {q3}");
+        }
+    }
+
+    #[test]
+    fn yeoh_wall_with_zero_higher_terms_is_neo_hookean_exactly() {
+        for model in [ChamberModel::Braided, ChamberModel::Simplified] {
+            let g0 = with_braid(80.7, model);
+            let g = g0.with_material(yeoh(0.0, 0.0));
+            for l1 in [0.9, 1.0, 1.03, 1.2] {
+                assert_eq!(g.energy(l1), g0.energy(l1));
+                assert_eq!(
+                    g.energy_volume_derivatives(l1),
+                    g0.energy_volume_derivatives(l1)
+                );
+                assert_eq!(g.free_pressure(l1), g0.free_pressure(l1));
+            }
+        }
+    }
+
+    /// The f64 closed-form derivative of the Yeoh wall against AD of its definition, and AD
+    /// against central differences; at rest the higher terms leave W_C and its first two
+    /// derivatives unchanged (u², u³ are of fourth and sixth order in the strain).
+    #[test]
+    fn yeoh_wall_derivatives_match_ad_and_differences() {
+        for model in [ChamberModel::Braided, ChamberModel::Simplified] {
+            for deg in [89.9, 80.7, 60.0] {
+                let g0 = with_braid(deg, model);
+                let g = g0.with_material(yeoh(0.5 * 17324.0, 0.2 * 17324.0));
+                let scale = g.youngs_modulus_pa * g.initial_length_m * g.outer_radius_m.powi(2);
+                for l1 in [0.9, 1.0, 1.0004, 1.03, 1.1] {
+                    let [w, dw, v, dv] = g.energy_volume_derivatives(l1);
+                    let (w_ad, dw_ad) = num_dual::first_derivative(|x| g.energy(x), l1);
+                    assert!(
+                        (w - w_ad).abs() <= 1e-14 * scale,
+                        "{model:?} {deg} {l1}: {w} vs {w_ad}"
+                    );
+                    assert!(
+                        (dw - dw_ad).abs() <= 1e-13 * scale,
+                        "{model:?} {deg} {l1}: {dw} vs {dw_ad}"
+                    );
+                    assert_eq!([v, dv], g0.energy_volume_derivatives(l1)[2..]);
+                    let step = 1e-6;
+                    let fd = (g.energy(l1 + step) - g.energy(l1 - step)) / (2.0 * step);
+                    assert!((fd - dw_ad).abs() <= 1e-8 * scale, "{fd} vs {dw_ad}");
+                }
+                let (w, dw, d2w) = num_dual::second_derivative(|x| g.energy(x), 1.0f64);
+                let (w0, dw0, d2w0) = num_dual::second_derivative(|x| g0.energy(x), 1.0f64);
+                assert!(w.abs() <= 1e-20 && (dw - dw0).abs() <= 1e-16 * scale);
+                assert!((d2w - d2w0).abs() <= 1e-12 * d2w0.abs(), "{d2w} vs {d2w0}");
             }
         }
     }

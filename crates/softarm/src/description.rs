@@ -1020,7 +1020,8 @@ fn check_derived(ctx: &str, module: &Module, chamber_model: ChamberModel, ck: &m
     }
     for (j, ch) in module.chambers.iter().enumerate() {
         let geo =
-            ChamberGeometry::new(ch, module.length_m, module.youngs_modulus_pa, chamber_model);
+            ChamberGeometry::new(ch, module.length_m, module.youngs_modulus_pa, chamber_model)
+                .with_material(module.material);
         let cctx = format!("{ctx}, chamber {}", j + 1);
         if let Err(e) = geo.check(1.0) {
             ck.push(

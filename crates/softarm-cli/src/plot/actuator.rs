@@ -62,7 +62,8 @@ impl ActuatorFigure {
             (ChamberModel::Braided, "braided chamber"),
             (ChamberModel::Simplified, "simplified chamber (λ2 = 1)"),
         ] {
-            let g = ChamberGeometry::new(ch, m.length_m(), m.youngs_modulus_pa(), model);
+            let g = ChamberGeometry::new(ch, m.length_m(), m.youngs_modulus_pa(), model)
+                .with_material(m.material());
             let mut runs = vec![vec![]];
             let mut invalid = 0;
             for &l in &stretches {

@@ -194,6 +194,7 @@ impl Arm {
                             m.youngs_modulus_pa,
                             robot.options.chamber_model,
                         )
+                        .with_material(m.material)
                     })
                     .collect(),
             );
