@@ -423,13 +423,19 @@ impl ChamberGeometry {
 /// `P2 = ½(x/(1 − x²) − atanh x)`, `P3 = x/(4(1 − x²)²) − (5/8) x/(1 − x²) + (3/8) atanh x`
 /// cancel to `x³/3` and `x⁵/5` near 0, so for `x² < 1/16` the series
 /// `P2 = x³ Σ_k (k + 1) x^(2k)/(2k + 3)`, `P3 = x⁵ Σ_k ((k + 1)(k + 2)/2) x^(2k)/(2k + 5)`
-/// (16 terms: `(1/16)^16 < 1e-19`) is used; above, the closed forms lose at most
+/// (16 terms: `(1/16)^16 < 1e-19`; 7 for `x² < 1/400`) is used; above, the closed forms lose at most
 /// `1.25/x⁴ ≤ 320` ulps.
 pub fn wall_p<S: Scalar>(x: S) -> [S; 2] {
     let x2 = x * x;
+    // Typical walls (|x| < 0.05 up to ~10 % stretch) need 7 terms: (1/400)^7 < 1e-18.
+    let terms = if x2.re() < 0.0025 {
+        7
+    } else {
+        WALL_SERIES_TERMS
+    };
     if x2.re() < 0.0625 {
         let (mut s2, mut s3) = (S::zero(), S::zero());
-        for k in (0..WALL_SERIES_TERMS).rev() {
+        for k in (0..terms).rev() {
             s2 = s2 * x2 + c::<S>(WALL_P2_SERIES[k]);
             s3 = s3 * x2 + c::<S>(WALL_P3_SERIES[k]);
         }

@@ -102,6 +102,45 @@ impl Material {
     }
 }
 
+impl Material {
+    /// `W_S` \[J\] and its gradient in q = (Θx, Θz, l) \[J/rad, J/rad, J/m\] in closed form (f64),
+    /// the first-order hot path: neo-Hookean (and Yeoh with `C2 = C3 = 0`) is
+    /// [`Body::energy_gradient_q`]; a Yeoh body on a closed section chains the f64 gradients
+    /// of [`Section::closed_invariant_powers_gradient`](crate::section::Section::closed_invariant_powers_gradient)
+    /// through `y = (l/l_i, −Θx/l, Θz/l)`: `g_Θx = −W_aX/l`, `g_Θz = W_aZ/l`,
+    /// `g_l = W_λ/l_i − (a·W_a)/l`. `None` for a Yeoh body on a chord section (its gradient is
+    /// formed by first-order dual numbers through [`body_energy`](Self::body_energy)).
+    /// Unchecked, like `body_energy`.
+    pub fn body_energy_gradient_q(&self, body: &Body, q: [f64; 3]) -> Option<(f64, [f64; 3])> {
+        let (c2_pa, c3_pa) = match *self {
+            Material::Yeoh { c2_pa, c3_pa } if c2_pa != 0.0 || c3_pa != 0.0 => (c2_pa, c3_pa),
+            _ => return Some(body.energy_gradient_q(q)),
+        };
+        if body.section.kind() != crate::section::SectionKind::Closed {
+            return None;
+        }
+        let li = body.initial_length_m;
+        let il = 1.0 / q[2];
+        let y = [q[2] / li, -q[0] * il, q[1] * il];
+        let u = body.section.closed_invariant_powers_gradient(y);
+        let coef = [body.youngs_modulus_pa / 6.0 * li, c2_pa * li, c3_pa * li];
+        let mut value = 0.0;
+        let mut gy = [0.0; 3];
+        for (un, k) in u.iter().zip(coef) {
+            value += k * un.value;
+            for i in 0..3 {
+                gy[i] += k * un.grad[i];
+            }
+        }
+        let grad = [
+            -gy[1] * il,
+            gy[2] * il,
+            gy[0] / li - (y[1] * gy[1] + y[2] * gy[2]) * il,
+        ];
+        Some((value, grad))
+    }
+}
+
 /// `∫_Ω (I1 − 3)^n dA`, n = 1, 2, 3 \[m²\], at q = (Θx, Θz, l) by the section's mode.
 pub fn yeoh_higher_integrals<S: Scalar>(body: &Body, q: &Vec3<S>) -> [S; 3] {
     let (lambda1, a) = body.flexure_coordinates(q);
@@ -293,6 +332,66 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The f64 closed-form gradient of the closed section's Yeoh powers against AD (second-order
+    /// duals through the definition, the inverse powers then carried by the scalar), and the
+    /// body's gradient in q against AD of `body_energy`.
+    #[test]
+    fn closed_form_gradient_of_closed_powers_matches_ad() {
+        let s = section(SectionKind::Closed, triad(0.008, 0.003, 0.3));
+        let b = body(&s);
+        let m = Material::Yeoh {
+            c2_pa: 0.5 * E,
+            c3_pa: 0.2 * E,
+        };
+        for q0 in poses() {
+            let (lambda1, a) = y_of(&q0);
+            let got = s.closed_invariant_powers_gradient([lambda1, a[0], a[1]]);
+            for n in 0..3 {
+                let (v, g, _) = hessian(
+                    |y: SVector<Dual2SVec64<3>, 3>| {
+                        s.closed_powers(y[0], [y[1], y[2]]).invariant_powers(y[0])[n]
+                    },
+                    &SVector::from([lambda1, a[0], a[1]]),
+                );
+                let scale = 1e-1 * s.area_m2();
+                let t = &got[n];
+                assert!(
+                    (t.value - v).abs() <= 1e-12 * v.abs().max(scale),
+                    "n = {}: {} vs {v}",
+                    n + 1,
+                    t.value
+                );
+                let gn = SVector::<f64, 3>::from(t.grad);
+                // Floored near rest as the values are (∂/∂λ1 of u^n is of the order of u^n's scale).
+                assert!(
+                    (gn - g).norm() <= 1e-12 * g.norm().max(scale),
+                    "n = {} q = {q0:?}: {gn} vs {g}",
+                    n + 1
+                );
+            }
+            let (w, gq) = m.body_energy_gradient_q(&b, [q0[0], q0[1], q0[2]]).unwrap();
+            let (w_ad, g_ad, h_ad) =
+                hessian(|q: SVector<Dual2SVec64<3>, 3>| m.body_energy(&b, &q), &q0);
+            let natural = E / 6.0 * 0.02 * s.area_m2();
+            assert!((w - w_ad).abs() <= 1e-12 * w_ad.abs().max(0.1 * natural));
+            assert!(
+                (SVector::<f64, 3>::from(gq) - g_ad).norm()
+                    <= 1e-12 * g_ad.norm().max(h_ad.norm() * 2e-5),
+                "q = {q0:?}: {gq:?} vs {g_ad}"
+            );
+        }
+        // Chord sections have no f64 path; neo-Hookean is the body's own.
+        let chord = section(SectionKind::Chord, triad(0.0122, 0.0092, 0.0));
+        assert!(m
+            .body_energy_gradient_q(&body(&chord), [0.1, 0.2, 0.021])
+            .is_none());
+        let q = [0.1, 0.2, 0.021];
+        assert_eq!(
+            Material::NeoHookean.body_energy_gradient_q(&b, q),
+            Some(b.energy_gradient_q(q))
+        );
     }
 
     #[test]

@@ -161,6 +161,98 @@ impl Section {
         out
     }
 
+    /// `U_n = ∫_Ω (I1 − 3)^n dA`, n = 1, 2, 3 \[m²\], of the closed section with their gradients in
+    /// `y = (λ1, a_X, a_Z)` (f64, [`Taylor3`] of order 1): the closed-form first derivatives of
+    /// [`closed_powers`](Self::closed_powers) followed by
+    /// [`invariant_powers`](SectionPowers::invariant_powers), the definition (tested against its
+    /// AD). The moments depend on a only: per disc (area `±πR²`, `η0 = a·c`, `σ = κ²R²/4`)
+    /// `∂_a M1 = πR² c`, `∂_a M2 = πR² (2η0 c + a R²/2)`,
+    /// `∂_a M3 = πR² (3(η0² + σ) c + 3η0 a R²/2)`. With `t = λ1² + 2λ1η`,
+    /// `∫t = λ²M0 + 2λM1`, `∫t² = λ⁴M0 + 4λ³M1 + 4λ²M2`,
+    /// `∫t³ = λ⁶M0 + 6λ⁵M1 + 12λ⁴M2 + 8λ³M3` (polynomials in λ1 and the moments) and
+    /// `∫t^(−m) = K_m/λ1^m`, whose gradients come from
+    /// [`closed_inverse_powers_gradient`](Self::closed_inverse_powers_gradient); `U_n` are the
+    /// Laurent combinations of [`invariant_powers`](SectionPowers::invariant_powers).
+    pub fn closed_invariant_powers_gradient(&self, y: [f64; 3]) -> [Taylor3; 3] {
+        let (lam, a) = (y[0], [y[1], y[2]]);
+        let k2 = a[0] * a[0] + a[1] * a[1];
+        // Moments M0..M3 and their a-gradients.
+        let mut m = [0.0; 4];
+        let mut ma = [[0.0; 2]; 4];
+        for d in &self.closed_discs {
+            let area = 0.5 * d.weight_m2; // ±πR²
+            let [cx, cz] = d.centre_m;
+            let eta0 = a[0] * cx + a[1] * cz;
+            let r2_4 = d.four_r2 / 16.0; // R²/4
+            let spread = k2 * r2_4;
+            let e2s = eta0 * eta0 + spread;
+            m[0] += area;
+            m[1] += eta0 * area;
+            m[2] += e2s * area;
+            m[3] += eta0 * (eta0 * eta0 + 3.0 * spread) * area;
+            for i in 0..2 {
+                let ci = d.centre_m[i];
+                let sp_i = 2.0 * a[i] * r2_4; // ∂σ/∂a_i
+                ma[1][i] += area * ci;
+                ma[2][i] += area * (2.0 * eta0 * ci + sp_i);
+                ma[3][i] += area * (3.0 * e2s * ci + 3.0 * eta0 * sp_i);
+            }
+        }
+        let (l2, l3) = (lam * lam, lam * lam * lam);
+        let (l4, l5, l6) = (l2 * l2, l2 * l3, l3 * l3);
+        // ∫t^n and their λ- and a-derivatives.
+        let t = [
+            l2 * m[0] + 2.0 * lam * m[1],
+            l4 * m[0] + 4.0 * l3 * m[1] + 4.0 * l2 * m[2],
+            l6 * m[0] + 6.0 * l5 * m[1] + 12.0 * l4 * m[2] + 8.0 * l3 * m[3],
+        ];
+        let t_l = [
+            2.0 * lam * m[0] + 2.0 * m[1],
+            4.0 * l3 * m[0] + 12.0 * l2 * m[1] + 8.0 * lam * m[2],
+            6.0 * l5 * m[0] + 30.0 * l4 * m[1] + 48.0 * l3 * m[2] + 24.0 * l2 * m[3],
+        ];
+        let t_a = |i: usize| {
+            [
+                2.0 * lam * ma[1][i],
+                4.0 * l3 * ma[1][i] + 4.0 * l2 * ma[2][i],
+                6.0 * l5 * ma[1][i] + 12.0 * l4 * ma[2][i] + 8.0 * l3 * ma[3][i],
+            ]
+        };
+        let (t_ax, t_az) = (t_a(0), t_a(1));
+        // ∫t^(−m) = K_m λ^(−m): ∂_λ = K_m,λ λ^(−m) − m K_m λ^(−m−1), ∂_a = K_m,a λ^(−m).
+        let k = self.closed_inverse_powers_gradient(y);
+        let il = 1.0 / lam;
+        let mut ilm = 1.0;
+        let mut n = [[0.0; 4]; 3];
+        for (j, kj) in k.iter().enumerate() {
+            ilm *= il;
+            n[j] = [
+                kj.value * ilm,
+                (kj.grad[0] - (j + 1) as f64 * kj.value * il) * ilm,
+                kj.grad[1] * ilm,
+                kj.grad[2] * ilm,
+            ];
+        }
+        // The Laurent combinations (linear, so the same for value and gradient).
+        let comp = |idx: usize, tv: [f64; 3]| -> [f64; 3] {
+            let p1 = tv[0] + n[0][idx];
+            let p2 = tv[1] + n[1][idx];
+            let m0 = if idx == 0 { m[0] } else { 0.0 };
+            [
+                p1 - 2.0 * m0,
+                p2 - 4.0 * p1 + 6.0 * m0,
+                tv[2] + n[2][idx] - 6.0 * p2 + 15.0 * p1 - 20.0 * m0,
+            ]
+        };
+        let (v, gl, gx, gz) = (comp(0, t), comp(1, t_l), comp(2, t_ax), comp(3, t_az));
+        std::array::from_fn(|i| Taylor3 {
+            value: v[i],
+            grad: [gl[i], gx[i], gz[i]],
+            hess: [0.0; 6],
+            order: 1,
+        })
+    }
+
     /// [`SectionPowers`] by the boundary rule (any section; the model's rule for chord sections).
     /// `M0` and `M1` are the section's own area and first moment (the same rule). For first- and
     /// second-order scalars the boundary sums are formed in f64 with closed-form derivatives of

@@ -541,10 +541,10 @@ impl Arm {
         pressures_pa: &[f64; CHANNELS],
     ) -> (f64, [f64; 3]) {
         let m = &self.robot.modules[n];
-        let (mut value, mut grad) = if m.material == crate::material::Material::NeoHookean {
-            self.body(n).energy_gradient_q(q0)
+        let body = self.body(n);
+        let (mut value, mut grad) = if let Some(vg) = m.material.body_energy_gradient_q(&body, q0) {
+            vg
         } else {
-            let body = self.body(n);
             let (v, g) = gradient(
                 |q: SVector<DualSVec64<3>, 3>| m.material.body_energy(&body, &q),
                 &Vec3::from(q0),
