@@ -291,7 +291,7 @@ impl ChamberGeometry {
     /// derivatives in λ1 in closed form (f64), from `c`, `c′`, `T1`, `T1′`:
     /// `A′ = 2λ1 − 2/λ1²`, `x′ = 2ρ c′/(2ρ + c)²`, `P_n′(x) = x^(2n−2)/(1 − x²)^n`,
     /// `T_n′ = 2^(2n−1) λ1^(−n) [(c′ − n c/λ1) ΔP_n + c ΔP_n′]`.
-    #[inline]
+    #[inline(always)]
     fn wall_higher_powers_derivatives(
         &self,
         lambda1: f64,
@@ -425,21 +425,16 @@ impl ChamberGeometry {
 /// `P2 = x³ Σ_k (k + 1) x^(2k)/(2k + 3)`, `P3 = x⁵ Σ_k ((k + 1)(k + 2)/2) x^(2k)/(2k + 5)`
 /// (16 terms: `(1/16)^16 < 1e-19`; 7 for `x² < 1/400`) is used; above, the closed forms lose at most
 /// `1.25/x⁴ ≤ 320` ulps.
+#[inline(always)]
 pub fn wall_p<S: Scalar>(x: S) -> [S; 2] {
     let x2 = x * x;
+    let x3 = x2 * x;
     // Typical walls (|x| < 0.05 up to ~10 % stretch) need 7 terms: (1/400)^7 < 1e-18.
-    let terms = if x2.re() < 0.0025 {
-        7
-    } else {
-        WALL_SERIES_TERMS
-    };
-    if x2.re() < 0.0625 {
-        let (mut s2, mut s3) = (S::zero(), S::zero());
-        for k in (0..terms).rev() {
-            s2 = s2 * x2 + c::<S>(WALL_P2_SERIES[k]);
-            s3 = s3 * x2 + c::<S>(WALL_P3_SERIES[k]);
-        }
-        let x3 = x2 * x;
+    if x2.re() < 0.0025 {
+        let [s2, s3] = horner_pair(x2, &WALL_SERIES_SHORT);
+        [x3 * s2, x3 * x2 * s3]
+    } else if x2.re() < 0.0625 {
+        let [s2, s3] = horner_pair(x2, &WALL_SERIES);
         [x3 * s2, x3 * x2 * s3]
     } else {
         let q = (S::one() - x2).recip();
@@ -453,25 +448,42 @@ pub fn wall_p<S: Scalar>(x: S) -> [S; 2] {
     }
 }
 
+/// Two series `Σ_k coef[k][0..2] z^k` by Horner's rule (fixed length: unrolled).
+#[inline(always)]
+fn horner_pair<S: Scalar, const N: usize>(z: S, coef: &[[f64; 2]; N]) -> [S; 2] {
+    let mut acc = [c::<S>(coef[N - 1][0]), c::<S>(coef[N - 1][1])];
+    for k in (0..N - 1).rev() {
+        acc = [
+            acc[0] * z + c::<S>(coef[k][0]),
+            acc[1] * z + c::<S>(coef[k][1]),
+        ];
+    }
+    acc
+}
+
 const WALL_SERIES_TERMS: usize = 16;
 
-/// `(k + 1)/(2k + 3)`: the series of [`wall_p`]'s `P2/x³`.
-const WALL_P2_SERIES: [f64; WALL_SERIES_TERMS] = {
-    let mut a = [0.0; WALL_SERIES_TERMS];
+/// `[(k + 1)/(2k + 3), (k + 1)(k + 2)/(2(2k + 5))]`: the series of [`wall_p`]'s `P2/x³` and
+/// `P3/x⁵`.
+const WALL_SERIES: [[f64; 2]; WALL_SERIES_TERMS] = {
+    let mut a = [[0.0; 2]; WALL_SERIES_TERMS];
     let mut k = 0;
     while k < WALL_SERIES_TERMS {
-        a[k] = (k + 1) as f64 / (2 * k + 3) as f64;
+        a[k] = [
+            (k + 1) as f64 / (2 * k + 3) as f64,
+            ((k + 1) * (k + 2)) as f64 / (2 * (2 * k + 5)) as f64,
+        ];
         k += 1;
     }
     a
 };
 
-/// `(k + 1)(k + 2)/(2(2k + 5))`: the series of [`wall_p`]'s `P3/x⁵`.
-const WALL_P3_SERIES: [f64; WALL_SERIES_TERMS] = {
-    let mut a = [0.0; WALL_SERIES_TERMS];
+/// The first 7 terms of [`WALL_SERIES`].
+const WALL_SERIES_SHORT: [[f64; 2]; 7] = {
+    let mut a = [[0.0; 2]; 7];
     let mut k = 0;
-    while k < WALL_SERIES_TERMS {
-        a[k] = ((k + 1) * (k + 2)) as f64 / (2 * (2 * k + 5)) as f64;
+    while k < 7 {
+        a[k] = WALL_SERIES[k];
         k += 1;
     }
     a
