@@ -423,7 +423,7 @@ impl ChamberGeometry {
 /// `P2 = ½(x/(1 − x²) − atanh x)`, `P3 = x/(4(1 − x²)²) − (5/8) x/(1 − x²) + (3/8) atanh x`
 /// cancel to `x³/3` and `x⁵/5` near 0, so for `x² < 1/16` the series
 /// `P2 = x³ Σ_k (k + 1) x^(2k)/(2k + 3)`, `P3 = x⁵ Σ_k ((k + 1)(k + 2)/2) x^(2k)/(2k + 5)`
-/// (16 terms: `(1/16)^16 < 1e-19`; 7 for `x² < 1/400`) is used; above, the closed forms lose at most
+/// (16 terms: `(1/16)^16 < 1e-19`; 9 for `x² < 1/100`, 7 for `x² < 1/400`) is used; above, the closed forms lose at most
 /// `1.25/x⁴ ≤ 320` ulps.
 #[inline(always)]
 pub fn wall_p<S: Scalar>(x: S) -> [S; 2] {
@@ -432,6 +432,10 @@ pub fn wall_p<S: Scalar>(x: S) -> [S; 2] {
     // Typical walls (|x| < 0.05 up to ~10 % stretch) need 7 terms: (1/400)^7 < 1e-18.
     if x2.re() < 0.0025 {
         let [s2, s3] = horner_pair(x2, &WALL_SERIES_SHORT);
+        [x3 * s2, x3 * x2 * s3]
+    } else if x2.re() < 0.01 {
+        // (1/100)^9 · 12 < 2e-17.
+        let [s2, s3] = horner_pair(x2, &WALL_SERIES_MEDIUM);
         [x3 * s2, x3 * x2 * s3]
     } else if x2.re() < 0.0625 {
         let [s2, s3] = horner_pair(x2, &WALL_SERIES);
@@ -478,16 +482,19 @@ const WALL_SERIES: [[f64; 2]; WALL_SERIES_TERMS] = {
     a
 };
 
-/// The first 7 terms of [`WALL_SERIES`].
-const WALL_SERIES_SHORT: [[f64; 2]; 7] = {
-    let mut a = [[0.0; 2]; 7];
+/// The first N terms of [`WALL_SERIES`].
+const fn wall_series_head<const N: usize>() -> [[f64; 2]; N] {
+    let mut a = [[0.0; 2]; N];
     let mut k = 0;
-    while k < 7 {
+    while k < N {
         a[k] = WALL_SERIES[k];
         k += 1;
     }
     a
-};
+}
+
+const WALL_SERIES_SHORT: [[f64; 2]; 7] = wall_series_head::<7>();
+const WALL_SERIES_MEDIUM: [[f64; 2]; 9] = wall_series_head::<9>();
 
 #[cfg(test)]
 mod tests {
