@@ -36,7 +36,8 @@
 //! material = { model = "yeoh", c2_kpa = 0.5, c3_kpa = 0.0 }
 //!                                    # optional; default { model = "neo-hookean" } (the
 //!                                    # paper's); Yeoh adds C2 (I1−3)² + C3 (I1−3)³ to the
-//!                                    # body's (E/6)(I1−3): see docs/model-extensions.md
+//!                                    # (E/6)(I1−3) of the body and of the chamber walls (one
+//!                                    # silicone, like E): see docs/model-extensions.md
 //! notes = "free text"                # optional
 //!
 //! [[module.chamber]]                 # one table per chamber ...
@@ -275,7 +276,8 @@ pub struct ModuleSpec {
     /// corrects where a marker sits.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub load_point_mm: Option<LoadPointSpec>,
-    /// Strain-energy density of the body; default neo-Hookean (see [`MaterialSpec`]).
+    /// Strain-energy density of the module's silicone, the body's and the chamber walls' (they
+    /// share E too); default neo-Hookean (see [`MaterialSpec`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub material: Option<MaterialSpec>,
     /// Free text (provenance); not kept in the [`Robot`].

@@ -1,4 +1,5 @@
-//! Hyperelastic materials beyond neo-Hookean for the body (`docs/model-extensions.md`).
+//! Hyperelastic materials beyond neo-Hookean for the body and the chamber walls
+//! (`docs/model-extensions.md`).
 //!
 //! Rivlin's flexure is a universal deformation of incompressible isotropic materials, so the
 //! flexure map and the invariant `I1 − 3` of MODEL.md §3 stay; only the energy density changes.
@@ -6,7 +7,8 @@
 //! meaning (the small-strain stiffness): the higher terms are of fourth and sixth order in the
 //! strain and leave the stiffness at rest unchanged. The body energy is
 //! `W_S = l_i [ (E/6) ∫u dA + C2 ∫u² dA + C3 ∫u³ dA ]`, `u = I1 − 3`, with the section integrals
-//! of [`SectionPowers`](crate::section::SectionPowers).
+//! of [`SectionPowers`](crate::section::SectionPowers). The chamber walls use the same density
+//! ([`ChamberGeometry::with_material`](crate::chamber::ChamberGeometry::with_material)).
 
 use crate::body::Body;
 use crate::math::{c, Scalar, Vec3};
