@@ -681,7 +681,7 @@ mod tests {
                     assert!((fd - dw_ad).abs() <= 1e-8 * scale, "{fd} vs {dw_ad}");
                 }
                 let (w, dw, d2w) = num_dual::second_derivative(|x| g.energy(x), 1.0f64);
-                let (w0, dw0, d2w0) = num_dual::second_derivative(|x| g0.energy(x), 1.0f64);
+                let (_, dw0, d2w0) = num_dual::second_derivative(|x| g0.energy(x), 1.0f64);
                 assert!(w.abs() <= 1e-20 && (dw - dw0).abs() <= 1e-16 * scale);
                 assert!((d2w - d2w0).abs() <= 1e-12 * d2w0.abs(), "{d2w} vs {d2w0}");
             }
