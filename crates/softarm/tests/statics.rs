@@ -1820,3 +1820,51 @@ fn forward_of_inverse_closes_with_a_yeoh_body() {
         &Loads::none(),
     );
 }
+
+/// With a Yeoh material the body and the chamber walls are Yeoh: the f64 first-order path
+/// (`elastic_energy_gradient`: the closed section's f64 gradient and the walls' closed-form
+/// derivative) equals AD of the generic definition (second-order duals, which take neither), and
+/// the energy exceeds the neo-Hookean one away from rest in the walls as in the body.
+#[test]
+fn yeoh_elastic_gradient_fast_path_equals_ad_of_the_definition() {
+    use nalgebra::SVector;
+    use num_dual::{hessian, Dual2SVec64};
+    let neo = triad_arm(&ARM3[..2], UPRIGHT);
+    let mut robot = neo.robot().clone();
+    for (n, m) in neo.robot().modules().iter().enumerate() {
+        let yeoh = softarm::material::Material::Yeoh {
+            c2_pa: 0.3 * m.youngs_modulus_pa(),
+            c3_pa: 0.05 * m.youngs_modulus_pa(),
+        };
+        robot = robot.with_material(ModuleIndex::new(n), yeoh).unwrap();
+    }
+    let arm = Arm::from_description(robot).unwrap();
+    for n in 0..2 {
+        let li = arm.robot().modules()[n].length_m();
+        for (theta, phi, stretch) in [(0.0f64, 0.0f64, 1.0), (0.3, 0.7, 1.05), (0.6, -2.1, 0.97)] {
+            let q = Vec3::new(theta * phi.cos(), theta * phi.sin(), li * stretch);
+            let (w, g) = arm.elastic_energy_gradient(n, &q);
+            let (w_ad, g_ad, h_ad) = hessian(
+                |q: SVector<Dual2SVec64<3>, 3>| arm.elastic_energy(n, &q),
+                &q,
+            );
+            assert!(
+                (w - w_ad).abs() <= 1e-12 * w_ad.abs().max(1e-12),
+                "module {n} q = {q:?}: {w} vs {w_ad}"
+            );
+            // Floored at rest (g = 0) by the Hessian times a strain of 1e-3.
+            assert!(
+                (g - g_ad).norm() <= 1e-12 * g_ad.norm().max(h_ad.norm() * li * 1e-3),
+                "module {n} q = {q:?}: {g} vs {g_ad}"
+            );
+            if theta > 0.0 {
+                let e = arm.module_energies(n, &q).unwrap();
+                let e0 = neo.module_energies(n, &q).unwrap();
+                assert!(e.w_s_j > e0.w_s_j);
+                for (wc, wc0) in e.w_c_j.iter().zip(&e0.w_c_j) {
+                    assert!(wc > wc0, "module {n}: W_C {wc} vs neo-Hookean {wc0}");
+                }
+            }
+        }
+    }
+}
