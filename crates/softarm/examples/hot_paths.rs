@@ -10,8 +10,8 @@
 //! The difference of the two totals (`Collected`), divided by the iteration count, is the count
 //! per call. Calls: `energy_closed`, `energy_chord` (W_S + Σ W_C and its q-gradient of one module,
 //! the f64 path), `energy_closed_dual`, `energy_chord_dual` (the same through num-dual's
-//! `gradient`), `energy_closed_yeoh`, `energy_chord_yeoh` (the f64 path with a Yeoh body),
-//! `inverse_closed`, `inverse_chord` (one two-module pose), `forward_closed` (one
+//! `gradient`), `energy_closed_yeoh`, `energy_chord_yeoh` (the f64 path with a Yeoh body and
+//! chamber walls), `inverse_closed`, `inverse_chord` (one two-module pose), `forward_closed` (one
 //! two-module pose from the straight pose). Without arguments every call runs 20 times (a smoke
 //! run in well under a second) and the example prints a checksum.
 
@@ -82,7 +82,8 @@ fn pose(arm: &Arm) -> Vec<[f64; 3]> {
         .collect()
 }
 
-/// The same description with a Yeoh body in every module (C2 = 5 kPa, C3 = 1 kPa).
+/// The same description with a Yeoh material (body and chamber walls) in every module
+/// (C2 = 5 kPa, C3 = 1 kPa).
 fn yeoh(toml: &str) -> Arm {
     let text = toml.replace(
         "[[module]]\n",

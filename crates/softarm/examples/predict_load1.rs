@@ -26,7 +26,8 @@ struct Variant {
     fit: &'static str,
     /// The measured force at the sensor's far end (the data set's load points) or at the tip.
     lever: bool,
-    /// A Yeoh body (start `C2` \[kPa\], `C3 = 0`) instead of the paper's neo-Hookean one.
+    /// A Yeoh material, body and chamber walls (start `C2` \[kPa\], `C3 = 0`), instead of the
+    /// paper's neo-Hookean one.
     yeoh_c2_start_kpa: Option<f64>,
 }
 
@@ -68,13 +69,13 @@ const VARIANTS: [Variant; 8] = [
         yeoh_c2_start_kpa: None,
     },
     Variant {
-        name: "+ Yeoh body C2 (stiffening at large strain)",
+        name: "+ Yeoh C2, body and walls (stiffening at large strain)",
         fit: "youngs_modulus_kpa,twist_deg,material.c2_kpa=0:",
         lever: true,
         yeoh_c2_start_kpa: Some(1.0),
     },
     Variant {
-        name: "+ Yeoh body C2 + effective braid angle + length",
+        name: "+ Yeoh C2 (body, walls) + braid angle + length",
         fit: "youngs_modulus_kpa,twist_deg,chamber.braid_angle_deg,length_mm,material.c2_kpa=0:",
         lever: true,
         yeoh_c2_start_kpa: Some(1.0),

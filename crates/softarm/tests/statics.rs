@@ -1790,8 +1790,9 @@ fn absurd_pressures_do_not_panic() {
     }
 }
 
-/// A Yeoh body (C2 = 0.3 E, C3 = 0.05 E) in both sections: forward statics of the inverse closes,
-/// as for the neo-Hookean body (the statics take the material's energy through the generic path).
+/// A Yeoh material (C2 = 0.3 E, C3 = 0.05 E; body and chamber walls) in both sections: forward
+/// statics of the inverse closes, as for the neo-Hookean body (the statics take the material's
+/// energy through the generic path).
 #[test]
 fn forward_of_inverse_closes_with_a_yeoh_body() {
     let yeoh = |arm: Arm| {
