@@ -70,18 +70,18 @@ fuzz_target!(|data: &[u8]| {
             match arm.inverse_statics(&points, &pose.loads(arm.robot())) {
                 Ok(sol) => {
                     for (m, (module, spec)) in
-                        sol.modules.iter().zip(&arm.robot().modules).enumerate()
+                        sol.modules.iter().zip(arm.robot().modules()).enumerate()
                     {
                         let what = format!("inverse pose {:?} module {}", pose.id, m + 1);
                         assert_finite(&format!("{what} pressures_pa"), &module.pressures_pa);
                         assert_finite(&format!("{what} q"), &module.q);
                         assert_finite(&format!("{what} tip_world_m"), &module.tip_world_m);
-                        if module.feasible {
+                        if module.feasible() {
                             assert!(
                                 module
                                     .pressures_pa
                                     .iter()
-                                    .all(|&p| p >= 0.0 && p <= spec.max_pressure_pa),
+                                    .all(|&p| p >= 0.0 && p <= spec.max_pressure_pa()),
                                 "{what}: feasible with pressures {:?} Pa",
                                 module.pressures_pa
                             );

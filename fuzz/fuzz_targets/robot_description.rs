@@ -49,51 +49,51 @@ fuzz_target!(|data: &[u8]| -> Corpus {
 
 /// Every SI number of an accepted robot is finite, and the sizes that divide are positive.
 fn check_robot(r: &Robot) {
-    assert_finite("gravity_m_s2", &r.gravity_m_s2);
+    assert_finite("gravity_m_s2", &r.gravity_m_s2());
     assert!(
-        !r.modules.is_empty(),
+        !r.modules().is_empty(),
         "a robot without modules was accepted"
     );
-    for (n, m) in r.modules.iter().enumerate() {
+    for (n, m) in r.modules().iter().enumerate() {
         let what = |q: &str| format!("module {}: {q}", n + 1);
         assert_finite(
             &what("scalars"),
             &[
-                m.length_m,
-                m.outer_radius_m,
-                m.passage_radius_m,
-                m.youngs_modulus_pa,
-                m.mass_kg,
-                m.twist_rad,
-                m.max_pressure_pa,
+                m.length_m(),
+                m.outer_radius_m(),
+                m.passage_radius_m(),
+                m.youngs_modulus_pa(),
+                m.mass_kg(),
+                m.twist_rad(),
+                m.max_pressure_pa(),
             ],
         );
-        assert_finite(&what("tracked_point_m"), &m.tracked_point_m);
+        assert_finite(&what("tracked_point_m"), &m.tracked_point_m());
         for (name, v) in [
-            ("length_m", m.length_m),
-            ("outer_radius_m", m.outer_radius_m),
-            ("youngs_modulus_pa", m.youngs_modulus_pa),
+            ("length_m", m.length_m()),
+            ("outer_radius_m", m.outer_radius_m()),
+            ("youngs_modulus_pa", m.youngs_modulus_pa()),
         ] {
             assert!(v > 0.0, "{} = {v} accepted", what(name));
         }
-        assert!(!m.chambers.is_empty(), "{}", what("no chamber accepted"));
-        for (j, c) in m.chambers.iter().enumerate() {
+        assert!(!m.chambers().is_empty(), "{}", what("no chamber accepted"));
+        for (j, c) in m.chambers().iter().enumerate() {
             assert_finite(
                 &what(&format!("chamber {}", j + 1)),
                 &[
-                    c.angle_rad,
-                    c.axis_radius_m,
-                    c.inner_radius_m,
-                    c.outer_radius_m,
-                    c.braid_angle_rad,
+                    c.angle_rad(),
+                    c.axis_radius_m(),
+                    c.inner_radius_m(),
+                    c.outer_radius_m(),
+                    c.braid_angle_rad(),
                 ],
             );
-            assert!(c.channel < softarm::robot::CHANNELS);
+            assert!(c.channel() < softarm::robot::CHANNELS);
         }
-        for (b, body) in m.tip_bodies.iter().enumerate() {
+        for (b, body) in m.tip_bodies().iter().enumerate() {
             let w = what(&format!("tip body {}", b + 1));
-            assert_finite(&w, &[body.mass_kg]);
-            assert_finite(&w, &body.offset_m);
+            assert_finite(&w, &[body.mass_kg()]);
+            assert_finite(&w, &body.offset_m());
         }
     }
 }
@@ -104,33 +104,41 @@ fn close(a: f64, b: f64) -> bool {
 }
 
 fn assert_same_robot(a: &Robot, b: &Robot) {
-    assert_eq!(a.modules.len(), b.modules.len());
-    assert_eq!(a.gravity_m_s2, b.gravity_m_s2);
-    for (n, (ma, mb)) in a.modules.iter().zip(&b.modules).enumerate() {
+    assert_eq!(a.modules().len(), b.modules().len());
+    assert_eq!(a.gravity_m_s2(), b.gravity_m_s2());
+    for (n, (ma, mb)) in a.modules().iter().zip(b.modules()).enumerate() {
         let pairs = [
-            ("length_m", ma.length_m, mb.length_m),
-            ("outer_radius_m", ma.outer_radius_m, mb.outer_radius_m),
-            ("passage_radius_m", ma.passage_radius_m, mb.passage_radius_m),
+            ("length_m", ma.length_m(), mb.length_m()),
+            ("outer_radius_m", ma.outer_radius_m(), mb.outer_radius_m()),
+            (
+                "passage_radius_m",
+                ma.passage_radius_m(),
+                mb.passage_radius_m(),
+            ),
             (
                 "youngs_modulus_pa",
-                ma.youngs_modulus_pa,
-                mb.youngs_modulus_pa,
+                ma.youngs_modulus_pa(),
+                mb.youngs_modulus_pa(),
             ),
-            ("mass_kg", ma.mass_kg, mb.mass_kg),
-            ("twist_rad", ma.twist_rad, mb.twist_rad),
-            ("max_pressure_pa", ma.max_pressure_pa, mb.max_pressure_pa),
+            ("mass_kg", ma.mass_kg(), mb.mass_kg()),
+            ("twist_rad", ma.twist_rad(), mb.twist_rad()),
+            (
+                "max_pressure_pa",
+                ma.max_pressure_pa(),
+                mb.max_pressure_pa(),
+            ),
         ];
         for (name, x, y) in pairs {
             assert!(close(x, y), "module {}: {name} {x} became {y}", n + 1);
         }
-        assert_eq!(ma.chambers.len(), mb.chambers.len());
-        for (ca, cb) in ma.chambers.iter().zip(&mb.chambers) {
-            assert_eq!(ca.channel, cb.channel);
+        assert_eq!(ma.chambers().len(), mb.chambers().len());
+        for (ca, cb) in ma.chambers().iter().zip(mb.chambers()) {
+            assert_eq!(ca.channel(), cb.channel());
             for (x, y) in [
-                (ca.axis_radius_m, cb.axis_radius_m),
-                (ca.inner_radius_m, cb.inner_radius_m),
-                (ca.outer_radius_m, cb.outer_radius_m),
-                (ca.braid_angle_rad, cb.braid_angle_rad),
+                (ca.axis_radius_m(), cb.axis_radius_m()),
+                (ca.inner_radius_m(), cb.inner_radius_m()),
+                (ca.outer_radius_m(), cb.outer_radius_m()),
+                (ca.braid_angle_rad(), cb.braid_angle_rad()),
             ] {
                 assert!(
                     close(x, y),
@@ -139,14 +147,14 @@ fn assert_same_robot(a: &Robot, b: &Robot) {
                 );
             }
         }
-        assert_eq!(ma.tip_bodies.len(), mb.tip_bodies.len());
+        assert_eq!(ma.tip_bodies().len(), mb.tip_bodies().len());
     }
 }
 
 /// The elastic energy, its gradient and the pressure matrix of every module at rest.
 fn check_rest(arm: &Arm) {
-    for (n, m) in arm.robot().modules.iter().enumerate() {
-        let q = nalgebra::Vector3::new(0.0, 0.0, m.length_m);
+    for (n, m) in arm.robot().modules().iter().enumerate() {
+        let q = nalgebra::Vector3::new(0.0, 0.0, m.length_m());
         let (energy, grad) = arm.elastic_energy_gradient(n, &q);
         assert_finite(&format!("module {}: rest elastic energy", n + 1), &[energy]);
         assert_finite(
