@@ -25,6 +25,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, SVector};
 use num_dual::{gradient, hessian, Dual2SVec64, DualSVec64};
 
 pub mod bounded;
+mod chain_matrix;
 mod forward;
 mod inverse;
 mod jacobian;
