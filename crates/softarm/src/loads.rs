@@ -410,25 +410,63 @@ pub fn generalized_forces_on_chain(
     }
 }
 
-/// A load point: world position, world force, and where it is attached.
+/// A load point: world position and world force.
+#[derive(Debug, Clone)]
 struct LoadPoint {
     r: Vec3<f64>,
     f: Vec3<f64>,
-    /// Index of the module whose tip frame carries it, or of the module whose mid-arc point it is.
-    module: usize,
-    on_arc: bool,
 }
 
 /// Load stiffness `K_L = ∂Q/∂Q` (3N × 3N) of the generalised forces of [`generalized_forces`], in
 /// f64 from the chain's rigid-motion structure (the residual's Jacobian is the elastic Hessian
-/// minus this).
+/// minus this): [`load_stiffness_blocks`] as a dense matrix.
+pub fn load_stiffness(robot: &Robot, qs: &[Vec3<f64>], loads: &Loads) -> nalgebra::DMatrix<f64> {
+    let blocks = load_stiffness_blocks(robot, qs, loads);
+    let n = blocks.diagonal.len();
+    let mut k = nalgebra::DMatrix::zeros(3 * n, 3 * n);
+    for b in 0..n {
+        for a in 0..n {
+            k.fixed_view_mut::<3, 3>(3 * b, 3 * a)
+                .copy_from(&blocks.block(b, a));
+        }
+    }
+    k
+}
+
+/// The load stiffness `K_L` of [`load_stiffness`] in its chain form: 3×3 diagonal blocks and, off
+/// the diagonal, products of one 3×3 factor per module.
 ///
 /// For modules a < b everything carried by module b moves rigidly with module a's twist, so
 /// `∂u/∂q_aj = ω_aj × u` for any point velocity `u = ∂r/∂q_bi` and `∂ω_bi/∂q_aj = ω_aj × ω_bi`:
 /// `K[bi, aj] = ω_aj · C_bi`, `C_bi = Σ u_bi × f + ω_bi × M_d`, and `K[bi, aj] = ω_bi · (C_aj − ω_aj × M_d)`
 /// for a > b. The diagonal blocks are local: the Hessian of `f_loc·p(q) + tr(Gᵀ R(q)) +
 /// f_com·p(q/2)` and the Jacobian of `J_ω(q)ᵀ M_loc`, by dual numbers in the module's 3 coordinates.
-pub fn load_stiffness(robot: &Robot, qs: &[Vec3<f64>], loads: &Loads) -> nalgebra::DMatrix<f64> {
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadStiffnessBlocks {
+    /// `K_L[b, b]` per module.
+    pub diagonal: Vec<crate::math::Mat3<f64>>,
+    /// `Ω_b`: columns the world angular velocities `ω_bi` of module b's tip frame.
+    pub omega: Vec<crate::math::Mat3<f64>>,
+    /// `C_b`: columns `C_bi` (below the diagonal `K_L[b, a] = C_bᵀ Ω_a`, b > a).
+    pub c_full: Vec<crate::math::Mat3<f64>>,
+    /// `C'_b`: columns `C_bi − ω_bi × M_d,b` (above the diagonal `K_L[b, a] = Ω_bᵀ C'_a`, b < a).
+    pub c_points: Vec<crate::math::Mat3<f64>>,
+}
+
+impl LoadStiffnessBlocks {
+    /// The 3×3 block `K_L[b, a]`.
+    pub fn block(&self, b: usize, a: usize) -> crate::math::Mat3<f64> {
+        match a.cmp(&b) {
+            std::cmp::Ordering::Less => self.c_full[b].transpose() * self.omega[a],
+            std::cmp::Ordering::Equal => self.diagonal[b],
+            std::cmp::Ordering::Greater => self.omega[b].transpose() * self.c_points[a],
+        }
+    }
+}
+
+/// [`LoadStiffnessBlocks`] at Q, in O(N): the aggregates of the loads distal to each module are
+/// gathered in one sweep from the tip.
+pub fn load_stiffness_blocks(robot: &Robot, qs: &[Vec3<f64>], loads: &Loads) -> LoadStiffnessBlocks {
     use crate::math::{mul33, Mat3};
     use nalgebra::SVector;
     use num_dual::{jacobian, DualSVec64};
@@ -436,107 +474,70 @@ pub fn load_stiffness(robot: &Robot, qs: &[Vec3<f64>], loads: &Loads) -> nalgebr
     let n = robot.modules.len();
     let frames = ArmFrames::new(robot, qs);
     let g = Vec3::from(robot.gravity_m_s2);
-    let mut points: Vec<LoadPoint> = Vec::new();
+    // Loads attached to each module's tip frame (tip bodies, point forces) and its mid-arc weight.
+    let mut tip_points: Vec<Vec<LoadPoint>> = (0..n).map(|_| Vec::new()).collect();
+    let mut arc_points: Vec<Option<LoadPoint>> = vec![None; n];
     let mut moments = vec![Vec3::<f64>::zeros(); n];
     for (k, m) in robot.modules.iter().enumerate() {
         for b in &m.tip_bodies {
-            points.push(LoadPoint {
+            tip_points[k].push(LoadPoint {
                 r: frames.tips[k].apply(&Vec3::from(b.offset_m)),
                 f: g * b.mass_kg,
-                module: k,
-                on_arc: false,
             });
         }
         if m.mass_kg != 0.0 {
-            let r = frames.bases[k].apply(&arc_transform(&qs[k], 0.5).translation);
-            points.push(LoadPoint {
-                r,
+            arc_points[k] = Some(LoadPoint {
+                r: frames.bases[k].apply(&arc_transform(&qs[k], 0.5).translation),
                 f: g * m.mass_kg,
-                module: k,
-                on_arc: true,
             });
         }
     }
     for f in &loads.forces {
-        let r = frames.tips[f.module].apply(&Vec3::from(f.point_tip_m));
-        points.push(LoadPoint {
-            r,
+        tip_points[f.module].push(LoadPoint {
+            r: frames.tips[f.module].apply(&Vec3::from(f.point_tip_m)),
             f: Vec3::from(f.force_world_n),
-            module: f.module,
-            on_arc: false,
         });
     }
     for mo in &loads.moments {
         moments[mo.module] += Vec3::from(mo.moment_world_nm);
     }
-    // Per module b: world twist columns (ν_bi, ω_bi), C_bi and C'_bi = C_bi − ω_bi × M_d,b.
-    let mut omega = Vec::with_capacity(n);
-    let mut c_full = Vec::with_capacity(n);
-    let mut c_pts = Vec::with_capacity(n);
-    let mut local = Vec::with_capacity(n);
-    for b in 0..n {
+    let mut blocks = LoadStiffnessBlocks {
+        diagonal: vec![Mat3::zeros(); n],
+        omega: vec![Mat3::zeros(); n],
+        c_full: vec![Mat3::zeros(); n],
+        c_points: vec![Mat3::zeros(); n],
+    };
+    // Aggregates of the points rigidly distal to b's tip (its tip loads and everything carried by
+    // later modules): F = Σ f, S = Σ r fᵀ (world), Σ f rᵀ; and M_d = Σ_{k ≥ b} M_k.
+    let (mut fd, mut sd, mut fr) = (Vec3::zeros(), Mat3::<f64>::zeros(), Mat3::<f64>::zeros());
+    let mut md = Vec3::<f64>::zeros();
+    for b in (0..n).rev() {
+        for pt in &tip_points[b] {
+            fd += pt.f;
+            sd += pt.r * pt.f.transpose();
+            fr += pt.f * pt.r.transpose();
+        }
+        md += moments[b];
+        let f_own = arc_points[b].as_ref().map_or(Vec3::zeros(), |pt| pt.f);
         let rb = frames.bases[b].rotation;
-        let p_tip = frames.tips[b].translation;
+        let tip = &frames.tips[b];
+        let p_tip = tip.translation;
         let (_, jp, jw) = tip_kinematics(&qs[b]);
         let (w, v) = (mul33(&rb, &jw), mul33(&rb, &jp));
         let jcom = mul33(&rb, &tip_position_jacobian(&(qs[b] * 0.5))) * 0.5;
-        // Aggregates of the points rigidly distal to b's tip: F, Σ r fᵀ (world), Σ f xᵀ with x the
-        // point in b's tip frame (for the diagonal block), and the weight of b's own mid-arc point.
-        let tip = &frames.tips[b];
-        let (mut fd, mut sd, mut sfr) = (Vec3::zeros(), Mat3::<f64>::zeros(), Mat3::<f64>::zeros());
-        let mut f_own = Vec3::zeros();
-        for pt in &points {
-            let distal = if pt.on_arc {
-                pt.module > b
-            } else {
-                pt.module >= b
-            };
-            if distal {
-                fd += pt.f;
-                sd += pt.r * pt.f.transpose();
-                sfr += pt.f * tip.apply_inverse(&pt.r).transpose();
-            } else if pt.on_arc && pt.module == b {
-                f_own += pt.f;
-            }
-        }
-        let md: Vec3<f64> = moments[b..].iter().sum();
-        local.push((fd, sfr, f_own, md));
         let tr = sd.trace();
-        let mut cf = Mat3::zeros();
-        let mut cp = Mat3::zeros();
         for i in 0..3 {
             let wi: Vec3<f64> = w.column(i).into();
             let nu = Vec3::from(v.column(i)) - wi.cross(&p_tip);
             let pts =
                 nu.cross(&fd) + (sd * wi - wi * tr) + Vec3::from(jcom.column(i)).cross(&f_own);
-            cp.set_column(i, &pts);
-            cf.set_column(i, &(pts + wi.cross(&md)));
+            blocks.c_points[b].set_column(i, &pts);
+            blocks.c_full[b].set_column(i, &(pts + wi.cross(&md)));
         }
-        omega.push(w);
-        c_full.push(cf);
-        c_pts.push(cp);
-    }
-    let mut k = nalgebra::DMatrix::zeros(3 * n, 3 * n);
-    for b in 0..n {
-        for a in 0..n {
-            if a == b {
-                continue;
-            }
-            for i in 0..3 {
-                for j in 0..3 {
-                    k[(3 * b + i, 3 * a + j)] = if a < b {
-                        omega[a].column(j).dot(&c_full[b].column(i))
-                    } else {
-                        omega[b].column(i).dot(&c_pts[a].column(j))
-                    };
-                }
-            }
-        }
-    }
-    // Diagonal blocks: local second derivatives.
-    for b in 0..n {
-        let rb = frames.bases[b].rotation;
-        let (fd, sfr, f_own, md) = local[b];
+        blocks.omega[b] = w;
+        // Diagonal block: local second derivatives. Σ f xᵀ with x = R_tipᵀ (r − p_tip) the point in
+        // b's tip frame is (Σ f rᵀ − F p_tipᵀ) R_tip.
+        let sfr = (fr - fd * p_tip.transpose()) * tip.rotation;
         let f_loc = rb.transpose() * fd;
         let gmat = rb.transpose() * sfr; // G = Σ f_loc xᵀ
         let f_own_loc = rb.transpose() * f_own;
@@ -559,9 +560,15 @@ pub fn load_stiffness(robot: &Robot, qs: &[Vec3<f64>], loads: &Loads) -> nalgebr
             },
             &qs[b],
         );
-        k.fixed_view_mut::<3, 3>(3 * b, 3 * b).copy_from(&block);
+        blocks.diagonal[b] = block;
+        // Module b's own weight is distal to module b − 1's tip.
+        if let Some(pt) = &arc_points[b] {
+            fd += pt.f;
+            sd += pt.r * pt.f.transpose();
+            fr += pt.f * pt.r.transpose();
+        }
     }
-    k
+    blocks
 }
 
 #[cfg(test)]
