@@ -1,11 +1,12 @@
 //! Forward statics (pressures → pose): Newton on the equilibrium equations with the exact
 //! Jacobian, a line search and a domain guard (MODEL.md §6).
 
+use super::chain_matrix::ChainMatrix;
 use super::{Arm, StaticsError, M3};
 use crate::error::DomainError;
 use crate::kinematics::Arc;
 use crate::limits;
-use crate::loads::{load_stiffness, ArmFrames, Loads};
+use crate::loads::{load_stiffness_blocks, ArmFrames, Loads};
 use crate::math::Vec3;
 use crate::module_index::ModuleIndex;
 use crate::robot::CHANNELS;
@@ -158,24 +159,97 @@ impl Arm {
     }
 
     /// Jacobian of the residual: the Hessian of Π minus `∂Q_M/∂Q` (3N × 3N). The elastic and gas
-    /// blocks are AD Hessians per module; the load part is [`load_stiffness`].
+    /// blocks are AD Hessians per module; the load part is [`crate::loads::load_stiffness`].
     pub fn residual_jacobian(
         &self,
         qs: &[Vec3<f64>],
         pressures_pa: &[[f64; CHANNELS]],
         loads: &Loads,
     ) -> DMatrix<f64> {
-        let nmod = qs.len();
-        let mut k = DMatrix::zeros(3 * nmod, 3 * nmod);
-        for n in 0..nmod {
-            let (_, _, h) = hessian(
-                |q: SVector<Dual2SVec64<3>, 3>| self.module_potential(n, &q, &pressures_pa[n]),
-                &qs[n],
-            );
-            k.fixed_view_mut::<3, 3>(3 * n, 3 * n).copy_from(&h);
+        self.chain_jacobian(qs, pressures_pa, loads).dense()
+    }
+
+    /// [`residual_jacobian`](Self::residual_jacobian) in chain form, formed in O(N): the module
+    /// Hessians minus the load stiffness on the diagonal, the load stiffness's factors off it
+    /// (below `−C_bᵀ Ω_a`, above `−Ω_bᵀ C'_a`).
+    pub(crate) fn chain_jacobian(
+        &self,
+        qs: &[Vec3<f64>],
+        pressures_pa: &[[f64; CHANNELS]],
+        loads: &Loads,
+    ) -> ChainMatrix<3> {
+        let loads = load_stiffness_blocks(&self.robot, qs, loads);
+        let diagonal = (0..qs.len())
+            .map(|n| {
+                let (_, _, h) = hessian(
+                    |q: SVector<Dual2SVec64<3>, 3>| {
+                        self.module_potential(n, &q, &pressures_pa[n])
+                    },
+                    &qs[n],
+                );
+                h - loads.diagonal[n]
+            })
+            .collect();
+        ChainMatrix {
+            diagonal,
+            p: loads.c_full.iter().map(|c| -c).collect(),
+            q: loads.omega.clone(),
+            s: loads.omega,
+            t: loads.c_points.iter().map(|c| -c).collect(),
         }
-        k -= load_stiffness(&self.robot, qs, loads);
-        k
+    }
+
+    /// Smallest eigenvalue of the symmetrised stiffness in channel-length coordinates of a
+    /// stiffness in chain form: the dense eigen-solver for up to three modules, beyond that the
+    /// inertia bisection of [`ChainMatrix`] (O(N) per step), dense only if that fails.
+    fn min_chain_eigenvalue(&self, k: &ChainMatrix<3>) -> f64 {
+        let n = k.blocks();
+        if n <= 3 {
+            return self.min_stiffness_eigenvalue(&k.dense());
+        }
+        // K_L = G⁻ᵀ K G⁻¹: the factors times G⁻¹; its symmetric part has, below the diagonal,
+        // ½ (P̃_bᵀ Q̃_a + T̃_bᵀ S̃_a) = [P̃_b; T̃_b]ᵀ · ½ [Q̃_a; S̃_a].
+        let g_inv = |b: usize| self.channel_map[b].1;
+        let stack = |top: M3, bottom: M3, scale: f64| {
+            nalgebra::SMatrix::<f64, 6, 3>::from_fn(|i, j| {
+                scale * if i < 3 { top[(i, j)] } else { bottom[(i - 3, j)] }
+            })
+        };
+        let lower_left: Vec<_> = (0..n)
+            .map(|b| stack(k.p[b] * g_inv(b), k.t[b] * g_inv(b), 1.0))
+            .collect();
+        let lower_right: Vec<_> = (0..n)
+            .map(|b| stack(k.q[b] * g_inv(b), k.s[b] * g_inv(b), 0.5))
+            .collect();
+        let symmetric = ChainMatrix::<6> {
+            diagonal: (0..n)
+                .map(|b| {
+                    let d = g_inv(b).transpose() * k.diagonal[b] * g_inv(b);
+                    (d + d.transpose()) * 0.5
+                })
+                .collect(),
+            p: lower_left.clone(),
+            q: lower_right.clone(),
+            s: lower_right,
+            t: lower_left,
+        };
+        symmetric
+            .min_symmetric_eigenvalue()
+            .unwrap_or_else(|| self.min_stiffness_eigenvalue(&k.dense()))
+    }
+
+    /// The Newton step `K⁻¹ (−r)`: the O(N) block elimination of the chain form, checked by its
+    /// residual; the dense LU with partial pivoting when a pivot block is singular or the check
+    /// fails. `None`: K singular.
+    fn newton_step(k: &ChainMatrix<3>, r: &DVector<f64>) -> Option<DVector<f64>> {
+        let rhs = -r;
+        if let Some(step) = k.lu().and_then(|lu| lu.solve(&rhs)) {
+            let defect = (k.mul_vec(&step) - &rhs).amax();
+            if defect <= 1e-10 * rhs.amax() {
+                return Some(step);
+            }
+        }
+        k.dense().lu().solve(&rhs)
     }
 
     /// Smallest eigenvalue of the symmetrised stiffness `K` in channel-length coordinates \[N/m\].
@@ -217,7 +291,7 @@ impl Arm {
         loads: &Loads,
         options: &ForwardOptions,
     ) -> Result<ForwardSolution, StaticsError> {
-        self.forward_statics_with_stiffness(pressures_pa, loads, options)
+        self.forward_statics_chain(pressures_pa, loads, options)
             .map(|(sol, _)| sol)
     }
 
@@ -229,6 +303,18 @@ impl Arm {
         loads: &Loads,
         options: &ForwardOptions,
     ) -> Result<(ForwardSolution, DMatrix<f64>), StaticsError> {
+        self.forward_statics_chain(pressures_pa, loads, options)
+            .map(|(sol, k)| (sol, k.dense()))
+    }
+
+    /// [`forward_statics`](Self::forward_statics) and the stiffness at the last iterate in chain
+    /// form.
+    fn forward_statics_chain(
+        &self,
+        pressures_pa: &[[f64; CHANNELS]],
+        loads: &Loads,
+        options: &ForwardOptions,
+    ) -> Result<(ForwardSolution, ChainMatrix<3>), StaticsError> {
         let nmod = self.module_count();
         self.validate_inputs(pressures_pa.len(), loads)?;
         for (n, p) in pressures_pa.iter().enumerate() {
@@ -303,7 +389,7 @@ impl Arm {
         while iterations < options.max_iterations {
             let k = match rest_k.take() {
                 Some(k) => k,
-                None => self.residual_jacobian(&qs, pressures_pa, loads),
+                None => self.chain_jacobian(&qs, pressures_pa, loads),
             };
             let norm0 = r.amax();
             if norm0 <= tol {
@@ -314,7 +400,7 @@ impl Arm {
             iterations += 1;
             // The Jacobian is consumed by its factorisation; the rare failure paths below
             // recompute it at the same iterate for the eigenvalue report.
-            let Some(step) = k.lu().solve(&(-&r)) else {
+            let Some(step) = Self::newton_step(&k, &r) else {
                 termination = Termination::SingularJacobian;
                 break;
             };
@@ -361,13 +447,13 @@ impl Arm {
         }
         let k = match last_k {
             Some(k) => k,
-            None => self.residual_jacobian(&qs, pressures_pa, loads),
+            None => self.chain_jacobian(&qs, pressures_pa, loads),
         };
         if termination == Termination::MaxIterations && r.amax() <= tol {
             termination = Termination::Converged;
         }
         let frames = ArmFrames::new(&self.robot, &qs);
-        let min_eigenvalue = self.min_stiffness_eigenvalue(&k);
+        let min_eigenvalue = self.min_chain_eigenvalue(&k);
         let solution = ForwardSolution {
             tips_world_m: frames
                 .tips

@@ -21,7 +21,7 @@ use crate::loads::{generalized_forces_and_frames, loads_potential, ArmFrames, Lo
 use crate::math::{Scalar, Vec3};
 use crate::module_index::ModuleIndex;
 use crate::robot::{Robot, CHANNELS};
-use nalgebra::{DMatrix, DVector, Matrix3, SVector};
+use nalgebra::{DVector, Matrix3, SVector};
 use num_dual::{gradient, hessian, Dual2SVec64, DualSVec64};
 
 pub mod bounded;
@@ -117,7 +117,7 @@ pub struct Arm {
 struct RestLinearization {
     r0: DVector<f64>,
     a0: Vec<M3>,
-    k0: DMatrix<f64>,
+    k0: chain_matrix::ChainMatrix<3>,
     /// Per module, per channel: Hessian of the channel volume at rest.
     hv: Vec<[M3; CHANNELS]>,
 }
@@ -251,7 +251,13 @@ impl Arm {
             rest: RestLinearization {
                 r0: DVector::zeros(0),
                 a0: vec![],
-                k0: DMatrix::zeros(0, 0),
+                k0: chain_matrix::ChainMatrix {
+                    diagonal: vec![],
+                    p: vec![],
+                    q: vec![],
+                    s: vec![],
+                    t: vec![],
+                },
                 hv: vec![],
             },
         };
@@ -286,7 +292,7 @@ impl Arm {
         RestLinearization {
             r0: self.residual(&q0, &zero, &none),
             a0: (0..n).map(|m| self.pressure_matrix(m, &q0[m])).collect(),
-            k0: self.residual_jacobian(&q0, &zero, &none),
+            k0: self.chain_jacobian(&q0, &zero, &none),
             hv,
         }
     }
@@ -295,7 +301,7 @@ impl Arm {
     fn rest_residual_and_jacobian(
         &self,
         pressures_pa: &[[f64; CHANNELS]],
-    ) -> (DVector<f64>, DMatrix<f64>) {
+    ) -> (DVector<f64>, chain_matrix::ChainMatrix<3>) {
         let rest = &self.rest;
         let mut r = rest.r0.clone();
         let mut k = rest.k0.clone();
@@ -303,9 +309,8 @@ impl Arm {
             let ap = rest.a0[m] * Vec3::from(*p);
             let mut rm = r.fixed_rows_mut::<3>(3 * m);
             rm -= ap;
-            let mut block = k.fixed_view_mut::<3, 3>(3 * m, 3 * m);
             for c in 0..CHANNELS {
-                block -= rest.hv[m][c] * p[c];
+                k.diagonal[m] -= rest.hv[m][c] * p[c];
             }
         }
         (r, k)
