@@ -8,6 +8,7 @@
 //! | `inverse/closed_2_modules` — one pose, tips → pressures | ≤ 2 µs |
 //! | `inverse/chord_2_modules` — the same on stiff-flop-2016 | — |
 //! | `forward/closed_2_modules` — pressures → equilibrium from the straight pose | ≤ 30 µs |
+//! | `forward/closed_{8,32,64}_modules` — the same on chains of those two modules repeated | ≤ N/2 × the 2-module time |
 //! | `forward/chord_2_modules` — the same on stiff-flop-2016 | — |
 //! | `inverse_batch_rayon/…` — 1000 poses in parallel | (≤ 5 µs per pose for the CLI's 1e6 poses in 5 s on 2 cores) |
 //!
@@ -62,6 +63,44 @@ inner_radius_mm = 2.0
 outer_radius_mm = 3.0
 braid_angle_deg = 89.9
 "#;
+
+/// A chain of `n` closed-section modules, the two modules of [`CLOSED_2`] repeated (n = 2 is
+/// that arm), as description text.
+fn closed_chain_toml(n: usize) -> String {
+    let mut text = format!(
+        "name = \"closed-chain-{n}\"\ngravity_m_s2 = [0.0, -9.81, 0.0]\nsection = \"closed\"\n"
+    );
+    for k in 0..n {
+        let (length_mm, mass_g, twist_deg) = if k % 2 == 0 {
+            (20.0, 6.0, -31.2)
+        } else {
+            (25.0, 5.0, 2.4)
+        };
+        text += &format!(
+            "\n[[module]]\nlength_mm = {length_mm:?}\nouter_radius_mm = 14.1\npassage_radius_mm = 2.5\n\
+             youngs_modulus_kpa = 17.324\nmass_g = {mass_g:?}\ntwist_deg = {twist_deg:?}\n\
+             [module.chamber_triad]\naxis_radius_mm = 8.0\ninner_radius_mm = 2.0\n\
+             outer_radius_mm = 3.0\nbraid_angle_deg = 89.9\n"
+        );
+        if k % 2 == 0 {
+            text += "[[module.tip_body]]\nmass_g = 3.0\noffset_mm = [0.0, 4.0, 0.0]\n";
+        }
+    }
+    text
+}
+
+/// The pressures of the chain's forward benchmark: those of `forward/closed_2_modules` repeated.
+fn closed_chain_pressures(n: usize) -> Vec<[f64; 3]> {
+    (0..n)
+        .map(|k| {
+            if k % 2 == 0 {
+                [6e3, 2e3, 4e3]
+            } else {
+                [3e3, 7e3, 1e3]
+            }
+        })
+        .collect()
+}
 
 fn closed_arm() -> Arm {
     let arm = Arm::from_description(Robot::from_toml_str(CLOSED_2, "bench").unwrap()).unwrap();
@@ -191,23 +230,30 @@ fn forward(c: &mut Criterion) {
     let mut g = c.benchmark_group("forward");
     let none = Loads::none();
     let options = ForwardOptions::default();
-    for (name, arm, p) in [
-        (
-            "closed_2_modules",
-            closed_arm(),
-            [[6e3, 2e3, 4e3], [3e3, 7e3, 1e3]],
-        ),
-        (
-            "chord_2_modules",
-            chord_arm(),
-            [[2e3, 1e3, 0.0], [0.0, 1.5e3, 3e3]],
-        ),
-    ] {
-        let sol = arm.forward_statics(&p, &none, &options).unwrap();
+    let mut cases: Vec<(String, Arm, Vec<[f64; 3]>)> = [2, 8, 32, 64]
+        .into_iter()
+        .map(|n| {
+            let arm =
+                Arm::from_description(Robot::from_toml_str(&closed_chain_toml(n), "bench").unwrap())
+                    .unwrap();
+            (
+                format!("closed_{n}_modules"),
+                arm,
+                closed_chain_pressures(n),
+            )
+        })
+        .collect();
+    cases.push((
+        "chord_2_modules".into(),
+        chord_arm(),
+        vec![[2e3, 1e3, 0.0], [0.0, 1.5e3, 3e3]],
+    ));
+    for (name, arm, p) in &cases {
+        let sol = arm.forward_statics(p, &none, &options).unwrap();
         assert!(sol.converged);
         eprintln!("forward/{name}: {} Newton iterations", sol.iterations);
-        g.bench_function(name, |b| {
-            b.iter(|| arm.forward_statics(black_box(&p), &none, &options).unwrap())
+        g.bench_function(name.as_str(), |b| {
+            b.iter(|| arm.forward_statics(black_box(p), &none, &options).unwrap())
         });
     }
     g.finish();
