@@ -5,7 +5,7 @@
 
 use nalgebra::{DMatrix, SVector};
 use num_dual::Dual2SVec64;
-use softarm::loads::{Loads, PointForce};
+use softarm::loads::{Loads, PointForce, TipMoment};
 use softarm::math::Vec3;
 use softarm::statics::{Arm, ForwardOptions};
 use softarm::Robot;
@@ -148,15 +148,23 @@ fn the_blockwise_stiffness_equals_the_ad_hessian_of_the_potential() {
     }
 }
 
+/// Both forms of the symmetric part: point forces only (the stiffness is then symmetric) and with
+/// a tip moment (not a potential load: the stiffness is not symmetric).
 #[test]
 fn the_smallest_eigenvalue_of_long_arms_equals_the_dense_one() {
     let mut rng = Lcg(7);
-    for n in [4, 6, 8, 12] {
+    for (n, with_moment) in [(4, false), (4, true), (6, false), (8, true), (12, false), (12, true)] {
         let arm = random_arm(n, &mut rng);
         let p: Vec<[f64; 3]> = (0..n)
             .map(|_| std::array::from_fn(|_| rng.range(0.0, 8e3)))
             .collect();
-        let loads = random_forces(n, &mut rng);
+        let mut loads = random_forces(n, &mut rng);
+        if with_moment {
+            loads.moments.push(TipMoment {
+                module: n / 2,
+                moment_world_nm: [1e-3, 2e-4, -5e-4],
+            });
+        }
         let sol = arm
             .forward_statics(&p, &loads, &ForwardOptions::default())
             .unwrap();

@@ -210,6 +210,28 @@ impl Arm {
         // K_L = G⁻ᵀ K G⁻¹: the factors times G⁻¹; its symmetric part has, below the diagonal,
         // ½ (P̃_bᵀ Q̃_a + T̃_bᵀ S̃_a) = [P̃_b; T̃_b]ᵀ · ½ [Q̃_a; S̃_a].
         let g_inv = |b: usize| self.channel_map[b].1;
+        let diagonal = (0..n)
+            .map(|b| {
+                let d = g_inv(b).transpose() * k.diagonal[b] * g_inv(b);
+                (d + d.transpose()) * 0.5
+            })
+            .collect();
+        if k.p == k.t && k.q == k.s {
+            // Without tip moments K is the Hessian of Π, symmetric block by block: the factors
+            // themselves (rank 3) give the symmetric part.
+            let p: Vec<M3> = (0..n).map(|b| k.p[b] * g_inv(b)).collect();
+            let q: Vec<M3> = (0..n).map(|b| k.q[b] * g_inv(b)).collect();
+            let symmetric = ChainMatrix::<3> {
+                diagonal,
+                p: p.clone(),
+                q: q.clone(),
+                s: q,
+                t: p,
+            };
+            return symmetric
+                .min_symmetric_eigenvalue()
+                .unwrap_or_else(|| self.min_stiffness_eigenvalue(&k.dense()));
+        }
         let stack = |top: M3, bottom: M3, scale: f64| {
             nalgebra::SMatrix::<f64, 6, 3>::from_fn(|i, j| {
                 scale * if i < 3 { top[(i, j)] } else { bottom[(i - 3, j)] }
@@ -222,12 +244,7 @@ impl Arm {
             .map(|b| stack(k.q[b] * g_inv(b), k.s[b] * g_inv(b), 0.5))
             .collect();
         let symmetric = ChainMatrix::<6> {
-            diagonal: (0..n)
-                .map(|b| {
-                    let d = g_inv(b).transpose() * k.diagonal[b] * g_inv(b);
-                    (d + d.transpose()) * 0.5
-                })
-                .collect(),
+            diagonal,
             p: lower_left.clone(),
             q: lower_right.clone(),
             s: lower_right,

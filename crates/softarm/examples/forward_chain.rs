@@ -1,0 +1,76 @@
+//! One forward solve on a chain of `N` closed-section modules (the arm of the benchmark
+//! `forward/closed_N_modules`: the two modules of `closed_2_modules` repeated), for instruction
+//! counts that do not depend on the load of the machine:
+//!
+//! ```text
+//! cargo build --release -p softarm --example forward_chain
+//! valgrind --tool=callgrind --callgrind-out-file=cg.out target/release/examples/forward_chain 64
+//! callgrind_annotate --inclusive=yes cg.out | grep -m1 'forward_statics \['
+//! ```
+
+use softarm::loads::Loads;
+use softarm::statics::{Arm, ForwardOptions};
+use softarm::Robot;
+
+/// The description of the chain of `n` modules.
+fn chain_toml(n: usize) -> String {
+    let mut text = format!(
+        "name = \"closed-chain-{n}\"\ngravity_m_s2 = [0.0, -9.81, 0.0]\nsection = \"closed\"\n"
+    );
+    for k in 0..n {
+        let (length_mm, mass_g, twist_deg) = if k % 2 == 0 {
+            (20.0, 6.0, -31.2)
+        } else {
+            (25.0, 5.0, 2.4)
+        };
+        text += &format!(
+            "\n[[module]]\nlength_mm = {length_mm:?}\nouter_radius_mm = 14.1\npassage_radius_mm = 2.5\n\
+             youngs_modulus_kpa = 17.324\nmass_g = {mass_g:?}\ntwist_deg = {twist_deg:?}\n\
+             [module.chamber_triad]\naxis_radius_mm = 8.0\ninner_radius_mm = 2.0\n\
+             outer_radius_mm = 3.0\nbraid_angle_deg = 89.9\n"
+        );
+        if k % 2 == 0 {
+            text += "[[module.tip_body]]\nmass_g = 3.0\noffset_mm = [0.0, 4.0, 0.0]\n";
+        }
+    }
+    text
+}
+
+fn main() {
+    let n: usize = match std::env::args().nth(1).map(|a| a.parse()) {
+        Some(Ok(n)) if n > 0 => n,
+        _ => {
+            eprintln!("usage: forward_chain N   (N ≥ 1 modules)");
+            std::process::exit(2);
+        }
+    };
+    let arm = match Robot::from_toml_str(&chain_toml(n), "chain")
+        .map_err(|e| e.to_string())
+        .and_then(|r| Arm::from_description(r).map_err(|e| e.to_string()))
+    {
+        Ok(arm) => arm,
+        Err(e) => {
+            eprintln!("{e}");
+            std::process::exit(1);
+        }
+    };
+    let pressures: Vec<[f64; 3]> = (0..n)
+        .map(|k| {
+            if k % 2 == 0 {
+                [6e3, 2e3, 4e3]
+            } else {
+                [3e3, 7e3, 1e3]
+            }
+        })
+        .collect();
+    match arm.forward_statics(&pressures, &Loads::none(), &ForwardOptions::default()) {
+        Ok(sol) => println!(
+            "{n} modules: {} ({} Newton iterations, residual {:e}, smallest stiffness eigenvalue {:e} N/m)",
+            sol.termination, sol.iterations, sol.residual, sol.min_eigenvalue
+        ),
+        Err(e) => {
+            eprintln!("{e}");
+            std::process::exit(1);
+        }
+    }
+}
