@@ -233,9 +233,10 @@ fn forward(c: &mut Criterion) {
     let mut cases: Vec<(String, Arm, Vec<[f64; 3]>)> = [2, 8, 32, 64]
         .into_iter()
         .map(|n| {
-            let arm =
-                Arm::from_description(Robot::from_toml_str(&closed_chain_toml(n), "bench").unwrap())
-                    .unwrap();
+            let arm = Arm::from_description(
+                Robot::from_toml_str(&closed_chain_toml(n), "bench").unwrap(),
+            )
+            .unwrap();
             (
                 format!("closed_{n}_modules"),
                 arm,

@@ -466,7 +466,11 @@ impl LoadStiffnessBlocks {
 
 /// [`LoadStiffnessBlocks`] at Q, in O(N): the aggregates of the loads distal to each module are
 /// gathered in one sweep from the tip.
-pub fn load_stiffness_blocks(robot: &Robot, qs: &[Vec3<f64>], loads: &Loads) -> LoadStiffnessBlocks {
+pub fn load_stiffness_blocks(
+    robot: &Robot,
+    qs: &[Vec3<f64>],
+    loads: &Loads,
+) -> LoadStiffnessBlocks {
     use crate::math::{mul33, Mat3};
     use nalgebra::SVector;
     use num_dual::{jacobian, DualSVec64};

@@ -42,7 +42,11 @@ fn random_arm(n: usize, rng: &mut Lcg) -> Arm {
             rng.range(2.0, 8.0),
             rng.range(-60.0, 60.0),
             rng.range(0.5, 4.0),
-            [rng.range(-3.0, 3.0), rng.range(0.0, 5.0), rng.range(-3.0, 3.0)],
+            [
+                rng.range(-3.0, 3.0),
+                rng.range(0.0, 5.0),
+                rng.range(-3.0, 3.0)
+            ],
         );
     }
     Arm::from_description(Robot::from_toml_str(&text, "chain test").unwrap()).unwrap()
@@ -153,7 +157,14 @@ fn the_blockwise_stiffness_equals_the_ad_hessian_of_the_potential() {
 #[test]
 fn the_smallest_eigenvalue_of_long_arms_equals_the_dense_one() {
     let mut rng = Lcg(7);
-    for (n, with_moment) in [(4, false), (4, true), (6, false), (8, true), (12, false), (12, true)] {
+    for (n, with_moment) in [
+        (4, false),
+        (4, true),
+        (6, false),
+        (8, true),
+        (12, false),
+        (12, true),
+    ] {
         let arm = random_arm(n, &mut rng);
         let p: Vec<[f64; 3]> = (0..n)
             .map(|_| std::array::from_fn(|_| rng.range(0.0, 8e3)))

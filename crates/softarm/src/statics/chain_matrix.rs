@@ -107,20 +107,17 @@ impl<const R: usize> ChainMatrix<R> {
         let mut pivots = Vec::with_capacity(n);
         let mut q_reduced = Vec::with_capacity(n);
         let mut s_reduced = Vec::with_capacity(n);
-        self.eliminate(
-            0.0,
-            |block, qr, sr| {
-                let lu = block.lu();
-                let inverse = lu.try_inverse()?;
-                if !inverse.iter().all(|v| v.is_finite()) {
-                    return None;
-                }
-                pivots.push(lu);
-                q_reduced.push(qr);
-                s_reduced.push(sr);
-                Some(inverse)
-            },
-        )?;
+        self.eliminate(0.0, |block, qr, sr| {
+            let lu = block.lu();
+            let inverse = lu.try_inverse()?;
+            if !inverse.iter().all(|v| v.is_finite()) {
+                return None;
+            }
+            pivots.push(lu);
+            q_reduced.push(qr);
+            s_reduced.push(sr);
+            Some(inverse)
+        })?;
         Some(ChainLu {
             matrix: self,
             pivots,
@@ -134,14 +131,11 @@ impl<const R: usize> ChainMatrix<R> {
     /// when a pivot is singular at this shift.
     pub(crate) fn count_below(&self, shift: f64) -> Option<usize> {
         let mut count = 0;
-        self.eliminate(
-            shift,
-            |block, _, _| {
-                count += negative_pivots(&block)?;
-                let inverse = block.try_inverse()?;
-                inverse.iter().all(|v| v.is_finite()).then_some(inverse)
-            },
-        )?;
+        self.eliminate(shift, |block, _, _| {
+            count += negative_pivots(&block)?;
+            let inverse = block.try_inverse()?;
+            inverse.iter().all(|v| v.is_finite()).then_some(inverse)
+        })?;
         Some(count)
     }
 
@@ -249,7 +243,10 @@ mod tests {
         let (s, t) = if symmetric {
             (q.clone(), p.clone())
         } else {
-            ((0..n).map(|_| gen()).collect(), (0..n).map(|_| gen()).collect())
+            (
+                (0..n).map(|_| gen()).collect(),
+                (0..n).map(|_| gen()).collect(),
+            )
         };
         let diagonal = (0..n)
             .map(|_| {

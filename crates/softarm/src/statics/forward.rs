@@ -182,9 +182,7 @@ impl Arm {
         let diagonal = (0..qs.len())
             .map(|n| {
                 let (_, _, h) = hessian(
-                    |q: SVector<Dual2SVec64<3>, 3>| {
-                        self.module_potential(n, &q, &pressures_pa[n])
-                    },
+                    |q: SVector<Dual2SVec64<3>, 3>| self.module_potential(n, &q, &pressures_pa[n]),
                     &qs[n],
                 );
                 h - loads.diagonal[n]
@@ -234,7 +232,12 @@ impl Arm {
         }
         let stack = |top: M3, bottom: M3, scale: f64| {
             nalgebra::SMatrix::<f64, 6, 3>::from_fn(|i, j| {
-                scale * if i < 3 { top[(i, j)] } else { bottom[(i - 3, j)] }
+                scale
+                    * if i < 3 {
+                        top[(i, j)]
+                    } else {
+                        bottom[(i - 3, j)]
+                    }
             })
         };
         let lower_left: Vec<_> = (0..n)
@@ -267,6 +270,24 @@ impl Arm {
             }
         }
         k.dense().lu().solve(&rhs)
+    }
+
+    /// Merit of a residual for the line search: its 2-norm in energy units, the length rows (N)
+    /// times the module's rest length `l_i` like the bending rows (J/rad). The plain norm mixes
+    /// N·m with N; a step that gets the bend right but leaves a small axial force then looks worse
+    /// than the straight start, and the search cut good steps from far away. Newton's direction
+    /// descends on every weighted norm, so the test stays a descent test.
+    fn merit(&self, r: &DVector<f64>) -> f64 {
+        self.robot
+            .modules
+            .iter()
+            .enumerate()
+            .map(|(n, m)| {
+                let (x, z, l) = (r[3 * n], r[3 * n + 1], r[3 * n + 2] * m.length_m);
+                x * x + z * z + l * l
+            })
+            .sum::<f64>()
+            .sqrt()
     }
 
     /// Smallest eigenvalue of the symmetrised stiffness `K` in channel-length coordinates \[N/m\].
@@ -433,7 +454,8 @@ impl Arm {
                     .collect();
                 if self.check_pose(&trial).is_ok() {
                     let rt = self.residual(&trial, pressures_pa, loads);
-                    if rt.norm() <= (1.0 - 1e-4 * alpha) * r.norm() || rt.amax() <= tol {
+                    if self.merit(&rt) <= (1.0 - 1e-4 * alpha) * self.merit(&r) || rt.amax() <= tol
+                    {
                         accepted = Some((trial, rt));
                         break;
                     }
