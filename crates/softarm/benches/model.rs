@@ -9,6 +9,7 @@
 //! | `inverse/chord_2_modules` — the same on stiff-flop-2016 | — |
 //! | `forward/closed_2_modules` — pressures → equilibrium from the straight pose | ≤ 30 µs |
 //! | `forward/closed_{8,32,64}_modules` — the same on chains of those two modules repeated | ≤ N/2 × the 2-module time |
+//! | `forward/peer_{10,45}_deg` — the peer comparison's module (`benches/peer/module.toml`) under a pure tip moment | 45° ≤ 2× 10° |
 //! | `forward/chord_2_modules` — the same on stiff-flop-2016 | — |
 //! | `inverse_batch_rayon/…` — 1000 poses in parallel | (≤ 5 µs per pose for the CLI's 1e6 poses in 5 s on 2 cores) |
 //!
@@ -255,6 +256,29 @@ fn forward(c: &mut Criterion) {
         eprintln!("forward/{name}: {} Newton iterations", sol.iterations);
         g.bench_function(name.as_str(), |b| {
             b.iter(|| arm.forward_statics(black_box(p), &none, &options).unwrap())
+        });
+    }
+    // The peer benchmark's module: the moments θ·E·I/L for θ = 10° and 45° (E·I of the annulus).
+    let peer_toml = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../benches/peer/module.toml"
+    ))
+    .unwrap();
+    let peer = Arm::from_description(Robot::from_toml_str(&peer_toml, "peer").unwrap()).unwrap();
+    for (name, moment_nm) in [("peer_10_deg", 4.68e-3), ("peer_45_deg", 21.07e-3)] {
+        let loads = Loads {
+            forces: vec![],
+            moments: vec![softarm::loads::TipMoment {
+                module: 0,
+                moment_world_nm: [0.0, 0.0, moment_nm],
+            }],
+        };
+        let p = [[0.0; 3]];
+        let sol = peer.forward_statics(&p, &loads, &options).unwrap();
+        assert!(sol.converged);
+        eprintln!("forward/{name}: {} Newton iterations", sol.iterations);
+        g.bench_function(name, |b| {
+            b.iter(|| peer.forward_statics(black_box(&p), &loads, &options).unwrap())
         });
     }
     g.finish();
