@@ -278,7 +278,10 @@ fn forward(c: &mut Criterion) {
         assert!(sol.converged);
         eprintln!("forward/{name}: {} Newton iterations", sol.iterations);
         g.bench_function(name, |b| {
-            b.iter(|| peer.forward_statics(black_box(&p), &loads, &options).unwrap())
+            b.iter(|| {
+                peer.forward_statics(black_box(&p), &loads, &options)
+                    .unwrap()
+            })
         });
     }
     g.finish();
