@@ -52,13 +52,16 @@ fn random_arm(n: usize, rng: &mut Lcg) -> Arm {
     Arm::from_description(Robot::from_toml_str(&text, "chain test").unwrap()).unwrap()
 }
 
-/// A random pose: θ ∈ [0, 0.5] rad, φ ∈ (−π, π], λ ∈ [0.95, 1.2] per module.
+/// A random pose: θ ∈ [0, 0.5] rad, φ ∈ [−π, π), λ ∈ [0.95, 1.2] per module.
 fn random_pose(arm: &Arm, rng: &mut Lcg) -> Vec<Vec3<f64>> {
     arm.robot()
         .modules()
         .iter()
         .map(|m| {
-            let (theta, phi) = (rng.range(0.0, 0.5), rng.range(-3.14, 3.14));
+            let (theta, phi) = (
+                rng.range(0.0, 0.5),
+                rng.range(-std::f64::consts::PI, std::f64::consts::PI),
+            );
             let l = rng.range(0.95, 1.2) * m.length_m();
             Vec3::new(theta * phi.cos(), theta * phi.sin(), l)
         })
