@@ -260,9 +260,12 @@ impl Arm {
 
     /// The Newton step `K⁻¹ (−r)`: the O(N) block elimination of the chain form, checked by its
     /// residual; the dense LU with partial pivoting when a pivot block is singular or the check
-    /// fails. `None`: K singular.
+    /// fails, and for up to three modules (where it is the cheaper). `None`: K singular.
     fn newton_step(k: &ChainMatrix<3>, r: &DVector<f64>) -> Option<DVector<f64>> {
         let rhs = -r;
+        if k.blocks() <= 3 {
+            return k.dense().lu().solve(&rhs);
+        }
         if let Some(step) = k.lu().and_then(|lu| lu.solve(&rhs)) {
             let defect = (k.mul_vec(&step) - &rhs).amax();
             if defect <= 1e-10 * rhs.amax() {
