@@ -716,6 +716,7 @@ impl PyArm {
             max_step_pa: max_step,
             max_iterations,
             tolerance,
+            ..BoundedOptions::default()
         };
         let arm = &self.arm;
         let results = map_poses(py, targets.poses, |i| {

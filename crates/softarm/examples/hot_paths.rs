@@ -12,7 +12,8 @@
 //! the f64 path), `energy_closed_dual`, `energy_chord_dual` (the same through num-dual's
 //! `gradient`), `energy_closed_yeoh`, `energy_chord_yeoh` (the f64 path with a Yeoh body),
 //! `inverse_closed`, `inverse_chord` (one two-module pose), `forward_closed` (one
-//! two-module pose from the straight pose). Without arguments every call runs 20 times (a smoke
+//! two-module pose from the straight pose), `bounded_closed_active`, `bounded_chord_active` (the
+//! bounded inverse of `benches/bounded.rs` with bounds active, closed arm and `stiff-flop-2016`). Without arguments every call runs 20 times (a smoke
 //! run in well under a second) and the example prints a checksum.
 
 use std::hint::black_box;
@@ -22,7 +23,7 @@ use num_dual::{gradient, DualSVec64};
 use softarm::kinematics::Arc;
 use softarm::loads::{ArmFrames, Loads};
 use softarm::math::Vec3;
-use softarm::statics::{Arm, ForwardOptions};
+use softarm::statics::{Arm, BoundedOptions, BoundedTarget, ForwardOptions};
 use softarm::Robot;
 
 /// Two closed-section triad modules (the `closed_2_modules` arm of `benches/model.rs`).
@@ -60,6 +61,9 @@ inner_radius_mm = 2.0
 outer_radius_mm = 3.0
 braid_angle_deg = 89.9
 "#;
+
+/// The closed-section two-module arm of `benches/bounded.rs` (E = 40 kPa).
+const CLOSED_TRIAD_2: &str = include_str!("../tests/robots/closed-triad-2.toml");
 
 /// q of module n from (θ, φ, λ).
 fn q_of(arm: &Arm, n: usize, theta: f64, phi: f64, lambda: f64) -> Vec3<f64> {
@@ -156,6 +160,35 @@ fn run(call: &str, iterations: usize, closed: &Arm, chord: &Arm) -> f64 {
                 sum += s.tips_world_m[1][0];
             }
         }
+        "bounded_closed_active" | "bounded_chord_active" => {
+            // The pose of `benches/bounded.rs` needing −8 kPa on one channel per module.
+            let arm = if call == "bounded_closed_active" {
+                Arm::from_description(
+                    Robot::from_toml_str(CLOSED_TRIAD_2, "closed-triad-2").unwrap(),
+                )
+                .unwrap()
+            } else {
+                chord.clone()
+            };
+            let p = [[-8e3, 12e3, 6e3], [9e3, -8e3, 14e3]];
+            let sol = arm
+                .forward_statics(&p, &none, &ForwardOptions::default())
+                .unwrap();
+            let targets: Vec<BoundedTarget> = sol
+                .tracked_world_m
+                .iter()
+                .enumerate()
+                .map(|(n, x)| BoundedTarget::new(n, *x))
+                .collect();
+            let options = BoundedOptions::default();
+            for _ in 0..iterations {
+                let s = arm
+                    .bounded_inverse_statics(black_box(&targets), &none, &options)
+                    .unwrap();
+                assert!(s.converged, "{call}: {} after {}", s.termination, s.iterations);
+                sum += s.pressures_pa[0][1];
+            }
+        }
         other => {
             eprintln!("unknown call {other}");
             std::process::exit(2);
@@ -186,6 +219,8 @@ fn main() {
         "inverse_closed",
         "inverse_chord",
         "forward_closed",
+        "bounded_closed_active",
+        "bounded_chord_active",
     ] {
         println!("{call}: {:e}", run(call, 20, &closed, &chord));
     }

@@ -184,6 +184,9 @@ pub struct BoundedOptions {
     pub max_iterations: usize,
     /// Stationarity tolerance (the angle test in the module docs).
     pub tolerance: f64,
+    /// Take the steps in configuration space first (inverse statics at each trial, no forward
+    /// solve; see the module docs); default true. `false` keeps the pressure-space loop alone.
+    pub configuration_space: bool,
 }
 
 impl Default for BoundedOptions {
@@ -196,6 +199,7 @@ impl Default for BoundedOptions {
             max_step_pa: None,
             max_iterations: 100,
             tolerance: 1e-8,
+            configuration_space: true,
         }
     }
 }
@@ -233,6 +237,7 @@ pub struct BoundedSolution {
 }
 
 /// One evaluated iterate: an equilibrium and its residual vector.
+#[derive(Clone)]
 struct Iterate {
     /// Stiffness K at the equilibrium (for the Jacobian).
     k: DMatrix<f64>,
@@ -588,6 +593,164 @@ impl<'a> Problem<'a> {
         (finite && self.arm.check_pose(&q).is_ok()).then_some(q)
     }
 
+    /// The point of configuration space Q: its pressures `p(Q) = A(Q)⁻¹ b(Q)` (exact inverse
+    /// statics, so Q is an equilibrium of them exactly) and its tracked points, with the stiffness
+    /// left empty (computed only for an accepted iterate). `None` outside the model's domain. The
+    /// pressures may lie slightly outside the bounds: see [`Problem::violation`].
+    fn evaluate_q(&self, q: Vec<Vec3<f64>>) -> Option<Iterate> {
+        let inv = self.arm.inverse_statics_q(&q, self.loads).ok()?;
+        let x: Vec<[f64; 3]> = inv
+            .modules
+            .iter()
+            .zip(&self.arm.markers)
+            .map(|(m, marker)| {
+                std::array::from_fn(|i| {
+                    m.tip_world_m[i] + (0..3).map(|j| m.tip_rotation[i][j] * marker[j]).sum::<f64>()
+                })
+            })
+            .collect();
+        if !x.iter().flatten().all(|v| v.is_finite()) {
+            return None;
+        }
+        let p = flatten(
+            &inv.modules
+                .iter()
+                .map(|m| m.pressures_pa)
+                .collect::<Vec<_>>(),
+        );
+        let e = self.residual(&x, &p);
+        Some(Iterate {
+            k: DMatrix::zeros(0, 0),
+            f: 0.5 * e.norm_squared(),
+            q,
+            x,
+            e,
+            p,
+        })
+    }
+
+    /// The largest distance \[Pa\] of a pressure outside its bounds (0 within them).
+    fn violation(&self, p: &DVector<f64>) -> f64 {
+        (0..p.len())
+            .map(|i| (self.lo[i] - p[i]).max(p[i] - self.hi[i]).max(0.0))
+            .fold(0.0, f64::max)
+    }
+
+    /// The pressure scale \[Pa\] of the bounds (their largest magnitude, at least 1 Pa).
+    fn pressure_scale(&self) -> f64 {
+        self.lo
+            .iter()
+            .chain(self.hi.iter())
+            .fold(1.0, |a: f64, v| a.max(v.abs()))
+    }
+
+    /// The configuration-space phase (see the module docs): Levenberg–Marquardt steps of the same
+    /// model as the pressure-space loop, taken in Q (`δQ = (dQ/dp) δp`) and evaluated by inverse
+    /// statics at the trial Q, with no forward solve. It returns the last accepted iterate once it
+    /// is stationary with its pressures within [`CONFIGURATION_VIOLATION`] of the bounds (or when no
+    /// step reduces f, or at the iteration limit); the caller then solves the equilibrium of the
+    /// clamped pressures and confirms optimality in pressure space.
+    fn configuration_phase(
+        &self,
+        start: Iterate,
+        options: &BoundedOptions,
+    ) -> Result<(Iterate, usize), ControlError> {
+        let scale = self.pressure_scale();
+        let stop_violation = CONFIGURATION_VIOLATION * scale;
+        let range = (0..self.lo.len())
+            .map(|i| self.hi[i] - self.lo[i])
+            .fold(0.0, f64::max);
+        let allowed_violation = (CONFIGURATION_TRIAL_VIOLATION * range).max(stop_violation);
+        let snap = CONFIGURATION_SNAP * range;
+        let mut cur = start;
+        let mut violation = self.violation(&cur.p);
+        let (mut jac, mut dq_dp) = self.jacobian(&cur)?;
+        let mut lambda = 1e-6;
+        let mut iterations = 0;
+        while iterations < options.max_iterations {
+            let g = jac.transpose() * &cur.e;
+            // Pressures within the snap distance of a bound count as at it: p(Q) lands on a
+            // bound only to second order, and a channel a hair inside it would otherwise be
+            // taken as free, its step then cut off by the projection.
+            let clamped = self.clamp(&cur.p).zip_zip_map(&self.lo, &self.hi, |p, l, h| {
+                if p - l <= snap {
+                    l
+                } else if h - p <= snap {
+                    h
+                } else {
+                    p
+                }
+            });
+            let free = free_channels(self, &clamped, &g);
+            let angle = stationarity(&jac, &cur.e, &g, &free);
+            if violation <= stop_violation
+                && (self.tracking_error(&cur.x) <= 1e-12 || angle <= options.tolerance)
+            {
+                break;
+            }
+            iterations += 1;
+            let jf = DMatrix::from_fn(jac.nrows(), free.len(), |r, c| jac[(r, free[c])]);
+            let h = jf.transpose() * &jf;
+            let gf = DVector::from_fn(free.len(), |c, _| g[free[c]]);
+            let dmax = (0..free.len()).map(|c| h[(c, c)]).fold(0.0, f64::max);
+            let mut accepted = None;
+            while lambda <= 1e12 {
+                let mut m = h.clone();
+                for c in 0..free.len() {
+                    m[(c, c)] += lambda * h[(c, c)].max(1e-12 * dmax) + 1e-15 * dmax;
+                }
+                let Some(step) = m.cholesky().map(|c| c.solve(&(-&gf))) else {
+                    lambda *= 8.0;
+                    continue;
+                };
+                let mut trial = clamped.clone();
+                for (c, &i) in free.iter().enumerate() {
+                    trial[i] += step[c];
+                }
+                // The step's pressures, and with them the return of channels outside the box.
+                let trial = self.clamp(&trial);
+                let dq = &dq_dp * (&trial - &cur.p);
+                if !dq.iter().all(|v| v.is_finite()) || dq.amax() == 0.0 {
+                    break;
+                }
+                let q: Vec<Vec3<f64>> = cur
+                    .q
+                    .iter()
+                    .enumerate()
+                    .map(|(n, q)| q + dq.fixed_rows::<3>(3 * n))
+                    .collect();
+                if let Some(it) = self.evaluate_q(q) {
+                    let v = self.violation(&it.p);
+                    if it.f < cur.f && v <= allowed_violation.max(violation) {
+                        accepted = Some((it, v));
+                        break;
+                    }
+                    // Only the return to the box, with no decrease to show: taken when it
+                    // reduces the violation (f is then measured at pressures that are allowed).
+                    if violation > stop_violation && v < 0.5 * violation && it.f <= cur.f * 1.5 {
+                        accepted = Some((it, v));
+                        break;
+                    }
+                }
+                lambda = (lambda * 8.0).max(MIN_DAMPING_AFTER_REJECTION);
+            }
+            let Some((mut it, v)) = accepted else {
+                break;
+            };
+            it.k = self
+                .arm
+                .residual_jacobian(&it.q, &unflatten(&it.p), self.loads);
+            let Ok(next) = self.jacobian(&it) else {
+                break;
+            };
+            (jac, dq_dp) = next;
+            cur = it;
+            violation = v;
+            lambda = (lambda / 27.0).max(1e-12);
+        }
+        Ok((cur, iterations))
+    }
+
     fn tracking_error(&self, x: &[[f64; 3]]) -> f64 {
         self.targets
             .iter()
@@ -596,6 +759,18 @@ impl<'a> Problem<'a> {
             .sqrt()
     }
 }
+
+/// The configuration-space phase stops once no pressure is further than this fraction of the
+/// pressure scale outside its bounds: the equilibrium of the clamped pressures then moves the
+/// tracked points by `(dX/dp) Δp`, far below the stationarity tolerance.
+const CONFIGURATION_VIOLATION: f64 = 1e-10;
+/// A trial of the configuration-space phase may leave the box by at most this fraction of the
+/// pressure range (the second-order remainder of a step; the next step returns it).
+const CONFIGURATION_TRIAL_VIOLATION: f64 = 1e-2;
+
+/// Pressures closer than this fraction of the pressure range to a bound are taken as at it in the
+/// configuration-space phase.
+const CONFIGURATION_SNAP: f64 = 1e-3;
 
 /// Stationarity accepted when no step can decrease f any more: `θ ≈ √(1e-13)` (f is evaluated
 /// to ~1e-13 relative), with a margin.
@@ -719,6 +894,28 @@ impl Arm {
         let mut iterations = 0;
         let (mut jac, mut dq_dp) = problem.jacobian(&cur)?;
         let mut lu = cur.k.clone().lu();
+        // The configuration-space phase, then the equilibrium of its clamped pressures (a chord
+        // solve from its Q, where the residual is already tiny) for the pressure-space loop to
+        // confirm or finish.
+        if options.configuration_space {
+            let start_f = cur.f;
+            let (q_it, q_iterations) = problem.configuration_phase(cur.clone(), options)?;
+            if q_iterations > 0 && q_it.f < start_f {
+                let p = problem.clamp(&q_it.p);
+                let q_lu = q_it.k.clone().lu();
+                let solved = problem
+                    .evaluate_chord(&p, q_it.q.clone(), &q_lu)
+                    .or_else(|| problem.evaluate(p, Some(&q_it.q)));
+                if let Some(it) = solved {
+                    if it.f < cur.f {
+                        cur = it;
+                        (jac, dq_dp) = problem.jacobian(&cur)?;
+                        lu = cur.k.clone().lu();
+                        iterations = q_iterations;
+                    }
+                }
+            }
+        }
         let termination = loop {
             let g = jac.transpose() * &cur.e;
             let free = free_channels(&problem, &cur.p, &g);
