@@ -646,44 +646,36 @@ impl<'a> Problem<'a> {
 
     /// The configuration-space phase (see the module docs): Levenberg–Marquardt steps of the same
     /// model as the pressure-space loop, taken in Q (`δQ = (dQ/dp) δp`) and evaluated by inverse
-    /// statics at the trial Q, with no forward solve. It returns the last accepted iterate once it
-    /// is stationary with its pressures within [`CONFIGURATION_VIOLATION`] of the bounds (or when no
-    /// step reduces f, or at the iteration limit); the caller then solves the equilibrium of the
-    /// clamped pressures and confirms optimality in pressure space.
+    /// statics at the trial Q, with no forward solve. The channels the step puts at a bound (or
+    /// that leave the box) are returned to it by [`Problem::hold_at_bounds`], so every accepted
+    /// iterate is an equilibrium whose pressures are within [`CONFIGURATION_VIOLATION`] of the
+    /// box and f decreases monotonically. It returns the last accepted iterate once stationary
+    /// (or when no step reduces f, or at its iteration limit) with the count of iterations; the
+    /// caller then solves the equilibrium of the clamped pressures and confirms optimality in
+    /// pressure space.
     fn configuration_phase(
         &self,
         start: Iterate,
         options: &BoundedOptions,
-    ) -> Result<(Iterate, usize), ControlError> {
-        let scale = self.pressure_scale();
-        let stop_violation = CONFIGURATION_VIOLATION * scale;
-        let range = (0..self.lo.len())
-            .map(|i| self.hi[i] - self.lo[i])
-            .fold(0.0, f64::max);
-        let allowed_violation = (CONFIGURATION_TRIAL_VIOLATION * range).max(stop_violation);
-        let snap = CONFIGURATION_SNAP * range;
+    ) -> Result<(Iterate, DVector<f64>, usize), ControlError> {
+        let tolerance = CONFIGURATION_VIOLATION * self.pressure_scale();
         let mut cur = start;
-        let mut violation = self.violation(&cur.p);
         let (mut jac, mut dq_dp) = self.jacobian(&cur)?;
         let mut lambda = 1e-6;
         let mut iterations = 0;
+        // The channels the last accepted trial held at a bound, with the bound.
+        let mut held_at: Vec<(usize, f64)> = Vec::new();
         while iterations < options.max_iterations {
             let g = jac.transpose() * &cur.e;
-            // Pressures within the snap distance of a bound count as at it: p(Q) lands on a
-            // bound only to second order, and a channel a hair inside it would otherwise be
-            // taken as free, its step then cut off by the projection.
-            let clamped = self.clamp(&cur.p).zip_zip_map(&self.lo, &self.hi, |p, l, h| {
-                if p - l <= snap {
-                    l
-                } else if h - p <= snap {
-                    h
-                } else {
-                    p
-                }
-            });
+            // The channels held at a bound count as at it (p(Q) reaches a bound only to the
+            // hold's tolerance), and so do those within the final tolerance of one.
+            let mut clamped = self.snap(&self.clamp(&cur.p), tolerance);
+            for &(i, bound) in &held_at {
+                clamped[i] = bound;
+            }
             let free = free_channels(self, &clamped, &g);
             let angle = stationarity(&jac, &cur.e, &g, &free);
-            if violation <= stop_violation
+            if self.violation(&cur.p) <= tolerance
                 && (self.tracking_error(&cur.x) <= 1e-12 || angle <= options.tolerance)
             {
                 break;
@@ -694,6 +686,7 @@ impl<'a> Problem<'a> {
             let gf = DVector::from_fn(free.len(), |c, _| g[free[c]]);
             let dmax = (0..free.len()).map(|c| h[(c, c)]).fold(0.0, f64::max);
             let mut accepted = None;
+            let mut first = true;
             while lambda <= 1e12 {
                 let mut m = h.clone();
                 for c in 0..free.len() {
@@ -703,40 +696,40 @@ impl<'a> Problem<'a> {
                     lambda *= 8.0;
                     continue;
                 };
+                let predicted = -(gf.dot(&step) + 0.5 * (step.transpose() * &h * &step)[0]);
+                if first && predicted <= 1e-13 * cur.f {
+                    break;
+                }
+                first = false;
                 let mut trial = clamped.clone();
                 for (c, &i) in free.iter().enumerate() {
                     trial[i] += step[c];
                 }
-                // The step's pressures, and with them the return of channels outside the box.
                 let trial = self.clamp(&trial);
-                let dq = &dq_dp * (&trial - &cur.p);
-                if !dq.iter().all(|v| v.is_finite()) || dq.amax() == 0.0 {
-                    break;
+                if trial == clamped {
+                    lambda *= 8.0;
+                    continue;
                 }
-                let q: Vec<Vec3<f64>> = cur
-                    .q
-                    .iter()
-                    .enumerate()
-                    .map(|(n, q)| q + dq.fixed_rows::<3>(3 * n))
+                let held: Vec<usize> = (0..trial.len())
+                    .filter(|&i| trial[i] <= self.lo[i] || trial[i] >= self.hi[i])
                     .collect();
-                if let Some(it) = self.evaluate_q(q) {
-                    let v = self.violation(&it.p);
-                    if it.f < cur.f && v <= allowed_violation.max(violation) {
-                        accepted = Some((it, v));
-                        break;
-                    }
-                    // Only the return to the box, with no decrease to show: taken when it
-                    // reduces the violation (f is then measured at pressures that are allowed).
-                    if violation > stop_violation && v < 0.5 * violation && it.f <= cur.f * 1.5 {
-                        accepted = Some((it, v));
+                // Early, long steps hold their channels only to a fraction of the step (the next
+                // step returns the rest); near the optimum the steps, and so this, shrink to the
+                // tolerance.
+                let hold = tolerance.max(CONFIGURATION_HOLD_FRACTION * (&trial - &clamped).amax());
+                let dq = &dq_dp * (&trial - &cur.p);
+                if let Some(it) = self.hold_at_bounds(&cur.q, &dq, &dq_dp, held, hold) {
+                    if it.0.f < cur.f {
+                        accepted = Some(it);
                         break;
                     }
                 }
                 lambda = (lambda * 8.0).max(MIN_DAMPING_AFTER_REJECTION);
             }
-            let Some((mut it, v)) = accepted else {
+            let Some((mut it, held)) = accepted else {
                 break;
             };
+            held_at = held;
             it.k = self
                 .arm
                 .residual_jacobian(&it.q, &unflatten(&it.p), self.loads);
@@ -745,10 +738,80 @@ impl<'a> Problem<'a> {
             };
             (jac, dq_dp) = next;
             cur = it;
-            violation = v;
             lambda = (lambda / 27.0).max(1e-12);
         }
-        Ok((cur, iterations))
+        // The pressures to solve the final equilibrium for: the held channels on their bounds.
+        let mut pressures = self.snap(&self.clamp(&cur.p), tolerance);
+        for &(i, bound) in &held_at {
+            pressures[i] = bound;
+        }
+        Ok((cur, pressures, iterations))
+    }
+
+    /// Channels within `tolerance` of a bound moved onto it.
+    fn snap(&self, p: &DVector<f64>, tolerance: f64) -> DVector<f64> {
+        p.zip_zip_map(&self.lo, &self.hi, |p, l, h| {
+            if p - l <= tolerance {
+                l
+            } else if h - p <= tolerance {
+                h
+            } else {
+                p
+            }
+        })
+    }
+
+    /// The trial configuration `Q + δQ`, its channels `held` (and any that leave the box) then
+    /// returned to their bounds by corrections `δQ = (dQ/dp)_:,a (bound_a − p_a(Q))` — the
+    /// chord method on those channels alone, the free ones left where the equilibrium puts them —
+    /// until within `tolerance` \[Pa\]. `None` outside the domain or when the corrections do not
+    /// converge in [`CONFIGURATION_CORRECTIONS`].
+    fn hold_at_bounds(
+        &self,
+        q0: &[Vec3<f64>],
+        dq: &DVector<f64>,
+        dq_dp: &DMatrix<f64>,
+        mut held: Vec<usize>,
+        tolerance: f64,
+    ) -> Option<(Iterate, Vec<(usize, f64)>)> {
+        let mut dq = dq.clone();
+        for _ in 0..=CONFIGURATION_CORRECTIONS {
+            if !dq.iter().all(|v| v.is_finite()) {
+                return None;
+            }
+            let q: Vec<Vec3<f64>> = q0
+                .iter()
+                .enumerate()
+                .map(|(n, q)| q + dq.fixed_rows::<3>(3 * n))
+                .collect();
+            let it = self.evaluate_q(q)?;
+            for i in 0..it.p.len() {
+                if (it.p[i] < self.lo[i] || it.p[i] > self.hi[i]) && !held.contains(&i) {
+                    held.push(i);
+                }
+            }
+            let clamped = self.clamp(&it.p);
+            let miss = held
+                .iter()
+                .map(|&i| {
+                    let bound = if (clamped[i] - self.lo[i]).abs() <= (clamped[i] - self.hi[i]).abs()
+                    {
+                        self.lo[i]
+                    } else {
+                        self.hi[i]
+                    };
+                    (i, bound, bound - it.p[i])
+                })
+                .collect::<Vec<_>>();
+            if miss.iter().all(|(_, _, d)| d.abs() <= tolerance) {
+                let bounds = miss.iter().map(|&(i, bound, _)| (i, bound)).collect();
+                return Some((it, bounds));
+            }
+            for (i, _, d) in miss {
+                dq += dq_dp.column(i) * d;
+            }
+        }
+        None
     }
 
     fn tracking_error(&self, x: &[[f64; 3]]) -> f64 {
@@ -760,17 +823,16 @@ impl<'a> Problem<'a> {
     }
 }
 
-/// The configuration-space phase stops once no pressure is further than this fraction of the
-/// pressure scale outside its bounds: the equilibrium of the clamped pressures then moves the
-/// tracked points by `(dX/dp) Δp`, far below the stationarity tolerance.
+/// The configuration-space phase holds the channels at a bound to this fraction of the pressure
+/// scale: the equilibrium of the clamped pressures then moves the tracked points by
+/// `(dX/dp) Δp`, far below the stationarity tolerance.
 const CONFIGURATION_VIOLATION: f64 = 1e-10;
-/// A trial of the configuration-space phase may leave the box by at most this fraction of the
-/// pressure range (the second-order remainder of a step; the next step returns it).
-const CONFIGURATION_TRIAL_VIOLATION: f64 = 1e-2;
-
-/// Pressures closer than this fraction of the pressure range to a bound are taken as at it in the
-/// configuration-space phase.
-const CONFIGURATION_SNAP: f64 = 1e-3;
+/// Corrections allowed to return a trial's channels to their bounds (each one inverse statics;
+/// they contract like the chord method, fast for the small second-order remainder of a step).
+const CONFIGURATION_CORRECTIONS: usize = 6;
+/// A trial's channels are held at their bounds to this fraction of its pressure step (at least to
+/// [`CONFIGURATION_VIOLATION`]).
+const CONFIGURATION_HOLD_FRACTION: f64 = 1e-3;
 
 /// Stationarity accepted when no step can decrease f any more: `θ ≈ √(1e-13)` (f is evaluated
 /// to ~1e-13 relative), with a margin.
@@ -899,9 +961,8 @@ impl Arm {
         // confirm or finish.
         if options.configuration_space {
             let start_f = cur.f;
-            let (q_it, q_iterations) = problem.configuration_phase(cur.clone(), options)?;
+            let (q_it, p, q_iterations) = problem.configuration_phase(cur.clone(), options)?;
             if q_iterations > 0 && q_it.f < start_f {
-                let p = problem.clamp(&q_it.p);
                 let q_lu = q_it.k.clone().lu();
                 let solved = problem
                     .evaluate_chord(&p, q_it.q.clone(), &q_lu)
