@@ -13,7 +13,8 @@
 //! `gradient`), `energy_closed_yeoh`, `energy_chord_yeoh` (the f64 path with a Yeoh body),
 //! `inverse_closed`, `inverse_chord` (one two-module pose), `forward_closed` (one
 //! two-module pose from the straight pose), `bounded_closed_active`, `bounded_chord_active` (the
-//! bounded inverse of `benches/bounded.rs` with bounds active, closed arm and `stiff-flop-2016`). Without arguments every call runs 20 times (a smoke
+//! bounded inverse of `benches/bounded.rs` with bounds active, closed arm and `stiff-flop-2016`),
+//! `track_out_of_reach` (its 1,000-step path out of reach; not in the smoke run). Without arguments every call runs 20 times (a smoke
 //! run in well under a second) and the example prints a checksum.
 
 use std::hint::black_box;
@@ -187,6 +188,43 @@ fn run(call: &str, iterations: usize, closed: &Arm, chord: &Arm) -> f64 {
                     .unwrap();
                 assert!(s.converged, "{call}: {} after {}", s.termination, s.iterations);
                 sum += s.pressures_pa[0][1];
+            }
+        }
+        "track_out_of_reach" => {
+            // The 1,000-step loop of `benches/bounded.rs` whose every step is out of reach.
+            let arm =
+                Arm::from_description(Robot::from_toml_str(CLOSED_TRIAD_2, "closed-triad-2").unwrap())
+                    .unwrap();
+            let path: Vec<Vec<BoundedTarget>> = (0..1000)
+                .map(|s| {
+                    let t = 2.0 * std::f64::consts::PI * s as f64 / 1000.0;
+                    let p: Vec<[f64; 3]> = (0..2)
+                        .map(|m| {
+                            [0, 1, 2].map(|k| {
+                                8e3 + 10e3
+                                    * (t + 2.0 * std::f64::consts::PI * k as f64 / 3.0 + m as f64)
+                                        .cos()
+                            })
+                        })
+                        .collect();
+                    let sol = arm
+                        .forward_statics(&p, &none, &ForwardOptions::default())
+                        .unwrap();
+                    sol.tracked_world_m
+                        .iter()
+                        .enumerate()
+                        .map(|(n, x)| BoundedTarget::new(n, *x))
+                        .collect()
+                })
+                .collect();
+            let options = BoundedOptions {
+                max_step_pa: Some(5e3),
+                ..BoundedOptions::default()
+            };
+            for _ in 0..iterations {
+                let s = arm.track_path(black_box(&path), &none, &options).unwrap();
+                sum += s[999].pressures_pa[0][1];
+                eprintln!("iterations {}", s.iter().map(|s| s.iterations).sum::<usize>());
             }
         }
         other => {

@@ -927,8 +927,19 @@ impl Arm {
         candidates.push((problem.lo.clone(), None));
         let mut current = None;
         for (p, q) in candidates {
-            if let Some(it) = problem
-                .evaluate(p.clone(), q.as_deref())
+            // From a warm start (a path's previous step, near the equilibrium) the chord method
+            // with the stiffness there is cheaper than Newton; Newton is the fallback. (From the
+            // exact inverse's configuration, far from the clamped pressures' equilibrium, the
+            // chord method contracts too slowly to pay.)
+            let chord = q.as_ref().filter(|_| options.start_q.is_some()).and_then(|q| {
+                let lu = problem
+                    .arm
+                    .residual_jacobian(q, &unflatten(&p), loads)
+                    .lu();
+                problem.evaluate_chord(&p, q.clone(), &lu)
+            });
+            if let Some(it) = chord
+                .or_else(|| problem.evaluate(p.clone(), q.as_deref()))
                 .or_else(|| problem.evaluate(p, None))
             {
                 current = Some(it);
