@@ -186,15 +186,20 @@ fn run(call: &str, iterations: usize, closed: &Arm, chord: &Arm) -> f64 {
                 let s = arm
                     .bounded_inverse_statics(black_box(&targets), &none, &options)
                     .unwrap();
-                assert!(s.converged, "{call}: {} after {}", s.termination, s.iterations);
+                assert!(
+                    s.converged,
+                    "{call}: {} after {}",
+                    s.termination, s.iterations
+                );
                 sum += s.pressures_pa[0][1];
             }
         }
         "track_out_of_reach" => {
             // The 1,000-step loop of `benches/bounded.rs` whose every step is out of reach.
-            let arm =
-                Arm::from_description(Robot::from_toml_str(CLOSED_TRIAD_2, "closed-triad-2").unwrap())
-                    .unwrap();
+            let arm = Arm::from_description(
+                Robot::from_toml_str(CLOSED_TRIAD_2, "closed-triad-2").unwrap(),
+            )
+            .unwrap();
             let path: Vec<Vec<BoundedTarget>> = (0..1000)
                 .map(|s| {
                     let t = 2.0 * std::f64::consts::PI * s as f64 / 1000.0;
@@ -224,7 +229,6 @@ fn run(call: &str, iterations: usize, closed: &Arm, chord: &Arm) -> f64 {
             for _ in 0..iterations {
                 let s = arm.track_path(black_box(&path), &none, &options).unwrap();
                 sum += s[999].pressures_pa[0][1];
-                eprintln!("iterations {}", s.iter().map(|s| s.iterations).sum::<usize>());
             }
         }
         other => {

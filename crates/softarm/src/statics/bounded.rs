@@ -37,7 +37,26 @@
 //!   when the contraction is slow, then `K` once at the result for the next Jacobian. Full Newton
 //!   (forward statics with its line search) is the fallback. The first iterate starts from the
 //!   exact inverse's configuration, and a rejected step is retried with a damping of at least
-//!   1e-2 of the diagonal (below that the step barely changes).
+//!   1e-2 of the diagonal (below that the step barely changes). A warm start's equilibrium (a
+//!   path's previous configuration) is solved by the chord method with the stiffness there.
+//! * **Configuration-space phase** (before the loop above, when no warm-start configuration is
+//!   given). With Q free, the pressures of an equilibrium are explicit, `p(Q) = A(Q)⁻¹ b(Q)`
+//!   (inverse statics: one 3×3 solve per module), and `dp/dQ = A⁻¹ K` (differentiating
+//!   `r = b − A p = 0`), the inverse of `dQ/dp`. So the same Levenberg–Marquardt step `δp` (the
+//!   same model, Jacobian and active set) is taken as `δQ = (dQ/dp) δp` and its trial evaluated by
+//!   inverse statics at `Q + δQ` — an exact equilibrium of `p(Q + δQ)`, with no forward solve.
+//!   `p(Q + δQ)` misses the step's pressures by the second-order remainder; the free channels keep
+//!   it (they only have to stay in the box), the channels the step puts at a bound (and any that
+//!   leave the box) are returned to it by corrections `δQ += (dQ/dp)_:,a (bound_a − p_a)` — the
+//!   chord method on those channels alone — to a thousandth of the step (early, long steps) and
+//!   to 1e-10 of the pressure scale at the end. Every accepted iterate is thus an equilibrium
+//!   within the box to that tolerance, and f decreases monotonically. At its stationary point
+//!   the equilibrium of the pressures with the held channels exactly on their bounds is solved (the
+//!   chord method from its Q: the residual there is already at the tolerance's level) and the
+//!   pressure-space loop starts from it: it confirms the KKT conditions at an exact equilibrium
+//!   (usually at once) or finishes, so the result is correct whichever phase ends it. It pays
+//!   where trial equilibria are expensive (many chord iterations, chord sections); with a warm
+//!   start the pressure-space loop alone is faster.
 //! * **Stopping** is the first-order (KKT) condition of the box problem: on the free channels the
 //!   gradient vanishes (`|g_i| ≤ tol · ‖J_:,i‖ ‖e‖`, a scale-free angle test), and every channel at a
 //!   bound has a multiplier of the right sign (`g_i ≥ 0` at `lo`, `≤ 0` at `hi`: pushing the
@@ -185,7 +204,8 @@ pub struct BoundedOptions {
     /// Stationarity tolerance (the angle test in the module docs).
     pub tolerance: f64,
     /// Take the steps in configuration space first (inverse statics at each trial, no forward
-    /// solve; see the module docs); default true. `false` keeps the pressure-space loop alone.
+    /// solve; see the module docs) when no warm-start configuration `start_q` is given; default
+    /// true. `false` keeps the pressure-space loop alone.
     pub configuration_space: bool,
 }
 
@@ -605,7 +625,10 @@ impl<'a> Problem<'a> {
             .zip(&self.arm.markers)
             .map(|(m, marker)| {
                 std::array::from_fn(|i| {
-                    m.tip_world_m[i] + (0..3).map(|j| m.tip_rotation[i][j] * marker[j]).sum::<f64>()
+                    m.tip_world_m[i]
+                        + (0..3)
+                            .map(|j| m.tip_rotation[i][j] * marker[j])
+                            .sum::<f64>()
                 })
             })
             .collect();
@@ -794,12 +817,12 @@ impl<'a> Problem<'a> {
             let miss = held
                 .iter()
                 .map(|&i| {
-                    let bound = if (clamped[i] - self.lo[i]).abs() <= (clamped[i] - self.hi[i]).abs()
-                    {
-                        self.lo[i]
-                    } else {
-                        self.hi[i]
-                    };
+                    let bound =
+                        if (clamped[i] - self.lo[i]).abs() <= (clamped[i] - self.hi[i]).abs() {
+                            self.lo[i]
+                        } else {
+                            self.hi[i]
+                        };
                     (i, bound, bound - it.p[i])
                 })
                 .collect::<Vec<_>>();
@@ -931,13 +954,13 @@ impl Arm {
             // with the stiffness there is cheaper than Newton; Newton is the fallback. (From the
             // exact inverse's configuration, far from the clamped pressures' equilibrium, the
             // chord method contracts too slowly to pay.)
-            let chord = q.as_ref().filter(|_| options.start_q.is_some()).and_then(|q| {
-                let lu = problem
-                    .arm
-                    .residual_jacobian(q, &unflatten(&p), loads)
-                    .lu();
-                problem.evaluate_chord(&p, q.clone(), &lu)
-            });
+            let chord = q
+                .as_ref()
+                .filter(|_| options.start_q.is_some())
+                .and_then(|q| {
+                    let lu = problem.arm.residual_jacobian(q, &unflatten(&p), loads).lu();
+                    problem.evaluate_chord(&p, q.clone(), &lu)
+                });
             if let Some(it) = chord
                 .or_else(|| problem.evaluate(p.clone(), q.as_deref()))
                 .or_else(|| problem.evaluate(p, None))
@@ -970,7 +993,10 @@ impl Arm {
         // The configuration-space phase, then the equilibrium of its clamped pressures (a chord
         // solve from its Q, where the residual is already tiny) for the pressure-space loop to
         // confirm or finish.
-        if options.configuration_space {
+        // With a warm-start configuration (a path's step) the pressure-space loop alone is the
+        // faster: its trials start next to their equilibria and take a chord iteration or two,
+        // while the phase adds its final equilibrium solve and Jacobian.
+        if options.configuration_space && options.start_q.is_none() {
             let start_f = cur.f;
             let (q_it, p, q_iterations) = problem.configuration_phase(cur.clone(), options)?;
             if q_iterations > 0 && q_it.f < start_f {
