@@ -782,3 +782,64 @@ fn tracking_a_circle_and_a_line_stiff_flop_2016() {
     assert!(check_path(&arm, &circle(2, 10e3, 12e3, 8), 20e3) >= 2);
     assert!(check_path(&arm, &line(2, 12e3, -8e3, 6), 12e3) >= 2);
 }
+
+/// The configuration-space phase and the pressure-space loop alone find the same optimum: the
+/// benchmark's pose needing −8 kPa on one channel per module, and random infeasible poses, on the
+/// closed arm and `stiff-flop-2016`; both results pass the optimality checks, their pressures agree
+/// to 1e-7 of the upper bound (both stop at the stationarity tolerance 1e-8, which fixes the pressures
+/// along flat directions of f only to about that) and their tracked points to 1e-9 m.
+#[test]
+fn the_configuration_space_phase_finds_the_pressure_space_optimum() {
+    let loads = Loads::none();
+    for arm in [
+        closed_arm(2),
+        arm_from(builtin_toml("stiff-flop-2016").unwrap()),
+    ] {
+        let mut rng = Lcg(1613);
+        let mut poses = vec![vec![[-8e3, 12e3, 6e3], [9e3, -8e3, 14e3]]];
+        for _ in 0..4 {
+            poses.push(
+                (0..2)
+                    .map(|_| [0; 3].map(|_| -15e3 + 55e3 * rng.next()))
+                    .collect(),
+            );
+        }
+        let mut compared = 0;
+        for p in poses {
+            // Random pressures whose equilibrium the model covers.
+            let Ok(fwd) = arm.forward_statics(&p, &loads, &ForwardOptions::default()) else {
+                continue;
+            };
+            if !fwd.converged {
+                continue;
+            }
+            let targets = all_targets(&fwd.tracked_world_m);
+            compared += 1;
+            let q_space = arm
+                .bounded_inverse_statics(&targets, &loads, &BoundedOptions::default())
+                .unwrap();
+            let p_space = arm
+                .bounded_inverse_statics(
+                    &targets,
+                    &loads,
+                    &BoundedOptions {
+                        configuration_space: false,
+                        ..BoundedOptions::default()
+                    },
+                )
+                .unwrap();
+            check_optimum(&arm, &targets, &q_space, &loads);
+            check_optimum(&arm, &targets, &p_space, &loads);
+            for n in 0..2 {
+                for k in 0..3 {
+                    let d = (q_space.pressures_pa[n][k] - p_space.pressures_pa[n][k]).abs();
+                    let pmax = arm.robot().modules()[n].max_pressure_pa();
+                    assert!(d <= 1e-7 * pmax, "{p:?}: module {n} channel {k}: {d:e} Pa apart");
+                }
+                let d = dist(q_space.tracked_world_m[n], p_space.tracked_world_m[n]);
+                assert!(d <= 1e-9, "{p:?}: module {n}: {d:e} m apart");
+            }
+        }
+        assert!(compared >= 3, "only {compared} poses compared");
+    }
+}
