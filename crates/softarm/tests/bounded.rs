@@ -834,7 +834,10 @@ fn the_configuration_space_phase_finds_the_pressure_space_optimum() {
                 for k in 0..3 {
                     let d = (q_space.pressures_pa[n][k] - p_space.pressures_pa[n][k]).abs();
                     let pmax = arm.robot().modules()[n].max_pressure_pa();
-                    assert!(d <= 1e-7 * pmax, "{p:?}: module {n} channel {k}: {d:e} Pa apart");
+                    assert!(
+                        d <= 1e-7 * pmax,
+                        "{p:?}: module {n} channel {k}: {d:e} Pa apart"
+                    );
                 }
                 let d = dist(q_space.tracked_world_m[n], p_space.tracked_world_m[n]);
                 assert!(d <= 1e-9, "{p:?}: module {n}: {d:e} m apart");
