@@ -673,7 +673,7 @@ impl<'a> Problem<'a> {
     /// that leave the box) are returned to it by [`Problem::hold_at_bounds`], so every accepted
     /// iterate is an equilibrium whose pressures are within [`CONFIGURATION_VIOLATION`] of the
     /// box and f decreases monotonically. It returns the last accepted iterate once stationary
-    /// (or when no step reduces f, or at its iteration limit) with the count of iterations; the
+    /// (or when no step reduces f, or after half of `max_iterations`) with the count of iterations; the
     /// caller then solves the equilibrium of the clamped pressures and confirms optimality in
     /// pressure space.
     fn configuration_phase(
@@ -688,7 +688,8 @@ impl<'a> Problem<'a> {
         let mut iterations = 0;
         // The channels the last accepted trial held at a bound, with the bound.
         let mut held_at: Vec<(usize, f64)> = Vec::new();
-        while iterations < options.max_iterations {
+        // Half the iteration budget at most: the pressure-space loop keeps the rest to finish.
+        while iterations < options.max_iterations / 2 {
             let g = jac.transpose() * &cur.e;
             // The channels held at a bound count as at it (p(Q) reaches a bound only to the
             // hold's tolerance), and so do those within the final tolerance of one.
