@@ -423,7 +423,7 @@ impl ChamberGeometry {
 }
 
 /// `P2(x) = ∫₀^x τ²/(1 − τ²)² dτ` and `P3(x) = ∫₀^x τ⁴/(1 − τ²)³ dτ` for `|x| < 1` (the radial
-/// integrals of a Yeoh wall, [`ChamberGeometry::wall_higher_powers`]). Closed forms
+/// integrals of a Yeoh wall, `ChamberGeometry::wall_higher_powers`). Closed forms
 /// `P2 = ½(x/(1 − x²) − atanh x)`, `P3 = x/(4(1 − x²)²) − (5/8) x/(1 − x²) + (3/8) atanh x`
 /// cancel to `x³/3` and `x⁵/5` near 0, so for `x² < 1/16` the series
 /// `P2 = x³ Σ_k (k + 1) x^(2k)/(2k + 3)`, `P3 = x⁵ Σ_k ((k + 1)(k + 2)/2) x^(2k)/(2k + 5)`

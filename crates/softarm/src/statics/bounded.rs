@@ -37,7 +37,26 @@
 //!   when the contraction is slow, then `K` once at the result for the next Jacobian. Full Newton
 //!   (forward statics with its line search) is the fallback. The first iterate starts from the
 //!   exact inverse's configuration, and a rejected step is retried with a damping of at least
-//!   1e-2 of the diagonal (below that the step barely changes).
+//!   1e-2 of the diagonal (below that the step barely changes). A warm start's equilibrium (a
+//!   path's previous configuration) is solved by the chord method with the stiffness there.
+//! * **Configuration-space phase** (before the loop above, when no warm-start configuration is
+//!   given). With Q free, the pressures of an equilibrium are explicit, `p(Q) = A(Q)⁻¹ b(Q)`
+//!   (inverse statics: one 3×3 solve per module), and `dp/dQ = A⁻¹ K` (differentiating
+//!   `r = b − A p = 0`), the inverse of `dQ/dp`. So the same Levenberg–Marquardt step `δp` (the
+//!   same model, Jacobian and active set) is taken as `δQ = (dQ/dp) δp` and its trial evaluated by
+//!   inverse statics at `Q + δQ` — an exact equilibrium of `p(Q + δQ)`, with no forward solve.
+//!   `p(Q + δQ)` misses the step's pressures by the second-order remainder; the free channels keep
+//!   it (they only have to stay in the box), the channels the step puts at a bound (and any that
+//!   leave the box) are returned to it by corrections `δQ += (dQ/dp)_:,a (bound_a − p_a)` — the
+//!   chord method on those channels alone — to a thousandth of the step (early, long steps) and
+//!   to 1e-10 of the pressure scale at the end. Every accepted iterate is thus an equilibrium
+//!   within the box to that tolerance, and f decreases monotonically. At its stationary point
+//!   the equilibrium of the pressures with the held channels exactly on their bounds is solved (the
+//!   chord method from its Q: the residual there is already at the tolerance's level) and the
+//!   pressure-space loop starts from it: it confirms the KKT conditions at an exact equilibrium
+//!   (usually at once) or finishes, so the result is correct whichever phase ends it. It pays
+//!   where trial equilibria are expensive (many chord iterations, chord sections); with a warm
+//!   start the pressure-space loop alone is faster.
 //! * **Stopping** is the first-order (KKT) condition of the box problem: on the free channels the
 //!   gradient vanishes (`|g_i| ≤ tol · ‖J_:,i‖ ‖e‖`, a scale-free angle test), and every channel at a
 //!   bound has a multiplier of the right sign (`g_i ≥ 0` at `lo`, `≤ 0` at `hi`: pushing the
@@ -184,6 +203,10 @@ pub struct BoundedOptions {
     pub max_iterations: usize,
     /// Stationarity tolerance (the angle test in the module docs).
     pub tolerance: f64,
+    /// Take the steps in configuration space first (inverse statics at each trial, no forward
+    /// solve; see the module docs) when no warm-start configuration `start_q` is given; default
+    /// true. `false` keeps the pressure-space loop alone.
+    pub configuration_space: bool,
 }
 
 impl Default for BoundedOptions {
@@ -196,6 +219,7 @@ impl Default for BoundedOptions {
             max_step_pa: None,
             max_iterations: 100,
             tolerance: 1e-8,
+            configuration_space: true,
         }
     }
 }
@@ -233,6 +257,7 @@ pub struct BoundedSolution {
 }
 
 /// One evaluated iterate: an equilibrium and its residual vector.
+#[derive(Clone)]
 struct Iterate {
     /// Stiffness K at the equilibrium (for the Jacobian).
     k: DMatrix<f64>,
@@ -588,6 +613,231 @@ impl<'a> Problem<'a> {
         (finite && self.arm.check_pose(&q).is_ok()).then_some(q)
     }
 
+    /// The point of configuration space Q: its pressures `p(Q) = A(Q)⁻¹ b(Q)` (exact inverse
+    /// statics, so Q is an equilibrium of them exactly) and its tracked points, with the stiffness
+    /// left empty (computed only for an accepted iterate). `None` outside the model's domain. The
+    /// pressures may lie slightly outside the bounds: see [`Problem::violation`].
+    fn evaluate_q(&self, q: Vec<Vec3<f64>>) -> Option<Iterate> {
+        let inv = self.arm.inverse_statics_q(&q, self.loads).ok()?;
+        let x: Vec<[f64; 3]> = inv
+            .modules
+            .iter()
+            .zip(&self.arm.markers)
+            .map(|(m, marker)| {
+                std::array::from_fn(|i| {
+                    m.tip_world_m[i]
+                        + (0..3)
+                            .map(|j| m.tip_rotation[i][j] * marker[j])
+                            .sum::<f64>()
+                })
+            })
+            .collect();
+        if !x.iter().flatten().all(|v| v.is_finite()) {
+            return None;
+        }
+        let p = flatten(
+            &inv.modules
+                .iter()
+                .map(|m| m.pressures_pa)
+                .collect::<Vec<_>>(),
+        );
+        let e = self.residual(&x, &p);
+        Some(Iterate {
+            k: DMatrix::zeros(0, 0),
+            f: 0.5 * e.norm_squared(),
+            q,
+            x,
+            e,
+            p,
+        })
+    }
+
+    /// The largest distance \[Pa\] of a pressure outside its bounds (0 within them).
+    fn violation(&self, p: &DVector<f64>) -> f64 {
+        (0..p.len())
+            .map(|i| (self.lo[i] - p[i]).max(p[i] - self.hi[i]).max(0.0))
+            .fold(0.0, f64::max)
+    }
+
+    /// The pressure scale \[Pa\] of the bounds (their largest magnitude, at least 1 Pa).
+    fn pressure_scale(&self) -> f64 {
+        self.lo
+            .iter()
+            .chain(self.hi.iter())
+            .fold(1.0, |a: f64, v| a.max(v.abs()))
+    }
+
+    /// The configuration-space phase (see the module docs): Levenberg–Marquardt steps of the same
+    /// model as the pressure-space loop, taken in Q (`δQ = (dQ/dp) δp`) and evaluated by inverse
+    /// statics at the trial Q, with no forward solve. The channels the step puts at a bound (or
+    /// that leave the box) are returned to it by [`Problem::hold_at_bounds`], so every accepted
+    /// iterate is an equilibrium whose pressures are within [`CONFIGURATION_VIOLATION`] of the
+    /// box and f decreases monotonically. It returns the last accepted iterate once stationary
+    /// (or when no step reduces f, or after half of `max_iterations`) with the count of iterations; the
+    /// caller then solves the equilibrium of the clamped pressures and confirms optimality in
+    /// pressure space.
+    fn configuration_phase(
+        &self,
+        start: Iterate,
+        options: &BoundedOptions,
+    ) -> Result<(Iterate, DVector<f64>, usize), ControlError> {
+        let tolerance = CONFIGURATION_VIOLATION * self.pressure_scale();
+        let mut cur = start;
+        let (mut jac, mut dq_dp) = self.jacobian(&cur)?;
+        let mut lambda = 1e-6;
+        let mut iterations = 0;
+        // The channels the last accepted trial held at a bound, with the bound.
+        let mut held_at: Vec<(usize, f64)> = Vec::new();
+        // Half the iteration budget at most: the pressure-space loop keeps the rest to finish.
+        while iterations < options.max_iterations / 2 {
+            let g = jac.transpose() * &cur.e;
+            // The channels held at a bound count as at it (p(Q) reaches a bound only to the
+            // hold's tolerance), and so do those within the final tolerance of one.
+            let mut clamped = self.snap(&self.clamp(&cur.p), tolerance);
+            for &(i, bound) in &held_at {
+                clamped[i] = bound;
+            }
+            let free = free_channels(self, &clamped, &g);
+            let angle = stationarity(&jac, &cur.e, &g, &free);
+            if self.violation(&cur.p) <= tolerance
+                && (self.tracking_error(&cur.x) <= 1e-12 || angle <= options.tolerance)
+            {
+                break;
+            }
+            iterations += 1;
+            let jf = DMatrix::from_fn(jac.nrows(), free.len(), |r, c| jac[(r, free[c])]);
+            let h = jf.transpose() * &jf;
+            let gf = DVector::from_fn(free.len(), |c, _| g[free[c]]);
+            let dmax = (0..free.len()).map(|c| h[(c, c)]).fold(0.0, f64::max);
+            let mut accepted = None;
+            let mut first = true;
+            while lambda <= 1e12 {
+                let mut m = h.clone();
+                for c in 0..free.len() {
+                    m[(c, c)] += lambda * h[(c, c)].max(1e-12 * dmax) + 1e-15 * dmax;
+                }
+                let Some(step) = m.cholesky().map(|c| c.solve(&(-&gf))) else {
+                    lambda *= 8.0;
+                    continue;
+                };
+                let predicted = -(gf.dot(&step) + 0.5 * (step.transpose() * &h * &step)[0]);
+                if first && predicted <= 1e-13 * cur.f {
+                    break;
+                }
+                first = false;
+                let mut trial = clamped.clone();
+                for (c, &i) in free.iter().enumerate() {
+                    trial[i] += step[c];
+                }
+                let trial = self.clamp(&trial);
+                if trial == clamped {
+                    lambda *= 8.0;
+                    continue;
+                }
+                let held: Vec<usize> = (0..trial.len())
+                    .filter(|&i| trial[i] <= self.lo[i] || trial[i] >= self.hi[i])
+                    .collect();
+                // Early, long steps hold their channels only to a fraction of the step (the next
+                // step returns the rest); near the optimum the steps, and so this, shrink to the
+                // tolerance.
+                let hold = tolerance.max(CONFIGURATION_HOLD_FRACTION * (&trial - &clamped).amax());
+                let dq = &dq_dp * (&trial - &cur.p);
+                if let Some(it) = self.hold_at_bounds(&cur.q, &dq, &dq_dp, held, hold) {
+                    if it.0.f < cur.f {
+                        accepted = Some(it);
+                        break;
+                    }
+                }
+                lambda = (lambda * 8.0).max(MIN_DAMPING_AFTER_REJECTION);
+            }
+            let Some((mut it, held)) = accepted else {
+                break;
+            };
+            held_at = held;
+            it.k = self
+                .arm
+                .residual_jacobian(&it.q, &unflatten(&it.p), self.loads);
+            let Ok(next) = self.jacobian(&it) else {
+                break;
+            };
+            (jac, dq_dp) = next;
+            cur = it;
+            lambda = (lambda / 27.0).max(1e-12);
+        }
+        // The pressures to solve the final equilibrium for: the held channels on their bounds.
+        let mut pressures = self.snap(&self.clamp(&cur.p), tolerance);
+        for &(i, bound) in &held_at {
+            pressures[i] = bound;
+        }
+        Ok((cur, pressures, iterations))
+    }
+
+    /// Channels within `tolerance` of a bound moved onto it.
+    fn snap(&self, p: &DVector<f64>, tolerance: f64) -> DVector<f64> {
+        p.zip_zip_map(&self.lo, &self.hi, |p, l, h| {
+            if p - l <= tolerance {
+                l
+            } else if h - p <= tolerance {
+                h
+            } else {
+                p
+            }
+        })
+    }
+
+    /// The trial configuration `Q + δQ`, its channels `held` (and any that leave the box) then
+    /// returned to their bounds by corrections `δQ = (dQ/dp)_:,a (bound_a − p_a(Q))` — the
+    /// chord method on those channels alone, the free ones left where the equilibrium puts them —
+    /// until within `tolerance` \[Pa\]. `None` outside the domain or when the corrections do not
+    /// converge in [`CONFIGURATION_CORRECTIONS`].
+    fn hold_at_bounds(
+        &self,
+        q0: &[Vec3<f64>],
+        dq: &DVector<f64>,
+        dq_dp: &DMatrix<f64>,
+        mut held: Vec<usize>,
+        tolerance: f64,
+    ) -> Option<(Iterate, Vec<(usize, f64)>)> {
+        let mut dq = dq.clone();
+        for _ in 0..=CONFIGURATION_CORRECTIONS {
+            if !dq.iter().all(|v| v.is_finite()) {
+                return None;
+            }
+            let q: Vec<Vec3<f64>> = q0
+                .iter()
+                .enumerate()
+                .map(|(n, q)| q + dq.fixed_rows::<3>(3 * n))
+                .collect();
+            let it = self.evaluate_q(q)?;
+            for i in 0..it.p.len() {
+                if (it.p[i] < self.lo[i] || it.p[i] > self.hi[i]) && !held.contains(&i) {
+                    held.push(i);
+                }
+            }
+            let clamped = self.clamp(&it.p);
+            let miss = held
+                .iter()
+                .map(|&i| {
+                    let bound =
+                        if (clamped[i] - self.lo[i]).abs() <= (clamped[i] - self.hi[i]).abs() {
+                            self.lo[i]
+                        } else {
+                            self.hi[i]
+                        };
+                    (i, bound, bound - it.p[i])
+                })
+                .collect::<Vec<_>>();
+            if miss.iter().all(|(_, _, d)| d.abs() <= tolerance) {
+                let bounds = miss.iter().map(|&(i, bound, _)| (i, bound)).collect();
+                return Some((it, bounds));
+            }
+            for (i, _, d) in miss {
+                dq += dq_dp.column(i) * d;
+            }
+        }
+        None
+    }
+
     fn tracking_error(&self, x: &[[f64; 3]]) -> f64 {
         self.targets
             .iter()
@@ -596,6 +846,17 @@ impl<'a> Problem<'a> {
             .sqrt()
     }
 }
+
+/// The configuration-space phase holds the channels at a bound to this fraction of the pressure
+/// scale: the equilibrium of the clamped pressures then moves the tracked points by
+/// `(dX/dp) Δp`, far below the stationarity tolerance.
+const CONFIGURATION_VIOLATION: f64 = 1e-10;
+/// Corrections allowed to return a trial's channels to their bounds (each one inverse statics;
+/// they contract like the chord method, fast for the small second-order remainder of a step).
+const CONFIGURATION_CORRECTIONS: usize = 6;
+/// A trial's channels are held at their bounds to this fraction of its pressure step (at least to
+/// [`CONFIGURATION_VIOLATION`]).
+const CONFIGURATION_HOLD_FRACTION: f64 = 1e-3;
 
 /// Stationarity accepted when no step can decrease f any more: `θ ≈ √(1e-13)` (f is evaluated
 /// to ~1e-13 relative), with a margin.
@@ -690,8 +951,19 @@ impl Arm {
         candidates.push((problem.lo.clone(), None));
         let mut current = None;
         for (p, q) in candidates {
-            if let Some(it) = problem
-                .evaluate(p.clone(), q.as_deref())
+            // From a warm start (a path's previous step, near the equilibrium) the chord method
+            // with the stiffness there is cheaper than Newton; Newton is the fallback. (From the
+            // exact inverse's configuration, far from the clamped pressures' equilibrium, the
+            // chord method contracts too slowly to pay.)
+            let chord = q
+                .as_ref()
+                .filter(|_| options.start_q.is_some())
+                .and_then(|q| {
+                    let lu = problem.arm.residual_jacobian(q, &unflatten(&p), loads).lu();
+                    problem.evaluate_chord(&p, q.clone(), &lu)
+                });
+            if let Some(it) = chord
+                .or_else(|| problem.evaluate(p.clone(), q.as_deref()))
                 .or_else(|| problem.evaluate(p, None))
             {
                 current = Some(it);
@@ -719,6 +991,30 @@ impl Arm {
         let mut iterations = 0;
         let (mut jac, mut dq_dp) = problem.jacobian(&cur)?;
         let mut lu = cur.k.clone().lu();
+        // The configuration-space phase, then the equilibrium of its clamped pressures (a chord
+        // solve from its Q, where the residual is already tiny) for the pressure-space loop to
+        // confirm or finish.
+        // With a warm-start configuration (a path's step) the pressure-space loop alone is the
+        // faster: its trials start next to their equilibria and take a chord iteration or two,
+        // while the phase adds its final equilibrium solve and Jacobian.
+        if options.configuration_space && options.start_q.is_none() {
+            let start_f = cur.f;
+            let (q_it, p, q_iterations) = problem.configuration_phase(cur.clone(), options)?;
+            if q_iterations > 0 && q_it.f < start_f {
+                let q_lu = q_it.k.clone().lu();
+                let solved = problem
+                    .evaluate_chord(&p, q_it.q.clone(), &q_lu)
+                    .or_else(|| problem.evaluate(p, Some(&q_it.q)));
+                if let Some(it) = solved {
+                    if it.f < cur.f {
+                        cur = it;
+                        (jac, dq_dp) = problem.jacobian(&cur)?;
+                        lu = cur.k.clone().lu();
+                        iterations = q_iterations;
+                    }
+                }
+            }
+        }
         let termination = loop {
             let g = jac.transpose() * &cur.e;
             let free = free_channels(&problem, &cur.p, &g);
