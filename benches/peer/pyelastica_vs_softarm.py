@@ -9,8 +9,9 @@ length 20 mm, E = 17.3 kPa, incompressible, 1070 kg/m³), base clamped at the or
 gravity, a pure tip moment about +z of θ·E·I/L for θ = 10° and 45° (E·I the beam stiffness of the
 annulus). The exact answer of either model is a circular arc; softarm's section stiffness is the
 plane-strain (4/3)·E·I of its model, so its arc bends 3/4 as far under the same moment, and the
-script prints both arcs next to the computed tips. 90° is outside softarm's domain (the section
-would fold), which the script says instead of timing it.
+script prints both arcs next to the computed tips. At 90° the E·I arc would fold softarm's section;
+the script reports softarm's answer there (an equilibrium inside its domain, or the reason why not)
+without timing it.
 
 softarm: `softarm forward` on a CSV of `--solves` identical rows per bend (a batch on every core
 of the machine), timed by the wall clock of the whole command, divided by the number of rows.
@@ -210,8 +211,15 @@ def main():
 
     m = moment_for(OUT_OF_DOMAIN_DEG)
     s_tip, s_status, _ = softarm_forward(args.softarm, m, 1)
-    print(f"\n{OUT_OF_DOMAIN_DEG:g}° bend (E·I): tip moment {m * 1e3:.4f} N·mm: outside softarm's domain "
-          f"(κ·r_So > λ1/2: the section would fold), not timed; softarm says: {s_status}")
+    if s_status == "converged":
+        # The plane-strain stiffness and the lengthening body keep softarm's equilibrium inside its
+        # domain at this moment, although the E·I arc of 90° would fold the section.
+        print(f"\n{OUT_OF_DOMAIN_DEG:g}° bend (E·I): tip moment {m * 1e3:.4f} N·mm: softarm converged, "
+              f"tip {mm(s_tip)} (an equilibrium inside its domain: the plane-strain"
+              f" stiffness bends it less than the E·I arc); not timed")
+    else:
+        print(f"\n{OUT_OF_DOMAIN_DEG:g}° bend (E·I): tip moment {m * 1e3:.4f} N·mm: outside softarm's domain "
+              f"(κ·r_So > λ1/2: the section would fold), not timed; softarm says: {s_status}")
 
     print("\n| bend (E·I) | softarm forward, per solve | PyElastica, per static solve | ratio |")
     print("|---|---|---|---|")
