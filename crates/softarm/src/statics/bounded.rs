@@ -705,22 +705,15 @@ impl<'a> Problem<'a> {
                 break;
             }
             iterations += 1;
-            let jf = DMatrix::from_fn(jac.nrows(), free.len(), |r, c| jac[(r, free[c])]);
-            let h = jf.transpose() * &jf;
-            let gf = DVector::from_fn(free.len(), |c, _| g[free[c]]);
-            let dmax = (0..free.len()).map(|c| h[(c, c)]).fold(0.0, f64::max);
+            let reduced = ReducedSystem::new(&jac, &g, &free);
             let mut accepted = None;
             let mut first = true;
             while lambda <= 1e12 {
-                let mut m = h.clone();
-                for c in 0..free.len() {
-                    m[(c, c)] += lambda * h[(c, c)].max(1e-12 * dmax) + 1e-15 * dmax;
-                }
-                let Some(step) = m.cholesky().map(|c| c.solve(&(-&gf))) else {
+                let Some(step) = reduced.damped_step(lambda) else {
                     lambda *= 8.0;
                     continue;
                 };
-                let predicted = -(gf.dot(&step) + 0.5 * (step.transpose() * &h * &step)[0]);
+                let predicted = reduced.predicted_decrease(&step);
                 if first && predicted <= 1e-13 * cur.f {
                     break;
                 }
@@ -870,6 +863,41 @@ fn free_channels(problem: &Problem, p: &DVector<f64>, g: &DVector<f64>) -> Vec<u
             !((p[i] <= problem.lo[i] && g[i] > 0.0) || (p[i] >= problem.hi[i] && g[i] < 0.0))
         })
         .collect()
+}
+
+/// The Gauss–Newton model of `f = ½‖e‖²` restricted to the free channels: `H = J_fᵀJ_f`, `g_f`,
+/// shared by the configuration-space phase and the pressure-space iteration.
+struct ReducedSystem {
+    h: DMatrix<f64>,
+    g: DVector<f64>,
+    /// The largest diagonal entry of `H` (the scale of the damping floor).
+    dmax: f64,
+}
+
+impl ReducedSystem {
+    fn new(jac: &DMatrix<f64>, g: &DVector<f64>, free: &[usize]) -> Self {
+        let jf = DMatrix::from_fn(jac.nrows(), free.len(), |r, c| jac[(r, free[c])]);
+        let h = jf.transpose() * &jf;
+        let g = DVector::from_fn(free.len(), |c, _| g[free[c]]);
+        let dmax = (0..free.len()).map(|c| h[(c, c)]).fold(0.0, f64::max);
+        ReducedSystem { h, g, dmax }
+    }
+
+    /// The Levenberg–Marquardt step at damping `lambda` (Marquardt's diagonal scaling, floored so
+    /// that a channel that moves nothing still gets a finite step); `None` when the damped matrix
+    /// is not positive definite (the caller raises `lambda`).
+    fn damped_step(&self, lambda: f64) -> Option<DVector<f64>> {
+        let mut m = self.h.clone();
+        for c in 0..m.nrows() {
+            m[(c, c)] += lambda * self.h[(c, c)].max(1e-12 * self.dmax) + 1e-15 * self.dmax;
+        }
+        m.cholesky().map(|c| c.solve(&(-&self.g)))
+    }
+
+    /// The decrease of `f` the quadratic model predicts for `step`.
+    fn predicted_decrease(&self, step: &DVector<f64>) -> f64 {
+        -(self.g.dot(step) + 0.5 * (step.transpose() * &self.h * step)[0])
+    }
 }
 
 /// The largest gradient angle over the free channels, `|g_i| / (‖J_:,i‖ ‖e‖)` (0 for channels that
@@ -1028,24 +1056,17 @@ impl Arm {
                 break BoundedTermination::MaxIterations;
             }
             iterations += 1;
-            let jf = DMatrix::from_fn(jac.nrows(), free.len(), |r, c| jac[(r, free[c])]);
-            let h = jf.transpose() * &jf;
-            let gf = DVector::from_fn(free.len(), |c, _| g[free[c]]);
-            let dmax = (0..free.len()).map(|c| h[(c, c)]).fold(0.0, f64::max);
+            let reduced = ReducedSystem::new(&jac, &g, &free);
             let mut accepted = None;
             let mut first = true;
             while lambda <= 1e12 {
-                let mut m = h.clone();
-                for c in 0..free.len() {
-                    m[(c, c)] += lambda * h[(c, c)].max(1e-12 * dmax) + 1e-15 * dmax;
-                }
-                let Some(step) = m.cholesky().map(|c| c.solve(&(-&gf))) else {
+                let Some(step) = reduced.damped_step(lambda) else {
                     lambda *= 8.0;
                     continue;
                 };
                 // The decrease the quadratic model predicts: below the rounding of f (the
                 // equilibria are solved to ~1e-13 relative) no trial can show it.
-                let predicted = -(gf.dot(&step) + 0.5 * (step.transpose() * &h * &step)[0]);
+                let predicted = reduced.predicted_decrease(&step);
                 if first && predicted <= 1e-13 * cur.f {
                     break;
                 }
