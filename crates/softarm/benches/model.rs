@@ -29,66 +29,9 @@ use softarm::math::Vec3;
 use softarm::statics::{Arm, ForwardOptions};
 use softarm::{Robot, SectionKind};
 
-/// Two closed-section triad modules (r_So 14.1, r_Si 2.5, r_C 8, r_ii 2, r_oi 3 mm, E 17.324 kPa).
-const CLOSED_2: &str = r#"
-name = "closed-triad-2"
-gravity_m_s2 = [0.0, -9.81, 0.0]
-section = "closed"
-
-[[module]]
-length_mm = 20.0
-outer_radius_mm = 14.1
-passage_radius_mm = 2.5
-youngs_modulus_kpa = 17.324
-mass_g = 6.0
-twist_deg = -31.2
-[module.chamber_triad]
-axis_radius_mm = 8.0
-inner_radius_mm = 2.0
-outer_radius_mm = 3.0
-braid_angle_deg = 89.9
-[[module.tip_body]]
-mass_g = 3.0
-offset_mm = [0.0, 4.0, 0.0]
-
-[[module]]
-length_mm = 25.0
-outer_radius_mm = 14.1
-passage_radius_mm = 2.5
-youngs_modulus_kpa = 17.324
-mass_g = 5.0
-twist_deg = 2.4
-[module.chamber_triad]
-axis_radius_mm = 8.0
-inner_radius_mm = 2.0
-outer_radius_mm = 3.0
-braid_angle_deg = 89.9
-"#;
-
-/// A chain of `n` closed-section modules, the two modules of [`CLOSED_2`] repeated (n = 2 is
-/// that arm), as description text.
-fn closed_chain_toml(n: usize) -> String {
-    let mut text = format!(
-        "name = \"closed-chain-{n}\"\ngravity_m_s2 = [0.0, -9.81, 0.0]\nsection = \"closed\"\n"
-    );
-    for k in 0..n {
-        let (length_mm, mass_g, twist_deg) = if k % 2 == 0 {
-            (20.0, 6.0, -31.2)
-        } else {
-            (25.0, 5.0, 2.4)
-        };
-        text += &format!(
-            "\n[[module]]\nlength_mm = {length_mm:?}\nouter_radius_mm = 14.1\npassage_radius_mm = 2.5\n\
-             youngs_modulus_kpa = 17.324\nmass_g = {mass_g:?}\ntwist_deg = {twist_deg:?}\n\
-             [module.chamber_triad]\naxis_radius_mm = 8.0\ninner_radius_mm = 2.0\n\
-             outer_radius_mm = 3.0\nbraid_angle_deg = 89.9\n"
-        );
-        if k % 2 == 0 {
-            text += "[[module.tip_body]]\nmass_g = 3.0\noffset_mm = [0.0, 4.0, 0.0]\n";
-        }
-    }
-    text
-}
+#[path = "../examples/common/closed_chain.rs"]
+mod closed_chain;
+use closed_chain::closed_chain_toml;
 
 /// The pressures of the chain's forward benchmark: those of `forward/closed_2_modules` repeated.
 fn closed_chain_pressures(n: usize) -> Vec<[f64; 3]> {
@@ -104,7 +47,8 @@ fn closed_chain_pressures(n: usize) -> Vec<[f64; 3]> {
 }
 
 fn closed_arm() -> Arm {
-    let arm = Arm::from_description(Robot::from_toml_str(CLOSED_2, "bench").unwrap()).unwrap();
+    let arm = Arm::from_description(Robot::from_toml_str(&closed_chain_toml(2), "bench").unwrap())
+        .unwrap();
     assert!(arm
         .robot()
         .modules()

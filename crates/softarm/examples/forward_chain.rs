@@ -14,29 +14,9 @@ use softarm::loads::Loads;
 use softarm::statics::{Arm, ForwardOptions};
 use softarm::Robot;
 
-/// The description of the chain of `n` modules.
-fn chain_toml(n: usize) -> String {
-    let mut text = format!(
-        "name = \"closed-chain-{n}\"\ngravity_m_s2 = [0.0, -9.81, 0.0]\nsection = \"closed\"\n"
-    );
-    for k in 0..n {
-        let (length_mm, mass_g, twist_deg) = if k % 2 == 0 {
-            (20.0, 6.0, -31.2)
-        } else {
-            (25.0, 5.0, 2.4)
-        };
-        text += &format!(
-            "\n[[module]]\nlength_mm = {length_mm:?}\nouter_radius_mm = 14.1\npassage_radius_mm = 2.5\n\
-             youngs_modulus_kpa = 17.324\nmass_g = {mass_g:?}\ntwist_deg = {twist_deg:?}\n\
-             [module.chamber_triad]\naxis_radius_mm = 8.0\ninner_radius_mm = 2.0\n\
-             outer_radius_mm = 3.0\nbraid_angle_deg = 89.9\n"
-        );
-        if k % 2 == 0 {
-            text += "[[module.tip_body]]\nmass_g = 3.0\noffset_mm = [0.0, 4.0, 0.0]\n";
-        }
-    }
-    text
-}
+#[path = "common/closed_chain.rs"]
+mod closed_chain;
+use closed_chain::closed_chain_toml;
 
 fn main() {
     // Without an argument (as CI runs the examples): each of the benchmark's chain lengths once.
@@ -58,7 +38,7 @@ fn main() {
 
 /// One forward solve on a chain of `n` modules, its summary printed.
 fn solve_chain(n: usize) -> Result<(), String> {
-    let robot = Robot::from_toml_str(&chain_toml(n), "chain").map_err(|e| e.to_string())?;
+    let robot = Robot::from_toml_str(&closed_chain_toml(n), "chain").map_err(|e| e.to_string())?;
     let arm = Arm::from_description(robot).map_err(|e| e.to_string())?;
     let pressures: Vec<[f64; 3]> = (0..n)
         .map(|k| {

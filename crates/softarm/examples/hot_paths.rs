@@ -28,41 +28,9 @@ use softarm::math::Vec3;
 use softarm::statics::{Arm, BoundedOptions, BoundedTarget, ForwardOptions};
 use softarm::Robot;
 
-/// Two closed-section triad modules (the `closed_2_modules` arm of `benches/model.rs`).
-const CLOSED_2: &str = r#"
-name = "closed-triad-2"
-gravity_m_s2 = [0.0, -9.81, 0.0]
-section = "closed"
-
-[[module]]
-length_mm = 20.0
-outer_radius_mm = 14.1
-passage_radius_mm = 2.5
-youngs_modulus_kpa = 17.324
-mass_g = 6.0
-twist_deg = -31.2
-[module.chamber_triad]
-axis_radius_mm = 8.0
-inner_radius_mm = 2.0
-outer_radius_mm = 3.0
-braid_angle_deg = 89.9
-[[module.tip_body]]
-mass_g = 3.0
-offset_mm = [0.0, 4.0, 0.0]
-
-[[module]]
-length_mm = 25.0
-outer_radius_mm = 14.1
-passage_radius_mm = 2.5
-youngs_modulus_kpa = 17.324
-mass_g = 5.0
-twist_deg = 2.4
-[module.chamber_triad]
-axis_radius_mm = 8.0
-inner_radius_mm = 2.0
-outer_radius_mm = 3.0
-braid_angle_deg = 89.9
-"#;
+#[path = "common/closed_chain.rs"]
+mod closed_chain;
+use closed_chain::closed_chain_toml;
 
 /// The closed-section two-module arm of `benches/bounded.rs` (E = 40 kPa).
 const CLOSED_TRIAD_2: &str = include_str!("../tests/robots/closed-triad-2.toml");
@@ -105,7 +73,7 @@ fn run(call: &str, iterations: usize, closed: &Arm, chord: &Arm) -> f64 {
     match call {
         "energy_closed_yeoh" | "energy_chord_yeoh" => {
             let arm = if call == "energy_closed_yeoh" {
-                yeoh(CLOSED_2)
+                yeoh(&closed_chain_toml(2))
             } else {
                 yeoh(softarm::builtin_toml("stiff-flop-2016").unwrap())
             };
@@ -242,7 +210,9 @@ fn run(call: &str, iterations: usize, closed: &Arm, chord: &Arm) -> f64 {
 }
 
 fn main() {
-    let closed = Arm::from_description(Robot::from_toml_str(CLOSED_2, "closed").unwrap()).unwrap();
+    let closed =
+        Arm::from_description(Robot::from_toml_str(&closed_chain_toml(2), "closed").unwrap())
+            .unwrap();
     let chord = Arm::from_description(Robot::load("stiff-flop-2016").unwrap()).unwrap();
     let args: Vec<String> = std::env::args().skip(1).collect();
     if let [call, iterations] = args.as_slice() {
