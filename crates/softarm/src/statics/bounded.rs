@@ -217,7 +217,7 @@ impl Default for BoundedOptions {
             start_pa: None,
             start_q: None,
             max_step_pa: None,
-            max_iterations: 100,
+            max_iterations: 200,
             tolerance: 1e-8,
             configuration_space: true,
         }
@@ -287,6 +287,55 @@ struct Problem<'a> {
 
 /// The least relative damping λ after a rejected trial step.
 const MIN_DAMPING_AFTER_REJECTION: f64 = 1e-2;
+/// The relative damping beyond which a step is too short to show a decrease.
+const MAX_DAMPING: f64 = 1e12;
+
+/// The relative damping λ of the Levenberg–Marquardt steps, updated by the gain ratio
+/// `ρ = actual / predicted decrease` of each accepted step (Nielsen's rule,
+/// `λ ← λ · max(⅓, 1 − (2ρ − 1)³)`): a step whose decrease the model predicts well (ρ ≈ 1)
+/// lowers λ by up to 3×, one it overestimates raises it (ρ < ½). With targets out of reach the
+/// residual is large and the Gauss–Newton model misses the curvature `Σ e_i ∇²e_i`; a rule that
+/// lowers λ after every accepted step (the factor 27 used before) then overshoots the
+/// minimum each time and zigzags across it with a contraction close to 1, which is what took
+/// some far targets past the iteration limit. The gain ratio keeps λ where the damped model
+/// matches the objective, so the steps stop overshooting.
+struct Damping {
+    lambda: f64,
+    /// Growth factor of the next rejection (doubled on each one in a row).
+    nu: f64,
+}
+
+impl Damping {
+    fn new() -> Self {
+        Damping {
+            lambda: 1e-6,
+            nu: 2.0,
+        }
+    }
+
+    /// After an accepted step of gain ratio `rho`.
+    fn accepted(&mut self, rho: f64) {
+        let factor = if rho.is_finite() {
+            (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0)
+        } else {
+            1.0 / 3.0
+        };
+        self.lambda = (self.lambda * factor).clamp(1e-12, MAX_DAMPING);
+        self.nu = 2.0;
+    }
+
+    /// After a rejected trial: damping far below the diagonal leaves the step almost the
+    /// Gauss–Newton one, so it is raised at least to a level that changes the step visibly.
+    fn rejected(&mut self) {
+        self.lambda = (self.lambda * self.nu).max(MIN_DAMPING_AFTER_REJECTION);
+        self.nu *= 2.0;
+    }
+
+    /// When the damped matrix is not positive definite or the step moves nothing.
+    fn raise(&mut self) {
+        self.lambda *= 8.0;
+    }
+}
 
 /// Chord iterations allowed before falling back to full Newton.
 const CHORD_ITERATIONS: usize = 16;
@@ -684,7 +733,8 @@ impl<'a> Problem<'a> {
         let tolerance = CONFIGURATION_VIOLATION * self.pressure_scale();
         let mut cur = start;
         let (mut jac, mut dq_dp) = self.jacobian(&cur)?;
-        let mut lambda = 1e-6;
+        let mut damping = Damping::new();
+        let mut curvature = Curvature::new(self.lo.len());
         let mut iterations = 0;
         // The channels the last accepted trial held at a bound, with the bound.
         let mut held_at: Vec<(usize, f64)> = Vec::new();
@@ -705,12 +755,13 @@ impl<'a> Problem<'a> {
                 break;
             }
             iterations += 1;
-            let reduced = ReducedSystem::new(&jac, &g, &free);
             let mut accepted = None;
             let mut first = true;
-            while lambda <= 1e12 {
-                let Some(step) = reduced.damped_step(lambda) else {
-                    lambda *= 8.0;
+            while damping.lambda <= MAX_DAMPING {
+                let Some((moving, reduced, step)) =
+                    refined_step(self, &jac, &g, &curvature, &clamped, &free, damping.lambda)
+                else {
+                    damping.raise();
                     continue;
                 };
                 let predicted = reduced.predicted_decrease(&step);
@@ -719,12 +770,12 @@ impl<'a> Problem<'a> {
                 }
                 first = false;
                 let mut trial = clamped.clone();
-                for (c, &i) in free.iter().enumerate() {
+                for (c, &i) in moving.iter().enumerate() {
                     trial[i] += step[c];
                 }
                 let trial = self.clamp(&trial);
                 if trial == clamped {
-                    lambda *= 8.0;
+                    damping.raise();
                     continue;
                 }
                 let held: Vec<usize> = (0..trial.len())
@@ -737,11 +788,13 @@ impl<'a> Problem<'a> {
                 let dq = &dq_dp * (&trial - &cur.p);
                 if let Some(it) = self.hold_at_bounds(&cur.q, &dq, &dq_dp, held, hold) {
                     if it.0.f < cur.f {
+                        let taken = reduced.predicted_decrease_of(&(&trial - &clamped), &moving);
+                        damping.accepted((cur.f - it.0.f) / taken);
                         accepted = Some(it);
                         break;
                     }
                 }
-                lambda = (lambda * 8.0).max(MIN_DAMPING_AFTER_REJECTION);
+                damping.rejected();
             }
             let Some((mut it, held)) = accepted else {
                 break;
@@ -753,9 +806,9 @@ impl<'a> Problem<'a> {
             let Ok(next) = self.jacobian(&it) else {
                 break;
             };
+            curvature.update(&cur, &it, &jac, &next.0);
             (jac, dq_dp) = next;
             cur = it;
-            lambda = (lambda / 27.0).max(1e-12);
         }
         // The pressures to solve the final equilibrium for: the held channels on their bounds.
         let mut pressures = self.snap(&self.clamp(&cur.p), tolerance);
@@ -865,6 +918,95 @@ fn free_channels(problem: &Problem, p: &DVector<f64>, g: &DVector<f64>) -> Vec<u
         .collect()
 }
 
+/// The damped step on the free channels, with those of them at a bound that the step would push
+/// out of the box held there too (and the step recomputed without them, until none is left).
+///
+/// A channel at a bound is free when its own gradient points into the box, but the coupled
+/// Gauss–Newton step may still push it outwards; projecting such a step back onto the box
+/// leaves a direction the model did not choose, and when two channels at one bound take turns
+/// at this (the free set alternating between iterations) the iteration crawls. Holding them
+/// gives the model's optimal step on the face of the box the iterate lies on. `None` when the
+/// damped matrix is not positive definite or no channel is left to move.
+fn refined_step(
+    problem: &Problem,
+    jac: &DMatrix<f64>,
+    g: &DVector<f64>,
+    curvature: &Curvature,
+    p: &DVector<f64>,
+    free: &[usize],
+    lambda: f64,
+) -> Option<(Vec<usize>, ReducedSystem, DVector<f64>)> {
+    let mut moving = free.to_vec();
+    loop {
+        if moving.is_empty() {
+            return None;
+        }
+        let reduced = ReducedSystem::new(jac, g, &moving, curvature);
+        let step = reduced.damped_step(lambda)?;
+        let outwards = |c: usize| {
+            let i = moving[c];
+            (p[i] <= problem.lo[i] && step[c] < 0.0) || (p[i] >= problem.hi[i] && step[c] > 0.0)
+        };
+        let keep: Vec<usize> = (0..moving.len())
+            .filter(|&c| !outwards(c))
+            .map(|c| moving[c])
+            .collect();
+        if keep.len() == moving.len() {
+            return Some((moving, reduced, step));
+        }
+        moving = keep;
+    }
+}
+
+/// A secant estimate `S` of the second-order part `Σ_i e_i ∇²e_i` of the Hessian of
+/// `f = ½‖e‖²` that Gauss–Newton leaves out (the structured update of Dennis, Gay and Welsch used
+/// by NL2SOL). For targets within reach `e → 0` and the Gauss–Newton model `JᵀJ` is the Hessian
+/// at the solution; for targets out of reach the residual stays large, `Σ e_i ∇²e_i` does not
+/// vanish, and Gauss–Newton converges only linearly (slowly where the arm's reach curves,
+/// e.g. along a module's elongation). Each accepted step `s` gives
+/// `y# = (J₊ − J)ᵀ e₊ ≈ S₊ s` from the exact Jacobians at both ends, and `S` is updated to
+/// satisfy it (a symmetric rank-two update, after sizing `S` down to `|sᵀy#| / sᵀSs`). The model
+/// `JᵀJ + S` is used where it is positive definite on the free channels; the steps are still
+/// accepted only when f decreases, so `S` changes the speed, not what the iteration converges
+/// to (the stopping test is on the exact gradient).
+struct Curvature {
+    s: DMatrix<f64>,
+}
+
+impl Curvature {
+    fn new(n: usize) -> Self {
+        Curvature {
+            s: DMatrix::zeros(n, n),
+        }
+    }
+
+    /// After the accepted step from `old` (Jacobian `jac_old`) to `new` (Jacobian `jac_new`).
+    fn update(
+        &mut self,
+        old: &Iterate,
+        new: &Iterate,
+        jac_old: &DMatrix<f64>,
+        jac_new: &DMatrix<f64>,
+    ) {
+        let step = &new.p - &old.p;
+        let y = jac_new.transpose() * &new.e - jac_old.transpose() * &old.e;
+        let y_sharp = (jac_new - jac_old).transpose() * &new.e;
+        let ys = y.dot(&step);
+        if !(ys > 0.0 && ys.is_finite() && y_sharp.iter().all(|v| v.is_finite())) {
+            return;
+        }
+        let ss = step.dot(&(&self.s * &step));
+        if ss != 0.0 {
+            let tau = (y_sharp.dot(&step).abs() / ss.abs()).min(1.0);
+            self.s *= tau;
+        }
+        let w = &y_sharp - &self.s * &step;
+        let ws = w.dot(&step);
+        self.s += (&w * y.transpose() + &y * w.transpose()) / ys
+            - (&y * y.transpose()) * (ws / (ys * ys));
+    }
+}
+
 /// The Gauss–Newton model of `f = ½‖e‖²` restricted to the free channels: `H = J_fᵀJ_f`, `g_f`,
 /// shared by the configuration-space phase and the pressure-space iteration.
 struct ReducedSystem {
@@ -875,9 +1017,19 @@ struct ReducedSystem {
 }
 
 impl ReducedSystem {
-    fn new(jac: &DMatrix<f64>, g: &DVector<f64>, free: &[usize]) -> Self {
+    fn new(jac: &DMatrix<f64>, g: &DVector<f64>, free: &[usize], curvature: &Curvature) -> Self {
         let jf = DMatrix::from_fn(jac.nrows(), free.len(), |r, c| jac[(r, free[c])]);
-        let h = jf.transpose() * &jf;
+        let gauss_newton = jf.transpose() * &jf;
+        // The augmented model where it is convex on these channels, else Gauss–Newton.
+        let augmented = &gauss_newton
+            + DMatrix::from_fn(free.len(), free.len(), |r, c| {
+                curvature.s[(free[r], free[c])]
+            });
+        let h = if augmented.clone().cholesky().is_some() {
+            augmented
+        } else {
+            gauss_newton
+        };
         let g = DVector::from_fn(free.len(), |c, _| g[free[c]]);
         let dmax = (0..free.len()).map(|c| h[(c, c)]).fold(0.0, f64::max);
         ReducedSystem { h, g, dmax }
@@ -897,6 +1049,12 @@ impl ReducedSystem {
     /// The decrease of `f` the quadratic model predicts for `step`.
     fn predicted_decrease(&self, step: &DVector<f64>) -> f64 {
         -(self.g.dot(step) + 0.5 * (step.transpose() * &self.h * step)[0])
+    }
+
+    /// [`predicted_decrease`](Self::predicted_decrease) of the step `full` over all channels
+    /// (the step taken, after the projection onto the box), restricted to the free ones.
+    fn predicted_decrease_of(&self, full: &DVector<f64>, free: &[usize]) -> f64 {
+        self.predicted_decrease(&DVector::from_fn(free.len(), |c, _| full[free[c]]))
     }
 }
 
@@ -1015,7 +1173,8 @@ impl Arm {
                 iterations: 0,
             });
         };
-        let mut lambda = 1e-6;
+        let mut damping = Damping::new();
+        let mut curvature = Curvature::new(problem.lo.len());
         let mut iterations = 0;
         let (mut jac, mut dq_dp) = problem.jacobian(&cur)?;
         let mut lu = cur.k.clone().lu();
@@ -1056,12 +1215,19 @@ impl Arm {
                 break BoundedTermination::MaxIterations;
             }
             iterations += 1;
-            let reduced = ReducedSystem::new(&jac, &g, &free);
             let mut accepted = None;
             let mut first = true;
-            while lambda <= 1e12 {
-                let Some(step) = reduced.damped_step(lambda) else {
-                    lambda *= 8.0;
+            while damping.lambda <= MAX_DAMPING {
+                let Some((moving, reduced, step)) = refined_step(
+                    &problem,
+                    &jac,
+                    &g,
+                    &curvature,
+                    &cur.p,
+                    &free,
+                    damping.lambda,
+                ) else {
+                    damping.raise();
                     continue;
                 };
                 // The decrease the quadratic model predicts: below the rounding of f (the
@@ -1072,12 +1238,12 @@ impl Arm {
                 }
                 first = false;
                 let mut trial = cur.p.clone();
-                for (c, &i) in free.iter().enumerate() {
+                for (c, &i) in moving.iter().enumerate() {
                     trial[i] += step[c];
                 }
                 let trial = problem.clamp(&trial);
                 if trial == cur.p {
-                    lambda *= 8.0;
+                    damping.raise();
                     continue;
                 }
                 let evaluated = match problem.predict(&cur, &dq_dp, &trial) {
@@ -1089,6 +1255,8 @@ impl Arm {
                 };
                 if let Some(it) = evaluated {
                     if it.f < cur.f {
+                        let taken = reduced.predicted_decrease_of(&(&it.p - &cur.p), &moving);
+                        damping.accepted((cur.f - it.f) / taken);
                         accepted = Some(it);
                         break;
                     }
@@ -1100,14 +1268,15 @@ impl Arm {
                 }
                 // Damping far below the diagonal leaves the step almost the Gauss–Newton one: a
                 // rejected step is retried with a damping that changes it visibly.
-                lambda = (lambda * 8.0).max(MIN_DAMPING_AFTER_REJECTION);
+                damping.rejected();
             }
             match accepted {
                 Some(it) => {
+                    let next = problem.jacobian(&it)?;
+                    curvature.update(&cur, &it, &jac, &next.0);
                     cur = it;
-                    (jac, dq_dp) = problem.jacobian(&cur)?;
+                    (jac, dq_dp) = next;
                     lu = cur.k.clone().lu();
-                    lambda = (lambda / 27.0).max(1e-12);
                 }
                 // No visible decrease: stationary to the precision of the equilibrium solves
                 // (a gradient angle θ allows a decrease of only ~θ² f), or stuck.
