@@ -268,6 +268,24 @@ struct Iterate {
     f: f64,
 }
 
+/// The exact linearisation at an iterate: the residual vector's Jacobian, `dQ/dp` and `dX/dp`.
+#[derive(Clone)]
+struct Linearisation {
+    j: DMatrix<f64>,
+    dq_dp: DMatrix<f64>,
+    dx_dp: DMatrix<f64>,
+}
+
+/// What a path's step hands to the next: its final equilibrium with its stiffness and its
+/// linearisation (which do not depend on the targets), so that the next step starts from it at
+/// the cost of one residual vector.
+#[derive(Clone)]
+pub(crate) struct PathState {
+    it: Iterate,
+    dq_dp: DMatrix<f64>,
+    dx_dp: DMatrix<f64>,
+}
+
 /// A start: pressures and, when known, a configuration to warm-start forward statics from.
 type StartPoint = (DVector<f64>, Option<Vec<Vec3<f64>>>);
 
@@ -626,12 +644,22 @@ impl<'a> Problem<'a> {
 
     /// Jacobian of the residual vector with respect to p at an iterate, and `dQ/dp` there (the
     /// predictor of the next trial's equilibrium).
-    fn jacobian(&self, it: &Iterate) -> Result<(DMatrix<f64>, DMatrix<f64>), ControlError> {
+    fn jacobian(&self, it: &Iterate) -> Result<Linearisation, ControlError> {
         let jac = self.arm.jacobians_with_stiffness(&it.q, it.k.clone(), 0)?;
+        Ok(Linearisation {
+            j: self.residual_jacobian(&jac.dx_dp),
+            dq_dp: jac.dq_dp,
+            dx_dp: jac.dx_dp,
+        })
+    }
+
+    /// The Jacobian of the residual vector from `dX/dp` (the targeted modules' rows, weighted,
+    /// and the regularisation's diagonal).
+    fn residual_jacobian(&self, dx_dp: &DMatrix<f64>) -> DMatrix<f64> {
         let mut j = DMatrix::zeros(self.residual_len(), self.lo.len());
         for (r, (m, _, sw)) in self.targets.iter().enumerate() {
             j.rows_mut(3 * r, 3)
-                .copy_from(&(jac.dx_dp.rows(3 * m, 3) * *sw));
+                .copy_from(&(dx_dp.rows(3 * m, 3) * *sw));
         }
         if self.rho > 0.0 {
             let off = 3 * self.targets.len();
@@ -639,7 +667,7 @@ impl<'a> Problem<'a> {
                 j[(off + i, i)] = self.rho;
             }
         }
-        Ok((j, jac.dq_dp))
+        j
     }
 
     /// The first-order prediction `Q + (dQ/dp) (p_trial − p)` of the equilibrium at `trial` from
@@ -732,7 +760,8 @@ impl<'a> Problem<'a> {
     ) -> Result<(Iterate, DVector<f64>, usize), ControlError> {
         let tolerance = CONFIGURATION_VIOLATION * self.pressure_scale();
         let mut cur = start;
-        let (mut jac, mut dq_dp) = self.jacobian(&cur)?;
+        let first = self.jacobian(&cur)?;
+        let (mut jac, mut dq_dp) = (first.j, first.dq_dp);
         let mut damping = Damping::new();
         let mut curvature = Curvature::new(self.lo.len());
         let mut iterations = 0;
@@ -806,8 +835,8 @@ impl<'a> Problem<'a> {
             let Ok(next) = self.jacobian(&it) else {
                 break;
             };
-            curvature.update(&cur, &it, &jac, &next.0);
-            (jac, dq_dp) = next;
+            curvature.update(&cur, &it, &jac, &next.j);
+            (jac, dq_dp) = (next.j, next.dq_dp);
             cur = it;
         }
         // The pressures to solve the final equilibrium for: the held channels on their bounds.
@@ -1089,6 +1118,22 @@ impl Arm {
         loads: &Loads,
         options: &BoundedOptions,
     ) -> Result<BoundedSolution, ControlError> {
+        self.bounded_from(targets, loads, options, None)
+            .map(|(sol, _)| sol)
+    }
+
+    /// [`bounded_inverse_statics`](Self::bounded_inverse_statics), starting (when the exact
+    /// inverse is not the answer) from a path's previous step `previous` — its equilibrium is
+    /// within the bounds of this step (they are the description's, or the step limit's window
+    /// around it) and its stiffness and `dX/dp` do not depend on the targets, so it is an
+    /// evaluated iterate at once — and returning this step's state for the next.
+    fn bounded_from(
+        &self,
+        targets: &[BoundedTarget],
+        loads: &Loads,
+        options: &BoundedOptions,
+        previous: Option<&PathState>,
+    ) -> Result<(BoundedSolution, Option<PathState>), ControlError> {
         let problem = Problem::new(self, targets, loads, options)?;
         let nmod = self.module_count();
         let slack = |i: usize| FEASIBILITY_SLACK * problem.lo[i].abs().max(problem.hi[i].abs());
@@ -1114,7 +1159,7 @@ impl Arm {
                     // Rounding slack aside the exact inverse is feasible: clamp it into the box so
                     // that no pressure leaves the bounds at all.
                     let p = problem.clamp(&p);
-                    return Ok(self.exact_solution(&problem, p, &q));
+                    return Ok((self.exact_solution(&problem, p, &q), None));
                 }
                 exact_start = Some((problem.clamp(&p), q));
             }
@@ -1136,6 +1181,23 @@ impl Arm {
         candidates.push((problem.clamp(&problem.reference), None));
         candidates.push((problem.lo.clone(), None));
         let mut current = None;
+        let mut linearisation = None;
+        if let Some(state) = previous.filter(|s| {
+            (0..s.it.p.len()).all(|i| s.it.p[i] >= problem.lo[i] && s.it.p[i] <= problem.hi[i])
+        }) {
+            let e = problem.residual(&state.it.x, &state.it.p);
+            current = Some(Iterate {
+                f: 0.5 * e.norm_squared(),
+                e,
+                ..state.it.clone()
+            });
+            linearisation = Some(Linearisation {
+                j: problem.residual_jacobian(&state.dx_dp),
+                dq_dp: state.dq_dp.clone(),
+                dx_dp: state.dx_dp.clone(),
+            });
+            candidates.clear();
+        }
         for (p, q) in candidates {
             // From a warm start (a path's previous step, near the equilibrium) the chord method
             // with the stiffness there is cheaper than Newton; Newton is the fallback. (From the
@@ -1157,7 +1219,7 @@ impl Arm {
             }
         }
         let Some(mut cur) = current else {
-            return Ok(BoundedSolution {
+            let none = BoundedSolution {
                 pressures_pa: unflatten(&problem.lo),
                 q: vec![[f64::NAN; 3]; nmod],
                 tracked_world_m: vec![[f64::NAN; 3]; nmod],
@@ -1171,12 +1233,20 @@ impl Arm {
                 converged: false,
                 termination: BoundedTermination::NoEquilibrium,
                 iterations: 0,
-            });
+            };
+            return Ok((none, None));
         };
         let mut damping = Damping::new();
         let mut curvature = Curvature::new(problem.lo.len());
         let mut iterations = 0;
-        let (mut jac, mut dq_dp) = problem.jacobian(&cur)?;
+        let Linearisation {
+            j: mut jac,
+            mut dq_dp,
+            mut dx_dp,
+        } = match linearisation {
+            Some(l) => l,
+            None => problem.jacobian(&cur)?,
+        };
         let mut lu = cur.k.clone().lu();
         // The configuration-space phase, then the equilibrium of its clamped pressures (a chord
         // solve from its Q, where the residual is already tiny) for the pressure-space loop to
@@ -1195,7 +1265,11 @@ impl Arm {
                 if let Some(it) = solved {
                     if it.f < cur.f {
                         cur = it;
-                        (jac, dq_dp) = problem.jacobian(&cur)?;
+                        Linearisation {
+                            j: jac,
+                            dq_dp,
+                            dx_dp,
+                        } = problem.jacobian(&cur)?;
                         lu = cur.k.clone().lu();
                         iterations = q_iterations;
                     }
@@ -1273,9 +1347,13 @@ impl Arm {
             match accepted {
                 Some(it) => {
                     let next = problem.jacobian(&it)?;
-                    curvature.update(&cur, &it, &jac, &next.0);
+                    curvature.update(&cur, &it, &jac, &next.j);
                     cur = it;
-                    (jac, dq_dp) = next;
+                    Linearisation {
+                        j: jac,
+                        dq_dp,
+                        dx_dp,
+                    } = next;
                     lu = cur.k.clone().lu();
                 }
                 // No visible decrease: stationary to the precision of the equilibrium solves
@@ -1289,7 +1367,15 @@ impl Arm {
         let g = jac.transpose() * &cur.e;
         let free = free_channels(&problem, &cur.p, &g);
         let angle = stationarity(&jac, &cur.e, &g, &free);
-        Ok(self.finish(&problem, cur, &g, angle, termination, iterations))
+        let state = PathState {
+            it: cur.clone(),
+            dq_dp,
+            dx_dp,
+        };
+        Ok((
+            self.finish(&problem, cur, &g, angle, termination, iterations),
+            Some(state),
+        ))
     }
 
     fn exact_solution(
@@ -1392,6 +1478,7 @@ impl Arm {
         if options.start_pa.is_none() {
             step_options.max_step_pa = None;
         }
+        let mut state: Option<PathState> = None;
         for targets in path {
             if let Some(prev) = out.last() {
                 if prev.termination != BoundedTermination::NoEquilibrium {
@@ -1403,7 +1490,9 @@ impl Arm {
                     }
                 }
             }
-            out.push(self.bounded_inverse_statics(targets, loads, &step_options)?);
+            let (sol, next) = self.bounded_from(targets, loads, &step_options, state.as_ref())?;
+            state = next;
+            out.push(sol);
         }
         Ok(out)
     }
