@@ -99,6 +99,47 @@ impl Arm {
         (positions, jac)
     }
 
+    /// [`points_jacobian`](Self::points_jacobian) in closed form (f64): a point fixed to module
+    /// m's tip frame moves with module b ≤ m's coordinate `q_bj` as a point carried by b's tip
+    /// frame, `∂x/∂q_bj = R_b v_bj + (R_b ω_bj) × (x − o_b)`, with `R_b` the rotation of b's base
+    /// frame, `o_b` the origin of its tip frame, and `v_bj`, `ω_bj` the columns of the tip's
+    /// position and angular-velocity Jacobians in the base frame ([`ModuleKinematics`]). Equal to
+    /// the dual-number definition (unit test below); it costs a fraction of its passes.
+    ///
+    /// [`ModuleKinematics`]: crate::kinematics::ModuleKinematics
+    pub(crate) fn points_jacobian_closed(
+        &self,
+        qs: &[Vec3<f64>],
+        points: &[(usize, [f64; 3])],
+    ) -> (Vec<[f64; 3]>, DMatrix<f64>) {
+        let n = qs.len();
+        let mut links = Vec::with_capacity(n);
+        crate::kinematics::chain_links(&self.twist_frames, qs, &mut links);
+        let positions: Vec<Vec3<f64>> = points
+            .iter()
+            .map(|(m, x)| links[*m].tip.apply(&Vec3::from(*x)))
+            .collect();
+        let mut jac = DMatrix::zeros(3 * points.len(), 3 * n);
+        for (b, link) in links.iter().enumerate() {
+            let rotation = link.base.rotation;
+            let v = rotation * link.kinematics.tip_position_jacobian;
+            let w = rotation * link.kinematics.tip_angular_jacobian;
+            for (r, (m, _)) in points.iter().enumerate() {
+                if *m < b {
+                    continue;
+                }
+                let arm = positions[r] - link.tip.translation;
+                for j in 0..3 {
+                    let column = v.column(j) + w.column(j).cross(&arm);
+                    for i in 0..3 {
+                        jac[(3 * r + i, 3 * b + j)] = column[i];
+                    }
+                }
+            }
+        }
+        (positions.iter().map(|x| [x[0], x[1], x[2]]).collect(), jac)
+    }
+
     /// `dX/dp` and the compliance `dX/dF` at the equilibrium `qs` under `pressures_pa` and `loads`
     /// (see the module docs). `qs` must be an equilibrium (e.g. from
     /// [`forward_statics`](Self::forward_statics)); the force acts at the tip of `force_module`.
@@ -167,7 +208,7 @@ impl Arm {
         let nmod = q.len();
         let mut points: Vec<(usize, [f64; 3])> = (0..nmod).map(|n| (n, self.markers[n])).collect();
         points.push((force_module, [0.0; 3]));
-        let (positions, jx) = self.points_jacobian(q, &points);
+        let (positions, jx) = self.points_jacobian_closed(q, &points);
         let mut rhs = DMatrix::zeros(3 * nmod, 3 * nmod + 3);
         for n in 0..nmod {
             rhs.fixed_view_mut::<3, 3>(3 * n, 3 * n)
@@ -191,5 +232,48 @@ impl Arm {
             force_module: ModuleIndex::new(force_module),
             dq_dp,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Robot;
+
+    /// The closed-form point Jacobian equals the dual-number one (1e-12 of its largest entry) on
+    /// a bent three-module arm with twists, for tracked points off the axis and a tip point.
+    #[test]
+    fn the_closed_form_points_jacobian_equals_the_dual_numbers() {
+        let mut text = String::from("name = \"t\"\nsection = \"closed\"\n");
+        for twist in [-31.2, 2.4, 15.0] {
+            text += &format!(
+                "\n[[module]]\nlength_mm = 22.0\nouter_radius_mm = 14.1\npassage_radius_mm = 2.5\n\
+                 youngs_modulus_kpa = 40.0\nmass_g = 5.0\ntwist_deg = {twist:?}\n\
+                 [module.chamber_triad]\naxis_radius_mm = 8.0\ninner_radius_mm = 2.0\n\
+                 outer_radius_mm = 3.0\nbraid_angle_deg = 85.0\n"
+            );
+        }
+        let arm = Arm::from_description(Robot::from_toml_str(&text, "t").unwrap()).unwrap();
+        let qs = [
+            Vec3::new(0.31, -0.42, 0.023),
+            Vec3::new(-0.7, 0.25, 0.021),
+            Vec3::new(1e-9, 0.9, 0.026),
+        ];
+        let points = [
+            (0, [0.0, 0.004, 0.0]),
+            (1, [0.003, 0.005, -0.002]),
+            (2, [0.0; 3]),
+            (1, [0.0; 3]),
+        ];
+        let (xd, jd) = arm.points_jacobian(&qs, &points);
+        let (xc, jc) = arm.points_jacobian_closed(&qs, &points);
+        for (a, b) in xd.iter().zip(&xc) {
+            for i in 0..3 {
+                assert!((a[i] - b[i]).abs() <= 1e-15, "{a:?} vs {b:?}");
+            }
+        }
+        let scale = jd.amax();
+        assert!(scale > 1e-3);
+        assert!((&jd - &jc).amax() <= 1e-12 * scale, "{jd} vs {jc}");
     }
 }
