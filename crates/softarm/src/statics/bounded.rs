@@ -259,7 +259,8 @@ pub struct BoundedSolution {
 /// One evaluated iterate: an equilibrium and its residual vector.
 #[derive(Clone)]
 struct Iterate {
-    /// Stiffness K at the equilibrium (for the Jacobian).
+    /// Stiffness K at the equilibrium (for the Jacobian); empty (0 × 0) for a trial of the chord
+    /// method until it is accepted.
     k: DMatrix<f64>,
     p: DVector<f64>,
     q: Vec<Vec3<f64>>,
@@ -620,7 +621,6 @@ impl<'a> Problem<'a> {
         if !converged {
             return None;
         }
-        let k = self.arm.residual_jacobian(&q, &pressures, self.loads);
         let frames = ArmFrames::new(&self.arm.robot, &q);
         let x: Vec<[f64; 3]> = frames
             .tips
@@ -633,7 +633,8 @@ impl<'a> Problem<'a> {
         }
         let e = self.residual(&x, p);
         Some(Iterate {
-            k,
+            // Formed by `jacobian` if the trial is accepted.
+            k: DMatrix::zeros(0, 0),
             f: 0.5 * e.norm_squared(),
             q,
             x,
@@ -644,7 +645,12 @@ impl<'a> Problem<'a> {
 
     /// Jacobian of the residual vector with respect to p at an iterate, and `dQ/dp` there (the
     /// predictor of the next trial's equilibrium).
-    fn jacobian(&self, it: &Iterate) -> Result<Linearisation, ControlError> {
+    fn jacobian(&self, it: &mut Iterate) -> Result<Linearisation, ControlError> {
+        if it.k.nrows() == 0 {
+            it.k = self
+                .arm
+                .residual_jacobian(&it.q, &unflatten(&it.p), self.loads);
+        }
         let jac = self.arm.jacobians_with_stiffness(&it.q, it.k.clone(), 0)?;
         Ok(Linearisation {
             j: self.residual_jacobian(&jac.dx_dp),
@@ -760,7 +766,7 @@ impl<'a> Problem<'a> {
     ) -> Result<(Iterate, DVector<f64>, usize), ControlError> {
         let tolerance = CONFIGURATION_VIOLATION * self.pressure_scale();
         let mut cur = start;
-        let first = self.jacobian(&cur)?;
+        let first = self.jacobian(&mut cur)?;
         let (mut jac, mut dq_dp) = (first.j, first.dq_dp);
         let mut damping = Damping::new();
         let mut curvature = Curvature::new(self.lo.len());
@@ -832,7 +838,7 @@ impl<'a> Problem<'a> {
             it.k = self
                 .arm
                 .residual_jacobian(&it.q, &unflatten(&it.p), self.loads);
-            let Ok(next) = self.jacobian(&it) else {
+            let Ok(next) = self.jacobian(&mut it) else {
                 break;
             };
             curvature.update(&cur, &it, &jac, &next.j);
@@ -1245,7 +1251,7 @@ impl Arm {
             mut dx_dp,
         } = match linearisation {
             Some(l) => l,
-            None => problem.jacobian(&cur)?,
+            None => problem.jacobian(&mut cur)?,
         };
         let mut lu = cur.k.clone().lu();
         // The configuration-space phase, then the equilibrium of its clamped pressures (a chord
@@ -1269,7 +1275,7 @@ impl Arm {
                             j: jac,
                             dq_dp,
                             dx_dp,
-                        } = problem.jacobian(&cur)?;
+                        } = problem.jacobian(&mut cur)?;
                         lu = cur.k.clone().lu();
                         iterations = q_iterations;
                     }
@@ -1346,7 +1352,8 @@ impl Arm {
             }
             match accepted {
                 Some(it) => {
-                    let next = problem.jacobian(&it)?;
+                    let mut it = it;
+                    let next = problem.jacobian(&mut it)?;
                     curvature.update(&cur, &it, &jac, &next.j);
                     cur = it;
                     Linearisation {
