@@ -7,6 +7,7 @@
 
 use nalgebra::{DMatrix, DVector};
 use softarm::loads::{Loads, PointForce};
+use softarm::math::Vec3;
 use softarm::statics::{
     ActiveBound, Arm, BoundedOptions, BoundedSolution, BoundedTarget, BoundedTermination,
     ControlError, ForwardOptions, StaticsError,
@@ -63,9 +64,21 @@ impl Lcg {
 }
 
 fn forward(arm: &Arm, p: &[[f64; 3]], loads: &Loads) -> softarm::statics::ForwardSolution {
-    let sol = arm
-        .forward_statics(p, loads, &ForwardOptions::default())
-        .unwrap();
+    forward_from(arm, p, loads, None)
+}
+
+/// Forward statics from `start` (the straight pose when `None`), converged.
+fn forward_from(
+    arm: &Arm,
+    p: &[[f64; 3]],
+    loads: &Loads,
+    start: Option<&[[f64; 3]]>,
+) -> softarm::statics::ForwardSolution {
+    let options = ForwardOptions {
+        start: start.map(|s| s.to_vec()),
+        ..ForwardOptions::default()
+    };
+    let sol = arm.forward_statics(p, loads, &options).unwrap();
     assert!(sol.converged, "{}", sol.termination);
     sol
 }
@@ -82,21 +95,30 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
-/// The objective `½ Σ w ‖X − T‖²` of pressures p, by a cold forward solve.
-fn objective(arm: &Arm, targets: &[BoundedTarget], p: &[[f64; 3]], loads: &Loads) -> f64 {
-    let x = forward(arm, p, loads).tracked_world_m;
+/// The objective `½ Σ w ‖X − T‖²` of pressures p, by a forward solve from `start` (cold when
+/// `None`).
+fn objective(
+    arm: &Arm,
+    targets: &[BoundedTarget],
+    p: &[[f64; 3]],
+    loads: &Loads,
+    start: Option<&[[f64; 3]]>,
+) -> f64 {
+    let x = forward_from(arm, p, loads, start).tracked_world_m;
     targets
         .iter()
         .map(|t| 0.5 * t.weight * dist(x[t.module], t.point_world_m).powi(2))
         .sum()
 }
 
-/// Central differences (step 1 Pa) of the objective and of the weighted tracked points.
+/// Central differences (step 1 Pa) of the objective and of the weighted tracked points, by
+/// forward solves from `start` (cold when `None`).
 fn fd_gradient_and_jacobian(
     arm: &Arm,
     targets: &[BoundedTarget],
     p: &[[f64; 3]],
     loads: &Loads,
+    start: Option<&[[f64; 3]]>,
 ) -> (DVector<f64>, DMatrix<f64>) {
     let dim = 3 * p.len();
     let h = 1.0;
@@ -107,10 +129,11 @@ fn fd_gradient_and_jacobian(
         let mut minus = p.to_vec();
         plus[i / 3][i % 3] += h;
         minus[i / 3][i % 3] -= h;
-        g[i] = (objective(arm, targets, &plus, loads) - objective(arm, targets, &minus, loads))
+        g[i] = (objective(arm, targets, &plus, loads, start)
+            - objective(arm, targets, &minus, loads, start))
             / (2.0 * h);
-        let xp = forward(arm, &plus, loads).tracked_world_m;
-        let xm = forward(arm, &minus, loads).tracked_world_m;
+        let xp = forward_from(arm, &plus, loads, start).tracked_world_m;
+        let xm = forward_from(arm, &minus, loads, start).tracked_world_m;
         for (r, t) in targets.iter().enumerate() {
             for c in 0..3 {
                 j[(3 * r + c, i)] =
@@ -128,6 +151,20 @@ fn check_optimum(
     sol: &BoundedSolution,
     loads: &Loads,
 ) -> usize {
+    check_optimum_on(arm, targets, sol, loads, None)
+}
+
+/// [`check_optimum`] on the branch of equilibria that forward statics finds from `start` (the
+/// straight pose when `None`; the solution's own q where the pressures have more than one stable
+/// equilibrium): the equilibrium check and the central differences solve from there. The
+/// solution's equilibrium must be stable (the stiffness's symmetric part positive definite).
+fn check_optimum_on(
+    arm: &Arm,
+    targets: &[BoundedTarget],
+    sol: &BoundedSolution,
+    loads: &Loads,
+    start: Option<&[[f64; 3]]>,
+) -> usize {
     assert!(
         sol.converged,
         "{} (stationarity {:e}, {} iterations)",
@@ -143,8 +180,9 @@ fn check_optimum(
             );
         }
     }
-    // An equilibrium: cold forward statics from the pressures gives the same points to 1e-9 m.
-    let cold = forward(arm, &sol.pressures_pa, loads);
+    // An equilibrium: forward statics from the pressures gives the same points to 1e-9 m (from
+    // the straight pose unless a start is given)...
+    let cold = forward_from(arm, &sol.pressures_pa, loads, start);
     for n in 0..arm.module_count() {
         let d = dist(cold.tracked_world_m[n], sol.tracked_world_m[n]);
         assert!(d <= 1e-9, "module {n}: {d:e} m from the forward solution");
@@ -154,7 +192,15 @@ fn check_optimum(
         assert!((r - dist(sol.tracked_world_m[t.module], t.point_world_m)).abs() <= 1e-15);
     }
     // KKT by central differences: the projected gradient vanishes, active bounds push outwards.
-    let (g, j) = fd_gradient_and_jacobian(arm, targets, &sol.pressures_pa, loads);
+    // ... and a stable one.
+    let q: Vec<Vec3<f64>> = sol.q.iter().map(|q| Vec3::from(*q)).collect();
+    let k = arm.residual_jacobian(&q, &sol.pressures_pa, loads);
+    let lowest = arm.min_stiffness_eigenvalue(&k);
+    assert!(
+        lowest > 0.0,
+        "unstable: lowest stiffness eigenvalue {lowest:e}"
+    );
+    let (g, j) = fd_gradient_and_jacobian(arm, targets, &sol.pressures_pa, loads, start);
     let e = (2.0 * sol.objective_m2).sqrt();
     let mut active = 0;
     for i in 0..g.len() {
@@ -409,6 +455,146 @@ fn far_targets_are_answered_with_the_nearest_reachable_point() {
             .unwrap();
         check_optimum(&arm, &all, &sol, &loads);
     }
+}
+
+/// Targets partly or wholly out of reach on the built-in robots, among them the pose
+/// `[[0, 21, 0], [80, 10, 0]]` mm of `stiff-flop-2016` and others that used to end at the
+/// iteration limit (the Gauss–Newton model zigzagging across the minimum, two channels at one
+/// bound taking turns, slow progress along a module's elongation): every one converges to a KKT
+/// point (bounds, an equilibrium to 1e-9 m, the gradient by central differences) inside the
+/// iteration limit, and is no farther from the targets than any of 400 samples of the pressure
+/// box (its corners and a Halton sequence, `Arm::workspace`).
+#[test]
+fn far_and_partly_unreachable_targets_on_the_built_ins_converge() {
+    let loads = Loads::none();
+    let mm = |p: [f64; 3]| p.map(|v| v * 1e-3);
+    let two: Vec<[[f64; 3]; 2]> = vec![
+        [[0.0, 21.0, 0.0], [80.0, 10.0, 0.0]],
+        [[-18.0, 21.0, 18.0], [90.0, 20.0, -60.0]],
+        [[10.0, 30.0, 0.0], [40.0, 60.0, 20.0]],
+        [[-5.0, 25.0, 5.0], [-30.0, 50.0, -30.0]],
+        [[30.0, 0.0, 0.0], [-60.0, 0.0, 30.0]],
+    ];
+    let one: Vec<[f64; 3]> = vec![
+        [7.5, 20.0, 0.0],
+        [-22.5, 70.0, 15.0],
+        [22.5, 120.0, -15.0],
+        [15.0, 0.0, 30.0],
+        [0.0, 10.0, 0.0],
+        [60.0, 30.0, -60.0],
+    ];
+    let cases: Vec<(&str, Vec<Vec<BoundedTarget>>)> = vec![
+        (
+            "stiff-flop-2016",
+            two.iter()
+                .map(|t| {
+                    vec![
+                        BoundedTarget::new(0, mm(t[0])),
+                        BoundedTarget::new(1, mm(t[1])),
+                    ]
+                })
+                .collect(),
+        ),
+        (
+            "stiff-flop-module",
+            one.iter()
+                .map(|t| vec![BoundedTarget::new(0, mm(*t))])
+                .collect(),
+        ),
+    ];
+    for (name, targets) in cases {
+        let arm = arm_from(builtin_toml(name).unwrap());
+        let n = arm.module_count();
+        let options = BoundedOptions::default();
+        // The corners of the pressure box and a Halton sample of it whose equilibria the model
+        // covers.
+        let samples: Vec<Vec<[f64; 3]>> = arm
+            .workspace(400, &loads)
+            .unwrap()
+            .into_iter()
+            .map(|s| s.tracked_world_m)
+            .collect();
+        assert!(samples.len() >= 40, "{name}: {}", samples.len());
+        let mut bistable = 0;
+        for t in targets {
+            let sol = arm.bounded_inverse_statics(&t, &loads, &options).unwrap();
+            let at = t.iter().map(|t| t.point_world_m).collect::<Vec<_>>();
+            assert!(
+                sol.iterations < options.max_iterations,
+                "{name} {at:?}: {} after {} iterations",
+                sol.termination,
+                sol.iterations
+            );
+            if sol.termination == BoundedTermination::Exact {
+                continue;
+            }
+            // Where the cold forward solve finds another equilibrium of the same pressures (an arm
+            // bent near a fold), the optimum is checked on its own branch.
+            let cold = forward(&arm, &sol.pressures_pa, &loads);
+            let same =
+                (0..n).all(|m| dist(cold.tracked_world_m[m], sol.tracked_world_m[m]) <= 1e-9);
+            if !same {
+                bistable += 1;
+            }
+            check_optimum_on(&arm, &t, &sol, &loads, (!same).then_some(&sol.q[..]));
+            let f = sol.objective_m2;
+            for x in &samples {
+                let sample: f64 = t
+                    .iter()
+                    .map(|t| 0.5 * t.weight * dist(x[t.module], t.point_world_m).powi(2))
+                    .sum();
+                assert!(
+                    f <= sample + 1e-15,
+                    "{name} {at:?}: {f:e} > sample {sample:e}"
+                );
+            }
+        }
+        // Most answers are the equilibrium forward statics finds from the straight pose.
+        assert!(
+            bistable <= 2,
+            "{name}: {bistable} answers on another branch"
+        );
+    }
+}
+
+/// A target whose nearest point lies where module 2, bent by pressures at the upper bound,
+/// reaches a fold of its equilibria: beyond it the branch continues unstable (and the arm jumps
+/// to a second stable equilibrium 2 cm away, the one forward statics finds from the straight
+/// pose). The answer is a stable equilibrium of its pressures within the bounds (it used to be an
+/// unstable one, lowest stiffness eigenvalue −1.13 N/m), converged.
+#[test]
+fn the_answer_is_a_stable_equilibrium_also_next_to_a_fold() {
+    let arm = arm_from(builtin_toml("stiff-flop-2016").unwrap());
+    let loads = Loads::none();
+    let targets = [
+        BoundedTarget::new(0, [0.018, 0.021, 0.006]),
+        BoundedTarget::new(1, [0.03, 0.1, 0.06]),
+    ];
+    let sol = arm
+        .bounded_inverse_statics(&targets, &loads, &BoundedOptions::default())
+        .unwrap();
+    assert!(sol.converged, "{}", sol.termination);
+    let q: Vec<Vec3<f64>> = sol.q.iter().map(|q| Vec3::from(*q)).collect();
+    for (n, m) in arm.robot().modules().iter().enumerate() {
+        for k in 0..3 {
+            let p = sol.pressures_pa[n][k];
+            assert!(p >= m.min_pressure_pa() && p <= m.max_pressure_pa());
+        }
+    }
+    // An equilibrium of its pressures (the residual within forward statics' tolerance)...
+    let r = arm.residual(&q, &sol.pressures_pa, &loads).amax();
+    assert!(r <= 1e-11, "residual {r:e} N");
+    let warm = forward_from(&arm, &sol.pressures_pa, &loads, Some(&sol.q));
+    for n in 0..2 {
+        assert!(dist(warm.tracked_world_m[n], sol.tracked_world_m[n]) <= 1e-9);
+    }
+    // ... and a stable one.
+    let k = arm.residual_jacobian(&q, &sol.pressures_pa, &loads);
+    assert!(arm.min_stiffness_eigenvalue(&k) > 0.0);
+    // The pressures have a second stable equilibrium, far away.
+    let cold = forward(&arm, &sol.pressures_pa, &loads);
+    assert!(cold.stable());
+    assert!(dist(cold.tracked_world_m[1], sol.tracked_world_m[1]) > 1e-3);
 }
 
 #[test]

@@ -643,14 +643,33 @@ impl<'a> Problem<'a> {
         })
     }
 
-    /// Jacobian of the residual vector with respect to p at an iterate, and `dQ/dp` there (the
-    /// predictor of the next trial's equilibrium).
-    fn jacobian(&self, it: &mut Iterate) -> Result<Linearisation, ControlError> {
+    /// The stiffness K of an iterate, formed if it is not yet.
+    fn form_stiffness(&self, it: &mut Iterate) {
         if it.k.nrows() == 0 {
             it.k = self
                 .arm
                 .residual_jacobian(&it.q, &unflatten(&it.p), self.loads);
         }
+    }
+
+    /// Forms the iterate's stiffness K and tells whether its equilibrium is stable: the
+    /// symmetric part of K positive definite (the test of forward statics' `stable`; definiteness
+    /// does not depend on the coordinates). The equilibria of given pressures are not unique —
+    /// past a fold of the equilibrium surface (a module bent far by pressures near the upper
+    /// bound) an unstable branch continues the stable one, and both the configuration-space
+    /// steps (`p(Q)` exists for every Q) and the chord method's continuation follow it there. An
+    /// arm cannot be held in an unstable equilibrium (forward statics from rest finds another,
+    /// centimetres away), so such trials are rejected like failed solves.
+    fn stiffen(&self, it: &mut Iterate) -> bool {
+        self.form_stiffness(it);
+        let symmetric = (&it.k + it.k.transpose()) * 0.5;
+        symmetric.cholesky().is_some()
+    }
+
+    /// Jacobian of the residual vector with respect to p at an iterate, and `dQ/dp` there (the
+    /// predictor of the next trial's equilibrium).
+    fn jacobian(&self, it: &mut Iterate) -> Result<Linearisation, ControlError> {
+        self.form_stiffness(it);
         let jac = self.arm.jacobians_with_stiffness(&it.q, it.k.clone(), 0)?;
         Ok(Linearisation {
             j: self.residual_jacobian(&jac.dx_dp),
@@ -821,8 +840,8 @@ impl<'a> Problem<'a> {
                 // tolerance.
                 let hold = tolerance.max(CONFIGURATION_HOLD_FRACTION * (&trial - &clamped).amax());
                 let dq = &dq_dp * (&trial - &cur.p);
-                if let Some(it) = self.hold_at_bounds(&cur.q, &dq, &dq_dp, held, hold) {
-                    if it.0.f < cur.f {
+                if let Some(mut it) = self.hold_at_bounds(&cur.q, &dq, &dq_dp, held, hold) {
+                    if it.0.f < cur.f && self.stiffen(&mut it.0) {
                         let taken = reduced.predicted_decrease_of(&(&trial - &clamped), &moving);
                         damping.accepted((cur.f - it.0.f) / taken);
                         accepted = Some(it);
@@ -835,9 +854,6 @@ impl<'a> Problem<'a> {
                 break;
             };
             held_at = held;
-            it.k = self
-                .arm
-                .residual_jacobian(&it.q, &unflatten(&it.p), self.loads);
             let Ok(next) = self.jacobian(&mut it) else {
                 break;
             };
@@ -1216,12 +1232,14 @@ impl Arm {
                     let lu = problem.arm.residual_jacobian(q, &unflatten(&p), loads).lu();
                     problem.evaluate_chord(&p, q.clone(), &lu)
                 });
-            if let Some(it) = chord
+            if let Some(mut it) = chord
                 .or_else(|| problem.evaluate(p.clone(), q.as_deref()))
                 .or_else(|| problem.evaluate(p, None))
             {
-                current = Some(it);
-                break;
+                if problem.stiffen(&mut it) {
+                    current = Some(it);
+                    break;
+                }
             }
         }
         let Some(mut cur) = current else {
@@ -1268,8 +1286,8 @@ impl Arm {
                 let solved = problem
                     .evaluate_chord(&p, q_it.q.clone(), &q_lu)
                     .or_else(|| problem.evaluate(p, Some(&q_it.q)));
-                if let Some(it) = solved {
-                    if it.f < cur.f {
+                if let Some(mut it) = solved {
+                    if it.f < cur.f && problem.stiffen(&mut it) {
                         cur = it;
                         Linearisation {
                             j: jac,
@@ -1333,8 +1351,8 @@ impl Arm {
                         .or_else(|| problem.evaluate(trial, Some(&cur.q))),
                     None => problem.evaluate(trial, Some(&cur.q)),
                 };
-                if let Some(it) = evaluated {
-                    if it.f < cur.f {
+                if let Some(mut it) = evaluated {
+                    if it.f < cur.f && problem.stiffen(&mut it) {
                         let taken = reduced.predicted_decrease_of(&(&it.p - &cur.p), &moving);
                         damping.accepted((cur.f - it.f) / taken);
                         accepted = Some(it);
