@@ -855,8 +855,10 @@ fn jacobian_input_errors() {
 // ----------------------------------------------------------------------------------------- paths
 
 /// Tracks the tracked points of forward statics under `pressures(s)` (some outside the box) with
-/// a step limit; checks the limit, the bounds, convergence, and a zero error (≤ 1e-9 m) at every
-/// step whose generating pressures are within the bounds and within reach of the step limit.
+/// a step limit; checks the limit, the bounds, convergence, a zero error (≤ 1e-9 m) at every
+/// step whose generating pressures are within the bounds and within reach of the step limit,
+/// and at every other step the optimum ([`check_optimum`]: an equilibrium, stable, KKT by
+/// central differences, with the bounds narrowed by the step limit).
 fn check_path(arm: &Arm, pressures: &[Vec<[f64; 3]>], max_step_pa: f64) -> usize {
     let loads = Loads::none();
     let pmax = arm.robot().modules()[0].max_pressure_pa();
@@ -899,6 +901,9 @@ fn check_path(arm: &Arm, pressures: &[Vec<[f64; 3]>], max_step_pa: f64) -> usize
                 .all(|p| *p >= 0.0 && *p <= pmax);
         if inside && prev_inside {
             assert!(err <= 1e-9, "step {s}: reachable, error {err:e} m");
+        }
+        if sol.termination != BoundedTermination::Exact {
+            check_optimum(arm, &path[s], sol, &loads);
         }
         // Clearly outside the box (by 1 kPa): the pose itself is out of reach (the pressures
         // holding a pose are unique).
@@ -947,6 +952,8 @@ fn line(n: usize, from: f64, to: f64, steps: usize) -> Vec<Vec<[f64; 3]>> {
 #[test]
 fn tracking_a_circle_and_a_line_through_unreachable_space_closed_arm() {
     let arm = closed_arm(2);
+    // The loop of the path benchmark (every step out of reach), in 40 steps.
+    assert!(check_path(&arm, &circle(2, 8e3, 10e3, 40), 5e3) >= 20);
     assert!(check_path(&arm, &circle(2, 8e3, 11e3, 16), 9e3) >= 3);
     let pmax = arm.robot().modules()[0].max_pressure_pa();
     assert!(check_path(&arm, &line(2, 0.6 * pmax, 1.3 * pmax, 8), 12e3) >= 3);
@@ -1031,4 +1038,47 @@ fn the_configuration_space_phase_finds_the_pressure_space_optimum() {
         }
         assert!(compared >= 3, "only {compared} poses compared");
     }
+}
+
+// ------------------------------------------------------------------------------------ validation
+
+/// `validate` on the real NoLoad trials of one module: the bounded inverse's pressure errors are
+/// reported next to the exact inverse's, and they are the errors of pressures a controller can
+/// send — recomputed here from the bounded inverse of each trial's measured tracked point, whose
+/// pressures lie within the bounds — and are smaller than the exact inverse's (which asks for
+/// negative pressures on idle channels): 7.21 kPa against 15.70 kPa on average.
+#[test]
+fn validation_reports_the_bounded_inverse_next_to_the_exact_one() {
+    let text = include_str!("../../../examples/stiff-flop-noload-dataset.csv");
+    let data = softarm::dataset::DataSet::from_csv_reader(text.as_bytes(), "noload").unwrap();
+    let arm = arm_from(builtin_toml("stiff-flop-module").unwrap());
+    let report = softarm::validation::validate(&arm, &data).unwrap();
+    let all = &report.all[0];
+    assert_eq!(all.trials, 9);
+    assert!(
+        all.bounded_pressure_mae_kpa < 0.6 * all.pressure_mae_kpa,
+        "bounded {} kPa, exact {} kPa",
+        all.bounded_pressure_mae_kpa,
+        all.pressure_mae_kpa
+    );
+    assert!((all.bounded_pressure_mae_kpa - 7.2121).abs() < 1e-3);
+    assert!((all.pressure_mae_kpa - 15.7018).abs() < 1e-3);
+    let pmax = arm.robot().modules()[0].max_pressure_pa();
+    let (mut sum, mut max, mut count) = (0.0, 0.0_f64, 0);
+    for trial in &data.rows {
+        let targets = all_targets(&trial.positions_world_m());
+        let sol = arm
+            .bounded_inverse_statics(&targets, &Loads::none(), &BoundedOptions::default())
+            .unwrap();
+        assert!(sol.converged, "{}: {}", trial.id, sol.termination);
+        for (p, m) in sol.pressures_pa[0].iter().zip(trial.pressures_pa()[0]) {
+            assert!((0.0..=pmax).contains(p), "{}: {p} Pa", trial.id);
+            let e = (p - m).abs() / 1e3;
+            sum += e;
+            max = max.max(e);
+            count += 1;
+        }
+    }
+    assert!((sum / count as f64 - all.bounded_pressure_mae_kpa).abs() <= 1e-9);
+    assert!((max - all.bounded_pressure_max_kpa).abs() <= 1e-9);
 }
