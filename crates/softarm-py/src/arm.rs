@@ -670,7 +670,7 @@ impl PyArm {
     /// q, converged, termination, ok, errors). Raises ValueError with the library's message
     /// for bad input (a bad shape, a non-finite number, weights ≤ 0, a module out of range,
     /// ...).
-    #[pyo3(signature = (targets, units = "m", loads = None, modules = None, weights = None, reference = None, regularization = 0.0, start = None, max_step = None, max_iterations = 100, tolerance = 1e-8, on_error = "raise"))]
+    #[pyo3(signature = (targets, units = "m", loads = None, modules = None, weights = None, reference = None, regularization = 0.0, start = None, max_step = None, max_iterations = 200, tolerance = 1e-8, on_error = "raise"))]
     #[allow(clippy::too_many_arguments)]
     fn inverse_statics_bounded(
         &self,
@@ -747,7 +747,7 @@ impl PyArm {
     /// max_step: largest pressure change per step (Pa), default none.
     ///
     /// Returns a BoundedResult with the steps as its pose axis. Raises ValueError for bad input.
-    #[pyo3(signature = (path, units = "m", loads = None, max_step = None, max_iterations = 100, tolerance = 1e-8))]
+    #[pyo3(signature = (path, units = "m", loads = None, max_step = None, max_iterations = 200, tolerance = 1e-8))]
     #[allow(clippy::too_many_arguments)]
     fn track(
         &self,

@@ -328,7 +328,7 @@ class Arm:
         regularization: float = 0.0,
         start: Optional[ArrayLike] = None,
         max_step: Optional[float] = None,
-        max_iterations: int = 100,
+        max_iterations: int = 200,
         tolerance: float = 1e-8,
         on_error: OnError = "raise",
     ) -> BoundedResult:
@@ -345,7 +345,7 @@ class Arm:
         units: Units = "m",
         loads: Optional[Loads] = None,
         max_step: Optional[float] = None,
-        max_iterations: int = 100,
+        max_iterations: int = 200,
         tolerance: float = 1e-8,
     ) -> BoundedResult:
         """Bounded inverse along a path (n_steps, n_modules, 3), warm-started step to step.
