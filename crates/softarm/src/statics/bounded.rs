@@ -26,11 +26,18 @@
 //!   [`equilibrium_jacobians`](crate::statics::Arm::equilibrium_jacobians)); the gradient is
 //!   `g = Jᵀe`. At each iterate the active set is the channels at a bound whose gradient points out
 //!   of the box (`g_i > 0` at `lo`, `g_i < 0` at `hi`); the step solves
-//!   `(J_Fᵀ J_F + λ D_F) δ_F = −g_F` on the free channels, is projected onto the box, and is
-//!   accepted only if f decreases (every trial is an equilibrium solved to the tolerance of forward
-//!   statics, so every accepted iterate is an equilibrium). As λ grows the projected
-//!   step tends to a short projected-gradient step, which decreases f whenever the iterate is not
-//!   stationary; so the iteration stops only at a point where no descent is possible.
+//!   `(H_F + λ D_F) δ_F = −g_F` on the free channels — those of them at a bound that the step
+//!   would push outwards held too, and the step recomputed, so that it is the model's step on the
+//!   face of the box the iterate is on (`refined_step`) — is projected onto the box, and is
+//!   accepted only if f decreases and the trial's equilibrium is stable (every trial is an
+//!   equilibrium solved to the tolerance of forward statics, so every accepted iterate is a
+//!   stable equilibrium). `H` is the Gauss–Newton `JᵀJ` plus, where that stays positive
+//!   definite, a secant estimate of the second-order term `Σ e_i ∇²e_i` (`Curvature`; it matters
+//!   for targets out of reach, where the residual stays large and Gauss–Newton alone converges
+//!   slowly), and λ follows the gain ratio of the accepted steps (`Damping`). As λ grows the
+//!   projected step tends to a short projected-gradient step, which decreases f whenever the
+//!   iterate is not stationary; so the iteration stops only at a point where no descent is
+//!   possible.
 //! * **Cost.** A trial's equilibrium starts from the first-order prediction
 //!   `Q + (dQ/dp) δp` (the Jacobian's own `dQ/dp`) and is solved by the chord method with the
 //!   current iterate's factorised `K`: residual evaluations only, the stiffness refactorised only
@@ -38,7 +45,11 @@
 //!   (forward statics with its line search) is the fallback. The first iterate starts from the
 //!   exact inverse's configuration, and a rejected step is retried with a damping of at least
 //!   1e-2 of the diagonal (below that the step barely changes). A warm start's equilibrium (a
-//!   path's previous configuration) is solved by the chord method with the stiffness there.
+//!   caller's previous configuration) is solved by the chord method with the stiffness there;
+//!   along a path ([`Arm::track_path`]) each step starts from the previous step's final iterate
+//!   itself — an equilibrium within this step's bounds whose stiffness and `dX/dp` do not depend
+//!   on the targets — so a step costs only its own iterations (two to four along the benchmark's
+//!   loop out of reach).
 //! * **Configuration-space phase** (before the loop above, when no warm-start configuration is
 //!   given). With Q free, the pressures of an equilibrium are explicit, `p(Q) = A(Q)⁻¹ b(Q)`
 //!   (inverse statics: one 3×3 solve per module), and `dp/dQ = A⁻¹ K` (differentiating
@@ -64,6 +75,15 @@
 //!
 //! The result is a local optimum; for targets outside the workspace it is the nearest reachable
 //! point (in the weighted sense), reported with its residual, not an error.
+//!
+//! # Limits
+//! * Pressures can have more than one stable equilibrium (an arm bent far, near a fold of its
+//!   equilibria): the result is the one the iteration followed, continuously from its start; a
+//!   forward solve from the straight pose may find the other.
+//! * The model's domain (MODEL.md §7: e.g. how far a braid can extend) is not a constraint of
+//!   the problem: trials outside it are rejected like failed solves. Where the nearest point lies
+//!   on its boundary (targets far above the arm on `stiff-flop-2016`), the iteration ends next
+//!   to it, stationary only to the precision of the last accepted steps.
 
 use super::{Arm, ForwardOptions, StaticsError, FEASIBILITY_SLACK};
 use crate::loads::{ArmFrames, Loads};
@@ -199,7 +219,9 @@ pub struct BoundedOptions {
     pub start_q: Option<Vec<[f64; 3]>>,
     /// Largest change of any channel pressure from `start_pa` \[Pa\] (needs `start_pa`).
     pub max_step_pa: Option<f64>,
-    /// Iteration limit of the Levenberg–Marquardt loop.
+    /// Iteration limit of the Levenberg–Marquardt loop (default 200; the configuration-space
+    /// phase takes at most half of it). Targets far out of reach on the built-in robots take up
+    /// to about 100.
     pub max_iterations: usize,
     /// Stationarity tolerance (the angle test in the module docs).
     pub tolerance: f64,
