@@ -7,7 +7,7 @@
 //! | `bounded/chord_2_free`, `bounded/chord_2_active` — the same on `stiff-flop-2016` | ≤ 100 µs, ≤ 1 ms |
 //! | `jacobian/closed_2` — `dX/dp` and `dX/dF` at a given equilibrium | — |
 //! | `track/closed_2_1000_steps_reachable` — a 1,000-step loop of targets within reach | ≤ 50 ms |
-//! | `track/closed_2_1000_steps_out_of_reach` — a loop whose every step is out of reach | — |
+//! | `track/closed_2_1000_steps_out_of_reach` — a loop whose every step is out of reach | ≤ 50 ms |
 //! | `workspace/closed_2_100000` — 100,000 pressure samples → equilibria (rayon) | ≤ 2 s |
 //!
 //! Run: `cargo bench -p softarm --bench bounded -- --warm-up-time 1 --measurement-time 3`.

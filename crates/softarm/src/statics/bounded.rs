@@ -48,7 +48,7 @@
 //!   caller's previous configuration) is solved by the chord method with the stiffness there;
 //!   along a path ([`Arm::track_path`]) each step starts from the previous step's final iterate
 //!   itself — an equilibrium within this step's bounds whose stiffness and `dX/dp` do not depend
-//!   on the targets — so a step costs only its own iterations (two to four along the benchmark's
+//!   on the targets — so a step costs only its own iterations (three or four along the benchmark's
 //!   loop out of reach).
 //! * **Configuration-space phase** (before the loop above, when no warm-start configuration is
 //!   given). With Q free, the pressures of an equilibrium are explicit, `p(Q) = A(Q)⁻¹ b(Q)`
