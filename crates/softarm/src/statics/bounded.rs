@@ -336,9 +336,9 @@ const MAX_DAMPING: f64 = 1e12;
 /// `λ ← λ · max(⅓, 1 − (2ρ − 1)³)`): a step whose decrease the model predicts well (ρ ≈ 1)
 /// lowers λ by up to 3×, one it overestimates raises it (ρ < ½). With targets out of reach the
 /// residual is large and the Gauss–Newton model misses the curvature `Σ e_i ∇²e_i`; a rule that
-/// lowers λ after every accepted step (the factor 27 used before) then overshoots the
-/// minimum each time and zigzags across it with a contraction close to 1, which is what took
-/// some far targets past the iteration limit. The gain ratio keeps λ where the damped model
+/// lowers λ by a fixed factor after every accepted step then overshoots the minimum each time
+/// and zigzags across it with a contraction close to 1 (far targets on `stiff-flop-2016` ran into
+/// the iteration limit so). The gain ratio keeps λ where the damped model
 /// matches the objective, so the steps stop overshooting.
 struct Damping {
     lambda: f64,
