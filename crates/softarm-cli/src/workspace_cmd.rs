@@ -17,7 +17,8 @@ pub const WORKSPACE_HELP: &str = "\
 Output CSV: sample,module,p1_kpa,p2_kpa,p3_kpa,x_mm,y_mm,z_mm
   one row per (sample, module): the pressures (the corners of the pressure box first, then a
   Halton sequence over it) and the tracked point of the equilibrium they produce [mm], world
-  frame. Samples whose forward statics does not converge are left out (counted on stderr).
+  frame. Samples whose forward statics does not converge to a stable equilibrium are left out
+  (counted on stderr).
   `softarm plot workspace --robot R --workspace WS.csv --out FIG.svg` draws it.";
 
 /// `FX,FY,FZ` \[N\].
@@ -75,6 +76,9 @@ pub fn run(
         }
     }
     write_whole(output, &text)?;
-    diag!("{} of {samples} samples converged", points.len());
+    diag!(
+        "{} of {samples} samples converged to a stable equilibrium",
+        points.len()
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -462,8 +462,9 @@ fn far_targets_are_answered_with_the_nearest_reachable_point() {
 /// iteration limit (the Gauss–Newton model zigzagging across the minimum, two channels at one
 /// bound taking turns, slow progress along a module's elongation): every one converges to a KKT
 /// point (bounds, an equilibrium to 1e-9 m, the gradient by central differences) inside the
-/// iteration limit, and is no farther from the targets than any of 400 samples of the pressure
-/// box (its corners and a Halton sequence, `Arm::workspace`).
+/// iteration limit, and is no farther from the targets than any sample of the workspace (400
+/// points of the pressure box, its corners and a Halton sequence, `Arm::workspace`; on
+/// `stiff-flop-2016` most of them lie outside the model's domain).
 #[test]
 fn far_and_partly_unreachable_targets_on_the_built_ins_converge() {
     let loads = Loads::none();
@@ -514,7 +515,7 @@ fn far_and_partly_unreachable_targets_on_the_built_ins_converge() {
             .into_iter()
             .map(|s| s.tracked_world_m)
             .collect();
-        assert!(samples.len() >= 40, "{name}: {}", samples.len());
+        assert!(samples.len() >= 30, "{name}: {}", samples.len());
         let mut bistable = 0;
         for t in targets {
             let sol = arm.bounded_inverse_statics(&t, &loads, &options).unwrap();
@@ -1081,4 +1082,34 @@ fn validation_reports_the_bounded_inverse_next_to_the_exact_one() {
     }
     assert!((sum / count as f64 - all.bounded_pressure_mae_kpa).abs() <= 1e-9);
     assert!((max - all.bounded_pressure_max_kpa).abs() <= 1e-9);
+}
+
+// ------------------------------------------------------------------------------------- workspace
+
+/// The workspace keeps only the samples whose forward statics from the straight pose converges
+/// to a stable equilibrium: recomputed here for every sample kept, and some of `stiff-flop-2016`'s
+/// pressure box is left out (outside the model's domain, or unstable).
+#[test]
+fn workspace_samples_are_stable_equilibria_within_the_bounds() {
+    let loads = Loads::none();
+    let arm = arm_from(builtin_toml("stiff-flop-2016").unwrap());
+    let samples = arm.workspace(80, &loads).unwrap();
+    assert!(
+        !samples.is_empty() && samples.len() < 80,
+        "{}",
+        samples.len()
+    );
+    let pmax = arm.robot().modules()[0].max_pressure_pa();
+    for s in &samples {
+        assert!(s
+            .pressures_pa
+            .iter()
+            .flatten()
+            .all(|p| (0.0..=pmax).contains(p)));
+        let sol = arm
+            .forward_statics(&s.pressures_pa, &loads, &ForwardOptions::default())
+            .unwrap();
+        assert!(sol.stable());
+        assert_eq!(sol.tracked_world_m, s.tracked_world_m);
+    }
 }

@@ -34,7 +34,8 @@ impl Arm {
     /// a Halton sequence over the box of every channel's `[min_pressure, max_pressure]` (the
     /// corners of the box first: `2^(3N)` of them when `samples` allows, so the extremes of the
     /// workspace are in it), each solved by forward statics from the straight pose, in parallel.
-    /// Pressures whose forward statics does not converge are left out.
+    /// Pressures whose forward statics does not converge, or converges to an unstable equilibrium
+    /// (one an arm cannot be held in: it would settle elsewhere), are left out.
     ///
     /// # Errors
     /// Invalid loads, or an arm of more than 8 modules (the Halton bases run out).
@@ -78,7 +79,7 @@ impl Arm {
                 })
                 .collect();
             let sol = self.forward_statics(&pressures, loads, &options).ok()?;
-            sol.converged.then_some(WorkspaceSample {
+            sol.stable().then_some(WorkspaceSample {
                 pressures_pa: pressures,
                 tracked_world_m: sol.tracked_world_m,
             })
