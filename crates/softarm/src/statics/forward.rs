@@ -10,8 +10,7 @@ use crate::loads::{load_stiffness_blocks, ArmFrames, Loads};
 use crate::math::Vec3;
 use crate::module_index::ModuleIndex;
 use crate::robot::CHANNELS;
-use nalgebra::{DMatrix, DVector, SVector};
-use num_dual::{hessian, Dual2SVec64};
+use nalgebra::{DMatrix, DVector};
 
 /// Why the forward solver stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -88,6 +87,23 @@ pub struct ForwardSolution {
     /// Smallest eigenvalue of the (symmetrised) stiffness in channel-length coordinates \[N/m\];
     /// negative = unstable equilibrium.
     pub min_eigenvalue: f64,
+    /// For [`Termination::DomainBoundary`] and [`Termination::LineSearchFailed`]: the condition of
+    /// the model's domain (MODEL.md §7) that the last refused step violated, with its module and
+    /// value (e.g. `θ` reaching the full turn 2π, `κ·r_So` the fold limit, `λ2²` the braid's
+    /// extension); `None` otherwise. Serialised as its message.
+    #[serde(serialize_with = "serialize_domain_limit")]
+    pub domain_limit: Option<DomainError>,
+}
+
+/// [`ForwardSolution::domain_limit`] as its message (or null).
+fn serialize_domain_limit<S: serde::Serializer>(
+    limit: &Option<DomainError>,
+    serializer: S,
+) -> Result<S::Ok, S::Error> {
+    match limit {
+        Some(e) => serializer.serialize_some(&e.to_string()),
+        None => serializer.serialize_none(),
+    }
 }
 
 impl ForwardSolution {
@@ -128,6 +144,25 @@ impl ForwardSolution {
     pub fn stable(&self) -> bool {
         self.converged && self.min_eigenvalue > 0.0
     }
+
+    /// Why the solver stopped, in words: the termination and, when the domain held the iterates,
+    /// the violated condition ([`domain_limit`](Self::domain_limit)).
+    pub fn stop_reason(&self) -> String {
+        match &self.domain_limit {
+            Some(limit) if !self.converged => format!("{} ({limit})", self.termination),
+            _ => self.termination.to_string(),
+        }
+    }
+}
+
+/// Where a [`newton`](Arm::newton) run stopped: the last iterate, its residual and stiffness.
+struct Newton {
+    qs: Vec<Vec3<f64>>,
+    r: DVector<f64>,
+    k: ChainMatrix<3>,
+    iterations: usize,
+    termination: Termination,
+    domain_limit: Option<DomainError>,
 }
 
 impl Arm {
@@ -159,7 +194,8 @@ impl Arm {
     }
 
     /// Jacobian of the residual: the Hessian of Π minus `∂Q_M/∂Q` (3N × 3N). The elastic and gas
-    /// blocks are AD Hessians per module; the load part is [`crate::loads::load_stiffness`].
+    /// blocks are per-module Hessians (`module_hessian`: the f64 expansion of the energy, held
+    /// equal to AD of the definition by a test); the load part is [`crate::loads::load_stiffness`].
     pub fn residual_jacobian(
         &self,
         qs: &[Vec3<f64>],
@@ -180,13 +216,7 @@ impl Arm {
     ) -> ChainMatrix<3> {
         let loads = load_stiffness_blocks(&self.robot, qs, loads);
         let diagonal = (0..qs.len())
-            .map(|n| {
-                let (_, _, h) = hessian(
-                    |q: SVector<Dual2SVec64<3>, 3>| self.module_potential(n, &q, &pressures_pa[n]),
-                    &qs[n],
-                );
-                h - loads.diagonal[n]
-            })
+            .map(|n| self.module_hessian(n, &qs[n], &pressures_pa[n]) - loads.diagonal[n])
             .collect();
         ChainMatrix {
             diagonal,
@@ -324,6 +354,186 @@ impl Arm {
         }
     }
 
+    /// Damped Newton from `qs` (in the domain) with its residual and stiffness `first`: the
+    /// backtracking line search on [`merit`](Self::merit), halving while the domain guard
+    /// refuses the trial pose.
+    fn newton(
+        &self,
+        mut qs: Vec<Vec3<f64>>,
+        first: (DVector<f64>, ChainMatrix<3>),
+        pressures_pa: &[[f64; CHANNELS]],
+        loads: &Loads,
+        tol: f64,
+        max_iterations: usize,
+    ) -> Newton {
+        let (mut r, k0) = first;
+        let mut next_k = Some(k0);
+        let mut iterations = 0;
+        let mut termination = Termination::MaxIterations;
+        let mut last_k = None;
+        // Consecutive steps cut short by the domain guard (see Termination::DomainBoundary).
+        let mut held_at_boundary = 0;
+        // The domain condition of the last step the guard refused (reported on failure).
+        let mut domain_limit = None;
+        while iterations < max_iterations {
+            let k = match next_k.take() {
+                Some(k) => k,
+                None => self.chain_jacobian(&qs, pressures_pa, loads),
+            };
+            let norm0 = r.amax();
+            if norm0 <= tol {
+                termination = Termination::Converged;
+                last_k = Some(k);
+                break;
+            }
+            iterations += 1;
+            // The Jacobian is consumed by its factorisation; the rare failure paths below
+            // recompute it at the same iterate for the eigenvalue report.
+            let Some(step) = Self::newton_step(&k, &r) else {
+                termination = Termination::SingularJacobian;
+                break;
+            };
+            // Backtracking: stay in the domain, then require a decrease of |r|.
+            let mut alpha = 1.0;
+            let mut accepted = None;
+            let mut domain_cut = false;
+            domain_limit = None;
+            for _ in 0..60 {
+                let trial: Vec<Vec3<f64>> = qs
+                    .iter()
+                    .enumerate()
+                    .map(|(n, q)| q + step.fixed_rows::<3>(3 * n) * alpha)
+                    .collect();
+                match self.check_pose(&trial) {
+                    Ok(()) => {
+                        let rt = self.residual(&trial, pressures_pa, loads);
+                        if self.merit(&rt) <= (1.0 - 1e-4 * alpha) * self.merit(&r)
+                            || rt.amax() <= tol
+                        {
+                            accepted = Some((trial, rt));
+                            break;
+                        }
+                    }
+                    Err(e) => {
+                        domain_cut = true;
+                        domain_limit = Some(e);
+                    }
+                }
+                alpha *= 0.5;
+            }
+            match accepted {
+                Some((trial, rt)) => {
+                    qs = trial;
+                    r = rt;
+                }
+                None => {
+                    termination = Termination::LineSearchFailed;
+                    break;
+                }
+            }
+            held_at_boundary = if domain_cut && alpha < 0.1 {
+                held_at_boundary + 1
+            } else {
+                0
+            };
+            if held_at_boundary >= 8 {
+                termination = Termination::DomainBoundary;
+                break;
+            }
+        }
+        let k = match last_k {
+            Some(k) => k,
+            None => self.chain_jacobian(&qs, pressures_pa, loads),
+        };
+        if termination == Termination::MaxIterations && r.amax() <= tol {
+            termination = Termination::Converged;
+        }
+        Newton {
+            qs,
+            r,
+            k,
+            iterations,
+            termination,
+            domain_limit,
+        }
+    }
+
+    /// Continuation from the straight pose along the pressures `t·p`, `t` from 0 to 1: each
+    /// step predicted by the tangent `dQ/dt = K⁻¹ A p` at the last equilibrium and corrected by
+    /// [`newton`](Self::newton); a failed step is halved (down to 1/64 of the range), a
+    /// converged one lets the next grow. Stops at the first `t` the branch cannot pass: then the
+    /// result carries the domain condition that held the last correction.
+    fn continuation(
+        &self,
+        pressures_pa: &[[f64; CHANNELS]],
+        loads: &Loads,
+        tol: f64,
+        max_iterations: usize,
+    ) -> Newton {
+        let scaled = |t: f64| -> Vec<[f64; CHANNELS]> {
+            pressures_pa.iter().map(|p| p.map(|x| x * t)).collect()
+        };
+        let rest = self.rest_pose();
+        let zero = scaled(0.0);
+        let first = (
+            self.residual(&rest, &zero, loads),
+            self.chain_jacobian(&rest, &zero, loads),
+        );
+        let mut at = self.newton(rest, first, &zero, loads, tol, max_iterations);
+        if at.termination != Termination::Converged {
+            return at;
+        }
+        let mut iterations = at.iterations;
+        let (mut t, mut h) = (0.0f64, 0.25f64);
+        let mut steps = 0;
+        let mut domain_limit = None;
+        while t < 1.0 && steps < 64 {
+            steps += 1;
+            let next = (t + h).min(1.0);
+            let p_next = scaled(next);
+            // Tangent predictor: K dQ = A Δp (the residual is b(Q) − A(Q) p).
+            let mut push = DVector::zeros(3 * at.qs.len());
+            for (n, q) in at.qs.iter().enumerate() {
+                let dp = Vec3::from(pressures_pa[n]) * (next - t);
+                push.fixed_rows_mut::<3>(3 * n)
+                    .copy_from(&(self.pressure_matrix(n, q) * dp));
+            }
+            let predicted = Self::newton_step(&at.k, &(-push))
+                .map(|dq| {
+                    at.qs
+                        .iter()
+                        .enumerate()
+                        .map(|(n, q)| q + dq.fixed_rows::<3>(3 * n))
+                        .collect::<Vec<_>>()
+                })
+                .filter(|qs| self.check_pose(qs).is_ok())
+                .unwrap_or_else(|| at.qs.clone());
+            let first = (
+                self.residual(&predicted, &p_next, loads),
+                self.chain_jacobian(&predicted, &p_next, loads),
+            );
+            let step = self.newton(predicted, first, &p_next, loads, tol, max_iterations);
+            iterations += step.iterations;
+            if step.termination == Termination::Converged {
+                at = step;
+                t = next;
+                h *= 2.0;
+            } else {
+                domain_limit = step.domain_limit.or(domain_limit);
+                h *= 0.5;
+                if h < 1.0 / 64.0 {
+                    break;
+                }
+            }
+        }
+        if t < 1.0 {
+            at.termination = Termination::DomainBoundary;
+            at.domain_limit = domain_limit;
+        }
+        at.iterations = iterations;
+        at
+    }
+
     /// Forward statics: the equilibrium pose under channel pressures \[Pa\] (one triple per module),
     /// gravity, tip bodies and `loads`.
     pub fn forward_statics(
@@ -383,7 +593,7 @@ impl Arm {
                 ));
             }
         }
-        let mut qs: Vec<Vec3<f64>> = match &options.start {
+        let qs: Vec<Vec3<f64>> = match &options.start {
             Some(s) => {
                 if s.len() != nmod {
                     return Err(StaticsError::ModuleCount {
@@ -416,84 +626,39 @@ impl Arm {
         // Jacobian are linear in p and precomputed.
         let from_rest =
             options.start.is_none() && loads.forces.is_empty() && loads.moments.is_empty();
-        let (mut r, mut rest_k) = if from_rest {
-            let (r, k) = self.rest_residual_and_jacobian(pressures_pa);
-            (r, Some(k))
+        let first = if from_rest {
+            self.rest_residual_and_jacobian(pressures_pa)
         } else {
-            (self.residual(&qs, pressures_pa, loads), None)
+            let r = self.residual(&qs, pressures_pa, loads);
+            let k = self.chain_jacobian(&qs, pressures_pa, loads);
+            (r, k)
         };
-        let mut iterations = 0;
-        let mut termination = Termination::MaxIterations;
-        let mut last_k = None;
-        // Consecutive steps cut short by the domain guard (see Termination::DomainBoundary).
-        let mut held_at_boundary = 0;
-        while iterations < options.max_iterations {
-            let k = match rest_k.take() {
-                Some(k) => k,
-                None => self.chain_jacobian(&qs, pressures_pa, loads),
-            };
-            let norm0 = r.amax();
-            if norm0 <= tol {
-                termination = Termination::Converged;
-                last_k = Some(k);
-                break;
+        let mut run = self.newton(qs, first, pressures_pa, loads, tol, options.max_iterations);
+        if run.termination != Termination::Converged && options.start.is_none() {
+            // From far away Newton may stall at the domain's edge although the branch of
+            // equilibria from the straight pose reaches these pressures: follow it.
+            let continued = self.continuation(pressures_pa, loads, tol, options.max_iterations);
+            let iterations = run.iterations + continued.iterations;
+            if continued.termination == Termination::Converged {
+                run = continued;
+            } else if continued.domain_limit.is_some() {
+                // The branch leaves the domain before these pressures: its edge is the answer.
+                run = Newton {
+                    domain_limit: continued.domain_limit,
+                    termination: Termination::DomainBoundary,
+                    ..run
+                };
             }
-            iterations += 1;
-            // The Jacobian is consumed by its factorisation; the rare failure paths below
-            // recompute it at the same iterate for the eigenvalue report.
-            let Some(step) = Self::newton_step(&k, &r) else {
-                termination = Termination::SingularJacobian;
-                break;
-            };
-            // Backtracking: stay in the domain, then require a decrease of |r|.
-            let mut alpha = 1.0;
-            let mut accepted = None;
-            let mut domain_cut = false;
-            for _ in 0..60 {
-                let trial: Vec<Vec3<f64>> = qs
-                    .iter()
-                    .enumerate()
-                    .map(|(n, q)| q + step.fixed_rows::<3>(3 * n) * alpha)
-                    .collect();
-                if self.check_pose(&trial).is_ok() {
-                    let rt = self.residual(&trial, pressures_pa, loads);
-                    if self.merit(&rt) <= (1.0 - 1e-4 * alpha) * self.merit(&r) || rt.amax() <= tol
-                    {
-                        accepted = Some((trial, rt));
-                        break;
-                    }
-                } else {
-                    domain_cut = true;
-                }
-                alpha *= 0.5;
-            }
-            match accepted {
-                Some((trial, rt)) => {
-                    qs = trial;
-                    r = rt;
-                }
-                None => {
-                    termination = Termination::LineSearchFailed;
-                    break;
-                }
-            }
-            held_at_boundary = if domain_cut && alpha < 0.1 {
-                held_at_boundary + 1
-            } else {
-                0
-            };
-            if held_at_boundary >= 8 {
-                termination = Termination::DomainBoundary;
-                break;
-            }
+            run.iterations = iterations;
         }
-        let k = match last_k {
-            Some(k) => k,
-            None => self.chain_jacobian(&qs, pressures_pa, loads),
-        };
-        if termination == Termination::MaxIterations && r.amax() <= tol {
-            termination = Termination::Converged;
-        }
+        let Newton {
+            qs,
+            r,
+            k,
+            iterations,
+            termination,
+            domain_limit,
+        } = run;
         let frames = ArmFrames::new(&self.robot, &qs);
         let min_eigenvalue = self.min_chain_eigenvalue(&k);
         let solution = ForwardSolution {
@@ -518,6 +683,11 @@ impl Arm {
             iterations,
             residual: r.amax(),
             min_eigenvalue,
+            domain_limit: if termination == Termination::Converged {
+                None
+            } else {
+                domain_limit
+            },
         };
         solution.check_finite()?;
         Ok((solution, k))

@@ -354,7 +354,7 @@ impl Arm {
             return Err(fail(DomainError::new(
                 "θ",
                 theta,
-                "the model requires θ < 2π",
+                "the model requires θ < 2π (a module bent through a full turn or more)",
             )));
         }
         self.body(n).check(q).map_err(fail)?;
@@ -432,6 +432,26 @@ impl Arm {
             pi += chamber_term(geo, self.stretch(n, j, q), pressures_pa[ch.channel]);
         }
         pi
+    }
+
+    /// Hessian in q of [`module_potential`](Self::module_potential) of module n at q \[J per
+    /// unit of q²\]: the f64 expansion of the fast path read directly (no dual numbers), AD of
+    /// the definition where there is none (the paper's body form, other materials).
+    pub(crate) fn module_hessian(
+        &self,
+        n: usize,
+        q: &Vec3<f64>,
+        pressures_pa: &[f64; CHANNELS],
+    ) -> Matrix3<f64> {
+        if let Some(t) = self.module_taylor_f64(n, [q[0], q[1], q[2]], pressures_pa, 2) {
+            let h = t.hess;
+            return Matrix3::new(h[0], h[1], h[2], h[1], h[3], h[4], h[2], h[4], h[5]);
+        }
+        hessian(
+            |q: SVector<Dual2SVec64<3>, 3>| self.module_potential(n, &q, pressures_pa),
+            q,
+        )
+        .2
     }
 
     /// Fast path of [`module_potential`](Self::module_potential) for first- and second-order
@@ -777,6 +797,9 @@ mod tests {
                         "{} vs {e1}",
                         g1.dot(&v)
                     );
+                    // The Hessian of the Newton matrix, read from the f64 expansion, is the AD one.
+                    let direct = arm.module_hessian(n, &q0, &p);
+                    assert!((direct - h).amax() <= 1e-13 * h.amax(), "{direct} vs {h}");
                     let vhv = (v.transpose() * h * v)[0];
                     assert!(
                         (vhv - d2).abs() <= 1e-11 * d2.abs() + 1e-15,
