@@ -11,7 +11,7 @@
 use crate::error::DomainError;
 use crate::math::{
     atanh_c, c, cos_d_c, mul33, mul3tv, mul3v, rot_y, sin_cos_c, sin_cos_c_d, trig_all,
-    trig_all_with_half, Mat3, Scalar, Vec3,
+    trig_all_with_half, trig_second, Mat3, Scalar, Vec3,
 };
 use crate::module_index::ModuleIndex;
 use crate::robot::Chamber;
@@ -372,6 +372,48 @@ fn position_jacobian<S: Scalar>(tx: S, tz: S, l: S, sc: S, cc: S, dsc: S, dcc: S
     )
 }
 
+/// Hessian in q of `f·p(q)` for a fixed vector f (module base frame), `p` the tip position of
+/// [`tip_transform`]: the second derivatives of the tip position contracted with f, in f64 closed
+/// form. With `u = f_x Θx − f_z Θz`, `f·p = l g`, `g = C u + f_y S`.
+pub fn tip_position_hessian_dot(q: &Vec3<f64>, f: &Vec3<f64>) -> Mat3<f64> {
+    let (tx, tz, l) = (q[0], q[1], q[2]);
+    let s = tx * tx + tz * tz;
+    let [_, cc, _, dsc, dcc] = trig_all(s);
+    let [_, ddsc, ddcc] = trig_second(s);
+    let u = f[0] * tx - f[2] * tz;
+    // ∂g/∂Θx, ∂g/∂Θz.
+    let first = 2.0 * (dcc * u + f[1] * dsc);
+    let gx = first * tx + cc * f[0];
+    let gz = first * tz - cc * f[2];
+    let second = 4.0 * (ddcc * u + f[1] * ddsc);
+    let gxx = second * tx * tx + first + 4.0 * tx * f[0] * dcc;
+    let gzz = second * tz * tz + first - 4.0 * tz * f[2] * dcc;
+    let gxz = second * tx * tz + 2.0 * dcc * (tz * f[0] - tx * f[2]);
+    Mat3::new(l * gxx, l * gxz, gx, l * gxz, l * gzz, gz, gx, gz, 0.0)
+}
+
+/// `∂(J_ω(q)ᵀ w)/∂q` for a fixed vector w (module base frame), `J_ω` the tip angular Jacobian of
+/// [`tip_angular_jacobian`]: entry (i, j) is `∂(ω_i·w)/∂q_j`, in f64 closed form. With
+/// `ω_Θx = (−D Θx Θz, −C Θz, D Θz² − 1)`, `ω_Θz = (D Θx² − 1, C Θx, −D Θx Θz)` and `ω_l = 0`.
+pub fn tip_angular_jacobian_derivative_dot(q: &Vec3<f64>, w: &Vec3<f64>) -> Mat3<f64> {
+    let (tx, tz) = (q[0], q[1]);
+    let s = tx * tx + tz * tz;
+    let [_, cc, dc, _, dcc] = trig_all(s);
+    let [ddc, _, _] = trig_second(s);
+    // φ_x = ω_Θx·w = D (Θz² w_z − Θx Θz w_x) − C Θz w_y − w_z, and its derivatives (D′, C′ by
+    // ∂s/∂Θ = 2Θ).
+    let ax = tz * tz * w[2] - tx * tz * w[0];
+    let dx_x = 2.0 * tx * (ddc * ax - dcc * tz * w[1]) - dc * tz * w[0];
+    let dx_z =
+        2.0 * tz * (ddc * ax - dcc * tz * w[1]) + dc * (2.0 * tz * w[2] - tx * w[0]) - cc * w[1];
+    // φ_z = ω_Θz·w = D (Θx² w_x − Θx Θz w_z) + C Θx w_y − w_x.
+    let az = tx * tx * w[0] - tx * tz * w[2];
+    let dz_x =
+        2.0 * tx * (ddc * az + dcc * tx * w[1]) + dc * (2.0 * tx * w[0] - tz * w[2]) + cc * w[1];
+    let dz_z = 2.0 * tz * (ddc * az + dcc * tx * w[1]) - dc * tx * w[2];
+    Mat3::new(dx_x, dx_z, 0.0, dz_x, dz_z, 0.0, 0.0, 0.0, 0.0)
+}
+
 /// Arc length of a chamber \[m\]: `l_j = l − r_Cj (Θx cos ψ_j + Θz sin ψ_j)` (linear in q).
 pub fn chamber_length<S: Scalar>(q: &Vec3<S>, chamber: &Chamber) -> S {
     chamber_length_from_gradient(q, &chamber_length_gradient(chamber))
@@ -636,6 +678,44 @@ mod tests {
         ] {
             let (_, j) = jacobian(|q: Vec3<DualSVec64<3>>| tip_transform(&q).translation, &q);
             assert!((tip_position_jacobian(&q) - j).norm() < 1e-15, "q = {q}");
+        }
+    }
+
+    /// The closed-form second derivatives of the tip position and angular Jacobian against AD of
+    /// the first derivatives, on both sides of the series thresholds (s = 0.01 and 0.25) and at
+    /// the straight pose.
+    #[test]
+    fn second_derivatives_of_the_tip_kinematics_match_ad() {
+        let f = Vec3::new(0.3, -1.7, 0.8);
+        let w = Vec3::new(-0.4, 0.9, 1.3);
+        for q in [
+            Vec3::new(0.0, 0.0, 0.02),
+            Vec3::new(1e-4, -2e-4, 0.02),
+            Vec3::new(0.06, 0.07, 0.021),
+            Vec3::new(0.3, -0.35, 0.025),
+            Vec3::new(0.36, 0.34, 0.02),
+            Vec3::new(2.0, 1.5, 0.02),
+            Vec3::new(-4.0, 3.5, 0.03),
+        ] {
+            let lift = |v: &Vec3<f64>| v.map(DualSVec64::<3>::from);
+            let (_, hp) = jacobian(
+                |q: Vec3<DualSVec64<3>>| tip_position_jacobian(&q).transpose() * lift(&f),
+                &q,
+            );
+            let got = tip_position_hessian_dot(&q, &f);
+            assert!(
+                (got - hp).amax() <= 1e-13 * hp.amax().max(1e-3),
+                "q = {q}: {got} vs AD {hp}"
+            );
+            let (_, hw) = jacobian(
+                |q: Vec3<DualSVec64<3>>| tip_angular_jacobian(&q).transpose() * lift(&w),
+                &q,
+            );
+            let got = tip_angular_jacobian_derivative_dot(&q, &w);
+            assert!(
+                (got - hw).amax() <= 1e-13 * hw.amax().max(1.0),
+                "q = {q}: {got} vs AD {hw}"
+            );
         }
     }
 

@@ -440,7 +440,7 @@ pub fn load_stiffness(robot: &Robot, qs: &[Vec3<f64>], loads: &Loads) -> nalgebr
 /// `∂u/∂q_aj = ω_aj × u` for any point velocity `u = ∂r/∂q_bi` and `∂ω_bi/∂q_aj = ω_aj × ω_bi`:
 /// `K[bi, aj] = ω_aj · C_bi`, `C_bi = Σ u_bi × f + ω_bi × M_d`, and `K[bi, aj] = ω_bi · (C_aj − ω_aj × M_d)`
 /// for a > b. The diagonal blocks are local: the Hessian of `f_loc·p(q) + tr(Gᵀ R(q)) +
-/// f_com·p(q/2)` and the Jacobian of `J_ω(q)ᵀ M_loc`, by dual numbers in the module's 3 coordinates.
+/// f_com·p(q/2)` and the Jacobian of `J_ω(q)ᵀ M_loc`, in f64 closed form (`LocalLoads`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoadStiffnessBlocks {
     /// `K_L[b, b]` per module.
@@ -464,6 +464,72 @@ impl LoadStiffnessBlocks {
     }
 }
 
+/// The loads distal to one module's tip as seen in its base frame, for the diagonal block of the
+/// load stiffness: `K_L[b, b] = ∂φ/∂q_b` of the local generalised force [`LocalLoads::forces`].
+#[derive(Debug, Clone, Copy)]
+struct LocalLoads {
+    /// `f_loc`: the resultant force on the tip's rigid load points \[N\].
+    force: Vec3<f64>,
+    /// `G = Σ f_loc xᵀ`, x the points in the tip frame \[N·m\].
+    moment_of_points: crate::math::Mat3<f64>,
+    /// `M_loc`: the resultant tip moment distal to the module \[N·m\].
+    moment: Vec3<f64>,
+    /// The module's own weight, acting at its mid-arc point \[N\].
+    own_weight: Vec3<f64>,
+}
+
+impl LocalLoads {
+    /// The definition: `φ(q) = J_pᵀ f_loc + J_ωᵀ (h(q) + M_loc) + ½ J_p(q/2)ᵀ f_own` with
+    /// `h = Σ_l R_l × G_l` (columns of the tip rotation R(q) and of G), generic over the scalar
+    /// (the f64 sweeps carry its value; its derivative [`stiffness`](Self::stiffness) is tested
+    /// against AD of this).
+    #[cfg(test)]
+    fn forces<S: Scalar>(&self, q: &Vec3<S>) -> Vec3<S> {
+        let lift = |v: &Vec3<f64>| v.map(S::from);
+        let (rot, jp, jw) = tip_kinematics(q);
+        let mut hv = lift(&self.moment);
+        for l in 0..3 {
+            let rl: Vec3<S> = rot.column(l).into();
+            hv += rl.cross(&lift(&Vec3::from(self.moment_of_points.column(l))));
+        }
+        let half = tip_position_jacobian(&(q * S::from(0.5)));
+        mul3tv(&jp, &lift(&self.force))
+            + mul3tv(&jw, &hv)
+            + mul3tv(&half, &lift(&self.own_weight)) * S::from(0.5)
+    }
+
+    /// `∂φ/∂q` of [`forces`](Self::forces) in f64 closed form (held equal to AD of the
+    /// definition by a test): the tip position's Hessian contracted with `f_loc` (and with
+    /// `f_own` at q/2, a quarter), `∂J_ωᵀ/∂q (h + M_loc)`, and `J_ωᵀ ∂h/∂q` with
+    /// `∂h/∂q_j = Σ_l (ω_j × R_l) × G_l` (`∂R/∂q_j = [ω_j]× R`).
+    fn stiffness(&self, q: &Vec3<f64>) -> crate::math::Mat3<f64> {
+        use crate::kinematics::{tip_angular_jacobian_derivative_dot, tip_position_hessian_dot};
+        let (rot, _, jw) = tip_kinematics(q);
+        let g = &self.moment_of_points;
+        let mut hv = self.moment;
+        for l in 0..3 {
+            hv += Vec3::from(rot.column(l)).cross(&Vec3::from(g.column(l)));
+        }
+        let mut k = tip_position_hessian_dot(q, &self.force)
+            + tip_position_hessian_dot(&(q * 0.5), &self.own_weight) * 0.25
+            + tip_angular_jacobian_derivative_dot(q, &hv);
+        // J_ωᵀ ∂h/∂q: the column for l is zero (ω_l = 0).
+        for j in 0..2 {
+            let wj = Vec3::from(jw.column(j));
+            let mut dh = Vec3::zeros();
+            for l in 0..3 {
+                dh += wj
+                    .cross(&Vec3::from(rot.column(l)))
+                    .cross(&Vec3::from(g.column(l)));
+            }
+            for i in 0..2 {
+                k[(i, j)] += Vec3::from(jw.column(i)).dot(&dh);
+            }
+        }
+        k
+    }
+}
+
 /// [`LoadStiffnessBlocks`] at Q, in O(N): the aggregates of the loads distal to each module are
 /// gathered in one sweep from the tip.
 pub fn load_stiffness_blocks(
@@ -472,8 +538,6 @@ pub fn load_stiffness_blocks(
     loads: &Loads,
 ) -> LoadStiffnessBlocks {
     use crate::math::{mul33, Mat3};
-    use nalgebra::SVector;
-    use num_dual::{jacobian, DualSVec64};
 
     let n = robot.modules.len();
     let frames = ArmFrames::new(robot, qs);
@@ -542,28 +606,13 @@ pub fn load_stiffness_blocks(
         // Diagonal block: local second derivatives. Σ f xᵀ with x = R_tipᵀ (r − p_tip) the point in
         // b's tip frame is (Σ f rᵀ − F p_tipᵀ) R_tip.
         let sfr = (fr - fd * p_tip.transpose()) * tip.rotation;
-        let f_loc = rb.transpose() * fd;
-        let gmat = rb.transpose() * sfr; // G = Σ f_loc xᵀ
-        let f_own_loc = rb.transpose() * f_own;
-        let m_loc = rb.transpose() * md;
-        // ∂φ/∂q = J_pᵀ f_loc + J_ωᵀ (h(q) + M_loc) + ½ J_p(q/2)ᵀ f_own with h = Σ_l R_l × G_l
-        // (columns of R(q) and G): analytic first derivatives, differentiated once more by duals.
-        let (_, block) = jacobian(
-            |q: SVector<DualSVec64<3>, 3>| {
-                let lift = |v: &Vec3<f64>| v.map(DualSVec64::from);
-                let (rot, jp, jw) = tip_kinematics(&q);
-                let mut hv = lift(&m_loc);
-                for l in 0..3 {
-                    let rl: Vec3<DualSVec64<3>> = rot.column(l).into();
-                    hv += rl.cross(&lift(&Vec3::from(gmat.column(l))));
-                }
-                let half = tip_position_jacobian(&(q * DualSVec64::from(0.5)));
-                mul3tv(&jp, &lift(&f_loc))
-                    + mul3tv(&jw, &hv)
-                    + mul3tv(&half, &lift(&f_own_loc)) * DualSVec64::from(0.5)
-            },
-            &qs[b],
-        );
+        let local = LocalLoads {
+            force: rb.transpose() * fd,
+            moment_of_points: rb.transpose() * sfr,
+            moment: rb.transpose() * md,
+            own_weight: rb.transpose() * f_own,
+        };
+        let block = local.stiffness(&qs[b]);
         blocks.diagonal[b] = block;
         // Module b's own weight is distal to module b − 1's tip.
         if let Some(pt) = &arc_points[b] {
@@ -661,6 +710,35 @@ mod tests {
             assert_eq!(got.unwrap_err().to_string(), message);
         }
         assert_eq!(force(1, [1.0; 3], [0.01; 3]).check(2), Ok(()));
+    }
+
+    /// The closed-form diagonal block against AD of its definition, at the straight pose, small
+    /// and large bends (both sides of the series thresholds of the kinematics).
+    #[test]
+    fn the_local_load_stiffness_equals_ad_of_the_local_forces() {
+        let local = LocalLoads {
+            force: Vec3::new(0.3, -1.2, 0.5),
+            moment_of_points: crate::math::Mat3::new(
+                0.01, -0.02, 0.005, 0.03, 0.004, -0.01, -0.006, 0.02, 0.015,
+            ),
+            moment: Vec3::new(0.004, -0.01, 0.02),
+            own_weight: Vec3::new(0.0, -0.05, 0.01),
+        };
+        for q in [
+            Vec3::new(0.0, 0.0, 0.02),
+            Vec3::new(1e-5, -3e-5, 0.02),
+            Vec3::new(0.06, -0.05, 0.021),
+            Vec3::new(0.3, 0.4, 0.025),
+            Vec3::new(-1.8, 2.2, 0.03),
+            Vec3::new(4.0, -3.9, 0.05),
+        ] {
+            let (_, ad) = num_dual::jacobian(|q: SVector<DualSVec64<3>, 3>| local.forces(&q), &q);
+            let got = local.stiffness(&q);
+            assert!(
+                (got - ad).amax() <= 1e-13 * ad.amax(),
+                "q = {q}: {got} vs AD {ad}"
+            );
+        }
     }
 
     #[test]

@@ -219,6 +219,37 @@ const fn derivative_series(a: &[f64; 8]) -> [f64; 7] {
     d
 }
 
+/// Coefficients of the derivative of a power series of 7 terms `Σ a_k s^k`.
+const fn derivative_series7(a: &[f64; 7]) -> [f64; 6] {
+    let mut d = [0.0; 6];
+    let mut k = 0;
+    while k < 6 {
+        d[k] = (k + 1) as f64 * a[k + 1];
+        k += 1;
+    }
+    d
+}
+
+/// Below this s = θ² [`trig_second`] uses the series: the closed forms divide differences by s
+/// twice, the series' first omitted term is below 1e-16 relative up to here.
+const SECOND_SERIES_BELOW: f64 = 0.25;
+
+/// `(D′, S″, C″)` at s in f64 (derivatives in s of [`d_c`], [`sin_c`], [`cos_c`]): what the second
+/// derivatives of the kinematics need beyond [`trig_all`]. Above the threshold from the
+/// identities `s D′ = −(S′ + D)`, `S″ = (D′ − C′)/2`, `s C″ = S′/2 − 2C′`; entire, series below.
+pub fn trig_second(s: f64) -> [f64; 3] {
+    if s < SECOND_SERIES_BELOW {
+        const D1: [f64; 7] = derivative_series(&D_SERIES);
+        const S2: [f64; 6] = derivative_series7(&derivative_series(&SIN_SERIES));
+        const C2: [f64; 6] = derivative_series7(&derivative_series(&COS_SERIES));
+        return [horner(s, &D1), horner(s, &S2), horner(s, &C2)];
+    }
+    let [_, _, d, ds, dc] = trig_all(s);
+    let inv = 1.0 / s;
+    let dd = -(ds + d) * inv;
+    [dd, 0.5 * (dd - dc), (0.5 * ds - 2.0 * dc) * inv]
+}
+
 /// Evaluates `f(x)` for a scalar `x` from `f`, `f′`, `f″` at `x.re()` by the second-order Taylor
 /// lift `f0 + δ f1 + δ² f2/2` with `δ = x − x.re()` (zero value part). Exact for every scalar type
 /// that carries derivatives up to second order (f64, dual, hyper-dual, Dual2), which is what the
