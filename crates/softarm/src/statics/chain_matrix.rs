@@ -103,11 +103,16 @@ impl<const R: usize> ChainMatrix<R> {
     /// Block LU factorisation; `None` when a pivot block is singular or not finite (then a dense
     /// factorisation with pivoting is the way).
     pub(crate) fn lu(&self) -> Option<ChainLu<'_, R>> {
+        self.lu_shifted(0.0)
+    }
+
+    /// Block LU factorisation of `K − shift·I` (as [`lu`](Self::lu)).
+    fn lu_shifted(&self, shift: f64) -> Option<ChainLu<'_, R>> {
         let n = self.blocks();
         let mut pivots = Vec::with_capacity(n);
         let mut q_reduced = Vec::with_capacity(n);
         let mut s_reduced = Vec::with_capacity(n);
-        self.eliminate(0.0, |block, qr, sr| {
+        self.eliminate(shift, |block, qr, sr| {
             let lu = block.lu();
             let inverse = lu.try_inverse()?;
             if !inverse.iter().all(|v| v.is_finite()) {
@@ -147,12 +152,14 @@ impl<const R: usize> ChainMatrix<R> {
         let mut hi = f64::INFINITY;
         let mut norm_sq = 0.0;
         let n = self.blocks();
+        // The off-diagonal blocks' share in O(N R³): Σ_{a<b} ‖P_bᵀ Q_a‖² = Σ_b tr(P_bᵀ W_b P_b)
+        // with W_b = Σ_{a<b} Q_a Q_aᵀ.
+        let mut gram = SMatrix::<f64, R, R>::zeros();
         for b in 0..n {
             hi = hi.min(self.diagonal[b].symmetric_eigenvalues().min());
             norm_sq += self.diagonal[b].norm_squared();
-            for a in 0..b {
-                norm_sq += 2.0 * (self.p[b].transpose() * self.q[a]).norm_squared();
-            }
+            norm_sq += 2.0 * (self.p[b].transpose() * gram * self.p[b]).trace();
+            gram += self.q[b] * self.q[b].transpose();
         }
         let norm = norm_sq.sqrt();
         let mut lo = -norm;
@@ -164,18 +171,72 @@ impl<const R: usize> ChainMatrix<R> {
         }
         // The upper end of the bracket has at least one eigenvalue at or below it; keep it so.
         let resolution = 4.0 * f64::EPSILON * norm.max(f64::MIN_POSITIVE);
+        // Once the bracket holds the smallest eigenvalue alone, a few steps of inverse iteration
+        // from its lower end (drawn to that eigenvalue, as the next lies above the bracket),
+        // turning into Rayleigh quotient iteration, usually end the search; tried again after
+        // further halvings when the next eigenvalue is close (clustered eigenvalues of long arms).
+        let (mut hi_count, mut steps, mut next_try, mut tries) = (usize::MAX, 0, 0, 0);
         while hi - lo > resolution {
             let mid = 0.5 * (lo + hi);
             if mid <= lo || mid >= hi {
                 break;
             }
-            if self.count_below(mid)? == 0 {
+            steps += 1;
+            let below = self.count_below(mid)?;
+            if below == 0 {
                 lo = mid;
             } else {
                 hi = mid;
+                hi_count = below;
+            }
+            if hi_count == 1 && steps >= next_try && tries < 3 {
+                tries += 1;
+                next_try = steps + 8;
+                if let Some(lambda) = self.rayleigh_in_bracket(lo, hi, norm) {
+                    return Some(lambda);
+                }
             }
         }
         Some(0.5 * (lo + hi))
+    }
+}
+
+impl<const R: usize> ChainMatrix<R> {
+    /// The eigenvalue of a symmetric chain matrix in `[lo, hi]`, when that bracket holds exactly
+    /// one and none lies below it, by inverse iteration shifted to `lo` (the eigenvalue nearest
+    /// to it is the bracket's) turning into Rayleigh quotient iteration once the quotient falls
+    /// inside the bracket (O(N) per step through the shifted block LU). Accepted
+    /// only when proved: the residual `‖K x − ρ x‖` bounds the distance from `ρ` to some
+    /// eigenvalue, and `[ρ − ‖K x − ρ x‖, ρ + ‖K x − ρ x‖]` (with rounding room) lies inside the
+    /// bracket, so that eigenvalue is the bracket's one. `None` otherwise (the caller bisects on).
+    fn rayleigh_in_bracket(&self, lo: f64, hi: f64, norm: f64) -> Option<f64> {
+        let n = 3 * self.blocks();
+        // A fixed start vector with a component along every eigenvector in practice.
+        let mut x = DVector::from_fn(n, |i, _| 1.0 + 0.5 * (0.7 * i as f64).sin());
+        x /= x.norm();
+        let mut shift = lo;
+        // Rounding of K x at the scale of the matrix.
+        let rounding = 64.0 * f64::EPSILON * norm;
+        for _ in 0..5 {
+            let y = self.lu_shifted(shift)?.solve(&x)?;
+            let y_norm = y.norm();
+            if !(y_norm.is_finite() && y_norm > 0.0) {
+                return None;
+            }
+            x = y / y_norm;
+            let kx = self.mul_vec(&x);
+            let rho = x.dot(&kx);
+            let residual = (kx - &x * rho).norm();
+            if residual <= rounding {
+                let room = residual + rounding;
+                return (rho - room >= lo && rho + room <= hi).then_some(rho);
+            }
+            // The quotient becomes the shift once inside the bracket; until then the lower end.
+            if rho > lo && rho < hi {
+                shift = rho;
+            }
+        }
+        None
     }
 }
 
@@ -289,6 +350,7 @@ mod tests {
 
     #[test]
     fn the_inertia_bisection_gives_the_dense_smallest_eigenvalue() {
+        let mut proved = 0;
         for n in 1..=12 {
             let k = random_chain::<6>(n, 101 + n as u64, true);
             let dense = k.dense();
@@ -297,6 +359,25 @@ mod tests {
             let reference = eig.min();
             let got = k.min_symmetric_eigenvalue().unwrap();
             let scale = eig.amax();
+            // Inverse and Rayleigh quotient iteration in a bracket holding the smallest eigenvalue
+            // alone (up to half-way to the next), where it proves its answer, gives the same.
+            let next = eig
+                .iter()
+                .copied()
+                .filter(|e| *e > reference)
+                .fold(f64::INFINITY, f64::min);
+            let upper = if next.is_finite() {
+                0.5 * (reference + next)
+            } else {
+                reference + 1.0
+            };
+            if let Some(rayleigh) = k.rayleigh_in_bracket(reference - 0.1, upper, dense.norm()) {
+                proved += 1;
+                assert!(
+                    (rayleigh - reference).abs() <= 1e-13 * scale,
+                    "n = {n}: {rayleigh} vs {reference}"
+                );
+            }
             assert!(
                 (got - reference).abs() <= 1e-13 * scale,
                 "n = {n}: {got} vs {reference}"
@@ -306,5 +387,8 @@ mod tests {
                 assert_eq!(k.count_below(shift), Some(below), "n = {n}, shift {shift}");
             }
         }
+        // The iteration reaches and proves the smallest eigenvalue on most of these matrices
+        // (where it does not, the bisection goes on).
+        assert!(proved >= 9, "proved {proved} of 12");
     }
 }
