@@ -410,13 +410,6 @@ pub fn generalized_forces_on_chain(
     }
 }
 
-/// A load point: world position and world force.
-#[derive(Debug, Clone)]
-struct LoadPoint {
-    r: Vec3<f64>,
-    f: Vec3<f64>,
-}
-
 /// Load stiffness `K_L = ∂Q/∂Q` (3N × 3N) of the generalised forces of [`generalized_forces`], in
 /// f64 from the chain's rigid-motion structure (the residual's Jacobian is the elastic Hessian
 /// minus this): [`load_stiffness_blocks`] as a dense matrix.
@@ -502,9 +495,20 @@ impl LocalLoads {
     /// definition by a test): the tip position's Hessian contracted with `f_loc` (and with
     /// `f_own` at q/2, a quarter), `∂J_ωᵀ/∂q (h + M_loc)`, and `J_ωᵀ ∂h/∂q` with
     /// `∂h/∂q_j = Σ_l (ω_j × R_l) × G_l` (`∂R/∂q_j = [ω_j]× R`).
+    #[cfg(test)]
     fn stiffness(&self, q: &Vec3<f64>) -> crate::math::Mat3<f64> {
-        use crate::kinematics::{tip_angular_jacobian_derivative_dot, tip_position_hessian_dot};
         let (rot, _, jw) = tip_kinematics(q);
+        self.stiffness_at(q, &rot, &jw)
+    }
+
+    /// [`stiffness`](Self::stiffness) with the tip rotation and angular Jacobian at q given.
+    fn stiffness_at(
+        &self,
+        q: &Vec3<f64>,
+        rot: &crate::math::Mat3<f64>,
+        jw: &crate::math::Mat3<f64>,
+    ) -> crate::math::Mat3<f64> {
+        use crate::kinematics::{tip_angular_jacobian_derivative_dot, tip_position_hessian_dot};
         let g = &self.moment_of_points;
         let mut hv = self.moment;
         for l in 0..3 {
@@ -542,33 +546,6 @@ pub fn load_stiffness_blocks(
     let n = robot.modules.len();
     let frames = ArmFrames::new(robot, qs);
     let g = Vec3::from(robot.gravity_m_s2);
-    // Loads attached to each module's tip frame (tip bodies, point forces) and its mid-arc weight.
-    let mut tip_points: Vec<Vec<LoadPoint>> = (0..n).map(|_| Vec::new()).collect();
-    let mut arc_points: Vec<Option<LoadPoint>> = vec![None; n];
-    let mut moments = vec![Vec3::<f64>::zeros(); n];
-    for (k, m) in robot.modules.iter().enumerate() {
-        for b in &m.tip_bodies {
-            tip_points[k].push(LoadPoint {
-                r: frames.tips[k].apply(&Vec3::from(b.offset_m)),
-                f: g * b.mass_kg,
-            });
-        }
-        if m.mass_kg != 0.0 {
-            arc_points[k] = Some(LoadPoint {
-                r: frames.bases[k].apply(&arc_transform(&qs[k], 0.5).translation),
-                f: g * m.mass_kg,
-            });
-        }
-    }
-    for f in &loads.forces {
-        tip_points[f.module].push(LoadPoint {
-            r: frames.tips[f.module].apply(&Vec3::from(f.point_tip_m)),
-            f: Vec3::from(f.force_world_n),
-        });
-    }
-    for mo in &loads.moments {
-        moments[mo.module] += Vec3::from(mo.moment_world_nm);
-    }
     let mut blocks = LoadStiffnessBlocks {
         diagonal: vec![Mat3::zeros(); n],
         omega: vec![Mat3::zeros(); n],
@@ -579,18 +556,41 @@ pub fn load_stiffness_blocks(
     // later modules): F = Σ f, S = Σ r fᵀ (world), Σ f rᵀ; and M_d = Σ_{k ≥ b} M_k.
     let (mut fd, mut sd, mut fr) = (Vec3::zeros(), Mat3::<f64>::zeros(), Mat3::<f64>::zeros());
     let mut md = Vec3::<f64>::zeros();
+    fn add_point(
+        (fd, sd, fr): (&mut Vec3<f64>, &mut Mat3<f64>, &mut Mat3<f64>),
+        r: Vec3<f64>,
+        f: Vec3<f64>,
+    ) {
+        *fd += f;
+        *sd += r * f.transpose();
+        *fr += f * r.transpose();
+    }
     for b in (0..n).rev() {
-        for pt in &tip_points[b] {
-            fd += pt.f;
-            sd += pt.r * pt.f.transpose();
-            fr += pt.f * pt.r.transpose();
-        }
-        md += moments[b];
-        let f_own = arc_points[b].as_ref().map_or(Vec3::zeros(), |pt| pt.f);
-        let rb = frames.bases[b].rotation;
+        // Loads attached to b's tip frame: its tip bodies and point forces (no temporary lists:
+        // this runs once per Newton iteration).
         let tip = &frames.tips[b];
+        let module = &robot.modules[b];
+        for body in &module.tip_bodies {
+            add_point(
+                (&mut fd, &mut sd, &mut fr),
+                tip.apply(&Vec3::from(body.offset_m)),
+                g * body.mass_kg,
+            );
+        }
+        for f in loads.forces.iter().filter(|f| f.module == b) {
+            add_point(
+                (&mut fd, &mut sd, &mut fr),
+                tip.apply(&Vec3::from(f.point_tip_m)),
+                Vec3::from(f.force_world_n),
+            );
+        }
+        for mo in loads.moments.iter().filter(|mo| mo.module == b) {
+            md += Vec3::from(mo.moment_world_nm);
+        }
+        let f_own = g * module.mass_kg;
+        let rb = frames.bases[b].rotation;
         let p_tip = tip.translation;
-        let (_, jp, jw) = tip_kinematics(&qs[b]);
+        let (rot, jp, jw) = tip_kinematics(&qs[b]);
         let (w, v) = (mul33(&rb, &jw), mul33(&rb, &jp));
         let jcom = mul33(&rb, &tip_position_jacobian(&(qs[b] * 0.5))) * 0.5;
         let tr = sd.trace();
@@ -612,13 +612,14 @@ pub fn load_stiffness_blocks(
             moment: rb.transpose() * md,
             own_weight: rb.transpose() * f_own,
         };
-        let block = local.stiffness(&qs[b]);
-        blocks.diagonal[b] = block;
+        blocks.diagonal[b] = local.stiffness_at(&qs[b], &rot, &jw);
         // Module b's own weight is distal to module b − 1's tip.
-        if let Some(pt) = &arc_points[b] {
-            fd += pt.f;
-            sd += pt.r * pt.f.transpose();
-            fr += pt.f * pt.r.transpose();
+        if module.mass_kg != 0.0 {
+            add_point(
+                (&mut fd, &mut sd, &mut fr),
+                frames.bases[b].apply(&arc_transform(&qs[b], 0.5).translation),
+                f_own,
+            );
         }
     }
     blocks

@@ -23,11 +23,13 @@ pub(crate) struct ChainMatrix<const R: usize> {
     pub(crate) t: Vec<SMatrix<f64, R, 3>>,
 }
 
-/// Block LU factors of a [`ChainMatrix`] (no pivoting across blocks, partial pivoting inside).
+/// Block LU factors of a [`ChainMatrix`] (no pivoting across blocks; the 3×3 pivot blocks held
+/// as their inverses, which the elimination forms anyway).
 #[derive(Debug, Clone)]
 pub(crate) struct ChainLu<'a, const R: usize> {
     matrix: &'a ChainMatrix<R>,
-    pivots: Vec<nalgebra::LU<f64, nalgebra::U3, nalgebra::U3>>,
+    /// Inverses of the pivot blocks.
+    pivots: Vec<M3>,
     /// `Q_b − Φ_b T_b`: the lower factors after the elimination of modules `0..b`.
     q_reduced: Vec<SMatrix<f64, R, 3>>,
     /// `S_b − Φ_bᵀ P_b`: the upper factors after it.
@@ -113,12 +115,11 @@ impl<const R: usize> ChainMatrix<R> {
         let mut q_reduced = Vec::with_capacity(n);
         let mut s_reduced = Vec::with_capacity(n);
         self.eliminate(shift, |block, qr, sr| {
-            let lu = block.lu();
-            let inverse = lu.try_inverse()?;
+            let inverse = block.try_inverse()?;
             if !inverse.iter().all(|v| v.is_finite()) {
                 return None;
             }
-            pivots.push(lu);
+            pivots.push(inverse);
             q_reduced.push(qr);
             s_reduced.push(sr);
             Some(inverse)
@@ -271,13 +272,13 @@ impl<const R: usize> ChainLu<'_, R> {
             let zb: Vector3<f64> =
                 y.fixed_rows::<3>(3 * b).into_owned() - m.p[b].transpose() * below;
             z.fixed_rows_mut::<3>(3 * b).copy_from(&zb);
-            below += self.q_reduced[b] * self.pivots[b].solve(&zb)?;
+            below += self.q_reduced[b] * (self.pivots[b] * zb);
         }
         let mut above = SVector::<f64, R>::zeros();
         for b in (0..n).rev() {
             let rhs: Vector3<f64> =
                 z.fixed_rows::<3>(3 * b).into_owned() - self.s_reduced[b].transpose() * above;
-            let xb = self.pivots[b].solve(&rhs)?;
+            let xb = self.pivots[b] * rhs;
             z.fixed_rows_mut::<3>(3 * b).copy_from(&xb);
             above += m.t[b] * xb;
         }

@@ -155,6 +155,22 @@ impl ForwardSolution {
     }
 }
 
+/// A chain matrix of `D / 3` blocks as a fixed-size dense matrix (on the stack).
+fn dense_fixed<const D: usize>(k: &ChainMatrix<3>) -> nalgebra::SMatrix<f64, D, D> {
+    let mut m = nalgebra::SMatrix::<f64, D, D>::zeros();
+    for b in 0..D / 3 {
+        for a in 0..D / 3 {
+            let block = match a.cmp(&b) {
+                std::cmp::Ordering::Less => k.p[b].transpose() * k.q[a],
+                std::cmp::Ordering::Equal => k.diagonal[b],
+                std::cmp::Ordering::Greater => k.s[b].transpose() * k.t[a],
+            };
+            m.fixed_view_mut::<3, 3>(3 * b, 3 * a).copy_from(&block);
+        }
+    }
+    m
+}
+
 /// Where a [`newton`](Arm::newton) run stopped: the last iterate, its residual and stiffness.
 struct Newton {
     qs: Vec<Vec3<f64>>,
@@ -232,8 +248,32 @@ impl Arm {
     /// inertia bisection of [`ChainMatrix`] (O(N) per step), dense only if that fails.
     fn min_chain_eigenvalue(&self, k: &ChainMatrix<3>) -> f64 {
         let n = k.blocks();
+        // Up to three modules: the fixed-size dense eigen-solver on K_L = G⁻ᵀ K G⁻¹, symmetrised.
+        let fixed = |d: usize| -> f64 {
+            macro_rules! at {
+                ($d:literal) => {{
+                    let mut kl = dense_fixed::<$d>(k);
+                    for a in 0..n {
+                        for b in 0..n {
+                            let block: M3 = kl.fixed_view::<3, 3>(3 * a, 3 * b).into_owned();
+                            kl.fixed_view_mut::<3, 3>(3 * a, 3 * b).copy_from(
+                                &(self.channel_map[a].1.transpose()
+                                    * block
+                                    * self.channel_map[b].1),
+                            );
+                        }
+                    }
+                    ((kl + kl.transpose()) * 0.5).symmetric_eigenvalues().min()
+                }};
+            }
+            match d {
+                1 => at!(3),
+                2 => at!(6),
+                _ => at!(9),
+            }
+        };
         if n <= 3 {
-            return self.min_stiffness_eigenvalue(&k.dense());
+            return fixed(n);
         }
         // K_L = G⁻ᵀ K G⁻¹: the factors times G⁻¹; its symmetric part has, below the diagonal,
         // ½ (P̃_bᵀ Q̃_a + T̃_bᵀ S̃_a) = [P̃_b; T̃_b]ᵀ · ½ [Q̃_a; S̃_a].
@@ -293,8 +333,21 @@ impl Arm {
     /// fails, and for up to three modules (where it is the cheaper). `None`: K singular.
     fn newton_step(k: &ChainMatrix<3>, r: &DVector<f64>) -> Option<DVector<f64>> {
         let rhs = -r;
-        if k.blocks() <= 3 {
-            return k.dense().lu().solve(&rhs);
+        // Up to three modules a fixed-size dense LU (on the stack) is the cheaper.
+        macro_rules! fixed {
+            ($d:literal) => {{
+                let b = nalgebra::SVector::<f64, $d>::from_fn(|i, _| rhs[i]);
+                return dense_fixed::<$d>(k)
+                    .lu()
+                    .solve(&b)
+                    .map(|x| DVector::from_column_slice(x.as_slice()));
+            }};
+        }
+        match k.blocks() {
+            1 => fixed!(3),
+            2 => fixed!(6),
+            3 => fixed!(9),
+            _ => {}
         }
         if let Some(step) = k.lu().and_then(|lu| lu.solve(&rhs)) {
             let defect = (k.mul_vec(&step) - &rhs).amax();
