@@ -11,12 +11,13 @@
 //! per call. Calls: `energy_closed`, `energy_chord` (W_S + Σ W_C and its q-gradient of one module,
 //! the f64 path), `energy_closed_dual`, `energy_chord_dual` (the same through num-dual's
 //! `gradient`), `energy_closed_yeoh`, `energy_chord_yeoh` (the f64 path with a Yeoh body and
-//! chamber walls), `inverse_closed`, `inverse_chord` (one two-module pose), `forward_closed` (one
-//! two-module pose from the straight pose), `bounded_closed_active`, `bounded_chord_active` (the
-//! bounded inverse of `benches/bounded.rs` with bounds active, closed arm and `stiff-flop-2016`),
-//! `track_out_of_reach` (its 1,000-step path out of reach; not in the smoke run). Without
-//! arguments every call runs 20 times (a smoke
-//! run in well under a second) and the example prints a checksum.
+//! chamber walls), `inverse_closed`, `inverse_chord` (one two-module pose), `forward_closed`,
+//! `forward_chord` (one two-module pose from the straight pose, the pressures of
+//! `forward/closed_2_modules` and `forward/chord_2_modules`), `bounded_closed_active`,
+//! `bounded_chord_active` (the bounded inverse of `benches/bounded.rs` with bounds active, closed
+//! arm and `stiff-flop-2016`), `track_out_of_reach` (its 1,000-step path out of reach; not in the
+//! smoke run). Without arguments every call runs 20 times (a smoke run in well under a second)
+//! and the example prints a checksum.
 
 use std::hint::black_box;
 
@@ -120,13 +121,16 @@ fn run(call: &str, iterations: usize, closed: &Arm, chord: &Arm) -> f64 {
                 sum += s.modules[0].pressures_pa[0];
             }
         }
-        "forward_closed" => {
-            let p = [[6e3, 2e3, 4e3], [3e3, 7e3, 1e3]];
+        "forward_closed" | "forward_chord" => {
+            // The pressures of `forward/closed_2_modules` and `forward/chord_2_modules`.
+            let (arm, p) = if call == "forward_closed" {
+                (closed, [[6e3, 2e3, 4e3], [3e3, 7e3, 1e3]])
+            } else {
+                (chord, [[2e3, 1e3, 0.0], [0.0, 1.5e3, 3e3]])
+            };
             let options = ForwardOptions::default();
             for _ in 0..iterations {
-                let s = closed
-                    .forward_statics(black_box(&p), &none, &options)
-                    .unwrap();
+                let s = arm.forward_statics(black_box(&p), &none, &options).unwrap();
                 assert!(s.converged);
                 sum += s.tips_world_m[1][0];
             }
@@ -233,6 +237,7 @@ fn main() {
         "inverse_closed",
         "inverse_chord",
         "forward_closed",
+        "forward_chord",
         "bounded_closed_active",
         "bounded_chord_active",
     ] {

@@ -1,5 +1,8 @@
 //! Forward statics (pressures → pose): Newton on the equilibrium equations with the exact
-//! Jacobian, a line search and a domain guard (MODEL.md §6).
+//! Jacobian, a line search and a domain guard (MODEL.md §6); from the straight pose, when Newton
+//! stalls at the domain's edge, continuation in the pressures `t·p` with a tangent predictor. A
+//! solve that still stops names the domain condition that held it
+//! ([`ForwardSolution::domain_limit`]).
 
 use super::chain_matrix::ChainMatrix;
 use super::{Arm, StaticsError, M3};

@@ -6,9 +6,10 @@
 //! * **Inverse statics** (poses → pressures): per module `A p_n = b_n`, `A_ik = Σ_(j ∈ channel k)
 //!   dv_C,j/dl_j ∂l_j/∂q_i`, `b = ∂(U + V)/∂q_n − Q_M,n`.
 //! * **Forward statics** (pressures → pose): Newton on the equilibrium equations with the exact
-//!   Jacobian (AD Hessian of Π minus ∂Q_M/∂Q, formed and solved in O(N) in its chain form), a
-//!   backtracking line search on the residual norm in energy units and a
-//!   domain guard (the step is halved while a validity check fails).
+//!   Jacobian (the Hessian of Π minus ∂Q_M/∂Q, per module in f64 from the energy's expansion,
+//!   formed and solved in O(N) in its chain form), a backtracking line search on the residual norm
+//!   in energy units and a domain guard (the step is halved while a validity check fails); when
+//!   the cold start stalls, continuation in the pressures along the branch from the straight pose.
 //!
 //! Derivatives are taken module block by module block (3-dimensional dual numbers), so an arm of N
 //! modules never needs 3N-dimensional duals: elastic and gas terms are block-diagonal, only V and
