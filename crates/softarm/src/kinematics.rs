@@ -11,7 +11,7 @@
 use crate::error::DomainError;
 use crate::math::{
     atanh_c, c, cos_d_c, mul33, mul3tv, mul3v, rot_y, sin_cos_c, sin_cos_c_d, trig_all,
-    trig_all_with_half, trig_second, Mat3, Scalar, Vec3,
+    trig_all_with_half, trig_second_from, Mat3, Scalar, Vec3,
 };
 use crate::module_index::ModuleIndex;
 use crate::robot::Chamber;
@@ -376,10 +376,16 @@ fn position_jacobian<S: Scalar>(tx: S, tz: S, l: S, sc: S, cc: S, dsc: S, dcc: S
 /// [`tip_transform`]: the second derivatives of the tip position contracted with f, in f64 closed
 /// form. With `u = f_x Θx − f_z Θz`, `f·p = l g`, `g = C u + f_y S`.
 pub fn tip_position_hessian_dot(q: &Vec3<f64>, f: &Vec3<f64>) -> Mat3<f64> {
+    let s = q[0] * q[0] + q[1] * q[1];
+    let [sc, cc, _, dsc, dcc] = trig_all(s);
+    let [_, ddsc, ddcc] = trig_second_from(s, sc, dsc, dcc);
+    position_hessian_dot(q, f, [cc, dsc, dcc, ddsc, ddcc])
+}
+
+/// [`tip_position_hessian_dot`] from `(C, S′, C′, S″, C″)` at `s = Θx² + Θz²`.
+pub(crate) fn position_hessian_dot(q: &Vec3<f64>, f: &Vec3<f64>, trig: [f64; 5]) -> Mat3<f64> {
     let (tx, tz, l) = (q[0], q[1], q[2]);
-    let s = tx * tx + tz * tz;
-    let [_, cc, _, dsc, dcc] = trig_all(s);
-    let [_, ddsc, ddcc] = trig_second(s);
+    let [cc, dsc, dcc, ddsc, ddcc] = trig;
     let u = f[0] * tx - f[2] * tz;
     // ∂g/∂Θx, ∂g/∂Θz.
     let first = 2.0 * (dcc * u + f[1] * dsc);
@@ -396,10 +402,20 @@ pub fn tip_position_hessian_dot(q: &Vec3<f64>, f: &Vec3<f64>) -> Mat3<f64> {
 /// [`tip_angular_jacobian`]: entry (i, j) is `∂(ω_i·w)/∂q_j`, in f64 closed form. With
 /// `ω_Θx = (−D Θx Θz, −C Θz, D Θz² − 1)`, `ω_Θz = (D Θx² − 1, C Θx, −D Θx Θz)` and `ω_l = 0`.
 pub fn tip_angular_jacobian_derivative_dot(q: &Vec3<f64>, w: &Vec3<f64>) -> Mat3<f64> {
+    let s = q[0] * q[0] + q[1] * q[1];
+    let [sc, cc, dc, dsc, dcc] = trig_all(s);
+    let [ddc, _, _] = trig_second_from(s, sc, dsc, dcc);
+    angular_jacobian_derivative_dot(q, w, [cc, dc, dcc, ddc])
+}
+
+/// [`tip_angular_jacobian_derivative_dot`] from `(C, D, C′, D′)` at `s = Θx² + Θz²`.
+pub(crate) fn angular_jacobian_derivative_dot(
+    q: &Vec3<f64>,
+    w: &Vec3<f64>,
+    trig: [f64; 4],
+) -> Mat3<f64> {
     let (tx, tz) = (q[0], q[1]);
-    let s = tx * tx + tz * tz;
-    let [_, cc, dc, _, dcc] = trig_all(s);
-    let [ddc, _, _] = trig_second(s);
+    let [cc, dc, dcc, ddc] = trig;
     // φ_x = ω_Θx·w = D (Θz² w_z − Θx Θz w_x) − C Θz w_y − w_z, and its derivatives (D′, C′ by
     // ∂s/∂Θ = 2Θ).
     let ax = tz * tz * w[2] - tx * tz * w[0];

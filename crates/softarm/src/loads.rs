@@ -12,6 +12,7 @@
 pub use crate::kinematics::ArmFrames;
 use crate::kinematics::{
     arc_transform, tip_angular_jacobian, tip_kinematics, tip_position_jacobian, ChainLink,
+    ModuleKinematics,
 };
 use crate::limits;
 use crate::math::{c, mul3tv, Scalar, Vec3};
@@ -508,15 +509,25 @@ impl LocalLoads {
         rot: &crate::math::Mat3<f64>,
         jw: &crate::math::Mat3<f64>,
     ) -> crate::math::Mat3<f64> {
-        use crate::kinematics::{tip_angular_jacobian_derivative_dot, tip_position_hessian_dot};
+        use crate::kinematics::{angular_jacobian_derivative_dot, position_hessian_dot};
+        use crate::math::{trig_all_with_half, trig_second_from};
         let g = &self.moment_of_points;
         let mut hv = self.moment;
         for l in 0..3 {
             hv += Vec3::from(rot.column(l)).cross(&Vec3::from(g.column(l)));
         }
-        let mut k = tip_position_hessian_dot(q, &self.force)
-            + tip_position_hessian_dot(&(q * 0.5), &self.own_weight) * 0.25
-            + tip_angular_jacobian_derivative_dot(q, &hv);
+        // The entire functions at s = θ² and at the half arc s/4, from one sine and cosine.
+        let s = q[0] * q[0] + q[1] * q[1];
+        let ([sc, cc, dc, dsc, dcc], [sc4, cc4, dsc4, dcc4]) = trig_all_with_half(s);
+        let [ddc, ddsc, ddcc] = trig_second_from(s, sc, dsc, dcc);
+        let [_, ddsc4, ddcc4] = trig_second_from(0.25 * s, sc4, dsc4, dcc4);
+        let mut k = position_hessian_dot(q, &self.force, [cc, dsc, dcc, ddsc, ddcc])
+            + position_hessian_dot(
+                &(q * 0.5),
+                &self.own_weight,
+                [cc4, dsc4, dcc4, ddsc4, ddcc4],
+            ) * 0.25
+            + angular_jacobian_derivative_dot(q, &hv, [cc, dc, dcc, ddc]);
         // J_ωᵀ ∂h/∂q: the column for l is zero (ω_l = 0).
         for j in 0..2 {
             let wj = Vec3::from(jw.column(j));
@@ -590,9 +601,11 @@ pub fn load_stiffness_blocks(
         let f_own = g * module.mass_kg;
         let rb = frames.bases[b].rotation;
         let p_tip = tip.translation;
-        let (rot, jp, jw) = tip_kinematics(&qs[b]);
-        let (w, v) = (mul33(&rb, &jw), mul33(&rb, &jp));
-        let jcom = mul33(&rb, &tip_position_jacobian(&(qs[b] * 0.5))) * 0.5;
+        // Tip frame, Jacobians and the mid-arc point from one sine and cosine of θ/2.
+        let kin = ModuleKinematics::new(&qs[b]);
+        let (rot, jw) = (kin.tip.rotation, kin.tip_angular_jacobian);
+        let (w, v) = (mul33(&rb, &jw), mul33(&rb, &kin.tip_position_jacobian));
+        let jcom = mul33(&rb, &kin.mid_arc_jacobian);
         let tr = sd.trace();
         for i in 0..3 {
             let wi: Vec3<f64> = w.column(i).into();
@@ -617,7 +630,7 @@ pub fn load_stiffness_blocks(
         if module.mass_kg != 0.0 {
             add_point(
                 (&mut fd, &mut sd, &mut fr),
-                frames.bases[b].apply(&arc_transform(&qs[b], 0.5).translation),
+                frames.bases[b].apply(&kin.mid_arc_m),
                 f_own,
             );
         }

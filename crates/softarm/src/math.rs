@@ -238,16 +238,23 @@ const SECOND_SERIES_BELOW: f64 = 0.25;
 /// derivatives of the kinematics need beyond [`trig_all`]. Above the threshold from the
 /// identities `s D′ = −(S′ + D)`, `S″ = (D′ − C′)/2`, `s C″ = S′/2 − 2C′`; entire, series below.
 pub fn trig_second(s: f64) -> [f64; 3] {
+    let [sc, _, _, dsc, dcc] = trig_all(s);
+    trig_second_from(s, sc, dsc, dcc)
+}
+
+/// [`trig_second`] from `S`, `S′`, `C′` at s already evaluated (by [`trig_all`] or, at the half
+/// arc, [`trig_all_with_half`]): no further trigonometric function.
+pub fn trig_second_from(s: f64, sc: f64, dsc: f64, dcc: f64) -> [f64; 3] {
     if s < SECOND_SERIES_BELOW {
         const D1: [f64; 7] = derivative_series(&D_SERIES);
         const S2: [f64; 6] = derivative_series7(&derivative_series(&SIN_SERIES));
         const C2: [f64; 6] = derivative_series7(&derivative_series(&COS_SERIES));
         return [horner(s, &D1), horner(s, &S2), horner(s, &C2)];
     }
-    let [_, _, d, ds, dc] = trig_all(s);
     let inv = 1.0 / s;
-    let dd = -(ds + d) * inv;
-    [dd, 0.5 * (dd - dc), (0.5 * ds - 2.0 * dc) * inv]
+    let d = (1.0 - sc) * inv;
+    let dd = -(dsc + d) * inv;
+    [dd, 0.5 * (dd - dcc), (0.5 * dsc - 2.0 * dcc) * inv]
 }
 
 /// Evaluates `f(x)` for a scalar `x` from `f`, `f′`, `f″` at `x.re()` by the second-order Taylor

@@ -568,7 +568,15 @@ impl Arm {
                 self.residual(&predicted, &p_next, loads),
                 self.chain_jacobian(&predicted, &p_next, loads),
             );
-            let step = self.newton(predicted, first, &p_next, loads, tol, max_iterations);
+            // A predicted step converges in a few iterations or is better halved.
+            let step = self.newton(
+                predicted,
+                first,
+                &p_next,
+                loads,
+                tol,
+                max_iterations.min(12),
+            );
             iterations += step.iterations;
             if step.termination == Termination::Converged {
                 at = step;
