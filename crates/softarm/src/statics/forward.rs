@@ -9,7 +9,7 @@ use super::{Arm, StaticsError, M3};
 use crate::error::DomainError;
 use crate::kinematics::Arc;
 use crate::limits;
-use crate::loads::{load_stiffness_blocks, ArmFrames, Loads};
+use crate::loads::{load_stiffness_blocks, ArmFrames, LoadStiffnessBlocks, Loads};
 use crate::math::Vec3;
 use crate::module_index::ModuleIndex;
 use crate::robot::CHANNELS;
@@ -233,16 +233,23 @@ impl Arm {
         pressures_pa: &[[f64; CHANNELS]],
         loads: &Loads,
     ) -> ChainMatrix<3> {
-        let loads = load_stiffness_blocks(&self.robot, qs, loads);
-        let diagonal = (0..qs.len())
-            .map(|n| self.module_hessian(n, &qs[n], &pressures_pa[n]) - loads.diagonal[n])
-            .collect();
-        ChainMatrix {
+        let LoadStiffnessBlocks {
             diagonal,
-            p: loads.c_full.iter().map(|c| -c).collect(),
-            q: loads.omega.clone(),
-            s: loads.omega,
-            t: loads.c_points.iter().map(|c| -c).collect(),
+            omega,
+            c_full,
+            c_points,
+        } = load_stiffness_blocks(&self.robot, qs, loads);
+        // Formed in place of the load blocks (the collects reuse their vectors).
+        ChainMatrix {
+            diagonal: diagonal
+                .into_iter()
+                .enumerate()
+                .map(|(n, kl)| self.module_hessian(n, &qs[n], &pressures_pa[n]) - kl)
+                .collect(),
+            p: c_full.into_iter().map(|c| -c).collect(),
+            q: omega.clone(),
+            s: omega,
+            t: c_points.into_iter().map(|c| -c).collect(),
         }
     }
 
@@ -335,11 +342,10 @@ impl Arm {
     /// residual; the dense LU with partial pivoting when a pivot block is singular or the check
     /// fails, and for up to three modules (where it is the cheaper). `None`: K singular.
     fn newton_step(k: &ChainMatrix<3>, r: &DVector<f64>) -> Option<DVector<f64>> {
-        let rhs = -r;
         // Up to three modules a fixed-size dense LU (on the stack) is the cheaper.
         macro_rules! fixed {
             ($d:literal) => {{
-                let b = nalgebra::SVector::<f64, $d>::from_fn(|i, _| rhs[i]);
+                let b = nalgebra::SVector::<f64, $d>::from_fn(|i, _| -r[i]);
                 return dense_fixed::<$d>(k)
                     .lu()
                     .solve(&b)
@@ -352,6 +358,7 @@ impl Arm {
             3 => fixed!(9),
             _ => {}
         }
+        let rhs = -r;
         if let Some(step) = k.lu().and_then(|lu| lu.solve(&rhs)) {
             let defect = (k.mul_vec(&step) - &rhs).amax();
             if defect <= 1e-10 * rhs.amax() {
