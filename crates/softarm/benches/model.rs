@@ -7,10 +7,10 @@
 //! | `energy_gradient/closed_yeoh`, `…/chord_yeoh` — the same with a Yeoh body | ≤ 2× the neo-Hookean case |
 //! | `inverse/closed_2_modules` — one pose, tips → pressures | ≤ 2 µs |
 //! | `inverse/chord_2_modules` — the same on stiff-flop-2016 | — |
-//! | `forward/closed_2_modules` — pressures → equilibrium from the straight pose | ≤ 30 µs |
+//! | `forward/closed_2_modules` — pressures → equilibrium from the straight pose | ≤ 10 µs |
 //! | `forward/closed_{8,32,64}_modules` — the same on chains of those two modules repeated | ≤ N/2 × the 2-module time |
 //! | `forward/peer_{10,45}_deg` — the peer comparison's module (`benches/peer/module.toml`) under a pure tip moment | 45° ≤ 2× 10° |
-//! | `forward/chord_2_modules` — the same on stiff-flop-2016 | — |
+//! | `forward/chord_2_modules` — the same on stiff-flop-2016 | ≤ 30 µs |
 //! | `inverse_batch_rayon/…` — 1000 poses in parallel | (≤ 5 µs per pose for the CLI's 1e6 poses in 5 s on 2 cores) |
 //!
 //! Run: `cargo bench -p softarm --bench model -- --warm-up-time 1 --measurement-time 3`.
