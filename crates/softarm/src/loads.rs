@@ -12,6 +12,7 @@
 pub use crate::kinematics::ArmFrames;
 use crate::kinematics::{
     arc_transform, tip_angular_jacobian, tip_kinematics, tip_position_jacobian, ChainLink,
+    ModuleKinematics,
 };
 use crate::limits;
 use crate::math::{c, mul3tv, Scalar, Vec3};
@@ -410,13 +411,6 @@ pub fn generalized_forces_on_chain(
     }
 }
 
-/// A load point: world position and world force.
-#[derive(Debug, Clone)]
-struct LoadPoint {
-    r: Vec3<f64>,
-    f: Vec3<f64>,
-}
-
 /// Load stiffness `K_L = ∂Q/∂Q` (3N × 3N) of the generalised forces of [`generalized_forces`], in
 /// f64 from the chain's rigid-motion structure (the residual's Jacobian is the elastic Hessian
 /// minus this): [`load_stiffness_blocks`] as a dense matrix.
@@ -440,7 +434,7 @@ pub fn load_stiffness(robot: &Robot, qs: &[Vec3<f64>], loads: &Loads) -> nalgebr
 /// `∂u/∂q_aj = ω_aj × u` for any point velocity `u = ∂r/∂q_bi` and `∂ω_bi/∂q_aj = ω_aj × ω_bi`:
 /// `K[bi, aj] = ω_aj · C_bi`, `C_bi = Σ u_bi × f + ω_bi × M_d`, and `K[bi, aj] = ω_bi · (C_aj − ω_aj × M_d)`
 /// for a > b. The diagonal blocks are local: the Hessian of `f_loc·p(q) + tr(Gᵀ R(q)) +
-/// f_com·p(q/2)` and the Jacobian of `J_ω(q)ᵀ M_loc`, by dual numbers in the module's 3 coordinates.
+/// f_com·p(q/2)` and the Jacobian of `J_ω(q)ᵀ M_loc`, in f64 closed form (`LocalLoads`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoadStiffnessBlocks {
     /// `K_L[b, b]` per module.
@@ -464,6 +458,93 @@ impl LoadStiffnessBlocks {
     }
 }
 
+/// The loads distal to one module's tip as seen in its base frame, for the diagonal block of the
+/// load stiffness: `K_L[b, b] = ∂φ/∂q_b` of the local generalised force [`LocalLoads::forces`].
+#[derive(Debug, Clone, Copy)]
+struct LocalLoads {
+    /// `f_loc`: the resultant force on the tip's rigid load points \[N\].
+    force: Vec3<f64>,
+    /// `G = Σ f_loc xᵀ`, x the points in the tip frame \[N·m\].
+    moment_of_points: crate::math::Mat3<f64>,
+    /// `M_loc`: the resultant tip moment distal to the module \[N·m\].
+    moment: Vec3<f64>,
+    /// The module's own weight, acting at its mid-arc point \[N\].
+    own_weight: Vec3<f64>,
+}
+
+impl LocalLoads {
+    /// The definition: `φ(q) = J_pᵀ f_loc + J_ωᵀ (h(q) + M_loc) + ½ J_p(q/2)ᵀ f_own` with
+    /// `h = Σ_l R_l × G_l` (columns of the tip rotation R(q) and of G), generic over the scalar
+    /// (the f64 sweeps carry its value; its derivative [`stiffness`](Self::stiffness) is tested
+    /// against AD of this).
+    #[cfg(test)]
+    fn forces<S: Scalar>(&self, q: &Vec3<S>) -> Vec3<S> {
+        let lift = |v: &Vec3<f64>| v.map(S::from);
+        let (rot, jp, jw) = tip_kinematics(q);
+        let mut hv = lift(&self.moment);
+        for l in 0..3 {
+            let rl: Vec3<S> = rot.column(l).into();
+            hv += rl.cross(&lift(&Vec3::from(self.moment_of_points.column(l))));
+        }
+        let half = tip_position_jacobian(&(q * S::from(0.5)));
+        mul3tv(&jp, &lift(&self.force))
+            + mul3tv(&jw, &hv)
+            + mul3tv(&half, &lift(&self.own_weight)) * S::from(0.5)
+    }
+
+    /// `∂φ/∂q` of [`forces`](Self::forces) in f64 closed form (held equal to AD of the
+    /// definition by a test): the tip position's Hessian contracted with `f_loc` (and with
+    /// `f_own` at q/2, a quarter), `∂J_ωᵀ/∂q (h + M_loc)`, and `J_ωᵀ ∂h/∂q` with
+    /// `∂h/∂q_j = Σ_l (ω_j × R_l) × G_l` (`∂R/∂q_j = [ω_j]× R`).
+    #[cfg(test)]
+    fn stiffness(&self, q: &Vec3<f64>) -> crate::math::Mat3<f64> {
+        let (rot, _, jw) = tip_kinematics(q);
+        self.stiffness_at(q, &rot, &jw)
+    }
+
+    /// [`stiffness`](Self::stiffness) with the tip rotation and angular Jacobian at q given.
+    fn stiffness_at(
+        &self,
+        q: &Vec3<f64>,
+        rot: &crate::math::Mat3<f64>,
+        jw: &crate::math::Mat3<f64>,
+    ) -> crate::math::Mat3<f64> {
+        use crate::kinematics::{angular_jacobian_derivative_dot, position_hessian_dot};
+        use crate::math::{trig_all_with_half, trig_second_from};
+        let g = &self.moment_of_points;
+        let mut hv = self.moment;
+        for l in 0..3 {
+            hv += Vec3::from(rot.column(l)).cross(&Vec3::from(g.column(l)));
+        }
+        // The entire functions at s = θ² and at the half arc s/4, from one sine and cosine.
+        let s = q[0] * q[0] + q[1] * q[1];
+        let ([sc, cc, dc, dsc, dcc], [sc4, cc4, dsc4, dcc4]) = trig_all_with_half(s);
+        let [ddc, ddsc, ddcc] = trig_second_from(s, sc, dsc, dcc);
+        let [_, ddsc4, ddcc4] = trig_second_from(0.25 * s, sc4, dsc4, dcc4);
+        let mut k = position_hessian_dot(q, &self.force, [cc, dsc, dcc, ddsc, ddcc])
+            + position_hessian_dot(
+                &(q * 0.5),
+                &self.own_weight,
+                [cc4, dsc4, dcc4, ddsc4, ddcc4],
+            ) * 0.25
+            + angular_jacobian_derivative_dot(q, &hv, [cc, dc, dcc, ddc]);
+        // J_ωᵀ ∂h/∂q: the column for l is zero (ω_l = 0).
+        for j in 0..2 {
+            let wj = Vec3::from(jw.column(j));
+            let mut dh = Vec3::zeros();
+            for l in 0..3 {
+                dh += wj
+                    .cross(&Vec3::from(rot.column(l)))
+                    .cross(&Vec3::from(g.column(l)));
+            }
+            for i in 0..2 {
+                k[(i, j)] += Vec3::from(jw.column(i)).dot(&dh);
+            }
+        }
+        k
+    }
+}
+
 /// [`LoadStiffnessBlocks`] at Q, in O(N): the aggregates of the loads distal to each module are
 /// gathered in one sweep from the tip.
 pub fn load_stiffness_blocks(
@@ -472,39 +553,10 @@ pub fn load_stiffness_blocks(
     loads: &Loads,
 ) -> LoadStiffnessBlocks {
     use crate::math::{mul33, Mat3};
-    use nalgebra::SVector;
-    use num_dual::{jacobian, DualSVec64};
 
     let n = robot.modules.len();
     let frames = ArmFrames::new(robot, qs);
     let g = Vec3::from(robot.gravity_m_s2);
-    // Loads attached to each module's tip frame (tip bodies, point forces) and its mid-arc weight.
-    let mut tip_points: Vec<Vec<LoadPoint>> = (0..n).map(|_| Vec::new()).collect();
-    let mut arc_points: Vec<Option<LoadPoint>> = vec![None; n];
-    let mut moments = vec![Vec3::<f64>::zeros(); n];
-    for (k, m) in robot.modules.iter().enumerate() {
-        for b in &m.tip_bodies {
-            tip_points[k].push(LoadPoint {
-                r: frames.tips[k].apply(&Vec3::from(b.offset_m)),
-                f: g * b.mass_kg,
-            });
-        }
-        if m.mass_kg != 0.0 {
-            arc_points[k] = Some(LoadPoint {
-                r: frames.bases[k].apply(&arc_transform(&qs[k], 0.5).translation),
-                f: g * m.mass_kg,
-            });
-        }
-    }
-    for f in &loads.forces {
-        tip_points[f.module].push(LoadPoint {
-            r: frames.tips[f.module].apply(&Vec3::from(f.point_tip_m)),
-            f: Vec3::from(f.force_world_n),
-        });
-    }
-    for mo in &loads.moments {
-        moments[mo.module] += Vec3::from(mo.moment_world_nm);
-    }
     let mut blocks = LoadStiffnessBlocks {
         diagonal: vec![Mat3::zeros(); n],
         omega: vec![Mat3::zeros(); n],
@@ -515,20 +567,45 @@ pub fn load_stiffness_blocks(
     // later modules): F = Σ f, S = Σ r fᵀ (world), Σ f rᵀ; and M_d = Σ_{k ≥ b} M_k.
     let (mut fd, mut sd, mut fr) = (Vec3::zeros(), Mat3::<f64>::zeros(), Mat3::<f64>::zeros());
     let mut md = Vec3::<f64>::zeros();
+    fn add_point(
+        (fd, sd, fr): (&mut Vec3<f64>, &mut Mat3<f64>, &mut Mat3<f64>),
+        r: Vec3<f64>,
+        f: Vec3<f64>,
+    ) {
+        *fd += f;
+        *sd += r * f.transpose();
+        *fr += f * r.transpose();
+    }
     for b in (0..n).rev() {
-        for pt in &tip_points[b] {
-            fd += pt.f;
-            sd += pt.r * pt.f.transpose();
-            fr += pt.f * pt.r.transpose();
-        }
-        md += moments[b];
-        let f_own = arc_points[b].as_ref().map_or(Vec3::zeros(), |pt| pt.f);
-        let rb = frames.bases[b].rotation;
+        // Loads attached to b's tip frame: its tip bodies and point forces (no temporary lists:
+        // this runs once per Newton iteration).
         let tip = &frames.tips[b];
+        let module = &robot.modules[b];
+        for body in &module.tip_bodies {
+            add_point(
+                (&mut fd, &mut sd, &mut fr),
+                tip.apply(&Vec3::from(body.offset_m)),
+                g * body.mass_kg,
+            );
+        }
+        for f in loads.forces.iter().filter(|f| f.module == b) {
+            add_point(
+                (&mut fd, &mut sd, &mut fr),
+                tip.apply(&Vec3::from(f.point_tip_m)),
+                Vec3::from(f.force_world_n),
+            );
+        }
+        for mo in loads.moments.iter().filter(|mo| mo.module == b) {
+            md += Vec3::from(mo.moment_world_nm);
+        }
+        let f_own = g * module.mass_kg;
+        let rb = frames.bases[b].rotation;
         let p_tip = tip.translation;
-        let (_, jp, jw) = tip_kinematics(&qs[b]);
-        let (w, v) = (mul33(&rb, &jw), mul33(&rb, &jp));
-        let jcom = mul33(&rb, &tip_position_jacobian(&(qs[b] * 0.5))) * 0.5;
+        // Tip frame, Jacobians and the mid-arc point from one sine and cosine of θ/2.
+        let kin = ModuleKinematics::new(&qs[b]);
+        let (rot, jw) = (kin.tip.rotation, kin.tip_angular_jacobian);
+        let (w, v) = (mul33(&rb, &jw), mul33(&rb, &kin.tip_position_jacobian));
+        let jcom = mul33(&rb, &kin.mid_arc_jacobian);
         let tr = sd.trace();
         for i in 0..3 {
             let wi: Vec3<f64> = w.column(i).into();
@@ -542,34 +619,20 @@ pub fn load_stiffness_blocks(
         // Diagonal block: local second derivatives. Σ f xᵀ with x = R_tipᵀ (r − p_tip) the point in
         // b's tip frame is (Σ f rᵀ − F p_tipᵀ) R_tip.
         let sfr = (fr - fd * p_tip.transpose()) * tip.rotation;
-        let f_loc = rb.transpose() * fd;
-        let gmat = rb.transpose() * sfr; // G = Σ f_loc xᵀ
-        let f_own_loc = rb.transpose() * f_own;
-        let m_loc = rb.transpose() * md;
-        // ∂φ/∂q = J_pᵀ f_loc + J_ωᵀ (h(q) + M_loc) + ½ J_p(q/2)ᵀ f_own with h = Σ_l R_l × G_l
-        // (columns of R(q) and G): analytic first derivatives, differentiated once more by duals.
-        let (_, block) = jacobian(
-            |q: SVector<DualSVec64<3>, 3>| {
-                let lift = |v: &Vec3<f64>| v.map(DualSVec64::from);
-                let (rot, jp, jw) = tip_kinematics(&q);
-                let mut hv = lift(&m_loc);
-                for l in 0..3 {
-                    let rl: Vec3<DualSVec64<3>> = rot.column(l).into();
-                    hv += rl.cross(&lift(&Vec3::from(gmat.column(l))));
-                }
-                let half = tip_position_jacobian(&(q * DualSVec64::from(0.5)));
-                mul3tv(&jp, &lift(&f_loc))
-                    + mul3tv(&jw, &hv)
-                    + mul3tv(&half, &lift(&f_own_loc)) * DualSVec64::from(0.5)
-            },
-            &qs[b],
-        );
-        blocks.diagonal[b] = block;
+        let local = LocalLoads {
+            force: rb.transpose() * fd,
+            moment_of_points: rb.transpose() * sfr,
+            moment: rb.transpose() * md,
+            own_weight: rb.transpose() * f_own,
+        };
+        blocks.diagonal[b] = local.stiffness_at(&qs[b], &rot, &jw);
         // Module b's own weight is distal to module b − 1's tip.
-        if let Some(pt) = &arc_points[b] {
-            fd += pt.f;
-            sd += pt.r * pt.f.transpose();
-            fr += pt.f * pt.r.transpose();
+        if module.mass_kg != 0.0 {
+            add_point(
+                (&mut fd, &mut sd, &mut fr),
+                frames.bases[b].apply(&kin.mid_arc_m),
+                f_own,
+            );
         }
     }
     blocks
@@ -661,6 +724,35 @@ mod tests {
             assert_eq!(got.unwrap_err().to_string(), message);
         }
         assert_eq!(force(1, [1.0; 3], [0.01; 3]).check(2), Ok(()));
+    }
+
+    /// The closed-form diagonal block against AD of its definition, at the straight pose, small
+    /// and large bends (both sides of the series thresholds of the kinematics).
+    #[test]
+    fn the_local_load_stiffness_equals_ad_of_the_local_forces() {
+        let local = LocalLoads {
+            force: Vec3::new(0.3, -1.2, 0.5),
+            moment_of_points: crate::math::Mat3::new(
+                0.01, -0.02, 0.005, 0.03, 0.004, -0.01, -0.006, 0.02, 0.015,
+            ),
+            moment: Vec3::new(0.004, -0.01, 0.02),
+            own_weight: Vec3::new(0.0, -0.05, 0.01),
+        };
+        for q in [
+            Vec3::new(0.0, 0.0, 0.02),
+            Vec3::new(1e-5, -3e-5, 0.02),
+            Vec3::new(0.06, -0.05, 0.021),
+            Vec3::new(0.3, 0.4, 0.025),
+            Vec3::new(-1.8, 2.2, 0.03),
+            Vec3::new(4.0, -3.9, 0.05),
+        ] {
+            let (_, ad) = num_dual::jacobian(|q: SVector<DualSVec64<3>, 3>| local.forces(&q), &q);
+            let got = local.stiffness(&q);
+            assert!(
+                (got - ad).amax() <= 1e-13 * ad.amax(),
+                "q = {q}: {got} vs AD {ad}"
+            );
+        }
     }
 
     #[test]

@@ -6,9 +6,10 @@
 //! * **Inverse statics** (poses → pressures): per module `A p_n = b_n`, `A_ik = Σ_(j ∈ channel k)
 //!   dv_C,j/dl_j ∂l_j/∂q_i`, `b = ∂(U + V)/∂q_n − Q_M,n`.
 //! * **Forward statics** (pressures → pose): Newton on the equilibrium equations with the exact
-//!   Jacobian (AD Hessian of Π minus ∂Q_M/∂Q, formed and solved in O(N) in its chain form), a
-//!   backtracking line search on the residual norm in energy units and a
-//!   domain guard (the step is halved while a validity check fails).
+//!   Jacobian (the Hessian of Π minus ∂Q_M/∂Q, per module in f64 from the energy's expansion,
+//!   formed and solved in O(N) in its chain form), a backtracking line search on the residual norm
+//!   in energy units and a domain guard (the step is halved while a validity check fails); when
+//!   the cold start stalls, continuation in the pressures along the branch from the straight pose.
 //!
 //! Derivatives are taken module block by module block (3-dimensional dual numbers), so an arm of N
 //! modules never needs 3N-dimensional duals: elastic and gas terms are block-diagonal, only V and
@@ -354,7 +355,7 @@ impl Arm {
             return Err(fail(DomainError::new(
                 "θ",
                 theta,
-                "the model requires θ < 2π",
+                "the model requires θ < 2π (a module bent through a full turn or more)",
             )));
         }
         self.body(n).check(q).map_err(fail)?;
@@ -432,6 +433,26 @@ impl Arm {
             pi += chamber_term(geo, self.stretch(n, j, q), pressures_pa[ch.channel]);
         }
         pi
+    }
+
+    /// Hessian in q of [`module_potential`](Self::module_potential) of module n at q \[J per
+    /// unit of q²\]: the f64 expansion of the fast path read directly (no dual numbers), AD of
+    /// the definition where there is none (the paper's body form, other materials).
+    pub(crate) fn module_hessian(
+        &self,
+        n: usize,
+        q: &Vec3<f64>,
+        pressures_pa: &[f64; CHANNELS],
+    ) -> Matrix3<f64> {
+        if let Some(t) = self.module_taylor_f64(n, [q[0], q[1], q[2]], pressures_pa, 2) {
+            let h = t.hess;
+            return Matrix3::new(h[0], h[1], h[2], h[1], h[3], h[4], h[2], h[4], h[5]);
+        }
+        hessian(
+            |q: SVector<Dual2SVec64<3>, 3>| self.module_potential(n, &q, pressures_pa),
+            q,
+        )
+        .2
     }
 
     /// Fast path of [`module_potential`](Self::module_potential) for first- and second-order
@@ -777,6 +798,9 @@ mod tests {
                         "{} vs {e1}",
                         g1.dot(&v)
                     );
+                    // The Hessian of the Newton matrix, read from the f64 expansion, is the AD one.
+                    let direct = arm.module_hessian(n, &q0, &p);
+                    assert!((direct - h).amax() <= 1e-13 * h.amax(), "{direct} vs {h}");
                     let vhv = (v.transpose() * h * v)[0];
                     assert!(
                         (vhv - d2).abs() <= 1e-11 * d2.abs() + 1e-15,
