@@ -17,6 +17,7 @@
 
 use super::boundary::{phi_log, phi_log1, phi_scalar};
 use super::{Section, SectionKind, Taylor3};
+use crate::material::LaurentDensity;
 use crate::math::Scalar;
 
 /// Section integrals in `y = (λ1, a_X, a_Z)`: moments and inverse powers (see module docs).
@@ -29,10 +30,10 @@ pub struct SectionPowers<S> {
 }
 
 impl<S: Scalar> SectionPowers<S> {
-    /// `∫_Ω (I1 − 3)^n dA` for n = 1, 2, 3 \[m²\], from `t = λ1² + 2λ1η`:
-    /// `u = t + 1/t − 2`, `u² = t² + t⁻² − 4(t + t⁻¹) + 6`,
-    /// `u³ = t³ + t⁻³ − 6(t² + t⁻²) + 15(t + t⁻¹) − 20`.
-    pub fn invariant_powers(&self, lambda1: S) -> [S; 3] {
+    /// `∫_Ω t^j dA` and `∫_Ω t^(−j) dA`, j = 1, 2, 3 \[m²\], at `λ1`: with `t = λ1² + 2λ1η`,
+    /// `∫t = λ²M0 + 2λM1`, `∫t² = λ⁴M0 + 4λ³M1 + 4λ²M2`,
+    /// `∫t³ = λ⁶M0 + 6λ⁵M1 + 12λ⁴M2 + 8λ³M3`, and `∫t^(−m) = K_m/λ1^m`.
+    pub fn t_powers(&self, lambda1: S) -> ([S; 3], [S; 3]) {
         let [m0, m1, m2, m3] = self.moments;
         let al = lambda1 * lambda1;
         let be = lambda1 * S::from(2.0);
@@ -46,6 +47,15 @@ impl<S: Scalar> SectionPowers<S> {
         let n1 = self.inverse[0] * il;
         let n2 = self.inverse[1] * il * il;
         let n3 = self.inverse[2] * il * il * il;
+        ([t1, t2, t3], [n1, n2, n3])
+    }
+
+    /// `∫_Ω (I1 − 3)^n dA` for n = 1, 2, 3 \[m²\]: the Laurent sums of
+    /// [`t_powers`](Self::t_powers), `u = t + 1/t − 2`, `u² = t² + t⁻² − 4(t + t⁻¹) + 6`,
+    /// `u³ = t³ + t⁻³ − 6(t² + t⁻²) + 15(t + t⁻¹) − 20`.
+    pub fn invariant_powers(&self, lambda1: S) -> [S; 3] {
+        let m0 = self.moments[0];
+        let ([t1, t2, t3], [n1, n2, n3]) = self.t_powers(lambda1);
         let p1 = t1 + n1;
         let p2 = t2 + n2;
         [
@@ -141,8 +151,10 @@ impl Section {
             let [cx, cz] = d.centre_m;
             let u = y[0] + 2.0 * (y[1] * cx + y[2] * cz);
             let w = (u * u - c * k2).sqrt();
-            let iw = 1.0 / w;
-            let t = 1.0 / (u + w);
+            // One division: ρ = 1/(w(u + w)), t = wρ = 1/(u + w), 1/w = (u + w)ρ.
+            let rho = 1.0 / (w * (u + w));
+            let t = w * rho;
+            let iw = (u + w) * rho;
             let iw3 = iw * iw * iw;
             let k = [2.0 * area * t, 2.0 * area * t * iw, area * iw3];
             let du = [-k[1], -2.0 * k[2], -3.0 * area * u * iw3 * iw * iw];
@@ -161,96 +173,73 @@ impl Section {
         out
     }
 
-    /// `U_n = ∫_Ω (I1 − 3)^n dA`, n = 1, 2, 3 \[m²\], of the closed section with their gradients in
-    /// `y = (λ1, a_X, a_Z)` (f64, [`Taylor3`] of order 1): the closed-form first derivatives of
-    /// [`closed_powers`](Self::closed_powers) followed by
-    /// [`invariant_powers`](SectionPowers::invariant_powers), the definition (tested against its
-    /// AD). The moments depend on a only: per disc (area `±πR²`, `η0 = a·c`, `σ = κ²R²/4`)
-    /// `∂_a M1 = πR² c`, `∂_a M2 = πR² (2η0 c + a R²/2)`,
-    /// `∂_a M3 = πR² (3(η0² + σ) c + 3η0 a R²/2)`. With `t = λ1² + 2λ1η`,
-    /// `∫t = λ²M0 + 2λM1`, `∫t² = λ⁴M0 + 4λ³M1 + 4λ²M2`,
-    /// `∫t³ = λ⁶M0 + 6λ⁵M1 + 12λ⁴M2 + 8λ³M3` (polynomials in λ1 and the moments) and
-    /// `∫t^(−m) = K_m/λ1^m`, whose gradients come from
-    /// [`closed_inverse_powers_gradient`](Self::closed_inverse_powers_gradient); `U_n` are the
-    /// Laurent combinations of [`invariant_powers`](SectionPowers::invariant_powers).
-    pub fn closed_invariant_powers_gradient(&self, y: [f64; 3]) -> [Taylor3; 3] {
-        let (lam, a) = (y[0], [y[1], y[2]]);
-        let k2 = a[0] * a[0] + a[1] * a[1];
-        // Moments M0..M3 and their a-gradients.
-        let mut m = [0.0; 4];
-        let mut ma = [[0.0; 2]; 4];
+    /// `∫_Ω f(t) dA` \[m²\] of a [`LaurentDensity`] f on the closed section and its gradient in
+    /// `y = (λ1, a_X, a_Z)`, in closed form (f64): the first-order hot path of Yeoh bodies, the
+    /// closed-form derivative of [`LaurentDensity::integral`] over
+    /// [`closed_powers`](Self::closed_powers) (the definition; tests compare the two by AD).
+    ///
+    /// One pass over the discs, with the density's coefficients folded in first, so that per
+    /// disc only a value and three partial derivatives are accumulated. With `∫t^j = λ1^j ∫s^j`
+    /// and `∫t^(−j) = λ1^(−j) K_j`, per disc (signed area `A = ±πR²`, `u = λ1 + 2a·c`,
+    /// `k = κ²`, `b = kR²`, `C = 4R²`; `ζ = a·(P − c)` has disc moments 0, `AkR²/4`, 0):
+    /// `∫s = Au`, `∫s² = A(u² + b)`, `∫s³ = Au(u² + 3b)`; and with `D = √(u² − Ck)`,
+    /// `ρ = 1/(D(u + D))` (one square root, one division), `t = Dρ = 1/(u + D)`,
+    /// `1/D = (u + D)ρ`: `K1 = 2At`, `K2 = 2At/D`, `K3 = A/D³` (`K2 = −∂_u K1`,
+    /// `K3 = ½ ∂²_u K1`), `∂_u K3 = −3Au/D⁵`, `∂_k K1 = ACt²/D`, `∂_k K2 = ACt(t + 1/D)/D²`,
+    /// `∂_k K3 = 3AC/(2D⁵)`. The chain to y: `u_y = (1, 2c_X, 2c_Z)`, `k_y = (0, 2a_X, 2a_Z)`,
+    /// plus the explicit `λ1^(±j)` in `∂/∂λ1`.
+    pub fn closed_laurent_gradient(&self, y: [f64; 3], f: &LaurentDensity) -> (f64, [f64; 3]) {
+        let lam = y[0];
+        let k = y[1] * y[1] + y[2] * y[2];
+        let il = 1.0 / lam;
+        let (l2, il2) = (lam * lam, il * il);
+        // α_j λ^j, β_j λ^(−j) and their λ-derivatives j α_j λ^(j−1), −j β_j λ^(−j−1).
+        let [a1, a2, a3] = f.positive;
+        let [b1, b2, b3] = f.negative;
+        let (p1, p2, p3) = (a1 * lam, a2 * l2, a3 * l2 * lam);
+        let (n1, n2, n3) = (b1 * il, b2 * il2, b3 * il2 * il);
+        let (dp1, dp2, dp3) = (a1, 2.0 * a2 * lam, 3.0 * a3 * l2);
+        let (dn1, dn2, dn3) = (-n1 * il, -2.0 * n2 * il, -3.0 * n3 * il);
+        // Σ A·(value, explicit λ-derivative, ∂_u, ∂_u c_X, ∂_u c_Z, ∂_k).
+        let (mut v, mut e, mut gu, mut gx, mut gz, mut gk) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
         for d in &self.closed_discs {
             let area = 0.5 * d.weight_m2; // ±πR²
+            let cr = d.four_r2;
             let [cx, cz] = d.centre_m;
-            let eta0 = a[0] * cx + a[1] * cz;
-            let r2_4 = d.four_r2 / 16.0; // R²/4
-            let spread = k2 * r2_4;
-            let e2s = eta0 * eta0 + spread;
-            m[0] += area;
-            m[1] += eta0 * area;
-            m[2] += e2s * area;
-            m[3] += eta0 * (eta0 * eta0 + 3.0 * spread) * area;
-            for i in 0..2 {
-                let ci = d.centre_m[i];
-                let sp_i = 2.0 * a[i] * r2_4; // ∂σ/∂a_i
-                ma[1][i] += area * ci;
-                ma[2][i] += area * (2.0 * eta0 * ci + sp_i);
-                ma[3][i] += area * (3.0 * e2s * ci + 3.0 * eta0 * sp_i);
-            }
+            let u = lam + 2.0 * (y[1] * cx + y[2] * cz);
+            let uu = u * u;
+            // ∫s^j per unit A (b = kR²) and their u- and k-derivatives (∂_k b = R² = C/4).
+            let b = 0.25 * cr * k;
+            let s2 = uu + b;
+            let s3 = u * (s2 + 2.0 * b);
+            let pos_v = p1 * u + p2 * s2 + p3 * s3;
+            let pos_e = dp1 * u + dp2 * s2 + dp3 * s3;
+            let pos_u = p1 + 2.0 * p2 * u + 3.0 * p3 * s2;
+            let pos_k = 0.25 * (p2 + 3.0 * p3 * u);
+            // K_j per unit A: 2t, 2t/D, 1/D³, with one square root and one division.
+            let dd = (uu - cr * k).sqrt();
+            let sum = u + dd;
+            let rho = 1.0 / (dd * sum);
+            let t = dd * rho;
+            let id = sum * rho;
+            let id2 = id * id;
+            let (k1, k2, k3) = (2.0 * t, 2.0 * t * id, id2 * id);
+            let neg_v = n1 * k1 + n2 * k2 + n3 * k3;
+            let neg_e = dn1 * k1 + dn2 * k2 + dn3 * k3;
+            let neg_u = -(n1 * k2 + (2.0 * n2 + 3.0 * n3 * u * id2) * k3);
+            let neg_k = 0.5 * k2 * (n1 * t + n2 * (t + id) * id) + 1.5 * n3 * k3 * id2;
+            v += area * (pos_v + neg_v);
+            e += area * (pos_e + neg_e);
+            let du = area * (pos_u + neg_u);
+            gu += du;
+            gx += du * cx;
+            gz += du * cz;
+            gk += area * cr * (pos_k + neg_k);
         }
-        let (l2, l3) = (lam * lam, lam * lam * lam);
-        let (l4, l5, l6) = (l2 * l2, l2 * l3, l3 * l3);
-        // ∫t^n and their λ- and a-derivatives.
-        let t = [
-            l2 * m[0] + 2.0 * lam * m[1],
-            l4 * m[0] + 4.0 * l3 * m[1] + 4.0 * l2 * m[2],
-            l6 * m[0] + 6.0 * l5 * m[1] + 12.0 * l4 * m[2] + 8.0 * l3 * m[3],
-        ];
-        let t_l = [
-            2.0 * lam * m[0] + 2.0 * m[1],
-            4.0 * l3 * m[0] + 12.0 * l2 * m[1] + 8.0 * lam * m[2],
-            6.0 * l5 * m[0] + 30.0 * l4 * m[1] + 48.0 * l3 * m[2] + 24.0 * l2 * m[3],
-        ];
-        let t_a = |i: usize| {
-            [
-                2.0 * lam * ma[1][i],
-                4.0 * l3 * ma[1][i] + 4.0 * l2 * ma[2][i],
-                6.0 * l5 * ma[1][i] + 12.0 * l4 * ma[2][i] + 8.0 * l3 * ma[3][i],
-            ]
-        };
-        let (t_ax, t_az) = (t_a(0), t_a(1));
-        // ∫t^(−m) = K_m λ^(−m): ∂_λ = K_m,λ λ^(−m) − m K_m λ^(−m−1), ∂_a = K_m,a λ^(−m).
-        let k = self.closed_inverse_powers_gradient(y);
-        let il = 1.0 / lam;
-        let mut ilm = 1.0;
-        let mut n = [[0.0; 4]; 3];
-        for (j, kj) in k.iter().enumerate() {
-            ilm *= il;
-            n[j] = [
-                kj.value * ilm,
-                (kj.grad[0] - (j + 1) as f64 * kj.value * il) * ilm,
-                kj.grad[1] * ilm,
-                kj.grad[2] * ilm,
-            ];
-        }
-        // The Laurent combinations (linear, so the same for value and gradient).
-        let comp = |idx: usize, tv: [f64; 3]| -> [f64; 3] {
-            let p1 = tv[0] + n[0][idx];
-            let p2 = tv[1] + n[1][idx];
-            let m0 = if idx == 0 { m[0] } else { 0.0 };
-            [
-                p1 - 2.0 * m0,
-                p2 - 4.0 * p1 + 6.0 * m0,
-                tv[2] + n[2][idx] - 6.0 * p2 + 15.0 * p1 - 20.0 * m0,
-            ]
-        };
-        let (v, gl, gx, gz) = (comp(0, t), comp(1, t_l), comp(2, t_ax), comp(3, t_az));
-        std::array::from_fn(|i| Taylor3 {
-            value: v[i],
-            grad: [gl[i], gx[i], gz[i]],
-            hess: [0.0; 6],
-            order: 1,
-        })
+        (
+            v + f.constant * self.area_m2,
+            [e + gu, 2.0 * (gx + gk * y[1]), 2.0 * (gz + gk * y[2])],
+        )
     }
 
     /// [`SectionPowers`] by the boundary rule (any section; the model's rule for chord sections).
