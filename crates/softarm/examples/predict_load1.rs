@@ -26,59 +26,80 @@ struct Variant {
     fit: &'static str,
     /// The measured force at the sensor's far end (the data set's load points) or at the tip.
     lever: bool,
-    /// A Yeoh material, body and chamber walls (start `C2` \[kPa\], `C3 = 0`), instead of the
-    /// paper's neo-Hookean one.
-    yeoh_c2_start_kpa: Option<f64>,
+    /// Another material than the paper's neo-Hookean one (body and chamber walls), with the
+    /// start value \[kPa\] of its fitted coefficient.
+    material: Option<(StartMaterial, f64)>,
 }
 
-const VARIANTS: [Variant; 8] = [
+/// A material switched on for a variant.
+#[derive(Clone, Copy)]
+enum StartMaterial {
+    /// Yeoh with `C2` = the start value, `C3 = 0`.
+    YeohC2,
+    /// Mooney–Rivlin with `C01` = the start value.
+    MooneyRivlinC01,
+}
+
+const VARIANTS: [Variant; 10] = [
     Variant {
         name: "paper model (E, twist), wrench at the sensor's far end",
         fit: "youngs_modulus_kpa,twist_deg",
         lever: true,
-        yeoh_c2_start_kpa: None,
+        material: None,
     },
     Variant {
         name: "paper model (E, twist), wrench at the tip (lever lost)",
         fit: "youngs_modulus_kpa,twist_deg",
         lever: false,
-        yeoh_c2_start_kpa: None,
+        material: None,
     },
     Variant {
         name: "+ coil offset x, z",
         fit: "youngs_modulus_kpa,twist_deg,tracked_point_mm.x,tracked_point_mm.z",
         lever: true,
-        yeoh_c2_start_kpa: None,
+        material: None,
     },
     Variant {
         name: "+ effective braid angle",
         fit: "youngs_modulus_kpa,twist_deg,chamber.braid_angle_deg",
         lever: true,
-        yeoh_c2_start_kpa: None,
+        material: None,
     },
     Variant {
         name: "+ module length",
         fit: "youngs_modulus_kpa,twist_deg,length_mm",
         lever: true,
-        yeoh_c2_start_kpa: None,
+        material: None,
     },
     Variant {
         name: "+ effective braid angle + module length",
         fit: "youngs_modulus_kpa,twist_deg,chamber.braid_angle_deg,length_mm",
         lever: true,
-        yeoh_c2_start_kpa: None,
+        material: None,
     },
     Variant {
         name: "+ Yeoh C2, body and walls (stiffening at large strain)",
         fit: "youngs_modulus_kpa,twist_deg,material.c2_kpa=0:",
         lever: true,
-        yeoh_c2_start_kpa: Some(1.0),
+        material: Some((StartMaterial::YeohC2, 1.0)),
     },
     Variant {
         name: "+ Yeoh C2 (body, walls) + braid angle + length",
         fit: "youngs_modulus_kpa,twist_deg,chamber.braid_angle_deg,length_mm,material.c2_kpa=0:",
         lever: true,
-        yeoh_c2_start_kpa: Some(1.0),
+        material: Some((StartMaterial::YeohC2, 1.0)),
+    },
+    Variant {
+        name: "+ Mooney-Rivlin C01, walls (body: I2 = I1)",
+        fit: "youngs_modulus_kpa,twist_deg,material.c01_kpa=0:",
+        lever: true,
+        material: Some((StartMaterial::MooneyRivlinC01, 2.0)),
+    },
+    Variant {
+        name: "+ Mooney-Rivlin C01 + braid angle + length",
+        fit: "youngs_modulus_kpa,twist_deg,chamber.braid_angle_deg,length_mm,material.c01_kpa=0:",
+        lever: true,
+        material: Some((StartMaterial::MooneyRivlinC01, 2.0)),
     },
 ];
 
@@ -135,12 +156,18 @@ fn main() -> ExitCode {
     for v in &VARIANTS {
         let requests = ParameterRequest::parse_list(v.fit).unwrap();
         let mut start = spec.clone();
-        if let Some(c2_kpa) = v.yeoh_c2_start_kpa {
+        if let Some((material, start_kpa)) = v.material {
+            use softarm::description::{MaterialModel, MaterialSpec};
+            let (model, c2_kpa, c01_kpa) = match material {
+                StartMaterial::YeohC2 => (MaterialModel::Yeoh, start_kpa, 0.0),
+                StartMaterial::MooneyRivlinC01 => (MaterialModel::MooneyRivlin, 0.0, start_kpa),
+            };
             for m in &mut start.modules {
-                m.material = Some(softarm::description::MaterialSpec {
-                    model: softarm::description::MaterialModel::Yeoh,
+                m.material = Some(MaterialSpec {
+                    model,
                     c2_kpa,
                     c3_kpa: 0.0,
+                    c01_kpa,
                 });
             }
         }

@@ -61,8 +61,23 @@ struct HotConstants {
     /// `(E/6) l_i π` \[Pa·m\] and `π l_i` \[m\].
     energy_scale: f64,
     volume_scale: f64,
-    /// `l_i π (C2, C3)` \[Pa·m\] of a Yeoh wall with a nonzero higher term, else `None`.
-    yeoh_scales: Option<[f64; 2]>,
+    /// `1/(4 r_ii²)`, `1/(4 r_oi²)` \[1/m²\] (the Yeoh wall's ends).
+    quarter_inv_ri2: f64,
+    quarter_inv_ro2: f64,
+    /// What the wall's material adds to the neo-Hookean energy with E.
+    wall_extra: WallExtra,
+}
+
+/// The terms a wall material adds to `(E/6) l_i π U1` (the neo-Hookean wall), with their
+/// constant factors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum WallExtra {
+    /// Neo-Hookean (or a material that reduces to it exactly).
+    None,
+    /// Yeoh: `k2 U2 + k3 U3`, `(k2, k3) = l_i π (C2, C3)` \[Pa·m\].
+    Yeoh { k2: f64, k3: f64 },
+    /// Mooney–Rivlin: `k01 (V1 − U1)`, `k01 = l_i π C01` \[Pa·m\], `V1 = ∫ (I2 − 3) dρ`.
+    MooneyRivlin { k01: f64 },
 }
 
 impl ChamberGeometry {
@@ -114,7 +129,9 @@ impl ChamberGeometry {
                 ro2_is2: ro2 / (s * s),
                 energy_scale: youngs_modulus_pa / 6.0 * initial_length_m * PI,
                 volume_scale: PI * initial_length_m,
-                yeoh_scales: None,
+                quarter_inv_ri2: 0.25 / ri2,
+                quarter_inv_ro2: 0.25 / ro2,
+                wall_extra: WallExtra::None,
             },
         }
     }
@@ -123,12 +140,16 @@ impl ChamberGeometry {
     /// body: [`Material::validate`]). The constructors give the paper's neo-Hookean wall.
     pub fn with_material(mut self, material: Material) -> Self {
         self.material = material;
-        self.hot.yeoh_scales = match material {
-            Material::Yeoh { c2_pa, c3_pa } if c2_pa != 0.0 || c3_pa != 0.0 => {
-                let scale = self.initial_length_m * PI;
-                Some([scale * c2_pa, scale * c3_pa])
-            }
-            _ => None,
+        let scale = self.initial_length_m * PI;
+        self.hot.wall_extra = match material {
+            Material::Yeoh { c2_pa, c3_pa } if c2_pa != 0.0 || c3_pa != 0.0 => WallExtra::Yeoh {
+                k2: scale * c2_pa,
+                k3: scale * c3_pa,
+            },
+            Material::MooneyRivlin { c01_pa } if c01_pa != 0.0 => WallExtra::MooneyRivlin {
+                k01: scale * c01_pa,
+            },
+            _ => WallExtra::None,
         };
         self
     }
@@ -257,11 +278,14 @@ impl ChamberGeometry {
         let radial = cc * inv * log;
         let neo_hookean =
             (axial + radial) * c::<S>(self.youngs_modulus_pa / 6.0 * self.initial_length_m * PI);
-        let w = match self.hot.yeoh_scales {
-            None => neo_hookean,
-            Some([k2, k3]) => {
+        let w = match self.hot.wall_extra {
+            WallExtra::None => neo_hookean,
+            WallExtra::Yeoh { k2, k3 } => {
                 let [u2, u3] = self.wall_higher_powers(lambda1, cc, radial);
                 neo_hookean + u2 * c::<S>(k2) + u3 * c::<S>(k3)
+            }
+            WallExtra::MooneyRivlin { k01 } => {
+                neo_hookean + self.wall_invariant_difference(lambda1, radial) * c::<S>(k01)
             }
         };
         (w, self.volume_of_c(cc))
@@ -291,52 +315,72 @@ impl ChamberGeometry {
         [u2, u3]
     }
 
-    /// `(U2, U2′, U3, U3′)` of [`wall_higher_powers`](Self::wall_higher_powers) and their
-    /// derivatives in λ1 in closed form (f64), from `c`, `c′`, `T1`, `T1′`:
-    /// `A′ = 2λ1 − 2/λ1²`, `x′ = 2ρ c′/(2ρ + c)²`, `P_n′(x) = x^(2n−2)/(1 − x²)^n`,
-    /// `T_n′ = 2^(2n−1) λ1^(−n) [(c′ − n c/λ1) ΔP_n + c ΔP_n′]`.
+    /// `V1 − U1 = ∫ (I2 − I1) dρ` over the wall \[m²\] (`ρ = R²`), given `T1 = (c/λ1) L`: the
+    /// Mooney–Rivlin wall's C01 term. A ring's stretches are `λ1, λ_θ, 1/(λ1 λ_θ)` with
+    /// `λ_θ² = (ρ + c)/(λ1 ρ)`, so `I2 = λ1⁻² + λ_θ⁻² + λ1² λ_θ²` and
+    /// `I2 − 3 = B + λ1 c²/(ρ(ρ + c))`, `B = λ1⁻² − 3 + 2λ1`, beside
+    /// `I1 − 3 = A + (c²/λ1)/(ρ(ρ + c))`: `V1 = BΔ + λ1² T1` (algebraic, the same logarithm as
+    /// the neo-Hookean wall) and `V1 − U1 = (B − A)Δ + (λ1² − 1) T1` with
+    /// `B − A = −(λ1 − 1)³(λ1 + 1)/λ1²` (factored: no cancellation near rest).
+    fn wall_invariant_difference<S: Scalar>(&self, lambda1: S, t1: S) -> S {
+        let (m, p) = (lambda1 - S::one(), lambda1 + S::one());
+        let il = lambda1.recip();
+        m * p * (t1 - m * m * il * il * c::<S>(self.hot.wall))
+    }
+
+    /// `(E_Y, E_Y′)`, `E_Y = k2 U2 + k3 U3` of [`wall_higher_powers`](Self::wall_higher_powers)
+    /// and its derivative in λ1 in closed form (f64), from `c`, `c′`, `T1`, `T1′`, with the
+    /// coefficients folded in first: `E_Y = Δ h0 + h1 T1 + g2 T2 + k3 T3` with
+    /// `h0 = A²(k2 + k3 A)`, `h1 = A(2k2 + 3k3 A) = ∂h0/∂A`, `g2 = k2 + 3k3 A = ½ ∂h1/∂A`, so
+    /// `E_Y′ = A′(Δ h1 + 2 g2 T1 + 3k3 T2) + h1 T1′ + g2 T2′ + k3 T3′`, `A′ = 2λ1 − 2/λ1²`,
+    /// `T_n′ = 2^(2n−1) λ1^(−n) [(c′ − n c/λ1) ΔP_n + c ΔP_n′]`. At each end
+    /// (`x = c/(c + 2ρ)`, `P_n′(x) = x^(2n−2)/(1 − x²)^n`) the chain `P_n′ x′` is formed from
+    /// `z = x²/(1 − x²) = c²/(4ρ(ρ + c))` and `x′/(1 − x²) = c′/(2(ρ + c))`:
+    /// `P2′ x′ = z c′/(2(ρ + c))`, `P3′ x′ = z² c′/(2(ρ + c))` — one division per end.
     #[inline(always)]
-    fn wall_higher_powers_derivatives(
+    #[allow(clippy::too_many_arguments)]
+    fn yeoh_wall_derivatives(
         &self,
         lambda1: f64,
         cc: f64,
         dc: f64,
         t1: f64,
         dt1: f64,
-    ) -> [f64; 4] {
+        k2: f64,
+        k3: f64,
+    ) -> [f64; 2] {
         let h = &self.hot;
         let inv = 1.0 / lambda1;
         let a = lambda1 * lambda1 - 3.0 + 2.0 * inv;
         let da = 2.0 * lambda1 - 2.0 * inv * inv;
-        // Each end: P2, P3 and dP2/dλ1, dP3/dλ1 through x(c(λ1)).
-        let end = |rho: f64| {
-            let den = 1.0 / (cc + 2.0 * rho);
-            let x = cc * den;
-            let dx = 2.0 * rho * dc * den * den;
+        // Each end: P2, P3 and their λ1-derivatives through x(c(λ1)).
+        let end = |rho: f64, quarter_inv_rho: f64| {
+            let (sum, rc) = (cc + 2.0 * rho, rho + cc);
+            let r = 1.0 / (sum * rc);
+            let x = cc * rc * r;
+            let inv_rc = sum * r;
+            let z = cc * cc * inv_rc * quarter_inv_rho;
+            let d2 = z * 0.5 * dc * inv_rc;
             let [p2, p3] = wall_p(x);
-            let x2 = x * x;
-            let q = 1.0 / (1.0 - x2);
-            let q2x2 = x2 * q * q;
-            [p2, p3, q2x2 * dx, q2x2 * x2 * q * dx]
+            [p2, p3, d2, z * d2]
         };
-        let [p2i, p3i, d2i, d3i] = end(h.ri2);
-        let [p2o, p3o, d2o, d3o] = end(h.ro2);
+        let [p2i, p3i, d2i, d3i] = end(h.ri2, h.quarter_inv_ri2);
+        let [p2o, p3o, d2o, d3o] = end(h.ro2, h.quarter_inv_ro2);
         let (dp2, dp3) = (p2i - p2o, p3i - p3o);
         let c_inv = cc * inv;
-        let (inv2, inv3) = (8.0 * inv * inv, 32.0 * inv * inv * inv);
-        let t2 = c_inv * inv * dp2 * 8.0;
-        let t3 = c_inv * inv * inv * dp3 * 32.0;
-        let dt2 = inv2 * ((dc - 2.0 * c_inv) * dp2 + cc * (d2i - d2o));
-        let dt3 = inv3 * ((dc - 3.0 * c_inv) * dp3 + cc * (d3i - d3o));
-        let wall = h.wall;
-        let u2 = a * a * wall + a * t1 * 2.0 + t2;
-        let du2 = 2.0 * a * da * wall + 2.0 * (da * t1 + a * dt1) + dt2;
-        let u3 = a * a * a * wall + a * a * t1 * 3.0 + a * t2 * 3.0 + t3;
-        let du3 = 3.0 * a * a * da * wall
-            + 3.0 * (2.0 * a * da * t1 + a * a * dt1)
-            + 3.0 * (da * t2 + a * dt2)
-            + dt3;
-        [u2, du2, u3, du3]
+        let (s2, s3) = (8.0 * inv * inv, 32.0 * inv * inv * inv);
+        let t2 = s2 * cc * dp2;
+        let t3 = s3 * cc * dp3;
+        let dt2 = s2 * ((dc - 2.0 * c_inv) * dp2 + cc * (d2i - d2o));
+        let dt3 = s3 * ((dc - 3.0 * c_inv) * dp3 + cc * (d3i - d3o));
+        let k3a = k3 * a;
+        let g2 = k2 + 3.0 * k3a;
+        let h1 = a * (2.0 * k2 + 3.0 * k3a);
+        let h0 = a * a * (k2 + k3a);
+        let e = h.wall * h0 + h1 * t1 + g2 * t2 + k3 * t3;
+        let de =
+            da * (h.wall * h1 + 2.0 * g2 * t1 + 3.0 * k3 * t2) + h1 * dt1 + g2 * dt2 + k3 * dt3;
+        [e, de]
     }
 
     /// `(W_C, dW_C/dλ1, v_C, dv_C/dλ1)` at stretch `λ1` in closed form (f64), for the first-order
@@ -373,11 +417,24 @@ impl ChamberGeometry {
         let dradial = (dc - c_inv) * inv * log + c_inv * dlog;
         let mut w = h.energy_scale * ((lambda1 * lambda1 - 3.0 + 2.0 * inv) * h.wall + radial);
         let mut dw = h.energy_scale * ((2.0 * lambda1 - 2.0 * inv * inv) * h.wall + dradial);
-        if let Some([k2, k3]) = h.yeoh_scales {
-            let [u2, du2, u3, du3] =
-                self.wall_higher_powers_derivatives(lambda1, cc, dc, radial, dradial);
-            w += k2 * u2 + k3 * u3;
-            dw += k2 * du2 + k3 * du3;
+        match h.wall_extra {
+            WallExtra::None => {}
+            WallExtra::Yeoh { k2, k3 } => {
+                let [e, de] = self.yeoh_wall_derivatives(lambda1, cc, dc, radial, dradial, k2, k3);
+                w += e;
+                dw += de;
+            }
+            WallExtra::MooneyRivlin { k01 } => {
+                // V1 − U1 = m p (T1 − m² Δ/λ²), m = λ − 1, p = λ + 1; its derivative
+                // 2λ T1 + m p T1′ − 2 m² (λ² + λ + 1) Δ/λ³.
+                let (m, p) = (lambda1 - 1.0, lambda1 + 1.0);
+                let m2_wall = m * m * h.wall * inv * inv;
+                let diff = m * p * (radial - m2_wall);
+                let ddiff = 2.0 * lambda1 * radial + m * p * dradial
+                    - 2.0 * m2_wall * (lambda1 * lambda1 + lambda1 + 1.0) * inv;
+                w += k01 * diff;
+                dw += k01 * ddiff;
+            }
         }
         [w, dw, h.volume_scale * (cc + h.ri2), h.volume_scale * dc]
     }

@@ -37,7 +37,11 @@
 //!                                    # optional; default { model = "neo-hookean" } (the
 //!                                    # paper's); Yeoh adds C2 (I1−3)² + C3 (I1−3)³ to the
 //!                                    # (E/6)(I1−3) of the body and of the chamber walls (one
-//!                                    # silicone, like E): see docs/model-extensions.md
+//!                                    # silicone, like E); or { model = "mooney-rivlin",
+//!                                    # c01_kpa = 2.0 }: C10 (I1−3) + C01 (I2−3) with
+//!                                    # C10 = E/6 − C01, 0 ≤ C01 ≤ E/6 (the body stays
+//!                                    # neo-Hookean, I2 = I1 in its plane-strain flexure; C01
+//!                                    # acts in the chamber walls): see docs/model-extensions.md
 //! notes = "free text"                # optional
 //!
 //! [[module.chamber]]                 # one table per chamber ...
@@ -163,6 +167,8 @@ pub enum MaterialModel {
     NeoHookean,
     /// `W = (E/6)(I1 − 3) + C2 (I1 − 3)² + C3 (I1 − 3)³`.
     Yeoh,
+    /// `W = C10 (I1 − 3) + C01 (I2 − 3)`, `C10 = E/6 − C01`.
+    MooneyRivlin,
 }
 
 /// A module's `material = { model = …, … }` table (file form of
@@ -170,7 +176,7 @@ pub enum MaterialModel {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialSpec {
-    /// `"neo-hookean"` or `"yeoh"`.
+    /// `"neo-hookean"`, `"yeoh"` or `"mooney-rivlin"`.
     pub model: MaterialModel,
     /// Yeoh `C2` \[kPa\]; default 0 (yeoh only).
     #[serde(default, skip_serializing_if = "is_zero")]
@@ -178,6 +184,9 @@ pub struct MaterialSpec {
     /// Yeoh `C3` \[kPa\], ≥ 0; default 0 (yeoh only).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub c3_kpa: f64,
+    /// Mooney–Rivlin `C01` \[kPa\], `0 ≤ C01 ≤ E/6`; default 0 (mooney-rivlin only).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub c01_kpa: f64,
 }
 
 impl MaterialSpec {
@@ -188,11 +197,19 @@ impl MaterialSpec {
                 model: MaterialModel::NeoHookean,
                 c2_kpa: 0.0,
                 c3_kpa: 0.0,
+                c01_kpa: 0.0,
             },
             crate::material::Material::Yeoh { c2_pa, c3_pa } => MaterialSpec {
                 model: MaterialModel::Yeoh,
                 c2_kpa: c2_pa / 1e3,
                 c3_kpa: c3_pa / 1e3,
+                c01_kpa: 0.0,
+            },
+            crate::material::Material::MooneyRivlin { c01_pa } => MaterialSpec {
+                model: MaterialModel::MooneyRivlin,
+                c2_kpa: 0.0,
+                c3_kpa: 0.0,
+                c01_kpa: c01_pa / 1e3,
             },
         }
     }
@@ -200,27 +217,38 @@ impl MaterialSpec {
     /// Validates the table against the module's Young's modulus \[Pa\] and converts it to SI.
     ///
     /// # Errors
-    /// [`MaterialError`](crate::material::MaterialError) naming the field (`c2_kpa`, `c3_kpa`).
+    /// [`MaterialError`](crate::material::MaterialError) naming the field (`c2_kpa`, `c3_kpa`,
+    /// `c01_kpa`), also for a key of another model.
     pub fn to_material(
         &self,
         youngs_modulus_pa: f64,
     ) -> Result<crate::material::Material, crate::material::MaterialError> {
-        let material = match self.model {
-            MaterialModel::NeoHookean => {
-                for (field, value) in [("c2_kpa", self.c2_kpa), ("c3_kpa", self.c3_kpa)] {
-                    if value != 0.0 {
-                        return Err(crate::material::MaterialError {
-                            field,
-                            value,
-                            reason: "applies to model = \"yeoh\" only".into(),
-                        });
-                    }
-                }
-                crate::material::Material::NeoHookean
+        // Each key belongs to one model; a nonzero key of another model is refused (NaN too).
+        for (field, value, owner) in [
+            ("c2_kpa", self.c2_kpa, MaterialModel::Yeoh),
+            ("c3_kpa", self.c3_kpa, MaterialModel::Yeoh),
+            ("c01_kpa", self.c01_kpa, MaterialModel::MooneyRivlin),
+        ] {
+            if value != 0.0 && self.model != owner {
+                let owner_name = match owner {
+                    MaterialModel::MooneyRivlin => "mooney-rivlin",
+                    _ => "yeoh",
+                };
+                return Err(crate::material::MaterialError {
+                    field,
+                    value,
+                    reason: format!("applies to model = \"{owner_name}\" only"),
+                });
             }
+        }
+        let material = match self.model {
+            MaterialModel::NeoHookean => crate::material::Material::NeoHookean,
             MaterialModel::Yeoh => crate::material::Material::Yeoh {
                 c2_pa: self.c2_kpa * 1e3,
                 c3_pa: self.c3_kpa * 1e3,
+            },
+            MaterialModel::MooneyRivlin => crate::material::Material::MooneyRivlin {
+                c01_pa: self.c01_kpa * 1e3,
             },
         };
         material.validate(youngs_modulus_pa)?;

@@ -27,6 +27,13 @@ pub enum Material {
         /// `C3` \[Pa\].
         c3_pa: f64,
     },
+    /// `W = C10 (I1 − 3) + C01 (I2 − 3)` with `C10 + C01 = E/6` (E the small-strain modulus,
+    /// `μ = 2(C10 + C01)`), so `C10 = E/6 − C01`. In the body's plane-strain flexure `I2 = I1`
+    /// and the body is neo-Hookean; in the chamber walls `I2 ≠ I1` and C01 acts.
+    MooneyRivlin {
+        /// `C01` \[Pa\], `0 ≤ C01 ≤ E/6`.
+        c01_pa: f64,
+    },
 }
 
 /// A material parameter outside its valid range.
@@ -42,21 +49,49 @@ pub struct MaterialError {
 }
 
 impl Material {
-    /// Checks the parameters (kPa in messages, as the description writes them): finite, and
-    /// `dW/du = C1 + 2C2 u + 3C3 u² > 0` for every `u = I1 − 3 ≥ 0` (positive definite at rest,
-    /// energy monotone in I1 over the whole reachable range): `C3 ≥ 0`, and `C2 ≥ 0` or
-    /// (`C3 > 0` and `C2² < 3 C1 C3`).
+    /// Checks the parameters (kPa in messages, as the description writes them): finite, and for
+    /// Yeoh `dW/du = C1 + 2C2 u + 3C3 u² > 0` for every `u = I1 − 3 ≥ 0` (positive definite at
+    /// rest, energy monotone in I1 over the whole reachable range): `C3 ≥ 0`, and `C2 ≥ 0` or
+    /// (`C3 > 0` and `C2² < 3 C1 C3`); for Mooney–Rivlin `0 ≤ C01 ≤ E/6` (`C10, C01 ≥ 0`, the
+    /// condition for `W ≥ 0` under every deformation; `C10 + C01 = E/6 > 0` by E's own check).
     ///
     /// # Errors
     /// [`MaterialError`] naming the field.
     pub fn validate(&self, youngs_modulus_pa: f64) -> Result<(), MaterialError> {
-        let Material::Yeoh { c2_pa, c3_pa } = *self else {
-            return Ok(());
-        };
         let err = |field, value_pa: f64, reason: &str| MaterialError {
             field,
             value: value_pa / 1e3,
             reason: reason.into(),
+        };
+        let (c2_pa, c3_pa) = match *self {
+            Material::NeoHookean => return Ok(()),
+            Material::Yeoh { c2_pa, c3_pa } => (c2_pa, c3_pa),
+            Material::MooneyRivlin { c01_pa } => {
+                // W ≥ 0 for every deformation iff C10 ≥ 0 and C01 ≥ 0: under uniaxial stretch
+                // I1 − 3 grows as λ², I2 − 3 as 2λ; under equibiaxial stretch I2 − 3 as λ⁴.
+                let c1 = youngs_modulus_pa / 6.0;
+                if !c01_pa.is_finite() {
+                    return Err(err("c01_kpa", c01_pa, "must be finite"));
+                }
+                if c01_pa < 0.0 {
+                    return Err(err(
+                        "c01_kpa",
+                        c01_pa,
+                        "must be ≥ 0: with C01 < 0 the energy becomes negative under equibiaxial stretch",
+                    ));
+                }
+                if c01_pa > c1 {
+                    return Err(err(
+                        "c01_kpa",
+                        c01_pa,
+                        &format!(
+                            "must be ≤ E/6 = {:.6} kPa (C10 = E/6 − C01 ≥ 0): with C10 < 0 the energy becomes negative under uniaxial stretch",
+                            c1 / 1e3
+                        ),
+                    ));
+                }
+                return Ok(());
+            }
         };
         if !c2_pa.is_finite() {
             return Err(err("c2_kpa", c2_pa, "must be finite"));
@@ -87,8 +122,10 @@ impl Material {
     }
 
     /// `W_S` \[J\] of `body` at q = (Θx, Θz, l) with this material (unchecked: call
-    /// [`Body::check`] first). Neo-Hookean is [`Body::energy`] itself, and so is Yeoh with
-    /// `C2 = C3 = 0`.
+    /// [`Body::check`] first). Neo-Hookean is [`Body::energy`] itself, and so are Yeoh with
+    /// `C2 = C3 = 0` and every Mooney–Rivlin body: Rivlin's flexure is plane strain (principal
+    /// stretches `s, 1/s, 1`), where `I2 = s⁻² + s² + 1 = I1`, so
+    /// `C10(I1 − 3) + C01(I2 − 3) = (C10 + C01)(I1 − 3) = (E/6)(I1 − 3)`.
     pub fn body_energy<S: Scalar>(&self, body: &Body, q: &Vec3<S>) -> S {
         match *self {
             Material::Yeoh { c2_pa, c3_pa } if c2_pa != 0.0 || c3_pa != 0.0 => {

@@ -532,6 +532,7 @@ fn jacobians_agree_with_finite_differences_yeoh_material() {
                 model: softarm::description::MaterialModel::Yeoh,
                 c2_kpa,
                 c3_kpa: 0.5,
+                c01_kpa: 0.0,
             })
         })
     };

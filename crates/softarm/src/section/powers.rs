@@ -192,15 +192,15 @@ impl Section {
         let lam = y[0];
         let k = y[1] * y[1] + y[2] * y[2];
         let il = 1.0 / lam;
-        let (l2, il2) = (lam * lam, il * il);
-        // α_j λ^j, β_j λ^(−j) and their λ-derivatives j α_j λ^(j−1), −j β_j λ^(−j−1).
+        let l2 = lam * lam;
+        // The coefficients with their powers of λ1: p_j = α_j λ^j, n_j = β_j λ^(−j). The
+        // explicit λ-derivative of p_j ∫s^j + n_j K_j is j(p_j ∫s^j − n_j K_j)/λ.
         let [a1, a2, a3] = f.positive;
         let [b1, b2, b3] = f.negative;
-        let (p1, p2, p3) = (a1 * lam, a2 * l2, a3 * l2 * lam);
-        let (n1, n2, n3) = (b1 * il, b2 * il2, b3 * il2 * il);
-        let (dp1, dp2, dp3) = (a1, 2.0 * a2 * lam, 3.0 * a3 * l2);
-        let (dn1, dn2, dn3) = (-n1 * il, -2.0 * n2 * il, -3.0 * n3 * il);
-        // Σ A·(value, explicit λ-derivative, ∂_u, ∂_u c_X, ∂_u c_Z, ∂_k).
+        let (p2, p3) = (a2 * l2, a3 * l2 * lam);
+        let (n1, n2, n3) = (b1 * il, b2 * il * il, b3 * il * il * il);
+        // Σ A·(value, λ × explicit λ-derivative, ∂_u, ∂_u c_X, ∂_u c_Z, ∂_k) of the powers
+        // t², t³ and t⁻¹, t⁻², t⁻³; the power t (p1) is a·m1-linear and is added after the loop.
         let (mut v, mut e, mut gu, mut gx, mut gz, mut gk) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
         for d in &self.closed_discs {
             let area = 0.5 * d.weight_m2; // ±πR²
@@ -208,13 +208,13 @@ impl Section {
             let [cx, cz] = d.centre_m;
             let u = lam + 2.0 * (y[1] * cx + y[2] * cz);
             let uu = u * u;
-            // ∫s^j per unit A (b = kR²) and their u- and k-derivatives (∂_k b = R² = C/4).
+            // ∫s², ∫s³ per unit A (b = kR²) and their u- and k-derivatives (∂_k b = R² = C/4).
             let b = 0.25 * cr * k;
             let s2 = uu + b;
             let s3 = u * (s2 + 2.0 * b);
-            let pos_v = p1 * u + p2 * s2 + p3 * s3;
-            let pos_e = dp1 * u + dp2 * s2 + dp3 * s3;
-            let pos_u = p1 + 2.0 * p2 * u + 3.0 * p3 * s2;
+            let pos_v = p2 * s2 + p3 * s3;
+            let pos_e = 2.0 * p2 * s2 + 3.0 * p3 * s3;
+            let pos_u = 2.0 * p2 * u + 3.0 * p3 * s2;
             let pos_k = 0.25 * (p2 + 3.0 * p3 * u);
             // K_j per unit A: 2t, 2t/D, 1/D³, with one square root and one division.
             let dd = (uu - cr * k).sqrt();
@@ -225,20 +225,29 @@ impl Section {
             let id2 = id * id;
             let (k1, k2, k3) = (2.0 * t, 2.0 * t * id, id2 * id);
             let neg_v = n1 * k1 + n2 * k2 + n3 * k3;
-            let neg_e = dn1 * k1 + dn2 * k2 + dn3 * k3;
-            let neg_u = -(n1 * k2 + (2.0 * n2 + 3.0 * n3 * u * id2) * k3);
+            let neg_e = n1 * k1 + 2.0 * n2 * k2 + 3.0 * n3 * k3;
+            let neg_u = n1 * k2 + (2.0 * n2 + 3.0 * n3 * u * id2) * k3;
             let neg_k = 0.5 * k2 * (n1 * t + n2 * (t + id) * id) + 1.5 * n3 * k3 * id2;
             v += area * (pos_v + neg_v);
-            e += area * (pos_e + neg_e);
-            let du = area * (pos_u + neg_u);
+            e += area * (pos_e - neg_e);
+            let du = area * (pos_u - neg_u);
             gu += du;
             gx += du * cx;
             gz += du * cz;
             gk += area * cr * (pos_k + neg_k);
         }
+        // α1 ∫t = α1 λ (λ A + 2 a·m1) over the whole section.
+        let m1 = self.first_moment_m3;
+        let am1 = y[1] * m1[0] + y[2] * m1[1];
+        let s1 = lam * self.area_m2 + 2.0 * am1;
+        let lam_a1 = a1 * lam;
         (
-            v + f.constant * self.area_m2,
-            [e + gu, 2.0 * (gx + gk * y[1]), 2.0 * (gz + gk * y[2])],
+            v + lam_a1 * s1 + f.constant * self.area_m2,
+            [
+                e * il + gu + a1 * s1 + lam_a1 * self.area_m2,
+                2.0 * (gx + gk * y[1] + lam_a1 * m1[0]),
+                2.0 * (gz + gk * y[2] + lam_a1 * m1[1]),
+            ],
         )
     }
 
