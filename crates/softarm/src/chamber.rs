@@ -368,18 +368,20 @@ impl ChamberGeometry {
         let [p2o, p3o, d2o, d3o] = end(h.ro2, h.quarter_inv_ro2);
         let (dp2, dp3) = (p2i - p2o, p3i - p3o);
         let c_inv = cc * inv;
-        let (s2, s3) = (8.0 * inv * inv, 32.0 * inv * inv * inv);
-        let t2 = s2 * cc * dp2;
-        let t3 = s3 * cc * dp3;
-        let dt2 = s2 * ((dc - 2.0 * c_inv) * dp2 + cc * (d2i - d2o));
-        let dt3 = s3 * ((dc - 3.0 * c_inv) * dp3 + cc * (d3i - d3o));
+        // g2 T2 + k3 T3 = c (σ2 ΔP2 + σ3 ΔP3), σ2 = 8 g2/λ1², σ3 = 32 k3/λ1³; its derivative
+        // c′(σ2 ΔP2 + σ3 ΔP3) − (c/λ1)(2σ2 ΔP2 + 3σ3 ΔP3) + c (σ2 ΔP2′ + σ3 ΔP3′).
+        let inv2 = inv * inv;
         let k3a = k3 * a;
         let g2 = k2 + 3.0 * k3a;
         let h1 = a * (2.0 * k2 + 3.0 * k3a);
         let h0 = a * a * (k2 + k3a);
-        let e = h.wall * h0 + h1 * t1 + g2 * t2 + k3 * t3;
-        let de =
-            da * (h.wall * h1 + 2.0 * g2 * t1 + 3.0 * k3 * t2) + h1 * dt1 + g2 * dt2 + k3 * dt3;
+        let (sp2, sp3) = (8.0 * g2 * inv2 * dp2, 32.0 * k3 * inv2 * inv * dp3);
+        let q = sp2 + sp3;
+        let t2_k3 = 24.0 * k3 * inv2 * cc * dp2; // 3 k3 T2
+        let e = h.wall * h0 + h1 * t1 + cc * q;
+        let de = da * (h.wall * h1 + 2.0 * g2 * t1 + t2_k3) + h1 * dt1 + dc * q
+            - c_inv * (2.0 * sp2 + 3.0 * sp3)
+            + cc * inv2 * (8.0 * g2 * (d2i - d2o) + 32.0 * k3 * inv * (d3i - d3o));
         [e, de]
     }
 
@@ -483,47 +485,62 @@ impl ChamberGeometry {
 /// integrals of a Yeoh wall, `ChamberGeometry::wall_higher_powers`). Closed forms
 /// `P2 = ½(x/(1 − x²) − atanh x)`, `P3 = x/(4(1 − x²)²) − (5/8) x/(1 − x²) + (3/8) atanh x`
 /// cancel to `x³/3` and `x⁵/5` near 0, so for `x² < 1/16` the series
-/// `P2 = x³ Σ_k (k + 1) x^(2k)/(2k + 3)`, `P3 = x⁵ Σ_k ((k + 1)(k + 2)/2) x^(2k)/(2k + 5)`
-/// (16 terms: `(1/16)^16 < 1e-19`; 9 for `x² < 1/100`, 7 for `x² < 1/400`) is used; above, the closed forms lose at most
-/// `1.25/x⁴ ≤ 320` ulps.
+/// `P2 = x³ Σ_k (k + 1) x^(2k)/(2k + 3)`, `P3 = x⁵ Σ_k ((k + 1)(k + 2)/2) x^(2k)/(2k + 5)` is
+/// used, with as many terms as `|x|` needs (the first omitted term below ~1e-17 relative:
+/// 7 terms for `x² < 1/400`, 9 for `x² < 1/100`, 12 for `x² < 0.03`, 16 for `x² < 1/16`),
+/// summed as two interleaved Horner chains (the hot path is latency-bound);
+/// above, the closed forms lose at most `1.25/x⁴ ≤ 320` ulps.
 #[inline(always)]
 pub fn wall_p<S: Scalar>(x: S) -> [S; 2] {
     let x2 = x * x;
     let x3 = x2 * x;
     // Typical walls (|x| < 0.05 up to ~10 % stretch) need 7 terms: (1/400)^7 < 1e-18.
-    if x2.re() < 0.0025 {
-        let [s2, s3] = horner_pair(x2, &WALL_SERIES_SHORT);
-        [x3 * s2, x3 * x2 * s3]
+    let [s2, s3] = if x2.re() < 0.0025 {
+        horner_pair(x2, &WALL_SERIES_7)
     } else if x2.re() < 0.01 {
         // (1/100)^9 · 12 < 2e-17.
-        let [s2, s3] = horner_pair(x2, &WALL_SERIES_MEDIUM);
-        [x3 * s2, x3 * x2 * s3]
+        horner_pair(x2, &WALL_SERIES_9)
+    } else if x2.re() < 0.03 {
+        // 0.03^12 · 12 < 1e-17.
+        horner_pair(x2, &WALL_SERIES_12)
     } else if x2.re() < 0.0625 {
-        let [s2, s3] = horner_pair(x2, &WALL_SERIES);
-        [x3 * s2, x3 * x2 * s3]
+        horner_pair(x2, &WALL_SERIES)
     } else {
         let q = (S::one() - x2).recip();
         let xq = x * q;
         // atanh x = ½ ln1p(2x/(1 − x)).
         let atanh = (x * c::<S>(2.0) / (S::one() - x)).ln_1p() * c::<S>(0.5);
-        [
+        return [
             (xq - atanh) * c::<S>(0.5),
             xq * q * c::<S>(0.25) - xq * c::<S>(0.625) + atanh * c::<S>(0.375),
-        ]
-    }
+        ];
+    };
+    [x3 * s2, x3 * x2 * s3]
 }
 
-/// Two series `Σ_k coef[k][0..2] z^k` by Horner's rule (fixed length: unrolled).
+/// Two series `Σ_(k<N) coef[k][0..2] z^k` by Horner's rule split into its even and odd terms
+/// (two independent chains in `z²`, half the latency of one chain; fixed length: unrolled).
 #[inline(always)]
 fn horner_pair<S: Scalar, const N: usize>(z: S, coef: &[[f64; 2]; N]) -> [S; 2] {
-    let mut acc = [c::<S>(coef[N - 1][0]), c::<S>(coef[N - 1][1])];
-    for k in (0..N - 1).rev() {
-        acc = [
-            acc[0] * z + c::<S>(coef[k][0]),
-            acc[1] * z + c::<S>(coef[k][1]),
-        ];
-    }
-    acc
+    let z2 = z * z;
+    let chain = |top: usize| {
+        let mut acc = [c::<S>(coef[top][0]), c::<S>(coef[top][1])];
+        let mut k = top;
+        while k >= 2 {
+            k -= 2;
+            acc = [
+                acc[0] * z2 + c::<S>(coef[k][0]),
+                acc[1] * z2 + c::<S>(coef[k][1]),
+            ];
+        }
+        acc
+    };
+    let (even, odd) = if N % 2 == 1 {
+        (chain(N - 1), chain(N - 2))
+    } else {
+        (chain(N - 2), chain(N - 1))
+    };
+    [even[0] + z * odd[0], even[1] + z * odd[1]]
 }
 
 const WALL_SERIES_TERMS: usize = 16;
@@ -554,8 +571,9 @@ const fn wall_series_head<const N: usize>() -> [[f64; 2]; N] {
     a
 }
 
-const WALL_SERIES_SHORT: [[f64; 2]; 7] = wall_series_head::<7>();
-const WALL_SERIES_MEDIUM: [[f64; 2]; 9] = wall_series_head::<9>();
+const WALL_SERIES_7: [[f64; 2]; 7] = wall_series_head::<7>();
+const WALL_SERIES_9: [[f64; 2]; 9] = wall_series_head::<9>();
+const WALL_SERIES_12: [[f64; 2]; 12] = wall_series_head::<12>();
 
 #[cfg(test)]
 mod tests {

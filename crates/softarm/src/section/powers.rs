@@ -194,28 +194,28 @@ impl Section {
         let il = 1.0 / lam;
         let l2 = lam * lam;
         // The coefficients with their powers of λ1: p_j = α_j λ^j, n_j = β_j λ^(−j). The
-        // explicit λ-derivative of p_j ∫s^j + n_j K_j is j(p_j ∫s^j − n_j K_j)/λ.
+        // explicit λ-derivative of p_j ∫s^j + n_j K_j is j(p_j ∫s^j − n_j K_j)/λ, and the
+        // u-derivative has the same weights w = (2p2, 3p3, −n1, −2n2, −3n3) on
+        // (u, ∫s², K2, K3, u K3/D²), the k-derivative w ⊙ (1/8, 1/4, −1/2, −1/4, −1/2) on
+        // C·(1, u, t K2, (t + 1/D) K2/D, K3/D²).
         let [a1, a2, a3] = f.positive;
         let [b1, b2, b3] = f.negative;
         let (p2, p3) = (a2 * l2, a3 * l2 * lam);
         let (n1, n2, n3) = (b1 * il, b2 * il * il, b3 * il * il * il);
-        // Σ A·(value, λ × explicit λ-derivative, ∂_u, ∂_u c_X, ∂_u c_Z, ∂_k) of the powers
-        // t², t³ and t⁻¹, t⁻², t⁻³; the power t (p1) is a·m1-linear and is added after the loop.
-        let (mut v, mut e, mut gu, mut gx, mut gz, mut gk) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let w = [2.0 * p2, 3.0 * p3, -n1, -2.0 * n2, -3.0 * n3];
+        // Σ A·(∫s², ∫s³, K1, K2, K3) per unit A; Σ A ∂_u (·1, ·c_X, ·c_Z); Σ A ∂_k.
+        let mut sums = [0.0; 5];
+        let (mut gu, mut gx, mut gz, mut gk) = (0.0, 0.0, 0.0, 0.0);
         for d in &self.closed_discs {
             let area = 0.5 * d.weight_m2; // ±πR²
             let cr = d.four_r2;
             let [cx, cz] = d.centre_m;
             let u = lam + 2.0 * (y[1] * cx + y[2] * cz);
             let uu = u * u;
-            // ∫s², ∫s³ per unit A (b = kR²) and their u- and k-derivatives (∂_k b = R² = C/4).
+            // ∫s², ∫s³ per unit A (b = kR²).
             let b = 0.25 * cr * k;
             let s2 = uu + b;
             let s3 = u * (s2 + 2.0 * b);
-            let pos_v = p2 * s2 + p3 * s3;
-            let pos_e = 2.0 * p2 * s2 + 3.0 * p3 * s3;
-            let pos_u = 2.0 * p2 * u + 3.0 * p3 * s2;
-            let pos_k = 0.25 * (p2 + 3.0 * p3 * u);
             // K_j per unit A: 2t, 2t/D, 1/D³, with one square root and one division.
             let dd = (uu - cr * k).sqrt();
             let sum = u + dd;
@@ -224,17 +224,25 @@ impl Section {
             let id = sum * rho;
             let id2 = id * id;
             let (k1, k2, k3) = (2.0 * t, 2.0 * t * id, id2 * id);
-            let neg_v = n1 * k1 + n2 * k2 + n3 * k3;
-            let neg_e = n1 * k1 + 2.0 * n2 * k2 + 3.0 * n3 * k3;
-            let neg_u = n1 * k2 + (2.0 * n2 + 3.0 * n3 * u * id2) * k3;
-            let neg_k = 0.5 * k2 * (n1 * t + n2 * (t + id) * id) + 1.5 * n3 * k3 * id2;
-            v += area * (pos_v + neg_v);
-            e += area * (pos_e - neg_e);
-            let du = area * (pos_u - neg_u);
+            let k3id2 = k3 * id2;
+            for (acc, x) in sums.iter_mut().zip([s2, s3, k1, k2, k3]) {
+                *acc += area * x;
+            }
+            let du = area * (w[0] * u + w[1] * s2 + w[2] * k2 + w[3] * k3 + w[4] * (u * k3id2));
             gu += du;
             gx += du * cx;
             gz += du * cz;
-            gk += area * cr * (pos_k + neg_k);
+            gk += area
+                * cr
+                * (0.125 * w[0] + 0.25 * w[1] * u
+                    - 0.5 * (w[2] * (t * k2) + w[4] * k3id2)
+                    - 0.25 * w[3] * ((t + id) * id * k2));
+        }
+        let coef_v = [p2, p3, n1, n2, n3];
+        let (mut v, mut e) = (0.0, 0.0);
+        for i in 0..5 {
+            v += coef_v[i] * sums[i];
+            e += w[i] * sums[i];
         }
         // α1 ∫t = α1 λ (λ A + 2 a·m1) over the whole section.
         let m1 = self.first_moment_m3;
