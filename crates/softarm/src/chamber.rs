@@ -763,6 +763,109 @@ mod tests {
         }
     }
 
+    fn mooney_rivlin(c01_pa: f64) -> Material {
+        Material::MooneyRivlin { c01_pa }
+    }
+
+    /// The Mooney–Rivlin wall's closed form against radial quadrature of
+    /// `C10(I1 − 3) + C01(I2 − 3)`, I2 formed from a material ring's principal stretches
+    /// (`λ1⁻² + λ_θ⁻² + λ_r⁻²`, independent of the closed form's `B + λ1 c²/(ρ(ρ + c))`),
+    /// braided (two angles) and simplified, from compression to 45 % stretch.
+    #[test]
+    fn mooney_rivlin_wall_matches_radial_quadrature() {
+        let e = 17324.0;
+        for c01 in [0.3 * e / 6.0, e / 6.0] {
+            for model in [ChamberModel::Braided, ChamberModel::Simplified] {
+                for deg in [89.9, 80.7] {
+                    let g0 = with_braid(deg, model);
+                    let g = g0.with_material(mooney_rivlin(c01));
+                    for l1 in [0.9, 0.97, 1.01, 1.03, 1.2, 1.45] {
+                        let cc = g.c_coef(l1);
+                        let (a, b) = (g.inner_radius_m, g.outer_radius_m);
+                        let mid = 0.5 * (a + b);
+                        let mut want = 0.0;
+                        for (lo, hi) in [(a, mid), (mid, b)] {
+                            for &(u, w) in &crate::math::gauss_legendre(60) {
+                                let r0 = 0.5 * (lo + hi) + 0.5 * (hi - lo) * u;
+                                let lt2 = (r0 * r0 + cc) / (l1 * r0 * r0);
+                                let lr2 = 1.0 / (l1 * l1 * lt2);
+                                let i1 = l1 * l1 + lt2 + lr2;
+                                let i2 = 1.0 / (l1 * l1) + 1.0 / lt2 + 1.0 / lr2;
+                                let density = (e / 6.0 - c01) * (i1 - 3.0) + c01 * (i2 - 3.0);
+                                want += 0.5 * (hi - lo) * w * density * 2.0 * PI * r0;
+                            }
+                        }
+                        want *= g.initial_length_m;
+                        let got = g.energy(l1);
+                        assert!(
+                            (got - want).abs() <= 1e-12 * want.abs(),
+                            "{model:?} {deg}° λ1 = {l1} C01 = {c01}: {got} vs {want}"
+                        );
+                        // Under axial extension I2 − I1 = (V1 − U1) > 0 in the wall: C01
+                        // stiffens it (in compression it softens it).
+                        if l1 > 1.02 {
+                            assert!(got > g0.energy(l1) * (1.0 + 1e-4), "λ1 = {l1}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn mooney_rivlin_wall_with_zero_c01_is_neo_hookean_exactly() {
+        for model in [ChamberModel::Braided, ChamberModel::Simplified] {
+            let g0 = with_braid(80.7, model);
+            let g = g0.with_material(mooney_rivlin(0.0));
+            for l1 in [0.9, 1.0, 1.03, 1.2] {
+                assert_eq!(g.energy(l1), g0.energy(l1));
+                assert_eq!(
+                    g.energy_volume_derivatives(l1),
+                    g0.energy_volume_derivatives(l1)
+                );
+                assert_eq!(g.free_pressure(l1), g0.free_pressure(l1));
+            }
+        }
+    }
+
+    /// The f64 closed-form derivative of the Mooney–Rivlin wall against AD of its definition,
+    /// AD against central differences, and at rest the same energy, slope and stiffness as the
+    /// neo-Hookean wall of the same E (I1 − 3 and I2 − 3 agree to second order in the strain).
+    #[test]
+    fn mooney_rivlin_wall_derivatives_match_ad_and_differences() {
+        for model in [ChamberModel::Braided, ChamberModel::Simplified] {
+            for deg in [89.9, 80.7, 60.0] {
+                let g0 = with_braid(deg, model);
+                let g = g0.with_material(mooney_rivlin(0.1 * 17324.0));
+                let scale = g.youngs_modulus_pa * g.initial_length_m * g.outer_radius_m.powi(2);
+                for l1 in [0.9, 1.0, 1.0004, 1.03, 1.1] {
+                    let [w, dw, v, dv] = g.energy_volume_derivatives(l1);
+                    let (w_ad, dw_ad) = num_dual::first_derivative(|x| g.energy(x), l1);
+                    assert!(
+                        (w - w_ad).abs() <= 1e-14 * scale,
+                        "{model:?} {deg} {l1}: {w} vs {w_ad}"
+                    );
+                    assert!(
+                        (dw - dw_ad).abs() <= 1e-13 * scale,
+                        "{model:?} {deg} {l1}: {dw} vs {dw_ad}"
+                    );
+                    assert_eq!([v, dv], g0.energy_volume_derivatives(l1)[2..]);
+                    let step = 1e-6;
+                    let fd = (g.energy(l1 + step) - g.energy(l1 - step)) / (2.0 * step);
+                    assert!((fd - dw_ad).abs() <= 1e-8 * scale, "{fd} vs {dw_ad}");
+                }
+                let (w, dw, d2w) = num_dual::second_derivative(|x| g.energy(x), 1.0f64);
+                let (_, dw0, d2w0) = num_dual::second_derivative(|x| g0.energy(x), 1.0f64);
+                assert!(w.abs() <= 1e-20 && (dw - dw0).abs() <= 1e-16 * scale);
+                assert!((d2w - d2w0).abs() <= 1e-12 * d2w0.abs(), "{d2w} vs {d2w0}");
+                // Away from rest the free-chamber pressure differs.
+                let p = g.free_pressure(1.1).unwrap();
+                let p0 = g0.free_pressure(1.1).unwrap();
+                assert!((p - p0).abs() > 1e-3 * p0.abs(), "{p} vs {p0}");
+            }
+        }
+    }
+
     #[test]
     fn volume_derivative_matches_ad() {
         let g = table1_module1(ChamberModel::Braided);

@@ -636,6 +636,63 @@ mod tests {
         }
     }
 
+    /// The Mooney–Rivlin body is neo-Hookean with `C10 + C01 = E/6`: the energy by polar
+    /// quadrature of `C10(I1 − 3) + C01(I2 − 3)` over the section, with the flexure's principal
+    /// stretches `s, 1/s, 1` (`s² = λ1(λ1 + 2η)`, MODEL.md §3) and `I2 = ½(I1² − tr C²)` formed
+    /// from them, against `body_energy` (≤ 1e-12); `body_energy` and the f64 gradient equal the
+    /// neo-Hookean body's bit for bit.
+    #[test]
+    fn mooney_rivlin_body_is_neo_hookean_in_plane_strain() {
+        let s = section(SectionKind::Closed, triad(0.008, 0.003, 0.3));
+        let b = body(&s);
+        for c01 in [0.0, 0.25 * E / 6.0, E / 6.0] {
+            let m = Material::MooneyRivlin { c01_pa: c01 };
+            let c10 = E / 6.0 - c01;
+            for q in poses() {
+                let (lambda1, a) = y_of(&q);
+                let density = |x: f64, z: f64| {
+                    let s2 = lambda1 * (lambda1 + 2.0 * (a[0] * x + a[1] * z));
+                    let stretches_sq = [s2, 1.0 / s2, 1.0];
+                    let i1: f64 = stretches_sq.iter().sum();
+                    let tr_c2: f64 = stretches_sq.iter().map(|l| l * l).sum();
+                    let i2 = 0.5 * (i1 * i1 - tr_c2);
+                    c10 * (i1 - 3.0) + c01 * (i2 - 3.0)
+                };
+                let disc = |centre: [f64; 2], r: f64| {
+                    let (radial, angular) = (gauss_legendre(60), gauss_legendre(120));
+                    let mut total = 0.0;
+                    for &(u, wu) in &radial {
+                        let rho = 0.5 * r * (u + 1.0);
+                        for &(v, wv) in &angular {
+                            let t = PI * (v + 1.0);
+                            let (x, z) = (centre[0] + rho * t.cos(), centre[1] + rho * t.sin());
+                            total += 0.5 * r * wu * PI * wv * rho * density(x, z);
+                        }
+                    }
+                    total
+                };
+                let mut want =
+                    disc([0.0, 0.0], s.outer_radius_m()) - disc([0.0, 0.0], s.passage_radius_m());
+                for h in s.holes() {
+                    want -= disc(h.centre_m, h.radius_m);
+                }
+                want *= 0.02;
+                let got = m.body_energy(&b, &q);
+                let natural = E / 6.0 * 0.02 * s.area_m2();
+                assert!(
+                    (got - want).abs() <= 1e-12 * want.abs().max(0.1 * natural),
+                    "C01 = {c01} q = {q:?}: {got} vs {want}"
+                );
+                assert_eq!(got, b.energy(&q));
+                let q0 = [q[0], q[1], q[2]];
+                assert_eq!(
+                    m.body_energy_gradient_q(&b, q0),
+                    Some(b.energy_gradient_q(q0))
+                );
+            }
+        }
+    }
+
     #[test]
     fn invalid_parameters_are_refused_with_the_field_named() {
         let yeoh = |c2_kpa: f64, c3_kpa: f64| Material::Yeoh {
@@ -654,8 +711,27 @@ mod tests {
             assert_eq!(e.field, field, "{e}");
             assert!(e.to_string().contains(field));
         }
+        let mooney = |c01_kpa: f64| Material::MooneyRivlin {
+            c01_pa: c01_kpa * 1e3,
+        };
+        for (m, needle) in [
+            (mooney(f64::NAN), "finite"),
+            (mooney(f64::NEG_INFINITY), "finite"),
+            (mooney(-0.01), "≥ 0"),
+            (mooney(c1_kpa * 1.0001), "E/6"),
+        ] {
+            let e = m.validate(E).unwrap_err();
+            assert_eq!(e.field, "c01_kpa", "{e}");
+            assert!(
+                e.to_string().contains("c01_kpa") && e.to_string().contains(needle),
+                "{e}"
+            );
+        }
         for m in [
             Material::NeoHookean,
+            mooney(0.0),
+            mooney(0.5 * c1_kpa),
+            mooney(c1_kpa),
             yeoh(0.0, 0.0),
             yeoh(2.0, 0.0),
             yeoh(-(3.0f64 * c1_kpa * 1.0).sqrt() * 0.999, 1.0),

@@ -771,8 +771,8 @@ fn load_reads_files_and_reports_unknown_names() {
     }
 }
 
-/// The `material` switch: default neo-Hookean, Yeoh parsed to SI and written back, invalid
-/// parameters refused with the field named.
+/// The `material` switch: default neo-Hookean, Yeoh and Mooney–Rivlin parsed to SI and written
+/// back, invalid parameters (and keys of another model) refused with the field named.
 #[test]
 fn material_switch_parses_round_trips_and_refuses_bad_parameters() {
     let base = builtin_toml("stiff-flop-module").unwrap();
@@ -796,7 +796,53 @@ fn material_switch_parses_round_trips_and_refuses_bad_parameters() {
     );
     let back = Robot::from_spec(&yeoh.to_spec(), "back").unwrap();
     assert_eq!(back.modules()[0].material(), yeoh.modules()[0].material());
+    let mooney = Robot::from_toml_str(
+        &with(r#"material = { model = "mooney-rivlin", c01_kpa = 2.5 }"#),
+        "t",
+    )
+    .unwrap();
+    assert_eq!(
+        mooney.modules()[0].material(),
+        softarm::material::Material::MooneyRivlin { c01_pa: 2500.0 }
+    );
+    let back = Robot::from_spec(&mooney.to_spec(), "back").unwrap();
+    assert_eq!(back.modules()[0].material(), mooney.modules()[0].material());
+    // C01 ≤ E/6 of the module's own modulus (C10 = E/6 − C01 ≥ 0).
+    let e_kpa = robot.modules()[0].youngs_modulus_pa() / 1e3;
+    let above = format!(
+        r#"material = {{ model = "mooney-rivlin", c01_kpa = {} }}"#,
+        e_kpa / 6.0 * 1.001
+    );
+    let at_bound = format!(
+        r#"material = {{ model = "mooney-rivlin", c01_kpa = {} }}"#,
+        e_kpa / 6.0
+    );
+    assert!(Robot::from_toml_str(&with(&at_bound), "t").is_ok());
+    assert_any(
+        &problems(&with(&above)),
+        &["module 1", "material.c01_kpa", "E/6"][..],
+    );
     for (line, needles) in [
+        (
+            r#"material = { model = "mooney-rivlin", c01_kpa = -0.1 }"#,
+            &["module 1", "material.c01_kpa", "≥ 0"][..],
+        ),
+        (
+            r#"material = { model = "mooney-rivlin", c01_kpa = nan }"#,
+            &["material.c01_kpa", "finite"][..],
+        ),
+        (
+            r#"material = { model = "mooney-rivlin", c2_kpa = 1.0 }"#,
+            &["material.c2_kpa", "yeoh"][..],
+        ),
+        (
+            r#"material = { model = "yeoh", c01_kpa = 1.0 }"#,
+            &["material.c01_kpa", "mooney-rivlin"][..],
+        ),
+        (
+            r#"material = { model = "neo-hookean", c01_kpa = 1.0 }"#,
+            &["material.c01_kpa", "mooney-rivlin"][..],
+        ),
         (
             r#"material = { model = "yeoh", c2_kpa = -1.0 }"#,
             &["module 1", "material.c2_kpa", "C2²"][..],

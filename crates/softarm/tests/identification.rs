@@ -522,6 +522,34 @@ fn the_fitted_description_holds_the_fitted_values_and_bounds_hold() {
     assert!(r.rms < 1e-6, "{}", r.rms);
 }
 
+/// A Mooney–Rivlin material (`material = { model = "mooney-rivlin", … }`): its C01 (acting in
+/// the chamber walls) is identifiable through the field path `material.c01_kpa`, with the
+/// Jacobian checked against finite differences for both objectives.
+#[test]
+fn jacobians_agree_with_finite_differences_mooney_rivlin_material() {
+    let mooney = |c01_kpa: f64| {
+        with_module(&spec_of(CLOSED_2), |m, _| {
+            m.material = Some(softarm::description::MaterialSpec {
+                model: softarm::description::MaterialModel::MooneyRivlin,
+                c2_kpa: 0.0,
+                c3_kpa: 0.0,
+                c01_kpa,
+            })
+        })
+    };
+    let data = synthetic(&mooney(1.5), 6, 20e3, 0.0, 0.0, 3);
+    let start = with_module(&mooney(1.0), |m, _| m.youngs_modulus_kpa *= 1.05);
+    for objective in [Objective::Pressure, Objective::Position] {
+        check_jacobian(
+            &start,
+            &data,
+            "material.c01_kpa,youngs_modulus_kpa",
+            objective,
+            1e-6,
+        );
+    }
+}
+
 /// A Yeoh body (`material = { model = "yeoh", … }`): its C2 is identifiable through the generic
 /// field path `material.c2_kpa`, with the Jacobian checked against finite differences.
 #[test]

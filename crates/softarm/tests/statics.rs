@@ -1869,3 +1869,81 @@ fn yeoh_elastic_gradient_fast_path_equals_ad_of_the_definition() {
         }
     }
 }
+
+/// The same arm with `material(E)` in every module.
+fn with_material_everywhere(
+    arm: &Arm,
+    material: impl Fn(f64) -> softarm::material::Material,
+) -> Arm {
+    let mut robot = arm.robot().clone();
+    for (n, m) in arm.robot().modules().iter().enumerate() {
+        robot = robot
+            .with_material(ModuleIndex::new(n), material(m.youngs_modulus_pa()))
+            .unwrap();
+    }
+    Arm::from_description(robot).unwrap()
+}
+
+/// A Mooney–Rivlin material (C01 = 0.5 E/6, so C10 = C01; walls and body) in both sections:
+/// forward statics of the inverse closes (Newton's Hessians through the generic path).
+#[test]
+fn forward_of_inverse_closes_with_a_mooney_rivlin_material() {
+    let mooney = |e: f64| softarm::material::Material::MooneyRivlin {
+        c01_pa: 0.5 * e / 6.0,
+    };
+    pose_round_trips(
+        "2-module closed, Mooney-Rivlin",
+        &with_material_everywhere(&triad_arm(&ARM3[..2], UPRIGHT), mooney),
+        12,
+        &some_loads(2),
+    );
+    pose_round_trips(
+        "stiff-flop-2016 (chord), Mooney-Rivlin",
+        &with_material_everywhere(&builtin("stiff-flop-2016"), mooney),
+        12,
+        &Loads::none(),
+    );
+}
+
+/// With a Mooney–Rivlin material the f64 first-order path equals AD of the generic definition;
+/// the body's energy is the neo-Hookean one exactly (plane strain: I2 = I1), the walls' differs
+/// away from rest.
+#[test]
+fn mooney_rivlin_elastic_gradient_fast_path_equals_ad_of_the_definition() {
+    use nalgebra::SVector;
+    use num_dual::{hessian, Dual2SVec64};
+    let neo = triad_arm(&ARM3[..2], UPRIGHT);
+    let arm = with_material_everywhere(&neo, |e| softarm::material::Material::MooneyRivlin {
+        c01_pa: 0.5 * e / 6.0,
+    });
+    for n in 0..2 {
+        let li = arm.robot().modules()[n].length_m();
+        for (theta, phi, stretch) in [(0.0f64, 0.0f64, 1.0), (0.3, 0.7, 1.05), (0.6, -2.1, 0.97)] {
+            let q = Vec3::new(theta * phi.cos(), theta * phi.sin(), li * stretch);
+            let (w, g) = arm.elastic_energy_gradient(n, &q);
+            let (w_ad, g_ad, h_ad) = hessian(
+                |q: SVector<Dual2SVec64<3>, 3>| arm.elastic_energy(n, &q),
+                &q,
+            );
+            assert!(
+                (w - w_ad).abs() <= 1e-12 * w_ad.abs().max(1e-12),
+                "module {n} q = {q:?}: {w} vs {w_ad}"
+            );
+            assert!(
+                (g - g_ad).norm() <= 1e-12 * g_ad.norm().max(h_ad.norm() * li * 1e-3),
+                "module {n} q = {q:?}: {g} vs {g_ad}"
+            );
+            let e = arm.module_energies(n, &q).unwrap();
+            let e0 = neo.module_energies(n, &q).unwrap();
+            assert_eq!(e.w_s_j, e0.w_s_j);
+            if theta > 0.0 {
+                for (wc, wc0) in e.w_c_j.iter().zip(&e0.w_c_j) {
+                    assert!(
+                        (wc - wc0).abs() > 1e-6 * wc0.abs(),
+                        "module {n}: W_C {wc} vs neo-Hookean {wc0}"
+                    );
+                }
+            }
+        }
+    }
+}
