@@ -91,13 +91,13 @@ const VARIANTS: [Variant; 10] = [
     },
     Variant {
         name: "+ Mooney-Rivlin C01, walls (body: I2 = I1)",
-        fit: "youngs_modulus_kpa,twist_deg,material.c01_kpa=0:",
+        fit: "youngs_modulus_kpa,twist_deg,material.c01_kpa=0:15",
         lever: true,
         material: Some((StartMaterial::MooneyRivlinC01, 2.0)),
     },
     Variant {
         name: "+ Mooney-Rivlin C01 + braid angle + length",
-        fit: "youngs_modulus_kpa,twist_deg,chamber.braid_angle_deg,length_mm,material.c01_kpa=0:",
+        fit: "youngs_modulus_kpa,twist_deg,chamber.braid_angle_deg,length_mm,material.c01_kpa=0:15",
         lever: true,
         material: Some((StartMaterial::MooneyRivlinC01, 2.0)),
     },
