@@ -313,6 +313,82 @@ fn actuator_curve_of_a_yeoh_module_uses_the_yeoh_wall() {
     );
 }
 
+/// A Mooney–Rivlin module's chamber walls carry its C01: the actuator curve is the library's
+/// free-chamber law of that wall, equal to the neo-Hookean one at rest and above it under
+/// extension; a C01 above E/6 is malformed input (exit 2) naming the field.
+#[test]
+fn actuator_curve_of_a_mooney_rivlin_module_uses_its_wall() {
+    let dir = temp_dir("actuator-mooney");
+    let with = |c01_kpa: f64| {
+        softarm::builtin_toml("stiff-flop-2016").unwrap().replace(
+            "[[module]]\n",
+            &format!(
+                "[[module]]\nmaterial = {{ model = \"mooney-rivlin\", c01_kpa = {c01_kpa} }}\n"
+            ),
+        )
+    };
+    let toml = with(2.0);
+    let path = dir.join("mooney.toml");
+    std::fs::write(&path, &toml).unwrap();
+    let curve = |robot: &str| -> Vec<f64> {
+        let o = softarm(&[
+            "actuator",
+            "--robot",
+            robot,
+            "--module",
+            "1",
+            "--chamber",
+            "1",
+            "--stretch",
+            "1.0:1.5:0.25",
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let rows: Value = serde_json::from_str(&stdout(&o)).unwrap();
+        rows.as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r["p_braided_kpa"].as_f64().unwrap())
+            .collect()
+    };
+    let (mooney, neo) = (curve(path.to_str().unwrap()), curve("stiff-flop-2016"));
+    let robot = softarm::Robot::from_toml_str(&toml, "mooney").unwrap();
+    let m = &robot.modules()[0];
+    let geo = softarm::chamber::ChamberGeometry::new(
+        &m.chambers()[0],
+        m.length_m(),
+        m.youngs_modulus_pa(),
+        softarm::robot::ChamberModel::Braided,
+    )
+    .with_material(m.material());
+    for (i, l) in [1.0, 1.25, 1.5].into_iter().enumerate() {
+        let want = geo.free_pressure(l).unwrap() / 1e3;
+        assert!(
+            (mooney[i] - want).abs() <= 1e-9 * want.abs().max(1.0),
+            "λ = {l}: {} vs {want}",
+            mooney[i]
+        );
+    }
+    assert!(mooney[0].abs() < 1e-9 && neo[0].abs() < 1e-9);
+    assert!(mooney[2] > neo[2] * 1.01, "{mooney:?} vs {neo:?}");
+    // E = 17.324 kPa: C01 ≤ E/6 = 2.887 kPa.
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, with(3.0)).unwrap();
+    let o = softarm(&[
+        "actuator",
+        "--robot",
+        bad.to_str().unwrap(),
+        "--module",
+        "1",
+        "--chamber",
+        "1",
+        "--stretch",
+        "1.0:1.5:0.25",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("material.c01_kpa"), "{}", stderr(&o));
+}
+
 #[test]
 fn actuator_marks_rows_out_of_domain_and_rejects_bad_ranges() {
     // The module's braid (γ0 ≈ 86.18°) allows dv_C/dl > 0 only up to λ ≈ 8.7.
