@@ -5,6 +5,7 @@
 //! | `energy_gradient/closed` — W_S + Σ W_C and its q-gradient, one module, closed section | ≤ 200 ns |
 //! | `energy_gradient/chord` — the same, stiff-flop-2016 module 1 (chord section) | ≤ 5 µs |
 //! | `energy_gradient/closed_yeoh`, `…/chord_yeoh` — the same with a Yeoh body | ≤ 2× the neo-Hookean case |
+//! | `energy_gradient/closed_mooney_rivlin` — the same with a Mooney–Rivlin material (walls) | ≤ 2× the neo-Hookean case |
 //! | `inverse/closed_2_modules` — one pose, tips → pressures | ≤ 2 µs |
 //! | `inverse/chord_2_modules` — the same on stiff-flop-2016 | — |
 //! | `forward/closed_2_modules` — pressures → equilibrium from the straight pose | ≤ 30 µs |
@@ -82,6 +83,20 @@ fn yeoh(arm: Arm) -> Arm {
     Arm::from_description(robot).unwrap()
 }
 
+/// The same arm with a Mooney–Rivlin material (C01 = C10 = E/12) in every module.
+fn mooney_rivlin(arm: Arm) -> Arm {
+    let mut robot = arm.robot().clone();
+    for (n, m) in arm.robot().modules().iter().enumerate() {
+        let material = softarm::material::Material::MooneyRivlin {
+            c01_pa: m.youngs_modulus_pa() / 12.0,
+        };
+        robot = robot
+            .with_material(softarm::ModuleIndex::new(n), material)
+            .unwrap();
+    }
+    Arm::from_description(robot).unwrap()
+}
+
 /// q of a module from (θ, φ, λ).
 fn q_of(arm: &Arm, n: usize, theta: f64, phi: f64, lambda: f64) -> Vec3<f64> {
     let l = lambda * arm.robot().modules()[n].length_m();
@@ -137,6 +152,7 @@ fn energy_gradient(c: &mut Criterion) {
         ("chord", chord_arm()),
         ("closed_yeoh", yeoh(closed_arm())),
         ("chord_yeoh", yeoh(chord_arm())),
+        ("closed_mooney_rivlin", mooney_rivlin(closed_arm())),
     ] {
         let q = q_of(&arm, 0, 0.3, 0.7, 1.05);
         // Through num-dual's `gradient` of the generic function …

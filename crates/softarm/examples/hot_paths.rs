@@ -11,7 +11,8 @@
 //! per call. Calls: `energy_closed`, `energy_chord` (W_S + Σ W_C and its q-gradient of one module,
 //! the f64 path), `energy_closed_dual`, `energy_chord_dual` (the same through num-dual's
 //! `gradient`), `energy_closed_yeoh`, `energy_chord_yeoh` (the f64 path with a Yeoh body and
-//! chamber walls), `inverse_closed`, `inverse_chord` (one two-module pose), `forward_closed` (one
+//! chamber walls), `energy_closed_mooney_rivlin` (the closed one with a Mooney–Rivlin material),
+//! `inverse_closed`, `inverse_chord` (one two-module pose), `forward_closed` (one
 //! two-module pose from the straight pose), `bounded_closed_active`, `bounded_chord_active` (the
 //! bounded inverse of `benches/bounded.rs` with bounds active, closed arm and `stiff-flop-2016`),
 //! `track_out_of_reach` (its 1,000-step path out of reach; not in the smoke run). Without
@@ -66,16 +67,26 @@ fn yeoh(toml: &str) -> Arm {
     Arm::from_description(Robot::from_toml_str(&text, "yeoh").unwrap()).unwrap()
 }
 
+/// The same description with a Mooney–Rivlin material in every module (C01 = 1 kPa of
+/// E/6 = 2.887 kPa).
+fn mooney_rivlin(toml: &str) -> Arm {
+    let text = toml.replace(
+        "[[module]]\n",
+        "[[module]]\nmaterial = { model = \"mooney-rivlin\", c01_kpa = 1.0 }\n",
+    );
+    Arm::from_description(Robot::from_toml_str(&text, "mooney-rivlin").unwrap()).unwrap()
+}
+
 /// Runs `call` `iterations` times; returns a checksum of its results.
 fn run(call: &str, iterations: usize, closed: &Arm, chord: &Arm) -> f64 {
     let none = Loads::none();
     let mut sum = 0.0;
     match call {
-        "energy_closed_yeoh" | "energy_chord_yeoh" => {
-            let arm = if call == "energy_closed_yeoh" {
-                yeoh(&closed_chain_toml(2))
-            } else {
-                yeoh(softarm::builtin_toml("stiff-flop-2016").unwrap())
+        "energy_closed_yeoh" | "energy_chord_yeoh" | "energy_closed_mooney_rivlin" => {
+            let arm = match call {
+                "energy_closed_yeoh" => yeoh(&closed_chain_toml(2)),
+                "energy_chord_yeoh" => yeoh(softarm::builtin_toml("stiff-flop-2016").unwrap()),
+                _ => mooney_rivlin(&closed_chain_toml(2)),
             };
             let q = q_of(&arm, 0, 0.3, 0.7, 1.05);
             for _ in 0..iterations {
@@ -230,6 +241,7 @@ fn main() {
         "energy_chord_dual",
         "energy_closed_yeoh",
         "energy_chord_yeoh",
+        "energy_closed_mooney_rivlin",
         "inverse_closed",
         "inverse_chord",
         "forward_closed",
