@@ -12,7 +12,6 @@
 
 use crate::body::Body;
 use crate::math::{c, Scalar, Vec3};
-use crate::section::SectionPowers;
 
 /// Strain-energy density of the silicone.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -145,9 +144,9 @@ impl Material {
 impl Material {
     /// `W_S` \[J\] and its gradient in q = (Θx, Θz, l) \[J/rad, J/rad, J/m\] in closed form (f64),
     /// the first-order hot path: neo-Hookean (and Yeoh with `C2 = C3 = 0`) is
-    /// [`Body::energy_gradient_q`]; a Yeoh body on a closed section is `l_i ∫ W dA` with W the
-    /// [`LaurentDensity`] of `C1 u + C2 u² + C3 u³` in `t`, by
-    /// [`Section::closed_laurent_gradient`](crate::section::Section::closed_laurent_gradient),
+    /// [`Body::energy_gradient_q`]; a Yeoh body on a closed section is
+    /// `l_i (C1 U1 + C2 U2 + C3 U3)` by
+    /// [`Section::closed_invariant_gradient`](crate::section::Section::closed_invariant_gradient),
     /// chained through `y = (l/l_i, −Θx/l, Θz/l)`: `g_Θx = −W_aX/l`, `g_Θz = W_aZ/l`,
     /// `g_l = W_λ/l_i − (a·W_a)/l`. `None` for a Yeoh body on a chord section (its gradient is
     /// formed by first-order dual numbers through [`body_energy`](Self::body_energy)).
@@ -163,56 +162,14 @@ impl Material {
         let li = body.initial_length_m;
         let il = 1.0 / q[2];
         let y = [q[2] / li, -q[0] * il, q[1] * il];
-        let density = LaurentDensity::of_invariant_powers([
-            body.youngs_modulus_pa / 6.0 * li,
-            c2_pa * li,
-            c3_pa * li,
-        ]);
-        let (value, gy) = body.section.closed_laurent_gradient(y, &density);
+        let coefficients = [body.youngs_modulus_pa / 6.0 * li, c2_pa * li, c3_pa * li];
+        let (value, gy) = body.section.closed_invariant_gradient(y, coefficients);
         let grad = [
             -gy[1] * il,
             gy[2] * il,
             gy[0] / li - (y[1] * gy[1] + y[2] * gy[2]) * il,
         ];
         Some((value, grad))
-    }
-}
-
-/// A strain-energy density that is a Laurent polynomial in `t = λ1 s` (`s = λ1 + 2η`),
-/// `f(t) = γ + Σ_{j=1..3} (α_j t^j + β_j t^(−j))` — every power of `I1 − 3 = t + 1/t − 2` up
-/// to the third is one (Yeoh's density, [`Material`]), so its section
-/// integral `∫_Ω f dA = γ M0 + Σ_j (α_j ∫t^j + β_j ∫t^(−j))` needs only [`SectionPowers`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LaurentDensity {
-    /// `γ` (the constant term).
-    pub constant: f64,
-    /// `α_1, α_2, α_3` (the coefficients of `t, t², t³`).
-    pub positive: [f64; 3],
-    /// `β_1, β_2, β_3` (the coefficients of `t⁻¹, t⁻², t⁻³`).
-    pub negative: [f64; 3],
-}
-
-impl LaurentDensity {
-    /// `Σ_n c_n (I1 − 3)^n`, n = 1, 2, 3, expanded in t by
-    /// `u = t + t⁻¹ − 2`, `u² = t² + t⁻² − 4(t + t⁻¹) + 6`,
-    /// `u³ = t³ + t⁻³ − 6(t² + t⁻²) + 15(t + t⁻¹) − 20` (symmetric: `α_j = β_j`).
-    pub fn of_invariant_powers(c: [f64; 3]) -> LaurentDensity {
-        let sym = [c[0] - 4.0 * c[1] + 15.0 * c[2], c[1] - 6.0 * c[2], c[2]];
-        LaurentDensity {
-            constant: -2.0 * c[0] + 6.0 * c[1] - 20.0 * c[2],
-            positive: sym,
-            negative: sym,
-        }
-    }
-
-    /// `∫_Ω f(t) dA` \[m²\] from the section integrals `p` at `λ1` (any scalar).
-    pub fn integral<S: Scalar>(&self, p: &SectionPowers<S>, lambda1: S) -> S {
-        let (pos, neg) = p.t_powers(lambda1);
-        let mut out = p.moments[0] * S::from(self.constant);
-        for j in 0..3 {
-            out += pos[j] * S::from(self.positive[j]) + neg[j] * S::from(self.negative[j]);
-        }
-        out
     }
 }
 
@@ -409,10 +366,9 @@ mod tests {
         }
     }
 
-    /// The f64 closed-form gradient of a Laurent density's closed-section integral against AD
-    /// (second-order duals through the definition, the inverse powers then carried by the
-    /// scalar) — each power of t and of 1/t alone, and the Yeoh combination — and the body's
-    /// gradient in q against AD of `body_energy`.
+    /// The f64 closed-form gradient of `Σ c_n U_n` on the closed section against AD (second-order
+    /// duals through the definition, the inverse powers then carried by the scalar) — each power
+    /// alone and two combinations — and the body's gradient in q against AD of `body_energy`.
     #[test]
     fn closed_form_gradient_of_closed_powers_matches_ad() {
         let s = section(SectionKind::Closed, triad(0.008, 0.003, 0.3));
@@ -421,43 +377,35 @@ mod tests {
             c2_pa: 0.5 * E,
             c3_pa: 0.2 * E,
         };
-        let mut densities: Vec<LaurentDensity> = (0..7)
-            .map(|i| {
-                let unit = |j: usize| if j == i { 1.0 } else { 0.0 };
-                LaurentDensity {
-                    constant: unit(6),
-                    positive: [unit(0), unit(1), unit(2)],
-                    negative: [unit(3), unit(4), unit(5)],
-                }
-            })
-            .collect();
-        densities.push(LaurentDensity::of_invariant_powers([1.0, 0.5, 0.2]));
-        densities.push(LaurentDensity {
-            constant: -0.3,
-            positive: [0.7, -0.2, 0.05],
-            negative: [1.3, 0.4, -0.6],
-        });
+        let coefficients = [
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [1.0, 0.5, 0.2],
+            [0.7, -0.3, 1.3],
+        ];
         for q0 in poses() {
             let (lambda1, a) = y_of(&q0);
             let y0 = SVector::from([lambda1, a[0], a[1]]);
-            for f in &densities {
-                let (value, grad) = s.closed_laurent_gradient([lambda1, a[0], a[1]], f);
+            for c in coefficients {
+                let (value, grad) = s.closed_invariant_gradient([lambda1, a[0], a[1]], c);
                 let (v, g, _) = hessian(
                     |y: SVector<Dual2SVec64<3>, 3>| {
-                        f.integral(&s.closed_powers(y[0], [y[1], y[2]]), y[0])
+                        let u = s.closed_powers(y[0], [y[1], y[2]]).invariant_powers(y[0]);
+                        u[0] * c[0] + u[1] * c[1] + u[2] * c[2]
                     },
                     &y0,
                 );
                 let scale = 1e-1 * s.area_m2();
                 assert!(
                     (value - v).abs() <= 1e-12 * v.abs().max(scale),
-                    "{f:?}: {value} vs {v}"
+                    "{c:?}: {value} vs {v}"
                 );
                 // Floored near rest as the values are (∂/∂λ1 of u^n is of the order of u^n's scale).
                 let gn = SVector::<f64, 3>::from(grad);
                 assert!(
                     (gn - g).norm() <= 1e-12 * g.norm().max(scale),
-                    "{f:?} q = {q0:?}: {gn} vs {g}"
+                    "{c:?} q = {q0:?}: {gn} vs {g}"
                 );
             }
             let (w, gq) = m.body_energy_gradient_q(&b, [q0[0], q0[1], q0[2]]).unwrap();
@@ -481,29 +429,6 @@ mod tests {
             Material::NeoHookean.body_energy_gradient_q(&b, q),
             Some(b.energy_gradient_q(q))
         );
-    }
-
-    /// The Laurent expansion of `Σ c_n (I1 − 3)^n` equals the sum of the invariant powers.
-    #[test]
-    fn laurent_density_of_invariant_powers_is_their_sum() {
-        let c = [1.3, -0.4, 0.25];
-        let f = LaurentDensity::of_invariant_powers(c);
-        for s in [
-            section(SectionKind::Closed, triad(0.008, 0.003, 0.3)),
-            section(SectionKind::Chord, triad(0.0122, 0.0092, 0.0)),
-        ] {
-            for q in poses() {
-                let (lambda1, a) = y_of(&q);
-                let p = s.powers(lambda1, a);
-                let u = p.invariant_powers(lambda1);
-                let want = c[0] * u[0] + c[1] * u[1] + c[2] * u[2];
-                let got = f.integral(&p, lambda1);
-                assert!(
-                    (got - want).abs() <= 1e-12 * want.abs().max(0.1 * s.area_m2()),
-                    "{got} vs {want}"
-                );
-            }
-        }
     }
 
     #[test]

@@ -17,7 +17,6 @@
 
 use super::boundary::{phi_log, phi_log1, phi_scalar};
 use super::{Section, SectionKind, Taylor3};
-use crate::material::LaurentDensity;
 use crate::math::Scalar;
 
 /// Section integrals in `y = (λ1, a_X, a_Z)`: moments and inverse powers (see module docs).
@@ -173,38 +172,38 @@ impl Section {
         out
     }
 
-    /// `∫_Ω f(t) dA` \[m²\] of a [`LaurentDensity`] f on the closed section and its gradient in
-    /// `y = (λ1, a_X, a_Z)`, in closed form (f64): the first-order hot path of Yeoh bodies, the
-    /// closed-form derivative of [`LaurentDensity::integral`] over
-    /// [`closed_powers`](Self::closed_powers) (the definition; tests compare the two by AD).
+    /// `Σ_n c_n U_n`, `U_n = ∫_Ω (I1 − 3)^n dA` (n = 1, 2, 3) \[m²·c\], on the closed section and
+    /// its gradient in `y = (λ1, a_X, a_Z)`, in closed form (f64): the first-order hot path of
+    /// Yeoh bodies, the closed-form derivative of [`closed_powers`](Self::closed_powers) +
+    /// [`invariant_powers`](SectionPowers::invariant_powers) (the definition; tests compare the
+    /// two by AD).
     ///
-    /// One pass over the discs, with the density's coefficients folded in first, so that per
-    /// disc only a value and three partial derivatives are accumulated. With `∫t^j = λ1^j ∫s^j`
-    /// and `∫t^(−j) = λ1^(−j) K_j`, per disc (signed area `A = ±πR²`, `u = λ1 + 2a·c`,
-    /// `k = κ²`, `b = kR²`, `C = 4R²`; `ζ = a·(P − c)` has disc moments 0, `AkR²/4`, 0):
-    /// `∫s = Au`, `∫s² = A(u² + b)`, `∫s³ = Au(u² + 3b)`; and with `D = √(u² − Ck)`,
-    /// `ρ = 1/(D(u + D))` (one square root, one division), `t = Dρ = 1/(u + D)`,
-    /// `1/D = (u + D)ρ`: `K1 = 2At`, `K2 = 2At/D`, `K3 = A/D³` (`K2 = −∂_u K1`,
-    /// `K3 = ½ ∂²_u K1`), `∂_u K3 = −3Au/D⁵`, `∂_k K1 = ACt²/D`, `∂_k K2 = ACt(t + 1/D)/D²`,
-    /// `∂_k K3 = 3AC/(2D⁵)`. The chain to y: `u_y = (1, 2c_X, 2c_Z)`, `k_y = (0, 2a_X, 2a_Z)`,
-    /// plus the explicit `λ1^(±j)` in `∂/∂λ1`.
-    pub fn closed_laurent_gradient(&self, y: [f64; 3], f: &LaurentDensity) -> (f64, [f64; 3]) {
+    /// One pass over the discs. With `∫t^j = λ1^j ∫s^j` and `∫t^(−j) = λ1^(−j) K_j`, per disc
+    /// (signed area `A = ±πR²`, `u = λ1 + 2a·c`, `k = κ²`, `b = kR²`, `C = 4R²`; `ζ = a·(P − c)`
+    /// has disc moments 0, `AkR²/4`, 0): `∫s = Au`, `∫s² = A(u² + b)`, `∫s³ = Au(u² + 3b)`; and
+    /// with `D = √(u² − Ck)`, `ρ = 1/(D(u + D))` (one square root, one division),
+    /// `t = Dρ = 1/(u + D)`, `1/D = (u + D)ρ`: `K1 = 2At`, `K2 = 2At/D` (`= −∂_u K1`),
+    /// `K3 = A/D³` (`= ½ ∂²_u K1`), `∂_u K3 = −3Au/D⁵`, `∂_k K1 = ACt²/D`,
+    /// `∂_k K2 = ACt(t + 1/D)/D²`, `∂_k K3 = 3AC/(2D⁵)`. The chain to y: `u_y = (1, 2c_X, 2c_Z)`,
+    /// `k_y = (0, 2a_X, 2a_Z)`, plus the explicit `λ1^(±j)` in `∂/∂λ1`. Value and explicit
+    /// λ-derivative come from six sums `Σ A (∫s^j, K_j)` after the loop; the u- and
+    /// k-derivatives are combined per disc. Every power `X_j = ∫t^j + ∫t^(−j)` is large (∼A)
+    /// and the `U_n` are its small Laurent combinations (`U2 = X2 − 4X1 + 6A`, …): they are
+    /// formed first and only then weighted by `c_n`, so that the result is a smooth function of
+    /// each `c_n` (weighting the powers by folded coefficients such as `c1 − 4c2 + 15c3` would
+    /// add a rounding of the size of the largest `c_n` times A, not smooth in the others).
+    pub fn closed_invariant_gradient(&self, y: [f64; 3], c: [f64; 3]) -> (f64, [f64; 3]) {
         let lam = y[0];
         let k = y[1] * y[1] + y[2] * y[2];
         let il = 1.0 / lam;
-        let l2 = lam * lam;
-        // The coefficients with their powers of λ1: p_j = α_j λ^j, n_j = β_j λ^(−j). The
-        // explicit λ-derivative of p_j ∫s^j + n_j K_j is j(p_j ∫s^j − n_j K_j)/λ, and the
-        // u-derivative has the same weights w = (2p2, 3p3, −n1, −2n2, −3n3) on
-        // (u, ∫s², K2, K3, u K3/D²), the k-derivative w ⊙ (1/8, 1/4, −1/2, −1/4, −1/2) on
-        // C·(1, u, t K2, (t + 1/D) K2/D, K3/D²).
-        let [a1, a2, a3] = f.positive;
-        let [b1, b2, b3] = f.negative;
-        let (p2, p3) = (a2 * l2, a3 * l2 * lam);
-        let (n1, n2, n3) = (b1 * il, b2 * il * il, b3 * il * il * il);
-        let w = [2.0 * p2, 3.0 * p3, -n1, -2.0 * n2, -3.0 * n3];
-        // Σ A·(∫s², ∫s³, K1, K2, K3) per unit A; Σ A ∂_u (·1, ·c_X, ·c_Z); Σ A ∂_k.
-        let mut sums = [0.0; 5];
+        let (l2, il2) = (lam * lam, il * il);
+        let (l3, il3) = (l2 * lam, il2 * il);
+        // The Laurent combinations of (X1, X2, X3) weighted by c: Σ_n c_n U_n(X).
+        let combine = |x1: f64, x2: f64, x3: f64| {
+            c[0] * x1 + c[1] * (x2 - 4.0 * x1) + c[2] * (x3 - 6.0 * x2 + 15.0 * x1)
+        };
+        // Σ A·(∫s, ∫s², ∫s³, K1, K2, K3) per unit A; Σ A ∂_u (·1, ·c_X, ·c_Z); Σ A ∂_k.
+        let mut sums = [0.0; 6];
         let (mut gu, mut gx, mut gz, mut gk) = (0.0, 0.0, 0.0, 0.0);
         for d in &self.closed_discs {
             let area = 0.5 * d.weight_m2; // ±πR²
@@ -216,46 +215,49 @@ impl Section {
             let b = 0.25 * cr * k;
             let s2 = uu + b;
             let s3 = u * (s2 + 2.0 * b);
-            // K_j per unit A: 2t, 2t/D, 1/D³, with one square root and one division.
+            // K_j per unit A: 2t, 2t/D, 1/D³.
             let dd = (uu - cr * k).sqrt();
             let sum = u + dd;
             let rho = 1.0 / (dd * sum);
             let t = dd * rho;
             let id = sum * rho;
             let id2 = id * id;
-            let (k1, k2, k3) = (2.0 * t, 2.0 * t * id, id2 * id);
+            let k1 = 2.0 * t;
+            let k2 = k1 * id;
+            let k3 = id2 * id;
             let k3id2 = k3 * id2;
-            for (acc, x) in sums.iter_mut().zip([s2, s3, k1, k2, k3]) {
+            for (acc, x) in sums.iter_mut().zip([u, s2, s3, k1, k2, k3]) {
                 *acc += area * x;
             }
-            let du = area * (w[0] * u + w[1] * s2 + w[2] * k2 + w[3] * k3 + w[4] * (u * k3id2));
+            // ∂_u X_j and ∂_k X_j/C per unit A, then their Laurent combinations.
+            let du = combine(
+                lam - il * k2,
+                2.0 * l2 * u - 2.0 * il2 * k3,
+                3.0 * l3 * s2 - 3.0 * il3 * u * k3id2,
+            );
+            let dk = combine(
+                0.5 * il * t * k2,
+                0.25 * l2 + 0.5 * il2 * k2 * (t + id) * id,
+                0.75 * l3 * u + 1.5 * il3 * k3id2,
+            );
+            let du = area * du;
             gu += du;
             gx += du * cx;
             gz += du * cz;
-            gk += area
-                * cr
-                * (0.125 * w[0] + 0.25 * w[1] * u
-                    - 0.5 * (w[2] * (t * k2) + w[4] * k3id2)
-                    - 0.25 * w[3] * ((t + id) * id * k2));
+            gk += area * cr * dk;
         }
-        let coef_v = [p2, p3, n1, n2, n3];
-        let (mut v, mut e) = (0.0, 0.0);
-        for i in 0..5 {
-            v += coef_v[i] * sums[i];
-            e += w[i] * sums[i];
-        }
-        // α1 ∫t = α1 λ (λ A + 2 a·m1) over the whole section.
-        let m1 = self.first_moment_m3;
-        let am1 = y[1] * m1[0] + y[2] * m1[1];
-        let s1 = lam * self.area_m2 + 2.0 * am1;
-        let lam_a1 = a1 * lam;
+        let [s1, s2, s3, k1, k2, k3] = sums;
+        let (p1, p2, p3) = (lam * s1, l2 * s2, l3 * s3);
+        let (n1, n2, n3) = (il * k1, il2 * k2, il3 * k3);
+        // U_n = combinations of X_j = ∫t^j + ∫t^(−j) with the constant terms −2A, 6A, −20A.
+        let area = self.area_m2;
+        let value =
+            combine(p1 + n1, p2 + n2, p3 + n3) + area * (-2.0 * c[0] + 6.0 * c[1] - 20.0 * c[2]);
+        // λ × the explicit λ-derivative of X_j: j (∫t^j − ∫t^(−j)).
+        let e = combine(p1 - n1, 2.0 * (p2 - n2), 3.0 * (p3 - n3));
         (
-            v + lam_a1 * s1 + f.constant * self.area_m2,
-            [
-                e * il + gu + a1 * s1 + lam_a1 * self.area_m2,
-                2.0 * (gx + gk * y[1] + lam_a1 * m1[0]),
-                2.0 * (gz + gk * y[2] + lam_a1 * m1[1]),
-            ],
+            value,
+            [e * il + gu, 2.0 * (gx + gk * y[1]), 2.0 * (gz + gk * y[2])],
         )
     }
 
