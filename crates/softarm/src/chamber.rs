@@ -1,7 +1,7 @@
 //! Braided fluidic chamber: strain energy of its wall, enclosed volume and the free-chamber
 //! actuator law (MODEL.md §4; errata E9, E10).
 //!
-//! The chamber is a neo-Hookean (paper) or Yeoh annulus `r_ii ≤ r ≤ r_oi` stretched axially by `λ1 = l_j / l_i`;
+//! The chamber is a neo-Hookean (paper), Yeoh or Mooney–Rivlin annulus `r_ii ≤ r ≤ r_oi` stretched axially by `λ1 = l_j / l_i`;
 //! an inextensible braid of angle γ0 ties the outer-radius stretch to it,
 //! `λ2² = (1 − λ1² cos²γ0) / sin²γ0` (`λ2 = 1` for the simplified chamber). With
 //! `c = r_oi² (λ1 λ2² − 1)` (incompressibility: `r² ↦ (r² + c)/λ1` … per unit initial area):
@@ -10,8 +10,10 @@
 //! * `v_C = π l_i [ r_ii² − r_oi² + λ1 λ2² r_oi² ]`, `dv_C/dλ1 = π l_i r_oi² (1 − 3 λ1² cos²γ0)/sin²γ0`.
 //!
 //! A Yeoh wall (the module's material, `W = (E/6)u + C2 u² + C3 u³`, `u = I1 − 3`) adds
-//! `l_i π (C2 U2 + C3 U3)`, `U_n = ∫ u^n d(R²)` over the wall in closed form
-//! ([`ChamberGeometry::energy_and_volume`], derivation in `docs/model-extensions.md`).
+//! `l_i π (C2 U2 + C3 U3)`, `U_n = ∫ u^n d(R²)` over the wall in closed form; a Mooney–Rivlin
+//! wall (`W = (E/6 − C01)(I1 − 3) + C01 (I2 − 3)`) adds `l_i π C01 ∫(I2 − I1) d(R²)`, algebraic
+//! in the neo-Hookean logarithm ([`ChamberGeometry::energy_and_volume`], derivations in
+//! `docs/model-extensions.md`).
 
 use crate::error::DomainError;
 use crate::material::Material;

@@ -9,6 +9,8 @@
 //! `W_S = l_i [ (E/6) ∫u dA + C2 ∫u² dA + C3 ∫u³ dA ]`, `u = I1 − 3`, with the section integrals
 //! of [`SectionPowers`](crate::section::SectionPowers). The chamber walls use the same density
 //! ([`ChamberGeometry::with_material`](crate::chamber::ChamberGeometry::with_material)).
+//! **Mooney–Rivlin**: `W = C10(I1 − 3) + C01(I2 − 3)` with `C10 = E/6 − C01`; the flexure is
+//! plane strain, where `I2 = I1`, so the body is neo-Hookean and C01 acts in the chamber walls.
 
 use crate::body::Body;
 use crate::math::{c, Scalar, Vec3};
