@@ -202,8 +202,8 @@ impl Section {
         let combine = |x1: f64, x2: f64, x3: f64| {
             c[0] * x1 + c[1] * (x2 - 4.0 * x1) + c[2] * (x3 - 6.0 * x2 + 15.0 * x1)
         };
-        // Σ A·(1, ∫s, ∫s², ∫s³, K1, K2, K3) per unit A; Σ A ∂_u (·1, ·c_X, ·c_Z); Σ A ∂_k.
-        let mut sums = [0.0; 7];
+        // Σ A·(∫s, ∫s², ∫s³, K1, K2, K3) per unit A; Σ A ∂_u (·1, ·c_X, ·c_Z); Σ A ∂_k.
+        let mut sums = [0.0; 6];
         let (mut gu, mut gx, mut gz, mut gk) = (0.0, 0.0, 0.0, 0.0);
         for d in &self.closed_discs {
             let area = 0.5 * d.weight_m2; // ±πR²
@@ -226,7 +226,7 @@ impl Section {
             let k2 = k1 * id;
             let k3 = id2 * id;
             let k3id2 = k3 * id2;
-            for (acc, x) in sums.iter_mut().zip([1.0, u, s2, s3, k1, k2, k3]) {
+            for (acc, x) in sums.iter_mut().zip([u, s2, s3, k1, k2, k3]) {
                 *acc += area * x;
             }
             // ∂_u X_j and ∂_k X_j/C per unit A, then their Laurent combinations.
@@ -246,7 +246,8 @@ impl Section {
             gz += du * cz;
             gk += area * cr * dk;
         }
-        let [m0, s1, s2, s3, k1, k2, k3] = sums;
+        let [s1, s2, s3, k1, k2, k3] = sums;
+        let m0: f64 = self.closed_discs.iter().map(|d| 0.5 * d.weight_m2).sum();
         let (p1, p2, p3) = (lam * s1, l2 * s2, l3 * s3);
         let (n1, n2, n3) = (il * k1, il2 * k2, il3 * k3);
         // U_n = X-combinations with the constant terms −2A, 6A, −20A (A = Σ A of the same sums,
