@@ -1,7 +1,7 @@
 //! Braided fluidic chamber: strain energy of its wall, enclosed volume and the free-chamber
 //! actuator law (MODEL.md §4; errata E9, E10).
 //!
-//! The chamber is a neo-Hookean (paper) or Yeoh annulus `r_ii ≤ r ≤ r_oi` stretched axially by `λ1 = l_j / l_i`;
+//! The chamber is a neo-Hookean (paper), Yeoh or Mooney–Rivlin annulus `r_ii ≤ r ≤ r_oi` stretched axially by `λ1 = l_j / l_i`;
 //! an inextensible braid of angle γ0 ties the outer-radius stretch to it,
 //! `λ2² = (1 − λ1² cos²γ0) / sin²γ0` (`λ2 = 1` for the simplified chamber). With
 //! `c = r_oi² (λ1 λ2² − 1)` (incompressibility: `r² ↦ (r² + c)/λ1` … per unit initial area):
@@ -10,8 +10,10 @@
 //! * `v_C = π l_i [ r_ii² − r_oi² + λ1 λ2² r_oi² ]`, `dv_C/dλ1 = π l_i r_oi² (1 − 3 λ1² cos²γ0)/sin²γ0`.
 //!
 //! A Yeoh wall (the module's material, `W = (E/6)u + C2 u² + C3 u³`, `u = I1 − 3`) adds
-//! `l_i π (C2 U2 + C3 U3)`, `U_n = ∫ u^n d(R²)` over the wall in closed form
-//! ([`ChamberGeometry::energy_and_volume`], derivation in `docs/model-extensions.md`).
+//! `l_i π (C2 U2 + C3 U3)`, `U_n = ∫ u^n d(R²)` over the wall in closed form; a Mooney–Rivlin
+//! wall (`W = (E/6 − C01)(I1 − 3) + C01 (I2 − 3)`) adds `l_i π C01 ∫(I2 − I1) d(R²)`, algebraic
+//! in the neo-Hookean logarithm ([`ChamberGeometry::energy_and_volume`], derivations in
+//! `docs/model-extensions.md`).
 
 use crate::error::DomainError;
 use crate::material::Material;
@@ -61,8 +63,23 @@ struct HotConstants {
     /// `(E/6) l_i π` \[Pa·m\] and `π l_i` \[m\].
     energy_scale: f64,
     volume_scale: f64,
-    /// `l_i π (C2, C3)` \[Pa·m\] of a Yeoh wall with a nonzero higher term, else `None`.
-    yeoh_scales: Option<[f64; 2]>,
+    /// `1/(4 r_ii²)`, `1/(4 r_oi²)` \[1/m²\] (the Yeoh wall's ends).
+    quarter_inv_ri2: f64,
+    quarter_inv_ro2: f64,
+    /// What the wall's material adds to the neo-Hookean energy with E.
+    wall_extra: WallExtra,
+}
+
+/// The terms a wall material adds to `(E/6) l_i π U1` (the neo-Hookean wall), with their
+/// constant factors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum WallExtra {
+    /// Neo-Hookean (or a material that reduces to it exactly).
+    None,
+    /// Yeoh: `k2 U2 + k3 U3`, `(k2, k3) = l_i π (C2, C3)` \[Pa·m\].
+    Yeoh { k2: f64, k3: f64 },
+    /// Mooney–Rivlin: `k01 (V1 − U1)`, `k01 = l_i π C01` \[Pa·m\], `V1 = ∫ (I2 − 3) dρ`.
+    MooneyRivlin { k01: f64 },
 }
 
 impl ChamberGeometry {
@@ -114,7 +131,9 @@ impl ChamberGeometry {
                 ro2_is2: ro2 / (s * s),
                 energy_scale: youngs_modulus_pa / 6.0 * initial_length_m * PI,
                 volume_scale: PI * initial_length_m,
-                yeoh_scales: None,
+                quarter_inv_ri2: 0.25 / ri2,
+                quarter_inv_ro2: 0.25 / ro2,
+                wall_extra: WallExtra::None,
             },
         }
     }
@@ -123,12 +142,16 @@ impl ChamberGeometry {
     /// body: [`Material::validate`]). The constructors give the paper's neo-Hookean wall.
     pub fn with_material(mut self, material: Material) -> Self {
         self.material = material;
-        self.hot.yeoh_scales = match material {
-            Material::Yeoh { c2_pa, c3_pa } if c2_pa != 0.0 || c3_pa != 0.0 => {
-                let scale = self.initial_length_m * PI;
-                Some([scale * c2_pa, scale * c3_pa])
-            }
-            _ => None,
+        let scale = self.initial_length_m * PI;
+        self.hot.wall_extra = match material {
+            Material::Yeoh { c2_pa, c3_pa } if c2_pa != 0.0 || c3_pa != 0.0 => WallExtra::Yeoh {
+                k2: scale * c2_pa,
+                k3: scale * c3_pa,
+            },
+            Material::MooneyRivlin { c01_pa } if c01_pa != 0.0 => WallExtra::MooneyRivlin {
+                k01: scale * c01_pa,
+            },
+            _ => WallExtra::None,
         };
         self
     }
@@ -257,11 +280,14 @@ impl ChamberGeometry {
         let radial = cc * inv * log;
         let neo_hookean =
             (axial + radial) * c::<S>(self.youngs_modulus_pa / 6.0 * self.initial_length_m * PI);
-        let w = match self.hot.yeoh_scales {
-            None => neo_hookean,
-            Some([k2, k3]) => {
+        let w = match self.hot.wall_extra {
+            WallExtra::None => neo_hookean,
+            WallExtra::Yeoh { k2, k3 } => {
                 let [u2, u3] = self.wall_higher_powers(lambda1, cc, radial);
                 neo_hookean + u2 * c::<S>(k2) + u3 * c::<S>(k3)
+            }
+            WallExtra::MooneyRivlin { k01 } => {
+                neo_hookean + self.wall_invariant_difference(lambda1, radial) * c::<S>(k01)
             }
         };
         (w, self.volume_of_c(cc))
@@ -291,52 +317,74 @@ impl ChamberGeometry {
         [u2, u3]
     }
 
-    /// `(U2, U2′, U3, U3′)` of [`wall_higher_powers`](Self::wall_higher_powers) and their
-    /// derivatives in λ1 in closed form (f64), from `c`, `c′`, `T1`, `T1′`:
-    /// `A′ = 2λ1 − 2/λ1²`, `x′ = 2ρ c′/(2ρ + c)²`, `P_n′(x) = x^(2n−2)/(1 − x²)^n`,
-    /// `T_n′ = 2^(2n−1) λ1^(−n) [(c′ − n c/λ1) ΔP_n + c ΔP_n′]`.
+    /// `V1 − U1 = ∫ (I2 − I1) dρ` over the wall \[m²\] (`ρ = R²`), given `T1 = (c/λ1) L`: the
+    /// Mooney–Rivlin wall's C01 term. A ring's stretches are `λ1, λ_θ, 1/(λ1 λ_θ)` with
+    /// `λ_θ² = (ρ + c)/(λ1 ρ)`, so `I2 = λ1⁻² + λ_θ⁻² + λ1² λ_θ²` and
+    /// `I2 − 3 = B + λ1 c²/(ρ(ρ + c))`, `B = λ1⁻² − 3 + 2λ1`, beside
+    /// `I1 − 3 = A + (c²/λ1)/(ρ(ρ + c))`: `V1 = BΔ + λ1² T1` (algebraic, the same logarithm as
+    /// the neo-Hookean wall) and `V1 − U1 = (B − A)Δ + (λ1² − 1) T1` with
+    /// `B − A = −(λ1 − 1)³(λ1 + 1)/λ1²` (factored: no cancellation near rest).
+    fn wall_invariant_difference<S: Scalar>(&self, lambda1: S, t1: S) -> S {
+        let (m, p) = (lambda1 - S::one(), lambda1 + S::one());
+        let il = lambda1.recip();
+        m * p * (t1 - m * m * il * il * c::<S>(self.hot.wall))
+    }
+
+    /// `(E_Y, E_Y′)`, `E_Y = k2 U2 + k3 U3` of [`wall_higher_powers`](Self::wall_higher_powers)
+    /// and its derivative in λ1 in closed form (f64), from `c`, `c′`, `T1`, `T1′`, with the
+    /// coefficients folded in first: `E_Y = Δ h0 + h1 T1 + g2 T2 + k3 T3` with
+    /// `h0 = A²(k2 + k3 A)`, `h1 = A(2k2 + 3k3 A) = ∂h0/∂A`, `g2 = k2 + 3k3 A = ½ ∂h1/∂A`, so
+    /// `E_Y′ = A′(Δ h1 + 2 g2 T1 + 3k3 T2) + h1 T1′ + g2 T2′ + k3 T3′`, `A′ = 2λ1 − 2/λ1²`,
+    /// `T_n′ = 2^(2n−1) λ1^(−n) [(c′ − n c/λ1) ΔP_n + c ΔP_n′]`. At each end
+    /// (`x = c/(c + 2ρ)`, `P_n′(x) = x^(2n−2)/(1 − x²)^n`) the chain `P_n′ x′` is formed from
+    /// `z = x²/(1 − x²) = c²/(4ρ(ρ + c))` and `x′/(1 − x²) = c′/(2(ρ + c))`:
+    /// `P2′ x′ = z c′/(2(ρ + c))`, `P3′ x′ = z² c′/(2(ρ + c))` — one division per end.
     #[inline(always)]
-    fn wall_higher_powers_derivatives(
+    #[allow(clippy::too_many_arguments)]
+    fn yeoh_wall_derivatives(
         &self,
         lambda1: f64,
         cc: f64,
         dc: f64,
         t1: f64,
         dt1: f64,
-    ) -> [f64; 4] {
+        k2: f64,
+        k3: f64,
+    ) -> [f64; 2] {
         let h = &self.hot;
         let inv = 1.0 / lambda1;
         let a = lambda1 * lambda1 - 3.0 + 2.0 * inv;
         let da = 2.0 * lambda1 - 2.0 * inv * inv;
-        // Each end: P2, P3 and dP2/dλ1, dP3/dλ1 through x(c(λ1)).
-        let end = |rho: f64| {
-            let den = 1.0 / (cc + 2.0 * rho);
-            let x = cc * den;
-            let dx = 2.0 * rho * dc * den * den;
+        // Each end: P2, P3 and their λ1-derivatives through x(c(λ1)).
+        let end = |rho: f64, quarter_inv_rho: f64| {
+            let (sum, rc) = (cc + 2.0 * rho, rho + cc);
+            let r = 1.0 / (sum * rc);
+            let x = cc * rc * r;
+            let inv_rc = sum * r;
+            let z = cc * cc * inv_rc * quarter_inv_rho;
+            let d2 = z * 0.5 * dc * inv_rc;
             let [p2, p3] = wall_p(x);
-            let x2 = x * x;
-            let q = 1.0 / (1.0 - x2);
-            let q2x2 = x2 * q * q;
-            [p2, p3, q2x2 * dx, q2x2 * x2 * q * dx]
+            [p2, p3, d2, z * d2]
         };
-        let [p2i, p3i, d2i, d3i] = end(h.ri2);
-        let [p2o, p3o, d2o, d3o] = end(h.ro2);
+        let [p2i, p3i, d2i, d3i] = end(h.ri2, h.quarter_inv_ri2);
+        let [p2o, p3o, d2o, d3o] = end(h.ro2, h.quarter_inv_ro2);
         let (dp2, dp3) = (p2i - p2o, p3i - p3o);
         let c_inv = cc * inv;
-        let (inv2, inv3) = (8.0 * inv * inv, 32.0 * inv * inv * inv);
-        let t2 = c_inv * inv * dp2 * 8.0;
-        let t3 = c_inv * inv * inv * dp3 * 32.0;
-        let dt2 = inv2 * ((dc - 2.0 * c_inv) * dp2 + cc * (d2i - d2o));
-        let dt3 = inv3 * ((dc - 3.0 * c_inv) * dp3 + cc * (d3i - d3o));
-        let wall = h.wall;
-        let u2 = a * a * wall + a * t1 * 2.0 + t2;
-        let du2 = 2.0 * a * da * wall + 2.0 * (da * t1 + a * dt1) + dt2;
-        let u3 = a * a * a * wall + a * a * t1 * 3.0 + a * t2 * 3.0 + t3;
-        let du3 = 3.0 * a * a * da * wall
-            + 3.0 * (2.0 * a * da * t1 + a * a * dt1)
-            + 3.0 * (da * t2 + a * dt2)
-            + dt3;
-        [u2, du2, u3, du3]
+        // g2 T2 + k3 T3 = c (σ2 ΔP2 + σ3 ΔP3), σ2 = 8 g2/λ1², σ3 = 32 k3/λ1³; its derivative
+        // c′(σ2 ΔP2 + σ3 ΔP3) − (c/λ1)(2σ2 ΔP2 + 3σ3 ΔP3) + c (σ2 ΔP2′ + σ3 ΔP3′).
+        let inv2 = inv * inv;
+        let k3a = k3 * a;
+        let g2 = k2 + 3.0 * k3a;
+        let h1 = a * (2.0 * k2 + 3.0 * k3a);
+        let h0 = a * a * (k2 + k3a);
+        let (sp2, sp3) = (8.0 * g2 * inv2 * dp2, 32.0 * k3 * inv2 * inv * dp3);
+        let q = sp2 + sp3;
+        let t2_k3 = 24.0 * k3 * inv2 * cc * dp2; // 3 k3 T2
+        let e = h.wall * h0 + h1 * t1 + cc * q;
+        let de = da * (h.wall * h1 + 2.0 * g2 * t1 + t2_k3) + h1 * dt1 + dc * q
+            - c_inv * (2.0 * sp2 + 3.0 * sp3)
+            + cc * inv2 * (8.0 * g2 * (d2i - d2o) + 32.0 * k3 * inv * (d3i - d3o));
+        [e, de]
     }
 
     /// `(W_C, dW_C/dλ1, v_C, dv_C/dλ1)` at stretch `λ1` in closed form (f64), for the first-order
@@ -373,11 +421,24 @@ impl ChamberGeometry {
         let dradial = (dc - c_inv) * inv * log + c_inv * dlog;
         let mut w = h.energy_scale * ((lambda1 * lambda1 - 3.0 + 2.0 * inv) * h.wall + radial);
         let mut dw = h.energy_scale * ((2.0 * lambda1 - 2.0 * inv * inv) * h.wall + dradial);
-        if let Some([k2, k3]) = h.yeoh_scales {
-            let [u2, du2, u3, du3] =
-                self.wall_higher_powers_derivatives(lambda1, cc, dc, radial, dradial);
-            w += k2 * u2 + k3 * u3;
-            dw += k2 * du2 + k3 * du3;
+        match h.wall_extra {
+            WallExtra::None => {}
+            WallExtra::Yeoh { k2, k3 } => {
+                let [e, de] = self.yeoh_wall_derivatives(lambda1, cc, dc, radial, dradial, k2, k3);
+                w += e;
+                dw += de;
+            }
+            WallExtra::MooneyRivlin { k01 } => {
+                // V1 − U1 = m p (T1 − m² Δ/λ²), m = λ − 1, p = λ + 1; its derivative
+                // 2λ T1 + m p T1′ − 2 m² (λ² + λ + 1) Δ/λ³.
+                let (m, p) = (lambda1 - 1.0, lambda1 + 1.0);
+                let m2_wall = m * m * h.wall * inv * inv;
+                let diff = m * p * (radial - m2_wall);
+                let ddiff = 2.0 * lambda1 * radial + m * p * dradial
+                    - 2.0 * m2_wall * (lambda1 * lambda1 + lambda1 + 1.0) * inv;
+                w += k01 * diff;
+                dw += k01 * ddiff;
+            }
         }
         [w, dw, h.volume_scale * (cc + h.ri2), h.volume_scale * dc]
     }
@@ -426,47 +487,62 @@ impl ChamberGeometry {
 /// integrals of a Yeoh wall, `ChamberGeometry::wall_higher_powers`). Closed forms
 /// `P2 = ½(x/(1 − x²) − atanh x)`, `P3 = x/(4(1 − x²)²) − (5/8) x/(1 − x²) + (3/8) atanh x`
 /// cancel to `x³/3` and `x⁵/5` near 0, so for `x² < 1/16` the series
-/// `P2 = x³ Σ_k (k + 1) x^(2k)/(2k + 3)`, `P3 = x⁵ Σ_k ((k + 1)(k + 2)/2) x^(2k)/(2k + 5)`
-/// (16 terms: `(1/16)^16 < 1e-19`; 9 for `x² < 1/100`, 7 for `x² < 1/400`) is used; above, the closed forms lose at most
-/// `1.25/x⁴ ≤ 320` ulps.
+/// `P2 = x³ Σ_k (k + 1) x^(2k)/(2k + 3)`, `P3 = x⁵ Σ_k ((k + 1)(k + 2)/2) x^(2k)/(2k + 5)` is
+/// used, with as many terms as `|x|` needs (the first omitted term below ~1e-17 relative:
+/// 7 terms for `x² < 1/400`, 9 for `x² < 1/100`, 12 for `x² < 0.03`, 16 for `x² < 1/16`),
+/// summed as two interleaved Horner chains (the hot path is latency-bound);
+/// above, the closed forms lose at most `1.25/x⁴ ≤ 320` ulps.
 #[inline(always)]
 pub fn wall_p<S: Scalar>(x: S) -> [S; 2] {
     let x2 = x * x;
     let x3 = x2 * x;
     // Typical walls (|x| < 0.05 up to ~10 % stretch) need 7 terms: (1/400)^7 < 1e-18.
-    if x2.re() < 0.0025 {
-        let [s2, s3] = horner_pair(x2, &WALL_SERIES_SHORT);
-        [x3 * s2, x3 * x2 * s3]
+    let [s2, s3] = if x2.re() < 0.0025 {
+        horner_pair(x2, &WALL_SERIES_7)
     } else if x2.re() < 0.01 {
         // (1/100)^9 · 12 < 2e-17.
-        let [s2, s3] = horner_pair(x2, &WALL_SERIES_MEDIUM);
-        [x3 * s2, x3 * x2 * s3]
+        horner_pair(x2, &WALL_SERIES_9)
+    } else if x2.re() < 0.03 {
+        // 0.03^12 · 12 < 1e-17.
+        horner_pair(x2, &WALL_SERIES_12)
     } else if x2.re() < 0.0625 {
-        let [s2, s3] = horner_pair(x2, &WALL_SERIES);
-        [x3 * s2, x3 * x2 * s3]
+        horner_pair(x2, &WALL_SERIES)
     } else {
         let q = (S::one() - x2).recip();
         let xq = x * q;
         // atanh x = ½ ln1p(2x/(1 − x)).
         let atanh = (x * c::<S>(2.0) / (S::one() - x)).ln_1p() * c::<S>(0.5);
-        [
+        return [
             (xq - atanh) * c::<S>(0.5),
             xq * q * c::<S>(0.25) - xq * c::<S>(0.625) + atanh * c::<S>(0.375),
-        ]
-    }
+        ];
+    };
+    [x3 * s2, x3 * x2 * s3]
 }
 
-/// Two series `Σ_k coef[k][0..2] z^k` by Horner's rule (fixed length: unrolled).
+/// Two series `Σ_(k<N) coef[k][0..2] z^k` by Horner's rule split into its even and odd terms
+/// (two independent chains in `z²`, half the latency of one chain; fixed length: unrolled).
 #[inline(always)]
 fn horner_pair<S: Scalar, const N: usize>(z: S, coef: &[[f64; 2]; N]) -> [S; 2] {
-    let mut acc = [c::<S>(coef[N - 1][0]), c::<S>(coef[N - 1][1])];
-    for k in (0..N - 1).rev() {
-        acc = [
-            acc[0] * z + c::<S>(coef[k][0]),
-            acc[1] * z + c::<S>(coef[k][1]),
-        ];
-    }
-    acc
+    let z2 = z * z;
+    let chain = |top: usize| {
+        let mut acc = [c::<S>(coef[top][0]), c::<S>(coef[top][1])];
+        let mut k = top;
+        while k >= 2 {
+            k -= 2;
+            acc = [
+                acc[0] * z2 + c::<S>(coef[k][0]),
+                acc[1] * z2 + c::<S>(coef[k][1]),
+            ];
+        }
+        acc
+    };
+    let (even, odd) = if N % 2 == 1 {
+        (chain(N - 1), chain(N - 2))
+    } else {
+        (chain(N - 2), chain(N - 1))
+    };
+    [even[0] + z * odd[0], even[1] + z * odd[1]]
 }
 
 const WALL_SERIES_TERMS: usize = 16;
@@ -497,8 +573,9 @@ const fn wall_series_head<const N: usize>() -> [[f64; 2]; N] {
     a
 }
 
-const WALL_SERIES_SHORT: [[f64; 2]; 7] = wall_series_head::<7>();
-const WALL_SERIES_MEDIUM: [[f64; 2]; 9] = wall_series_head::<9>();
+const WALL_SERIES_7: [[f64; 2]; 7] = wall_series_head::<7>();
+const WALL_SERIES_9: [[f64; 2]; 9] = wall_series_head::<9>();
+const WALL_SERIES_12: [[f64; 2]; 12] = wall_series_head::<12>();
 
 #[cfg(test)]
 mod tests {
@@ -684,6 +761,109 @@ mod tests {
                 let (_, dw0, d2w0) = num_dual::second_derivative(|x| g0.energy(x), 1.0f64);
                 assert!(w.abs() <= 1e-20 && (dw - dw0).abs() <= 1e-16 * scale);
                 assert!((d2w - d2w0).abs() <= 1e-12 * d2w0.abs(), "{d2w} vs {d2w0}");
+            }
+        }
+    }
+
+    fn mooney_rivlin(c01_pa: f64) -> Material {
+        Material::MooneyRivlin { c01_pa }
+    }
+
+    /// The Mooney–Rivlin wall's closed form against radial quadrature of
+    /// `C10(I1 − 3) + C01(I2 − 3)`, I2 formed from a material ring's principal stretches
+    /// (`λ1⁻² + λ_θ⁻² + λ_r⁻²`, independent of the closed form's `B + λ1 c²/(ρ(ρ + c))`),
+    /// braided (two angles) and simplified, from compression to 45 % stretch.
+    #[test]
+    fn mooney_rivlin_wall_matches_radial_quadrature() {
+        let e = 17324.0;
+        for c01 in [0.3 * e / 6.0, e / 6.0] {
+            for model in [ChamberModel::Braided, ChamberModel::Simplified] {
+                for deg in [89.9, 80.7] {
+                    let g0 = with_braid(deg, model);
+                    let g = g0.with_material(mooney_rivlin(c01));
+                    for l1 in [0.9, 0.97, 1.01, 1.03, 1.2, 1.45] {
+                        let cc = g.c_coef(l1);
+                        let (a, b) = (g.inner_radius_m, g.outer_radius_m);
+                        let mid = 0.5 * (a + b);
+                        let mut want = 0.0;
+                        for (lo, hi) in [(a, mid), (mid, b)] {
+                            for &(u, w) in &crate::math::gauss_legendre(60) {
+                                let r0 = 0.5 * (lo + hi) + 0.5 * (hi - lo) * u;
+                                let lt2 = (r0 * r0 + cc) / (l1 * r0 * r0);
+                                let lr2 = 1.0 / (l1 * l1 * lt2);
+                                let i1 = l1 * l1 + lt2 + lr2;
+                                let i2 = 1.0 / (l1 * l1) + 1.0 / lt2 + 1.0 / lr2;
+                                let density = (e / 6.0 - c01) * (i1 - 3.0) + c01 * (i2 - 3.0);
+                                want += 0.5 * (hi - lo) * w * density * 2.0 * PI * r0;
+                            }
+                        }
+                        want *= g.initial_length_m;
+                        let got = g.energy(l1);
+                        assert!(
+                            (got - want).abs() <= 1e-12 * want.abs(),
+                            "{model:?} {deg}° λ1 = {l1} C01 = {c01}: {got} vs {want}"
+                        );
+                        // Under axial extension I2 − I1 = (V1 − U1) > 0 in the wall: C01
+                        // stiffens it (in compression it softens it).
+                        if l1 > 1.02 {
+                            assert!(got > g0.energy(l1) * (1.0 + 1e-4), "λ1 = {l1}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn mooney_rivlin_wall_with_zero_c01_is_neo_hookean_exactly() {
+        for model in [ChamberModel::Braided, ChamberModel::Simplified] {
+            let g0 = with_braid(80.7, model);
+            let g = g0.with_material(mooney_rivlin(0.0));
+            for l1 in [0.9, 1.0, 1.03, 1.2] {
+                assert_eq!(g.energy(l1), g0.energy(l1));
+                assert_eq!(
+                    g.energy_volume_derivatives(l1),
+                    g0.energy_volume_derivatives(l1)
+                );
+                assert_eq!(g.free_pressure(l1), g0.free_pressure(l1));
+            }
+        }
+    }
+
+    /// The f64 closed-form derivative of the Mooney–Rivlin wall against AD of its definition,
+    /// AD against central differences, and at rest the same energy, slope and stiffness as the
+    /// neo-Hookean wall of the same E (I1 − 3 and I2 − 3 agree to second order in the strain).
+    #[test]
+    fn mooney_rivlin_wall_derivatives_match_ad_and_differences() {
+        for model in [ChamberModel::Braided, ChamberModel::Simplified] {
+            for deg in [89.9, 80.7, 60.0] {
+                let g0 = with_braid(deg, model);
+                let g = g0.with_material(mooney_rivlin(0.1 * 17324.0));
+                let scale = g.youngs_modulus_pa * g.initial_length_m * g.outer_radius_m.powi(2);
+                for l1 in [0.9, 1.0, 1.0004, 1.03, 1.1] {
+                    let [w, dw, v, dv] = g.energy_volume_derivatives(l1);
+                    let (w_ad, dw_ad) = num_dual::first_derivative(|x| g.energy(x), l1);
+                    assert!(
+                        (w - w_ad).abs() <= 1e-14 * scale,
+                        "{model:?} {deg} {l1}: {w} vs {w_ad}"
+                    );
+                    assert!(
+                        (dw - dw_ad).abs() <= 1e-13 * scale,
+                        "{model:?} {deg} {l1}: {dw} vs {dw_ad}"
+                    );
+                    assert_eq!([v, dv], g0.energy_volume_derivatives(l1)[2..]);
+                    let step = 1e-6;
+                    let fd = (g.energy(l1 + step) - g.energy(l1 - step)) / (2.0 * step);
+                    assert!((fd - dw_ad).abs() <= 1e-8 * scale, "{fd} vs {dw_ad}");
+                }
+                let (w, dw, d2w) = num_dual::second_derivative(|x| g.energy(x), 1.0f64);
+                let (_, dw0, d2w0) = num_dual::second_derivative(|x| g0.energy(x), 1.0f64);
+                assert!(w.abs() <= 1e-20 && (dw - dw0).abs() <= 1e-16 * scale);
+                assert!((d2w - d2w0).abs() <= 1e-12 * d2w0.abs(), "{d2w} vs {d2w0}");
+                // Away from rest the free-chamber pressure differs.
+                let p = g.free_pressure(1.1).unwrap();
+                let p0 = g0.free_pressure(1.1).unwrap();
+                assert!((p - p0).abs() > 1e-3 * p0.abs(), "{p} vs {p0}");
             }
         }
     }

@@ -9,6 +9,8 @@
 //! `W_S = l_i [ (E/6) ∫u dA + C2 ∫u² dA + C3 ∫u³ dA ]`, `u = I1 − 3`, with the section integrals
 //! of [`SectionPowers`](crate::section::SectionPowers). The chamber walls use the same density
 //! ([`ChamberGeometry::with_material`](crate::chamber::ChamberGeometry::with_material)).
+//! **Mooney–Rivlin**: `W = C10(I1 − 3) + C01(I2 − 3)` with `C10 = E/6 − C01`; the flexure is
+//! plane strain, where `I2 = I1`, so the body is neo-Hookean and C01 acts in the chamber walls.
 
 use crate::body::Body;
 use crate::math::{c, Scalar, Vec3};
@@ -26,6 +28,13 @@ pub enum Material {
         /// `C3` \[Pa\].
         c3_pa: f64,
     },
+    /// `W = C10 (I1 − 3) + C01 (I2 − 3)` with `C10 + C01 = E/6` (E the small-strain modulus,
+    /// `μ = 2(C10 + C01)`), so `C10 = E/6 − C01`. In the body's plane-strain flexure `I2 = I1`
+    /// and the body is neo-Hookean; in the chamber walls `I2 ≠ I1` and C01 acts.
+    MooneyRivlin {
+        /// `C01` \[Pa\], `0 ≤ C01 ≤ E/6`.
+        c01_pa: f64,
+    },
 }
 
 /// A material parameter outside its valid range.
@@ -41,21 +50,49 @@ pub struct MaterialError {
 }
 
 impl Material {
-    /// Checks the parameters (kPa in messages, as the description writes them): finite, and
-    /// `dW/du = C1 + 2C2 u + 3C3 u² > 0` for every `u = I1 − 3 ≥ 0` (positive definite at rest,
-    /// energy monotone in I1 over the whole reachable range): `C3 ≥ 0`, and `C2 ≥ 0` or
-    /// (`C3 > 0` and `C2² < 3 C1 C3`).
+    /// Checks the parameters (kPa in messages, as the description writes them): finite, and for
+    /// Yeoh `dW/du = C1 + 2C2 u + 3C3 u² > 0` for every `u = I1 − 3 ≥ 0` (positive definite at
+    /// rest, energy monotone in I1 over the whole reachable range): `C3 ≥ 0`, and `C2 ≥ 0` or
+    /// (`C3 > 0` and `C2² < 3 C1 C3`); for Mooney–Rivlin `0 ≤ C01 ≤ E/6` (`C10, C01 ≥ 0`, the
+    /// condition for `W ≥ 0` under every deformation; `C10 + C01 = E/6 > 0` by E's own check).
     ///
     /// # Errors
     /// [`MaterialError`] naming the field.
     pub fn validate(&self, youngs_modulus_pa: f64) -> Result<(), MaterialError> {
-        let Material::Yeoh { c2_pa, c3_pa } = *self else {
-            return Ok(());
-        };
         let err = |field, value_pa: f64, reason: &str| MaterialError {
             field,
             value: value_pa / 1e3,
             reason: reason.into(),
+        };
+        let (c2_pa, c3_pa) = match *self {
+            Material::NeoHookean => return Ok(()),
+            Material::Yeoh { c2_pa, c3_pa } => (c2_pa, c3_pa),
+            Material::MooneyRivlin { c01_pa } => {
+                // W ≥ 0 for every deformation iff C10 ≥ 0 and C01 ≥ 0: under uniaxial stretch
+                // I1 − 3 grows as λ², I2 − 3 as 2λ; under equibiaxial stretch I2 − 3 as λ⁴.
+                let c1 = youngs_modulus_pa / 6.0;
+                if !c01_pa.is_finite() {
+                    return Err(err("c01_kpa", c01_pa, "must be finite"));
+                }
+                if c01_pa < 0.0 {
+                    return Err(err(
+                        "c01_kpa",
+                        c01_pa,
+                        "must be ≥ 0: with C01 < 0 the energy becomes negative under equibiaxial stretch",
+                    ));
+                }
+                if c01_pa > c1 {
+                    return Err(err(
+                        "c01_kpa",
+                        c01_pa,
+                        &format!(
+                            "must be ≤ E/6 = {:.6} kPa (C10 = E/6 − C01 ≥ 0): with C10 < 0 the energy becomes negative under uniaxial stretch",
+                            c1 / 1e3
+                        ),
+                    ));
+                }
+                return Ok(());
+            }
         };
         if !c2_pa.is_finite() {
             return Err(err("c2_kpa", c2_pa, "must be finite"));
@@ -86,8 +123,10 @@ impl Material {
     }
 
     /// `W_S` \[J\] of `body` at q = (Θx, Θz, l) with this material (unchecked: call
-    /// [`Body::check`] first). Neo-Hookean is [`Body::energy`] itself, and so is Yeoh with
-    /// `C2 = C3 = 0`.
+    /// [`Body::check`] first). Neo-Hookean is [`Body::energy`] itself, and so are Yeoh with
+    /// `C2 = C3 = 0` and every Mooney–Rivlin body: Rivlin's flexure is plane strain (principal
+    /// stretches `s, 1/s, 1`), where `I2 = s⁻² + s² + 1 = I1`, so
+    /// `C10(I1 − 3) + C01(I2 − 3) = (C10 + C01)(I1 − 3) = (E/6)(I1 − 3)`.
     pub fn body_energy<S: Scalar>(&self, body: &Body, q: &Vec3<S>) -> S {
         match *self {
             Material::Yeoh { c2_pa, c3_pa } if c2_pa != 0.0 || c3_pa != 0.0 => {
@@ -107,9 +146,10 @@ impl Material {
 impl Material {
     /// `W_S` \[J\] and its gradient in q = (Θx, Θz, l) \[J/rad, J/rad, J/m\] in closed form (f64),
     /// the first-order hot path: neo-Hookean (and Yeoh with `C2 = C3 = 0`) is
-    /// [`Body::energy_gradient_q`]; a Yeoh body on a closed section chains the f64 gradients
-    /// of [`Section::closed_invariant_powers_gradient`](crate::section::Section::closed_invariant_powers_gradient)
-    /// through `y = (l/l_i, −Θx/l, Θz/l)`: `g_Θx = −W_aX/l`, `g_Θz = W_aZ/l`,
+    /// [`Body::energy_gradient_q`]; a Yeoh body on a closed section is
+    /// `l_i (C1 U1 + C2 U2 + C3 U3)` by
+    /// [`Section::closed_invariant_gradient`](crate::section::Section::closed_invariant_gradient),
+    /// chained through `y = (l/l_i, −Θx/l, Θz/l)`: `g_Θx = −W_aX/l`, `g_Θz = W_aZ/l`,
     /// `g_l = W_λ/l_i − (a·W_a)/l`. `None` for a Yeoh body on a chord section (its gradient is
     /// formed by first-order dual numbers through [`body_energy`](Self::body_energy)).
     /// Unchecked, like `body_energy`.
@@ -124,16 +164,8 @@ impl Material {
         let li = body.initial_length_m;
         let il = 1.0 / q[2];
         let y = [q[2] / li, -q[0] * il, q[1] * il];
-        let u = body.section.closed_invariant_powers_gradient(y);
-        let coef = [body.youngs_modulus_pa / 6.0 * li, c2_pa * li, c3_pa * li];
-        let mut value = 0.0;
-        let mut gy = [0.0; 3];
-        for (un, k) in u.iter().zip(coef) {
-            value += k * un.value;
-            for i in 0..3 {
-                gy[i] += k * un.grad[i];
-            }
-        }
+        let coefficients = [body.youngs_modulus_pa / 6.0 * li, c2_pa * li, c3_pa * li];
+        let (value, gy) = body.section.closed_invariant_gradient(y, coefficients);
         let grad = [
             -gy[1] * il,
             gy[2] * il,
@@ -336,9 +368,9 @@ mod tests {
         }
     }
 
-    /// The f64 closed-form gradient of the closed section's Yeoh powers against AD (second-order
-    /// duals through the definition, the inverse powers then carried by the scalar), and the
-    /// body's gradient in q against AD of `body_energy`.
+    /// The f64 closed-form gradient of `Σ c_n U_n` on the closed section against AD (second-order
+    /// duals through the definition, the inverse powers then carried by the scalar) — each power
+    /// alone and two combinations — and the body's gradient in q against AD of `body_energy`.
     #[test]
     fn closed_form_gradient_of_closed_powers_matches_ad() {
         let s = section(SectionKind::Closed, triad(0.008, 0.003, 0.3));
@@ -347,30 +379,35 @@ mod tests {
             c2_pa: 0.5 * E,
             c3_pa: 0.2 * E,
         };
+        let coefficients = [
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [1.0, 0.5, 0.2],
+            [0.7, -0.3, 1.3],
+        ];
         for q0 in poses() {
             let (lambda1, a) = y_of(&q0);
-            let got = s.closed_invariant_powers_gradient([lambda1, a[0], a[1]]);
-            for n in 0..3 {
+            let y0 = SVector::from([lambda1, a[0], a[1]]);
+            for c in coefficients {
+                let (value, grad) = s.closed_invariant_gradient([lambda1, a[0], a[1]], c);
                 let (v, g, _) = hessian(
                     |y: SVector<Dual2SVec64<3>, 3>| {
-                        s.closed_powers(y[0], [y[1], y[2]]).invariant_powers(y[0])[n]
+                        let u = s.closed_powers(y[0], [y[1], y[2]]).invariant_powers(y[0]);
+                        u[0] * c[0] + u[1] * c[1] + u[2] * c[2]
                     },
-                    &SVector::from([lambda1, a[0], a[1]]),
+                    &y0,
                 );
                 let scale = 1e-1 * s.area_m2();
-                let t = &got[n];
                 assert!(
-                    (t.value - v).abs() <= 1e-12 * v.abs().max(scale),
-                    "n = {}: {} vs {v}",
-                    n + 1,
-                    t.value
+                    (value - v).abs() <= 1e-12 * v.abs().max(scale),
+                    "{c:?}: {value} vs {v}"
                 );
-                let gn = SVector::<f64, 3>::from(t.grad);
                 // Floored near rest as the values are (∂/∂λ1 of u^n is of the order of u^n's scale).
+                let gn = SVector::<f64, 3>::from(grad);
                 assert!(
                     (gn - g).norm() <= 1e-12 * g.norm().max(scale),
-                    "n = {} q = {q0:?}: {gn} vs {g}",
-                    n + 1
+                    "{c:?} q = {q0:?}: {gn} vs {g}"
                 );
             }
             let (w, gq) = m.body_energy_gradient_q(&b, [q0[0], q0[1], q0[2]]).unwrap();
@@ -526,6 +563,63 @@ mod tests {
         }
     }
 
+    /// The Mooney–Rivlin body is neo-Hookean with `C10 + C01 = E/6`: the energy by polar
+    /// quadrature of `C10(I1 − 3) + C01(I2 − 3)` over the section, with the flexure's principal
+    /// stretches `s, 1/s, 1` (`s² = λ1(λ1 + 2η)`, MODEL.md §3) and `I2 = ½(I1² − tr C²)` formed
+    /// from them, against `body_energy` (≤ 1e-12); `body_energy` and the f64 gradient equal the
+    /// neo-Hookean body's bit for bit.
+    #[test]
+    fn mooney_rivlin_body_is_neo_hookean_in_plane_strain() {
+        let s = section(SectionKind::Closed, triad(0.008, 0.003, 0.3));
+        let b = body(&s);
+        for c01 in [0.0, 0.25 * E / 6.0, E / 6.0] {
+            let m = Material::MooneyRivlin { c01_pa: c01 };
+            let c10 = E / 6.0 - c01;
+            for q in poses() {
+                let (lambda1, a) = y_of(&q);
+                let density = |x: f64, z: f64| {
+                    let s2 = lambda1 * (lambda1 + 2.0 * (a[0] * x + a[1] * z));
+                    let stretches_sq = [s2, 1.0 / s2, 1.0];
+                    let i1: f64 = stretches_sq.iter().sum();
+                    let tr_c2: f64 = stretches_sq.iter().map(|l| l * l).sum();
+                    let i2 = 0.5 * (i1 * i1 - tr_c2);
+                    c10 * (i1 - 3.0) + c01 * (i2 - 3.0)
+                };
+                let disc = |centre: [f64; 2], r: f64| {
+                    let (radial, angular) = (gauss_legendre(60), gauss_legendre(120));
+                    let mut total = 0.0;
+                    for &(u, wu) in &radial {
+                        let rho = 0.5 * r * (u + 1.0);
+                        for &(v, wv) in &angular {
+                            let t = PI * (v + 1.0);
+                            let (x, z) = (centre[0] + rho * t.cos(), centre[1] + rho * t.sin());
+                            total += 0.5 * r * wu * PI * wv * rho * density(x, z);
+                        }
+                    }
+                    total
+                };
+                let mut want =
+                    disc([0.0, 0.0], s.outer_radius_m()) - disc([0.0, 0.0], s.passage_radius_m());
+                for h in s.holes() {
+                    want -= disc(h.centre_m, h.radius_m);
+                }
+                want *= 0.02;
+                let got = m.body_energy(&b, &q);
+                let natural = E / 6.0 * 0.02 * s.area_m2();
+                assert!(
+                    (got - want).abs() <= 1e-12 * want.abs().max(0.1 * natural),
+                    "C01 = {c01} q = {q:?}: {got} vs {want}"
+                );
+                assert_eq!(got, b.energy(&q));
+                let q0 = [q[0], q[1], q[2]];
+                assert_eq!(
+                    m.body_energy_gradient_q(&b, q0),
+                    Some(b.energy_gradient_q(q0))
+                );
+            }
+        }
+    }
+
     #[test]
     fn invalid_parameters_are_refused_with_the_field_named() {
         let yeoh = |c2_kpa: f64, c3_kpa: f64| Material::Yeoh {
@@ -544,8 +638,27 @@ mod tests {
             assert_eq!(e.field, field, "{e}");
             assert!(e.to_string().contains(field));
         }
+        let mooney = |c01_kpa: f64| Material::MooneyRivlin {
+            c01_pa: c01_kpa * 1e3,
+        };
+        for (m, needle) in [
+            (mooney(f64::NAN), "finite"),
+            (mooney(f64::NEG_INFINITY), "finite"),
+            (mooney(-0.01), "≥ 0"),
+            (mooney(c1_kpa * 1.0001), "E/6"),
+        ] {
+            let e = m.validate(E).unwrap_err();
+            assert_eq!(e.field, "c01_kpa", "{e}");
+            assert!(
+                e.to_string().contains("c01_kpa") && e.to_string().contains(needle),
+                "{e}"
+            );
+        }
         for m in [
             Material::NeoHookean,
+            mooney(0.0),
+            mooney(0.5 * c1_kpa),
+            mooney(c1_kpa),
             yeoh(0.0, 0.0),
             yeoh(2.0, 0.0),
             yeoh(-(3.0f64 * c1_kpa * 1.0).sqrt() * 0.999, 1.0),
