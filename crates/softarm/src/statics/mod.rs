@@ -486,8 +486,15 @@ impl Arm {
         if self.robot.options.body_energy != crate::robot::BodyEnergyForm::Exact {
             return None;
         }
-        // Other materials: first order through the f64 chambers below; second order generic.
-        if order >= 2 && self.robot.modules[n].material != crate::material::Material::NeoHookean {
+        // Yeoh: first order through the f64 chambers below; second order generic. Mooney–Rivlin's
+        // body is neo-Hookean (plane strain, I2 = I1) and its walls are expanded by duals in
+        // `chamber_expansion`, so it takes the neo-Hookean second-order path.
+        if order >= 2
+            && matches!(
+                self.robot.modules[n].material,
+                crate::material::Material::Yeoh { .. }
+            )
+        {
             return None;
         }
         if order <= 1 {
@@ -748,7 +755,15 @@ mod tests {
             .replace("outer_radius_mm = 9.2", "outer_radius_mm = 3.0")
             .replace("axis_radius_mm = 13.1", "axis_radius_mm = 9.0")
             .replace("passage_radius_mm = 7.3", "passage_radius_mm = 3.0");
-        for text in [base.to_string(), closed] {
+        // Mooney–Rivlin takes the neo-Hookean second-order path (its body is neo-Hookean).
+        let mooney = |t: &str| {
+            t.replace(
+                "[[module]]",
+                "[[module]]\nmaterial = { model = \"mooney-rivlin\", c01_kpa = 1.0 }",
+            )
+        };
+        let (base_mr, closed_mr) = (mooney(base), mooney(&closed));
+        for text in [base.to_string(), closed, base_mr, closed_mr] {
             let arm = Arm::from_description(Robot::from_toml_str(&text, "t").unwrap()).unwrap();
             let p = [3000.0, 1000.0, 500.0];
             for (q0, v) in [
