@@ -35,7 +35,8 @@ Output CSV (or --json rows with the same keys):
   x,y,z: world position of the module's tracked point [mm]; min_eigenvalue: smallest eigenvalue
   of the stiffness in channel-length coordinates [N/m]. status: empty when converged and stable,
   \"unstable equilibrium (min eigenvalue < 0)\" (still converged), the solver's termination
-  reason when not converged (the last iterate is printed), or the error. Non-converged and
+  reason when not converged, with the domain condition that stopped it (e.g. a module bent
+  through a full turn; the last iterate is printed), or the error. Non-converged and
   failed poses are counted on stderr and make the exit status 1.";
 
 /// Failure category of a statics error (the summary's reason).
@@ -172,8 +173,10 @@ impl Job for Forward {
         {
             Ok(sol) => {
                 let unstable = sol.converged && sol.min_eigenvalue < 0.0;
+                // The row's status names the violated domain condition; the stderr summary
+                // groups by the termination alone.
                 let status = if !sol.converged {
-                    sol.termination.to_string()
+                    sol.stop_reason()
                 } else if unstable {
                     UNSTABLE.to_string()
                 } else {

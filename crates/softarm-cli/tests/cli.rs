@@ -953,6 +953,12 @@ fn a_forward_solve_that_does_not_converge_is_a_status_row_with_exit_1() {
     for r in &rows[..2] {
         assert_eq!(r["converged"], "false");
         assert!(r["status"].contains("domain"), "{}", r["status"]);
+        // The row names the condition that stopped the solve: module 1 bent through a full turn.
+        assert!(
+            r["status"].contains("module 1: θ = ") && r["status"].contains("θ < 2π"),
+            "{}",
+            r["status"]
+        );
         for key in ["x_mm", "y_mm", "z_mm", "min_eigenvalue"] {
             assert!(num(r, key).is_finite(), "{key} = {}", r[key]);
         }

@@ -475,7 +475,7 @@ impl Robots {
             "ends_mm": sol.tips_world_m.iter().map(mm).collect::<Vec<_>>(),
             "modules": sol.arcs.iter().zip(&sol.q).map(|(a, q)| arc_json(a, q)).collect::<Vec<_>>(),
             "converged": sol.converged,
-            "termination": sol.termination.to_string(),
+            "termination": sol.stop_reason(),
             "iterations": sol.iterations,
             "residual": sol.residual,
             "min_eigenvalue": sol.min_eigenvalue,
