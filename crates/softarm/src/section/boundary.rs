@@ -1,99 +1,173 @@
 //! The boundary rule of the chord section: the divergence theorem turns `∫_Ω dA/(λ1 + 2a·P)`
-//! into a smooth integral over the circular arcs of ∂Ω (see the parent module).
+//! into a smooth integral over the circular arcs of ∂Ω (see the parent module). The integral the
+//! model evaluates takes the same integrand on the arcs of the decomposed rule
+//! (`decomposed.rs`); the full rule over ∂Ω is its fallback near the fold limit and a cross-check.
 
 use super::{Disc, Section, Taylor3};
 use crate::math::{gauss_legendre, Scalar};
 use std::f64::consts::PI;
 
 impl Section {
-    /// `∫_Ω dA / (λ1 + 2 a·P)` by the boundary rule (the evaluation used by the model) — the
-    /// definition of the chord section's integral.
+    /// `∫_Ω dA / (λ1 + 2 a·P)` of the chord section — the definition of the integral the model
+    /// evaluates: the closed discs plus the boundary correction on the arcs of the decomposed rule
+    /// (`decomposed.rs`), or the full boundary rule
+    /// ([`chord_inverse_integral_boundary`](Self::chord_inverse_integral_boundary)) where the pose
+    /// needs it. Each arc node contributes `w φ(ε)/λ1`, `ε = 2a·P/λ1` (the boundary rule's
+    /// integrand, module docs); the discs their closed form
+    /// ([`closed_inverse_powers`](Self::closed_inverse_powers)).
     ///
-    /// With `G = P φ(b·P/λ1)/λ1`, `b = 2a`, `φ(ε) = (ε − ln(1 + ε))/ε²` (analytic at 0), `div G =
-    /// 1/(λ1 + b·P)`, so by the divergence theorem the area integral is `∮_∂Ω (P·n) φ(ε)/λ1 ds`: a
-    /// smooth integrand on the circular arcs of ∂Ω, integrated by Gauss–Legendre per arc,
-    /// `K = Σ w φ(ε)/λ1`. For first- and second-order scalars the value, gradient and Hessian in
-    /// `y = (λ1, a_X, a_Z)` are accumulated in f64 by the closed-form derivatives of φ
+    /// For first- and second-order scalars the value, gradient and Hessian in `y = (λ1, a_X, a_Z)`
+    /// are accumulated in f64 by the closed-form derivatives of φ and of the discs
     /// ([`chord_inverse_taylor`](Self::chord_inverse_taylor)) and lifted once; other scalars are
-    /// carried through every node. The slice rule
-    /// [`chord_inverse_integral_slices`](Self::chord_inverse_integral_slices) is the independent
-    /// cross-check (tests compare the two and the closed section).
+    /// carried through every node. The rule's choice depends on `y` only through f64 comparisons,
+    /// so every scalar sees the same nodes. The full boundary rule and the slice rule
+    /// [`chord_inverse_integral_slices`](Self::chord_inverse_integral_slices) are the independent
+    /// cross-checks (tests compare the three and the closed section).
     pub fn chord_inverse_integral<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
+        let y = [lambda1.re(), a[0].re(), a[1].re()];
         if S::NDERIV == 1 || S::NDERIV == 2 {
-            let y = [lambda1.re(), a[0].re(), a[1].re()];
             return self.chord_inverse_taylor(y, S::NDERIV).lift(lambda1, a, y);
         }
         let il = lambda1.recip();
         let (bx, bz) = (a[0] * il * S::from(2.0), a[1] * il * S::from(2.0));
         let mut sum = S::zero();
-        for &[x, z, w] in &self.boundary {
-            sum += phi_scalar(bx * S::from(x) + bz * S::from(z)) * S::from(w);
+        let decomposed = self
+            .decomposition
+            .visit(y, |nodes| phi_node_sum(nodes, bx, bz, &mut sum));
+        if !decomposed {
+            return self.chord_inverse_integral_boundary(lambda1, a);
         }
+        sum * il + self.closed_inverse_powers(lambda1, a)[0]
+    }
+
+    /// `∫_Ω dA / (λ1 + 2 a·P)` by the full boundary rule over ∂Ω, the scalar carried through every
+    /// node: the chord section's fallback near the fold limit and a cross-check in tests.
+    ///
+    /// With `G = P φ(b·P/λ1)/λ1`, `b = 2a`, `φ(ε) = (ε − ln(1 + ε))/ε²` (analytic at 0), `div G =
+    /// 1/(λ1 + b·P)`, so by the divergence theorem the area integral is `∮_∂Ω (P·n) φ(ε)/λ1 ds`: a
+    /// smooth integrand on the circular arcs of ∂Ω, integrated by Gauss–Legendre per arc
+    /// ([`BOUNDARY_POINTS_PER_ARC`] per quarter turn), `K = Σ w φ(ε)/λ1`.
+    pub fn chord_inverse_integral_boundary<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
+        let il = lambda1.recip();
+        let (bx, bz) = (a[0] * il * S::from(2.0), a[1] * il * S::from(2.0));
+        let mut sum = S::zero();
+        phi_node_sum(&self.boundary, bx, bz, &mut sum);
         sum * il
     }
 
-    /// Value, gradient and (for `order` 2) Hessian in `y = (λ1, a_X, a_Z)` of the boundary rule
-    /// of [`chord_inverse_integral`](Self::chord_inverse_integral), in f64: its closed-form
-    /// derivatives (tests compare them with AD of the definition). `order` is 1 or 2.
+    /// Value, gradient and (for `order` 2) Hessian in `y = (λ1, a_X, a_Z)` of
+    /// [`chord_inverse_integral`](Self::chord_inverse_integral), in f64: its closed-form
+    /// derivatives (tests compare them with AD of the definition), the same nodes and discs.
+    /// `order` is 1 or 2.
     pub fn chord_inverse_taylor(&self, y: [f64; 3], order: usize) -> Taylor3 {
         let inv = 1.0 / y[0];
         let (bx, bz) = (2.0 * y[1] * inv, 2.0 * y[2] * inv); // b/λ1
-        let (k0, g, h);
-        match order {
-            1 => {
-                // F = φ/α; F_α = −(φ + εφ′)/α²; F_b = φ′ P/α² (∂/∂a = 2 ∂/∂b).
-                let (mut s0, mut sa, mut sx, mut sz) = (0.0, 0.0, 0.0, 0.0);
-                for &[x, z, w] in &self.boundary {
-                    let e = bx * x + bz * z;
-                    let (f0, f1, _) = phi_log1(e);
-                    s0 += w * f0;
-                    sa += w * (f0 + e * f1);
-                    sx += w * f1 * x;
-                    sz += w * f1 * z;
-                }
-                k0 = s0 * inv;
-                g = [-sa * inv * inv, 2.0 * sx * inv * inv, 2.0 * sz * inv * inv];
-                h = [0.0; 6];
+        let (i2, i3) = (inv * inv, inv * inv * inv);
+        let mut t = if order == 1 {
+            // F = φ/α; F_α = −(φ + εφ′)/α²; F_b = φ′ P/α² (∂/∂a = 2 ∂/∂b).
+            let mut acc = [0.0f64; 4];
+            if !self
+                .decomposition
+                .visit(y, |nodes| phi_sums_first(nodes, bx, bz, &mut acc))
+            {
+                phi_sums_first(&self.boundary, bx, bz, &mut acc);
+                return Taylor3::first_order(
+                    acc[0] * inv,
+                    [-acc[1] * i2, 2.0 * acc[2] * i2, 2.0 * acc[3] * i2],
+                );
             }
-            _ => {
-                let mut acc = [0.0f64; 10];
-                for &[x, z, w] in &self.boundary {
-                    let e = bx * x + bz * z;
-                    let (f0, f1, f2) = phi_log(e);
-                    acc[0] += w * f0;
-                    acc[1] += w * (f0 + e * f1);
-                    acc[2] += w * f1 * x;
-                    acc[3] += w * f1 * z;
-                    acc[4] += w * (2.0 * f0 + e * (4.0 * f1 + e * f2));
-                    let t = w * (e * f2 + 2.0 * f1);
-                    acc[5] += t * x;
-                    acc[6] += t * z;
-                    let w2 = w * f2;
-                    acc[7] += w2 * x * x;
-                    acc[8] += w2 * x * z;
-                    acc[9] += w2 * z * z;
+            let (k0, g) = self.closed_inverse_gradient(y);
+            Taylor3::first_order(
+                k0 + acc[0] * inv,
+                [
+                    g[0] - acc[1] * i2,
+                    g[1] + 2.0 * acc[2] * i2,
+                    g[2] + 2.0 * acc[3] * i2,
+                ],
+            )
+        } else {
+            let mut acc = [0.0f64; 10];
+            let closed = if self
+                .decomposition
+                .visit(y, |nodes| phi_sums_second(nodes, bx, bz, &mut acc))
+            {
+                self.closed_inverse_hessian(y)
+            } else {
+                phi_sums_second(&self.boundary, bx, bz, &mut acc);
+                Taylor3 {
+                    value: 0.0,
+                    grad: [0.0; 3],
+                    hess: [0.0; 6],
+                    order: 2,
                 }
-                let (i2, i3) = (inv * inv, inv * inv * inv);
-                k0 = acc[0] * inv;
-                g = [-acc[1] * i2, 2.0 * acc[2] * i2, 2.0 * acc[3] * i2];
-                // F_αα, 2F_αb, 4F_bb with F_αα = (2φ + 4εφ′ + ε²φ″)/α³, F_αb = −P(εφ″ + 2φ′)/α³,
-                // F_bb = φ″ P Pᵀ/α³.
-                h = [
-                    acc[4] * i3,
-                    -2.0 * acc[5] * i3,
-                    -2.0 * acc[6] * i3,
-                    4.0 * acc[7] * i3,
-                    4.0 * acc[8] * i3,
-                    4.0 * acc[9] * i3,
-                ];
+            };
+            // F_αα, 2F_αb, 4F_bb with F_αα = (2φ + 4εφ′ + ε²φ″)/α³, F_αb = −P(εφ″ + 2φ′)/α³,
+            // F_bb = φ″ P Pᵀ/α³.
+            let arcs = [
+                acc[4] * i3,
+                -2.0 * acc[5] * i3,
+                -2.0 * acc[6] * i3,
+                4.0 * acc[7] * i3,
+                4.0 * acc[8] * i3,
+                4.0 * acc[9] * i3,
+            ];
+            let mut t = closed;
+            t.value += acc[0] * inv;
+            t.grad[0] -= acc[1] * i2;
+            t.grad[1] += 2.0 * acc[2] * i2;
+            t.grad[2] += 2.0 * acc[3] * i2;
+            for (h, d) in t.hess.iter_mut().zip(arcs) {
+                *h += d;
             }
-        }
-        Taylor3 {
-            value: k0,
-            grad: g,
-            hess: h,
-            order: order.min(2),
-        }
+            t
+        };
+        t.order = order.min(2);
+        t
+    }
+}
+
+/// Adds `Σ w φ(ε)`, `ε = bx X + bz Z`, over boundary-rule nodes to `sum`, any scalar.
+#[inline]
+fn phi_node_sum<S: Scalar>(nodes: &[[f64; 3]], bx: S, bz: S, sum: &mut S) {
+    for &[x, z, w] in nodes {
+        *sum += phi_scalar(bx * S::from(x) + bz * S::from(z)) * S::from(w);
+    }
+}
+
+/// The first-order sums `Σ w (φ, φ + εφ′, φ′X, φ′Z)` over boundary-rule nodes.
+#[inline]
+fn phi_sums_first(nodes: &[[f64; 3]], bx: f64, bz: f64, acc: &mut [f64; 4]) {
+    let [mut s0, mut sa, mut sx, mut sz] = *acc;
+    for &[x, z, w] in nodes {
+        let e = bx * x + bz * z;
+        let (f0, f1, _) = phi_log1(e);
+        s0 += w * f0;
+        sa += w * (f0 + e * f1);
+        let wf1 = w * f1;
+        sx += wf1 * x;
+        sz += wf1 * z;
+    }
+    *acc = [s0, sa, sx, sz];
+}
+
+/// The second-order sums of [`Section::chord_inverse_taylor`] over boundary-rule nodes.
+#[inline]
+fn phi_sums_second(nodes: &[[f64; 3]], bx: f64, bz: f64, acc: &mut [f64; 10]) {
+    for &[x, z, w] in nodes {
+        let e = bx * x + bz * z;
+        let (f0, f1, f2) = phi_log(e);
+        acc[0] += w * f0;
+        acc[1] += w * (f0 + e * f1);
+        acc[2] += w * f1 * x;
+        acc[3] += w * f1 * z;
+        acc[4] += w * (2.0 * f0 + e * (4.0 * f1 + e * f2));
+        let t = w * (e * f2 + 2.0 * f1);
+        acc[5] += t * x;
+        acc[6] += t * z;
+        let w2 = w * f2;
+        acc[7] += w2 * x * x;
+        acc[8] += w2 * x * z;
+        acc[9] += w2 * z * z;
     }
 }
 
@@ -198,19 +272,23 @@ pub(super) fn phi_log1(e: f64) -> (f64, f64, f64) {
     }
 }
 
-/// The circular arcs of ∂Ω and their Gauss nodes `(X, Z, w (P·n) ds)`, with the area and first
-/// moment of Ω by the same rule (`A = ½∮P·n ds`, `∫X dA = ∮ X²/2 n_X ds`, `∫Z dA = ∮ Z²/2 n_Z ds`).
-///
-/// Every circle (outer, passage, holes) is cut at its intersections with the others; a sub-arc
-/// belongs to ∂Ω when its midpoint lies on the closure of Ω and on no other hole — which also
-/// handles overlapping and protruding holes. Normals point out of Ω: outwards on the outer circle,
-/// into the hole on the passage and the chambers.
-pub(super) fn boundary_nodes(
-    ro: f64,
-    ri: f64,
-    holes: &[Disc],
-    n: usize,
-) -> (Vec<[f64; 3]>, f64, [f64; 2]) {
+/// One circle of the section (outer, passage or a chamber disc) cut at its intersections with
+/// the others: its disc, the sign of its normal (+1 outwards on the outer circle, −1 into the hole
+/// on the passage and the chambers: the normal points out of Ω) and its arcs.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct CircleArcs {
+    pub(super) disc: Disc,
+    pub(super) sign: f64,
+    /// Whether the circle has no intersection with any other (one arc, the whole circle).
+    pub(super) whole: bool,
+    /// `(from, to, on ∂Ω)`: angles \[rad\] about the circle's centre, `from < to ≤ from + 2π`.
+    pub(super) arcs: Vec<(f64, f64, bool)>,
+}
+
+/// Every circle of the section cut at its intersections with the others; a sub-arc belongs to ∂Ω
+/// when its midpoint lies on the closure of Ω and on no other hole — which also handles overlapping
+/// and protruding holes. Circles in the order outer, passage (if any), chamber discs.
+pub(super) fn section_circles(ro: f64, ri: f64, holes: &[Disc]) -> Vec<CircleArcs> {
     let mut circles: Vec<(Disc, f64)> = vec![(
         Disc {
             centre_m: [0.0, 0.0],
@@ -233,8 +311,7 @@ pub(super) fn boundary_nodes(
     let inside = |p: [f64; 2], d: &Disc| {
         (p[0] - d.centre_m[0]).hypot(p[1] - d.centre_m[1]) < d.radius_m * (1.0 - 1e-12)
     };
-    let rule = gauss_legendre(n);
-    let (mut nodes, mut area, mut m1) = (Vec::new(), 0.0, [0.0, 0.0]);
+    let mut out = Vec::with_capacity(circles.len());
     for (i, (ci, sign)) in circles.iter().enumerate() {
         let (cx, cz, r) = (ci.centre_m[0], ci.centre_m[1], ci.radius_m);
         let mut cuts: Vec<f64> = Vec::new();
@@ -247,7 +324,7 @@ pub(super) fn boundary_nodes(
         }
         cuts.sort_by(f64::total_cmp);
         cuts.dedup_by(|a, b| (*a - *b).abs() < 1e-14);
-        let arcs: Vec<(f64, f64)> = if cuts.is_empty() {
+        let spans: Vec<(f64, f64)> = if cuts.is_empty() {
             vec![(0.0, 2.0 * PI)]
         } else {
             (0..cuts.len())
@@ -262,7 +339,11 @@ pub(super) fn boundary_nodes(
                 })
                 .collect()
         };
-        for (a, b) in arcs {
+        let mut arcs = Vec::with_capacity(spans.len());
+        for (a, b) in spans {
+            if b - a <= 0.0 {
+                continue;
+            }
             let tm = 0.5 * (a + b);
             let mid = [cx + r * tm.cos(), cz + r * tm.sin()];
             let on_boundary = if i == 0 {
@@ -274,25 +355,60 @@ pub(super) fn boundary_nodes(
                         .enumerate()
                         .all(|(j, (d, _))| j == 0 || j == i || !inside(mid, d))
             };
-            if !on_boundary || b - a <= 0.0 {
+            arcs.push((a, b, on_boundary));
+        }
+        out.push(CircleArcs {
+            disc: *ci,
+            sign: *sign,
+            whole: cuts.is_empty(),
+            arcs,
+        });
+    }
+    out
+}
+
+/// The boundary-rule node `(X, Z, w (P·n) ds)` at angle `t` of a circle, Gauss weight `wt` (in t).
+pub(super) fn arc_node(circle: &CircleArcs, t: f64, wt: f64) -> [f64; 3] {
+    let ([cx, cz], r) = (circle.disc.centre_m, circle.disc.radius_m);
+    let (ct, st) = (t.cos(), t.sin());
+    let (x, z) = (cx + r * ct, cz + r * st);
+    let (nx, nz) = (circle.sign * ct, circle.sign * st);
+    [x, z, wt * r * (x * nx + z * nz)]
+}
+
+/// The circular arcs of ∂Ω and their Gauss nodes `(X, Z, w (P·n) ds)`, with the area and first
+/// moment of Ω by the same rule (`A = ½∮P·n ds`, `∫X dA = ∮ X²/2 n_X ds`, `∫Z dA = ∮ Z²/2 n_Z ds`):
+/// the full boundary rule, `n` Gauss points per arc of at most a quarter turn
+/// ([`section_circles`] classifies the arcs).
+pub(super) fn boundary_nodes(
+    ro: f64,
+    ri: f64,
+    holes: &[Disc],
+    n: usize,
+) -> (Vec<[f64; 3]>, f64, [f64; 2]) {
+    let rule = gauss_legendre(n);
+    let (mut nodes, mut area, mut m1) = (Vec::new(), 0.0, [0.0, 0.0]);
+    for (i, circle) in section_circles(ro, ri, holes).iter().enumerate() {
+        let ([cx, cz], r) = (circle.disc.centre_m, circle.disc.radius_m);
+        for &(a, b, on_boundary) in &circle.arcs {
+            if !on_boundary {
                 continue;
             }
             let mut push = |t: f64, wt: f64| {
+                let node = arc_node(circle, t, wt);
                 let (ct, st) = (t.cos(), t.sin());
-                let (x, z) = (cx + r * ct, cz + r * st);
+                let (nx, nz) = (circle.sign * ct, circle.sign * st);
                 let ds = wt * r;
-                let (nx, nz) = (sign * ct, sign * st);
-                let pn = x * nx + z * nz;
-                nodes.push([x, z, ds * pn]);
-                area += 0.5 * ds * pn;
-                m1[0] += 0.5 * ds * x * x * nx;
-                m1[1] += 0.5 * ds * z * z * nz;
+                nodes.push(node);
+                area += 0.5 * node[2];
+                m1[0] += 0.5 * ds * node[0] * node[0] * nx;
+                m1[1] += 0.5 * ds * node[1] * node[1] * nz;
             };
             // A whole circle lying well inside the body (the passage, interior holes): the
             // integrand is periodic and analytic, so the trapezoidal rule converges like ρ^N with
             // ρ = max|P|/r_So ≥ max|ε| (at the fold limit); take N for 1e-17.
             let rho = (cx.hypot(cz) + r) / ro;
-            if cuts.is_empty() && i != 0 && rho < 0.6 {
+            if circle.whole && i != 0 && rho < 0.6 {
                 let m = ((1e-17f64.ln() / rho.ln()).ceil() as usize + 8).max(16);
                 for k in 0..m {
                     push(2.0 * PI * k as f64 / m as f64, 2.0 * PI / m as f64);

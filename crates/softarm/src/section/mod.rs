@@ -36,10 +36,12 @@ pub struct Disc {
 }
 
 mod boundary;
+mod decomposed;
 mod powers;
 mod slices;
 
-use boundary::boundary_nodes;
+use boundary::{boundary_nodes, section_circles};
+use decomposed::Decomposition;
 pub use boundary::BOUNDARY_POINTS_PER_ARC;
 pub use powers::SectionPowers;
 use slices::SliceRule;
@@ -74,10 +76,18 @@ pub struct Section {
     first_moment_m3: [f64; 2],
     /// The slice rule (cross-check only): built on first use.
     slices: std::sync::OnceLock<SliceRule>,
-    /// Boundary quadrature of ∂Ω: (X, Z, weight = w·(P·n)·ds).
+    /// The full boundary rule of ∂Ω: (X, Z, weight = w·(P·n)·ds) (the chord section's fallback
+    /// near the fold limit and its cross-check).
     boundary: Vec<[f64; 3]>,
-    /// The discs of the closed form with their constant factors (outer, passage, holes).
+    /// The discs of the closed form with their constant factors: for the closed kind the outer
+    /// disc, the passage and the holes; for the chord kind the discs taken as complements by the
+    /// decomposed rule (`decomposed.rs`).
     closed_discs: Vec<ClosedDisc>,
+    /// The chord section's rule: closed discs plus arcs (empty for the closed kind).
+    decomposition: Decomposition,
+    /// Boundary-rule sums `Σ w (X², XZ, Z², X³, X²Z, XZ², Z³)` (pose-independent, for the
+    /// moments `M2`, `M3` of the chord section).
+    poly_sums: [f64; 7],
 }
 
 /// One disc of the closed form, `±2πR² t(u, κ²)`, with its constant factors.
@@ -206,44 +216,66 @@ impl Section {
         if !problems.is_empty() {
             return Err(SectionError { problems });
         }
-        let (boundary, b_area, b_moment) = boundary_nodes(ro, ri, &holes, BOUNDARY_POINTS_PER_ARC);
-        // Closed: the exact area and first moment of the discs (the closed form stays independent
-        // of the quadratures). Chord: those of the boundary rule that evaluates it, so that the
-        // straight pose cancels to rounding.
-        let (area_m2, first_moment_m3) = if kind == SectionKind::Closed {
-            let mut area = PI * (ro * ro - ri * ri);
-            let mut m1 = [0.0, 0.0];
-            for h in &holes {
-                let a = PI * h.radius_m * h.radius_m;
-                area -= a;
-                m1[0] -= a * h.centre_m[0];
-                m1[1] -= a * h.centre_m[1];
-            }
-            (area, m1)
-        } else {
-            (b_area, b_moment)
-        };
+        let (boundary, _, _) = boundary_nodes(ro, ri, &holes, BOUNDARY_POINTS_PER_ARC);
         let disc = |sign: f64, centre_m: [f64; 2], r: f64| ClosedDisc {
             weight_m2: sign * 2.0 * PI * r * r,
             four_r2: 4.0 * r * r,
             centre_m,
         };
-        let mut closed_discs = vec![disc(1.0, [0.0, 0.0], ro)];
-        if ri > 0.0 {
-            closed_discs.push(disc(-1.0, [0.0, 0.0], ri));
+        let mut poly_sums = [0.0; 7];
+        for &[x, z, w] in &boundary {
+            let (x2, z2) = (x * x, z * z);
+            for (acc, v) in poly_sums
+                .iter_mut()
+                .zip([x2, x * z, z2, x2 * x, x2 * z, x * z2, z2 * z])
+            {
+                *acc += w * v;
+            }
         }
-        closed_discs.extend(holes.iter().map(|h| disc(-1.0, h.centre_m, h.radius_m)));
-        Ok(Section {
-            closed_discs,
+        let mut section = Section {
+            closed_discs: Vec::new(),
             outer_radius_m: ro,
             passage_radius_m: ri,
             holes,
             kind,
-            area_m2,
-            first_moment_m3,
+            area_m2: 0.0,
+            first_moment_m3: [0.0, 0.0],
             boundary,
             slices: std::sync::OnceLock::new(),
-        })
+            decomposition: Decomposition::default(),
+            poly_sums,
+        };
+        if kind == SectionKind::Closed {
+            // The exact area and first moment of the discs (the closed form stays independent of
+            // the quadratures).
+            let mut area = PI * (ro * ro - ri * ri);
+            let mut m1 = [0.0, 0.0];
+            let mut discs = vec![disc(1.0, [0.0, 0.0], ro)];
+            if ri > 0.0 {
+                discs.push(disc(-1.0, [0.0, 0.0], ri));
+            }
+            for h in &section.holes {
+                let a = PI * h.radius_m * h.radius_m;
+                area -= a;
+                m1[0] -= a * h.centre_m[0];
+                m1[1] -= a * h.centre_m[1];
+                discs.push(disc(-1.0, h.centre_m, h.radius_m));
+            }
+            section.closed_discs = discs;
+            section.area_m2 = area;
+            section.first_moment_m3 = m1;
+        } else {
+            let circles = section_circles(ro, ri, &section.holes);
+            let (decomposition, discs) = Decomposition::new(&circles, ro);
+            section.decomposition = decomposition;
+            section.closed_discs = discs;
+            // The area and first moment of the rule that evaluates the integral, so that the
+            // straight pose cancels to rounding: K(1, 0) = A and ∂K/∂a(1, 0) = −2 ∫P dA.
+            let k = section.chord_inverse_taylor([1.0, 0.0, 0.0], 1);
+            section.area_m2 = k.value;
+            section.first_moment_m3 = [-0.5 * k.grad[1], -0.5 * k.grad[2]];
+        }
+        Ok(section)
     }
 
     /// `r_So` \[m\]: outer radius of the body.
@@ -406,9 +438,18 @@ impl Section {
         }
     }
 
-    /// Number of boundary-rule nodes.
+    /// Number of nodes of the full boundary rule.
     pub fn boundary_node_count(&self) -> usize {
         self.boundary.len()
+    }
+
+    /// Number of nodes the chord section's decomposed rule takes at `y = (λ1, a_X, a_Z)`, or `None`
+    /// where it falls back to the full boundary rule (diagnostics, benchmarks, tests).
+    pub fn chord_node_count(&self, y: [f64; 3]) -> Option<usize> {
+        let mut n = 0;
+        self.decomposition
+            .visit(y, |nodes| n += nodes.len())
+            .then_some(n)
     }
 
     /// Number of (station, interval) cells of the chord quadrature.
@@ -812,6 +853,40 @@ mod tests {
         for kind in [SectionKind::Closed, SectionKind::Chord] {
             let e = Section::new(0.01, 0.0, holes.clone(), kind).unwrap_err();
             assert!(e.problems[0].contains("outside the body"), "{e}");
+        }
+    }
+}
+#[cfg(test)]
+mod scratch {
+    use super::*;
+    fn triad(rc: f64, r: f64) -> Vec<Disc> {
+        (0..3).map(|j| { let psi = 2.0 * PI * j as f64 / 3.0; Disc { centre_m: [rc * psi.cos(), -rc * psi.sin()], radius_m: r } }).collect()
+    }
+    #[test]
+    fn scratch_print() {
+        let mut overlapping = triad(0.0085, 0.003);
+        overlapping.push(Disc { centre_m: [0.0085 * 0.3f64.cos(), -0.0085 * 0.3f64.sin()], radius_m: 0.003 });
+        let geometries = [
+            (0.0141, 0.0025, triad(0.0122, 0.0092)),
+            (0.0148, 0.0073, triad(0.0131, 0.0035)),
+            (0.0141, 0.0025, triad(0.008, 0.003)),
+            (0.0125, 0.0045, overlapping),
+        ];
+        for (ro, ri, holes) in geometries {
+            let s = Section::new(ro, ri, holes, SectionKind::Chord).unwrap();
+            println!("ro {ro}: closed discs {}, stored {}, boundary {}", s.closed_discs.len(), s.decomposition.stored_nodes(), s.boundary.len());
+            for fold in [0.0, 0.1, 0.3, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95] {
+                for dir in [0.0, 1.0, 2.5] {
+                    let l1 = 1.05;
+                    let k = fold * 0.5 * l1 / ro;
+                    let y = [l1, k * f64::cos(dir), k * f64::sin(dir)];
+                    let v0: f64 = s.chord_inverse_integral(y[0], [y[1], y[2]]);
+                    let vb: f64 = s.chord_inverse_integral_boundary(y[0], [y[1], y[2]]);
+                    let vs: f64 = s.chord_inverse_integral_slices(y[0], [y[1], y[2]]);
+                    let t = s.chord_inverse_taylor(y, 1);
+                    println!("  fold {fold} dir {dir}: nodes {:?} new-slice {:.2e} bnd-slice {:.2e} f64-taylor {:.2e}", s.chord_node_count(y), (v0-vs)/vs, (vb-vs)/vs, (v0 - t.value)/vs);
+                }
+            }
         }
     }
 }

@@ -8,7 +8,8 @@
 //! * **closed section**: per disc (centre c, radius R, `η0 = a·c`, `s0 = λ1 + 2η0`,
 //!   `w = √(s0² − 4R²κ²)`): `M2 = πR²(η0² + κ²R²/4)`, `M3 = πR²(η0³ + 3η0κ²R²/4)`,
 //!   `K1 = 2πR²/(s0 + w)`, `K2 = −∂K1/∂s0 = 2πR²/(w(s0 + w))`, `K3 = −½∂K2/∂s0 = πR²/w³`;
-//! * **chord section** (boundary rule): a homogeneous polynomial of degree k integrates as
+//! * **chord section** (its decomposed rule: the closed discs' `K_m` above plus the boundary
+//!   rule's integrand on the correction arcs, see `decomposed.rs`; moments by the boundary rule): a homogeneous polynomial of degree k integrates as
 //!   `∫ p dA = ∮ p (P·n) ds/(k + 2)`, and `∫ f(ε) dA = ∮ ψ(ε) (P·n) ds` with `ε = 2η/λ1` and
 //!   `ψ(ε) = ε⁻² ∫₀^ε τ f(τ) dτ`: for `f = (1 + ε)^(−m)`, `ψ1 = φ = (ε − ln(1 + ε))/ε²`,
 //!   `ψ2 = 1/(1 + ε) − φ`, `ψ3 = 1/(2(1 + ε)²)` — all analytic at ε = 0, without cancellation.
@@ -253,31 +254,49 @@ impl Section {
         })
     }
 
-    /// [`SectionPowers`] by the boundary rule (any section; the model's rule for chord sections).
-    /// `M0` and `M1` are the section's own area and first moment (the same rule). For first- and
-    /// second-order scalars the boundary sums are formed in f64 with closed-form derivatives of
-    /// ψ and lifted once (exact to second order, like the neo-Hookean rule); otherwise the
-    /// scalar type is carried through ([`chord_powers_direct`](Self::chord_powers_direct)).
+    /// [`SectionPowers`] of the chord section by its rule (the closed discs plus the arcs of the
+    /// decomposed rule, or the full boundary rule where the pose needs it, as
+    /// [`chord_inverse_integral`](Self::chord_inverse_integral)). `M0` and `M1` are the section's
+    /// own area and first moment (the same rule), `M2`, `M3` the boundary rule's polynomial sums.
+    /// For first- and second-order scalars the arc sums are formed in f64 with closed-form
+    /// derivatives of ψ and lifted once (exact to second order, like the neo-Hookean rule), the
+    /// discs by their closed-form gradient (first order) or carried through (second order);
+    /// otherwise the scalar type is carried through everything
+    /// ([`chord_powers_direct`](Self::chord_powers_direct), the definition).
     pub fn chord_powers<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> SectionPowers<S> {
         let order = S::NDERIV;
         if order == 0 || order > 2 {
             return self.chord_powers_direct(lambda1, a);
         }
         let y = [lambda1.re(), a[0].re(), a[1].re()];
-        let (sums, taylors) = self.chord_boundary_sums(y, order);
+        let (decomposed, taylors) = self.chord_boundary_sums(y, order);
         let il = lambda1.recip();
         let [f1, f2, f3] = taylors.map(|t| t.lift(lambda1, a, y));
+        let mut inverse = [f1 * il, f2 * il * il, f3 * il * il * il];
+        if decomposed {
+            let closed = if order == 1 {
+                self.closed_inverse_powers_gradient(y)
+                    .map(|t| t.lift(lambda1, a, y))
+            } else {
+                self.closed_inverse_powers(lambda1, a)
+            };
+            for (k, c) in inverse.iter_mut().zip(closed) {
+                *k += c;
+            }
+        }
         SectionPowers {
-            moments: self.chord_moments(a, &sums),
-            inverse: [f1 * il, f2 * il * il, f3 * il * il * il],
+            moments: self.chord_moments(a),
+            inverse,
         }
     }
 
-    /// `M0..M3` from the boundary sums `Σ w (X², XZ, Z², X³, X²Z, XZ², Z³)`.
-    fn chord_moments<S: Scalar>(&self, a: [S; 2], sums: &[f64; 7]) -> [S; 4] {
+    /// `M0..M3` of the chord section: its area and first moment, and from the boundary sums
+    /// `Σ w (X², XZ, Z², X³, X²Z, XZ², Z³)` (a homogeneous polynomial of degree k integrates as
+    /// `∮ p (P·n) ds/(k + 2)`).
+    fn chord_moments<S: Scalar>(&self, a: [S; 2]) -> [S; 4] {
         let m = self.first_moment_m3;
         let (ax, az) = (a[0], a[1]);
-        let [xx, xz, zz, xxx, xxz, xzz, zzz] = sums.map(S::from);
+        let [xx, xz, zz, xxx, xxz, xzz, zzz] = self.poly_sums.map(S::from);
         let m2 = (ax * ax * xx + ax * az * xz * S::from(2.0) + az * az * zz) * S::from(0.25);
         let m3 = (ax * ax * ax * xxx
             + ax * ax * az * xxz * S::from(3.0)
@@ -292,91 +311,97 @@ impl Section {
         ]
     }
 
-    /// The boundary sums of the polynomial moments and, as [`Taylor3`] in `y = (λ1, a_X, a_Z)`,
-    /// `F_m = Σ w ψ_m(ε)` (so that `K_m = λ1^(−m) F_m`), `ε = 2(a_X X + a_Z Z)/λ1`:
-    /// `F_y = Σ w ψ′ ε_y`, `F_yy = Σ w (ψ″ ε_y ε_yᵀ + ψ′ ε_yy)` with
-    /// `ε_y = (−ε, 2X, 2Z)/λ1`, `ε_λλ = 2ε/λ1²`, `ε_λa = −ε_a/λ1`, `ε_aa = 0`.
-    pub fn chord_boundary_sums(&self, y: [f64; 3], order: usize) -> ([f64; 7], [Taylor3; 3]) {
+    /// The arc sums of the chord rule as [`Taylor3`] in `y = (λ1, a_X, a_Z)`,
+    /// `F_m = Σ w ψ_m(ε)` (so that the arcs' share of `K_m` is `λ1^(−m) F_m`),
+    /// `ε = 2(a_X X + a_Z Z)/λ1`: `F_y = Σ w ψ′ ε_y`, `F_yy = Σ w (ψ″ ε_y ε_yᵀ + ψ′ ε_yy)` with
+    /// `ε_y = (−ε, 2X, 2Z)/λ1`, `ε_λλ = 2ε/λ1²`, `ε_λa = −ε_a/λ1`, `ε_aa = 0`; and whether they are
+    /// the decomposed rule's (the closed discs to be added) or the full boundary rule's.
+    pub fn chord_boundary_sums(&self, y: [f64; 3], order: usize) -> (bool, [Taylor3; 3]) {
         let il = 1.0 / y[0];
         let (bx, bz) = (2.0 * y[1] * il, 2.0 * y[2] * il);
-        let mut sums = [0.0; 7];
         let mut out = [Taylor3 {
             value: 0.0,
             grad: [0.0; 3],
             hess: [0.0; 6],
             order: order.min(2),
         }; 3];
-        for &[x, z, w] in &self.boundary {
-            let (x2, z2) = (x * x, z * z);
-            sums[0] += w * x2;
-            sums[1] += w * x * z;
-            sums[2] += w * z2;
-            sums[3] += w * x2 * x;
-            sums[4] += w * x2 * z;
-            sums[5] += w * x * z2;
-            sums[6] += w * z2 * z;
-            let e = bx * x + bz * z;
-            let (f0, f1, f2) = if order >= 2 { phi_log(e) } else { phi_log1(e) };
-            let inv = 1.0 / (1.0 + e);
-            let inv2 = inv * inv;
-            // (ψ, ψ′, ψ″) for m = 1, 2, 3.
-            let psi = [
-                (f0, f1, f2),
-                (inv - f0, -inv2 - f1, 2.0 * inv2 * inv - f2),
-                (0.5 * inv2, -inv2 * inv, 3.0 * inv2 * inv2),
-            ];
-            let de = [-e * il, 2.0 * x * il, 2.0 * z * il];
-            for (t, &(p0, p1, p2)) in out.iter_mut().zip(&psi) {
-                t.value += w * p0;
-                let wp1 = w * p1;
+        let mut add = |nodes: &[[f64; 3]]| psi_sums(nodes, bx, bz, il, order, &mut out);
+        let decomposed = self.decomposition.visit(y, &mut add);
+        if !decomposed {
+            add(&self.boundary);
+        }
+        (decomposed, out)
+    }
+
+    /// [`chord_powers`](Self::chord_powers) with the scalar type carried through every node and
+    /// disc (any derivative order): the definition, the reference in tests.
+    pub fn chord_powers_direct<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> SectionPowers<S> {
+        let y = [lambda1.re(), a[0].re(), a[1].re()];
+        let il = lambda1.recip();
+        let (bx, bz) = (a[0] * il * S::from(2.0), a[1] * il * S::from(2.0));
+        let mut k = [S::zero(); 3];
+        let mut add = |nodes: &[[f64; 3]]| {
+            for &[x, z, w] in nodes {
+                let e = bx * S::from(x) + bz * S::from(z);
+                let phi = phi_scalar(e);
+                let inv1 = (S::one() + e).recip();
+                k[0] += phi * S::from(w);
+                k[1] += (inv1 - phi) * S::from(w);
+                k[2] += inv1 * inv1 * S::from(0.5 * w);
+            }
+        };
+        let decomposed = self.decomposition.visit(y, &mut add);
+        if !decomposed {
+            add(&self.boundary);
+        }
+        let mut inverse = [k[0] * il, k[1] * il * il, k[2] * il * il * il];
+        if decomposed {
+            for (k, c) in inverse.iter_mut().zip(self.closed_inverse_powers(lambda1, a)) {
+                *k += c;
+            }
+        }
+        SectionPowers {
+            moments: self.chord_moments(a),
+            inverse,
+        }
+    }
+}
+
+/// Adds `Σ w ψ_m` and its derivatives (see [`Section::chord_boundary_sums`]) over the nodes.
+fn psi_sums(nodes: &[[f64; 3]], bx: f64, bz: f64, il: f64, order: usize, out: &mut [Taylor3; 3]) {
+    for &[x, z, w] in nodes {
+        let e = bx * x + bz * z;
+        let (f0, f1, f2) = if order >= 2 { phi_log(e) } else { phi_log1(e) };
+        let inv = 1.0 / (1.0 + e);
+        let inv2 = inv * inv;
+        // (ψ, ψ′, ψ″) for m = 1, 2, 3.
+        let psi = [
+            (f0, f1, f2),
+            (inv - f0, -inv2 - f1, 2.0 * inv2 * inv - f2),
+            (0.5 * inv2, -inv2 * inv, 3.0 * inv2 * inv2),
+        ];
+        let de = [-e * il, 2.0 * x * il, 2.0 * z * il];
+        for (t, &(p0, p1, p2)) in out.iter_mut().zip(&psi) {
+            t.value += w * p0;
+            let wp1 = w * p1;
+            for i in 0..3 {
+                t.grad[i] += wp1 * de[i];
+            }
+            if order >= 2 {
+                let wp2 = w * p2;
+                let mut idx = 0;
                 for i in 0..3 {
-                    t.grad[i] += wp1 * de[i];
-                }
-                if order >= 2 {
-                    let wp2 = w * p2;
-                    let mut idx = 0;
-                    for i in 0..3 {
-                        for j in i..3 {
-                            let d2e = match (i, j) {
-                                (0, 0) => 2.0 * e * il * il,
-                                (0, j) => -de[j] * il,
-                                _ => 0.0,
-                            };
-                            t.hess[idx] += wp2 * de[i] * de[j] + wp1 * d2e;
-                            idx += 1;
-                        }
+                    for j in i..3 {
+                        let d2e = match (i, j) {
+                            (0, 0) => 2.0 * e * il * il,
+                            (0, j) => -de[j] * il,
+                            _ => 0.0,
+                        };
+                        t.hess[idx] += wp2 * de[i] * de[j] + wp1 * d2e;
+                        idx += 1;
                     }
                 }
             }
-        }
-        (sums, out)
-    }
-
-    /// [`chord_powers`](Self::chord_powers) with the scalar type carried through every node (any
-    /// derivative order; the reference in tests).
-    pub fn chord_powers_direct<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> SectionPowers<S> {
-        let il = lambda1.recip();
-        let (bx, bz) = (a[0] * il * S::from(2.0), a[1] * il * S::from(2.0));
-        let mut sums = [0.0; 7];
-        let (mut k1, mut k2, mut k3) = (S::zero(), S::zero(), S::zero());
-        for &[x, z, w] in &self.boundary {
-            let (x2, z2) = (x * x, z * z);
-            for (acc, v) in sums
-                .iter_mut()
-                .zip([x2, x * z, z2, x2 * x, x2 * z, x * z2, z2 * z])
-            {
-                *acc += w * v;
-            }
-            let e = bx * S::from(x) + bz * S::from(z);
-            let phi = phi_scalar(e);
-            let inv1 = (S::one() + e).recip();
-            k1 += phi * S::from(w);
-            k2 += (inv1 - phi) * S::from(w);
-            k3 += inv1 * inv1 * S::from(0.5 * w);
-        }
-        SectionPowers {
-            moments: self.chord_moments(a, &sums),
-            inverse: [k1 * il, k2 * il * il, k3 * il * il * il],
         }
     }
 }

@@ -1,0 +1,307 @@
+//! The chord section's production rule: closed discs plus a boundary correction on the arcs
+//! where a circle and ∂Ω differ, with node counts adapted to the pose (see the parent module).
+//!
+//! By the divergence theorem with the boundary rule's field `G = P φ(b·P/λ1)/λ1`, `K = ∫_Ω dA/(λ1 +
+//! 2a·P)` is the sum over the circles of the section (outer, passage, chamber discs) of the flux
+//! of G through each circle's sub-arcs on ∂Ω (normal out of Ω). Per circle that flux is taken
+//! either **directly** (Gauss on its arcs on ∂Ω) or as the **complement**: the full-disc closed form
+//! `±2πR² t` (the closed section's, exact) minus the flux through its arcs *not* on ∂Ω (the outer
+//! circle's arcs inside a hole, a hole's arcs outside the body or inside another hole or the
+//! passage). The shorter set of arcs is integrated; a chamber disc that protrudes from the body is
+//! taken as the complement only when its outside arcs are much shorter than its inside ones,
+//! because its full disc needs `λ1 + 2a·P > 0` also outside the body.
+//!
+//! **Node counts.** On a circle (centre c, radius R) `λ1 + 2a·P = u + v cos(t − β)` with `u = λ1 +
+//! 2a·c`, `v = 2Rκ`, `κ = |a|`: the integrand of an arc is analytic in t except where `u + v cos =
+//! 0`, at `t = β + π ± i acosh(u/v)` (`u > v`) or at the real angles `β + π ± acos(u/v)` (`u ≤ v`,
+//! outside Ω). Gauss–Legendre with n nodes on a piece of half-width h then errs like `ρ^(−2n)`,
+//! ρ the Bernstein ellipse of the nearest singularity in the piece's variable. Each arc holds
+//! rules split into 1 or 2 pieces (2 or 4 above a half turn) with n = 4…64 nodes per piece; a rule
+//! is admitted at a pose when the nearest singularity lies outside the ellipse `ρ_n = e^(L/n)`,
+//! `L = ½ ln(64/15 · 10¹⁷)` (Gauss's bound for 1e-17), with the distances shrunk by the safety
+//! factor [`SAFETY`]: either its imaginary part (`u ≥ cosh(h sinh(L/n)/SAFETY) v`) or, for every
+//! piece, its real angular distance from the piece's centre (`≥ h cosh(L/n)/SAFETY`, compared
+//! through cosines). At κ → 0 every rule is admitted and the cheapest one whose n meets Gauss's
+//! remainder for the trigonometric factor `P·n` alone (`(n!)⁴ (2h)^(2n)/((2n+1)((2n)!)³) ≤
+//! 1e-17`) is taken. The cheapest admitted rule of each arc is used; a pose where some arc admits
+//! none (or a complement disc has `u < COMPLEMENT_MARGIN v`) falls back to the full boundary rule,
+//! which near the fold limit is the only rule left. Both are accurate to ~1e-15 where the switch
+//! happens, so the integral is continuous there to that level (tested).
+//!
+//! Nothing depends on the bending direction: at κ = 0 every rule is admitted (v = 0) and values
+//! and derivatives stay exact.
+
+use super::boundary::{arc_node, CircleArcs};
+use super::ClosedDisc;
+use crate::math::gauss_legendre;
+use std::f64::consts::PI;
+
+/// Gauss points per piece of the arc rules.
+const LEVELS: [usize; 17] = [4, 5, 6, 7, 8, 9, 10, 11, 12, 14, 16, 20, 24, 32, 40, 48, 64];
+
+/// `L = ½ ln(64/15 · 10¹⁷)`: the Bernstein ellipse `ρ = e^(L/n)` makes Gauss's remainder
+/// `(64/15) ρ^(−2n)` of a bounded analytic integrand 1e-17.
+const BERNSTEIN_LOG: f64 = 20.3;
+
+/// Distances to the integrand's singularities are shrunk by this factor before they are compared
+/// with the ellipse, for the growth of the integrand (and of the derivatives of φ) near it.
+pub(super) const SAFETY: f64 = 0.7;
+
+/// Gauss's remainder for the trigonometric factor alone must stay below this (relative).
+const FLOOR_TOL: f64 = 1e-17;
+
+/// A complement disc needs `u ≥ COMPLEMENT_MARGIN · v` (its full disc well inside the validity of
+/// `1/(λ1 + 2a·P)`), else the pose takes the full boundary rule.
+const COMPLEMENT_MARGIN: f64 = 1.05;
+
+/// A chamber disc that protrudes from the body is a complement only when its outside arcs are
+/// shorter than this share of its inside arcs.
+const PROTRUDING_COMPLEMENT_SHARE: f64 = 0.5;
+
+/// The rule: per circle with arcs, per arc its candidate Gauss rules, and the nodes of all of them.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub(super) struct Decomposition {
+    circles: Vec<RuleCircle>,
+    arcs: Vec<RuleArc>,
+    /// `(X, Z, ±w (P·n) ds)` of every candidate rule, the boundary rule's node form (negative
+    /// weights on the complement arcs).
+    nodes: Vec<[f64; 3]>,
+}
+
+/// A circle whose arcs enter the rule: centre, `2R`, and whether its closed disc does too.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct RuleCircle {
+    centre_m: [f64; 2],
+    two_r: f64,
+    complement: bool,
+}
+
+/// One arc: the circle it lies on and its candidate rules (1 or 2 splits, each with its levels).
+#[derive(Debug, Clone, PartialEq)]
+struct RuleArc {
+    circle: usize,
+    splits: Vec<Split>,
+}
+
+/// An arc cut into equal pieces: the unit vectors to the pieces' centres and the levels (n ascending).
+#[derive(Debug, Clone, PartialEq)]
+struct Split {
+    centres: Vec<[f64; 2]>,
+    levels: Vec<Level>,
+}
+
+/// n Gauss nodes per piece and the admission thresholds (module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Level {
+    /// Node count of the rule (pieces × n).
+    cost: usize,
+    /// `cosh(h sinh(L/n)/SAFETY)`: admitted when `u ≥ q_min v`.
+    q_min: f64,
+    /// `cos H`, `sin H`, `H = h cosh(L/n)/SAFETY` (`−∞`, 0 when H ≥ π): admitted when every piece's
+    /// centre is at least H (plus the real singularities' offset) from the singularity.
+    cos_h: f64,
+    sin_h: f64,
+    /// Range in `nodes`.
+    from: u32,
+    to: u32,
+}
+
+/// `ln((n!)⁴/((2n+1)((2n)!)³))`: Gauss's remainder constant for the 2n-th derivative on [−1, 1]
+/// scaled to an interval of length 1.
+fn ln_gauss_remainder(n: usize) -> f64 {
+    let ln_fact = |m: usize| (2..=m).map(|k| (k as f64).ln()).sum::<f64>();
+    4.0 * ln_fact(n) - ((2 * n + 1) as f64).ln() - 3.0 * ln_fact(2 * n)
+}
+
+impl Decomposition {
+    /// The rule of a section from its classified circles ([`super::boundary::section_circles`]),
+    /// with the discs whose closed form enters it. `ro` is the body's outer radius.
+    pub(super) fn new(circles: &[CircleArcs], ro: f64) -> (Decomposition, Vec<ClosedDisc>) {
+        let mut dec = Decomposition::default();
+        let mut discs = Vec::new();
+        for circle in circles {
+            let len = |on: bool| -> f64 {
+                circle
+                    .arcs
+                    .iter()
+                    .filter(|a| a.2 == on)
+                    .map(|a| a.1 - a.0)
+                    .sum()
+            };
+            let (on_len, off_len) = (len(true), len(false));
+            let [cx, cz] = circle.disc.centre_m;
+            let r = circle.disc.radius_m;
+            let protrudes = cx.hypot(cz) + r > ro * (1.0 + 1e-12);
+            let share = if protrudes {
+                PROTRUDING_COMPLEMENT_SHARE
+            } else {
+                1.0
+            };
+            let complement = off_len <= share * on_len;
+            if complement {
+                discs.push(ClosedDisc {
+                    weight_m2: circle.sign * 2.0 * PI * r * r,
+                    four_r2: 4.0 * r * r,
+                    centre_m: circle.disc.centre_m,
+                });
+            }
+            let arcs: Vec<(f64, f64)> = circle
+                .arcs
+                .iter()
+                .filter(|a| a.2 != complement)
+                .map(|a| (a.0, a.1))
+                .collect();
+            if arcs.is_empty() {
+                continue;
+            }
+            let index = dec.circles.len();
+            dec.circles.push(RuleCircle {
+                centre_m: circle.disc.centre_m,
+                two_r: 2.0 * r,
+                complement,
+            });
+            let weight_sign = if complement { -1.0 } else { 1.0 };
+            for (a, b) in arcs {
+                let splits = if b - a <= PI { [1, 2] } else { [2, 4] };
+                let splits = splits
+                    .iter()
+                    .map(|&pieces| dec.split(circle, weight_sign, a, b, pieces))
+                    .collect();
+                dec.arcs.push(RuleArc {
+                    circle: index,
+                    splits,
+                });
+            }
+        }
+        (dec, discs)
+    }
+
+    /// The levels of one split of the arc `(a, b)` of `circle` into `pieces` equal pieces.
+    fn split(&mut self, circle: &CircleArcs, sign: f64, a: f64, b: f64, pieces: usize) -> Split {
+        let h = 0.5 * (b - a) / pieces as f64;
+        let centres: Vec<f64> = (0..pieces)
+            .map(|k| a + (2 * k + 1) as f64 * h)
+            .collect();
+        let mut levels = Vec::new();
+        for &n in &LEVELS {
+            if ln_gauss_remainder(n) + 2.0 * n as f64 * (2.0 * h).ln() > FLOOR_TOL.ln() {
+                continue;
+            }
+            let l = BERNSTEIN_LOG / n as f64;
+            let q_min = (h * l.sinh() / SAFETY).cosh();
+            let big_h = h * l.cosh() / SAFETY;
+            let (cos_h, sin_h) = if big_h < PI {
+                (big_h.cos(), big_h.sin())
+            } else {
+                (f64::NEG_INFINITY, 0.0)
+            };
+            let from = self.nodes.len() as u32;
+            for &tm in &centres {
+                for (u, w) in gauss_legendre(n) {
+                    let mut node = arc_node(circle, tm + h * u, w * h);
+                    node[2] *= sign;
+                    self.nodes.push(node);
+                }
+            }
+            levels.push(Level {
+                cost: pieces * n,
+                q_min,
+                cos_h,
+                sin_h,
+                from,
+                to: self.nodes.len() as u32,
+            });
+        }
+        Split {
+            centres: centres.iter().map(|t| [t.cos(), t.sin()]).collect(),
+            levels,
+        }
+    }
+
+    /// Number of stored nodes (all candidate rules).
+    #[cfg(test)]
+    pub(super) fn stored_nodes(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Calls `visit` on the node blocks the rule takes at `y = (λ1, a_X, a_Z)` and returns true, or
+    /// returns false without calling it when the pose needs the full boundary rule.
+    #[inline]
+    pub(super) fn visit(&self, y: [f64; 3], mut visit: impl FnMut(&[[f64; 3]])) -> bool {
+        const INLINE: usize = 16;
+        let mut inline = [(0u32, 0u32); INLINE];
+        let mut spill = Vec::new();
+        if self.arcs.len() > INLINE {
+            spill.resize(self.arcs.len(), (0u32, 0u32));
+        }
+        let chosen: &mut [(u32, u32)] = if self.arcs.len() > INLINE {
+            &mut spill
+        } else {
+            &mut inline[..self.arcs.len()]
+        };
+        if !self.select(y, chosen) {
+            return false;
+        }
+        for &(from, to) in chosen.iter() {
+            visit(&self.nodes[from as usize..to as usize]);
+        }
+        true
+    }
+
+    /// The cheapest admitted rule of every arc at `y` (module docs), or false.
+    fn select(&self, y: [f64; 3], chosen: &mut [(u32, u32)]) -> bool {
+        let a = [y[1], y[2]];
+        let kappa = a[0].hypot(a[1]);
+        // Per circle: u, v, and for u < v the offset terms q = u/v, √(1 − q²).
+        let mut last = usize::MAX;
+        let (mut u, mut v, mut q, mut g) = (0.0, 0.0, 1.0, 0.0);
+        for (arc, out) in self.arcs.iter().zip(chosen.iter_mut()) {
+            if arc.circle != last {
+                last = arc.circle;
+                let c = &self.circles[arc.circle];
+                u = y[0] + 2.0 * (a[0] * c.centre_m[0] + a[1] * c.centre_m[1]);
+                v = c.two_r * kappa;
+                if c.complement && u < COMPLEMENT_MARGIN * v {
+                    return false;
+                }
+                if !(u > 0.0) {
+                    return false;
+                }
+                (q, g) = if u >= v {
+                    (1.0, 0.0)
+                } else {
+                    let q = u / v;
+                    (q, (1.0 - q * q).sqrt())
+                };
+            }
+            let mut best: Option<(usize, (u32, u32))> = None;
+            for split in &arc.splits {
+                for level in &split.levels {
+                    if best.is_some_and(|(cost, _)| level.cost >= cost) {
+                        break;
+                    }
+                    let admitted = u >= level.q_min * v || {
+                        // cos of the smallest admitted distance from the singularity (at −a/κ,
+                        // offset by acos q when u < v): cos(H + γ) = cos H q − sin H √(1 − q²).
+                        let wraps = u < v && level.cos_h < 0.0 && q < -level.cos_h;
+                        let bound = kappa * (level.cos_h * q - level.sin_h * g);
+                        !wraps
+                            && split
+                                .centres
+                                .iter()
+                                .all(|n0| -(a[0] * n0[0] + a[1] * n0[1]) <= bound)
+                    };
+                    if admitted {
+                        best = Some((level.cost, (level.from, level.to)));
+                        break;
+                    }
+                }
+            }
+            match best {
+                Some((_, range)) => *out = range,
+                None => return false,
+            }
+        }
+        true
+    }
+}
