@@ -238,7 +238,7 @@ pub(super) fn phi_log(e: f64) -> (f64, f64, f64) {
         )
     } else {
         let w = 1.0 / (1.0 + e);
-        let f0 = (e - e.ln_1p()) / (e * e);
+        let f0 = phi_far(e);
         let f1 = (w - 2.0 * f0) / e;
         let f2 = -(w * w + 3.0 * f1) / e;
         (f0, f1, f2)
@@ -256,6 +256,63 @@ pub(super) fn phi_scalar<S: Scalar>(e: S) -> S {
         }
         acc
     } else {
+        let sr = r / (2.0 + r);
+        if sr.abs() <= PHI_S_MAX {
+            let s = e / (e + S::from(2.0));
+            let x = s * s;
+            let mut t = S::zero();
+            for &c in PHI_S[..phi_s_terms(sr * sr)].iter().rev() {
+                t = t * x + S::from(c);
+            }
+            let m = S::one() - s;
+            (m - m * m * s * t) * S::from(0.5)
+        } else {
+            (e - e.ln_1p()) / (e * e)
+        }
+    }
+}
+
+/// `|s|` up to which φ is summed in `s = ε/(2 + ε)` ([`phi_far`]): `ε ∈ [−0.52, 1.08]`.
+const PHI_S_MAX: f64 = 0.35;
+
+/// `1/(2k + 3)`, the coefficients of `T(x) = Σ x^k/(2k + 3)` in [`phi_far`].
+const PHI_S: [f64; 17] = {
+    let mut a = [0.0; 17];
+    let mut k = 0;
+    while k < 17 {
+        a[k] = 1.0 / (2 * k + 3) as f64;
+        k += 1;
+    }
+    a
+};
+
+/// Terms of `T(s²)` for a remainder below 1e-17 relative (`s²` up to `PHI_S_MAX²`).
+#[inline(always)]
+fn phi_s_terms(s2: f64) -> usize {
+    if s2 < 0.0036 {
+        7
+    } else if s2 < 0.02 {
+        10
+    } else if s2 < 0.05 {
+        13
+    } else {
+        17
+    }
+}
+
+/// `φ(ε)` for `|ε| ≥ 0.1` without a logarithm where `|s| ≤ PHI_S_MAX`, `s = ε/(2 + ε)`: with
+/// `ln(1 + ε) = 2 atanh s` and `ε = 2s/(1 − s)`,
+/// `φ = (1 − s)/2 − ((1 − s)²/2) s T(s²)`, `T(x) = Σ x^k/(2k + 3)` — both terms of one sign
+/// ratio, no cancellation (unlike `ε − ln(1 + ε)`); the closed form with `ln_1p` beyond.
+#[inline(always)]
+fn phi_far(e: f64) -> f64 {
+    let s = e / (2.0 + e);
+    if s.abs() <= PHI_S_MAX {
+        let x = s * s;
+        let t = horner_n(x, &PHI_S, phi_s_terms(x));
+        let m = 1.0 - s;
+        (m - m * m * s * t) * 0.5
+    } else {
         (e - e.ln_1p()) / (e * e)
     }
 }
@@ -267,7 +324,7 @@ pub(super) fn phi_log1(e: f64) -> (f64, f64, f64) {
         let n = phi_terms(e);
         (horner_n(e, &PHI, n), horner_n(e, &PHI_D1, n), 0.0)
     } else {
-        let f0 = (e - e.ln_1p()) / (e * e);
+        let f0 = phi_far(e);
         (f0, (1.0 / (1.0 + e) - 2.0 * f0) / e, 0.0)
     }
 }
@@ -427,6 +484,39 @@ pub(super) fn boundary_nodes(
         }
     }
     (nodes, area, m1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// φ summed in s against φ carried in num-dual's `Dual2` through the closed form with the
+    /// series of ln(1 + ε) at 40 digits would need a big-float; instead against the ε-series
+    /// (exact to 1e-17 up to |ε| = 0.1) at the switch, and against the closed form with `ln_1p`,
+    /// whose rounding error is `~2 ulp/ε` relative, across the range of the s-series.
+    #[test]
+    fn phi_in_s_matches_the_series_and_the_closed_form() {
+        for e in [0.1f64, -0.1, 0.1000001, -0.1000001] {
+            let series = horner_n(e, &PHI, 20);
+            assert!((phi_far(e) - series).abs() <= 2e-16 * series, "{e}");
+        }
+        let mut e: f64 = -0.52;
+        while e < 1.08 {
+            if e.abs() >= 0.1 {
+                let closed = (e - e.ln_1p()) / (e * e);
+                let tol = 4.0 * f64::EPSILON / e.abs() + 2.0 * f64::EPSILON;
+                assert!(
+                    (phi_far(e) - closed).abs() <= tol * closed,
+                    "{e}: {} vs {closed}",
+                    phi_far(e)
+                );
+                assert_eq!(phi_scalar(e), phi_far(e));
+                let d = phi_scalar(num_dual::Dual64::from(e));
+                assert!((d.re - phi_far(e)).abs() <= 4e-16 * d.re, "{e}");
+            }
+            e += 0.0173;
+        }
+    }
 }
 
 /// Intersection points of two circles (none, one or two).

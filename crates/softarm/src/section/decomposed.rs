@@ -45,7 +45,7 @@ const BERNSTEIN_LOG: f64 = 20.3;
 
 /// Distances to the integrand's singularities are shrunk by this factor before they are compared
 /// with the ellipse, for the growth of the integrand (and of the derivatives of φ) near it.
-pub(super) const SAFETY: f64 = 0.7;
+pub(super) const SAFETY: f64 = 0.8;
 
 /// Gauss's remainder for the trigonometric factor alone must stay below this (relative).
 const FLOOR_TOL: f64 = 1e-17;
@@ -56,7 +56,7 @@ const COMPLEMENT_MARGIN: f64 = 1.05;
 
 /// A chamber disc that protrudes from the body is a complement only when its outside arcs are
 /// shorter than this share of its inside arcs.
-const PROTRUDING_COMPLEMENT_SHARE: f64 = 0.5;
+const PROTRUDING_COMPLEMENT_SHARE: f64 = 0.75;
 
 /// The rule: per circle with arcs, per arc its candidate Gauss rules, and the nodes of all of them.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -104,6 +104,16 @@ struct Level {
     /// Range in `nodes`.
     from: u32,
     to: u32,
+}
+
+/// The Gauss–Legendre rules of [`LEVELS`], indexed by n, computed once.
+fn gauss_rules() -> &'static [Vec<(f64, f64)>] {
+    static RULES: std::sync::OnceLock<Vec<Vec<(f64, f64)>>> = std::sync::OnceLock::new();
+    RULES.get_or_init(|| {
+        (0..=LEVELS[LEVELS.len() - 1])
+            .map(|n| if LEVELS.contains(&n) { gauss_legendre(n) } else { Vec::new() })
+            .collect()
+    })
 }
 
 /// `ln((n!)⁴/((2n+1)((2n)!)³))`: Gauss's remainder constant for the 2n-th derivative on [−1, 1]
@@ -183,6 +193,7 @@ impl Decomposition {
             .map(|k| a + (2 * k + 1) as f64 * h)
             .collect();
         let mut levels = Vec::new();
+        let rules = gauss_rules();
         for &n in &LEVELS {
             if ln_gauss_remainder(n) + 2.0 * n as f64 * (2.0 * h).ln() > FLOOR_TOL.ln() {
                 continue;
@@ -197,7 +208,7 @@ impl Decomposition {
             };
             let from = self.nodes.len() as u32;
             for &tm in &centres {
-                for (u, w) in gauss_legendre(n) {
+                for &(u, w) in &rules[n] {
                     let mut node = arc_node(circle, tm + h * u, w * h);
                     node[2] *= sign;
                     self.nodes.push(node);
@@ -303,5 +314,50 @@ impl Decomposition {
             }
         }
         true
+    }
+}
+
+#[cfg(test)]
+mod scratch {
+    use super::super::*;
+    use super::*;
+    fn triad(rc: f64, r: f64) -> Vec<Disc> {
+        (0..3).map(|j| { let psi = 2.0 * PI * j as f64 / 3.0; Disc { centre_m: [rc * psi.cos(), -rc * psi.sin()], radius_m: r } }).collect()
+    }
+    fn arc_value(nodes: &[[f64; 3]], y: [f64; 3]) -> f64 {
+        let (bx, bz) = (2.0 * y[1] / y[0], 2.0 * y[2] / y[0]);
+        nodes.iter().map(|&[x, z, w]| w * super::super::boundary::phi_scalar(bx * x + bz * z)).sum::<f64>() / y[0]
+    }
+    #[test]
+    fn scratch_arcs() {
+        for (ro, ri, holes) in [(0.0141, 0.0025, triad(0.0122, 0.0092)), (0.0148, 0.0073, triad(0.0131, 0.0035))] {
+            let s = Section::new(ro, ri, holes, SectionKind::Chord).unwrap();
+            let dec = &s.decomposition;
+            let area = s.area_m2();
+            for (fold, dir) in [(0.38, 0.7), (0.38, 2.0), (0.6, 0.3), (0.8, 1.0)] {
+                let l1 = 1.05;
+                let k = fold * 0.5 * l1 / ro;
+                let y = [l1, k * f64::cos(dir), k * f64::sin(dir)];
+                let mut chosen = vec![(0u32, 0u32); dec.arcs.len()];
+                let ok = dec.select(y, &mut chosen);
+                println!("ro {ro} fold {fold} dir {dir} ok {ok}");
+                for (i, arc) in dec.arcs.iter().enumerate() {
+                    let reference = {
+                        let l = arc.splits.last().unwrap().levels.last().unwrap();
+                        arc_value(&dec.nodes[l.from as usize..l.to as usize], y)
+                    };
+                    let mut line = format!("  arc {i} circle {} chosen {}:", arc.circle, chosen[i].1 - chosen[i].0);
+                    for split in &arc.splits {
+                        let mut need = None;
+                        for l in &split.levels {
+                            let v = arc_value(&dec.nodes[l.from as usize..l.to as usize], y);
+                            if (v - reference).abs() <= 1e-16 * area { need = Some(l.cost); break; }
+                        }
+                        line += &format!(" p{} need {:?}", split.centres.len(), need);
+                    }
+                    println!("{line}");
+                }
+            }
+        }
     }
 }
