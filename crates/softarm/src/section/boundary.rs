@@ -150,6 +150,12 @@ fn phi_sums_first(nodes: &[[f64; 3]], bx: f64, bz: f64, acc: &mut [f64; 4]) {
     *acc = [s0, sa, sx, sz];
 }
 
+/// [`phi_sums_second`] for the tests of the arc rules.
+#[cfg(test)]
+pub(super) fn phi_sums_second_for_tests(nodes: &[[f64; 3]], bx: f64, bz: f64, acc: &mut [f64; 10]) {
+    phi_sums_second(nodes, bx, bz, acc)
+}
+
 /// The second-order sums of [`Section::chord_inverse_taylor`] over boundary-rule nodes.
 #[inline]
 fn phi_sums_second(nodes: &[[f64; 3]], bx: f64, bz: f64, acc: &mut [f64; 10]) {
@@ -203,14 +209,34 @@ const PHI_D2: [f64; 18] = {
     a
 };
 
-/// Horner on the first `n` coefficients.
+/// Horner on the first `n` coefficients; the lengths the tiers use are unrolled (the same
+/// operations in the same order as the loop).
 #[inline(always)]
 fn horner_n(x: f64, coef: &[f64], n: usize) -> f64 {
-    let mut acc = 0.0;
-    for &c in coef[..n].iter().rev() {
-        acc = acc * x + c;
+    #[inline(always)]
+    fn fixed<const N: usize>(x: f64, coef: &[f64]) -> f64 {
+        let c: &[f64; N] = coef[..N].try_into().expect("enough coefficients");
+        let mut acc = 0.0;
+        for k in (0..N).rev() {
+            acc = acc * x + c[k];
+        }
+        acc
     }
-    acc
+    match n {
+        7 => fixed::<7>(x, coef),
+        8 => fixed::<8>(x, coef),
+        10 => fixed::<10>(x, coef),
+        13 => fixed::<13>(x, coef),
+        17 => fixed::<17>(x, coef),
+        18 => fixed::<18>(x, coef),
+        _ => {
+            let mut acc = 0.0;
+            for &c in coef[..n].iter().rev() {
+                acc = acc * x + c;
+            }
+            acc
+        }
+    }
 }
 
 /// Series length for |ε|: the omitted terms stay below ~1e-18 (k² times that for φ″).

@@ -48,7 +48,7 @@ const BERNSTEIN_LOG: f64 = 20.3;
 pub(super) const SAFETY: f64 = 0.8;
 
 /// Gauss's remainder for the trigonometric factor alone must stay below this (relative).
-const FLOOR_TOL: f64 = 1e-17;
+const FLOOR_TOL: f64 = 1e-19;
 
 /// A complement disc needs `u ≥ COMPLEMENT_MARGIN · v` (its full disc well inside the validity of
 /// `1/(λ1 + 2a·P)`), else the pose takes the full boundary rule.
@@ -111,7 +111,13 @@ fn gauss_rules() -> &'static [Vec<(f64, f64)>] {
     static RULES: std::sync::OnceLock<Vec<Vec<(f64, f64)>>> = std::sync::OnceLock::new();
     RULES.get_or_init(|| {
         (0..=LEVELS[LEVELS.len() - 1])
-            .map(|n| if LEVELS.contains(&n) { gauss_legendre(n) } else { Vec::new() })
+            .map(|n| {
+                if LEVELS.contains(&n) {
+                    gauss_legendre(n)
+                } else {
+                    Vec::new()
+                }
+            })
             .collect()
     })
 }
@@ -189,9 +195,7 @@ impl Decomposition {
     /// The levels of one split of the arc `(a, b)` of `circle` into `pieces` equal pieces.
     fn split(&mut self, circle: &CircleArcs, sign: f64, a: f64, b: f64, pieces: usize) -> Split {
         let h = 0.5 * (b - a) / pieces as f64;
-        let centres: Vec<f64> = (0..pieces)
-            .map(|k| a + (2 * k + 1) as f64 * h)
-            .collect();
+        let centres: Vec<f64> = (0..pieces).map(|k| a + (2 * k + 1) as f64 * h).collect();
         let mut levels = Vec::new();
         let rules = gauss_rules();
         for &n in &LEVELS {
@@ -318,45 +322,227 @@ impl Decomposition {
 }
 
 #[cfg(test)]
-mod scratch {
-    use super::super::*;
+mod tests {
+    use super::super::{Disc, Section, SectionKind};
     use super::*;
-    fn triad(rc: f64, r: f64) -> Vec<Disc> {
-        (0..3).map(|j| { let psi = 2.0 * PI * j as f64 / 3.0; Disc { centre_m: [rc * psi.cos(), -rc * psi.sin()], radius_m: r } }).collect()
-    }
-    fn arc_value(nodes: &[[f64; 3]], y: [f64; 3]) -> f64 {
-        let (bx, bz) = (2.0 * y[1] / y[0], 2.0 * y[2] / y[0]);
-        nodes.iter().map(|&[x, z, w]| w * super::super::boundary::phi_scalar(bx * x + bz * z)).sum::<f64>() / y[0]
-    }
-    #[test]
-    fn scratch_arcs() {
-        for (ro, ri, holes) in [(0.0141, 0.0025, triad(0.0122, 0.0092)), (0.0148, 0.0073, triad(0.0131, 0.0035))] {
-            let s = Section::new(ro, ri, holes, SectionKind::Chord).unwrap();
-            let dec = &s.decomposition;
-            let area = s.area_m2();
-            for (fold, dir) in [(0.38, 0.7), (0.38, 2.0), (0.6, 0.3), (0.8, 1.0)] {
-                let l1 = 1.05;
-                let k = fold * 0.5 * l1 / ro;
-                let y = [l1, k * f64::cos(dir), k * f64::sin(dir)];
-                let mut chosen = vec![(0u32, 0u32); dec.arcs.len()];
-                let ok = dec.select(y, &mut chosen);
-                println!("ro {ro} fold {fold} dir {dir} ok {ok}");
-                for (i, arc) in dec.arcs.iter().enumerate() {
-                    let reference = {
-                        let l = arc.splits.last().unwrap().levels.last().unwrap();
-                        arc_value(&dec.nodes[l.from as usize..l.to as usize], y)
-                    };
-                    let mut line = format!("  arc {i} circle {} chosen {}:", arc.circle, chosen[i].1 - chosen[i].0);
-                    for split in &arc.splits {
-                        let mut need = None;
-                        for l in &split.levels {
-                            let v = arc_value(&dec.nodes[l.from as usize..l.to as usize], y);
-                            if (v - reference).abs() <= 1e-16 * area { need = Some(l.cost); break; }
-                        }
-                        line += &format!(" p{} need {:?}", split.centres.len(), need);
-                    }
-                    println!("{line}");
+    use nalgebra::SVector;
+    use num_dual::{hessian, Dual2SVec64};
+    use proptest::prelude::*;
+
+    fn triad(rc: f64, r: f64, first: f64) -> Vec<Disc> {
+        (0..3)
+            .map(|j| {
+                let psi = first + 2.0 * PI * j as f64 / 3.0;
+                Disc {
+                    centre_m: [rc * psi.cos(), -rc * psi.sin()],
+                    radius_m: r,
                 }
+            })
+            .collect()
+    }
+
+    /// `y = (λ1, a)` at `fold` of the section's validity limit `2κ r_So = λ1`, direction `dir`.
+    fn pose(ro: f64, l1: f64, fold: f64, dir: f64) -> [f64; 3] {
+        let k = fold * 0.5 * l1 / ro;
+        [l1, k * dir.cos(), k * dir.sin()]
+    }
+
+    /// Random sections of every kind the chord rule meets: triads protruding or not (up to the
+    /// paper's 9.2 mm chambers on a 14.1 mm body), overlapping pairs, holes cutting the passage,
+    /// solid bodies.
+    fn geometry() -> impl Strategy<Value = (f64, f64, Vec<Disc>)> {
+        (
+            0.010f64..0.016,
+            0.0f64..0.5,
+            0.45f64..0.95,
+            0.12f64..0.65,
+            0.0f64..6.3,
+            0usize..3,
+            0.0f64..1.0,
+        )
+            .prop_map(|(ro, ri_share, rc_share, r_share, first, extra, solid)| {
+                let ri = if solid < 0.25 { 0.0 } else { ri_share * ro };
+                let rc = rc_share * ro;
+                // The chamber reaches at most 1.5 r_So and never past the far side of the axis.
+                let r = (r_share * ro).min(1.5 * ro - rc).min(0.9 * (ro + rc));
+                let mut holes = triad(rc, r, first);
+                for k in 0..extra {
+                    // A disc overlapping the first one of the triad (and maybe the passage).
+                    let psi = first + 0.4 + 0.9 * k as f64;
+                    holes.push(Disc {
+                        centre_m: [0.8 * rc * psi.cos(), -0.8 * rc * psi.sin()],
+                        radius_m: 0.6 * r,
+                    });
+                }
+                (ro, ri, holes)
+            })
+    }
+
+    fn section(g: &(f64, f64, Vec<Disc>)) -> Option<Section> {
+        Section::new(g.0, g.1, g.2.clone(), SectionKind::Chord).ok()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 96, .. ProptestConfig::default() })]
+
+        /// The decomposed rule against the slice rule and the full boundary rule (both independent
+        /// of it): 1e-12 relative up to 80 % of the validity limit; at 80–97 %, where the
+        /// references themselves degrade, 1e-9 against the slice rule (itself ~4e-11 at 90 %) and
+        /// 1e-7 against the boundary rule; including κ = 0 exactly and κ → 0.
+        #[test]
+        fn decomposed_rule_equals_the_slice_and_boundary_rules(
+            g in geometry(),
+            l1 in 0.7f64..1.4,
+            fold in prop_oneof![Just(0.0), Just(1e-9), 0.0f64..0.8, 0.8f64..0.97],
+            dir in 0.0f64..6.3,
+        ) {
+            let Some(s) = section(&g) else { return Ok(()) };
+            let y = pose(g.0, l1, fold, dir);
+            let new: f64 = s.chord_inverse_integral(y[0], [y[1], y[2]]);
+            let slices: f64 = s.chord_inverse_integral_slices(y[0], [y[1], y[2]]);
+            let boundary: f64 = s.chord_inverse_integral_boundary(y[0], [y[1], y[2]]);
+            let tol = if fold <= 0.8 { 1e-12 } else { 1e-9 };
+            prop_assert!((new - slices).abs() <= tol * slices.abs(), "{new} vs slices {slices}");
+            // The full boundary rule's fixed 20 nodes per quarter turn degrade faster near the limit.
+            let tol_boundary = if fold <= 0.8 { 1e-12 } else { 1e-7 };
+            prop_assert!((new - boundary).abs() <= tol_boundary * boundary.abs(), "{new} vs boundary {boundary}");
+            // Gradient and Hessian (second-order AD of each rule).
+            if fold <= 0.8 {
+                let f = |v: SVector<Dual2SVec64<3>, 3>| s.chord_inverse_integral(v[0], [v[1], v[2]]);
+                let h = |v: SVector<Dual2SVec64<3>, 3>| s.chord_inverse_integral_slices(v[0], [v[1], v[2]]);
+                let (_, g1, h1) = hessian(f, &SVector::from(y));
+                let (v2, g2, h2) = hessian(h, &SVector::from(y));
+                prop_assert!((g1 - g2).norm() <= 1e-11 * g2.norm().max(v2), "{g1} vs {g2}");
+                prop_assert!((h1 - h2).norm() <= 1e-10 * h2.norm().max(v2), "{h1} vs {h2}");
+            }
+        }
+
+        /// Every rule the table admits at a pose is accurate: on every arc, at random poses, the
+        /// admitted rule and every costlier admitted level agree with the arc's most accurate rule
+        /// (its finest split at 64 nodes per piece) relative to the arc's magnitude `Σ |w|`, the
+        /// section's area or the sum itself, whichever is largest: 4e-15 in the value of `Σ w φ(ε)`,
+        /// 1e-14 in its gradient sums and 1e-13 in its Hessian sums.
+        #[test]
+        fn admitted_arc_rules_are_accurate(
+            g in geometry(),
+            l1 in 0.7f64..1.4,
+            fold in 0.0f64..0.97,
+            dir in 0.0f64..6.3,
+        ) {
+            let Some(s) = section(&g) else { return Ok(()) };
+            let y = pose(g.0, l1, fold, dir);
+            let dec = &s.decomposition;
+            let mut chosen = vec![(0u32, 0u32); dec.arcs.len()];
+            if !dec.select(y, &mut chosen) {
+                return Ok(());
+            }
+            let inv = 1.0 / y[0];
+            let (bx, bz) = (2.0 * y[1] * inv, 2.0 * y[2] * inv);
+            let sums = |r: (u32, u32)| {
+                let mut acc = [0.0; 10];
+                super::super::boundary::phi_sums_second_for_tests(
+                    &dec.nodes[r.0 as usize..r.1 as usize], bx, bz, &mut acc);
+                acc
+            };
+            let scale = s.area_m2();
+            for (arc, &pick) in dec.arcs.iter().zip(&chosen) {
+                let finest = arc.splits.last().unwrap().levels.last().unwrap();
+                let reference = sums((finest.from, finest.to));
+                let got = sums(pick);
+                let magnitude: f64 = dec.nodes[finest.from as usize..finest.to as usize]
+                    .iter()
+                    .map(|n| n[2].abs())
+                    .sum();
+                let scale = scale.max(magnitude);
+                for (i, (a, b)) in got.iter().zip(&reference).enumerate() {
+                    // Derivative sums carry powers of |P| ≤ 2 r_So; scale them alike.
+                    let sc = (scale * [1.0, 1.0, g.0, g.0, 1.0, g.0, g.0, g.0 * g.0, g.0 * g.0, g.0 * g.0][i])
+                        .max(b.abs());
+                    let tol = [4e-15, 1e-14, 1e-14, 1e-14, 1e-13, 1e-13, 1e-13, 1e-13, 1e-13, 1e-13][i];
+                    prop_assert!((a - b).abs() <= tol * sc, "sum {i}: {a} vs {b} (rule {pick:?})");
+                }
+            }
+        }
+    }
+
+    /// The switch to the full boundary rule near the limit is continuous to ~1e-13: on the
+    /// paper's module 1 (chambers protruding by 7.3 mm), along rays of poses, the decomposed rule
+    /// and the boundary rule agree on both sides of the first pose that falls back.
+    #[test]
+    fn the_fallback_switch_is_continuous() {
+        let s = Section::new(
+            0.0141,
+            0.0025,
+            triad(0.0122, 0.0092, 0.0),
+            SectionKind::Chord,
+        )
+        .unwrap();
+        let mut switches = 0;
+        for d in 0..24 {
+            let dir = d as f64 * PI / 12.0;
+            let mut switched = None;
+            let mut last = 0.0;
+            for k in 0..400 {
+                let fold = 0.5 + 0.45 * k as f64 / 400.0;
+                if s.chord_node_count(pose(0.0141, 1.0, fold, dir)).is_none() {
+                    switched = Some((last, fold));
+                    break;
+                }
+                last = fold;
+            }
+            let Some((before, after)) = switched else {
+                continue;
+            };
+            switches += 1;
+            assert!(before > 0.8, "falls back only near the limit: {before}");
+            check_switch(
+                &s,
+                pose(0.0141, 1.0, before, dir),
+                pose(0.0141, 1.0, after, dir),
+            );
+        }
+        assert!(switches > 0, "no ray falls back");
+    }
+
+    fn check_switch(s: &Section, y: [f64; 3], y_after: [f64; 3]) {
+        let new: f64 = s.chord_inverse_integral(y[0], [y[1], y[2]]);
+        let boundary: f64 = s.chord_inverse_integral_boundary(y[0], [y[1], y[2]]);
+        let slices: f64 = s.chord_inverse_integral_slices(y[0], [y[1], y[2]]);
+        assert!(
+            (new - boundary).abs() <= 1e-13 * new,
+            "{new} vs {boundary} at {y:?}"
+        );
+        assert!(
+            (new - slices).abs() <= 1e-13 * new,
+            "{new} vs {slices} at {y:?}"
+        );
+        let y = y_after;
+        let at: f64 = s.chord_inverse_integral(y[0], [y[1], y[2]]);
+        let boundary: f64 = s.chord_inverse_integral_boundary(y[0], [y[1], y[2]]);
+        assert_eq!(at, boundary);
+    }
+
+    /// The paper's modules at the benchmarks' pose take a fraction of the full boundary rule's
+    /// nodes, and the straight pose the fewest.
+    #[test]
+    fn node_counts_on_the_paper_modules() {
+        for (ro, ri, holes, most) in [
+            (0.0141, 0.0025, triad(0.0122, 0.0092, 0.0), 110),
+            (0.0148, 0.0073, triad(0.0131, 0.0035, 0.0), 80),
+        ] {
+            let s = Section::new(ro, ri, holes, SectionKind::Chord).unwrap();
+            let straight = s.chord_node_count([1.0, 0.0, 0.0]).unwrap();
+            for d in 0..16 {
+                let dir = d as f64 * PI / 8.0;
+                let k = 0.3 / 0.021;
+                let n = s
+                    .chord_node_count([1.05, k * dir.cos(), k * dir.sin()])
+                    .unwrap();
+                assert!(
+                    straight <= n && n <= most,
+                    "{n} nodes (straight {straight})"
+                );
+                assert!(2 * n < s.boundary_node_count());
             }
         }
     }

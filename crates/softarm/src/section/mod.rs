@@ -40,9 +40,9 @@ mod decomposed;
 mod powers;
 mod slices;
 
+pub use boundary::BOUNDARY_POINTS_PER_ARC;
 use boundary::{boundary_nodes, section_circles};
 use decomposed::Decomposition;
-pub use boundary::BOUNDARY_POINTS_PER_ARC;
 pub use powers::SectionPowers;
 use slices::SliceRule;
 pub use slices::CHORD_POINTS_PER_PIECE;
@@ -225,9 +225,10 @@ impl Section {
         let mut poly_sums = [0.0; 7];
         for &[x, z, w] in &boundary {
             let (x2, z2) = (x * x, z * z);
-            for (acc, v) in poly_sums
-                .iter_mut()
-                .zip([x2, x * z, z2, x2 * x, x2 * z, x * z2, z2 * z])
+            for (acc, v) in
+                poly_sums
+                    .iter_mut()
+                    .zip([x2, x * z, z2, x2 * x, x2 * z, x * z2, z2 * z])
             {
                 *acc += w * v;
             }
@@ -853,40 +854,6 @@ mod tests {
         for kind in [SectionKind::Closed, SectionKind::Chord] {
             let e = Section::new(0.01, 0.0, holes.clone(), kind).unwrap_err();
             assert!(e.problems[0].contains("outside the body"), "{e}");
-        }
-    }
-}
-#[cfg(test)]
-mod scratch {
-    use super::*;
-    fn triad(rc: f64, r: f64) -> Vec<Disc> {
-        (0..3).map(|j| { let psi = 2.0 * PI * j as f64 / 3.0; Disc { centre_m: [rc * psi.cos(), -rc * psi.sin()], radius_m: r } }).collect()
-    }
-    #[test]
-    fn scratch_print() {
-        let mut overlapping = triad(0.0085, 0.003);
-        overlapping.push(Disc { centre_m: [0.0085 * 0.3f64.cos(), -0.0085 * 0.3f64.sin()], radius_m: 0.003 });
-        let geometries = [
-            (0.0141, 0.0025, triad(0.0122, 0.0092)),
-            (0.0148, 0.0073, triad(0.0131, 0.0035)),
-            (0.0141, 0.0025, triad(0.008, 0.003)),
-            (0.0125, 0.0045, overlapping),
-        ];
-        for (ro, ri, holes) in geometries {
-            let s = Section::new(ro, ri, holes, SectionKind::Chord).unwrap();
-            println!("ro {ro}: closed discs {}, stored {}, boundary {}", s.closed_discs.len(), s.decomposition.stored_nodes(), s.boundary.len());
-            for fold in [0.0, 0.1, 0.3, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95] {
-                for dir in [0.0, 1.0, 2.5] {
-                    let l1 = 1.05;
-                    let k = fold * 0.5 * l1 / ro;
-                    let y = [l1, k * f64::cos(dir), k * f64::sin(dir)];
-                    let v0: f64 = s.chord_inverse_integral(y[0], [y[1], y[2]]);
-                    let vb: f64 = s.chord_inverse_integral_boundary(y[0], [y[1], y[2]]);
-                    let vs: f64 = s.chord_inverse_integral_slices(y[0], [y[1], y[2]]);
-                    let t = s.chord_inverse_taylor(y, 1);
-                    println!("  fold {fold} dir {dir}: nodes {:?} new-slice {:.2e} bnd-slice {:.2e} f64-taylor {:.2e}", s.chord_node_count(y), (v0-vs)/vs, (vb-vs)/vs, (v0 - t.value)/vs);
-                }
-            }
         }
     }
 }

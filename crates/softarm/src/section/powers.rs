@@ -356,7 +356,10 @@ impl Section {
         }
         let mut inverse = [k[0] * il, k[1] * il * il, k[2] * il * il * il];
         if decomposed {
-            for (k, c) in inverse.iter_mut().zip(self.closed_inverse_powers(lambda1, a)) {
+            for (k, c) in inverse
+                .iter_mut()
+                .zip(self.closed_inverse_powers(lambda1, a))
+            {
                 *k += c;
             }
         }
