@@ -233,12 +233,6 @@ impl Decomposition {
         }
     }
 
-    /// Number of stored nodes (all candidate rules).
-    #[cfg(test)]
-    pub(super) fn stored_nodes(&self) -> usize {
-        self.nodes.len()
-    }
-
     /// Calls `visit` on the node blocks the rule takes at `y = (λ1, a_X, a_Z)` and returns true, or
     /// returns false without calling it when the pose needs the full boundary rule.
     #[inline]
