@@ -66,10 +66,9 @@ impl Section {
         let mut t = if order == 1 {
             // F = φ/α; F_α = −(φ + εφ′)/α²; F_b = φ′ P/α² (∂/∂a = 2 ∂/∂b).
             let mut acc = [0.0f64; 4];
-            if !self
-                .decomposition
-                .visit(y, |nodes| phi_sums_first(nodes, bx, bz, &mut acc))
-            {
+            if !self.decomposition.visit_columns(y, |xs, zs, ws, terms| {
+                phi_sums_first_block(xs, zs, ws, terms, bx, bz, &mut acc)
+            }) {
                 phi_sums_first(&self.boundary, bx, bz, &mut acc);
                 return Taylor3::first_order(
                     acc[0] * inv,
@@ -326,6 +325,120 @@ fn phi_s_terms(s2: f64) -> usize {
     }
 }
 
+/// Terms of `T(s²)` for 1e-17 up to `|s| = s_max`, or 0 beyond [`PHI_S_MAX`].
+pub(super) fn phi_s_terms_or_zero(s_max: f64) -> usize {
+    if s_max <= PHI_S_MAX {
+        phi_s_terms(s_max * s_max)
+    } else {
+        0
+    }
+}
+
+/// `T′(x) = Σ k x^(k−1)/(2k + 3)` (k ≥ 1), the coefficients of the derivative of `T`.
+const PHI_S_D1: [f64; 16] = {
+    let mut a = [0.0; 16];
+    let mut k = 0;
+    while k < 16 {
+        a[k] = (k + 1) as f64 / (2 * k + 5) as f64;
+        k += 1;
+    }
+    a
+};
+
+/// The first-order sums `Σ w (φ, φ + εφ′, φ′X, φ′Z)` over a block whose nodes all have
+/// `|s| ≤ PHI_S_MAX` with `N` terms of `T` enough for each (`phi_s_terms`): branch-free, four
+/// lanes. In s: `φ = (m − m² s T)/2`, `m = 1 − s`, and with `ds/dε = m²/2`,
+/// `φ′ = (m²/2) (−½ − m(1 − 3s) T/2 − m² s² T′)`, both free of cancellation at ε → 0.
+#[inline]
+fn phi_sums_first_columns<const N: usize>(
+    xs: &[f64],
+    zs: &[f64],
+    ws: &[f64],
+    bx: f64,
+    bz: f64,
+    acc: &mut [f64; 4],
+) {
+    #[inline(always)]
+    fn node<const N: usize>(x: f64, z: f64, bx: f64, bz: f64) -> (f64, f64, f64) {
+        let e = bx * x + bz * z;
+        let s = e / (2.0 + e);
+        let q = s * s;
+        let mut t = PHI_S[N - 1];
+        for k in (0..N - 1).rev() {
+            t = t * q + PHI_S[k];
+        }
+        let mut tp = PHI_S_D1[N - 2];
+        for k in (0..N - 2).rev() {
+            tp = tp * q + PHI_S_D1[k];
+        }
+        let m = 1.0 - s;
+        let m2 = m * m;
+        let f0 = (m - m2 * s * t) * 0.5;
+        let f1 = 0.5 * m2 * (-0.5 - 0.5 * m * (1.0 - 3.0 * s) * t - m2 * q * tp);
+        (e, f0, f1)
+    }
+    const L: usize = 4;
+    let (mut s0, mut sa, mut sx, mut sz) = ([0.0; L], [0.0; L], [0.0; L], [0.0; L]);
+    let n = xs.len() / L * L;
+    for i in (0..n).step_by(L) {
+        for l in 0..L {
+            let (x, z, w) = (xs[i + l], zs[i + l], ws[i + l]);
+            let (e, f0, f1) = node::<N>(x, z, bx, bz);
+            s0[l] += w * f0;
+            sa[l] += w * (f0 + e * f1);
+            let wf1 = w * f1;
+            sx[l] += wf1 * x;
+            sz[l] += wf1 * z;
+        }
+    }
+    for i in n..xs.len() {
+        let (x, z, w) = (xs[i], zs[i], ws[i]);
+        let (e, f0, f1) = node::<N>(x, z, bx, bz);
+        s0[0] += w * f0;
+        sa[0] += w * (f0 + e * f1);
+        let wf1 = w * f1;
+        sx[0] += wf1 * x;
+        sz[0] += wf1 * z;
+    }
+    let sum = |v: [f64; L]| (v[0] + v[1]) + (v[2] + v[3]);
+    acc[0] += sum(s0);
+    acc[1] += sum(sa);
+    acc[2] += sum(sx);
+    acc[3] += sum(sz);
+}
+
+/// [`phi_sums_first_columns`] with the block's term count (0: the general per-node rule).
+#[inline]
+fn phi_sums_first_block(
+    xs: &[f64],
+    zs: &[f64],
+    ws: &[f64],
+    terms: usize,
+    bx: f64,
+    bz: f64,
+    acc: &mut [f64; 4],
+) {
+    match terms {
+        7 => phi_sums_first_columns::<7>(xs, zs, ws, bx, bz, acc),
+        10 => phi_sums_first_columns::<10>(xs, zs, ws, bx, bz, acc),
+        13 => phi_sums_first_columns::<13>(xs, zs, ws, bx, bz, acc),
+        17 => phi_sums_first_columns::<17>(xs, zs, ws, bx, bz, acc),
+        _ => {
+            let [mut s0, mut sa, mut sx, mut sz] = *acc;
+            for ((&x, &z), &w) in xs.iter().zip(zs).zip(ws) {
+                let e = bx * x + bz * z;
+                let (f0, f1, _) = phi_log1(e);
+                s0 += w * f0;
+                sa += w * (f0 + e * f1);
+                let wf1 = w * f1;
+                sx += wf1 * x;
+                sz += wf1 * z;
+            }
+            *acc = [s0, sa, sx, sz];
+        }
+    }
+}
+
 /// `φ(ε)` for `|ε| ≥ 0.1` without a logarithm where `|s| ≤ PHI_S_MAX`, `s = ε/(2 + ε)`: with
 /// `ln(1 + ε) = 2 atanh s` and `ε = 2s/(1 − s)`,
 /// `φ = (1 − s)/2 − ((1 − s)²/2) s T(s²)`, `T(x) = Σ x^k/(2k + 3)` — both terms of one sign
@@ -520,6 +633,37 @@ mod tests {
     /// series of ln(1 + ε) at 40 digits would need a big-float; instead against the ε-series
     /// (exact to 1e-17 up to |ε| = 0.1) at the switch, and against the closed form with `ln_1p`,
     /// whose rounding error is `~2 ulp/ε` relative, across the range of the s-series.
+    /// The branch-free column kernel (φ and φ′ summed in s) against the per-node rule, node by
+    /// node over |s| ≤ 0.35 with each tier's term count at its upper bound of |s|.
+    #[test]
+    fn column_kernel_equals_the_per_node_rule() {
+        for (terms, s_max) in [(7, 0.0599), (10, 0.141), (13, 0.2236), (17, PHI_S_MAX)] {
+            assert_eq!(phi_s_terms_or_zero(s_max), terms);
+            let mut k = 0;
+            while k <= 40 {
+                // ε from s across [−s_max, s_max].
+                let s = s_max * (k as f64 / 20.0 - 1.0);
+                let e = 2.0 * s / (1.0 - s);
+                let (x, z, w) = ([e], [0.0], [1.0]);
+                let mut got = [0.0; 4];
+                phi_sums_first_block(&x, &z, &w, terms, 1.0, 0.3, &mut got);
+                let mut want = [0.0; 4];
+                phi_sums_first(&[[e, 0.0, 1.0]], 1.0, 0.3, &mut want);
+                for i in 0..4 {
+                    let scale = want[i].abs().max(1e-3);
+                    assert!(
+                        (got[i] - want[i]).abs() <= 3e-15 * scale.max(1.0 / e.abs().max(0.1) * 1e-1),
+                        "tier {terms}, ε = {e}, sum {i}: {} vs {}",
+                        got[i],
+                        want[i]
+                    );
+                }
+                k += 1;
+            }
+        }
+        assert_eq!(phi_s_terms_or_zero(0.36), 0);
+    }
+
     #[test]
     fn phi_in_s_matches_the_series_and_the_closed_form() {
         for e in [0.1f64, -0.1, 0.1000001, -0.1000001] {
