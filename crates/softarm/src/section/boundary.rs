@@ -377,18 +377,45 @@ fn phi_sums_first_columns<const N: usize>(
         let f1 = 0.5 * m2 * (-0.5 - 0.5 * m * (1.0 - 3.0 * s) * t - m2 * q * tp);
         (e, f0, f1)
     }
+    // Four nodes at a time, every operation written lane by lane so that the compiler keeps
+    // them in vector registers.
     const L: usize = 4;
     let (mut s0, mut sa, mut sx, mut sz) = ([0.0; L], [0.0; L], [0.0; L], [0.0; L]);
     let n = xs.len() / L * L;
+    let lanes = |v: &[f64], i: usize| -> [f64; L] { v[i..i + L].try_into().expect("four lanes") };
     for i in (0..n).step_by(L) {
+        let (x, z, w) = (lanes(xs, i), lanes(zs, i), lanes(ws, i));
+        let mut e = [0.0; L];
+        let mut sv = [0.0; L];
+        let mut q = [0.0; L];
         for l in 0..L {
-            let (x, z, w) = (xs[i + l], zs[i + l], ws[i + l]);
-            let (e, f0, f1) = node::<N>(x, z, bx, bz);
-            s0[l] += w * f0;
-            sa[l] += w * (f0 + e * f1);
-            let wf1 = w * f1;
-            sx[l] += wf1 * x;
-            sz[l] += wf1 * z;
+            e[l] = bx * x[l] + bz * z[l];
+            sv[l] = e[l] / (2.0 + e[l]);
+            q[l] = sv[l] * sv[l];
+        }
+        let mut t = [PHI_S[N - 1]; L];
+        let mut tp = [PHI_S_D1[N - 2]; L];
+        for k in (0..N - 1).rev() {
+            for l in 0..L {
+                t[l] = t[l] * q[l] + PHI_S[k];
+            }
+        }
+        for k in (0..N - 2).rev() {
+            for l in 0..L {
+                tp[l] = tp[l] * q[l] + PHI_S_D1[k];
+            }
+        }
+        for l in 0..L {
+            let s = sv[l];
+            let m = 1.0 - s;
+            let m2 = m * m;
+            let f0 = (m - m2 * s * t[l]) * 0.5;
+            let f1 = 0.5 * m2 * (-0.5 - 0.5 * m * (1.0 - 3.0 * s) * t[l] - m2 * q[l] * tp[l]);
+            s0[l] += w[l] * f0;
+            sa[l] += w[l] * (f0 + e[l] * f1);
+            let wf1 = w[l] * f1;
+            sx[l] += wf1 * x[l];
+            sz[l] += wf1 * z[l];
         }
     }
     for i in n..xs.len() {

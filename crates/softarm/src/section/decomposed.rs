@@ -84,6 +84,8 @@ struct RuleCircle {
 #[derive(Debug, Clone, PartialEq)]
 struct RuleArc {
     circle: usize,
+    /// The largest `|P|` on the arc \[m\] (bounds `|ε| ≤ 2κ|P|/λ1` there).
+    reach_m: f64,
     splits: Vec<Split>,
 }
 
@@ -187,8 +189,16 @@ impl Decomposition {
                     .iter()
                     .map(|&pieces| dec.split(circle, weight_sign, a, b, pieces))
                     .collect();
+                // |P|² = |c|² + R² + 2R c·n(t): largest at the angle of c if the arc holds it.
+                let at = |t: f64| (cx + r * t.cos()).hypot(cz + r * t.sin());
+                let toward_c = (cz.atan2(cx) - a).rem_euclid(2.0 * PI) + a;
+                let mut reach_m = at(a).max(at(b));
+                if toward_c <= b && (cx != 0.0 || cz != 0.0) {
+                    reach_m = reach_m.max(at(toward_c));
+                }
                 dec.arcs.push(RuleArc {
                     circle: index,
+                    reach_m,
                     splits,
                 });
             }
@@ -322,6 +332,17 @@ impl Decomposition {
                     0
                 };
             }
+            // The arc's own bound on |ε| may need fewer terms than its circle's.
+            let e_arc = 2.0 * kappa * arc.reach_m / y[0];
+            let arc_terms = if e_arc < 1.0 {
+                super::boundary::phi_s_terms_or_zero(e_arc / (2.0 - e_arc))
+            } else {
+                0
+            };
+            let terms = match (terms, arc_terms) {
+                (0, t) | (t, 0) => t,
+                (t, ta) => t.min(ta),
+            };
             let mut best: Option<(usize, (u32, u32))> = None;
             for split in &arc.splits {
                 for level in &split.levels {
