@@ -31,17 +31,31 @@ impl Section {
         let il = lambda1.recip();
         let (bx, bz) = (a[0] * il * S::from(2.0), a[1] * il * S::from(2.0));
         let mut sum = S::zero();
-        let decomposed = self
-            .decomposition
-            .visit(y, |nodes| phi_node_sum(nodes, bx, bz, &mut sum));
+        let decomposed = self.decomposition.visit(y, S::NDERIV.min(2), |nodes| {
+            phi_node_sum(nodes, bx, bz, &mut sum)
+        });
         if !decomposed {
-            return self.chord_inverse_integral_boundary(lambda1, a);
+            return self.chord_inverse_integral_fallback(lambda1, a);
         }
         sum * il + self.closed_inverse_powers(lambda1, a)[0]
     }
 
+    /// The chord section's integral near the fold limit, where the decomposed rule admits no
+    /// rule on some arc: the boundary rule over all of ∂Ω with [`FALLBACK_POINTS_PER_ARC`] nodes
+    /// per quarter turn (accurate to ~1e-15 up to ~95 % of the limit, so that the switch is
+    /// continuous to that level), the scalar carried through every node.
+    pub fn chord_inverse_integral_fallback<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
+        let il = lambda1.recip();
+        let (bx, bz) = (a[0] * il * S::from(2.0), a[1] * il * S::from(2.0));
+        let mut sum = S::zero();
+        phi_node_sum(&self.fallback, bx, bz, &mut sum);
+        sum * il
+    }
+
     /// `∫_Ω dA / (λ1 + 2 a·P)` by the full boundary rule over ∂Ω, the scalar carried through every
-    /// node: the chord section's fallback near the fold limit and a cross-check in tests.
+    /// node, [`BOUNDARY_POINTS_PER_ARC`] nodes per quarter turn: a cross-check in tests (the
+    /// fallback near the fold limit is the same rule with more nodes,
+    /// [`chord_inverse_integral_fallback`](Self::chord_inverse_integral_fallback)).
     ///
     /// With `G = P φ(b·P/λ1)/λ1`, `b = 2a`, `φ(ε) = (ε − ln(1 + ε))/ε²` (analytic at 0), `div G =
     /// 1/(λ1 + b·P)`, so by the divergence theorem the area integral is `∮_∂Ω (P·n) φ(ε)/λ1 ds`: a
@@ -66,10 +80,10 @@ impl Section {
         let mut t = if order == 1 {
             // F = φ/α; F_α = −(φ + εφ′)/α²; F_b = φ′ P/α² (∂/∂a = 2 ∂/∂b).
             let mut acc = [0.0f64; 4];
-            if !self.decomposition.visit_columns(y, |xs, zs, ws, terms| {
+            if !self.decomposition.visit_columns(y, 1, |xs, zs, ws, terms| {
                 phi_sums_first_block(xs, zs, ws, terms, bx, bz, &mut acc)
             }) {
-                phi_sums_first(&self.boundary, bx, bz, &mut acc);
+                phi_sums_first(&self.fallback, bx, bz, &mut acc);
                 return Taylor3::first_order(
                     acc[0] * inv,
                     [-acc[1] * i2, 2.0 * acc[2] * i2, 2.0 * acc[3] * i2],
@@ -88,11 +102,11 @@ impl Section {
             let mut acc = [0.0f64; 10];
             let closed = if self
                 .decomposition
-                .visit(y, |nodes| phi_sums_second(nodes, bx, bz, &mut acc))
+                .visit(y, 2, |nodes| phi_sums_second(nodes, bx, bz, &mut acc))
             {
                 self.closed_inverse_hessian(y)
             } else {
-                phi_sums_second(&self.boundary, bx, bz, &mut acc);
+                phi_sums_second(&self.fallback, bx, bz, &mut acc);
                 Taylor3 {
                     value: 0.0,
                     grad: [0.0; 3],
@@ -176,8 +190,12 @@ fn phi_sums_second(nodes: &[[f64; 3]], bx: f64, bz: f64, acc: &mut [f64; 10]) {
     }
 }
 
-/// Gauss points per boundary arc (arcs are split to at most a quarter turn).
+/// Gauss points per boundary arc (arcs are split to at most a quarter turn) of the boundary
+/// rule of the cross-checks and of the polynomial moments.
 pub const BOUNDARY_POINTS_PER_ARC: usize = 20;
+
+/// Gauss points per quarter-turn arc of the fallback rule near the fold limit.
+pub const FALLBACK_POINTS_PER_ARC: usize = 48;
 
 /// Coefficients of `φ(ε) = Σ c_k ε^k`, `c_k = (−1)^k/(k + 2)`, and of φ′ and φ″.
 pub(super) const PHI: [f64; 20] = {
@@ -679,7 +697,8 @@ mod tests {
                 for i in 0..4 {
                     let scale = want[i].abs().max(1e-3);
                     assert!(
-                        (got[i] - want[i]).abs() <= 3e-15 * scale.max(1.0 / e.abs().max(0.1) * 1e-1),
+                        (got[i] - want[i]).abs()
+                            <= 3e-15 * scale.max(1.0 / e.abs().max(0.1) * 1e-1),
                         "tier {terms}, ε = {e}, sum {i}: {} vs {}",
                         got[i],
                         want[i]

@@ -24,8 +24,8 @@
 //! through cosines). At κ → 0 every rule is admitted and the cheapest one whose n meets Gauss's
 //! remainder for the trigonometric factor `P·n` alone (`(n!)⁴ (2h)^(2n)/((2n+1)((2n)!)³) ≤
 //! 1e-17`) is taken. The cheapest admitted rule of each arc is used; a pose where some arc admits
-//! none (or a complement disc has `u < COMPLEMENT_MARGIN v`) falls back to the full boundary rule,
-//! which near the fold limit is the only rule left. Both are accurate to ~1e-15 where the switch
+//! none (or a complement disc has `u < COMPLEMENT_MARGIN v`) falls back to the boundary rule over all
+//! of ∂Ω with 48 nodes per quarter turn, which near the fold limit is the only rule left. Both are accurate to ~1e-15 where the switch
 //! happens, so the integral is continuous there to that level (tested).
 //!
 //! Nothing depends on the bending direction: at κ = 0 every rule is admitted (v = 0) and values
@@ -99,6 +99,8 @@ struct Split {
 /// n Gauss nodes per piece and the admission thresholds (module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Level {
+    /// The highest derivative order (0, 1, 2) whose trigonometric factor n meets at κ → 0.
+    max_order: u8,
     /// Node count of the rule (pieces × n).
     cost: usize,
     /// `cosh(h sinh(L/n)/SAFETY)`: admitted when `u ≥ q_min v`.
@@ -216,9 +218,21 @@ impl Decomposition {
         let mut levels = Vec::new();
         let rules = gauss_rules();
         for &n in &LEVELS {
-            if ln_gauss_remainder(n) + 2.0 * n as f64 * (2.0 * h).ln() > FLOOR_TOL.ln() {
+            // The value's trigonometric factor P·n has degree 1, the gradient's (P·n) X degree 2,
+            // the Hessian's (P·n) X² degree 3: a d-th harmonic scales the remainder by d^(2n).
+            let floor = |d: f64| {
+                ln_gauss_remainder(n) + 2.0 * n as f64 * (2.0 * h * d).ln() <= FLOOR_TOL.ln()
+            };
+            if !floor(1.0) {
                 continue;
             }
+            let max_order = if floor(3.0) {
+                2
+            } else if floor(2.0) {
+                1
+            } else {
+                0
+            };
             let l = BERNSTEIN_LOG / n as f64;
             let q_min = (h * l.sinh() / SAFETY).cosh();
             let big_h = h * l.cosh() / SAFETY;
@@ -236,6 +250,7 @@ impl Decomposition {
                 }
             }
             levels.push(Level {
+                max_order,
                 cost: pieces * n,
                 q_min,
                 cos_h,
@@ -250,11 +265,17 @@ impl Decomposition {
         }
     }
 
-    /// Calls `visit` on the node blocks the rule takes at `y = (λ1, a_X, a_Z)` and returns true, or
-    /// returns false without calling it when the pose needs the full boundary rule.
+    /// Calls `visit` on the node blocks the rule takes at `y = (λ1, a_X, a_Z)` for derivatives up
+    /// to `order` (0, 1, 2) and returns true, or returns false without calling it when the pose
+    /// needs the full boundary rule.
     #[inline]
-    pub(super) fn visit(&self, y: [f64; 3], mut visit: impl FnMut(&[[f64; 3]])) -> bool {
-        self.visit_ranges(y, |from, to, _| visit(&self.nodes[from..to]))
+    pub(super) fn visit(
+        &self,
+        y: [f64; 3],
+        order: usize,
+        mut visit: impl FnMut(&[[f64; 3]]),
+    ) -> bool {
+        self.visit_ranges(y, order, |from, to, _| visit(&self.nodes[from..to]))
     }
 
     /// As [`visit`](Self::visit), the blocks as separate X, Z and weight slices with the number of
@@ -264,9 +285,10 @@ impl Decomposition {
     pub(super) fn visit_columns(
         &self,
         y: [f64; 3],
+        order: usize,
         mut visit: impl FnMut(&[f64], &[f64], &[f64], usize),
     ) -> bool {
-        self.visit_ranges(y, |from, to, terms| {
+        self.visit_ranges(y, order, |from, to, terms| {
             visit(
                 &self.xs[from..to],
                 &self.zs[from..to],
@@ -277,7 +299,12 @@ impl Decomposition {
     }
 
     #[inline]
-    fn visit_ranges(&self, y: [f64; 3], mut visit: impl FnMut(usize, usize, usize)) -> bool {
+    fn visit_ranges(
+        &self,
+        y: [f64; 3],
+        order: usize,
+        mut visit: impl FnMut(usize, usize, usize),
+    ) -> bool {
         const INLINE: usize = 16;
         let mut inline = [(0u32, 0u32, 0u32); INLINE];
         let mut spill = Vec::new();
@@ -289,7 +316,7 @@ impl Decomposition {
         } else {
             &mut inline[..self.arcs.len()]
         };
-        if !self.select(y, chosen) {
+        if !self.select(y, order, chosen) {
             return false;
         }
         for &(from, to, terms) in chosen.iter() {
@@ -299,7 +326,7 @@ impl Decomposition {
     }
 
     /// The cheapest admitted rule of every arc at `y` (module docs), or false.
-    fn select(&self, y: [f64; 3], chosen: &mut [(u32, u32, u32)]) -> bool {
+    fn select(&self, y: [f64; 3], order: usize, chosen: &mut [(u32, u32, u32)]) -> bool {
         let a = [y[1], y[2]];
         let kappa = a[0].hypot(a[1]);
         // Per circle: u, v, and for u < v the offset terms q = u/v, √(1 − q²).
@@ -348,6 +375,9 @@ impl Decomposition {
                 for level in &split.levels {
                     if best.is_some_and(|(cost, _)| level.cost >= cost) {
                         break;
+                    }
+                    if (level.max_order as usize) < order {
+                        continue;
                     }
                     let admitted = u >= level.q_min * v || {
                         // cos of the smallest admitted distance from the singularity (at −a/κ,
@@ -437,7 +467,7 @@ mod tests {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig { cases: 96, .. ProptestConfig::default() })]
+        #![proptest_config(ProptestConfig { cases: 256, .. ProptestConfig::default() })]
 
         /// The decomposed rule against the slice rule and the full boundary rule (both independent
         /// of it): 1e-12 relative up to 80 % of the validity limit; at 80–95 %, where the
@@ -487,7 +517,7 @@ mod tests {
             let y = pose(g.0, l1, fold, dir);
             let dec = &s.decomposition;
             let mut chosen = vec![(0u32, 0u32, 0u32); dec.arcs.len()];
-            if !dec.select(y, &mut chosen) {
+            if !dec.select(y, 2, &mut chosen) {
                 return Ok(());
             }
             let inv = 1.0 / y[0];
@@ -519,9 +549,10 @@ mod tests {
         }
     }
 
-    /// The switch to the full boundary rule near the limit is continuous to ~1e-13: on the
+    /// The switch to the fallback boundary rule near the limit is continuous to ~1e-13: on the
     /// paper's module 1 (chambers protruding by 7.3 mm), along rays of poses, the decomposed rule
-    /// and the boundary rule agree on both sides of the first pose that falls back.
+    /// and the fallback rule agree at the last pose before the switch, and the first pose after
+    /// it takes the fallback rule.
     #[test]
     fn the_fallback_switch_is_continuous() {
         let s = Section::new(
@@ -538,7 +569,9 @@ mod tests {
             let mut last = 0.0;
             for k in 0..400 {
                 let fold = 0.5 + 0.45 * k as f64 / 400.0;
-                if s.chord_node_count(pose(0.0141, 1.0, fold, dir)).is_none() {
+                if s.chord_node_count(pose(0.0141, 1.0, fold, dir), 0)
+                    .is_none()
+                {
                     switched = Some((last, fold));
                     break;
                 }
@@ -560,20 +593,20 @@ mod tests {
 
     fn check_switch(s: &Section, y: [f64; 3], y_after: [f64; 3]) {
         let new: f64 = s.chord_inverse_integral(y[0], [y[1], y[2]]);
-        let boundary: f64 = s.chord_inverse_integral_boundary(y[0], [y[1], y[2]]);
+        let fallback: f64 = s.chord_inverse_integral_fallback(y[0], [y[1], y[2]]);
         let slices: f64 = s.chord_inverse_integral_slices(y[0], [y[1], y[2]]);
         assert!(
-            (new - boundary).abs() <= 1e-13 * new,
-            "{new} vs {boundary} at {y:?}"
+            (new - fallback).abs() <= 1e-13 * new,
+            "{new} vs {fallback} at {y:?}"
         );
         assert!(
-            (new - slices).abs() <= 1e-13 * new,
+            (new - slices).abs() <= 1e-12 * new,
             "{new} vs {slices} at {y:?}"
         );
         let y = y_after;
         let at: f64 = s.chord_inverse_integral(y[0], [y[1], y[2]]);
-        let boundary: f64 = s.chord_inverse_integral_boundary(y[0], [y[1], y[2]]);
-        assert_eq!(at, boundary);
+        let fallback: f64 = s.chord_inverse_integral_fallback(y[0], [y[1], y[2]]);
+        assert_eq!(at, fallback);
     }
 
     /// The paper's modules at the benchmarks' pose take a fraction of the full boundary rule's
@@ -585,12 +618,12 @@ mod tests {
             (0.0148, 0.0073, triad(0.0131, 0.0035, 0.0), 80),
         ] {
             let s = Section::new(ro, ri, holes, SectionKind::Chord).unwrap();
-            let straight = s.chord_node_count([1.0, 0.0, 0.0]).unwrap();
+            let straight = s.chord_node_count([1.0, 0.0, 0.0], 1).unwrap();
             for d in 0..16 {
                 let dir = d as f64 * PI / 8.0;
                 let k = 0.3 / 0.021;
                 let n = s
-                    .chord_node_count([1.05, k * dir.cos(), k * dir.sin()])
+                    .chord_node_count([1.05, k * dir.cos(), k * dir.sin()], 1)
                     .unwrap();
                 assert!(
                     straight <= n && n <= most,

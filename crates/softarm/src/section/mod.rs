@@ -40,8 +40,8 @@ mod decomposed;
 mod powers;
 mod slices;
 
-pub use boundary::BOUNDARY_POINTS_PER_ARC;
 use boundary::{boundary_nodes, section_circles};
+pub use boundary::{BOUNDARY_POINTS_PER_ARC, FALLBACK_POINTS_PER_ARC};
 use decomposed::Decomposition;
 pub use powers::SectionPowers;
 use slices::SliceRule;
@@ -76,9 +76,11 @@ pub struct Section {
     first_moment_m3: [f64; 2],
     /// The slice rule (cross-check only): built on first use.
     slices: std::sync::OnceLock<SliceRule>,
-    /// The full boundary rule of ∂Ω: (X, Z, weight = w·(P·n)·ds) (the chord section's fallback
-    /// near the fold limit and its cross-check).
+    /// The full boundary rule of ∂Ω: (X, Z, weight = w·(P·n)·ds) (the chord section's
+    /// cross-check and its polynomial moments).
     boundary: Vec<[f64; 3]>,
+    /// The same rule with more nodes: the chord section's fallback near the fold limit.
+    fallback: Vec<[f64; 3]>,
     /// The discs of the closed form with their constant factors: for the closed kind the outer
     /// disc, the passage and the holes; for the chord kind the discs taken as complements by the
     /// decomposed rule (`decomposed.rs`).
@@ -217,6 +219,11 @@ impl Section {
             return Err(SectionError { problems });
         }
         let (boundary, _, _) = boundary_nodes(ro, ri, &holes, BOUNDARY_POINTS_PER_ARC);
+        let fallback = if kind == SectionKind::Chord {
+            boundary_nodes(ro, ri, &holes, FALLBACK_POINTS_PER_ARC).0
+        } else {
+            Vec::new()
+        };
         let disc = |sign: f64, centre_m: [f64; 2], r: f64| ClosedDisc {
             weight_m2: sign * 2.0 * PI * r * r,
             four_r2: 4.0 * r * r,
@@ -242,6 +249,7 @@ impl Section {
             area_m2: 0.0,
             first_moment_m3: [0.0, 0.0],
             boundary,
+            fallback,
             slices: std::sync::OnceLock::new(),
             decomposition: Decomposition::default(),
             poly_sums,
@@ -444,12 +452,13 @@ impl Section {
         self.boundary.len()
     }
 
-    /// Number of nodes the chord section's decomposed rule takes at `y = (λ1, a_X, a_Z)`, or `None`
-    /// where it falls back to the full boundary rule (diagnostics, benchmarks, tests).
-    pub fn chord_node_count(&self, y: [f64; 3]) -> Option<usize> {
+    /// Number of nodes the chord section's decomposed rule takes at `y = (λ1, a_X, a_Z)` for
+    /// derivatives up to `order` (0 values, 1 gradients, 2 Hessians), or `None` where it falls
+    /// back to the full boundary rule (diagnostics, benchmarks, tests).
+    pub fn chord_node_count(&self, y: [f64; 3], order: usize) -> Option<usize> {
         let mut n = 0;
         self.decomposition
-            .visit(y, |nodes| n += nodes.len())
+            .visit(y, order, |nodes| n += nodes.len())
             .then_some(n)
     }
 

@@ -255,7 +255,7 @@ impl Section {
     }
 
     /// [`SectionPowers`] of the chord section by its rule (the closed discs plus the arcs of the
-    /// decomposed rule, or the full boundary rule where the pose needs it, as
+    /// decomposed rule, or the fallback boundary rule where the pose needs it, as
     /// [`chord_inverse_integral`](Self::chord_inverse_integral)). `M0` and `M1` are the section's
     /// own area and first moment (the same rule), `M2`, `M3` the boundary rule's polynomial sums.
     /// For first- and second-order scalars the arc sums are formed in f64 with closed-form
@@ -326,9 +326,9 @@ impl Section {
             order: order.min(2),
         }; 3];
         let mut add = |nodes: &[[f64; 3]]| psi_sums(nodes, bx, bz, il, order, &mut out);
-        let decomposed = self.decomposition.visit(y, &mut add);
+        let decomposed = self.decomposition.visit(y, order.min(2), &mut add);
         if !decomposed {
-            add(&self.boundary);
+            add(&self.fallback);
         }
         (decomposed, out)
     }
@@ -350,9 +350,9 @@ impl Section {
                 k[2] += inv1 * inv1 * S::from(0.5 * w);
             }
         };
-        let decomposed = self.decomposition.visit(y, &mut add);
+        let decomposed = self.decomposition.visit(y, S::NDERIV.min(2), &mut add);
         if !decomposed {
-            add(&self.boundary);
+            add(&self.fallback);
         }
         let mut inverse = [k[0] * il, k[1] * il * il, k[2] * il * il * il];
         if decomposed {
