@@ -352,21 +352,12 @@ pub(super) fn phi_s_terms_or_zero(s_max: f64) -> usize {
     }
 }
 
-/// `T′(x) = Σ k x^(k−1)/(2k + 3)` (k ≥ 1), the coefficients of the derivative of `T`.
-const PHI_S_D1: [f64; 16] = {
-    let mut a = [0.0; 16];
-    let mut k = 0;
-    while k < 16 {
-        a[k] = (k + 1) as f64 / (2 * k + 5) as f64;
-        k += 1;
-    }
-    a
-};
-
 /// The first-order sums `Σ w (φ, φ + εφ′, φ′X, φ′Z)` over a block whose nodes all have
 /// `|s| ≤ PHI_S_MAX` with `N` terms of `T` enough for each (`phi_s_terms`): branch-free, four
-/// lanes. In s: `φ = (m − m² s T)/2`, `m = 1 − s`, and with `ds/dε = m²/2`,
-/// `φ′ = (m²/2) (−½ − m(1 − 3s) T/2 − m² s² T′)`, both free of cancellation at ε → 0.
+/// lanes. In s: `φ = (m − m² s T)/2`, `m = 1 − s`, and since `1/(1 + ε) = m/(1 + s)`,
+/// `φ′ = (1/(1 + ε) − 2φ)/ε = (m²/2)(m T − 1/(1 + s))` — one series for both, free of
+/// cancellation at ε → 0 (`m T → 1/3` against `1/(1 + s) → 1`). One division per node:
+/// with `D = (2 + ε)(1 + ε)`, `s = ε(1 + ε)/D` and `1/(1 + s) = (2 + ε)²/(2D)`.
 #[inline]
 fn phi_sums_first_columns<const N: usize>(
     xs: &[f64],
@@ -377,68 +368,59 @@ fn phi_sums_first_columns<const N: usize>(
     acc: &mut [f64; 4],
 ) {
     #[inline(always)]
-    fn node<const N: usize>(x: f64, z: f64, bx: f64, bz: f64) -> (f64, f64, f64) {
-        let e = bx * x + bz * z;
-        let s = e / (2.0 + e);
+    fn node<const N: usize>(e: f64) -> (f64, f64) {
+        let (d1, d2) = (2.0 + e, 1.0 + e);
+        let inv = 1.0 / (d1 * d2);
+        let s = e * d2 * inv;
+        let r = 0.5 * d1 * d1 * inv;
         let q = s * s;
         let mut t = PHI_S[N - 1];
         for k in (0..N - 1).rev() {
             t = t * q + PHI_S[k];
         }
-        let mut tp = PHI_S_D1[N - 2];
-        for k in (0..N - 2).rev() {
-            tp = tp * q + PHI_S_D1[k];
-        }
         let m = 1.0 - s;
         let m2 = m * m;
-        let f0 = (m - m2 * s * t) * 0.5;
-        let f1 = 0.5 * m2 * (-0.5 - 0.5 * m * (1.0 - 3.0 * s) * t - m2 * q * tp);
-        (e, f0, f1)
+        ((m - m2 * s * t) * 0.5, 0.5 * m2 * (m * t - r))
     }
-    // Four nodes at a time, every operation written lane by lane so that the compiler keeps
-    // them in vector registers.
+    // Four nodes at a time in `wide`'s portable vectors (the same IEEE operations per lane).
+    use wide::f64x4;
     const L: usize = 4;
-    let (mut s0, mut sa, mut sx, mut sz) = ([0.0; L], [0.0; L], [0.0; L], [0.0; L]);
+    let (mut s0, mut sa, mut sx, mut sz) = (f64x4::ZERO, f64x4::ZERO, f64x4::ZERO, f64x4::ZERO);
     let n = xs.len() / L * L;
-    let lanes = |v: &[f64], i: usize| -> [f64; L] { v[i..i + L].try_into().expect("four lanes") };
+    let lanes = |v: &[f64], i: usize| -> f64x4 {
+        let a: [f64; L] = v[i..i + L].try_into().expect("four lanes");
+        f64x4::from(a)
+    };
+    let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
+    let (one, two, half) = (f64x4::splat(1.0), f64x4::splat(2.0), f64x4::splat(0.5));
     for i in (0..n).step_by(L) {
         let (x, z, w) = (lanes(xs, i), lanes(zs, i), lanes(ws, i));
-        let mut e = [0.0; L];
-        let mut sv = [0.0; L];
-        let mut q = [0.0; L];
-        for l in 0..L {
-            e[l] = bx * x[l] + bz * z[l];
-            sv[l] = e[l] / (2.0 + e[l]);
-            q[l] = sv[l] * sv[l];
-        }
-        let mut t = [PHI_S[N - 1]; L];
-        let mut tp = [PHI_S_D1[N - 2]; L];
+        let e = vbx * x + vbz * z;
+        let (d1, d2) = (two + e, one + e);
+        let inv = one / (d1 * d2);
+        let sv = e * d2 * inv;
+        let r = half * d1 * d1 * inv;
+        let q = sv * sv;
+        let mut t = f64x4::splat(PHI_S[N - 1]);
         for k in (0..N - 1).rev() {
-            for l in 0..L {
-                t[l] = t[l] * q[l] + PHI_S[k];
-            }
+            t = t * q + f64x4::splat(PHI_S[k]);
         }
-        for k in (0..N - 2).rev() {
-            for l in 0..L {
-                tp[l] = tp[l] * q[l] + PHI_S_D1[k];
-            }
-        }
-        for l in 0..L {
-            let s = sv[l];
-            let m = 1.0 - s;
-            let m2 = m * m;
-            let f0 = (m - m2 * s * t[l]) * 0.5;
-            let f1 = 0.5 * m2 * (-0.5 - 0.5 * m * (1.0 - 3.0 * s) * t[l] - m2 * q[l] * tp[l]);
-            s0[l] += w[l] * f0;
-            sa[l] += w[l] * (f0 + e[l] * f1);
-            let wf1 = w[l] * f1;
-            sx[l] += wf1 * x[l];
-            sz[l] += wf1 * z[l];
-        }
+        let m = one - sv;
+        let m2 = m * m;
+        let f0 = (m - m2 * sv * t) * half;
+        let f1 = half * m2 * (m * t - r);
+        s0 += w * f0;
+        sa += w * (f0 + e * f1);
+        let wf1 = w * f1;
+        sx += wf1 * x;
+        sz += wf1 * z;
     }
+    let (mut s0, mut sa, mut sx, mut sz) =
+        (s0.to_array(), sa.to_array(), sx.to_array(), sz.to_array());
     for i in n..xs.len() {
         let (x, z, w) = (xs[i], zs[i], ws[i]);
-        let (e, f0, f1) = node::<N>(x, z, bx, bz);
+        let e = bx * x + bz * z;
+        let (f0, f1) = node::<N>(e);
         s0[0] += w * f0;
         sa[0] += w * (f0 + e * f1);
         let wf1 = w * f1;
