@@ -31,9 +31,9 @@ impl Section {
         let il = lambda1.recip();
         let (bx, bz) = (a[0] * il * S::from(2.0), a[1] * il * S::from(2.0));
         let mut sum = S::zero();
-        let decomposed = self.decomposition.visit(y, S::NDERIV.min(2), |nodes| {
-            phi_node_sum(nodes, bx, bz, &mut sum)
-        });
+        let decomposed = self
+            .decomposition
+            .visit(y, |nodes| phi_node_sum(nodes, bx, bz, &mut sum));
         if !decomposed {
             return self.chord_inverse_integral_fallback(lambda1, a);
         }
@@ -80,7 +80,7 @@ impl Section {
         let mut t = if order == 1 {
             // F = φ/α; F_α = −(φ + εφ′)/α²; F_b = φ′ P/α² (∂/∂a = 2 ∂/∂b).
             let mut acc = [0.0f64; 4];
-            if !self.decomposition.visit_columns(y, 1, |xs, zs, ws, terms| {
+            if !self.decomposition.visit_columns(y, |xs, zs, ws, terms| {
                 phi_sums_first_block(xs, zs, ws, terms, bx, bz, &mut acc)
             }) {
                 phi_sums_first(&self.fallback, bx, bz, &mut acc);
@@ -100,10 +100,9 @@ impl Section {
             )
         } else {
             let mut acc = [0.0f64; 10];
-            let closed = if self
-                .decomposition
-                .visit(y, 2, |nodes| phi_sums_second(nodes, bx, bz, &mut acc))
-            {
+            let closed = if self.decomposition.visit_columns(y, |xs, zs, ws, terms| {
+                phi_sums_second_block(xs, zs, ws, terms, bx, bz, &mut acc)
+            }) {
                 self.closed_inverse_hessian(y)
             } else {
                 phi_sums_second(&self.fallback, bx, bz, &mut acc);
@@ -367,33 +366,24 @@ fn phi_sums_first_columns<const N: usize>(
     bz: f64,
     acc: &mut [f64; 4],
 ) {
-    #[inline(always)]
-    fn node<const N: usize>(e: f64) -> (f64, f64) {
-        let (d1, d2) = (2.0 + e, 1.0 + e);
-        let inv = 1.0 / (d1 * d2);
-        let s = e * d2 * inv;
-        let r = 0.5 * d1 * d1 * inv;
-        let q = s * s;
-        let mut t = PHI_S[N - 1];
-        for k in (0..N - 1).rev() {
-            t = t * q + PHI_S[k];
-        }
-        let m = 1.0 - s;
-        let m2 = m * m;
-        ((m - m2 * s * t) * 0.5, 0.5 * m2 * (m * t - r))
-    }
-    // Four nodes at a time in `wide`'s portable vectors (the same IEEE operations per lane).
+    // Four nodes at a time in `wide`'s portable vectors (the same IEEE operations per lane); a
+    // partial last group is padded with zero weights (ε = 0 there, every term finite), as in
+    // `phi_sums_second_columns`, so that both orders sum the same numbers in the same order.
     use wide::f64x4;
     const L: usize = 4;
     let (mut s0, mut sa, mut sx, mut sz) = (f64x4::ZERO, f64x4::ZERO, f64x4::ZERO, f64x4::ZERO);
-    let n = xs.len() / L * L;
     let lanes = |v: &[f64], i: usize| -> f64x4 {
-        let a: [f64; L] = v[i..i + L].try_into().expect("four lanes");
+        let mut a = [0.0; L];
+        for (l, slot) in a.iter_mut().enumerate() {
+            if let Some(&x) = v.get(i + l) {
+                *slot = x;
+            }
+        }
         f64x4::from(a)
     };
     let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
     let (one, two, half) = (f64x4::splat(1.0), f64x4::splat(2.0), f64x4::splat(0.5));
-    for i in (0..n).step_by(L) {
+    for i in (0..xs.len()).step_by(L) {
         let (x, z, w) = (lanes(xs, i), lanes(zs, i), lanes(ws, i));
         let e = vbx * x + vbz * z;
         let (d1, d2) = (two + e, one + e);
@@ -411,27 +401,119 @@ fn phi_sums_first_columns<const N: usize>(
         let f1 = half * m2 * (m * t - r);
         s0 += w * f0;
         sa += w * (f0 + e * f1);
-        let wf1 = w * f1;
-        sx += wf1 * x;
-        sz += wf1 * z;
+        sx += w * f1 * x;
+        sz += w * f1 * z;
     }
-    let (mut s0, mut sa, mut sx, mut sz) =
-        (s0.to_array(), sa.to_array(), sx.to_array(), sz.to_array());
-    for i in n..xs.len() {
-        let (x, z, w) = (xs[i], zs[i], ws[i]);
-        let e = bx * x + bz * z;
-        let (f0, f1) = node::<N>(e);
-        s0[0] += w * f0;
-        sa[0] += w * (f0 + e * f1);
-        let wf1 = w * f1;
-        sx[0] += wf1 * x;
-        sz[0] += wf1 * z;
-    }
+    let (s0, sa, sx, sz) = (s0.to_array(), sa.to_array(), sx.to_array(), sz.to_array());
     let sum = |v: [f64; L]| (v[0] + v[1]) + (v[2] + v[3]);
     acc[0] += sum(s0);
     acc[1] += sum(sa);
     acc[2] += sum(sx);
     acc[3] += sum(sz);
+}
+
+/// `T′(x) = Σ k x^(k−1)/(2k + 3)` (k ≥ 1): the coefficients of the derivative of `T`.
+const PHI_S_D1: [f64; 16] = {
+    let mut a = [0.0; 16];
+    let mut k = 0;
+    while k < 16 {
+        a[k] = (k + 1) as f64 / (2 * k + 5) as f64;
+        k += 1;
+    }
+    a
+};
+
+/// The second-order sums of [`Section::chord_inverse_taylor`] over a block as
+/// [`phi_sums_first_columns`] (the same lanes, the same φ and φ′, so that both orders see the
+/// same numbers), with `φ″ = (m²/2)[−m(m T − r) + (m²/2)(−T + 2 m s T′ + r²)]`, `r = 1/(1 + s)`
+/// (the s-derivative of φ′ times `ds/dε = m²/2`; no cancellation, `φ″(0) = 1/2`).
+#[inline]
+fn phi_sums_second_columns<const N: usize>(
+    xs: &[f64],
+    zs: &[f64],
+    ws: &[f64],
+    bx: f64,
+    bz: f64,
+    acc: &mut [f64; 10],
+) {
+    use wide::f64x4;
+    const L: usize = 4;
+    let mut sums = [f64x4::ZERO; 10];
+    let lanes = |v: &[f64], i: usize| -> f64x4 {
+        let mut a = [0.0; L];
+        for (l, slot) in a.iter_mut().enumerate() {
+            if let Some(&x) = v.get(i + l) {
+                *slot = x;
+            }
+        }
+        f64x4::from(a)
+    };
+    let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
+    let (one, two, half) = (f64x4::splat(1.0), f64x4::splat(2.0), f64x4::splat(0.5));
+    // A partial last group is padded with zero weights (ε = 0 there, every term finite).
+    for i in (0..xs.len()).step_by(L) {
+        let (x, z, w) = (lanes(xs, i), lanes(zs, i), lanes(ws, i));
+        let e = vbx * x + vbz * z;
+        let (d1, d2) = (two + e, one + e);
+        let inv = one / (d1 * d2);
+        let sv = e * d2 * inv;
+        let r = half * d1 * d1 * inv;
+        let q = sv * sv;
+        let mut t = f64x4::splat(PHI_S[N - 1]);
+        for k in (0..N - 1).rev() {
+            t = t * q + f64x4::splat(PHI_S[k]);
+        }
+        let mut tp = f64x4::splat(PHI_S_D1[N - 2]);
+        for k in (0..N - 2).rev() {
+            tp = tp * q + f64x4::splat(PHI_S_D1[k]);
+        }
+        let m = one - sv;
+        let m2 = m * m;
+        let f0 = (m - m2 * sv * t) * half;
+        let mtr = m * t - r;
+        let f1 = half * m2 * mtr;
+        let f2 = half * m2 * (half * m2 * (two * m * sv * tp + r * r - t) - m * mtr);
+        sums[0] += w * f0;
+        sums[1] += w * (f0 + e * f1);
+        sums[2] += w * f1 * x;
+        sums[3] += w * f1 * z;
+        sums[4] += w * (two * f0 + e * (f64x4::splat(4.0) * f1 + e * f2));
+        let tw = w * (e * f2 + two * f1);
+        sums[5] += tw * x;
+        sums[6] += tw * z;
+        let w2 = w * f2;
+        sums[7] += w2 * x * x;
+        sums[8] += w2 * x * z;
+        sums[9] += w2 * z * z;
+    }
+    for (a, s) in acc.iter_mut().zip(sums) {
+        let v = s.to_array();
+        *a += (v[0] + v[1]) + (v[2] + v[3]);
+    }
+}
+
+/// [`phi_sums_second_columns`] with the block's term count (0: the general per-node rule).
+#[inline]
+fn phi_sums_second_block(
+    xs: &[f64],
+    zs: &[f64],
+    ws: &[f64],
+    terms: usize,
+    bx: f64,
+    bz: f64,
+    acc: &mut [f64; 10],
+) {
+    match terms {
+        7 => phi_sums_second_columns::<7>(xs, zs, ws, bx, bz, acc),
+        10 => phi_sums_second_columns::<10>(xs, zs, ws, bx, bz, acc),
+        13 => phi_sums_second_columns::<13>(xs, zs, ws, bx, bz, acc),
+        17 => phi_sums_second_columns::<17>(xs, zs, ws, bx, bz, acc),
+        _ => {
+            for ((&x, &z), &w) in xs.iter().zip(zs).zip(ws) {
+                phi_sums_second(&[[x, z, w]], bx, bz, acc);
+            }
+        }
+    }
 }
 
 /// [`phi_sums_first_columns`] with the block's term count (0: the general per-node rule).
@@ -660,8 +742,8 @@ mod tests {
     /// series of ln(1 + ε) at 40 digits would need a big-float; instead against the ε-series
     /// (exact to 1e-17 up to |ε| = 0.1) at the switch, and against the closed form with `ln_1p`,
     /// whose rounding error is `~2 ulp/ε` relative, across the range of the s-series.
-    /// The branch-free column kernel (φ and φ′ summed in s) against the per-node rule, node by
-    /// node over |s| ≤ 0.35 with each tier's term count at its upper bound of |s|.
+    /// The branch-free column kernels (φ, φ′ and φ″ summed in s) against the per-node rule, node
+    /// by node over |s| ≤ 0.35 with each tier's term count at its upper bound of |s|.
     #[test]
     fn column_kernel_equals_the_per_node_rule() {
         for (terms, s_max) in [(7, 0.0599), (10, 0.141), (13, 0.2236), (17, PHI_S_MAX)] {
@@ -686,6 +768,34 @@ mod tests {
                         want[i]
                     );
                 }
+                let mut got2 = [0.0; 10];
+                phi_sums_second_block(&x, &z, &w, terms, 1.0, 0.3, &mut got2);
+                // The reference: φ, φ′, φ″ by AD of the generic φ (the per-node rule's φ″ loses
+                // ~1e-14 to cancellation beyond |ε| = 0.1).
+                let (f0, f1, f2) = num_dual::second_derivative(phi_scalar, e);
+                let want2 = [
+                    f0,
+                    f0 + e * f1,
+                    f1 * e,
+                    0.0,
+                    2.0 * f0 + e * (4.0 * f1 + e * f2),
+                    (e * f2 + 2.0 * f1) * e,
+                    0.0,
+                    f2 * e * e,
+                    0.0,
+                    0.0,
+                ];
+                for i in 0..10 {
+                    let scale = want2[i].abs().max(1e-3);
+                    assert!(
+                        (got2[i] - want2[i]).abs() <= 1e-14 * scale.max(1e-2 / e.abs().max(0.1)),
+                        "second order, tier {terms}, ε = {e}, sum {i}: {} vs {}",
+                        got2[i],
+                        want2[i]
+                    );
+                }
+                // Both orders share φ and φ′ to the bit.
+                assert_eq!(got[..4], got2[..4]);
                 k += 1;
             }
         }

@@ -99,8 +99,6 @@ struct Split {
 /// n Gauss nodes per piece and the admission thresholds (module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Level {
-    /// The highest derivative order (0, 1, 2) whose trigonometric factor n meets at κ → 0.
-    max_order: u8,
     /// Node count of the rule (pieces × n).
     cost: usize,
     /// `cosh(h sinh(L/n)/SAFETY)`: admitted when `u ≥ q_min v`.
@@ -220,19 +218,11 @@ impl Decomposition {
         for &n in &LEVELS {
             // The value's trigonometric factor P·n has degree 1, the gradient's (P·n) X degree 2,
             // the Hessian's (P·n) X² degree 3: a d-th harmonic scales the remainder by d^(2n).
-            let floor = |d: f64| {
-                ln_gauss_remainder(n) + 2.0 * n as f64 * (2.0 * h * d).ln() <= FLOOR_TOL.ln()
-            };
-            if !floor(1.0) {
+            // Every order takes the Hessian's floor, so that every scalar type sees the same
+            // nodes (the straight pose then cancels to rounding in all of them).
+            if ln_gauss_remainder(n) + 2.0 * n as f64 * (2.0 * h * 3.0).ln() > FLOOR_TOL.ln() {
                 continue;
             }
-            let max_order = if floor(3.0) {
-                2
-            } else if floor(2.0) {
-                1
-            } else {
-                0
-            };
             let l = BERNSTEIN_LOG / n as f64;
             let q_min = (h * l.sinh() / SAFETY).cosh();
             let big_h = h * l.cosh() / SAFETY;
@@ -250,7 +240,6 @@ impl Decomposition {
                 }
             }
             levels.push(Level {
-                max_order,
                 cost: pieces * n,
                 q_min,
                 cos_h,
@@ -265,17 +254,11 @@ impl Decomposition {
         }
     }
 
-    /// Calls `visit` on the node blocks the rule takes at `y = (λ1, a_X, a_Z)` for derivatives up
-    /// to `order` (0, 1, 2) and returns true, or returns false without calling it when the pose
-    /// needs the full boundary rule.
+    /// Calls `visit` on the node blocks the rule takes at `y = (λ1, a_X, a_Z)` and returns true, or
+    /// returns false without calling it when the pose needs the full boundary rule.
     #[inline]
-    pub(super) fn visit(
-        &self,
-        y: [f64; 3],
-        order: usize,
-        mut visit: impl FnMut(&[[f64; 3]]),
-    ) -> bool {
-        self.visit_ranges(y, order, |from, to, _| visit(&self.nodes[from..to]))
+    pub(super) fn visit(&self, y: [f64; 3], mut visit: impl FnMut(&[[f64; 3]])) -> bool {
+        self.visit_ranges(y, |from, to, _| visit(&self.nodes[from..to]))
     }
 
     /// As [`visit`](Self::visit), the blocks as separate X, Z and weight slices with the number of
@@ -285,10 +268,9 @@ impl Decomposition {
     pub(super) fn visit_columns(
         &self,
         y: [f64; 3],
-        order: usize,
         mut visit: impl FnMut(&[f64], &[f64], &[f64], usize),
     ) -> bool {
-        self.visit_ranges(y, order, |from, to, terms| {
+        self.visit_ranges(y, |from, to, terms| {
             visit(
                 &self.xs[from..to],
                 &self.zs[from..to],
@@ -299,12 +281,7 @@ impl Decomposition {
     }
 
     #[inline]
-    fn visit_ranges(
-        &self,
-        y: [f64; 3],
-        order: usize,
-        mut visit: impl FnMut(usize, usize, usize),
-    ) -> bool {
+    fn visit_ranges(&self, y: [f64; 3], mut visit: impl FnMut(usize, usize, usize)) -> bool {
         const INLINE: usize = 16;
         let mut inline = [(0u32, 0u32, 0u32); INLINE];
         let mut spill = Vec::new();
@@ -316,7 +293,7 @@ impl Decomposition {
         } else {
             &mut inline[..self.arcs.len()]
         };
-        if !self.select(y, order, chosen) {
+        if !self.select(y, chosen) {
             return false;
         }
         for &(from, to, terms) in chosen.iter() {
@@ -326,7 +303,7 @@ impl Decomposition {
     }
 
     /// The cheapest admitted rule of every arc at `y` (module docs), or false.
-    fn select(&self, y: [f64; 3], order: usize, chosen: &mut [(u32, u32, u32)]) -> bool {
+    fn select(&self, y: [f64; 3], chosen: &mut [(u32, u32, u32)]) -> bool {
         let a = [y[1], y[2]];
         let kappa = a[0].hypot(a[1]);
         // Per circle: u, v, and for u < v the offset terms q = u/v, √(1 − q²).
@@ -375,9 +352,6 @@ impl Decomposition {
                 for level in &split.levels {
                     if best.is_some_and(|(cost, _)| level.cost >= cost) {
                         break;
-                    }
-                    if (level.max_order as usize) < order {
-                        continue;
                     }
                     let admitted = u >= level.q_min * v || {
                         // cos of the smallest admitted distance from the singularity (at −a/κ,
@@ -517,7 +491,7 @@ mod tests {
             let y = pose(g.0, l1, fold, dir);
             let dec = &s.decomposition;
             let mut chosen = vec![(0u32, 0u32, 0u32); dec.arcs.len()];
-            if !dec.select(y, 2, &mut chosen) {
+            if !dec.select(y, &mut chosen) {
                 return Ok(());
             }
             let inv = 1.0 / y[0];
@@ -569,9 +543,7 @@ mod tests {
             let mut last = 0.0;
             for k in 0..400 {
                 let fold = 0.5 + 0.45 * k as f64 / 400.0;
-                if s.chord_node_count(pose(0.0141, 1.0, fold, dir), 0)
-                    .is_none()
-                {
+                if s.chord_node_count(pose(0.0141, 1.0, fold, dir)).is_none() {
                     switched = Some((last, fold));
                     break;
                 }
@@ -618,12 +590,12 @@ mod tests {
             (0.0148, 0.0073, triad(0.0131, 0.0035, 0.0), 80),
         ] {
             let s = Section::new(ro, ri, holes, SectionKind::Chord).unwrap();
-            let straight = s.chord_node_count([1.0, 0.0, 0.0], 1).unwrap();
+            let straight = s.chord_node_count([1.0, 0.0, 0.0]).unwrap();
             for d in 0..16 {
                 let dir = d as f64 * PI / 8.0;
                 let k = 0.3 / 0.021;
                 let n = s
-                    .chord_node_count([1.05, k * dir.cos(), k * dir.sin()], 1)
+                    .chord_node_count([1.05, k * dir.cos(), k * dir.sin()])
                     .unwrap();
                 assert!(
                     straight <= n && n <= most,

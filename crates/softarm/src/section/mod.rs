@@ -452,13 +452,12 @@ impl Section {
         self.boundary.len()
     }
 
-    /// Number of nodes the chord section's decomposed rule takes at `y = (λ1, a_X, a_Z)` for
-    /// derivatives up to `order` (0 values, 1 gradients, 2 Hessians), or `None` where it falls
-    /// back to the full boundary rule (diagnostics, benchmarks, tests).
-    pub fn chord_node_count(&self, y: [f64; 3], order: usize) -> Option<usize> {
+    /// Number of nodes the chord section's decomposed rule takes at `y = (λ1, a_X, a_Z)`, or `None`
+    /// where it falls back to the full boundary rule (diagnostics, benchmarks, tests).
+    pub fn chord_node_count(&self, y: [f64; 3]) -> Option<usize> {
         let mut n = 0;
         self.decomposition
-            .visit(y, order, |nodes| n += nodes.len())
+            .visit(y, |nodes| n += nodes.len())
             .then_some(n)
     }
 

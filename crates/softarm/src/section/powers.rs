@@ -326,7 +326,7 @@ impl Section {
             order: order.min(2),
         }; 3];
         let mut add = |nodes: &[[f64; 3]]| psi_sums(nodes, bx, bz, il, order, &mut out);
-        let decomposed = self.decomposition.visit(y, order.min(2), &mut add);
+        let decomposed = self.decomposition.visit(y, &mut add);
         if !decomposed {
             add(&self.fallback);
         }
@@ -350,7 +350,7 @@ impl Section {
                 k[2] += inv1 * inv1 * S::from(0.5 * w);
             }
         };
-        let decomposed = self.decomposition.visit(y, S::NDERIV.min(2), &mut add);
+        let decomposed = self.decomposition.visit(y, &mut add);
         if !decomposed {
             add(&self.fallback);
         }
