@@ -4,22 +4,35 @@
 //! * **Closed** (full-disc subtraction): `∫_Ω = J(0, r_So) − J(0, r_Si) − Σ_j J(x0_j, r_oi)`, valid
 //!   when the holes lie inside the annulus and are disjoint.
 //! * **Chord** (always valid): the integral over the true section (holes clipped to the body, their
-//!   union). The integrand is affine in η = a·P apart from `1/(λ1(λ1 + 2η))`; that term is
-//!   integrated numerically in two independent ways:
-//!   - the **boundary rule**, used by the model: by the divergence theorem with
-//!     `G = P φ(b·P/λ1)/λ1`, `φ(ε) = (ε − ln(1+ε))/ε²`, the area integral becomes a smooth line
-//!     integral over the circular arcs of ∂Ω (Gauss–Legendre per arc). ~4× cheaper than slicing.
-//!   - the **slice rule**, the cross-check: Ω sliced along the fixed X axis; each slice is a union
-//!     of Z-intervals whose integral is exact (`atanh`), and X is integrated by Gauss–Legendre on
-//!     the pieces between breakpoints (circle extents and circle–circle intersections) after
-//!     `X = m − h cos t`, which makes the square-root ends of the chords smooth — MODEL.md's chord
-//!     method, in a fixed direction.
+//!   union). The integrand is affine in η = a·P apart from `1/(λ1(λ1 + 2η))`; that term's integral
+//!   `K = ∫_Ω dA/(λ1 + 2a·P)` is evaluated by
+//!   - the **decomposed rule**, used by the model (`decomposed.rs`): the closed form of full discs
+//!     plus a boundary correction. By the divergence theorem with `G = P φ(b·P/λ1)/λ1`,
+//!     `φ(ε) = (ε − ln(1+ε))/ε²`, `K` is the flux of G through the arcs of ∂Ω; per circle
+//!     (outer, passage, chamber discs) that flux is either taken on its arcs on ∂Ω or as its full
+//!     disc's closed form minus the flux through its arcs *not* on ∂Ω (a hole's arcs outside the
+//!     body or inside another hole, the outer circle's arcs inside a hole), whichever arcs are
+//!     shorter. Gauss–Legendre on those arcs with node counts adapted to the pose (4–64 per piece,
+//!     from the distance of the integrand's complex singularity, tabulated conservatively and
+//!     tested): 70–100 nodes on the paper's modules at moderate bends, against 211–364 for all of
+//!     ∂Ω. φ and its derivatives are summed in `s = ε/(2 + ε)` (no logarithm, no cancellation,
+//!     branch-free four-lane kernels in `boundary.rs`). Near the fold limit, where some arc
+//!     admits no rule, it falls back to the boundary rule over all of ∂Ω with 48 nodes per
+//!     quarter turn (continuous to ~1e-13 at the switch, tested).
+//!   - the **boundary rule** over all of ∂Ω (20 nodes per quarter turn), a cross-check and the
+//!     source of the polynomial moments of the Yeoh powers (`powers.rs`);
+//!   - the **slice rule**, the independent cross-check: Ω sliced along the fixed X axis; each slice
+//!     is a union of Z-intervals whose integral is exact (`atanh`), and X is integrated by
+//!     Gauss–Legendre on the pieces between breakpoints (circle extents and circle–circle
+//!     intersections) after `X = m − h cos t`, which makes the square-root ends of the chords
+//!     smooth — MODEL.md's chord method, in a fixed direction.
 //!
-//!   Both work in fixed section coordinates, not along the Rivlin abscissa, so they do not depend
+//!   All work in fixed section coordinates, not along the Rivlin abscissa, so they do not depend
 //!   on the bending direction φ, which is undefined at the straight pose: values and all
 //!   derivatives stay exact at θ = 0. They agree with each other and with the closed section to
-//!   ~1e-14 (tests), degrading near the fold limit `κ r_So → λ1/2`, where the pole of
-//!   `1/(λ1 + 2η)` approaches the section (1e-9 at 97 % of the limit).
+//!   ~1e-14 (tests: ≤ 1e-12 over random geometries up to 80 % of the fold limit `κ r_So → λ1/2`);
+//!   nearer the limit, where the pole of `1/(λ1 + 2η)` approaches the section, the boundary and
+//!   slice rules degrade first (1e-9 at 97 % of the limit).
 //!
 //! The geometry and the quadrature nodes are f64 constants computed once per module.
 
@@ -53,7 +66,8 @@ pub use slices::CHORD_POINTS_PER_PIECE;
 pub enum SectionKind {
     /// Full-disc subtraction in closed form (holes inside the annulus and disjoint).
     Closed,
-    /// The boundary rule over the true section (holes clipped to the body); always valid.
+    /// The true section (holes clipped to the body) by closed discs plus a boundary correction
+    /// (the decomposed rule); always valid.
     Chord,
 }
 
@@ -68,7 +82,7 @@ pub struct Section {
     passage_radius_m: f64,
     /// Chamber discs (radius `r_oi`, centre `c_j`).
     holes: Vec<Disc>,
-    /// Closed form or boundary rule.
+    /// Closed form or chord rule.
     kind: SectionKind,
     /// Area of Ω \[m²\].
     area_m2: f64,
@@ -302,12 +316,12 @@ impl Section {
         &self.holes
     }
 
-    /// Closed form or boundary rule.
+    /// Closed form or chord rule.
     pub fn kind(&self) -> SectionKind {
         self.kind
     }
 
-    /// Area of Ω \[m²\]: the exact one of the discs for the closed kind, the boundary rule's for
+    /// Area of Ω \[m²\]: the exact one of the discs for the closed kind, the chord rule's for
     /// the chord kind (so that the straight pose cancels to rounding).
     pub fn area_m2(&self) -> f64 {
         self.area_m2
@@ -319,7 +333,7 @@ impl Section {
     }
 
     /// `∫_Ω dA / (λ1 + 2 a·P)` \[m²\] by the section's kind: the closed form of the discs
-    /// ([`closed_inverse_integral`](Self::closed_inverse_integral)) or the boundary rule
+    /// ([`closed_inverse_integral`](Self::closed_inverse_integral)) or the chord rule
     /// ([`chord_inverse_integral`](Self::chord_inverse_integral)).
     pub fn inverse_integral<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
         match self.kind {
@@ -646,58 +660,82 @@ mod tests {
         }
     }
 
-    /// The boundary rule's closed-form derivatives (first- and second-order duals, lifted) against
+    /// The chord rule's closed-form derivatives (first- and second-order duals, lifted) against
     /// AD of its definition (third-order duals carry the scalar through every node), along
     /// fixed directions; f64 values against the same definition.
     #[test]
     fn boundary_rule_derivatives_equal_ad_of_the_definition() {
         use nalgebra::SVector;
         use num_dual::{gradient, hessian, Dual2SVec64, Dual3_64, DualSVec64};
-        let s = Section::new(0.0141, 0.0025, triad(0.0122, 0.0092), SectionKind::Chord).unwrap();
-        for y in [
-            [1.0, 0.0, 0.0],
-            [1.1, 5.0, -3.0],
-            [0.95, -20.0, 12.0],
-            [1.2, 0.0, 30.0],
+        let mut overlapping = triad(0.0085, 0.003);
+        overlapping.push(Disc {
+            centre_m: [0.0085 * 0.3f64.cos(), -0.0085 * 0.3f64.sin()],
+            radius_m: 0.003,
+        });
+        // The paper's two modules and overlapping chambers; poses from straight to one past the
+        // decomposed rule's reach (the fallback rule: 0.97 of the fold limit on module 1).
+        for (s, far) in [
+            (
+                Section::new(0.0141, 0.0025, triad(0.0122, 0.0092), SectionKind::Chord),
+                0.97,
+            ),
+            (
+                Section::new(0.0148, 0.0073, triad(0.0131, 0.0035), SectionKind::Chord),
+                0.9,
+            ),
+            (
+                Section::new(0.0125, 0.0045, overlapping, SectionKind::Chord),
+                0.9,
+            ),
         ] {
-            let (v2, g2, h2) = hessian(
-                |v: SVector<Dual2SVec64<3>, 3>| s.chord_inverse_integral(v[0], [v[1], v[2]]),
-                &SVector::from(y),
-            );
-            let (v1, g1) = gradient(
-                |v: SVector<DualSVec64<3>, 3>| s.chord_inverse_integral(v[0], [v[1], v[2]]),
-                &SVector::from(y),
-            );
-            for dir in [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.2, -3.0, 5.0]] {
-                let (f, d1, d2, _) = num_dual::third_derivative(
-                    |x: Dual3_64| {
-                        let at = |i: usize| Dual3_64::from(y[i]) + x * dir[i];
-                        s.chord_inverse_integral(at(0), [at(1), at(2)])
-                    },
-                    0.0,
+            let s = s.unwrap();
+            let k_far = far * 0.5 * 1.05 / s.outer_radius_m();
+            for y in [
+                [1.0, 0.0, 0.0],
+                [1.1, 5.0, -3.0],
+                [0.95, -20.0, 12.0],
+                [1.2, 0.0, 30.0],
+                [1.05, k_far * 2.5f64.cos(), k_far * 2.5f64.sin()],
+            ] {
+                let (v2, g2, h2) = hessian(
+                    |v: SVector<Dual2SVec64<3>, 3>| s.chord_inverse_integral(v[0], [v[1], v[2]]),
+                    &SVector::from(y),
                 );
-                let d = SVector::from(dir);
-                assert!((v2 - f).abs() <= 1e-14 * f.abs(), "{v2} vs {f}");
-                assert!((v1 - f).abs() <= 1e-14 * f.abs(), "{v1} vs {f}");
-                let scale = g2.norm().max(f);
-                assert!(
-                    (g2.dot(&d) - d1).abs() <= 1e-13 * scale,
-                    "{} vs {d1}",
-                    g2.dot(&d)
+                let (v1, g1) = gradient(
+                    |v: SVector<DualSVec64<3>, 3>| s.chord_inverse_integral(v[0], [v[1], v[2]]),
+                    &SVector::from(y),
                 );
-                assert!(
-                    (g1.dot(&d) - d1).abs() <= 1e-13 * scale,
-                    "{} vs {d1}",
-                    g1.dot(&d)
-                );
-                let dhd = (d.transpose() * h2 * d)[0];
-                assert!(
-                    (dhd - d2).abs() <= 1e-12 * h2.norm().max(f),
-                    "{dhd} vs {d2}"
-                );
+                for dir in [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.2, -3.0, 5.0]] {
+                    let (f, d1, d2, _) = num_dual::third_derivative(
+                        |x: Dual3_64| {
+                            let at = |i: usize| Dual3_64::from(y[i]) + x * dir[i];
+                            s.chord_inverse_integral(at(0), [at(1), at(2)])
+                        },
+                        0.0,
+                    );
+                    let d = SVector::from(dir);
+                    assert!((v2 - f).abs() <= 1e-14 * f.abs(), "{v2} vs {f}");
+                    assert!((v1 - f).abs() <= 1e-14 * f.abs(), "{v1} vs {f}");
+                    let scale = g2.norm().max(f);
+                    assert!(
+                        (g2.dot(&d) - d1).abs() <= 1e-13 * scale,
+                        "{} vs {d1}",
+                        g2.dot(&d)
+                    );
+                    assert!(
+                        (g1.dot(&d) - d1).abs() <= 1e-13 * scale,
+                        "{} vs {d1}",
+                        g1.dot(&d)
+                    );
+                    let dhd = (d.transpose() * h2 * d)[0];
+                    assert!(
+                        (dhd - d2).abs() <= 1e-12 * h2.norm().max(f),
+                        "{dhd} vs {d2}"
+                    );
+                }
+                let v0: f64 = s.chord_inverse_integral(y[0], [y[1], y[2]]);
+                assert!((v0 - v2).abs() <= 1e-14 * v2.abs());
             }
-            let v0: f64 = s.chord_inverse_integral(y[0], [y[1], y[2]]);
-            assert!((v0 - v2).abs() <= 1e-14 * v2.abs());
         }
     }
 
