@@ -734,6 +734,29 @@ pub(super) fn boundary_nodes(
     (nodes, area, m1)
 }
 
+/// Intersection points of two circles (none, one or two).
+fn intersection_points(a: &Disc, b: &Disc) -> Vec<[f64; 2]> {
+    let dx = b.centre_m[0] - a.centre_m[0];
+    let dz = b.centre_m[1] - a.centre_m[1];
+    let d2 = dx * dx + dz * dz;
+    let (ra, rb) = (a.radius_m, b.radius_m);
+    if d2 == 0.0 {
+        return vec![];
+    }
+    let d = d2.sqrt();
+    if d > ra + rb || d < (ra - rb).abs() {
+        return vec![];
+    }
+    let along = (d2 + ra * ra - rb * rb) / (2.0 * d);
+    let across = (ra * ra - along * along).max(0.0).sqrt();
+    let (ux, uz) = (dx / d, dz / d);
+    let (px, pz) = (a.centre_m[0] + along * ux, a.centre_m[1] + along * uz);
+    vec![
+        [px - across * uz, pz + across * ux],
+        [px + across * uz, pz - across * ux],
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -825,27 +848,4 @@ mod tests {
             e += 0.0173;
         }
     }
-}
-
-/// Intersection points of two circles (none, one or two).
-fn intersection_points(a: &Disc, b: &Disc) -> Vec<[f64; 2]> {
-    let dx = b.centre_m[0] - a.centre_m[0];
-    let dz = b.centre_m[1] - a.centre_m[1];
-    let d2 = dx * dx + dz * dz;
-    let (ra, rb) = (a.radius_m, b.radius_m);
-    if d2 == 0.0 {
-        return vec![];
-    }
-    let d = d2.sqrt();
-    if d > ra + rb || d < (ra - rb).abs() {
-        return vec![];
-    }
-    let along = (d2 + ra * ra - rb * rb) / (2.0 * d);
-    let across = (ra * ra - along * along).max(0.0).sqrt();
-    let (ux, uz) = (dx / d, dz / d);
-    let (px, pz) = (a.centre_m[0] + along * ux, a.centre_m[1] + along * uz);
-    vec![
-        [px - across * uz, pz + across * ux],
-        [px + across * uz, pz - across * ux],
-    ]
 }
