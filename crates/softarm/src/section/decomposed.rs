@@ -58,18 +58,32 @@ const COMPLEMENT_MARGIN: f64 = 1.05;
 /// shorter than this share of its inside arcs.
 const PROTRUDING_COMPLEMENT_SHARE: f64 = 0.75;
 
-/// The rule: per circle with arcs, per arc its candidate Gauss rules, and the nodes of all of them.
+/// The rule: per circle with arcs, per arc its candidate Gauss rules (their nodes formed on
+/// first use: a pose takes one level per arc, and most levels are never needed).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub(super) struct Decomposition {
     circles: Vec<RuleCircle>,
     arcs: Vec<RuleArc>,
-    /// `(X, Z, ±w (P·n) ds)` of every candidate rule, the boundary rule's node form (negative
-    /// weights on the complement arcs).
-    nodes: Vec<[f64; 3]>,
-    /// The same as columns, for the f64 kernels.
-    xs: Vec<f64>,
-    zs: Vec<f64>,
-    ws: Vec<f64>,
+}
+
+/// The nodes of one candidate rule: `(X, Z, ±w (P·n) ds)`, the boundary rule's node form
+/// (negative weights on the complement arcs), and the same as columns for the f64 kernels.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub(super) struct LevelNodes {
+    pub(super) nodes: Vec<[f64; 3]>,
+    pub(super) xs: Vec<f64>,
+    pub(super) zs: Vec<f64>,
+    pub(super) ws: Vec<f64>,
+}
+
+/// A level's nodes, formed on first use; equal whenever the levels are (derived from them).
+#[derive(Debug, Clone, Default)]
+struct NodeCache(std::sync::OnceLock<LevelNodes>);
+
+impl PartialEq for NodeCache {
+    fn eq(&self, _: &NodeCache) -> bool {
+        true
+    }
 }
 
 /// A circle whose arcs enter the rule: centre, `2R`, and whether its closed disc does too.
@@ -89,16 +103,25 @@ struct RuleArc {
     splits: Vec<Split>,
 }
 
-/// An arc cut into equal pieces: the unit vectors to the pieces' centres and the levels (n ascending).
+/// An arc cut into equal pieces: the unit vectors to the pieces' centres and the levels (n
+/// ascending), with what forming their nodes needs.
 #[derive(Debug, Clone, PartialEq)]
 struct Split {
     centres: Vec<[f64; 2]>,
     levels: Vec<Level>,
+    /// The circle (its normal's sign) and the sign of the weights (−1 on complement arcs).
+    circle: CircleArcs,
+    weight_sign: f64,
+    /// The pieces' centre angles and half-width \[rad\].
+    centre_angles: Vec<f64>,
+    half_width: f64,
 }
 
 /// n Gauss nodes per piece and the admission thresholds (module docs).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 struct Level {
+    /// Gauss points per piece.
+    n: usize,
     /// Node count of the rule (pieces × n).
     cost: usize,
     /// `cosh(h sinh(L/n)/SAFETY)`: admitted when `u ≥ q_min v`.
@@ -107,9 +130,30 @@ struct Level {
     /// centre is at least H (plus the real singularities' offset) from the singularity.
     cos_h: f64,
     sin_h: f64,
-    /// Range in `nodes`.
-    from: u32,
-    to: u32,
+    nodes: NodeCache,
+}
+
+impl Split {
+    /// The nodes of `level` (formed on first use).
+    fn nodes<'a>(&self, level: &'a Level) -> &'a LevelNodes {
+        level.nodes.0.get_or_init(|| {
+            let (h, n) = (self.half_width, level.n);
+            let mut nodes = Vec::with_capacity(self.centre_angles.len() * n);
+            for &tm in &self.centre_angles {
+                for &(u, w) in &gauss_rules()[n] {
+                    let mut node = arc_node(&self.circle, tm + h * u, w * h);
+                    node[2] *= self.weight_sign;
+                    nodes.push(node);
+                }
+            }
+            LevelNodes {
+                xs: nodes.iter().map(|n| n[0]).collect(),
+                zs: nodes.iter().map(|n| n[1]).collect(),
+                ws: nodes.iter().map(|n| n[2]).collect(),
+                nodes,
+            }
+        })
+    }
 }
 
 /// The Gauss–Legendre rules of [`LEVELS`], indexed by n, computed once.
@@ -131,8 +175,19 @@ fn gauss_rules() -> &'static [Vec<(f64, f64)>] {
 /// `ln((n!)⁴/((2n+1)((2n)!)³))`: Gauss's remainder constant for the 2n-th derivative on [−1, 1]
 /// scaled to an interval of length 1.
 fn ln_gauss_remainder(n: usize) -> f64 {
-    let ln_fact = |m: usize| (2..=m).map(|k| (k as f64).ln()).sum::<f64>();
-    4.0 * ln_fact(n) - ((2 * n + 1) as f64).ln() - 3.0 * ln_fact(2 * n)
+    static TABLE: std::sync::OnceLock<Vec<f64>> = std::sync::OnceLock::new();
+    let table = TABLE.get_or_init(|| {
+        let top = 2 * LEVELS[LEVELS.len() - 1];
+        // ln m! for m = 0..=top.
+        let mut ln_fact = vec![0.0; top + 1];
+        for m in 2..=top {
+            ln_fact[m] = ln_fact[m - 1] + (m as f64).ln();
+        }
+        (0..=LEVELS[LEVELS.len() - 1])
+            .map(|n| 4.0 * ln_fact[n] - ((2 * n + 1) as f64).ln() - 3.0 * ln_fact[2 * n])
+            .collect()
+    });
+    table[n]
 }
 
 impl Decomposition {
@@ -187,7 +242,7 @@ impl Decomposition {
                 let splits = if b - a <= PI { [1, 2] } else { [2, 4] };
                 let splits = splits
                     .iter()
-                    .map(|&pieces| dec.split(circle, weight_sign, a, b, pieces))
+                    .map(|&pieces| Decomposition::split(circle, weight_sign, a, b, pieces))
                     .collect();
                 // |P|² = |c|² + R² + 2R c·n(t): largest at the angle of c if the arc holds it.
                 let at = |t: f64| (cx + r * t.cos()).hypot(cz + r * t.sin());
@@ -203,18 +258,14 @@ impl Decomposition {
                 });
             }
         }
-        dec.xs = dec.nodes.iter().map(|n| n[0]).collect();
-        dec.zs = dec.nodes.iter().map(|n| n[1]).collect();
-        dec.ws = dec.nodes.iter().map(|n| n[2]).collect();
         (dec, discs)
     }
 
     /// The levels of one split of the arc `(a, b)` of `circle` into `pieces` equal pieces.
-    fn split(&mut self, circle: &CircleArcs, sign: f64, a: f64, b: f64, pieces: usize) -> Split {
+    fn split(circle: &CircleArcs, sign: f64, a: f64, b: f64, pieces: usize) -> Split {
         let h = 0.5 * (b - a) / pieces as f64;
         let centres: Vec<f64> = (0..pieces).map(|k| a + (2 * k + 1) as f64 * h).collect();
         let mut levels = Vec::new();
-        let rules = gauss_rules();
         for &n in &LEVELS {
             // The value's trigonometric factor P·n has degree 1, the gradient's (P·n) X degree 2,
             // the Hessian's (P·n) X² degree 3: a d-th harmonic scales the remainder by d^(2n).
@@ -231,26 +282,27 @@ impl Decomposition {
             } else {
                 (f64::NEG_INFINITY, 0.0)
             };
-            let from = self.nodes.len() as u32;
-            for &tm in &centres {
-                for &(u, w) in &rules[n] {
-                    let mut node = arc_node(circle, tm + h * u, w * h);
-                    node[2] *= sign;
-                    self.nodes.push(node);
-                }
-            }
             levels.push(Level {
+                n,
                 cost: pieces * n,
                 q_min,
                 cos_h,
                 sin_h,
-                from,
-                to: self.nodes.len() as u32,
+                nodes: NodeCache::default(),
             });
         }
         Split {
             centres: centres.iter().map(|t| [t.cos(), t.sin()]).collect(),
             levels,
+            circle: CircleArcs {
+                disc: circle.disc,
+                sign: circle.sign,
+                whole: circle.whole,
+                arcs: Vec::new(),
+            },
+            weight_sign: sign,
+            centre_angles: centres,
+            half_width: h,
         }
     }
 
@@ -258,7 +310,7 @@ impl Decomposition {
     /// returns false without calling it when the pose needs the full boundary rule.
     #[inline]
     pub(super) fn visit(&self, y: [f64; 3], mut visit: impl FnMut(&[[f64; 3]])) -> bool {
-        self.visit_ranges(y, |from, to, _| visit(&self.nodes[from..to]))
+        self.visit_levels(y, |nodes, _| visit(&nodes.nodes))
     }
 
     /// As [`visit`](Self::visit), the blocks as separate X, Z and weight slices with the number of
@@ -270,18 +322,13 @@ impl Decomposition {
         y: [f64; 3],
         mut visit: impl FnMut(&[f64], &[f64], &[f64], usize),
     ) -> bool {
-        self.visit_ranges(y, |from, to, terms| {
-            visit(
-                &self.xs[from..to],
-                &self.zs[from..to],
-                &self.ws[from..to],
-                terms,
-            )
+        self.visit_levels(y, |nodes, terms| {
+            visit(&nodes.xs, &nodes.zs, &nodes.ws, terms)
         })
     }
 
     #[inline]
-    fn visit_ranges(&self, y: [f64; 3], mut visit: impl FnMut(usize, usize, usize)) -> bool {
+    fn visit_levels(&self, y: [f64; 3], mut visit: impl FnMut(&LevelNodes, usize)) -> bool {
         const INLINE: usize = 16;
         let mut inline = [(0u32, 0u32, 0u32); INLINE];
         let mut spill = Vec::new();
@@ -296,8 +343,9 @@ impl Decomposition {
         if !self.select(y, chosen) {
             return false;
         }
-        for &(from, to, terms) in chosen.iter() {
-            visit(from as usize, to as usize, terms as usize);
+        for (arc, &(split, level, terms)) in self.arcs.iter().zip(chosen.iter()) {
+            let split = &arc.splits[split as usize];
+            visit(split.nodes(&split.levels[level as usize]), terms as usize);
         }
         true
     }
@@ -348,8 +396,8 @@ impl Decomposition {
                 (t, ta) => t.min(ta),
             };
             let mut best: Option<(usize, (u32, u32))> = None;
-            for split in &arc.splits {
-                for level in &split.levels {
+            for (si, split) in arc.splits.iter().enumerate() {
+                for (li, level) in split.levels.iter().enumerate() {
                     if best.is_some_and(|(cost, _)| level.cost >= cost) {
                         break;
                     }
@@ -365,7 +413,7 @@ impl Decomposition {
                                 .all(|n0| -(a[0] * n0[0] + a[1] * n0[1]) <= bound)
                     };
                     if admitted {
-                        best = Some((level.cost, (level.from, level.to)));
+                        best = Some((level.cost, (si as u32, li as u32)));
                         break;
                     }
                 }
@@ -496,21 +544,19 @@ mod tests {
             }
             let inv = 1.0 / y[0];
             let (bx, bz) = (2.0 * y[1] * inv, 2.0 * y[2] * inv);
-            let sums = |r: (u32, u32)| {
+            let sums = |nodes: &[[f64; 3]]| {
                 let mut acc = [0.0; 10];
-                super::super::boundary::phi_sums_second_for_tests(
-                    &dec.nodes[r.0 as usize..r.1 as usize], bx, bz, &mut acc);
+                super::super::boundary::phi_sums_second_for_tests(nodes, bx, bz, &mut acc);
                 acc
             };
             let scale = s.area_m2();
             for (arc, &pick) in dec.arcs.iter().zip(&chosen) {
-                let finest = arc.splits.last().unwrap().levels.last().unwrap();
-                let reference = sums((finest.from, finest.to));
-                let got = sums((pick.0, pick.1));
-                let magnitude: f64 = dec.nodes[finest.from as usize..finest.to as usize]
-                    .iter()
-                    .map(|n| n[2].abs())
-                    .sum();
+                let last = arc.splits.last().unwrap();
+                let finest = &last.nodes(last.levels.last().unwrap()).nodes;
+                let reference = sums(finest);
+                let split = &arc.splits[pick.0 as usize];
+                let got = sums(&split.nodes(&split.levels[pick.1 as usize]).nodes);
+                let magnitude: f64 = finest.iter().map(|n| n[2].abs()).sum();
                 let scale = scale.max(magnitude);
                 for (i, (a, b)) in got.iter().zip(&reference).enumerate() {
                     // Derivative sums carry powers of |P| ≤ 2 r_So; scale them alike.
