@@ -1,104 +1,200 @@
 //! The boundary rule of the chord section: the divergence theorem turns `∫_Ω dA/(λ1 + 2a·P)`
-//! into a smooth integral over the circular arcs of ∂Ω (see the parent module).
+//! into a smooth integral over the circular arcs of ∂Ω (see the parent module). The integral the
+//! model evaluates takes the same integrand on the arcs of the decomposed rule
+//! (`decomposed.rs`); the full rule over ∂Ω is its fallback near the fold limit and a cross-check.
 
 use super::{Disc, Section, Taylor3};
 use crate::math::{gauss_legendre, Scalar};
 use std::f64::consts::PI;
 
 impl Section {
-    /// `∫_Ω dA / (λ1 + 2 a·P)` by the boundary rule (the evaluation used by the model) — the
-    /// definition of the chord section's integral.
+    /// `∫_Ω dA / (λ1 + 2 a·P)` of the chord section — the definition of the integral the model
+    /// evaluates: the closed discs plus the boundary correction on the arcs of the decomposed rule
+    /// (`decomposed.rs`), or the full boundary rule
+    /// ([`chord_inverse_integral_boundary`](Self::chord_inverse_integral_boundary)) where the pose
+    /// needs it. Each arc node contributes `w φ(ε)/λ1`, `ε = 2a·P/λ1` (the boundary rule's
+    /// integrand, module docs); the discs their closed form
+    /// ([`closed_inverse_powers`](Self::closed_inverse_powers)).
     ///
-    /// With `G = P φ(b·P/λ1)/λ1`, `b = 2a`, `φ(ε) = (ε − ln(1 + ε))/ε²` (analytic at 0), `div G =
-    /// 1/(λ1 + b·P)`, so by the divergence theorem the area integral is `∮_∂Ω (P·n) φ(ε)/λ1 ds`: a
-    /// smooth integrand on the circular arcs of ∂Ω, integrated by Gauss–Legendre per arc,
-    /// `K = Σ w φ(ε)/λ1`. For first- and second-order scalars the value, gradient and Hessian in
-    /// `y = (λ1, a_X, a_Z)` are accumulated in f64 by the closed-form derivatives of φ
+    /// For first- and second-order scalars the value, gradient and Hessian in `y = (λ1, a_X, a_Z)`
+    /// are accumulated in f64 by the closed-form derivatives of φ and of the discs
     /// ([`chord_inverse_taylor`](Self::chord_inverse_taylor)) and lifted once; other scalars are
-    /// carried through every node. The slice rule
-    /// [`chord_inverse_integral_slices`](Self::chord_inverse_integral_slices) is the independent
-    /// cross-check (tests compare the two and the closed section).
+    /// carried through every node. The rule's choice depends on `y` only through f64 comparisons,
+    /// so every scalar sees the same nodes. The full boundary rule and the slice rule
+    /// [`chord_inverse_integral_slices`](Self::chord_inverse_integral_slices) are the independent
+    /// cross-checks (tests compare the three and the closed section).
     pub fn chord_inverse_integral<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
+        let y = [lambda1.re(), a[0].re(), a[1].re()];
         if S::NDERIV == 1 || S::NDERIV == 2 {
-            let y = [lambda1.re(), a[0].re(), a[1].re()];
             return self.chord_inverse_taylor(y, S::NDERIV).lift(lambda1, a, y);
         }
         let il = lambda1.recip();
         let (bx, bz) = (a[0] * il * S::from(2.0), a[1] * il * S::from(2.0));
         let mut sum = S::zero();
-        for &[x, z, w] in &self.boundary {
-            sum += phi_scalar(bx * S::from(x) + bz * S::from(z)) * S::from(w);
+        let decomposed = self
+            .decomposition
+            .visit(y, |nodes| phi_node_sum(nodes, bx, bz, &mut sum));
+        if !decomposed {
+            return self.chord_inverse_integral_fallback(lambda1, a);
         }
+        sum * il + self.closed_inverse_powers(lambda1, a)[0]
+    }
+
+    /// The chord section's integral near the fold limit, where the decomposed rule admits no
+    /// rule on some arc: the boundary rule over all of ∂Ω with [`FALLBACK_POINTS_PER_ARC`] nodes
+    /// per quarter turn (accurate to ~1e-15 up to ~95 % of the limit, so that the switch is
+    /// continuous to that level), the scalar carried through every node.
+    pub fn chord_inverse_integral_fallback<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
+        let il = lambda1.recip();
+        let (bx, bz) = (a[0] * il * S::from(2.0), a[1] * il * S::from(2.0));
+        let mut sum = S::zero();
+        phi_node_sum(&self.fallback, bx, bz, &mut sum);
         sum * il
     }
 
-    /// Value, gradient and (for `order` 2) Hessian in `y = (λ1, a_X, a_Z)` of the boundary rule
-    /// of [`chord_inverse_integral`](Self::chord_inverse_integral), in f64: its closed-form
-    /// derivatives (tests compare them with AD of the definition). `order` is 1 or 2.
+    /// `∫_Ω dA / (λ1 + 2 a·P)` by the full boundary rule over ∂Ω, the scalar carried through every
+    /// node, [`BOUNDARY_POINTS_PER_ARC`] nodes per quarter turn: a cross-check in tests (the
+    /// fallback near the fold limit is the same rule with more nodes,
+    /// [`chord_inverse_integral_fallback`](Self::chord_inverse_integral_fallback)).
+    ///
+    /// With `G = P φ(b·P/λ1)/λ1`, `b = 2a`, `φ(ε) = (ε − ln(1 + ε))/ε²` (analytic at 0), `div G =
+    /// 1/(λ1 + b·P)`, so by the divergence theorem the area integral is `∮_∂Ω (P·n) φ(ε)/λ1 ds`: a
+    /// smooth integrand on the circular arcs of ∂Ω, integrated by Gauss–Legendre per arc
+    /// ([`BOUNDARY_POINTS_PER_ARC`] per quarter turn), `K = Σ w φ(ε)/λ1`.
+    pub fn chord_inverse_integral_boundary<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
+        let il = lambda1.recip();
+        let (bx, bz) = (a[0] * il * S::from(2.0), a[1] * il * S::from(2.0));
+        let mut sum = S::zero();
+        phi_node_sum(&self.boundary, bx, bz, &mut sum);
+        sum * il
+    }
+
+    /// Value, gradient and (for `order` 2) Hessian in `y = (λ1, a_X, a_Z)` of
+    /// [`chord_inverse_integral`](Self::chord_inverse_integral), in f64: its closed-form
+    /// derivatives (tests compare them with AD of the definition), the same nodes and discs.
+    /// `order` is 1 or 2.
     pub fn chord_inverse_taylor(&self, y: [f64; 3], order: usize) -> Taylor3 {
         let inv = 1.0 / y[0];
         let (bx, bz) = (2.0 * y[1] * inv, 2.0 * y[2] * inv); // b/λ1
-        let (k0, g, h);
-        match order {
-            1 => {
-                // F = φ/α; F_α = −(φ + εφ′)/α²; F_b = φ′ P/α² (∂/∂a = 2 ∂/∂b).
-                let (mut s0, mut sa, mut sx, mut sz) = (0.0, 0.0, 0.0, 0.0);
-                for &[x, z, w] in &self.boundary {
-                    let e = bx * x + bz * z;
-                    let (f0, f1, _) = phi_log1(e);
-                    s0 += w * f0;
-                    sa += w * (f0 + e * f1);
-                    sx += w * f1 * x;
-                    sz += w * f1 * z;
-                }
-                k0 = s0 * inv;
-                g = [-sa * inv * inv, 2.0 * sx * inv * inv, 2.0 * sz * inv * inv];
-                h = [0.0; 6];
+        let (i2, i3) = (inv * inv, inv * inv * inv);
+        let mut t = if order == 1 {
+            // F = φ/α; F_α = −(φ + εφ′)/α²; F_b = φ′ P/α² (∂/∂a = 2 ∂/∂b).
+            let mut acc = [0.0f64; 4];
+            if !self.decomposition.visit_columns(y, |xs, zs, ws, terms| {
+                phi_sums_first_block(xs, zs, ws, terms, bx, bz, &mut acc)
+            }) {
+                phi_sums_first(&self.fallback, bx, bz, &mut acc);
+                return Taylor3::first_order(
+                    acc[0] * inv,
+                    [-acc[1] * i2, 2.0 * acc[2] * i2, 2.0 * acc[3] * i2],
+                );
             }
-            _ => {
-                let mut acc = [0.0f64; 10];
-                for &[x, z, w] in &self.boundary {
-                    let e = bx * x + bz * z;
-                    let (f0, f1, f2) = phi_log(e);
-                    acc[0] += w * f0;
-                    acc[1] += w * (f0 + e * f1);
-                    acc[2] += w * f1 * x;
-                    acc[3] += w * f1 * z;
-                    acc[4] += w * (2.0 * f0 + e * (4.0 * f1 + e * f2));
-                    let t = w * (e * f2 + 2.0 * f1);
-                    acc[5] += t * x;
-                    acc[6] += t * z;
-                    let w2 = w * f2;
-                    acc[7] += w2 * x * x;
-                    acc[8] += w2 * x * z;
-                    acc[9] += w2 * z * z;
+            let (k0, g) = self.closed_inverse_gradient(y);
+            Taylor3::first_order(
+                k0 + acc[0] * inv,
+                [
+                    g[0] - acc[1] * i2,
+                    g[1] + 2.0 * acc[2] * i2,
+                    g[2] + 2.0 * acc[3] * i2,
+                ],
+            )
+        } else {
+            let mut acc = [0.0f64; 10];
+            let closed = if self.decomposition.visit_columns(y, |xs, zs, ws, terms| {
+                phi_sums_second_block(xs, zs, ws, terms, bx, bz, &mut acc)
+            }) {
+                self.closed_inverse_hessian(y)
+            } else {
+                phi_sums_second(&self.fallback, bx, bz, &mut acc);
+                Taylor3 {
+                    value: 0.0,
+                    grad: [0.0; 3],
+                    hess: [0.0; 6],
+                    order: 2,
                 }
-                let (i2, i3) = (inv * inv, inv * inv * inv);
-                k0 = acc[0] * inv;
-                g = [-acc[1] * i2, 2.0 * acc[2] * i2, 2.0 * acc[3] * i2];
-                // F_αα, 2F_αb, 4F_bb with F_αα = (2φ + 4εφ′ + ε²φ″)/α³, F_αb = −P(εφ″ + 2φ′)/α³,
-                // F_bb = φ″ P Pᵀ/α³.
-                h = [
-                    acc[4] * i3,
-                    -2.0 * acc[5] * i3,
-                    -2.0 * acc[6] * i3,
-                    4.0 * acc[7] * i3,
-                    4.0 * acc[8] * i3,
-                    4.0 * acc[9] * i3,
-                ];
+            };
+            // F_αα, 2F_αb, 4F_bb with F_αα = (2φ + 4εφ′ + ε²φ″)/α³, F_αb = −P(εφ″ + 2φ′)/α³,
+            // F_bb = φ″ P Pᵀ/α³.
+            let arcs = [
+                acc[4] * i3,
+                -2.0 * acc[5] * i3,
+                -2.0 * acc[6] * i3,
+                4.0 * acc[7] * i3,
+                4.0 * acc[8] * i3,
+                4.0 * acc[9] * i3,
+            ];
+            let mut t = closed;
+            t.value += acc[0] * inv;
+            t.grad[0] -= acc[1] * i2;
+            t.grad[1] += 2.0 * acc[2] * i2;
+            t.grad[2] += 2.0 * acc[3] * i2;
+            for (h, d) in t.hess.iter_mut().zip(arcs) {
+                *h += d;
             }
-        }
-        Taylor3 {
-            value: k0,
-            grad: g,
-            hess: h,
-            order: order.min(2),
-        }
+            t
+        };
+        t.order = order.min(2);
+        t
     }
 }
 
-/// Gauss points per boundary arc (arcs are split to at most a quarter turn).
+/// Adds `Σ w φ(ε)`, `ε = bx X + bz Z`, over boundary-rule nodes to `sum`, any scalar.
+#[inline]
+fn phi_node_sum<S: Scalar>(nodes: &[[f64; 3]], bx: S, bz: S, sum: &mut S) {
+    for &[x, z, w] in nodes {
+        *sum += phi_scalar(bx * S::from(x) + bz * S::from(z)) * S::from(w);
+    }
+}
+
+/// The first-order sums `Σ w (φ, φ + εφ′, φ′X, φ′Z)` over boundary-rule nodes.
+#[inline]
+fn phi_sums_first(nodes: &[[f64; 3]], bx: f64, bz: f64, acc: &mut [f64; 4]) {
+    let [mut s0, mut sa, mut sx, mut sz] = *acc;
+    for &[x, z, w] in nodes {
+        let e = bx * x + bz * z;
+        let (f0, f1, _) = phi_log1(e);
+        s0 += w * f0;
+        sa += w * (f0 + e * f1);
+        let wf1 = w * f1;
+        sx += wf1 * x;
+        sz += wf1 * z;
+    }
+    *acc = [s0, sa, sx, sz];
+}
+
+/// [`phi_sums_second`] for the tests of the arc rules.
+#[cfg(test)]
+pub(super) fn phi_sums_second_for_tests(nodes: &[[f64; 3]], bx: f64, bz: f64, acc: &mut [f64; 10]) {
+    phi_sums_second(nodes, bx, bz, acc)
+}
+
+/// The second-order sums of [`Section::chord_inverse_taylor`] over boundary-rule nodes.
+#[inline]
+fn phi_sums_second(nodes: &[[f64; 3]], bx: f64, bz: f64, acc: &mut [f64; 10]) {
+    for &[x, z, w] in nodes {
+        let e = bx * x + bz * z;
+        let (f0, f1, f2) = phi_log(e);
+        acc[0] += w * f0;
+        acc[1] += w * (f0 + e * f1);
+        acc[2] += w * f1 * x;
+        acc[3] += w * f1 * z;
+        acc[4] += w * (2.0 * f0 + e * (4.0 * f1 + e * f2));
+        let t = w * (e * f2 + 2.0 * f1);
+        acc[5] += t * x;
+        acc[6] += t * z;
+        let w2 = w * f2;
+        acc[7] += w2 * x * x;
+        acc[8] += w2 * x * z;
+        acc[9] += w2 * z * z;
+    }
+}
+
+/// Gauss points per boundary arc (arcs are split to at most a quarter turn) of the boundary
+/// rule of the cross-checks and of the polynomial moments.
 pub const BOUNDARY_POINTS_PER_ARC: usize = 20;
+
+/// Gauss points per quarter-turn arc of the fallback rule near the fold limit.
+pub const FALLBACK_POINTS_PER_ARC: usize = 48;
 
 /// Coefficients of `φ(ε) = Σ c_k ε^k`, `c_k = (−1)^k/(k + 2)`, and of φ′ and φ″.
 pub(super) const PHI: [f64; 20] = {
@@ -129,14 +225,34 @@ const PHI_D2: [f64; 18] = {
     a
 };
 
-/// Horner on the first `n` coefficients.
+/// Horner on the first `n` coefficients; the lengths the tiers use are unrolled (the same
+/// operations in the same order as the loop).
 #[inline(always)]
 fn horner_n(x: f64, coef: &[f64], n: usize) -> f64 {
-    let mut acc = 0.0;
-    for &c in coef[..n].iter().rev() {
-        acc = acc * x + c;
+    #[inline(always)]
+    fn fixed<const N: usize>(x: f64, coef: &[f64]) -> f64 {
+        let c: &[f64; N] = coef[..N].try_into().expect("enough coefficients");
+        let mut acc = 0.0;
+        for k in (0..N).rev() {
+            acc = acc * x + c[k];
+        }
+        acc
     }
-    acc
+    match n {
+        7 => fixed::<7>(x, coef),
+        8 => fixed::<8>(x, coef),
+        10 => fixed::<10>(x, coef),
+        13 => fixed::<13>(x, coef),
+        17 => fixed::<17>(x, coef),
+        18 => fixed::<18>(x, coef),
+        _ => {
+            let mut acc = 0.0;
+            for &c in coef[..n].iter().rev() {
+                acc = acc * x + c;
+            }
+            acc
+        }
+    }
 }
 
 /// Series length for |ε|: the omitted terms stay below ~1e-18 (k² times that for φ″).
@@ -164,7 +280,7 @@ pub(super) fn phi_log(e: f64) -> (f64, f64, f64) {
         )
     } else {
         let w = 1.0 / (1.0 + e);
-        let f0 = (e - e.ln_1p()) / (e * e);
+        let f0 = phi_far(e);
         let f1 = (w - 2.0 * f0) / e;
         let f2 = -(w * w + 3.0 * f1) / e;
         (f0, f1, f2)
@@ -182,6 +298,269 @@ pub(super) fn phi_scalar<S: Scalar>(e: S) -> S {
         }
         acc
     } else {
+        let sr = r / (2.0 + r);
+        if sr.abs() <= PHI_S_MAX {
+            let s = e / (e + S::from(2.0));
+            let x = s * s;
+            let mut t = S::zero();
+            for &c in PHI_S[..phi_s_terms(sr * sr)].iter().rev() {
+                t = t * x + S::from(c);
+            }
+            let m = S::one() - s;
+            (m - m * m * s * t) * S::from(0.5)
+        } else {
+            (e - e.ln_1p()) / (e * e)
+        }
+    }
+}
+
+/// `|s|` up to which φ is summed in `s = ε/(2 + ε)` ([`phi_far`]): `ε ∈ [−0.52, 1.08]`.
+const PHI_S_MAX: f64 = 0.35;
+
+/// `1/(2k + 3)`, the coefficients of `T(x) = Σ x^k/(2k + 3)` in [`phi_far`].
+const PHI_S: [f64; 17] = {
+    let mut a = [0.0; 17];
+    let mut k = 0;
+    while k < 17 {
+        a[k] = 1.0 / (2 * k + 3) as f64;
+        k += 1;
+    }
+    a
+};
+
+/// Terms of `T(s²)` for a remainder below 1e-17 relative (`s²` up to `PHI_S_MAX²`).
+#[inline(always)]
+fn phi_s_terms(s2: f64) -> usize {
+    if s2 < 0.0036 {
+        7
+    } else if s2 < 0.02 {
+        10
+    } else if s2 < 0.05 {
+        13
+    } else {
+        17
+    }
+}
+
+/// Terms of `T(s²)` for 1e-17 up to `|s| = s_max`, or 0 beyond [`PHI_S_MAX`].
+pub(super) fn phi_s_terms_or_zero(s_max: f64) -> usize {
+    if s_max <= PHI_S_MAX {
+        phi_s_terms(s_max * s_max)
+    } else {
+        0
+    }
+}
+
+/// The first-order sums `Σ w (φ, φ + εφ′, φ′X, φ′Z)` over a block whose nodes all have
+/// `|s| ≤ PHI_S_MAX` with `N` terms of `T` enough for each (`phi_s_terms`): branch-free, four
+/// lanes. In s: `φ = (m − m² s T)/2`, `m = 1 − s`, and since `1/(1 + ε) = m/(1 + s)`,
+/// `φ′ = (1/(1 + ε) − 2φ)/ε = (m²/2)(m T − 1/(1 + s))` — one series for both, free of
+/// cancellation at ε → 0 (`m T → 1/3` against `1/(1 + s) → 1`). One division per node:
+/// with `D = (2 + ε)(1 + ε)`, `s = ε(1 + ε)/D` and `1/(1 + s) = (2 + ε)²/(2D)`.
+#[inline]
+fn phi_sums_first_columns<const N: usize>(
+    xs: &[f64],
+    zs: &[f64],
+    ws: &[f64],
+    bx: f64,
+    bz: f64,
+    acc: &mut [f64; 4],
+) {
+    // Four nodes at a time in `wide`'s portable vectors (the same IEEE operations per lane); a
+    // partial last group is padded with zero weights (ε = 0 there, every term finite), as in
+    // `phi_sums_second_columns`, so that both orders sum the same numbers in the same order.
+    use wide::f64x4;
+    const L: usize = 4;
+    let (mut s0, mut sa, mut sx, mut sz) = (f64x4::ZERO, f64x4::ZERO, f64x4::ZERO, f64x4::ZERO);
+    let lanes = |v: &[f64], i: usize| -> f64x4 {
+        let mut a = [0.0; L];
+        for (l, slot) in a.iter_mut().enumerate() {
+            if let Some(&x) = v.get(i + l) {
+                *slot = x;
+            }
+        }
+        f64x4::from(a)
+    };
+    let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
+    let (one, two, half) = (f64x4::splat(1.0), f64x4::splat(2.0), f64x4::splat(0.5));
+    for i in (0..xs.len()).step_by(L) {
+        let (x, z, w) = (lanes(xs, i), lanes(zs, i), lanes(ws, i));
+        let e = vbx * x + vbz * z;
+        let (d1, d2) = (two + e, one + e);
+        let inv = one / (d1 * d2);
+        let sv = e * d2 * inv;
+        let r = half * d1 * d1 * inv;
+        let q = sv * sv;
+        let mut t = f64x4::splat(PHI_S[N - 1]);
+        for k in (0..N - 1).rev() {
+            t = t * q + f64x4::splat(PHI_S[k]);
+        }
+        let m = one - sv;
+        let m2 = m * m;
+        let f0 = (m - m2 * sv * t) * half;
+        let f1 = half * m2 * (m * t - r);
+        s0 += w * f0;
+        sa += w * (f0 + e * f1);
+        sx += w * f1 * x;
+        sz += w * f1 * z;
+    }
+    let (s0, sa, sx, sz) = (s0.to_array(), sa.to_array(), sx.to_array(), sz.to_array());
+    let sum = |v: [f64; L]| (v[0] + v[1]) + (v[2] + v[3]);
+    acc[0] += sum(s0);
+    acc[1] += sum(sa);
+    acc[2] += sum(sx);
+    acc[3] += sum(sz);
+}
+
+/// `T′(x) = Σ k x^(k−1)/(2k + 3)` (k ≥ 1): the coefficients of the derivative of `T`.
+const PHI_S_D1: [f64; 16] = {
+    let mut a = [0.0; 16];
+    let mut k = 0;
+    while k < 16 {
+        a[k] = (k + 1) as f64 / (2 * k + 5) as f64;
+        k += 1;
+    }
+    a
+};
+
+/// The second-order sums of [`Section::chord_inverse_taylor`] over a block as
+/// [`phi_sums_first_columns`] (the same lanes, the same φ and φ′, so that both orders see the
+/// same numbers), with `φ″ = (m²/2)[−m(m T − r) + (m²/2)(−T + 2 m s T′ + r²)]`, `r = 1/(1 + s)`
+/// (the s-derivative of φ′ times `ds/dε = m²/2`; no cancellation, `φ″(0) = 1/2`).
+#[inline]
+fn phi_sums_second_columns<const N: usize>(
+    xs: &[f64],
+    zs: &[f64],
+    ws: &[f64],
+    bx: f64,
+    bz: f64,
+    acc: &mut [f64; 10],
+) {
+    use wide::f64x4;
+    const L: usize = 4;
+    let mut sums = [f64x4::ZERO; 10];
+    let lanes = |v: &[f64], i: usize| -> f64x4 {
+        let mut a = [0.0; L];
+        for (l, slot) in a.iter_mut().enumerate() {
+            if let Some(&x) = v.get(i + l) {
+                *slot = x;
+            }
+        }
+        f64x4::from(a)
+    };
+    let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
+    let (one, two, half) = (f64x4::splat(1.0), f64x4::splat(2.0), f64x4::splat(0.5));
+    // A partial last group is padded with zero weights (ε = 0 there, every term finite).
+    for i in (0..xs.len()).step_by(L) {
+        let (x, z, w) = (lanes(xs, i), lanes(zs, i), lanes(ws, i));
+        let e = vbx * x + vbz * z;
+        let (d1, d2) = (two + e, one + e);
+        let inv = one / (d1 * d2);
+        let sv = e * d2 * inv;
+        let r = half * d1 * d1 * inv;
+        let q = sv * sv;
+        let mut t = f64x4::splat(PHI_S[N - 1]);
+        for k in (0..N - 1).rev() {
+            t = t * q + f64x4::splat(PHI_S[k]);
+        }
+        let mut tp = f64x4::splat(PHI_S_D1[N - 2]);
+        for k in (0..N - 2).rev() {
+            tp = tp * q + f64x4::splat(PHI_S_D1[k]);
+        }
+        let m = one - sv;
+        let m2 = m * m;
+        let f0 = (m - m2 * sv * t) * half;
+        let mtr = m * t - r;
+        let f1 = half * m2 * mtr;
+        let f2 = half * m2 * (half * m2 * (two * m * sv * tp + r * r - t) - m * mtr);
+        sums[0] += w * f0;
+        sums[1] += w * (f0 + e * f1);
+        sums[2] += w * f1 * x;
+        sums[3] += w * f1 * z;
+        sums[4] += w * (two * f0 + e * (f64x4::splat(4.0) * f1 + e * f2));
+        let tw = w * (e * f2 + two * f1);
+        sums[5] += tw * x;
+        sums[6] += tw * z;
+        let w2 = w * f2;
+        sums[7] += w2 * x * x;
+        sums[8] += w2 * x * z;
+        sums[9] += w2 * z * z;
+    }
+    for (a, s) in acc.iter_mut().zip(sums) {
+        let v = s.to_array();
+        *a += (v[0] + v[1]) + (v[2] + v[3]);
+    }
+}
+
+/// [`phi_sums_second_columns`] with the block's term count (0: the general per-node rule).
+#[inline]
+fn phi_sums_second_block(
+    xs: &[f64],
+    zs: &[f64],
+    ws: &[f64],
+    terms: usize,
+    bx: f64,
+    bz: f64,
+    acc: &mut [f64; 10],
+) {
+    match terms {
+        7 => phi_sums_second_columns::<7>(xs, zs, ws, bx, bz, acc),
+        10 => phi_sums_second_columns::<10>(xs, zs, ws, bx, bz, acc),
+        13 => phi_sums_second_columns::<13>(xs, zs, ws, bx, bz, acc),
+        17 => phi_sums_second_columns::<17>(xs, zs, ws, bx, bz, acc),
+        _ => {
+            for ((&x, &z), &w) in xs.iter().zip(zs).zip(ws) {
+                phi_sums_second(&[[x, z, w]], bx, bz, acc);
+            }
+        }
+    }
+}
+
+/// [`phi_sums_first_columns`] with the block's term count (0: the general per-node rule).
+#[inline]
+fn phi_sums_first_block(
+    xs: &[f64],
+    zs: &[f64],
+    ws: &[f64],
+    terms: usize,
+    bx: f64,
+    bz: f64,
+    acc: &mut [f64; 4],
+) {
+    match terms {
+        7 => phi_sums_first_columns::<7>(xs, zs, ws, bx, bz, acc),
+        10 => phi_sums_first_columns::<10>(xs, zs, ws, bx, bz, acc),
+        13 => phi_sums_first_columns::<13>(xs, zs, ws, bx, bz, acc),
+        17 => phi_sums_first_columns::<17>(xs, zs, ws, bx, bz, acc),
+        _ => {
+            let [mut s0, mut sa, mut sx, mut sz] = *acc;
+            for ((&x, &z), &w) in xs.iter().zip(zs).zip(ws) {
+                let e = bx * x + bz * z;
+                let (f0, f1, _) = phi_log1(e);
+                s0 += w * f0;
+                sa += w * (f0 + e * f1);
+                let wf1 = w * f1;
+                sx += wf1 * x;
+                sz += wf1 * z;
+            }
+            *acc = [s0, sa, sx, sz];
+        }
+    }
+}
+
+/// `φ(ε)` for `|ε| ≥ 0.1` without a logarithm where `|s| ≤ PHI_S_MAX`, `s = ε/(2 + ε)`: with
+/// `ln(1 + ε) = 2 atanh s` and `ε = 2s/(1 − s)`,
+/// `φ = (1 − s)/2 − ((1 − s)²/2) s T(s²)`, `T(x) = Σ x^k/(2k + 3)` — both terms of one sign
+/// ratio, no cancellation (unlike `ε − ln(1 + ε)`); the closed form with `ln_1p` beyond.
+#[inline(always)]
+fn phi_far(e: f64) -> f64 {
+    let s = e / (2.0 + e);
+    if s.abs() <= PHI_S_MAX {
+        let x = s * s;
+        let t = horner_n(x, &PHI_S, phi_s_terms(x));
+        let m = 1.0 - s;
+        (m - m * m * s * t) * 0.5
+    } else {
         (e - e.ln_1p()) / (e * e)
     }
 }
@@ -193,24 +572,28 @@ pub(super) fn phi_log1(e: f64) -> (f64, f64, f64) {
         let n = phi_terms(e);
         (horner_n(e, &PHI, n), horner_n(e, &PHI_D1, n), 0.0)
     } else {
-        let f0 = (e - e.ln_1p()) / (e * e);
+        let f0 = phi_far(e);
         (f0, (1.0 / (1.0 + e) - 2.0 * f0) / e, 0.0)
     }
 }
 
-/// The circular arcs of ∂Ω and their Gauss nodes `(X, Z, w (P·n) ds)`, with the area and first
-/// moment of Ω by the same rule (`A = ½∮P·n ds`, `∫X dA = ∮ X²/2 n_X ds`, `∫Z dA = ∮ Z²/2 n_Z ds`).
-///
-/// Every circle (outer, passage, holes) is cut at its intersections with the others; a sub-arc
-/// belongs to ∂Ω when its midpoint lies on the closure of Ω and on no other hole — which also
-/// handles overlapping and protruding holes. Normals point out of Ω: outwards on the outer circle,
-/// into the hole on the passage and the chambers.
-pub(super) fn boundary_nodes(
-    ro: f64,
-    ri: f64,
-    holes: &[Disc],
-    n: usize,
-) -> (Vec<[f64; 3]>, f64, [f64; 2]) {
+/// One circle of the section (outer, passage or a chamber disc) cut at its intersections with
+/// the others: its disc, the sign of its normal (+1 outwards on the outer circle, −1 into the hole
+/// on the passage and the chambers: the normal points out of Ω) and its arcs.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct CircleArcs {
+    pub(super) disc: Disc,
+    pub(super) sign: f64,
+    /// Whether the circle has no intersection with any other (one arc, the whole circle).
+    pub(super) whole: bool,
+    /// `(from, to, on ∂Ω)`: angles \[rad\] about the circle's centre, `from < to ≤ from + 2π`.
+    pub(super) arcs: Vec<(f64, f64, bool)>,
+}
+
+/// Every circle of the section cut at its intersections with the others; a sub-arc belongs to ∂Ω
+/// when its midpoint lies on the closure of Ω and on no other hole — which also handles overlapping
+/// and protruding holes. Circles in the order outer, passage (if any), chamber discs.
+pub(super) fn section_circles(ro: f64, ri: f64, holes: &[Disc]) -> Vec<CircleArcs> {
     let mut circles: Vec<(Disc, f64)> = vec![(
         Disc {
             centre_m: [0.0, 0.0],
@@ -233,8 +616,7 @@ pub(super) fn boundary_nodes(
     let inside = |p: [f64; 2], d: &Disc| {
         (p[0] - d.centre_m[0]).hypot(p[1] - d.centre_m[1]) < d.radius_m * (1.0 - 1e-12)
     };
-    let rule = gauss_legendre(n);
-    let (mut nodes, mut area, mut m1) = (Vec::new(), 0.0, [0.0, 0.0]);
+    let mut out = Vec::with_capacity(circles.len());
     for (i, (ci, sign)) in circles.iter().enumerate() {
         let (cx, cz, r) = (ci.centre_m[0], ci.centre_m[1], ci.radius_m);
         let mut cuts: Vec<f64> = Vec::new();
@@ -247,7 +629,7 @@ pub(super) fn boundary_nodes(
         }
         cuts.sort_by(f64::total_cmp);
         cuts.dedup_by(|a, b| (*a - *b).abs() < 1e-14);
-        let arcs: Vec<(f64, f64)> = if cuts.is_empty() {
+        let spans: Vec<(f64, f64)> = if cuts.is_empty() {
             vec![(0.0, 2.0 * PI)]
         } else {
             (0..cuts.len())
@@ -262,7 +644,11 @@ pub(super) fn boundary_nodes(
                 })
                 .collect()
         };
-        for (a, b) in arcs {
+        let mut arcs = Vec::with_capacity(spans.len());
+        for (a, b) in spans {
+            if b - a <= 0.0 {
+                continue;
+            }
             let tm = 0.5 * (a + b);
             let mid = [cx + r * tm.cos(), cz + r * tm.sin()];
             let on_boundary = if i == 0 {
@@ -274,25 +660,60 @@ pub(super) fn boundary_nodes(
                         .enumerate()
                         .all(|(j, (d, _))| j == 0 || j == i || !inside(mid, d))
             };
-            if !on_boundary || b - a <= 0.0 {
+            arcs.push((a, b, on_boundary));
+        }
+        out.push(CircleArcs {
+            disc: *ci,
+            sign: *sign,
+            whole: cuts.is_empty(),
+            arcs,
+        });
+    }
+    out
+}
+
+/// The boundary-rule node `(X, Z, w (P·n) ds)` at angle `t` of a circle, Gauss weight `wt` (in t).
+pub(super) fn arc_node(circle: &CircleArcs, t: f64, wt: f64) -> [f64; 3] {
+    let ([cx, cz], r) = (circle.disc.centre_m, circle.disc.radius_m);
+    let (ct, st) = (t.cos(), t.sin());
+    let (x, z) = (cx + r * ct, cz + r * st);
+    let (nx, nz) = (circle.sign * ct, circle.sign * st);
+    [x, z, wt * r * (x * nx + z * nz)]
+}
+
+/// The circular arcs of ∂Ω and their Gauss nodes `(X, Z, w (P·n) ds)`, with the area and first
+/// moment of Ω by the same rule (`A = ½∮P·n ds`, `∫X dA = ∮ X²/2 n_X ds`, `∫Z dA = ∮ Z²/2 n_Z ds`):
+/// the full boundary rule, `n` Gauss points per arc of at most a quarter turn
+/// ([`section_circles`] classifies the arcs).
+pub(super) fn boundary_nodes(
+    ro: f64,
+    ri: f64,
+    holes: &[Disc],
+    n: usize,
+) -> (Vec<[f64; 3]>, f64, [f64; 2]) {
+    let rule = gauss_legendre(n);
+    let (mut nodes, mut area, mut m1) = (Vec::new(), 0.0, [0.0, 0.0]);
+    for (i, circle) in section_circles(ro, ri, holes).iter().enumerate() {
+        let ([cx, cz], r) = (circle.disc.centre_m, circle.disc.radius_m);
+        for &(a, b, on_boundary) in &circle.arcs {
+            if !on_boundary {
                 continue;
             }
             let mut push = |t: f64, wt: f64| {
+                let node = arc_node(circle, t, wt);
                 let (ct, st) = (t.cos(), t.sin());
-                let (x, z) = (cx + r * ct, cz + r * st);
+                let (nx, nz) = (circle.sign * ct, circle.sign * st);
                 let ds = wt * r;
-                let (nx, nz) = (sign * ct, sign * st);
-                let pn = x * nx + z * nz;
-                nodes.push([x, z, ds * pn]);
-                area += 0.5 * ds * pn;
-                m1[0] += 0.5 * ds * x * x * nx;
-                m1[1] += 0.5 * ds * z * z * nz;
+                nodes.push(node);
+                area += 0.5 * node[2];
+                m1[0] += 0.5 * ds * node[0] * node[0] * nx;
+                m1[1] += 0.5 * ds * node[1] * node[1] * nz;
             };
             // A whole circle lying well inside the body (the passage, interior holes): the
             // integrand is periodic and analytic, so the trapezoidal rule converges like ρ^N with
             // ρ = max|P|/r_So ≥ max|ε| (at the fold limit); take N for 1e-17.
             let rho = (cx.hypot(cz) + r) / ro;
-            if cuts.is_empty() && i != 0 && rho < 0.6 {
+            if circle.whole && i != 0 && rho < 0.6 {
                 let m = ((1e-17f64.ln() / rho.ln()).ceil() as usize + 8).max(16);
                 for k in 0..m {
                     push(2.0 * PI * k as f64 / m as f64, 2.0 * PI / m as f64);
@@ -334,4 +755,97 @@ fn intersection_points(a: &Disc, b: &Disc) -> Vec<[f64; 2]> {
         [px - across * uz, pz + across * ux],
         [px + across * uz, pz - across * ux],
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// φ summed in s against φ carried in num-dual's `Dual2` through the closed form with the
+    /// series of ln(1 + ε) at 40 digits would need a big-float; instead against the ε-series
+    /// (exact to 1e-17 up to |ε| = 0.1) at the switch, and against the closed form with `ln_1p`,
+    /// whose rounding error is `~2 ulp/ε` relative, across the range of the s-series.
+    /// The branch-free column kernels (φ, φ′ and φ″ summed in s) against the per-node rule, node
+    /// by node over |s| ≤ 0.35 with each tier's term count at its upper bound of |s|.
+    #[test]
+    fn column_kernel_equals_the_per_node_rule() {
+        for (terms, s_max) in [(7, 0.0599), (10, 0.141), (13, 0.2236), (17, PHI_S_MAX)] {
+            assert_eq!(phi_s_terms_or_zero(s_max), terms);
+            let mut k = 0;
+            while k <= 40 {
+                // ε from s across [−s_max, s_max].
+                let s = s_max * (k as f64 / 20.0 - 1.0);
+                let e = 2.0 * s / (1.0 - s);
+                let (x, z, w) = ([e], [0.0], [1.0]);
+                let mut got = [0.0; 4];
+                phi_sums_first_block(&x, &z, &w, terms, 1.0, 0.3, &mut got);
+                let mut want = [0.0; 4];
+                phi_sums_first(&[[e, 0.0, 1.0]], 1.0, 0.3, &mut want);
+                for i in 0..4 {
+                    let scale = want[i].abs().max(1e-3);
+                    assert!(
+                        (got[i] - want[i]).abs()
+                            <= 3e-15 * scale.max(1.0 / e.abs().max(0.1) * 1e-1),
+                        "tier {terms}, ε = {e}, sum {i}: {} vs {}",
+                        got[i],
+                        want[i]
+                    );
+                }
+                let mut got2 = [0.0; 10];
+                phi_sums_second_block(&x, &z, &w, terms, 1.0, 0.3, &mut got2);
+                // The reference: φ, φ′, φ″ by AD of the generic φ (the per-node rule's φ″ loses
+                // ~1e-14 to cancellation beyond |ε| = 0.1).
+                let (f0, f1, f2) = num_dual::second_derivative(phi_scalar, e);
+                let want2 = [
+                    f0,
+                    f0 + e * f1,
+                    f1 * e,
+                    0.0,
+                    2.0 * f0 + e * (4.0 * f1 + e * f2),
+                    (e * f2 + 2.0 * f1) * e,
+                    0.0,
+                    f2 * e * e,
+                    0.0,
+                    0.0,
+                ];
+                for i in 0..10 {
+                    let scale = want2[i].abs().max(1e-3);
+                    assert!(
+                        (got2[i] - want2[i]).abs() <= 1e-14 * scale.max(1e-2 / e.abs().max(0.1)),
+                        "second order, tier {terms}, ε = {e}, sum {i}: {} vs {}",
+                        got2[i],
+                        want2[i]
+                    );
+                }
+                // Both orders share φ and φ′ to the bit.
+                assert_eq!(got[..4], got2[..4]);
+                k += 1;
+            }
+        }
+        assert_eq!(phi_s_terms_or_zero(0.36), 0);
+    }
+
+    #[test]
+    fn phi_in_s_matches_the_series_and_the_closed_form() {
+        for e in [0.1f64, -0.1, 0.1000001, -0.1000001] {
+            let series = horner_n(e, &PHI, 20);
+            assert!((phi_far(e) - series).abs() <= 2e-16 * series, "{e}");
+        }
+        let mut e: f64 = -0.52;
+        while e < 1.08 {
+            if e.abs() >= 0.1 {
+                let closed = (e - e.ln_1p()) / (e * e);
+                let tol = 4.0 * f64::EPSILON / e.abs() + 2.0 * f64::EPSILON;
+                assert!(
+                    (phi_far(e) - closed).abs() <= tol * closed,
+                    "{e}: {} vs {closed}",
+                    phi_far(e)
+                );
+                assert_eq!(phi_scalar(e), phi_far(e));
+                let d = phi_scalar(num_dual::Dual64::from(e));
+                assert!((d.re - phi_far(e)).abs() <= 4e-16 * d.re, "{e}");
+            }
+            e += 0.0173;
+        }
+    }
 }
