@@ -351,6 +351,60 @@ pub(super) fn phi_s_terms_or_zero(s_max: f64) -> usize {
     }
 }
 
+/// Four consecutive entries of `v` from `i` as lanes, zero beyond its end (a zero weight pads a
+/// partial last group: ε = 0 there, every term finite).
+#[inline(always)]
+fn lanes(v: &[f64], i: usize) -> wide::f64x4 {
+    let mut a = [0.0; 4];
+    for (l, slot) in a.iter_mut().enumerate() {
+        if let Some(&x) = v.get(i + l) {
+            *slot = x;
+        }
+    }
+    wide::f64x4::from(a)
+}
+
+/// φ and φ′ at four values of ε in s = ε/(2 + ε) (see [`phi_sums_first_columns`]), with the
+/// intermediate quantities the second derivative reuses: the one definition of the lane
+/// kernel, so that both orders sum the same φ and φ′ to the bit.
+struct PhiLanes {
+    f0: wide::f64x4,
+    f1: wide::f64x4,
+    sv: wide::f64x4,
+    m: wide::f64x4,
+    r: wide::f64x4,
+    q: wide::f64x4,
+    t: wide::f64x4,
+}
+
+#[inline(always)]
+fn phi_lanes<const N: usize>(e: wide::f64x4) -> PhiLanes {
+    use wide::f64x4;
+    let (one, two, half) = (f64x4::splat(1.0), f64x4::splat(2.0), f64x4::splat(0.5));
+    let (d1, d2) = (two + e, one + e);
+    let inv = one / (d1 * d2);
+    let sv = e * d2 * inv;
+    let r = half * d1 * d1 * inv;
+    let q = sv * sv;
+    let mut t = f64x4::splat(PHI_S[N - 1]);
+    for k in (0..N - 1).rev() {
+        t = t * q + f64x4::splat(PHI_S[k]);
+    }
+    let m = one - sv;
+    let m2 = m * m;
+    let f0 = (m - m2 * sv * t) * half;
+    let f1 = half * m2 * (m * t - r);
+    PhiLanes {
+        f0,
+        f1,
+        sv,
+        m,
+        r,
+        q,
+        t,
+    }
+}
+
 /// The first-order sums `Σ w (φ, φ + εφ′, φ′X, φ′Z)` over a block whose nodes all have
 /// `|s| ≤ PHI_S_MAX` with `N` terms of `T` enough for each (`phi_s_terms`): branch-free, four
 /// lanes. In s: `φ = (m − m² s T)/2`, `m = 1 − s`, and since `1/(1 + ε) = m/(1 + s)`,
@@ -372,33 +426,11 @@ fn phi_sums_first_columns<const N: usize>(
     use wide::f64x4;
     const L: usize = 4;
     let (mut s0, mut sa, mut sx, mut sz) = (f64x4::ZERO, f64x4::ZERO, f64x4::ZERO, f64x4::ZERO);
-    let lanes = |v: &[f64], i: usize| -> f64x4 {
-        let mut a = [0.0; L];
-        for (l, slot) in a.iter_mut().enumerate() {
-            if let Some(&x) = v.get(i + l) {
-                *slot = x;
-            }
-        }
-        f64x4::from(a)
-    };
     let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
-    let (one, two, half) = (f64x4::splat(1.0), f64x4::splat(2.0), f64x4::splat(0.5));
     for i in (0..xs.len()).step_by(L) {
         let (x, z, w) = (lanes(xs, i), lanes(zs, i), lanes(ws, i));
         let e = vbx * x + vbz * z;
-        let (d1, d2) = (two + e, one + e);
-        let inv = one / (d1 * d2);
-        let sv = e * d2 * inv;
-        let r = half * d1 * d1 * inv;
-        let q = sv * sv;
-        let mut t = f64x4::splat(PHI_S[N - 1]);
-        for k in (0..N - 1).rev() {
-            t = t * q + f64x4::splat(PHI_S[k]);
-        }
-        let m = one - sv;
-        let m2 = m * m;
-        let f0 = (m - m2 * sv * t) * half;
-        let f1 = half * m2 * (m * t - r);
+        let PhiLanes { f0, f1, .. } = phi_lanes::<N>(e);
         s0 += w * f0;
         sa += w * (f0 + e * f1);
         sx += w * f1 * x;
@@ -439,39 +471,27 @@ fn phi_sums_second_columns<const N: usize>(
     use wide::f64x4;
     const L: usize = 4;
     let mut sums = [f64x4::ZERO; 10];
-    let lanes = |v: &[f64], i: usize| -> f64x4 {
-        let mut a = [0.0; L];
-        for (l, slot) in a.iter_mut().enumerate() {
-            if let Some(&x) = v.get(i + l) {
-                *slot = x;
-            }
-        }
-        f64x4::from(a)
-    };
     let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
-    let (one, two, half) = (f64x4::splat(1.0), f64x4::splat(2.0), f64x4::splat(0.5));
+    let (two, half) = (f64x4::splat(2.0), f64x4::splat(0.5));
     // A partial last group is padded with zero weights (ε = 0 there, every term finite).
     for i in (0..xs.len()).step_by(L) {
         let (x, z, w) = (lanes(xs, i), lanes(zs, i), lanes(ws, i));
         let e = vbx * x + vbz * z;
-        let (d1, d2) = (two + e, one + e);
-        let inv = one / (d1 * d2);
-        let sv = e * d2 * inv;
-        let r = half * d1 * d1 * inv;
-        let q = sv * sv;
-        let mut t = f64x4::splat(PHI_S[N - 1]);
-        for k in (0..N - 1).rev() {
-            t = t * q + f64x4::splat(PHI_S[k]);
-        }
+        let PhiLanes {
+            f0,
+            f1,
+            sv,
+            m,
+            r,
+            q,
+            t,
+        } = phi_lanes::<N>(e);
         let mut tp = f64x4::splat(PHI_S_D1[N - 2]);
         for k in (0..N - 2).rev() {
             tp = tp * q + f64x4::splat(PHI_S_D1[k]);
         }
-        let m = one - sv;
         let m2 = m * m;
-        let f0 = (m - m2 * sv * t) * half;
         let mtr = m * t - r;
-        let f1 = half * m2 * mtr;
         let f2 = half * m2 * (half * m2 * (two * m * sv * tp + r * r - t) - m * mtr);
         sums[0] += w * f0;
         sums[1] += w * (f0 + e * f1);
