@@ -193,17 +193,7 @@ mod tests {
 
     const E: f64 = 17324.0;
 
-    fn triad(rc: f64, r: f64, first: f64) -> Vec<Disc> {
-        (0..3)
-            .map(|j| {
-                let psi = first + 2.0 * PI * j as f64 / 3.0;
-                Disc {
-                    centre_m: [rc * psi.cos(), -rc * psi.sin()],
-                    radius_m: r,
-                }
-            })
-            .collect()
-    }
+    use crate::section::triad;
 
     fn section(kind: SectionKind, holes: Vec<Disc>) -> Section {
         Section::new(0.0141, 0.0025, holes, kind).unwrap()

@@ -435,17 +435,7 @@ mod tests {
     use num_dual::{hessian, Dual2SVec64};
     use proptest::prelude::*;
 
-    fn triad(rc: f64, r: f64, first: f64) -> Vec<Disc> {
-        (0..3)
-            .map(|j| {
-                let psi = first + 2.0 * PI * j as f64 / 3.0;
-                Disc {
-                    centre_m: [rc * psi.cos(), -rc * psi.sin()],
-                    radius_m: r,
-                }
-            })
-            .collect()
-    }
+    use crate::section::triad;
 
     /// `y = (λ1, a)` at `fold` of the section's validity limit `2κ r_So = λ1`, direction `dir`.
     fn pose(ro: f64, l1: f64, fold: f64, dir: f64) -> [f64; 3] {

@@ -568,30 +568,39 @@ impl Taylor3 {
     }
 }
 
+/// Three chamber discs of radius `r` with axes on a circle of radius `rc`, the first at polar angle
+/// `first` \[rad\] and the others 120° on (the tests' common layout).
+#[cfg(test)]
+pub(crate) fn triad(rc: f64, r: f64, first: f64) -> Vec<Disc> {
+    (0..3)
+        .map(|j| {
+            let psi = first + 2.0 * PI * j as f64 / 3.0;
+            Disc {
+                centre_m: [rc * psi.cos(), -rc * psi.sin()],
+                radius_m: r,
+            }
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::boundary::{phi_log, phi_log1, phi_scalar, PHI};
     use super::*;
     use std::f64::consts::PI;
 
-    fn triad(rc: f64, r: f64) -> Vec<Disc> {
-        (0..3)
-            .map(|j| {
-                let psi = 2.0 * PI * j as f64 / 3.0;
-                Disc {
-                    centre_m: [rc * psi.cos(), -rc * psi.sin()],
-                    radius_m: r,
-                }
-            })
-            .collect()
-    }
-
     #[test]
     fn area_of_a_closed_section_is_the_annulus_minus_the_discs() {
-        let f = Section::survey(0.0141, 0.0025, &triad(0.008, 0.003));
+        let f = Section::survey(0.0141, 0.0025, &triad(0.008, 0.003, 0.0));
         assert!(f.errors.is_empty() && f.warnings.is_empty(), "{f:?}");
         assert!(f.closed_form_applies);
-        let s = Section::new(0.0141, 0.0025, triad(0.008, 0.003), SectionKind::Closed).unwrap();
+        let s = Section::new(
+            0.0141,
+            0.0025,
+            triad(0.008, 0.003, 0.0),
+            SectionKind::Closed,
+        )
+        .unwrap();
         assert_eq!(s.kind(), SectionKind::Closed);
         let want = PI * (0.0141f64.powi(2) - 0.0025f64.powi(2) - 3.0 * 0.003f64.powi(2));
         assert!(
@@ -604,7 +613,7 @@ mod tests {
 
     #[test]
     fn protruding_holes_resolve_to_chord_and_are_refused_as_closed() {
-        let holes = triad(0.0122, 0.0092);
+        let holes = triad(0.0122, 0.0092, 0.0);
         let f = Section::survey(0.0141, 0.0025, &holes);
         assert!(!f.closed_form_applies && f.errors.is_empty());
         assert_eq!(f.warnings.len(), 3, "{f:?}");
@@ -639,7 +648,12 @@ mod tests {
     fn accumulated_taylor_form_equals_the_slice_rule() {
         use nalgebra::SVector;
         use num_dual::{hessian, Dual2SVec64};
-        let s = Section::new(0.0141, 0.0025, triad(0.0122, 0.0092), SectionKind::Chord);
+        let s = Section::new(
+            0.0141,
+            0.0025,
+            triad(0.0122, 0.0092, 0.0),
+            SectionKind::Chord,
+        );
         let s = s.unwrap();
         for y in [
             [1.0, 0.0, 0.0],
@@ -667,7 +681,7 @@ mod tests {
     fn boundary_rule_derivatives_equal_ad_of_the_definition() {
         use nalgebra::SVector;
         use num_dual::{gradient, hessian, Dual2SVec64, Dual3_64, DualSVec64};
-        let mut overlapping = triad(0.0085, 0.003);
+        let mut overlapping = triad(0.0085, 0.003, 0.0);
         overlapping.push(Disc {
             centre_m: [0.0085 * 0.3f64.cos(), -0.0085 * 0.3f64.sin()],
             radius_m: 0.003,
@@ -676,11 +690,21 @@ mod tests {
         // decomposed rule's reach (the fallback rule: 0.97 of the fold limit on module 1).
         for (s, far) in [
             (
-                Section::new(0.0141, 0.0025, triad(0.0122, 0.0092), SectionKind::Chord),
+                Section::new(
+                    0.0141,
+                    0.0025,
+                    triad(0.0122, 0.0092, 0.0),
+                    SectionKind::Chord,
+                ),
                 0.97,
             ),
             (
-                Section::new(0.0148, 0.0073, triad(0.0131, 0.0035), SectionKind::Chord),
+                Section::new(
+                    0.0148,
+                    0.0073,
+                    triad(0.0131, 0.0035, 0.0),
+                    SectionKind::Chord,
+                ),
                 0.9,
             ),
             (
@@ -746,15 +770,15 @@ mod tests {
     fn boundary_rule_equals_slice_rule() {
         use nalgebra::SVector;
         use num_dual::{hessian, Dual2SVec64};
-        let mut overlapping = triad(0.0085, 0.003);
+        let mut overlapping = triad(0.0085, 0.003, 0.0);
         overlapping.push(Disc {
             centre_m: [0.0085 * 0.3f64.cos(), -0.0085 * 0.3f64.sin()],
             radius_m: 0.003,
         });
         let geometries = [
-            (0.0141, 0.0025, triad(0.0122, 0.0092)),
-            (0.0148, 0.0073, triad(0.0131, 0.0035)),
-            (0.0141, 0.0025, triad(0.008, 0.003)),
+            (0.0141, 0.0025, triad(0.0122, 0.0092, 0.0)),
+            (0.0148, 0.0073, triad(0.0131, 0.0035, 0.0)),
+            (0.0141, 0.0025, triad(0.008, 0.003, 0.0)),
             (0.0125, 0.0045, overlapping),
         ];
         for (ro, ri, holes) in geometries {
@@ -808,7 +832,13 @@ mod tests {
     fn closed_form_gradient_equals_ad_of_the_definition() {
         use nalgebra::SVector;
         use num_dual::{gradient, hessian, Dual2SVec64, DualSVec64};
-        let s = Section::new(0.0141, 0.0025, triad(0.008, 0.003), SectionKind::Closed).unwrap();
+        let s = Section::new(
+            0.0141,
+            0.0025,
+            triad(0.008, 0.003, 0.0),
+            SectionKind::Closed,
+        )
+        .unwrap();
         for y in [
             [1.0, 0.0, 0.0],
             [1.1, 5.0, -3.0],
