@@ -209,3 +209,43 @@ fn forward_from_the_straight_pose_converges_over_the_pressure_box_or_names_the_d
         }
     }
 }
+
+/// The caller's iteration limit bounds the solve: a cold start stopped by it is reported as such,
+/// without a continuation run beyond it; with the default limit the same large bend
+/// (`stiff-flop-2016`, module 1 bent through θ ≈ 4 rad) converges and round-trips.
+#[test]
+fn the_iteration_limit_is_kept_at_a_large_bend() {
+    let text = softarm::builtin_toml("stiff-flop-2016").unwrap();
+    let arm = Arm::from_description(Robot::from_toml_str(text, "t").unwrap()).unwrap();
+    let p = [[39e3, 48e3, 46e3], [74e3, 92e3, 0.0]];
+    for max_iterations in [1, 2, 3] {
+        let options = ForwardOptions {
+            max_iterations,
+            ..ForwardOptions::default()
+        };
+        let sol = arm
+            .forward_statics(&p, &Loads::default(), &options)
+            .unwrap();
+        assert!(!sol.converged);
+        assert_eq!(sol.termination, Termination::MaxIterations);
+        assert!(sol.iterations <= max_iterations, "{}", sol.iterations);
+    }
+    let sol = arm
+        .forward_statics(&p, &Loads::default(), &ForwardOptions::default())
+        .unwrap();
+    assert!(sol.converged, "{}", sol.stop_reason());
+    let theta = sol.arcs[0].kappa_per_m * sol.arcs[0].length_m;
+    assert!(
+        (3.5..2.0 * std::f64::consts::PI).contains(&theta),
+        "θ = {theta}"
+    );
+    let back = arm
+        .inverse_statics_q(&q_vecs(&sol), &Loads::default())
+        .unwrap();
+    for (m, pf) in back.modules.iter().zip(&p) {
+        for c in 0..3 {
+            let pb = m.pressures_pa[c];
+            assert!((pb - pf[c]).abs() <= 1e-9 * 92e3, "{pb} vs {pf:?}");
+        }
+    }
+}

@@ -50,7 +50,10 @@ impl std::fmt::Display for Termination {
 /// Options of forward statics.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ForwardOptions {
-    /// Maximum Newton iterations.
+    /// Maximum Newton iterations of the cold start (or warm start). A cold start that stalls at
+    /// the domain's edge before this limit is followed by continuation in the pressures, whose
+    /// corrections take at most this many (and at most 12 per step); one stopped by the limit
+    /// is reported as [`Termination::MaxIterations`].
     pub max_iterations: usize,
     /// Convergence: residual ∞-norm below `tolerance ×` the arm's force scale `E·A` \[N\].
     pub tolerance: f64,
@@ -705,9 +708,14 @@ impl Arm {
             (r, k)
         };
         let mut run = self.newton(qs, first, pressures_pa, loads, tol, options.max_iterations);
-        if run.termination != Termination::Converged && options.start.is_none() {
+        let stalled = !matches!(
+            run.termination,
+            Termination::Converged | Termination::MaxIterations
+        );
+        if stalled && options.start.is_none() {
             // From far away Newton may stall at the domain's edge although the branch of
-            // equilibria from the straight pose reaches these pressures: follow it.
+            // equilibria from the straight pose reaches these pressures: follow it. Not when
+            // the iteration limit stopped it: that limit is the caller's.
             let continued = self.continuation(pressures_pa, loads, tol, options.max_iterations);
             let iterations = run.iterations + continued.iterations;
             if continued.termination == Termination::Converged {
