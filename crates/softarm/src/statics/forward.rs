@@ -51,9 +51,9 @@ impl std::fmt::Display for Termination {
 #[derive(Debug, Clone, PartialEq)]
 pub struct ForwardOptions {
     /// Maximum Newton iterations of the cold start (or warm start). A cold start that stalls at
-    /// the domain's edge before this limit is followed by continuation in the pressures, whose
-    /// corrections take at most this many (and at most 12 per step); one stopped by the limit
-    /// is reported as [`Termination::MaxIterations`].
+    /// the domain's edge before this limit is followed by continuation in the pressures, each of
+    /// whose corrections takes at most this many iterations and at most 12 (`iterations` then
+    /// counts them all); one stopped by the limit is reported as [`Termination::MaxIterations`].
     pub max_iterations: usize,
     /// Convergence: residual ∞-norm below `tolerance ×` the arm's force scale `E·A` \[N\].
     pub tolerance: f64,
