@@ -731,6 +731,39 @@ mod tests {
         }
     }
 
+    /// A wall material `g` against the neo-Hookean wall `g0` of the same geometry: its f64
+    /// closed-form derivative equals AD of its definition (1e-14 / 1e-13 of the energy scale), AD
+    /// equals central differences (1e-8), the volume is the neo-Hookean one, and at rest the
+    /// energy, slope and stiffness are the neo-Hookean ones.
+    fn wall_derivatives_match_ad_and_differences(
+        g0: &ChamberGeometry,
+        g: &ChamberGeometry,
+        model: ChamberModel,
+        deg: f64,
+    ) {
+        let scale = g.youngs_modulus_pa * g.initial_length_m * g.outer_radius_m.powi(2);
+        for l1 in [0.9, 1.0, 1.0004, 1.03, 1.1] {
+            let [w, dw, v, dv] = g.energy_volume_derivatives(l1);
+            let (w_ad, dw_ad) = num_dual::first_derivative(|x| g.energy(x), l1);
+            assert!(
+                (w - w_ad).abs() <= 1e-14 * scale,
+                "{model:?} {deg} {l1}: {w} vs {w_ad}"
+            );
+            assert!(
+                (dw - dw_ad).abs() <= 1e-13 * scale,
+                "{model:?} {deg} {l1}: {dw} vs {dw_ad}"
+            );
+            assert_eq!([v, dv], g0.energy_volume_derivatives(l1)[2..]);
+            let step = 1e-6;
+            let fd = (g.energy(l1 + step) - g.energy(l1 - step)) / (2.0 * step);
+            assert!((fd - dw_ad).abs() <= 1e-8 * scale, "{fd} vs {dw_ad}");
+        }
+        let (w, dw, d2w) = num_dual::second_derivative(|x| g.energy(x), 1.0f64);
+        let (_, dw0, d2w0) = num_dual::second_derivative(|x| g0.energy(x), 1.0f64);
+        assert!(w.abs() <= 1e-20 && (dw - dw0).abs() <= 1e-16 * scale);
+        assert!((d2w - d2w0).abs() <= 1e-12 * d2w0.abs(), "{d2w} vs {d2w0}");
+    }
+
     /// The f64 closed-form derivative of the Yeoh wall against AD of its definition, and AD
     /// against central differences; at rest the higher terms leave W_C and its first two
     /// derivatives unchanged (u², u³ are of fourth and sixth order in the strain).
@@ -740,27 +773,7 @@ mod tests {
             for deg in [89.9, 80.7, 60.0] {
                 let g0 = with_braid(deg, model);
                 let g = g0.with_material(yeoh(0.5 * 17324.0, 0.2 * 17324.0));
-                let scale = g.youngs_modulus_pa * g.initial_length_m * g.outer_radius_m.powi(2);
-                for l1 in [0.9, 1.0, 1.0004, 1.03, 1.1] {
-                    let [w, dw, v, dv] = g.energy_volume_derivatives(l1);
-                    let (w_ad, dw_ad) = num_dual::first_derivative(|x| g.energy(x), l1);
-                    assert!(
-                        (w - w_ad).abs() <= 1e-14 * scale,
-                        "{model:?} {deg} {l1}: {w} vs {w_ad}"
-                    );
-                    assert!(
-                        (dw - dw_ad).abs() <= 1e-13 * scale,
-                        "{model:?} {deg} {l1}: {dw} vs {dw_ad}"
-                    );
-                    assert_eq!([v, dv], g0.energy_volume_derivatives(l1)[2..]);
-                    let step = 1e-6;
-                    let fd = (g.energy(l1 + step) - g.energy(l1 - step)) / (2.0 * step);
-                    assert!((fd - dw_ad).abs() <= 1e-8 * scale, "{fd} vs {dw_ad}");
-                }
-                let (w, dw, d2w) = num_dual::second_derivative(|x| g.energy(x), 1.0f64);
-                let (_, dw0, d2w0) = num_dual::second_derivative(|x| g0.energy(x), 1.0f64);
-                assert!(w.abs() <= 1e-20 && (dw - dw0).abs() <= 1e-16 * scale);
-                assert!((d2w - d2w0).abs() <= 1e-12 * d2w0.abs(), "{d2w} vs {d2w0}");
+                wall_derivatives_match_ad_and_differences(&g0, &g, model, deg);
             }
         }
     }
@@ -839,27 +852,7 @@ mod tests {
             for deg in [89.9, 80.7, 60.0] {
                 let g0 = with_braid(deg, model);
                 let g = g0.with_material(mooney_rivlin(0.1 * 17324.0));
-                let scale = g.youngs_modulus_pa * g.initial_length_m * g.outer_radius_m.powi(2);
-                for l1 in [0.9, 1.0, 1.0004, 1.03, 1.1] {
-                    let [w, dw, v, dv] = g.energy_volume_derivatives(l1);
-                    let (w_ad, dw_ad) = num_dual::first_derivative(|x| g.energy(x), l1);
-                    assert!(
-                        (w - w_ad).abs() <= 1e-14 * scale,
-                        "{model:?} {deg} {l1}: {w} vs {w_ad}"
-                    );
-                    assert!(
-                        (dw - dw_ad).abs() <= 1e-13 * scale,
-                        "{model:?} {deg} {l1}: {dw} vs {dw_ad}"
-                    );
-                    assert_eq!([v, dv], g0.energy_volume_derivatives(l1)[2..]);
-                    let step = 1e-6;
-                    let fd = (g.energy(l1 + step) - g.energy(l1 - step)) / (2.0 * step);
-                    assert!((fd - dw_ad).abs() <= 1e-8 * scale, "{fd} vs {dw_ad}");
-                }
-                let (w, dw, d2w) = num_dual::second_derivative(|x| g.energy(x), 1.0f64);
-                let (_, dw0, d2w0) = num_dual::second_derivative(|x| g0.energy(x), 1.0f64);
-                assert!(w.abs() <= 1e-20 && (dw - dw0).abs() <= 1e-16 * scale);
-                assert!((d2w - d2w0).abs() <= 1e-12 * d2w0.abs(), "{d2w} vs {d2w0}");
+                wall_derivatives_match_ad_and_differences(&g0, &g, model, deg);
                 // Away from rest the free-chamber pressure differs.
                 let p = g.free_pressure(1.1).unwrap();
                 let p0 = g0.free_pressure(1.1).unwrap();
