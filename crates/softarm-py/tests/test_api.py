@@ -257,7 +257,8 @@ def test_unreachable_and_out_of_domain_poses_raise_value_error(arm):
 
 def test_batches_release_the_gil(arm):
     """Another Python thread runs while a batch computes (it could not if the GIL were held)."""
-    _, tips = poses(arm, 20_000)
+    # Long enough (~0.25 s on an idle machine) that the batch outlasts many switch intervals.
+    _, tips = poses(arm, 100_000)
     done = threading.Event()
     ticks = 0
 
