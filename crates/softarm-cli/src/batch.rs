@@ -717,6 +717,11 @@ pub fn run<J: Job>(job: &J, input: &str, mut out: Output, json: bool) -> anyhow:
     let pb = progress_bar();
     let mut summary = Summary::default();
     let mut input_error = None;
+    // Three stages overlap: the reader thread parses the next chunks, a compute thread has the
+    // current chunk solved and rendered by rayon, and this thread writes the chunk before it (the
+    // output is written here: standard output's lock stays on the thread that took it). Each
+    // channel holds at most CHANNEL_CHUNKS chunks, so memory is bounded by a fixed number of
+    // chunks in flight, and chunks arrive in the order they were read.
     std::thread::scope(|s| -> anyhow::Result<()> {
         let (tx, rx) = sync_channel::<Result<Vec<PoseIn>, Malformed>>(CHANNEL_CHUNKS);
         s.spawn(move || loop {
@@ -730,24 +735,38 @@ pub fn run<J: Job>(job: &J, input: &str, mut out: Output, json: bool) -> anyhow:
                 return;
             }
         });
-        for msg in rx {
-            let chunk = match msg {
-                Ok(chunk) => chunk,
+        let (done_tx, done_rx) = sync_channel::<Result<Vec<Piece>, Malformed>>(CHANNEL_CHUNKS);
+        s.spawn(move || {
+            for msg in rx {
+                let out = msg.map(|chunk| {
+                    chunk
+                        .par_chunks(POSES_PER_TASK)
+                        .map(|poses| compute_piece(job, poses, json))
+                        .collect()
+                });
+                let stop = out.is_err();
+                // A closed channel: the writer stopped on an error of its own.
+                if done_tx.send(out).is_err() || stop {
+                    return;
+                }
+            }
+        });
+        for msg in done_rx {
+            let pieces = match msg {
+                Ok(pieces) => pieces,
                 Err(e) => {
                     input_error = Some(e);
                     break;
                 }
             };
-            let pieces: Vec<Piece> = chunk
-                .par_chunks(POSES_PER_TASK)
-                .map(|poses| compute_piece(job, poses, json))
-                .collect();
+            let mut poses = 0;
             for piece in pieces {
                 if json && summary.poses > 0 {
                     w.write_all(b",\n")?;
                 }
                 w.write_all(&piece.text)?;
                 summary.poses += piece.poses;
+                poses += piece.poses;
                 for (f, n) in piece.failures {
                     *summary.failures.entry(f).or_default() += n;
                 }
@@ -755,7 +774,7 @@ pub fn run<J: Job>(job: &J, input: &str, mut out: Output, json: bool) -> anyhow:
                     *summary.notes.entry(note).or_default() += n;
                 }
             }
-            pb.inc(chunk.len() as u64);
+            pb.inc(poses);
         }
         Ok(())
     })?;
