@@ -89,7 +89,7 @@ pub struct ModuleRow {
 }
 
 /// One pose: every module's row, from the base.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct PoseIn {
     /// The pose id as written.
     pub id: String,
@@ -101,6 +101,15 @@ impl PoseIn {
     /// The loads of the pose on `robot` ([`Loads::at_points`]): one (force at its point,
     /// moment) per module.
     pub fn loads(&self, robot: &Robot) -> Loads {
+        // The common case of a batch: nothing to convert (and nothing allocated).
+        let unloaded = |v: &[f64; 3]| v.iter().all(|c| *c == 0.0);
+        if self
+            .modules
+            .iter()
+            .all(|m| unloaded(&m.force_n) && unloaded(&m.moment_nm))
+        {
+            return Loads::none();
+        }
         let per_module: Vec<ModuleWrench> = self
             .modules
             .iter()
@@ -130,7 +139,7 @@ pub enum Cell {
 }
 
 /// The result of one pose.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct PoseOut {
     /// One row of cells per module (the columns after `pose,module`).
     pub rows: Vec<Vec<Cell>>,
@@ -150,6 +159,36 @@ pub trait Job: Sync {
     fn module_count(&self) -> usize;
     /// Computes one pose (never fails: a failure is a row with a status).
     fn compute(&self, pose: &PoseIn) -> PoseOut;
+    /// [`compute`](Self::compute) into `out`, whose buffers (and those of `scratch`) a job may
+    /// reuse from the pose before: the batch keeps both over the poses of a rayon task.
+    fn compute_into(&self, pose: &PoseIn, scratch: &mut Scratch, out: &mut PoseOut) {
+        let _ = scratch;
+        *out = self.compute(pose);
+    }
+}
+
+/// Buffers a [`Job`] may keep from one pose to the next ([`Job::compute_into`]).
+#[derive(Debug, Default)]
+pub struct Scratch {
+    /// Tracked points or pressures of the pose, SI.
+    pub values: Vec<[f64; 3]>,
+    /// The inverse statics' chain and solution.
+    pub inverse: softarm::statics::InverseWorkspace,
+}
+
+/// Sets `rows` to `modules` rows of cells, each filled by `fill(module, row)` from empty, keeping
+/// the buffers of the rows already there.
+pub fn fill_rows(
+    rows: &mut Vec<Vec<Cell>>,
+    modules: usize,
+    mut fill: impl FnMut(usize, &mut Vec<Cell>),
+) {
+    rows.truncate(modules);
+    rows.resize_with(modules, Vec::new);
+    for (n, row) in rows.iter_mut().enumerate() {
+        row.clear();
+        fill(n, row);
+    }
 }
 
 /// Counts of a finished run.
@@ -301,7 +340,8 @@ fn layout(
 
 /// A pose whose rows are being read (the rows themselves are in [`PoseReader::slots`]).
 struct Building {
-    id: String,
+    /// The pose with its id (its modules are filled by [`PoseReader::finish`]).
+    pose: PoseIn,
     last_line: u64,
 }
 
@@ -316,6 +356,11 @@ struct PoseReader<R: Read> {
     pending: Option<Building>,
     /// The rows of the pending pose so far, by module: one buffer for the whole file.
     slots: Vec<Option<ModuleRow>>,
+    /// Poses of computed chunks, handed back ([`PoseReader::recycle`]) so that their id and row
+    /// buffers are reused instead of allocated for every pose.
+    spare: Vec<PoseIn>,
+    /// Emptied chunk buffers handed back.
+    empty_chunks: Vec<Vec<PoseIn>>,
 }
 
 impl<R: Read> PoseReader<R> {
@@ -341,6 +386,8 @@ impl<R: Read> PoseReader<R> {
             headers,
             pending: None,
             slots: vec![None; modules],
+            spare: Vec::new(),
+            empty_chunks: Vec::new(),
         })
     }
 
@@ -415,6 +462,12 @@ impl<R: Read> PoseReader<R> {
         }
     }
 
+    /// Takes back the poses of a chunk that has been computed, for their buffers.
+    fn recycle(&mut self, mut chunk: Vec<PoseIn>) {
+        self.spare.append(&mut chunk);
+        self.empty_chunks.push(chunk);
+    }
+
     /// The pose `b` from its rows in [`PoseReader::slots`], which are emptied for the next.
     fn finish(&mut self, b: Building) -> Result<PoseIn, Malformed> {
         if self.slots.iter().any(Option::is_none) {
@@ -431,22 +484,26 @@ impl<R: Read> PoseReader<R> {
                 "module",
                 format!(
                     "pose {} gives module(s) {} but not {} (every pose needs one row for each module 1 to {}, in contiguous rows)",
-                    excerpt(&b.id),
+                    excerpt(&b.pose.id),
                     given.join(", "),
                     missing.join(", "),
                     self.modules
                 ),
             ));
         }
-        Ok(PoseIn {
-            id: b.id,
-            modules: self.slots.iter_mut().filter_map(Option::take).collect(),
-        })
+        let mut pose = b.pose;
+        pose.modules.clear();
+        pose.modules
+            .extend(self.slots.iter_mut().filter_map(Option::take));
+        Ok(pose)
     }
 
     /// The next chunk of at most `max` poses; `None` at the end of the file.
     fn next_chunk(&mut self, max: usize) -> Result<Option<Vec<PoseIn>>, Malformed> {
-        let mut chunk = Vec::with_capacity(max);
+        let mut chunk = self
+            .empty_chunks
+            .pop()
+            .unwrap_or_else(|| Vec::with_capacity(max));
         loop {
             let more = self
                 .records
@@ -468,19 +525,31 @@ impl<R: Read> PoseReader<R> {
                 ));
             }
             self.check_record_cells(line)?;
-            let id = self.text(line, self.layout.pose, "pose")?;
+            // The id is read from the record's own field, so that a spare pose can be taken
+            // while it is borrowed.
+            let id_cell = self
+                .records
+                .get(self.layout.pose)
+                .unwrap_or_default()
+                .trim_ascii();
+            let Ok(id) = std::str::from_utf8(id_cell) else {
+                return Err(self.cell_error(line, "pose", "not valid UTF-8"));
+            };
             if id.is_empty() {
                 return Err(self.cell_error(line, "pose", "empty pose id"));
             }
-            if self.pending.as_ref().is_none_or(|b| b.id != id) {
-                let id = id.to_string();
+            if self.pending.as_ref().is_none_or(|b| b.pose.id != id) {
+                let mut pose = self.spare.pop().unwrap_or_default();
+                pose.id.clear();
+                pose.id.push_str(id);
+                let id = &pose.id;
                 if !self.seen.insert(id_hash(id.as_bytes())) {
                     return Err(self.cell_error(
                         line,
                         "pose",
                         format!(
                             "pose {} appears again after other poses (the rows of a pose must be contiguous)",
-                            excerpt(&id)
+                            excerpt(id)
                         ),
                     ));
                 }
@@ -488,7 +557,7 @@ impl<R: Read> PoseReader<R> {
                     chunk.push(self.finish(done)?);
                 }
                 self.pending = Some(Building {
-                    id,
+                    pose,
                     last_line: line,
                 });
             }
@@ -514,7 +583,7 @@ impl<R: Read> PoseReader<R> {
             }
             row.load_point_m = self.load_point(line)?;
             if self.slots[module].is_some() {
-                let id = self.pending.as_ref().map_or("", |b| &b.id);
+                let id = self.pending.as_ref().map_or("", |b| &b.pose.id);
                 return Err(self.cell_error(
                     line,
                     "module",
@@ -634,14 +703,16 @@ fn compute_piece<J: Job>(job: &J, poses: &[PoseIn], json: bool) -> Piece {
         text: Vec::with_capacity(poses.len() * job.module_count() * 200),
         ..Piece::default()
     };
+    let mut scratch = Scratch::default();
+    let mut o = PoseOut::default();
     for pose in poses {
-        let o = compute_guarded(job, pose);
+        compute_guarded(job, pose, &mut scratch, &mut o);
         if json && piece.poses > 0 {
             piece.text.extend_from_slice(b",\n");
         }
         render(&mut piece.text, pose, &o, job.output_columns(), json);
         piece.poses += 1;
-        if let Some(f) = o.failure {
+        if let Some(f) = o.failure.take() {
             *piece.failures.entry(f).or_default() += 1;
         }
         if let Some(n) = o.note {
@@ -652,19 +723,21 @@ fn compute_piece<J: Job>(job: &J, poses: &[PoseIn], json: bool) -> Piece {
 }
 
 /// Computes one pose, turning a panic of the library into a failed row instead of an abort.
-fn compute_guarded<J: Job>(job: &J, pose: &PoseIn) -> PoseOut {
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job.compute(pose))) {
-        Ok(out) => out,
-        Err(_) => {
-            let n = job.output_columns().len();
-            let mut row = vec![Cell::Empty; n];
-            row[n - 1] = Cell::Text("internal error: the library panicked on this pose".into());
-            PoseOut {
-                rows: vec![row; job.module_count()],
-                failure: Some("internal errors".into()),
-                note: None,
-            }
-        }
+fn compute_guarded<J: Job>(job: &J, pose: &PoseIn, scratch: &mut Scratch, out: &mut PoseOut) {
+    let computed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        job.compute_into(pose, scratch, out);
+    }));
+    if computed.is_err() {
+        // Whatever the panic left in the buffers is not kept.
+        *scratch = Scratch::default();
+        let n = job.output_columns().len();
+        let mut row = vec![Cell::Empty; n];
+        row[n - 1] = Cell::Text("internal error: the library panicked on this pose".into());
+        *out = PoseOut {
+            rows: vec![row; job.module_count()],
+            failure: Some("internal errors".into()),
+            note: None,
+        };
     }
 }
 
@@ -724,7 +797,12 @@ pub fn run<J: Job>(job: &J, input: &str, mut out: Output, json: bool) -> anyhow:
     // chunks in flight, and chunks arrive in the order they were read.
     std::thread::scope(|s| -> anyhow::Result<()> {
         let (tx, rx) = sync_channel::<Result<Vec<PoseIn>, Malformed>>(CHANNEL_CHUNKS);
+        // Computed chunks go back to the reader for their buffers (dropped when it has enough).
+        let (used_tx, used_rx) = sync_channel::<Vec<PoseIn>>(CHANNEL_CHUNKS);
         s.spawn(move || loop {
+            while let Ok(used) = used_rx.try_recv() {
+                reader.recycle(used);
+            }
             let msg = match reader.next_chunk(CHUNK_POSES) {
                 Ok(Some(chunk)) => Ok(chunk),
                 Ok(None) => return,
@@ -739,10 +817,12 @@ pub fn run<J: Job>(job: &J, input: &str, mut out: Output, json: bool) -> anyhow:
         s.spawn(move || {
             for msg in rx {
                 let out = msg.map(|chunk| {
-                    chunk
+                    let pieces = chunk
                         .par_chunks(POSES_PER_TASK)
                         .map(|poses| compute_piece(job, poses, json))
-                        .collect()
+                        .collect();
+                    let _ = used_tx.try_send(chunk);
+                    pieces
                 });
                 let stop = out.is_err();
                 // A closed channel: the writer stopped on an error of its own.

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use softarm::statics::{Arm, ForwardOptions, StaticsError};
 
-use crate::batch::{self, Cell, Job, PoseIn, PoseOut};
+use crate::batch::{self, Cell, Job, PoseIn, PoseOut, Scratch};
 use crate::output::Output;
 use crate::robot_cmd::load_arm;
 
@@ -91,37 +91,40 @@ impl Job for Inverse {
     }
 
     fn compute(&self, pose: &PoseIn) -> PoseOut {
-        let points: Vec<[f64; 3]> = pose
-            .modules
-            .iter()
-            .map(|m| m.values.map(|v| v / 1e3))
-            .collect();
+        let mut out = PoseOut::default();
+        self.compute_into(pose, &mut Scratch::default(), &mut out);
+        out
+    }
+
+    fn compute_into(&self, pose: &PoseIn, scratch: &mut Scratch, out: &mut PoseOut) {
+        let points = &mut scratch.values;
+        points.clear();
+        points.extend(pose.modules.iter().map(|m| m.values.map(|v| v / 1e3)));
+        let loads = pose.loads(self.arm.robot());
         match self
             .arm
-            .inverse_statics(&points, &pose.loads(self.arm.robot()))
+            .inverse_statics_in(points, &loads, &mut scratch.inverse)
         {
-            Ok(sol) => PoseOut {
-                note: (!sol.feasible())
-                    .then_some("infeasible: a pressure below 0 or above the limit"),
-                rows: sol
-                    .modules
-                    .iter()
-                    .map(|m| {
-                        vec![
-                            Cell::Num(m.pressures_pa[0] / 1e3),
-                            Cell::Num(m.pressures_pa[1] / 1e3),
-                            Cell::Num(m.pressures_pa[2] / 1e3),
-                            Cell::Num(m.arc.kappa_per_m),
-                            Cell::Num(m.arc.phi_rad.to_degrees()),
-                            Cell::Num(m.arc.length_m * 1e3),
-                            Cell::Bool(m.feasible()),
-                            Cell::Text(m.infeasibility.to_string()),
-                        ]
-                    })
-                    .collect(),
-                failure: None,
-            },
-            Err(e) => failed_rows(pose.modules.len(), INVERSE_COLUMNS.len(), 6, &e),
+            Ok(sol) => {
+                out.note = (!sol.feasible())
+                    .then_some("infeasible: a pressure below 0 or above the limit");
+                out.failure = None;
+                batch::fill_rows(&mut out.rows, sol.modules.len(), |n, row| {
+                    let m = &sol.modules[n];
+                    row.extend([
+                        Cell::Num(m.pressures_pa[0] / 1e3),
+                        Cell::Num(m.pressures_pa[1] / 1e3),
+                        Cell::Num(m.pressures_pa[2] / 1e3),
+                        Cell::Num(m.arc.kappa_per_m),
+                        Cell::Num(m.arc.phi_rad.to_degrees()),
+                        Cell::Num(m.arc.length_m * 1e3),
+                        Cell::Bool(m.feasible()),
+                        // Empty (no allocation) when feasible.
+                        Cell::Text(m.infeasibility.to_string()),
+                    ]);
+                });
+            }
+            Err(e) => *out = failed_rows(pose.modules.len(), INVERSE_COLUMNS.len(), 6, &e),
         }
     }
 }

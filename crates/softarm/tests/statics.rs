@@ -25,7 +25,8 @@ use softarm::kinematics::{chamber_length, tip_transform, Arc};
 use softarm::loads::{Loads, PointForce, TipMoment};
 use softarm::math::Vec3;
 use softarm::statics::{
-    Arm, ForwardOptions, ForwardSolution, PressureBound, StaticsError, Termination,
+    Arm, ForwardOptions, ForwardSolution, InverseWorkspace, PressureBound, StaticsError,
+    Termination,
 };
 use softarm::{builtin_toml, ModuleIndex, Robot, RobotSpec, SectionKind};
 
@@ -1945,5 +1946,56 @@ fn mooney_rivlin_elastic_gradient_fast_path_equals_ad_of_the_definition() {
                 }
             }
         }
+    }
+}
+
+/// The batch entry point `inverse_statics_in` gives `inverse_statics`'s solution bit for bit
+/// with one workspace reused over many poses of both built-ins and a closed-section arm, with
+/// loads and after a failed pose (the workspace keeps nothing of a previous pose).
+#[test]
+fn inverse_statics_in_a_reused_workspace_equals_inverse_statics() {
+    let loads = Loads {
+        forces: vec![PointForce {
+            module: 0,
+            point_tip_m: [0.0, 0.0, 0.0],
+            force_world_n: [0.05, -0.1, 0.02],
+        }],
+        moments: vec![TipMoment {
+            module: 0,
+            moment_world_nm: [0.0, 0.001, -0.002],
+        }],
+    };
+    let arms = [
+        builtin("stiff-flop-2016"),
+        builtin("stiff-flop-module"),
+        triad_arm(&ARM3, UPRIGHT),
+    ];
+    for arm in &arms {
+        let mut runner = TestRunner::new(Config::with_cases(64));
+        let n = arm.module_count();
+        let workspace = std::cell::RefCell::new(InverseWorkspace::default());
+        let compared = Cell::new(0);
+        runner
+            .run(&proptest::collection::vec(raw_q(), n), |raw| {
+                let points = tracked_points(arm, &qs_of(arm, &raw));
+                for l in [&Loads::none(), &loads] {
+                    let want = arm.inverse_statics(&points, l);
+                    let mut ws = workspace.borrow_mut();
+                    let got = arm.inverse_statics_in(&points, l, &mut ws).cloned();
+                    prop_assert_eq!(format!("{got:?}"), format!("{want:?}"));
+                    compared.set(compared.get() + 1);
+                }
+                // A pose outside the domain fails the same way and leaves nothing behind.
+                let mut far = points.clone();
+                far[n - 1][0] = 1e9;
+                let want = arm.inverse_statics(&far, &loads).unwrap_err();
+                let got = arm
+                    .inverse_statics_in(&far, &loads, &mut workspace.borrow_mut())
+                    .unwrap_err();
+                prop_assert_eq!(got.to_string(), want.to_string());
+                Ok(())
+            })
+            .unwrap();
+        assert!(compared.get() >= 128, "{}", compared.get());
     }
 }

@@ -121,7 +121,7 @@ impl ModuleInverse {
 }
 
 /// Result of inverse statics for a pose of the arm.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize)]
 pub struct InverseSolution {
     /// Per module, from the base.
     pub modules: Vec<ModuleInverse>,
@@ -134,6 +134,20 @@ impl InverseSolution {
     }
 }
 
+/// What [`Arm::inverse_statics_in`] keeps between calls: the solution and the walked chain.
+#[derive(Debug, Clone, Default)]
+pub struct InverseWorkspace {
+    links: Vec<ChainLink>,
+    solution: InverseSolution,
+}
+
+impl InverseWorkspace {
+    /// The solution of the last successful call.
+    pub fn solution(&self) -> &InverseSolution {
+        &self.solution
+    }
+}
+
 impl Arm {
     /// Inverse statics: the channel pressures that hold each module's tracked point at the given
     /// world position \[m\] (module tips when no marker is set), under gravity, tip bodies and `loads`.
@@ -142,6 +156,24 @@ impl Arm {
         points_world_m: &[[f64; 3]],
         loads: &Loads,
     ) -> Result<InverseSolution, StaticsError> {
+        let mut workspace = InverseWorkspace::default();
+        self.inverse_statics_in(points_world_m, loads, &mut workspace)?;
+        Ok(workspace.solution)
+    }
+
+    /// [`inverse_statics`](Self::inverse_statics) into a workspace kept between calls: the same
+    /// solution, bit for bit, without allocating once the workspace has held a pose of this arm
+    /// (for batches of many poses).
+    ///
+    /// # Errors
+    /// As [`inverse_statics`](Self::inverse_statics); the workspace's solution is then
+    /// unspecified.
+    pub fn inverse_statics_in<'w>(
+        &self,
+        points_world_m: &[[f64; 3]],
+        loads: &Loads,
+        workspace: &'w mut InverseWorkspace,
+    ) -> Result<&'w InverseSolution, StaticsError> {
         self.validate_inputs(points_world_m.len(), loads)?;
         for (n, p) in points_world_m.iter().enumerate() {
             if !p.iter().all(|v| v.is_finite()) {
@@ -168,15 +200,12 @@ impl Arm {
                 ));
             }
         }
-        let mut links = Vec::with_capacity(points_world_m.len());
+        let links = &mut workspace.links;
+        links.clear();
         // The kinematic inverse walks the chain once; its frames and Jacobians serve the loads.
-        chain_from_world_points(
-            &self.twist_frames,
-            &self.markers,
-            points_world_m,
-            &mut links,
-        )?;
-        self.inverse_statics_on_chain(links, loads)
+        chain_from_world_points(&self.twist_frames, &self.markers, points_world_m, links)?;
+        self.inverse_statics_on_chain(links, loads, &mut workspace.solution.modules)?;
+        Ok(&workspace.solution)
     }
 
     /// Inverse statics at a given configuration Q (one q per module).
@@ -188,53 +217,55 @@ impl Arm {
         self.validate_inputs(qs.len(), loads)?;
         let mut links = Vec::with_capacity(qs.len());
         chain_links(&self.twist_frames, qs, &mut links);
-        self.inverse_statics_on_chain(links, loads)
+        let mut modules = Vec::with_capacity(qs.len());
+        self.inverse_statics_on_chain(&links, loads, &mut modules)?;
+        Ok(InverseSolution { modules })
     }
 
     /// `A p_n = b_n` per module on a walked chain: domain checks, the generalised forces of the
-    /// loads by one sweep from the tip, `b = ∇U − Q`, and the pressures.
+    /// loads by one sweep from the tip, `b = ∇U − Q`, and the pressures, into `modules` (its
+    /// previous content replaced).
     fn inverse_statics_on_chain(
         &self,
-        links: Vec<ChainLink>,
+        links: &[ChainLink],
         loads: &Loads,
-    ) -> Result<InverseSolution, StaticsError> {
+        modules: &mut Vec<ModuleInverse>,
+    ) -> Result<(), StaticsError> {
         for (n, link) in links.iter().enumerate() {
             self.check_module_fast(n, &link.q)?;
         }
-        let mut modules: Vec<ModuleInverse> = links
-            .iter()
-            .map(|link| {
-                let r = link.tip.rotation;
-                let t = link.tip.translation;
-                ModuleInverse {
-                    // Set by the sweep below, which reaches every module once.
-                    pressures_pa: [0.0; CHANNELS],
-                    q: link.q.into(),
-                    arc: Arc::from_q(&link.q),
-                    tip_rotation: [
-                        [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
-                        [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
-                        [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
-                    ],
-                    tip_world_m: t.into(),
-                    infeasibility: Infeasibility::default(),
-                }
-            })
-            .collect();
+        modules.clear();
+        modules.extend(links.iter().map(|link| {
+            let r = link.tip.rotation;
+            let t = link.tip.translation;
+            ModuleInverse {
+                // Set by the sweep below, which reaches every module once.
+                pressures_pa: [0.0; CHANNELS],
+                q: link.q.into(),
+                arc: Arc::from_q(&link.q),
+                tip_rotation: [
+                    [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
+                    [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
+                    [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+                ],
+                tip_world_m: t.into(),
+                infeasibility: Infeasibility::default(),
+            }
+        }));
         // The sweep from the tip gives each module's generalised load force Q_n once, final:
         // b_n = ∇U_n − Q_n and the pressures are solved as it goes. It runs tip to base, so the
         // error kept is the last one met: that of the module nearest the base.
         let mut failure = None;
-        generalized_forces_on_chain(&self.robot, &links, loads, |n, force| {
+        generalized_forces_on_chain(&self.robot, links, loads, |n, force| {
             let b = self.elastic_energy_gradient(n, &links[n].q).1 - force;
             if let Err(e) = self.module_pressures(n, &links[n].q, &b, &mut modules[n]) {
                 failure = Some(e);
             }
         });
-        if let Some(e) = failure {
-            return Err(e);
+        match failure {
+            Some(e) => Err(e),
+            None => Ok(()),
         }
-        Ok(InverseSolution { modules })
     }
 
     /// Module n's pressures from `A p = b` into `m`, with the channels outside `[0, max_pressure]`.

@@ -37,7 +37,8 @@ pub use bounded::{
 };
 pub use forward::{ForwardOptions, ForwardSolution, Termination};
 pub use inverse::{
-    Infeasibility, InverseSolution, ModuleInverse, PressureBound, PressureViolation,
+    Infeasibility, InverseSolution, InverseWorkspace, ModuleInverse, PressureBound,
+    PressureViolation,
 };
 pub use jacobian::EquilibriumJacobians;
 pub use workspace::WorkspaceSample;
