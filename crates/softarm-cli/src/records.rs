@@ -33,9 +33,14 @@ pub struct Records<R> {
     special_seen: bool,
     /// csv-core, once it has taken over, and the line it started at.
     core: Option<(csv_core::Reader, u64)>,
-    /// The current record: its fields one after another, and where each ends.
+    /// The current record from csv-core: its fields one after another, and where each ends.
     fields: Vec<u8>,
+    /// Where each field of the current record ends: in `fields`, or, for a line split on the
+    /// fast path, in the line (then the next field starts one byte later, after the comma).
     ends: Vec<usize>,
+    /// The current record is the line at `buf[line_at..]`, split on the fast path (its fields
+    /// are read where they are, not copied).
+    line_at: Option<usize>,
     record_line: u64,
 }
 
@@ -60,6 +65,7 @@ impl<R: Read> Records<R> {
             core: None,
             fields: Vec::with_capacity(256),
             ends: Vec::with_capacity(32),
+            line_at: None,
             record_line: 1,
         }
     }
@@ -67,8 +73,16 @@ impl<R: Read> Records<R> {
     /// Field `i` of the current record.
     pub fn get(&self, i: usize) -> Option<&[u8]> {
         let end = *self.ends.get(i)?;
-        let start = if i == 0 { 0 } else { self.ends[i - 1] };
-        Some(&self.fields[start..end])
+        match self.line_at {
+            Some(at) => {
+                let start = if i == 0 { 0 } else { self.ends[i - 1] + 1 };
+                Some(&self.buf[at + start..at + end])
+            }
+            None => {
+                let start = if i == 0 { 0 } else { self.ends[i - 1] };
+                Some(&self.fields[start..end])
+            }
+        }
     }
 
     /// Number of fields of the current record.
@@ -124,6 +138,7 @@ impl<R: Read> Records<R> {
     pub fn next_record(&mut self) -> io::Result<bool> {
         self.fields.clear();
         self.ends.clear();
+        self.line_at = None;
         if self.core.is_none() {
             self.record_line = self.next_line;
             loop {
@@ -138,6 +153,7 @@ impl<R: Read> Records<R> {
                     }
                     break;
                 }
+                let at = self.start;
                 let unread = &self.buf[self.start..self.end];
                 let line = match memchr::memchr(b'\n', unread) {
                     Some(k) => {
@@ -160,14 +176,10 @@ impl<R: Read> Records<R> {
                     }
                     continue;
                 }
-                let mut from = 0;
-                for comma in memchr::memchr_iter(b',', line) {
-                    self.fields.extend_from_slice(&line[from..comma]);
-                    self.ends.push(self.fields.len());
-                    from = comma + 1;
-                }
-                self.fields.extend_from_slice(&line[from..]);
-                self.ends.push(self.fields.len());
+                // The line stays in `buf` until the next call (only `fill` moves bytes).
+                self.ends.extend(memchr::memchr_iter(b',', line));
+                self.ends.push(line.len());
+                self.line_at = Some(at);
                 return Ok(true);
             }
             let mut core = csv_core::Reader::new();
