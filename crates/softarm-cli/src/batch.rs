@@ -21,12 +21,14 @@
 //! A reader thread parses poses in chunks of [`CHUNK_POSES`] and hands them over a channel of
 //! [`CHANNEL_CHUNKS`] chunks; each chunk is computed in parallel with rayon (`par_iter`, order
 //! kept), rendered and written before the next one, so memory is bounded by a few chunks and does
-//! not grow with the file — except for one set of seen pose ids, kept as 64-bit hashes to detect
-//! a pose id that reappears in a later block: 8 bytes per pose id, in a hash table that holds
-//! them at 44–88 % load (9 bytes per slot), so 10–20 bytes per pose, and twice that for a moment
-//! while the table doubles (measured: 41 MB peak for 10⁶ poses against 14 MB for 10⁵). Two
-//! different ids with the same hash would be reported as a reappearing pose: the chance is about
-//! n²/2⁶⁵ (3·10⁻⁸ for 10⁶ poses).
+//! not grow with the file — except for the set of seen pose ids, kept to detect a pose id that
+//! reappears in a later block. Ids that are whole numbers larger than every number before them
+//! (`1, 2, 3, …`, also with gaps) are kept as runs of consecutive numbers: 16 bytes per run, so
+//! nothing grows for numbered poses. Every other id is kept as a 64-bit hash: 8 bytes per pose
+//! id, in a hash table that holds them at 44–88 % load (9 bytes per slot), so 10–20 bytes per
+//! pose, and twice that for a moment while the table doubles (41 MB peak for 10⁶ such poses
+//! against 14 MB for 10⁵). Two different ids with the same hash would be reported as a
+//! reappearing pose: the chance is about n²/2⁶⁵ (3·10⁻⁸ for 10⁶ poses).
 //!
 //! Rows are bounded ([`Limits::BATCH_CSV`]: 64 KiB) as the bytes arrive and cells (1 KiB,
 //! [`check_cells`]) as each record is parsed, so a file without line breaks fails at once
@@ -259,6 +261,55 @@ fn id_hash(id: &[u8]) -> u64 {
     h.finish()
 }
 
+/// `id` as a whole number when it is one written canonically (ASCII digits without a leading
+/// zero, below 2⁶⁴): then no other id text names the same number.
+fn canonical_u64(id: &str) -> Option<u64> {
+    let b = id.as_bytes();
+    if b.is_empty() || b.len() > 20 || (b[0] == b'0' && b.len() > 1) {
+        return None;
+    }
+    let mut v: u64 = 0;
+    for &d in b {
+        if !d.is_ascii_digit() {
+            return None;
+        }
+        v = v.checked_mul(10)?.checked_add(u64::from(d - b'0'))?;
+    }
+    Some(v)
+}
+
+/// The pose ids seen so far (see the [module docs](self)): whole numbers above every number
+/// seen before as sorted runs of consecutive numbers, everything else as 64-bit hashes.
+#[derive(Default)]
+struct SeenIds {
+    /// Disjoint runs `[first, last]` of canonical whole-number ids, in increasing order.
+    runs: Vec<(u64, u64)>,
+    /// Hashes of every other id ([`id_hash`] of its text).
+    hashes: PoseIdSet,
+}
+
+impl SeenIds {
+    /// Records `id`; false when it had been seen.
+    fn insert(&mut self, id: &str) -> bool {
+        if let Some(v) = canonical_u64(id) {
+            let i = self.runs.partition_point(|r| r.0 <= v);
+            if i > 0 && v <= self.runs[i - 1].1 {
+                return false;
+            }
+            if i == self.runs.len() {
+                // Above every number seen: no hash can hold it (only numbers below the
+                // largest go to the hashes).
+                match self.runs.last_mut() {
+                    Some(last) if last.1 + 1 == v => last.1 = v,
+                    _ => self.runs.push((v, v)),
+                }
+                return true;
+            }
+        }
+        self.hashes.insert(id_hash(id.as_bytes()))
+    }
+}
+
 /// Column indices of an input file.
 struct Layout {
     pose: usize,
@@ -351,7 +402,7 @@ struct PoseReader<R: Read> {
     file: String,
     layout: Layout,
     modules: usize,
-    seen: PoseIdSet,
+    seen: SeenIds,
     headers: ByteRecord,
     pending: Option<Building>,
     /// The rows of the pending pose so far, by module: one buffer for the whole file.
@@ -382,7 +433,7 @@ impl<R: Read> PoseReader<R> {
             file: file.to_string(),
             layout,
             modules,
-            seen: PoseIdSet::default(),
+            seen: SeenIds::default(),
             headers,
             pending: None,
             slots: vec![None; modules],
@@ -543,7 +594,7 @@ impl<R: Read> PoseReader<R> {
                 pose.id.clear();
                 pose.id.push_str(id);
                 let id = &pose.id;
-                if !self.seen.insert(id_hash(id.as_bytes())) {
+                if !self.seen.insert(id) {
                     return Err(self.cell_error(
                         line,
                         "pose",
@@ -1020,6 +1071,57 @@ mod tests {
             let text = String::from_utf8(text).unwrap();
             proptest::prop_assert_eq!(text.parse::<f64>().map(f64::to_bits), Ok(bits), "{}", text);
         }
+    }
+
+    /// The seen-id set against a plain set of the id texts, on ids in increasing, decreasing
+    /// and mixed order, numbers written canonically or not, and other text.
+    #[test]
+    fn seen_ids_find_exactly_the_ids_seen_before() {
+        let mut ids: Vec<String> = (0..300u64).map(|v| v.to_string()).collect();
+        ids.extend(
+            [
+                "007",
+                "0",
+                "00",
+                "+5",
+                "5 ",
+                "1e3",
+                "x",
+                "18446744073709551615",
+            ]
+            .map(String::from),
+        );
+        ids.extend(["18446744073709551616", "99999999999999999999999"].map(String::from));
+        let mut rng = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = |n: usize| {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng % n as u64) as usize
+        };
+        for round in 0..50 {
+            let mut seen = SeenIds::default();
+            let mut plain = HashSet::new();
+            for k in 0..600 {
+                let id = match round % 3 {
+                    0 => &ids[(k * 7 + round) % ids.len()],
+                    1 => &ids[ids.len() - 1 - (k / 2) % ids.len()],
+                    _ => &ids[next(ids.len())],
+                };
+                assert_eq!(seen.insert(id), plain.insert(id.clone()), "{id:?}");
+            }
+        }
+        // Increasing numbers, also with gaps, are held in runs: no hash for them.
+        let mut seen = SeenIds::default();
+        for v in (1..=1000u64).chain((2000..3000).step_by(7)) {
+            assert!(seen.insert(&v.to_string()));
+        }
+        assert!(seen.hashes.is_empty());
+        assert!(!seen.insert("500") && !seen.insert("2007") && seen.insert("2008"));
+        assert_eq!(canonical_u64("18446744073709551615"), Some(u64::MAX));
+        assert_eq!(canonical_u64("18446744073709551616"), None);
+        assert_eq!(canonical_u64("01"), None);
+        assert_eq!(canonical_u64("0"), Some(0));
     }
 
     #[test]
