@@ -801,6 +801,46 @@ fn files_larger_than_a_chunk_keep_their_order() {
         .ends_with(&format!("0 of {n} poses failed")));
 }
 
+/// A pose id that comes back after other poses is refused wherever it comes back: numbered poses
+/// in increasing order (kept as runs), numbers out of order, numbers written differently (`07`
+/// is another id than `7`) and other text, over more than one chunk.
+#[test]
+fn a_reappearing_pose_id_is_found_among_numbered_and_other_ids() {
+    let dir = temp_dir("reappearing");
+    let row = |id: &str| format!("{id},1,0,58.7,0\n");
+    let numbered: String = (1..=5000).map(|i| row(&i.to_string())).collect();
+    let head = "pose,module,x_mm,y_mm,z_mm\n";
+    for (tail, line, id) in [
+        (row("2500"), 5002, "2500"),
+        (
+            [9000, 7000, 8000, 7000]
+                .map(|i| row(&i.to_string()))
+                .concat(),
+            5005,
+            "7000",
+        ),
+        (["07", "7a", "08", "7a"].map(row).concat(), 5005, "7a"),
+        (format!("{}{}", row("5001"), row("1")), 5003, "1"),
+    ] {
+        let file = write(&dir, "poses.csv", &format!("{head}{numbered}{tail}"));
+        let o = softarm(&["inverse", "--robot", "stiff-flop-module", "--poses", &file]);
+        assert_fails(
+            &o,
+            2,
+            &format!("line {line}, column pose: pose \"{id}\" appears again after other poses"),
+        );
+    }
+    // Written differently, a number is another id: accepted.
+    let file = write(
+        &dir,
+        "poses.csv",
+        &format!("{head}{numbered}{}{}{}", row("07"), row("007"), row("+7")),
+    );
+    let o = softarm(&["inverse", "--robot", "stiff-flop-module", "--poses", &file]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(csv_records(&stdout(&o)).len(), 5003);
+}
+
 // ---------------------------------------------------------------------- batch: bad input
 
 fn inverse_2016(dir: &Path, csv: &str) -> (Output, String) {
