@@ -18,10 +18,14 @@
 //!   line and the column.
 //!
 //! # Streaming
-//! A reader thread parses poses in chunks of [`CHUNK_POSES`] and hands them over a channel of
-//! [`CHANNEL_CHUNKS`] chunks; each chunk is computed in parallel with rayon (`par_iter`, order
-//! kept), rendered and written before the next one, so memory is bounded by a few chunks and does
-//! not grow with the file — except for the set of seen pose ids, kept to detect a pose id that
+//! Three stages overlap, each on its own thread, joined by channels of [`CHANNEL_CHUNKS`] chunks
+//! of [`CHUNK_POSES`] poses: a reader thread parses the next chunks; a compute thread has rayon
+//! solve and render the current chunk in tasks of [`POSES_PER_TASK`] poses (`par_chunks`, order
+//! kept), each task keeping its buffers from pose to pose ([`Job::compute_into`], [`Scratch`]);
+//! the calling thread writes the rendered chunk before it. Computed chunks go back to the reader,
+//! which reuses their poses' buffers, so a pose costs no allocation. Memory is bounded by the
+//! chunks in flight and does not grow with the file — except for the set of seen pose ids, kept
+//! to detect a pose id that
 //! reappears in a later block. Ids that are whole numbers larger than every number before them
 //! (`1, 2, 3, …`, also with gaps) are kept as runs of consecutive numbers: 16 bytes per run, so
 //! nothing grows for numbered poses. Every other id is kept as a 64-bit hash: 8 bytes per pose
@@ -67,7 +71,7 @@ pub const CHUNK_POSES: usize = 4096;
 /// Poses computed and rendered by one rayon task (fewer, larger output buffers).
 pub const POSES_PER_TASK: usize = 64;
 
-/// Chunks that may wait between the reader thread and the computation.
+/// Chunks that may wait between two stages (reader → compute → writer).
 pub const CHANNEL_CHUNKS: usize = 2;
 
 /// Optional load columns: force \[N\] and moment \[N·mm\] on the module's tip, world frame.
