@@ -119,8 +119,12 @@ impl Job for Inverse {
                         Cell::Num(m.arc.phi_rad.to_degrees()),
                         Cell::Num(m.arc.length_m * 1e3),
                         Cell::Bool(m.feasible()),
-                        // Empty (no allocation) when feasible.
-                        Cell::Text(m.infeasibility.to_string()),
+                        // Empty when feasible, without a pass through the formatter.
+                        Cell::Text(if m.feasible() {
+                            String::new()
+                        } else {
+                            m.infeasibility.to_string()
+                        }),
                     ]);
                 });
             }
