@@ -25,10 +25,10 @@
 //! the calling thread writes the rendered chunk before it. Computed chunks go back to the reader,
 //! which reuses their poses' buffers, so a pose costs no allocation. Memory is bounded by the
 //! chunks in flight and does not grow with the file — except for the set of seen pose ids, kept
-//! to detect a pose id that
-//! reappears in a later block. Ids that are whole numbers larger than every number before them
-//! (`1, 2, 3, …`, also with gaps) are kept as runs of consecutive numbers: 16 bytes per run, so
-//! nothing grows for numbered poses. Every other id is kept as a 64-bit hash: 8 bytes per pose
+//! to detect a pose id that reappears in a later block. Ids that are whole numbers larger than
+//! every number before them (`1, 2, 3, …`, also with gaps) are kept as runs of consecutive
+//! numbers, 16 bytes per run: nothing grows for consecutively numbered poses (16–32 bytes per pose
+//! when every number leaves a gap). Every other id is kept as a 64-bit hash: 8 bytes per pose
 //! id, in a hash table that holds them at 44–88 % load (9 bytes per slot), so 10–20 bytes per
 //! pose, and twice that for a moment while the table doubles (41 MB peak for 10⁶ such poses
 //! against 14 MB for 10⁵). Two different ids with the same hash would be reported as a
