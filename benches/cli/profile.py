@@ -11,7 +11,10 @@ on an empty file (the start-up), and prints, per pose, the parse (`PoseReader::n
 reader thread), the compute (`Job::compute_into`, the library's `Arm::inverse_statics_in`
 inside), the format (`render`) and the rest (writing, channels, threads), from each stage's
 inclusive count. With `--large FILE` it also times the batch on FILE (e.g. the 10^6 poses of
-make_poses.py) with `/usr/bin/time`. Needs a release build (`cargo build --release -p
+make_poses.py) with `/usr/bin/time`, and runs it once more reading each thread's CPU time from
+/proc (Linux) while it runs: the reader, the two rayon workers (compute and format) and the
+writer (the calling thread); their sum over the cores bounds the wall time on an idle machine
+from below. Needs a release build (`cargo build --release -p
 softarm-cli`), valgrind and callgrind_annotate; only the Python standard library is used.
 """
 
@@ -21,6 +24,7 @@ import re
 import subprocess
 import sys
 import tempfile
+import time
 
 STAGES = [
     ("parse", r"PoseReader<R>::next_chunk \["),
@@ -71,6 +75,29 @@ def stage_count(annotated, pattern):
         if re.search(pattern, line) and "=>" not in line and line.strip()[0].isdigit()
     ]
     return max(counts, default=0)
+
+
+def thread_cpu(command):
+    """Wall time and the CPU seconds of each thread of `command` (polled from /proc every 20 ms;
+    a thread's last reading before it ends)."""
+    ticks = os.sysconf("SC_CLK_TCK")
+    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    cpu = {}
+    start = time.time()
+    while proc.poll() is None:
+        try:
+            tids = os.listdir(f"/proc/{proc.pid}/task")
+        except OSError:
+            break
+        for tid in tids:
+            try:
+                with open(f"/proc/{proc.pid}/task/{tid}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            cpu[int(tid)] = (int(fields[11]) + int(fields[12])) / ticks
+        time.sleep(0.02)
+    return time.time() - start, cpu
 
 
 def main():
@@ -130,9 +157,33 @@ def main():
                 capture_output=True,
                 text=True,
             )
-        if timed.returncode != 0:
-            sys.exit(f"softarm inverse failed on {args.large}:\n{timed.stderr}")
-        print(f"{args.large}: {timed.stderr.strip().splitlines()[-1]}")
+            if timed.returncode != 0:
+                sys.exit(f"softarm inverse failed on {args.large}:\n{timed.stderr}")
+            print(f"{args.large}: {timed.stderr.strip().splitlines()[-1]}")
+            # Replacing the first run's output would free its pages in the writer's time.
+            os.remove(os.path.join(tmp, "out.csv"))
+            wall, cpu = thread_cpu(
+                [
+                    args.softarm,
+                    "inverse",
+                    "--robot",
+                    args.robot,
+                    "--poses",
+                    args.large,
+                    "--out",
+                    os.path.join(tmp, "out.csv"),
+                ]
+            )
+        # Thread ids in the order of creation: the calling thread (the writer), the reader,
+        # the compute thread (waiting on rayon), then rayon's workers.
+        print(f"  per thread (wall {wall:.2f} s):")
+        for n, tid in enumerate(sorted(cpu)):
+            role = ["writer (calling thread)", "reader", "compute (waits on rayon)"]
+            name = role[n] if n < len(role) else "rayon worker"
+            print(f"    {name:26} {cpu[tid]:5.2f} s")
+        total = sum(cpu.values())
+        cores = os.cpu_count() or 1
+        print(f"    {'sum':26} {total:5.2f} s: at least {total / cores:.2f} s wall on {cores} idle cores")
 
 
 if __name__ == "__main__":
