@@ -18,15 +18,21 @@
 //!   line and the column.
 //!
 //! # Streaming
-//! A reader thread parses poses in chunks of [`CHUNK_POSES`] and hands them over a channel of
-//! [`CHANNEL_CHUNKS`] chunks; each chunk is computed in parallel with rayon (`par_iter`, order
-//! kept), rendered and written before the next one, so memory is bounded by a few chunks and does
-//! not grow with the file — except for one set of seen pose ids, kept as 64-bit hashes to detect
-//! a pose id that reappears in a later block: 8 bytes per pose id, in a hash table that holds
-//! them at 44–88 % load (9 bytes per slot), so 10–20 bytes per pose, and twice that for a moment
-//! while the table doubles (measured: 41 MB peak for 10⁶ poses against 14 MB for 10⁵). Two
-//! different ids with the same hash would be reported as a reappearing pose: the chance is about
-//! n²/2⁶⁵ (3·10⁻⁸ for 10⁶ poses).
+//! Three stages overlap, each on its own thread, joined by channels of [`CHANNEL_CHUNKS`] chunks
+//! of [`CHUNK_POSES`] poses: a reader thread parses the next chunks; a compute thread has rayon
+//! solve and render the current chunk in tasks of [`POSES_PER_TASK`] poses (`par_chunks`, order
+//! kept), each task keeping its buffers from pose to pose ([`Job::compute_into`], [`Scratch`]);
+//! the calling thread writes the rendered chunk before it. Computed chunks go back to the reader,
+//! which reuses their poses' buffers, so a pose costs no allocation. Memory is bounded by the
+//! chunks in flight and does not grow with the file — except for the set of seen pose ids, kept
+//! to detect a pose id that reappears in a later block. Ids that are whole numbers larger than
+//! every number before them (`1, 2, 3, …`, also with gaps) are kept as runs of consecutive
+//! numbers, 16 bytes per run: nothing grows for consecutively numbered poses (16–32 bytes per pose
+//! when every number leaves a gap). Every other id is kept as a 64-bit hash: 8 bytes per pose
+//! id, in a hash table that holds them at 44–88 % load (9 bytes per slot), so 10–20 bytes per
+//! pose, and twice that for a moment while the table doubles (41 MB peak for 10⁶ such poses
+//! against 14 MB for 10⁵). Two different ids with the same hash would be reported as a
+//! reappearing pose: the chance is about n²/2⁶⁵ (3·10⁻⁸ for 10⁶ poses).
 //!
 //! Rows are bounded ([`Limits::BATCH_CSV`]: 64 KiB) as the bytes arrive and cells (1 KiB,
 //! [`check_cells`]) as each record is parsed, so a file without line breaks fails at once
@@ -65,7 +71,7 @@ pub const CHUNK_POSES: usize = 4096;
 /// Poses computed and rendered by one rayon task (fewer, larger output buffers).
 pub const POSES_PER_TASK: usize = 64;
 
-/// Chunks that may wait between the reader thread and the computation.
+/// Chunks that may wait between two stages (reader → compute → writer).
 pub const CHANNEL_CHUNKS: usize = 2;
 
 /// Optional load columns: force \[N\] and moment \[N·mm\] on the module's tip, world frame.
@@ -89,7 +95,7 @@ pub struct ModuleRow {
 }
 
 /// One pose: every module's row, from the base.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct PoseIn {
     /// The pose id as written.
     pub id: String,
@@ -101,6 +107,15 @@ impl PoseIn {
     /// The loads of the pose on `robot` ([`Loads::at_points`]): one (force at its point,
     /// moment) per module.
     pub fn loads(&self, robot: &Robot) -> Loads {
+        // The common case of a batch: nothing to convert (and nothing allocated).
+        let unloaded = |v: &[f64; 3]| v.iter().all(|c| *c == 0.0);
+        if self
+            .modules
+            .iter()
+            .all(|m| unloaded(&m.force_n) && unloaded(&m.moment_nm))
+        {
+            return Loads::none();
+        }
         let per_module: Vec<ModuleWrench> = self
             .modules
             .iter()
@@ -130,7 +145,7 @@ pub enum Cell {
 }
 
 /// The result of one pose.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct PoseOut {
     /// One row of cells per module (the columns after `pose,module`).
     pub rows: Vec<Vec<Cell>>,
@@ -150,6 +165,36 @@ pub trait Job: Sync {
     fn module_count(&self) -> usize;
     /// Computes one pose (never fails: a failure is a row with a status).
     fn compute(&self, pose: &PoseIn) -> PoseOut;
+    /// [`compute`](Self::compute) into `out`, whose buffers (and those of `scratch`) a job may
+    /// reuse from the pose before: the batch keeps both over the poses of a rayon task.
+    fn compute_into(&self, pose: &PoseIn, scratch: &mut Scratch, out: &mut PoseOut) {
+        let _ = scratch;
+        *out = self.compute(pose);
+    }
+}
+
+/// Buffers a [`Job`] may keep from one pose to the next ([`Job::compute_into`]).
+#[derive(Debug, Default)]
+pub struct Scratch {
+    /// Tracked points or pressures of the pose, SI.
+    pub values: Vec<[f64; 3]>,
+    /// The inverse statics' chain and solution.
+    pub inverse: softarm::statics::InverseWorkspace,
+}
+
+/// Sets `rows` to `modules` rows of cells, each filled by `fill(module, row)` from empty, keeping
+/// the buffers of the rows already there.
+pub fn fill_rows(
+    rows: &mut Vec<Vec<Cell>>,
+    modules: usize,
+    mut fill: impl FnMut(usize, &mut Vec<Cell>),
+) {
+    rows.truncate(modules);
+    rows.resize_with(modules, Vec::new);
+    for (n, row) in rows.iter_mut().enumerate() {
+        row.clear();
+        fill(n, row);
+    }
 }
 
 /// Counts of a finished run.
@@ -218,6 +263,55 @@ fn id_hash(id: &[u8]) -> u64 {
     let mut h = std::hash::DefaultHasher::new();
     id.hash(&mut h);
     h.finish()
+}
+
+/// `id` as a whole number when it is one written canonically (ASCII digits without a leading
+/// zero, below 2⁶⁴): then no other id text names the same number.
+fn canonical_u64(id: &str) -> Option<u64> {
+    let b = id.as_bytes();
+    if b.is_empty() || b.len() > 20 || (b[0] == b'0' && b.len() > 1) {
+        return None;
+    }
+    let mut v: u64 = 0;
+    for &d in b {
+        if !d.is_ascii_digit() {
+            return None;
+        }
+        v = v.checked_mul(10)?.checked_add(u64::from(d - b'0'))?;
+    }
+    Some(v)
+}
+
+/// The pose ids seen so far (see the [module docs](self)): whole numbers above every number
+/// seen before as sorted runs of consecutive numbers, everything else as 64-bit hashes.
+#[derive(Default)]
+struct SeenIds {
+    /// Disjoint runs `[first, last]` of canonical whole-number ids, in increasing order.
+    runs: Vec<(u64, u64)>,
+    /// Hashes of every other id ([`id_hash`] of its text).
+    hashes: PoseIdSet,
+}
+
+impl SeenIds {
+    /// Records `id`; false when it had been seen.
+    fn insert(&mut self, id: &str) -> bool {
+        if let Some(v) = canonical_u64(id) {
+            let i = self.runs.partition_point(|r| r.0 <= v);
+            if i > 0 && v <= self.runs[i - 1].1 {
+                return false;
+            }
+            if i == self.runs.len() {
+                // Above every number seen: no hash can hold it (only numbers below the
+                // largest go to the hashes).
+                match self.runs.last_mut() {
+                    Some(last) if last.1 + 1 == v => last.1 = v,
+                    _ => self.runs.push((v, v)),
+                }
+                return true;
+            }
+        }
+        self.hashes.insert(id_hash(id.as_bytes()))
+    }
 }
 
 /// Column indices of an input file.
@@ -301,7 +395,8 @@ fn layout(
 
 /// A pose whose rows are being read (the rows themselves are in [`PoseReader::slots`]).
 struct Building {
-    id: String,
+    /// The pose with its id (its modules are filled by [`PoseReader::finish`]).
+    pose: PoseIn,
     last_line: u64,
 }
 
@@ -311,11 +406,16 @@ struct PoseReader<R: Read> {
     file: String,
     layout: Layout,
     modules: usize,
-    seen: PoseIdSet,
+    seen: SeenIds,
     headers: ByteRecord,
     pending: Option<Building>,
     /// The rows of the pending pose so far, by module: one buffer for the whole file.
     slots: Vec<Option<ModuleRow>>,
+    /// Poses of computed chunks, handed back ([`PoseReader::recycle`]) so that their id and row
+    /// buffers are reused instead of allocated for every pose.
+    spare: Vec<PoseIn>,
+    /// Emptied chunk buffers handed back.
+    empty_chunks: Vec<Vec<PoseIn>>,
 }
 
 impl<R: Read> PoseReader<R> {
@@ -337,10 +437,12 @@ impl<R: Read> PoseReader<R> {
             file: file.to_string(),
             layout,
             modules,
-            seen: PoseIdSet::default(),
+            seen: SeenIds::default(),
             headers,
             pending: None,
             slots: vec![None; modules],
+            spare: Vec::new(),
+            empty_chunks: Vec::new(),
         })
     }
 
@@ -415,6 +517,12 @@ impl<R: Read> PoseReader<R> {
         }
     }
 
+    /// Takes back the poses of a chunk that has been computed, for their buffers.
+    fn recycle(&mut self, mut chunk: Vec<PoseIn>) {
+        self.spare.append(&mut chunk);
+        self.empty_chunks.push(chunk);
+    }
+
     /// The pose `b` from its rows in [`PoseReader::slots`], which are emptied for the next.
     fn finish(&mut self, b: Building) -> Result<PoseIn, Malformed> {
         if self.slots.iter().any(Option::is_none) {
@@ -431,22 +539,26 @@ impl<R: Read> PoseReader<R> {
                 "module",
                 format!(
                     "pose {} gives module(s) {} but not {} (every pose needs one row for each module 1 to {}, in contiguous rows)",
-                    excerpt(&b.id),
+                    excerpt(&b.pose.id),
                     given.join(", "),
                     missing.join(", "),
                     self.modules
                 ),
             ));
         }
-        Ok(PoseIn {
-            id: b.id,
-            modules: self.slots.iter_mut().filter_map(Option::take).collect(),
-        })
+        let mut pose = b.pose;
+        pose.modules.clear();
+        pose.modules
+            .extend(self.slots.iter_mut().filter_map(Option::take));
+        Ok(pose)
     }
 
     /// The next chunk of at most `max` poses; `None` at the end of the file.
     fn next_chunk(&mut self, max: usize) -> Result<Option<Vec<PoseIn>>, Malformed> {
-        let mut chunk = Vec::with_capacity(max);
+        let mut chunk = self
+            .empty_chunks
+            .pop()
+            .unwrap_or_else(|| Vec::with_capacity(max));
         loop {
             let more = self
                 .records
@@ -468,19 +580,31 @@ impl<R: Read> PoseReader<R> {
                 ));
             }
             self.check_record_cells(line)?;
-            let id = self.text(line, self.layout.pose, "pose")?;
+            // The id is read from the record's own field, so that a spare pose can be taken
+            // while it is borrowed.
+            let id_cell = self
+                .records
+                .get(self.layout.pose)
+                .unwrap_or_default()
+                .trim_ascii();
+            let Ok(id) = std::str::from_utf8(id_cell) else {
+                return Err(self.cell_error(line, "pose", "not valid UTF-8"));
+            };
             if id.is_empty() {
                 return Err(self.cell_error(line, "pose", "empty pose id"));
             }
-            if self.pending.as_ref().is_none_or(|b| b.id != id) {
-                let id = id.to_string();
-                if !self.seen.insert(id_hash(id.as_bytes())) {
+            if self.pending.as_ref().is_none_or(|b| b.pose.id != id) {
+                let mut pose = self.spare.pop().unwrap_or_default();
+                pose.id.clear();
+                pose.id.push_str(id);
+                let id = &pose.id;
+                if !self.seen.insert(id) {
                     return Err(self.cell_error(
                         line,
                         "pose",
                         format!(
                             "pose {} appears again after other poses (the rows of a pose must be contiguous)",
-                            excerpt(&id)
+                            excerpt(id)
                         ),
                     ));
                 }
@@ -488,7 +612,7 @@ impl<R: Read> PoseReader<R> {
                     chunk.push(self.finish(done)?);
                 }
                 self.pending = Some(Building {
-                    id,
+                    pose,
                     last_line: line,
                 });
             }
@@ -514,7 +638,7 @@ impl<R: Read> PoseReader<R> {
             }
             row.load_point_m = self.load_point(line)?;
             if self.slots[module].is_some() {
-                let id = self.pending.as_ref().map_or("", |b| &b.id);
+                let id = self.pending.as_ref().map_or("", |b| &b.pose.id);
                 return Err(self.cell_error(
                     line,
                     "module",
@@ -634,14 +758,16 @@ fn compute_piece<J: Job>(job: &J, poses: &[PoseIn], json: bool) -> Piece {
         text: Vec::with_capacity(poses.len() * job.module_count() * 200),
         ..Piece::default()
     };
+    let mut scratch = Scratch::default();
+    let mut o = PoseOut::default();
     for pose in poses {
-        let o = compute_guarded(job, pose);
+        compute_guarded(job, pose, &mut scratch, &mut o);
         if json && piece.poses > 0 {
             piece.text.extend_from_slice(b",\n");
         }
         render(&mut piece.text, pose, &o, job.output_columns(), json);
         piece.poses += 1;
-        if let Some(f) = o.failure {
+        if let Some(f) = o.failure.take() {
             *piece.failures.entry(f).or_default() += 1;
         }
         if let Some(n) = o.note {
@@ -652,19 +778,21 @@ fn compute_piece<J: Job>(job: &J, poses: &[PoseIn], json: bool) -> Piece {
 }
 
 /// Computes one pose, turning a panic of the library into a failed row instead of an abort.
-fn compute_guarded<J: Job>(job: &J, pose: &PoseIn) -> PoseOut {
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job.compute(pose))) {
-        Ok(out) => out,
-        Err(_) => {
-            let n = job.output_columns().len();
-            let mut row = vec![Cell::Empty; n];
-            row[n - 1] = Cell::Text("internal error: the library panicked on this pose".into());
-            PoseOut {
-                rows: vec![row; job.module_count()],
-                failure: Some("internal errors".into()),
-                note: None,
-            }
-        }
+fn compute_guarded<J: Job>(job: &J, pose: &PoseIn, scratch: &mut Scratch, out: &mut PoseOut) {
+    let computed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        job.compute_into(pose, scratch, out);
+    }));
+    if computed.is_err() {
+        // Whatever the panic left in the buffers is not kept.
+        *scratch = Scratch::default();
+        let n = job.output_columns().len();
+        let mut row = vec![Cell::Empty; n];
+        row[n - 1] = Cell::Text("internal error: the library panicked on this pose".into());
+        *out = PoseOut {
+            rows: vec![row; job.module_count()],
+            failure: Some("internal errors".into()),
+            note: None,
+        };
     }
 }
 
@@ -717,9 +845,19 @@ pub fn run<J: Job>(job: &J, input: &str, mut out: Output, json: bool) -> anyhow:
     let pb = progress_bar();
     let mut summary = Summary::default();
     let mut input_error = None;
+    // Three stages overlap: the reader thread parses the next chunks, a compute thread has the
+    // current chunk solved and rendered by rayon, and this thread writes the chunk before it (the
+    // output is written here: standard output's lock stays on the thread that took it). Each
+    // channel holds at most CHANNEL_CHUNKS chunks, so memory is bounded by a fixed number of
+    // chunks in flight, and chunks arrive in the order they were read.
     std::thread::scope(|s| -> anyhow::Result<()> {
         let (tx, rx) = sync_channel::<Result<Vec<PoseIn>, Malformed>>(CHANNEL_CHUNKS);
+        // Computed chunks go back to the reader for their buffers (dropped when it has enough).
+        let (used_tx, used_rx) = sync_channel::<Vec<PoseIn>>(CHANNEL_CHUNKS);
         s.spawn(move || loop {
+            while let Ok(used) = used_rx.try_recv() {
+                reader.recycle(used);
+            }
             let msg = match reader.next_chunk(CHUNK_POSES) {
                 Ok(Some(chunk)) => Ok(chunk),
                 Ok(None) => return,
@@ -730,24 +868,40 @@ pub fn run<J: Job>(job: &J, input: &str, mut out: Output, json: bool) -> anyhow:
                 return;
             }
         });
-        for msg in rx {
-            let chunk = match msg {
-                Ok(chunk) => chunk,
+        let (done_tx, done_rx) = sync_channel::<Result<Vec<Piece>, Malformed>>(CHANNEL_CHUNKS);
+        s.spawn(move || {
+            for msg in rx {
+                let out = msg.map(|chunk| {
+                    let pieces = chunk
+                        .par_chunks(POSES_PER_TASK)
+                        .map(|poses| compute_piece(job, poses, json))
+                        .collect();
+                    let _ = used_tx.try_send(chunk);
+                    pieces
+                });
+                let stop = out.is_err();
+                // A closed channel: the writer stopped on an error of its own.
+                if done_tx.send(out).is_err() || stop {
+                    return;
+                }
+            }
+        });
+        for msg in done_rx {
+            let pieces = match msg {
+                Ok(pieces) => pieces,
                 Err(e) => {
                     input_error = Some(e);
                     break;
                 }
             };
-            let pieces: Vec<Piece> = chunk
-                .par_chunks(POSES_PER_TASK)
-                .map(|poses| compute_piece(job, poses, json))
-                .collect();
+            let mut poses = 0;
             for piece in pieces {
                 if json && summary.poses > 0 {
                     w.write_all(b",\n")?;
                 }
                 w.write_all(&piece.text)?;
                 summary.poses += piece.poses;
+                poses += piece.poses;
                 for (f, n) in piece.failures {
                     *summary.failures.entry(f).or_default() += n;
                 }
@@ -755,7 +909,7 @@ pub fn run<J: Job>(job: &J, input: &str, mut out: Output, json: bool) -> anyhow:
                     *summary.notes.entry(note).or_default() += n;
                 }
             }
-            pb.inc(chunk.len() as u64);
+            pb.inc(poses);
         }
         Ok(())
     })?;
@@ -921,6 +1075,57 @@ mod tests {
             let text = String::from_utf8(text).unwrap();
             proptest::prop_assert_eq!(text.parse::<f64>().map(f64::to_bits), Ok(bits), "{}", text);
         }
+    }
+
+    /// The seen-id set against a plain set of the id texts, on ids in increasing, decreasing
+    /// and mixed order, numbers written canonically or not, and other text.
+    #[test]
+    fn seen_ids_find_exactly_the_ids_seen_before() {
+        let mut ids: Vec<String> = (0..300u64).map(|v| v.to_string()).collect();
+        ids.extend(
+            [
+                "007",
+                "0",
+                "00",
+                "+5",
+                "5 ",
+                "1e3",
+                "x",
+                "18446744073709551615",
+            ]
+            .map(String::from),
+        );
+        ids.extend(["18446744073709551616", "99999999999999999999999"].map(String::from));
+        let mut rng = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = |n: usize| {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng % n as u64) as usize
+        };
+        for round in 0..50 {
+            let mut seen = SeenIds::default();
+            let mut plain = HashSet::new();
+            for k in 0..600 {
+                let id = match round % 3 {
+                    0 => &ids[(k * 7 + round) % ids.len()],
+                    1 => &ids[ids.len() - 1 - (k / 2) % ids.len()],
+                    _ => &ids[next(ids.len())],
+                };
+                assert_eq!(seen.insert(id), plain.insert(id.clone()), "{id:?}");
+            }
+        }
+        // Increasing numbers, also with gaps, are held in runs: no hash for them.
+        let mut seen = SeenIds::default();
+        for v in (1..=1000u64).chain((2000..3000).step_by(7)) {
+            assert!(seen.insert(&v.to_string()));
+        }
+        assert!(seen.hashes.is_empty());
+        assert!(!seen.insert("500") && !seen.insert("2007") && seen.insert("2008"));
+        assert_eq!(canonical_u64("18446744073709551615"), Some(u64::MAX));
+        assert_eq!(canonical_u64("18446744073709551616"), None);
+        assert_eq!(canonical_u64("01"), None);
+        assert_eq!(canonical_u64("0"), Some(0));
     }
 
     #[test]
