@@ -58,7 +58,7 @@ pub use boundary::{BOUNDARY_POINTS_PER_ARC, FALLBACK_POINTS_PER_ARC};
 use decomposed::Decomposition;
 pub use powers::SectionPowers;
 use slices::SliceRule;
-pub use slices::CHORD_POINTS_PER_PIECE;
+pub use slices::{ChordReference, CHORD_POINTS_PER_PIECE};
 
 /// How the section integral is evaluated (MODEL.md §3): the description's `section = "auto"` is
 /// resolved to one of these before a [`Section`] is built.

@@ -84,34 +84,7 @@ impl Section {
 
 /// Builds the X-stations of the chord quadrature with `n` Gauss points per piece.
 fn chord_stations(ro: f64, ri: f64, holes: &[Disc], n: usize) -> Vec<Station> {
-    // All circles: outer, passage, holes.
-    let mut circles: Vec<Disc> = vec![Disc {
-        centre_m: [0.0, 0.0],
-        radius_m: ro,
-    }];
-    if ri > 0.0 {
-        circles.push(Disc {
-            centre_m: [0.0, 0.0],
-            radius_m: ri,
-        });
-    }
-    circles.extend_from_slice(holes);
-    let mut breaks: Vec<f64> = vec![-ro, ro];
-    for c in &circles {
-        breaks.push(c.centre_m[0] - c.radius_m);
-        breaks.push(c.centre_m[0] + c.radius_m);
-    }
-    for (i, a) in circles.iter().enumerate() {
-        for b in &circles[i + 1..] {
-            for x in intersection_abscissae(a, b) {
-                breaks.push(x);
-            }
-        }
-    }
-    breaks.retain(|x| x.is_finite() && *x >= -ro && *x <= ro);
-    breaks.sort_by(f64::total_cmp);
-    breaks.dedup_by(|a, b| (*a - *b).abs() <= 1e-13 * ro);
-
+    let breaks = breakpoints(ro, ri, holes);
     let rule = gauss_legendre(n);
     let mut out = Vec::with_capacity(n * breaks.len());
     // A chord's square-root branch point just beyond a piece end (the far extent of a circle that
@@ -145,6 +118,40 @@ fn chord_stations(ro: f64, ri: f64, holes: &[Disc], n: usize) -> Vec<Station> {
         }
     }
     out
+}
+
+/// The abscissae where the slices of Ω change shape: the extents of every circle (outer, passage,
+/// holes) along the slicing axis (X, the first coordinate) and the circle–circle intersections,
+/// sorted, within `[−r_So, r_So]`.
+fn breakpoints(ro: f64, ri: f64, holes: &[Disc]) -> Vec<f64> {
+    // All circles: outer, passage, holes.
+    let mut circles: Vec<Disc> = vec![Disc {
+        centre_m: [0.0, 0.0],
+        radius_m: ro,
+    }];
+    if ri > 0.0 {
+        circles.push(Disc {
+            centre_m: [0.0, 0.0],
+            radius_m: ri,
+        });
+    }
+    circles.extend_from_slice(holes);
+    let mut breaks: Vec<f64> = vec![-ro, ro];
+    for c in &circles {
+        breaks.push(c.centre_m[0] - c.radius_m);
+        breaks.push(c.centre_m[0] + c.radius_m);
+    }
+    for (i, a) in circles.iter().enumerate() {
+        for b in &circles[i + 1..] {
+            for x in intersection_abscissae(a, b) {
+                breaks.push(x);
+            }
+        }
+    }
+    breaks.retain(|x| x.is_finite() && *x >= -ro && *x <= ro);
+    breaks.sort_by(f64::total_cmp);
+    breaks.dedup_by(|a, b| (*a - *b).abs() <= 1e-13 * ro);
+    breaks
 }
 
 /// Probe integrals of a set of stations: `∫dA`, `∫X² dA / r_So²`, `∫Z² dA / r_So²`.
@@ -212,9 +219,6 @@ fn intersection_abscissae(a: &Disc, b: &Disc) -> Vec<f64> {
 /// Z-intervals of Ω on the line X = x, as `(midpoint, half-width)`.
 fn slice_intervals(x: f64, ro: f64, ri: f64, holes: &[Disc]) -> Vec<(f64, f64)> {
     let half = (ro * ro - x * x).max(0.0).sqrt();
-    if half == 0.0 {
-        return vec![];
-    }
     let mut cuts: Vec<(f64, f64)> = Vec::new();
     if ri > x.abs() {
         let w = (ri * ri - x * x).sqrt();
@@ -227,23 +231,363 @@ fn slice_intervals(x: f64, ro: f64, ri: f64, holes: &[Disc]) -> Vec<(f64, f64)> 
             cuts.push((h.centre_m[1] - w, h.centre_m[1] + w));
         }
     }
-    cuts.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut out = Vec::new();
+    merge_cuts(half, &mut cuts, |lo, hi| {
+        out.push((0.5 * (lo + hi), 0.5 * (hi - lo)));
+    });
+    out
+}
+
+/// The parts `(lo, hi)` of the chord `[−half, half]` outside the cuts (the passage and the
+/// holes on the slice), in ascending order.
+fn merge_cuts(half: f64, cuts: &mut [(f64, f64)], mut part: impl FnMut(f64, f64)) {
+    if half == 0.0 {
+        return;
+    }
+    cuts.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut lo = -half;
-    for (c0, c1) in cuts {
+    for &(c0, c1) in cuts.iter() {
         if c0 > lo {
             let hi = c0.min(half);
             if hi > lo {
-                out.push((0.5 * (lo + hi), 0.5 * (hi - lo)));
+                part(lo, hi);
             }
         }
         lo = lo.max(c1);
         if lo >= half {
-            break;
+            return;
         }
     }
     if half > lo {
-        out.push((0.5 * (lo + half), 0.5 * (half - lo)));
+        part(lo, half);
     }
-    out
+}
+
+/// Gauss–Legendre points per subinterval of the reference rules.
+const REFERENCE_POINTS: usize = 20;
+
+/// A subinterval of the reference rules is accepted when its rule and the sum over its halves
+/// differ by at most this share of a lower bound of the whole integral (or by rounding).
+const REFERENCE_TOL: f64 = 1e-17;
+
+/// Bisections of a piece's parameter interval before a subinterval is taken as it is (counted in
+/// [`ChordReference::unresolved`]).
+const REFERENCE_DEPTH: u32 = 40;
+
+/// Subintervals of one evaluation beyond which none is bisected further (a guard: counted in
+/// [`ChordReference::unresolved`]).
+const REFERENCE_MAX_SUBINTERVALS: usize = 1 << 16;
+
+/// The chord section's integrals at one pose by the reference rules
+/// ([`Section::chord_reference`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChordReference {
+    /// `K_m = ∫_Ω (λ1 + 2a·P)^(−m) dA`, m = 1, 2, 3 \[m²\].
+    pub inverse: [f64; 3],
+    /// The gradient of `K1` in `y = (λ1, a_X, a_Z)` (by [`Section::chord_reference`] only): `(−K2, −2∫_Ω X (λ1 + 2a·P)^(−2) dA, −2∫_Ω Z
+    /// (λ1 + 2a·P)^(−2) dA)` \[m², m³, m³\].
+    pub gradient: Option<[f64; 3]>,
+    /// Subintervals the adaptive rule took (cost diagnostics).
+    pub subintervals: usize,
+    /// Subintervals taken at the bisection limit without agreeing with their halves (0 when the
+    /// rule resolved the integrand everywhere).
+    pub unresolved: usize,
+}
+
+/// Where a node of a piece `[a, b]` lies: its abscissa and its distances from both ends, each
+/// computed without cancellation (`x − a = 2h sin²(t/2)`, `b − x = 2h cos²(t/2)`).
+#[derive(Debug, Clone, Copy)]
+struct PieceNode {
+    x: f64,
+    from_a: f64,
+    to_b: f64,
+    a: f64,
+    b: f64,
+}
+
+impl PieceNode {
+    /// `x − e` for a circle extent `e`: exact to rounding of the distance when `e` is a piece end
+    /// (the chord's square root `√((x − e_lo)(e_hi − x))` keeps its digits at the end).
+    fn minus(&self, e: f64) -> f64 {
+        if e == self.a {
+            self.from_a
+        } else if e == self.b {
+            -self.to_b
+        } else {
+            self.x - e
+        }
+    }
+}
+
+impl Section {
+    /// `K_m = ∫_Ω (λ1 + 2a·P)^(−m) dA` (m = 1, 2, 3) and the gradient of `K1` at `y = (λ1, a_X,
+    /// a_Z)` by the reference rule, accurate to ~1e-15 relative up to the fold limit: an
+    /// independent cross-check of the chord rule in tests (the model never evaluates this).
+    ///
+    /// Ω is sliced across the gradient `a` of η = κx: with `ξ = â·P` (`â = a/κ`, the X axis at
+    /// κ = 0), `λ1 + 2a·P = λ1 + 2κξ` is constant on each slice, so the inner integral is the
+    /// slice's length (and its first moment for the gradient), exact. The outer integral in ξ is
+    /// split at the circles' extents and intersections, each piece is mapped by `ξ = m − h cos t`
+    /// (smooth at the chords' square-root ends) and integrated by adaptive Gauss–Legendre in t
+    /// ([`REFERENCE_POINTS`] points, bisected until a subinterval agrees with its halves). Near
+    /// the fold limit the integrand's pole `λ1 + 2κξ = 0` approaches the section's edge at
+    /// `ξ = −r_So`, a piece end, where the distance `ξ + r_So` and `λ1 + 2κξ = (λ1 − 2κr_So) +
+    /// 2κ(ξ + r_So)` are formed without cancellation and the bisection grades toward the pole.
+    ///
+    /// `None` when `y` is not finite, `λ1 ≤ 0` or the pose reaches the fold limit
+    /// `2κ r_So ≥ λ1`.
+    pub fn chord_reference(&self, y: [f64; 3]) -> Option<ChordReference> {
+        let (lambda1, kappa) = self.reference_pose(y)?;
+        let axis = if kappa > 0.0 {
+            [y[1] / kappa, y[2] / kappa]
+        } else {
+            [1.0, 0.0]
+        };
+        // Section coordinates (ξ, ζ) = (â·P, â⊥·P), â⊥ = (−â_Z, â_X).
+        let holes: Vec<Disc> = self
+            .holes
+            .iter()
+            .map(|h| {
+                let [cx, cz] = h.centre_m;
+                Disc {
+                    centre_m: [axis[0] * cx + axis[1] * cz, axis[0] * cz - axis[1] * cx],
+                    radius_m: h.radius_m,
+                }
+            })
+            .collect();
+        let (ro, ri) = (self.outer_radius_m, self.passage_radius_m);
+        let two_k = 2.0 * kappa;
+        let s_at = |x: f64| two_k.mul_add(x, lambda1);
+        let scale = self.reference_scale(lambda1, kappa);
+        let scales = [scale[0], scale[1], scale[2], ro * scale[1], ro * scale[1]];
+        let mut cuts = Vec::new();
+        let (sums, subintervals, unresolved) =
+            adaptive_pieces(&breakpoints(ro, ri, &holes), scales, |node: PieceNode| {
+                // λ1 + 2κξ from the nearer piece end.
+                let s = if node.from_a <= node.to_b {
+                    two_k.mul_add(node.from_a, s_at(node.a))
+                } else {
+                    (-two_k).mul_add(node.to_b, s_at(node.b))
+                };
+                let (mut length, mut moment) = (0.0, 0.0);
+                let gross = exact_intervals(node, ro, ri, &holes, &mut cuts, |lo, hi| {
+                    length += hi - lo;
+                    moment += 0.5 * (hi - lo) * (hi + lo);
+                });
+                let inv = 1.0 / s;
+                let inv2 = inv * inv;
+                let values = [
+                    length * inv,
+                    length * inv2,
+                    length * inv2 * inv,
+                    node.x * length * inv2,
+                    moment * inv2,
+                ];
+                // The slice's length and moment cancel between the chord and its cuts: their
+                // rounding is relative to the chord and the cuts' total length and to r_So.
+                let sizes = [
+                    gross * inv,
+                    gross * inv2,
+                    gross * inv2 * inv,
+                    ro * gross * inv2,
+                    ro * gross * inv2,
+                ];
+                (values, sizes)
+            });
+        let [k1, k2, k3, xi2, zeta2] = sums;
+        // P = ξ â + ζ â⊥.
+        let x2 = xi2 * axis[0] - zeta2 * axis[1];
+        let z2 = xi2 * axis[1] + zeta2 * axis[0];
+        Some(ChordReference {
+            inverse: [k1, k2, k3],
+            gradient: Some([-k2, -2.0 * x2, -2.0 * z2]),
+            subintervals,
+            unresolved,
+        })
+    }
+
+    /// `K_m = ∫_Ω (λ1 + 2a·P)^(−m) dA` (m = 1, 2, 3) at `y = (λ1, a_X, a_Z)` by a second
+    /// reference rule, independent of [`chord_reference`](Self::chord_reference)'s slicing: Ω
+    /// sliced along the fixed X axis as by the slice rule, the Z-integral of each interval in
+    /// closed form (`ln(D_hi/D_lo)/(2a_Z)`, or `(2h/D_m) atanh(u)/u` with `u = 2a_Z h/D_m` for
+    /// `|u| ≤ ½`; `2h/(D_lo D_hi)`; `h (D_lo + D_hi)/(D_lo² D_hi²)`, `D = λ1 + 2a·P` at the
+    /// interval's ends and middle), the X-integral by the same adaptive rule. Near the fold
+    /// limit the integrand's log-like point lies inside a piece; the bisection grades toward it.
+    ///
+    /// `None` as for [`chord_reference`](Self::chord_reference).
+    pub fn chord_reference_fixed_axis(&self, y: [f64; 3]) -> Option<ChordReference> {
+        let (lambda1, kappa) = self.reference_pose(y)?;
+        let (ro, ri) = (self.outer_radius_m, self.passage_radius_m);
+        let (ax2, az2) = (2.0 * y[1], 2.0 * y[2]);
+        let mut cuts = Vec::new();
+        let (inverse, subintervals, unresolved) = adaptive_pieces(
+            &breakpoints(ro, ri, &self.holes),
+            self.reference_scale(lambda1, kappa),
+            |node: PieceNode| {
+                // λ1 + 2a_X X from the nearer piece end (the pole may sit at one).
+                let base = if node.from_a <= node.to_b {
+                    ax2.mul_add(node.from_a, ax2.mul_add(node.a, lambda1))
+                } else {
+                    (-ax2).mul_add(node.to_b, ax2.mul_add(node.b, lambda1))
+                };
+                let (mut k, mut sizes) = ([0.0; 3], [0.0; 3]);
+                let _ = exact_intervals(node, ro, ri, &self.holes, &mut cuts, |lo, hi| {
+                    let (d_lo, d_hi) = (az2.mul_add(lo, base), az2.mul_add(hi, base));
+                    let d_mid = az2.mul_add(0.5 * (lo + hi), base);
+                    let width = hi - lo;
+                    let u = az2 * 0.5 * width / d_mid;
+                    let k0 = if u.abs() <= 0.5 {
+                        width / d_mid * atanh_c(u * u)
+                    } else {
+                        (d_hi / d_lo).ln() / az2
+                    };
+                    let inv = 1.0 / (d_lo * d_hi);
+                    let k1 = width * inv;
+                    let k2 = 0.5 * width * (d_lo + d_hi) * inv * inv;
+                    k[0] += k0;
+                    k[1] += k1;
+                    k[2] += k2;
+                    // D at the interval's ends carries rounding ~ε λ1 (an end near the pole
+                    // dominates): the terms' sensitivities to it are their rounding sizes.
+                    let ends = lambda1 * (1.0 / d_lo + 1.0 / d_hi);
+                    sizes[0] += k0 + ends * k0.min(width / d_lo.min(d_hi));
+                    sizes[1] += k1 * (1.0 + ends);
+                    sizes[2] += k2 * (1.0 + 2.0 * ends);
+                });
+                (k, sizes)
+            },
+        );
+        Some(ChordReference {
+            inverse,
+            gradient: None,
+            subintervals,
+            unresolved,
+        })
+    }
+
+    /// `(λ1, κ)` of a pose the reference rules take: finite, `λ1 > 0`, `2κ r_So < λ1`.
+    fn reference_pose(&self, y: [f64; 3]) -> Option<(f64, f64)> {
+        let kappa = y[1].hypot(y[2]);
+        let inside = y.iter().all(|v| v.is_finite())
+            && y[0] > 0.0
+            && 2.0 * kappa * self.outer_radius_m < y[0];
+        inside.then_some((y[0], kappa))
+    }
+
+    /// Lower bounds of `K_m`, m = 1, 2, 3 (`A (λ1 + 2κ r_So)^(−m)`): the reference rules' scale.
+    fn reference_scale(&self, lambda1: f64, kappa: f64) -> [f64; 3] {
+        let s_max = lambda1 + 2.0 * kappa * self.outer_radius_m;
+        let area = self.area_m2;
+        [area / s_max, area / (s_max * s_max), area / s_max.powi(3)]
+    }
+}
+
+/// `Σ_pieces ∫ f(x) dx` by adaptive Gauss–Legendre on each piece between consecutive
+/// `breaks`, after `x = m − h cos t`: a subinterval of t is bisected until its rule and its
+/// halves agree to [`REFERENCE_TOL`] of `scales` (or to rounding), at most [`REFERENCE_DEPTH`]
+/// times. `f` gives the integrand's values and the sizes its rounding is relative to. Returns the
+/// sums, the number of subintervals taken and how many of them were taken at the limit.
+fn adaptive_pieces<const N: usize>(
+    breaks: &[f64],
+    scales: [f64; N],
+    mut f: impl FnMut(PieceNode) -> ([f64; N], [f64; N]),
+) -> ([f64; N], usize, usize) {
+    let rule = gauss_legendre(REFERENCE_POINTS);
+    let mut total = [0.0; N];
+    let (mut count, mut unresolved) = (0, 0);
+    for w in breaks.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        if b - a <= 0.0 {
+            continue;
+        }
+        let (m, h) = (0.5 * (a + b), 0.5 * (b - a));
+        // The rule on [t0, t1]: the sums and the sums of their absolute values.
+        let mut gauss = |t0: f64, t1: f64| {
+            let (tm, th) = (0.5 * (t0 + t1), 0.5 * (t1 - t0));
+            let (mut sum, mut abs) = ([0.0; N], [0.0; N]);
+            for &(u, wu) in &rule {
+                let t = tm + th * u;
+                let (sin_half, cos_half) = (0.5 * t).sin_cos();
+                let node = PieceNode {
+                    x: m - h * t.cos(),
+                    from_a: 2.0 * h * sin_half * sin_half,
+                    to_b: 2.0 * h * cos_half * cos_half,
+                    a,
+                    b,
+                };
+                // dx = h sin t dt.
+                let weight = wu * th * h * t.sin();
+                let (values, sizes) = f(node);
+                for i in 0..N {
+                    sum[i] += weight * values[i];
+                    abs[i] += (weight * sizes[i]).abs();
+                }
+            }
+            (sum, abs)
+        };
+        // Four quarters to start, so that no feature hides between the first nodes.
+        let quarter = 0.25 * std::f64::consts::PI;
+        let mut todo: Vec<(f64, f64, [f64; N], u32)> = (0..4)
+            .map(|q| {
+                let (t0, t1) = (q as f64 * quarter, (q + 1) as f64 * quarter);
+                (t0, t1, gauss(t0, t1).0, 0)
+            })
+            .collect();
+        while let Some((t0, t1, whole, depth)) = todo.pop() {
+            let tm = 0.5 * (t0 + t1);
+            let (left, left_abs) = gauss(t0, tm);
+            let (right, right_abs) = gauss(tm, t1);
+            let converged = (0..N).all(|i| {
+                let halves = left[i] + right[i];
+                let noise = 64.0 * f64::EPSILON * (left_abs[i] + right_abs[i]);
+                (halves - whole[i]).abs() <= (REFERENCE_TOL * scales[i]).max(noise)
+            });
+            if converged || depth >= REFERENCE_DEPTH || count >= REFERENCE_MAX_SUBINTERVALS {
+                for i in 0..N {
+                    total[i] += left[i] + right[i];
+                }
+                count += 2;
+                unresolved += usize::from(!converged);
+            } else {
+                todo.push((t0, tm, left, depth + 1));
+                todo.push((tm, t1, right, depth + 1));
+            }
+        }
+    }
+    (total, count, unresolved)
+}
+
+/// The Z-intervals `(lo, hi)` of Ω on the slice at a piece node (as `slice_intervals`, with each
+/// chord's half-width `√((x − e_lo)(e_hi − x))` from the node's exact distances to the piece
+/// ends); `cuts` is scratch space. Returns the total length of the body's chord and of the cuts
+/// (the size the slice's rounding is relative to).
+fn exact_intervals(
+    node: PieceNode,
+    ro: f64,
+    ri: f64,
+    holes: &[Disc],
+    cuts: &mut Vec<(f64, f64)>,
+    part: impl FnMut(f64, f64),
+) -> f64 {
+    // Half-width of the chord of a circle (centre abscissa c, radius r), if the slice cuts it.
+    let chord = |c: f64, r: f64| {
+        let (from_lo, to_hi) = (node.minus(c - r), -node.minus(c + r));
+        (from_lo > 0.0 && to_hi > 0.0).then(|| (from_lo * to_hi).sqrt())
+    };
+    let Some(half) = chord(0.0, ro) else {
+        return 0.0;
+    };
+    cuts.clear();
+    if ri > 0.0 {
+        if let Some(w) = chord(0.0, ri) {
+            cuts.push((-w, w));
+        }
+    }
+    for h in holes {
+        if let Some(w) = chord(h.centre_m[0], h.radius_m) {
+            cuts.push((h.centre_m[1] - w, h.centre_m[1] + w));
+        }
+    }
+    merge_cuts(half, cuts, part);
+    2.0 * half + cuts.iter().map(|c| c.1 - c.0).sum::<f64>()
 }
