@@ -2,7 +2,8 @@
 //! `Section::chord_reference_fixed_axis`, along the X axis) proved against closed forms and each
 //! other up to the fold limit `2κ r_So = λ1`, and the chord rule the model evaluates held to them.
 
-use softarm::section::{Disc, Section, SectionKind};
+use proptest::prelude::*;
+use softarm::section::{ChordReference, Disc, Section, SectionKind};
 use std::f64::consts::PI;
 
 /// `y = (λ1, a_X, a_Z)` at `fold` of the validity limit `2κ r_So = λ1`, bending direction `dir`.
@@ -44,53 +45,6 @@ fn disc_closed_form(sign: f64, c: [f64; 2], r: f64, y: [f64; 3]) -> ([f64; 3], [
     ([k1, k2, k3], grad)
 }
 
-#[test]
-fn explore_closed() {
-    let cases = [
-        (0.0141, 0.0, vec![]),
-        (0.0141, 0.0025, vec![]),
-        (0.0141, 0.0025, triad(0.008, 0.003, 0.3)),
-    ];
-    for (ro, ri, holes) in cases {
-        let s = Section::new(ro, ri, holes.clone(), SectionKind::Chord).unwrap();
-        for fold in [0.0, 1e-12, 1e-8, 0.5, 0.9, 0.99, 0.999, 0.9999] {
-            for dir in [0.0, 1.0, 2.5, 4.0] {
-                let y = pose(ro, 1.05, fold, dir);
-                let mut want = ([0.0; 3], [0.0; 3]);
-                let mut discs = vec![(1.0, [0.0, 0.0], ro)];
-                if ri > 0.0 {
-                    discs.push((-1.0, [0.0, 0.0], ri));
-                }
-                for h in &holes {
-                    discs.push((-1.0, h.centre_m, h.radius_m));
-                }
-                for (sg, c, r) in discs {
-                    let (k, g) = disc_closed_form(sg, c, r, y);
-                    for i in 0..3 {
-                        want.0[i] += k[i];
-                        want.1[i] += g[i];
-                    }
-                }
-                let r = s.chord_reference(y).unwrap();
-                let f = s.chord_reference_fixed_axis(y).unwrap();
-                let rel = |a: [f64; 3], b: [f64; 3]| {
-                    (0..3).map(|i| ((a[i] - b[i]) / b[i]).abs()).collect::<Vec<_>>()
-                };
-                let gn = want.1.iter().map(|v| v * v).sum::<f64>().sqrt();
-                let ge = (0..3).map(|i| (r.gradient.unwrap()[i] - want.1[i]).powi(2)).sum::<f64>().sqrt() / gn;
-                println!(
-                    "ri {ri} nh {} fold {fold} dir {dir}: ref {:.1e} fixed {:.1e} grad {ge:.1e} sub {}",
-                    holes.len(),
-                    rel(r.inverse, want.0).iter().cloned().fold(0.0, f64::max),
-                    rel(f.inverse, want.0).iter().cloned().fold(0.0, f64::max),
-                    r.subintervals
-                );
-                assert_eq!(r.unresolved + f.unresolved, 0);
-            }
-        }
-    }
-}
-
 /// Random sections of every kind the chord rule meets (as the decomposed rule's tests): triads
 /// protruding or not, overlapping discs, holes cutting the passage, solid bodies; from seven
 /// numbers in [0, 1).
@@ -113,62 +67,252 @@ fn geometry(u: [f64; 7]) -> (f64, f64, Vec<Disc>) {
     (ro, ri, holes)
 }
 
+/// The closed form of a section whose discs are disjoint and inside the annulus: the outer disc
+/// minus the passage and the holes.
+fn closed_section(ro: f64, ri: f64, holes: &[Disc], y: [f64; 3]) -> ([f64; 3], [f64; 3]) {
+    let mut discs = vec![(1.0, [0.0, 0.0], ro)];
+    if ri > 0.0 {
+        discs.push((-1.0, [0.0, 0.0], ri));
+    }
+    discs.extend(holes.iter().map(|h| (-1.0, h.centre_m, h.radius_m)));
+    let (mut k, mut g) = ([0.0; 3], [0.0; 3]);
+    for (sign, c, r) in discs {
+        let (dk, dg) = disc_closed_form(sign, c, r, y);
+        for i in 0..3 {
+            k[i] += dk[i];
+            g[i] += dg[i];
+        }
+    }
+    (k, g)
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    ((a - b) / b).abs()
+}
+
+fn norm(v: [f64; 3]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// Relative distance of two gradients (by the norm of the second).
+fn rel_vec(a: [f64; 3], b: [f64; 3]) -> f64 {
+    norm([a[0] - b[0], a[1] - b[1], a[2] - b[2]]) / norm(b)
+}
+
+/// Both reference rules at `y`, each resolved everywhere.
+fn references(s: &Section, y: [f64; 3]) -> (ChordReference, ChordReference) {
+    let across = s.chord_reference(y).expect("inside the limit");
+    let along = s.chord_reference_fixed_axis(y).expect("inside the limit");
+    assert_eq!(
+        (across.unresolved, along.unresolved),
+        (0, 0),
+        "unresolved subintervals at {y:?}"
+    );
+    (across, along)
+}
+
+/// The fixed-axis rule's tolerance at `fold` of the limit: the rounding of the boundary's
+/// position near the pole (ulp of r_So) moves `λ1 + 2a·P` there by ~1e-16 λ1, which K2 and K3
+/// feel as the pole nears (K1 hardly); the rule across the gradient forms that distance exactly.
+fn fixed_axis_tolerance(fold: f64) -> [f64; 3] {
+    if fold <= 0.99 {
+        [2e-14, 5e-14, 1e-13]
+    } else if fold <= 0.999 {
+        [2e-14, 5e-13, 2e-12]
+    } else {
+        [1e-13, 5e-12, 2e-11]
+    }
+}
+
+/// The reference rules against the closed form, exact at any pose inside the limit, on sections
+/// where it applies (solid, annulus, interior triads, four holes one of them near the outer
+/// surface), from κ = 0 to 99.99 % of the fold limit, in every direction: the rule across the
+/// gradient to 2e-15 in K1, K2, K3 and the gradient of K1, the fixed-axis rule to its
+/// tolerance.
 #[test]
-fn explore_random() {
-    let mut state = 0x9E3779B97F4A7C15u64;
+fn reference_rules_equal_the_closed_form_up_to_the_fold_limit() {
+    let mut four = triad(0.006, 0.002, 0.4);
+    four.push(Disc {
+        centre_m: [-0.0095, 0.003],
+        radius_m: 0.0025,
+    });
+    let geometries = [
+        (0.0141, 0.0, vec![]),
+        (0.0141, 0.0025, vec![]),
+        (0.0141, 0.0025, triad(0.008, 0.003, 0.3)),
+        (0.0148, 0.0073, triad(0.0105, 0.0025, 1.0)),
+        (0.0125, 0.0, four),
+    ];
+    for (ro, ri, holes) in geometries {
+        assert!(Section::survey(ro, ri, &holes).closed_form_applies);
+        let s = Section::new(ro, ri, holes.clone(), SectionKind::Chord).unwrap();
+        for l1 in [0.75, 1.05, 1.35] {
+            for fold in [0.0, 1e-12, 1e-8, 0.3, 0.8, 0.95, 0.99, 0.999, 0.9999] {
+                for d in 0..6 {
+                    let y = pose(ro, l1, fold, 0.3 + d as f64 * PI / 3.0);
+                    let (want, want_grad) = closed_section(ro, ri, &holes, y);
+                    let (across, along) = references(&s, y);
+                    let tol = fixed_axis_tolerance(fold);
+                    for m in 0..3 {
+                        let e = rel(across.inverse[m], want[m]);
+                        assert!(e <= 2e-15, "K{}: {e:e} at fold {fold}, {y:?}", m + 1);
+                        let e = rel(along.inverse[m], want[m]);
+                        assert!(e <= tol[m], "fixed axis K{}: {e:e} at fold {fold}", m + 1);
+                    }
+                    let e = rel_vec(across.gradient.unwrap(), want_grad);
+                    assert!(e <= 2e-15, "gradient: {e:e} at fold {fold}, {y:?}");
+                    assert!(along.gradient.is_none());
+                }
+            }
+        }
+    }
+}
+
+/// Poses the reference rules refuse: at or past the fold limit, λ1 ≤ 0, non-finite numbers.
+#[test]
+fn reference_rules_refuse_poses_outside_the_limit() {
+    let s = Section::new(
+        0.0141,
+        0.0025,
+        triad(0.0122, 0.0092, 0.0),
+        SectionKind::Chord,
+    )
+    .unwrap();
+    for y in [
+        pose(0.0141, 1.0, 1.0, 0.5),
+        pose(0.0141, 1.0, 1.2, 2.0),
+        [0.0, 0.0, 0.0],
+        [-1.0, 1.0, 0.0],
+        [f64::NAN, 0.0, 0.0],
+        [1.0, f64::INFINITY, 0.0],
+    ] {
+        assert!(s.chord_reference(y).is_none(), "{y:?}");
+        assert!(s.chord_reference_fixed_axis(y).is_none(), "{y:?}");
+    }
+}
+
+fn unit7() -> impl Strategy<Value = [f64; 7]> {
+    prop::array::uniform7(0.0f64..1.0)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 96, .. ProptestConfig::default() })]
+
+    /// The two reference rules (slices across the gradient of η, slices along X) agree on random
+    /// sections with protruding and overlapping holes, holes cutting the passage and solid
+    /// bodies, from κ = 0 to 99.9 % of the fold limit: K1 to 2e-14, K2 and K3 to the fixed-axis
+    /// rule's tolerance.
+    #[test]
+    fn reference_rules_agree_on_random_sections(
+        u in unit7(),
+        l1 in 0.7f64..1.4,
+        fold in prop_oneof![Just(0.0), Just(1e-12), Just(1e-8), 0.0f64..0.99, 0.99f64..0.999],
+        dir in 0.0f64..6.3,
+    ) {
+        let g = geometry(u);
+        let Ok(s) = Section::new(g.0, g.1, g.2.clone(), SectionKind::Chord) else { return Ok(()) };
+        let y = pose(g.0, l1, fold, dir);
+        let (across, along) = references(&s, y);
+        let tol = fixed_axis_tolerance(fold);
+        for m in 0..3 {
+            let e = rel(along.inverse[m], across.inverse[m]);
+            prop_assert!(e <= tol[m], "K{}: {e:e} at fold {fold}", m + 1);
+        }
+    }
+
+    /// The chord rule the model evaluates against the reference across the gradient, to 1e-12
+    /// relative on random sections, from κ = 0 exactly and κ → 0 (1e-12 and 1e-8 of the limit)
+    /// to 95 % of the fold limit: `K` (`chord_inverse_integral`), the Yeoh powers `K1, K2, K3`
+    /// (`powers`) and the gradient of `K` (`inverse_gradient`). Beyond 95 % the rule falls back to
+    /// the full boundary rule, whose fixed nodes lose digits as the pole nears
+    /// (`chord_rule_to_the_fold_limit`, ignored).
+    #[test]
+    fn chord_rule_equals_the_reference(
+        u in unit7(),
+        l1 in 0.7f64..1.4,
+        fold in prop_oneof![Just(0.0), Just(1e-12), Just(1e-8), 0.0f64..0.8, 0.8f64..0.95],
+        dir in 0.0f64..6.3,
+    ) {
+        let g = geometry(u);
+        let Ok(s) = Section::new(g.0, g.1, g.2.clone(), SectionKind::Chord) else { return Ok(()) };
+        let y = pose(g.0, l1, fold, dir);
+        let errors = chord_rule_errors(&s, y);
+        for (what, e) in ["K", "K1", "K2", "K3", "gradient of K"].iter().zip(errors) {
+            prop_assert!(e <= 1e-12, "{what}: {e:e} at fold {fold}, {y:?}, {g:?}");
+        }
+    }
+}
+
+/// Relative errors of the chord rule against the reference at `y`: `K`, the powers `K1, K2, K3`,
+/// the gradient of `K`.
+fn chord_rule_errors(s: &Section, y: [f64; 3]) -> [f64; 5] {
+    let across = s.chord_reference(y).expect("inside the limit");
+    assert_eq!(across.unresolved, 0, "unresolved at {y:?}");
+    let k: f64 = s.chord_inverse_integral(y[0], [y[1], y[2]]);
+    let powers = s.powers::<f64>(y[0], [y[1], y[2]]).inverse;
+    let (_, grad) = s.inverse_gradient(y);
+    let want = across.inverse;
+    [
+        rel(k, want[0]),
+        rel(powers[0], want[0]),
+        rel(powers[1], want[1]),
+        rel(powers[2], want[2]),
+        rel_vec(grad, across.gradient.unwrap()),
+    ]
+}
+
+/// The paper's two modules in 24 bending directions, λ1 from 0.8 to 1.25, up to 95 % of the
+/// fold limit: the chord rule to 1e-12 of the reference in K, K1, K2, K3 and the gradient of K.
+#[test]
+fn chord_rule_equals_the_reference_on_the_paper_modules() {
+    for (ro, ri, holes) in [
+        (0.0141, 0.0025, triad(0.0122, 0.0092, 0.0)),
+        (0.0148, 0.0073, triad(0.0131, 0.0035, 0.0)),
+    ] {
+        let s = Section::new(ro, ri, holes, SectionKind::Chord).unwrap();
+        for l1 in [0.8, 1.0, 1.25] {
+            for fold in [0.0, 1e-12, 1e-8, 0.5, 0.8, 0.9, 0.95] {
+                for d in 0..24 {
+                    let y = pose(ro, l1, fold, d as f64 * PI / 12.0);
+                    for (i, e) in chord_rule_errors(&s, y).into_iter().enumerate() {
+                        assert!(e <= 1e-12, "quantity {i}: {e:e} at fold {fold}, {y:?}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The criterion up to the fold limit, open: the chord rule to 1e-12 of the reference from 95 %
+/// to 99.9 % of the limit on random sections. It fails today where the rule has fallen back to the
+/// full boundary rule (48 Gauss nodes per quarter turn): near the pole the integrand's log and
+/// poles lie within ~√(2(1 − fold)) r_So of the outer arc, and a fixed rule loses digits —
+/// K3 from ~96 %, K2 and the gradient from ~97 %, K from ~98 % (K ~2e-10 at 99 %, ~6e-5 at
+/// 99.9 %). Run with `--ignored`.
+#[test]
+#[ignore = "open: the fallback rule's fixed nodes miss 1e-12 beyond ~96 % of the fold limit"]
+fn chord_rule_to_the_fold_limit() {
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
     let mut next = || {
         state ^= state << 13;
         state ^= state >> 7;
         state ^= state << 17;
         (state >> 11) as f64 / (1u64 << 53) as f64
     };
-    let folds = [0.0, 1e-12, 1e-8, 0.3, 0.6, 0.8, 0.9, 0.95, 0.97, 0.99, 0.995, 0.999];
-    let mut worst_ab = vec![[0.0f64; 3]; folds.len()];
-    let mut worst_prod = vec![[0.0f64; 5]; folds.len()];
-    let mut subs = vec![0usize; folds.len()];
-    for _ in 0..40 {
+    let mut worst = [0.0f64; 5];
+    for _ in 0..400 {
         let g = geometry(std::array::from_fn(|_| next()));
-        let Ok(s) = Section::new(g.0, g.1, g.2.clone(), SectionKind::Chord) else { continue };
-        for (fi, &fold) in folds.iter().enumerate() {
-            let y = pose(g.0, 0.7 + 0.7 * next(), fold, 6.3 * next());
-            let a = s.chord_reference(y).unwrap();
-            let b = s.chord_reference_fixed_axis(y).unwrap();
-            if a.unresolved + b.unresolved > 0 {
-                println!("unresolved A {} B {} fold {fold} y {y:?} g {g:?}", a.unresolved, b.unresolved);
-            }
-            subs[fi] = subs[fi].max(a.subintervals);
-            for i in 0..3 {
-                let e = ((a.inverse[i] - b.inverse[i]) / a.inverse[i]).abs();
-                worst_ab[fi][i] = worst_ab[fi][i].max(e);
-            }
-            let k: f64 = s.chord_inverse_integral(y[0], [y[1], y[2]]);
-            let p = s.powers::<f64>(y[0], [y[1], y[2]]);
-            let (_, gr) = s.inverse_gradient(y);
-            let ga = a.gradient.unwrap();
-            let gn = ga.iter().map(|v| v * v).sum::<f64>().sqrt();
-            let ge = (0..3).map(|i| (gr[i] - ga[i]).powi(2)).sum::<f64>().sqrt() / gn;
-            let errs = [
-                ((k - a.inverse[0]) / a.inverse[0]).abs(),
-                ((p.inverse[0] - a.inverse[0]) / a.inverse[0]).abs(),
-                ((p.inverse[1] - a.inverse[1]) / a.inverse[1]).abs(),
-                ((p.inverse[2] - a.inverse[2]) / a.inverse[2]).abs(),
-                ge,
-            ];
-            for i in 0..5 {
-                if errs[i] > 1e-12 && worst_prod[fi][i] <= 1e-12 {
-                    println!("miss fold {fold} comp {i}: {:.2e} y {y:?} g {g:?}", errs[i]);
-                }
-                worst_prod[fi][i] = worst_prod[fi][i].max(errs[i]);
-            }
+        let Ok(s) = Section::new(g.0, g.1, g.2.clone(), SectionKind::Chord) else {
+            continue;
+        };
+        let fold = 0.95 + 0.049 * next();
+        let y = pose(g.0, 0.7 + 0.7 * next(), fold, 6.3 * next());
+        for (w, e) in worst.iter_mut().zip(chord_rule_errors(&s, y)) {
+            *w = w.max(e);
         }
     }
-    for (fi, fold) in folds.iter().enumerate() {
-        println!("fold {fold}: A-B {:?} prod K,P1,P2,P3,grad {:?} subs {}", worst_ab[fi], worst_prod[fi], subs[fi]);
-    }
-}
-#[test]
-fn dbg_one() {
-    let s = Section::new(0.012512080346329136, 9.720060626787442e-7, vec![Disc { centre_m: [0.0074647985988915925, -0.0006610436373872771], radius_m: 0.006079105180138203 }, Disc { centre_m: [-0.004304879882433246, -0.006134183402080966], radius_m: 0.006079105180138203 }, Disc { centre_m: [-0.0031599187164583517, 0.00679522703946823], radius_m: 0.006079105180138203 }], SectionKind::Chord).unwrap();
-    let a = s.chord_reference([1.3105023664470075, -47.54459930488677, 21.3240896234272]).unwrap();
-    println!("{a:?}");
+    assert!(
+        worst.iter().all(|&e| e <= 1e-12),
+        "worst K, K1, K2, K3, gradient: {worst:?}"
+    );
 }
