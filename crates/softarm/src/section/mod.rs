@@ -25,11 +25,18 @@
 //!     is a union of Z-intervals whose integral is exact (`atanh`), and X is integrated by
 //!     Gauss–Legendre on the pieces between breakpoints (circle extents and circle–circle
 //!     intersections) after `X = m − h cos t`, which makes the square-root ends of the chords
-//!     smooth — MODEL.md's chord method, in a fixed direction.
+//!     smooth — MODEL.md's chord method, in a fixed direction;
+//!   - the **reference rules** (`slices.rs`, tests only) for poses up to the fold limit: slices
+//!     across the gradient of η, where `λ1 + 2a·P` is constant on each slice, by adaptive
+//!     Gauss–Legendre graded toward the pole (~1e-15, tested against the closed form to 99.99 %
+//!     of the limit), checked by slices along X with the inner integral in closed form (2e-14 in
+//!     K; in K2, K3 down to 5e-13 and 2e-12 at 99.9 %, where the rounding of the boundary's
+//!     position near the pole shows). Against them the decomposed rule holds 1e-12 in K, its
+//!     gradient and the Yeoh powers up to 95 % of the limit (`tests/chord_reference.rs`).
 //!
-//!   All work in fixed section coordinates, not along the Rivlin abscissa, so they do not depend
-//!   on the bending direction φ, which is undefined at the straight pose: values and all
-//!   derivatives stay exact at θ = 0. They agree with each other and with the closed section to
+//!   The first three work in fixed section coordinates, not along the Rivlin abscissa, so they
+//!   do not depend on the bending direction φ, which is undefined at the straight pose: values
+//!   and all derivatives stay exact at θ = 0. They agree with each other and with the closed section to
 //!   ~1e-14 (tests: ≤ 1e-12 over random geometries up to 80 % of the fold limit `κ r_So → λ1/2`);
 //!   nearer the limit, where the pole of `1/(λ1 + 2η)` approaches the section, the boundary and
 //!   slice rules degrade first (1e-9 at 97 % of the limit).

@@ -1,5 +1,7 @@
 //! The slice rule of the chord section (the independent cross-check of the boundary rule): Ω
-//! sliced along the fixed X axis, exact in Z, Gauss–Legendre in X (see the parent module).
+//! sliced along the fixed X axis, exact in Z, Gauss–Legendre in X (see the parent module); and
+//! the reference rules that stay accurate up to the fold limit ([`Section::chord_reference`],
+//! [`Section::chord_reference_fixed_axis`]), the tests' yardstick for the chord rule there.
 
 use super::{Disc, Section};
 use crate::math::{atanh_c, gauss_legendre, Scalar};
@@ -329,7 +331,7 @@ impl Section {
     /// slice's length (and its first moment for the gradient), exact. The outer integral in ξ is
     /// split at the circles' extents and intersections, each piece is mapped by `ξ = m − h cos t`
     /// (smooth at the chords' square-root ends) and integrated by adaptive Gauss–Legendre in t
-    /// ([`REFERENCE_POINTS`] points, bisected until a subinterval agrees with its halves). Near
+    /// (20 points, bisected until a subinterval agrees with its halves). Near
     /// the fold limit the integrand's pole `λ1 + 2κξ = 0` approaches the section's edge at
     /// `ξ = −r_So`, a piece end, where the distance `ξ + r_So` and `λ1 + 2κξ = (λ1 − 2κr_So) +
     /// 2κ(ξ + r_So)` are formed without cancellation and the bisection grades toward the pole.
