@@ -67,23 +67,60 @@ fn geometry(u: [f64; 7]) -> (f64, f64, Vec<Disc>) {
     (ro, ri, holes)
 }
 
+/// The Hessian of one disc's K1 in `y` (upper triangle), signed: `K1 = 2πR² t(u, k)`,
+/// `t = 1/(u + D)`, `u = λ1 + 2a·c`, `k = κ²`, `D = √(u² − 4R²k)` factored as in
+/// [`disc_closed_form`]; `t_uu = 1/D³`, `t_uk = −(4R² t/(2D²))(t + 1/D)`,
+/// `t_kk = ((4R²)² t²/(2D²))(t + 1/(2D))`, `t_k = 4R² t²/(2D)`, with `u_y = (1, 2c)`,
+/// `k_y = (0, 2a)`, `k_yy = diag(0, 2, 2)`.
+fn disc_closed_hessian(sign: f64, c: [f64; 2], r: f64, y: [f64; 3]) -> [f64; 6] {
+    let kappa = y[1].hypot(y[2]);
+    let u = y[0] + 2.0 * (y[1] * c[0] + y[2] * c[1]);
+    let d = ((-2.0 * r).mul_add(kappa, u) * (2.0 * r).mul_add(kappa, u)).sqrt();
+    let c4 = 4.0 * r * r;
+    let t = 1.0 / (u + d);
+    let t_k = c4 * t * t / (2.0 * d);
+    let t_uu = 1.0 / (d * d * d);
+    let t_uk = -(c4 * t / (2.0 * d * d)) * (t + 1.0 / d);
+    let t_kk = (c4 * c4 * t * t / (2.0 * d * d)) * (t + 0.5 / d);
+    let du = [1.0, 2.0 * c[0], 2.0 * c[1]];
+    let dk = [0.0, 2.0 * y[1], 2.0 * y[2]];
+    let weight = sign * 2.0 * PI * r * r;
+    let mut h = [0.0; 6];
+    let mut idx = 0;
+    for i in 0..3 {
+        for j in i..3 {
+            let d2k = if i == j && i > 0 { 2.0 } else { 0.0 };
+            h[idx] = weight
+                * (t_uu * du[i] * du[j]
+                    + t_uk * (du[i] * dk[j] + dk[i] * du[j])
+                    + t_kk * dk[i] * dk[j]
+                    + t_k * d2k);
+            idx += 1;
+        }
+    }
+    h
+}
+
 /// The closed form of a section whose discs are disjoint and inside the annulus: the outer disc
 /// minus the passage and the holes.
-fn closed_section(ro: f64, ri: f64, holes: &[Disc], y: [f64; 3]) -> ([f64; 3], [f64; 3]) {
+fn closed_section(ro: f64, ri: f64, holes: &[Disc], y: [f64; 3]) -> ([f64; 3], [f64; 3], [f64; 6]) {
     let mut discs = vec![(1.0, [0.0, 0.0], ro)];
     if ri > 0.0 {
         discs.push((-1.0, [0.0, 0.0], ri));
     }
     discs.extend(holes.iter().map(|h| (-1.0, h.centre_m, h.radius_m)));
-    let (mut k, mut g) = ([0.0; 3], [0.0; 3]);
+    let (mut k, mut g, mut h) = ([0.0; 3], [0.0; 3], [0.0; 6]);
     for (sign, c, r) in discs {
         let (dk, dg) = disc_closed_form(sign, c, r, y);
         for i in 0..3 {
             k[i] += dk[i];
             g[i] += dg[i];
         }
+        for (hi, dh) in h.iter_mut().zip(disc_closed_hessian(sign, c, r, y)) {
+            *hi += dh;
+        }
     }
-    (k, g)
+    (k, g, h)
 }
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -97,6 +134,13 @@ fn norm(v: [f64; 3]) -> f64 {
 /// Relative distance of two gradients (by the norm of the second).
 fn rel_vec(a: [f64; 3], b: [f64; 3]) -> f64 {
     norm([a[0] - b[0], a[1] - b[1], a[2] - b[2]]) / norm(b)
+}
+
+/// Relative distance of two Hessians (upper triangles, Frobenius norm of the second).
+fn rel_hess(a: [f64; 6], b: [f64; 6]) -> f64 {
+    let weight = [1.0, 2.0, 2.0, 1.0, 2.0, 1.0];
+    let n = |v: [f64; 6]| (0..6).map(|i| weight[i] * v[i] * v[i]).sum::<f64>().sqrt();
+    n(std::array::from_fn(|i| a[i] - b[i])) / n(b)
 }
 
 /// Both reference rules at `y`, each resolved everywhere.
@@ -146,11 +190,12 @@ fn reference_rules_equal_the_closed_form_up_to_the_fold_limit() {
     for (ro, ri, holes) in geometries {
         assert!(Section::survey(ro, ri, &holes).closed_form_applies);
         let s = Section::new(ro, ri, holes.clone(), SectionKind::Chord).unwrap();
+        let closed = Section::new(ro, ri, holes.clone(), SectionKind::Closed).unwrap();
         for l1 in [0.75, 1.05, 1.35] {
             for fold in [0.0, 1e-12, 1e-8, 0.3, 0.8, 0.95, 0.99, 0.999, 0.9999] {
                 for d in 0..6 {
                     let y = pose(ro, l1, fold, 0.3 + d as f64 * PI / 3.0);
-                    let (want, want_grad) = closed_section(ro, ri, &holes, y);
+                    let (want, want_grad, want_hess) = closed_section(ro, ri, &holes, y);
                     let (across, along) = references(&s, y);
                     let tol = fixed_axis_tolerance(fold);
                     for m in 0..3 {
@@ -161,7 +206,19 @@ fn reference_rules_equal_the_closed_form_up_to_the_fold_limit() {
                     }
                     let e = rel_vec(across.gradient.unwrap(), want_grad);
                     assert!(e <= 2e-15, "gradient: {e:e} at fold {fold}, {y:?}");
-                    assert!(along.gradient.is_none());
+                    assert!(along.gradient.is_none() && along.hessian.is_none());
+                    let e = rel_hess(across.hessian.unwrap(), want_hess);
+                    assert!(e <= 3e-15, "Hessian: {e:e} at fold {fold}, {y:?}");
+                    // The library's closed form, D = √(u² − 4R²κ²) unfactored, agrees to its
+                    // rounding (which grows as 1 − fold² shrinks).
+                    let e = rel_hess(
+                        across.hessian.unwrap(),
+                        closed.closed_inverse_hessian(y).hess,
+                    );
+                    assert!(
+                        e <= 1e-14 / (1.0 - fold * fold).powf(1.5),
+                        "library closed Hessian: {e:e} at fold {fold}"
+                    );
                 }
             }
         }
@@ -223,9 +280,9 @@ proptest! {
     /// The chord rule the model evaluates against the reference across the gradient, to 1e-12
     /// relative on random sections, from κ = 0 exactly and κ → 0 (1e-12 and 1e-8 of the limit)
     /// to 95 % of the fold limit: `K` (`chord_inverse_integral`), the Yeoh powers `K1, K2, K3`
-    /// (`powers`) and the gradient of `K` (`inverse_gradient`). Beyond 95 % the rule falls back to
-    /// the full boundary rule, whose fixed nodes lose digits as the pole nears
-    /// (`chord_rule_to_the_fold_limit`, ignored).
+    /// (`powers`), the gradient and the Hessian of `K` (`inverse_gradient`, `inverse_hessian`).
+    /// Nearer the limit the rule falls back to the full boundary rule, whose fixed nodes lose
+    /// digits as the pole nears (`chord_rule_to_the_fold_limit`, ignored).
     #[test]
     fn chord_rule_equals_the_reference(
         u in unit7(),
@@ -237,7 +294,8 @@ proptest! {
         let Ok(s) = Section::new(g.0, g.1, g.2.clone(), SectionKind::Chord) else { return Ok(()) };
         let y = pose(g.0, l1, fold, dir);
         let errors = chord_rule_errors(&s, y);
-        for (what, e) in ["K", "K1", "K2", "K3", "gradient of K"].iter().zip(errors) {
+        let names = ["K", "K1", "K2", "K3", "gradient of K", "Hessian of K"];
+        for (what, e) in names.iter().zip(errors) {
             prop_assert!(e <= 1e-12, "{what}: {e:e} at fold {fold}, {y:?}, {g:?}");
         }
     }
@@ -245,7 +303,7 @@ proptest! {
 
 /// Relative errors of the chord rule against the reference at `y`: `K`, the powers `K1, K2, K3`,
 /// the gradient of `K`.
-fn chord_rule_errors(s: &Section, y: [f64; 3]) -> [f64; 5] {
+fn chord_rule_errors(s: &Section, y: [f64; 3]) -> [f64; 6] {
     let across = s.chord_reference(y).expect("inside the limit");
     assert_eq!(across.unresolved, 0, "unresolved at {y:?}");
     let k: f64 = s.chord_inverse_integral(y[0], [y[1], y[2]]);
@@ -258,11 +316,13 @@ fn chord_rule_errors(s: &Section, y: [f64; 3]) -> [f64; 5] {
         rel(powers[1], want[1]),
         rel(powers[2], want[2]),
         rel_vec(grad, across.gradient.unwrap()),
+        rel_hess(s.inverse_hessian(y).hess, across.hessian.unwrap()),
     ]
 }
 
 /// The paper's two modules in 24 bending directions, λ1 from 0.8 to 1.25, up to 95 % of the
-/// fold limit: the chord rule to 1e-12 of the reference in K, K1, K2, K3 and the gradient of K.
+/// fold limit: the chord rule to 1e-12 of the reference in K, K1, K2, K3, the gradient and the
+/// Hessian of K.
 #[test]
 fn chord_rule_equals_the_reference_on_the_paper_modules() {
     for (ro, ri, holes) in [
@@ -283,14 +343,25 @@ fn chord_rule_equals_the_reference_on_the_paper_modules() {
     }
 }
 
-/// The criterion up to the fold limit, open: the chord rule to 1e-12 of the reference from 95 %
-/// to 99.9 % of the limit on random sections. It fails today where the rule has fallen back to the
-/// full boundary rule (48 Gauss nodes per quarter turn): near the pole the integrand's log and
-/// poles lie within ~√(2(1 − fold)) r_So of the outer arc, and a fixed rule loses digits —
-/// K3 from ~96 %, K2 and the gradient from ~97 %, K from ~98 % (K ~2e-10 at 99 %, ~6e-5 at
-/// 99.9 %). Run with `--ignored`.
+/// The criterion up to the fold limit, open, and the heavier sweep: 2,000 random sections and
+/// poses in bands of the fold limit from κ = 0 to 99.9 %; prints the worst relative error per band
+/// of the chord rule (K, K1, K2, K3, gradient, Hessian) and of the fixed-axis reference against
+/// the reference across the gradient, and asserts the chord rule to 1e-12 and the references to
+/// their tolerance everywhere. It fails today beyond ~96 % of the limit, where the chord rule has
+/// fallen back to the full boundary rule (48 Gauss nodes per quarter turn): near the pole the
+/// integrand's log and poles lie within ~√(2(1 − fold)) of the outer arc in angle, and a fixed rule
+/// loses digits — K2, K3, the gradient and the Hessian from ~97 % (up to 3e-11 at 97–98 %), K from
+/// ~98 % (up to 9e-11 at 98–99 %, 2e-5 at 99–99.9 %). Run with `--ignored --nocapture`.
+/// Errors in short exponent form.
+fn short(v: &[f64]) -> String {
+    v.iter()
+        .map(|e| format!("{e:.1e}"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 #[test]
-#[ignore = "open: the fallback rule's fixed nodes miss 1e-12 beyond ~96 % of the fold limit"]
+#[ignore = "open: the fallback rule's fixed nodes miss 1e-12 beyond ~97 % of the fold limit"]
 fn chord_rule_to_the_fold_limit() {
     let mut state = 0x9E37_79B9_7F4A_7C15u64;
     let mut next = || {
@@ -299,20 +370,47 @@ fn chord_rule_to_the_fold_limit() {
         state ^= state << 17;
         (state >> 11) as f64 / (1u64 << 53) as f64
     };
-    let mut worst = [0.0f64; 5];
-    for _ in 0..400 {
+    let bands = [0.0, 0.8, 0.95, 0.96, 0.97, 0.98, 0.99, 0.999];
+    let mut worst = [[0.0f64; 6]; 7];
+    let mut worst_references = [[0.0f64; 3]; 7];
+    let mut references_ok = true;
+    for case in 0..2000 {
         let g = geometry(std::array::from_fn(|_| next()));
         let Ok(s) = Section::new(g.0, g.1, g.2.clone(), SectionKind::Chord) else {
             continue;
         };
-        let fold = 0.95 + 0.049 * next();
+        let band = case % 7;
+        let fold = match case % 50 {
+            0 => 0.0,
+            1 => 1e-12,
+            2 => 1e-8,
+            _ => bands[band] + (bands[band + 1] - bands[band]) * next(),
+        };
+        let band = bands.windows(2).position(|w| fold < w[1]).unwrap_or(6);
         let y = pose(g.0, 0.7 + 0.7 * next(), fold, 6.3 * next());
-        for (w, e) in worst.iter_mut().zip(chord_rule_errors(&s, y)) {
+        for (w, e) in worst[band].iter_mut().zip(chord_rule_errors(&s, y)) {
             *w = w.max(e);
         }
+        let (across, along) = references(&s, y);
+        let tol = fixed_axis_tolerance(fold);
+        for m in 0..3 {
+            let e = rel(along.inverse[m], across.inverse[m]);
+            worst_references[band][m] = worst_references[band][m].max(e);
+            references_ok &= e <= tol[m];
+        }
     }
+    for (b, w) in bands.windows(2).enumerate() {
+        println!(
+            "fold {}..{}: chord rule K, K1, K2, K3, gradient, Hessian {}; fixed axis K1, K2, K3 {}",
+            w[0],
+            w[1],
+            short(&worst[b]),
+            short(&worst_references[b])
+        );
+    }
+    assert!(references_ok, "the reference rules disagree");
     assert!(
-        worst.iter().all(|&e| e <= 1e-12),
-        "worst K, K1, K2, K3, gradient: {worst:?}"
+        worst.iter().flatten().all(|&e| e <= 1e-12),
+        "the chord rule misses 1e-12"
     );
 }

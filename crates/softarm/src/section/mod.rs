@@ -32,7 +32,8 @@
 //!     of the limit), checked by slices along X with the inner integral in closed form (2e-14 in
 //!     K; in K2, K3 down to 5e-13 and 2e-12 at 99.9 %, where the rounding of the boundary's
 //!     position near the pole shows). Against them the decomposed rule holds 1e-12 in K, its
-//!     gradient and the Yeoh powers up to 95 % of the limit (`tests/chord_reference.rs`).
+//!     gradient and Hessian and the Yeoh powers up to 95 % of the limit, its fallback not
+//!     beyond ~97 % (`tests/chord_reference.rs`).
 //!
 //!   The first three work in fixed section coordinates, not along the Rivlin abscissa, so they
 //!   do not depend on the bending direction φ, which is undefined at the straight pose: values

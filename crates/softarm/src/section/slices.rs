@@ -286,13 +286,17 @@ const REFERENCE_MAX_SUBINTERVALS: usize = 1 << 16;
 pub struct ChordReference {
     /// `K_m = ∫_Ω (λ1 + 2a·P)^(−m) dA`, m = 1, 2, 3 \[m²\].
     pub inverse: [f64; 3],
-    /// The gradient of `K1` in `y = (λ1, a_X, a_Z)` (by [`Section::chord_reference`] only): `(−K2, −2∫_Ω X (λ1 + 2a·P)^(−2) dA, −2∫_Ω Z
-    /// (λ1 + 2a·P)^(−2) dA)` \[m², m³, m³\].
+    /// The gradient of `K1` in `y = (λ1, a_X, a_Z)` (by [`Section::chord_reference`] only):
+    /// `(−K2, −2∫_Ω X (λ1 + 2a·P)^(−2) dA, −2∫_Ω Z (λ1 + 2a·P)^(−2) dA)` \[m², m³, m³\].
     pub gradient: Option<[f64; 3]>,
+    /// The Hessian of `K1` in `y` (by [`Section::chord_reference`] only), upper triangle row by
+    /// row (00 01 02 11 12 22, as [`Taylor3`](super::Taylor3)): `∂²K1/∂λ1² = 2K3`,
+    /// `∂²K1/∂λ1∂a = 4∫_Ω P (λ1 + 2a·P)^(−3) dA`, `∂²K1/∂a² = 8∫_Ω P Pᵀ (λ1 + 2a·P)^(−3) dA`.
+    pub hessian: Option<[f64; 6]>,
     /// Subintervals the adaptive rule took (cost diagnostics).
     pub subintervals: usize,
-    /// Subintervals taken at the bisection limit without agreeing with their halves (0 when the
-    /// rule resolved the integrand everywhere).
+    /// Subintervals taken without agreeing with their halves, at the bisection limit or past the
+    /// guard on their number (0 when the rule resolved the integrand everywhere).
     pub unresolved: usize,
 }
 
@@ -322,16 +326,17 @@ impl PieceNode {
 }
 
 impl Section {
-    /// `K_m = ∫_Ω (λ1 + 2a·P)^(−m) dA` (m = 1, 2, 3) and the gradient of `K1` at `y = (λ1, a_X,
-    /// a_Z)` by the reference rule, accurate to ~1e-15 relative up to the fold limit: an
-    /// independent cross-check of the chord rule in tests (the model never evaluates this).
+    /// `K_m = ∫_Ω (λ1 + 2a·P)^(−m) dA` (m = 1, 2, 3) and the gradient and Hessian of `K1` at
+    /// `y = (λ1, a_X, a_Z)` by the reference rule, accurate to ~1e-15 relative up to the fold
+    /// limit: an independent cross-check of the chord rule in tests (the model never evaluates
+    /// this).
     ///
     /// Ω is sliced across the gradient `a` of η = κx: with `ξ = â·P` (`â = a/κ`, the X axis at
     /// κ = 0), `λ1 + 2a·P = λ1 + 2κξ` is constant on each slice, so the inner integral is the
-    /// slice's length (and its first moment for the gradient), exact. The outer integral in ξ is
-    /// split at the circles' extents and intersections, each piece is mapped by `ξ = m − h cos t`
-    /// (smooth at the chords' square-root ends) and integrated by adaptive Gauss–Legendre in t
-    /// (20 points, bisected until a subinterval agrees with its halves). Near
+    /// slice's length (and its first and second moments for the derivatives), exact. The outer
+    /// integral in ξ is split at the circles' extents and intersections, each piece is mapped by
+    /// `ξ = m − h cos t` (smooth at the chords' square-root ends) and integrated by adaptive
+    /// Gauss–Legendre in t (20 points, bisected until a subinterval agrees with its halves). Near
     /// the fold limit the integrand's pole `λ1 + 2κξ = 0` approaches the section's edge at
     /// `ξ = −r_So`, a piece end, where the distance `ξ + r_So` and `λ1 + 2κξ = (λ1 − 2κr_So) +
     /// 2κ(ξ + r_So)` are formed without cancellation and the bisection grades toward the pole.
@@ -361,7 +366,18 @@ impl Section {
         let two_k = 2.0 * kappa;
         let s_at = |x: f64| two_k.mul_add(x, lambda1);
         let scale = self.reference_scale(lambda1, kappa);
-        let scales = [scale[0], scale[1], scale[2], ro * scale[1], ro * scale[1]];
+        let scales = [
+            scale[0],
+            scale[1],
+            scale[2],
+            ro * scale[1],
+            ro * scale[1],
+            ro * scale[2],
+            ro * scale[2],
+            ro * ro * scale[2],
+            ro * ro * scale[2],
+            ro * ro * scale[2],
+        ];
         let mut cuts = Vec::new();
         let (sums, subintervals, unresolved) =
             adaptive_pieces(&breakpoints(ro, ri, &holes), scales, |node: PieceNode| {
@@ -371,38 +387,73 @@ impl Section {
                 } else {
                     (-two_k).mul_add(node.to_b, s_at(node.b))
                 };
-                let (mut length, mut moment) = (0.0, 0.0);
+                // The slice's ∫dζ, ∫ζ dζ, ∫ζ² dζ.
+                let (mut length, mut moment, mut second) = (0.0, 0.0, 0.0);
                 let gross = exact_intervals(node, ro, ri, &holes, &mut cuts, |lo, hi| {
                     length += hi - lo;
                     moment += 0.5 * (hi - lo) * (hi + lo);
+                    second += (hi - lo) * (hi * hi + hi * lo + lo * lo) / 3.0;
                 });
                 let inv = 1.0 / s;
                 let inv2 = inv * inv;
+                let inv3 = inv2 * inv;
+                let xi = node.x;
                 let values = [
                     length * inv,
                     length * inv2,
-                    length * inv2 * inv,
-                    node.x * length * inv2,
+                    length * inv3,
+                    xi * length * inv2,
                     moment * inv2,
+                    xi * length * inv3,
+                    moment * inv3,
+                    xi * xi * length * inv3,
+                    xi * moment * inv3,
+                    second * inv3,
                 ];
                 // The slice's length and moment cancel between the chord and its cuts: their
                 // rounding is relative to the chord and the cuts' total length and to r_So.
                 let sizes = [
                     gross * inv,
                     gross * inv2,
-                    gross * inv2 * inv,
+                    gross * inv3,
                     ro * gross * inv2,
                     ro * gross * inv2,
+                    ro * gross * inv3,
+                    ro * gross * inv3,
+                    ro * ro * gross * inv3,
+                    ro * ro * gross * inv3,
+                    ro * ro * gross * inv3,
                 ];
                 (values, sizes)
             });
-        let [k1, k2, k3, xi2, zeta2] = sums;
-        // P = ξ â + ζ â⊥.
-        let x2 = xi2 * axis[0] - zeta2 * axis[1];
-        let z2 = xi2 * axis[1] + zeta2 * axis[0];
+        let [k1, k2, k3, xi2, zeta2, xi3, zeta3, xixi3, xizeta3, zetazeta3] = sums;
+        // P = ξ â + ζ â⊥ = R (ξ, ζ), R = [â â⊥].
+        let r = [[axis[0], -axis[1]], [axis[1], axis[0]]];
+        let rotate = |v: [f64; 2]| [0, 1].map(|i| r[i][0] * v[0] + r[i][1] * v[1]);
+        let [x2, z2] = rotate([xi2, zeta2]);
+        let [x3, z3] = rotate([xi3, zeta3]);
+        // ∫P Pᵀ s⁻³ = R [[ξξ, ξζ], [ξζ, ζζ]] Rᵀ.
+        let m = [[xixi3, xizeta3], [xizeta3, zetazeta3]];
+        let pp = |i: usize, j: usize| {
+            let mut acc = 0.0;
+            for (k, mk) in m.iter().enumerate() {
+                for (l, mkl) in mk.iter().enumerate() {
+                    acc += r[i][k] * mkl * r[j][l];
+                }
+            }
+            acc
+        };
         Some(ChordReference {
             inverse: [k1, k2, k3],
             gradient: Some([-k2, -2.0 * x2, -2.0 * z2]),
+            hessian: Some([
+                2.0 * k3,
+                4.0 * x3,
+                4.0 * z3,
+                8.0 * pp(0, 0),
+                8.0 * pp(0, 1),
+                8.0 * pp(1, 1),
+            ]),
             subintervals,
             unresolved,
         })
@@ -462,6 +513,7 @@ impl Section {
         Some(ChordReference {
             inverse,
             gradient: None,
+            hessian: None,
             subintervals,
             unresolved,
         })
