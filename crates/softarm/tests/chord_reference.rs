@@ -12,6 +12,8 @@ fn pose(ro: f64, l1: f64, fold: f64, dir: f64) -> [f64; 3] {
     [l1, k * dir.cos(), k * dir.sin()]
 }
 
+/// Three chamber discs of radius `r` with axes on a circle of radius `rc`, the first at polar
+/// angle `first` \[rad\] and the others 120° on.
 fn triad(rc: f64, r: f64, first: f64) -> Vec<Disc> {
     (0..3)
         .map(|j| {
@@ -211,6 +213,12 @@ fn reference_rules_equal_the_closed_form_up_to_the_fold_limit() {
                     assert!(e <= 3e-15, "Hessian: {e:e} at fold {fold}, {y:?}");
                     // The library's closed form, D = √(u² − 4R²κ²) unfactored, agrees to its
                     // rounding (which grows as 1 − fold² shrinks).
+                    let library = closed.closed_inverse_powers::<f64>(y[0], [y[1], y[2]]);
+                    for m in 0..3 {
+                        let e = rel(across.inverse[m], library[m]);
+                        let tol = 1e-15 / (1.0 - fold * fold).powf(0.5 + m as f64);
+                        assert!(e <= tol, "library closed K{}: {e:e} at fold {fold}", m + 1);
+                    }
                     let e = rel_hess(
                         across.hessian.unwrap(),
                         closed.closed_inverse_hessian(y).hess,
