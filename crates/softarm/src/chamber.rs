@@ -331,14 +331,24 @@ impl ChamberGeometry {
     }
 
     /// `(E_Y, E_Y′)`, `E_Y = k2 U2 + k3 U3` of [`wall_higher_powers`](Self::wall_higher_powers)
-    /// and its derivative in λ1 in closed form (f64), from `c`, `c′`, `T1`, `T1′`, with the
-    /// coefficients folded in first: `E_Y = Δ h0 + h1 T1 + g2 T2 + k3 T3` with
-    /// `h0 = A²(k2 + k3 A)`, `h1 = A(2k2 + 3k3 A) = ∂h0/∂A`, `g2 = k2 + 3k3 A = ½ ∂h1/∂A`, so
+    /// and its derivative in λ1 in closed form (f64), from `c`, `c′`, the neo-Hookean logarithm
+    /// `L`, `T1 = (c/λ1) L` and `T1′`, with the coefficients folded in first:
+    /// `E_Y = Δ h0 + h1 T1 + g2 T2 + k3 T3` with `h0 = A²(k2 + k3 A)`,
+    /// `h1 = A(2k2 + 3k3 A) = ∂h0/∂A`, `g2 = k2 + 3k3 A = ½ ∂h1/∂A`, so
     /// `E_Y′ = A′(Δ h1 + 2 g2 T1 + 3k3 T2) + h1 T1′ + g2 T2′ + k3 T3′`, `A′ = 2λ1 − 2/λ1²`,
-    /// `T_n′ = 2^(2n−1) λ1^(−n) [(c′ − n c/λ1) ΔP_n + c ΔP_n′]`. At each end
-    /// (`x = c/(c + 2ρ)`, `P_n′(x) = x^(2n−2)/(1 − x²)^n`) the chain `P_n′ x′` is formed from
-    /// `z = x²/(1 − x²) = c²/(4ρ(ρ + c))` and `x′/(1 − x²) = c′/(2(ρ + c))`:
-    /// `P2′ x′ = z c′/(2(ρ + c))`, `P3′ x′ = z² c′/(2(ρ + c))` — one division per end.
+    /// `T_n′ = 2^(2n−1) λ1^(−n) [(c′ − n c/λ1) ΔP_n + c ΔP_n′]`.
+    ///
+    /// The differences `ΔP_n = P_n(x_i) − P_n(x_o)` come from the closed forms of [`wall_p`]
+    /// without its logarithm: `atanh x = ½ ln((ρ + c)/ρ)` at each end, so
+    /// `Δ atanh = L/2` is the neo-Hookean wall's own logarithm, and with `y = x/(1 − x²)`,
+    /// `ΔP2 = ½(Δy − L/2)`, `ΔP3 = ¼ Δ(y/(1 − x²)) − (5/8) Δy + (3/16) L`. At each end
+    /// (`x = c/(c + 2ρ)`) one division gives `1/(ρ + c)`, and with `e = c/(4ρ(ρ + c))`:
+    /// `y = e(2ρ + c)`, `z = x²/(1 − x²) = e c`, `1/(1 − x²) = 1 + z`, and the chain
+    /// `P_n′ x′` is `P2′ x′ = z c′/(2(ρ + c))`, `P3′ x′ = z² c′/(2(ρ + c))`. The closed forms
+    /// cancel to `x³` and `x⁵` (where the definition sums the series): their rounding is
+    /// `~ε x` in `P_n`, i.e. `~ε c` in `E_Y` — of the order of the rounding of the neo-Hookean
+    /// wall's own `T1 = (c/λ1) L` times `C3/C1`, not relative to `E_Y` itself (tests hold it to
+    /// the definition by AD at the scale of the neo-Hookean energy, as every wall derivative).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn yeoh_wall_derivatives(
@@ -346,6 +356,7 @@ impl ChamberGeometry {
         lambda1: f64,
         cc: f64,
         dc: f64,
+        log: f64,
         t1: f64,
         dt1: f64,
         k2: f64,
@@ -355,20 +366,20 @@ impl ChamberGeometry {
         let inv = 1.0 / lambda1;
         let a = lambda1 * lambda1 - 3.0 + 2.0 * inv;
         let da = 2.0 * lambda1 - 2.0 * inv * inv;
-        // Each end: P2, P3 and their λ1-derivatives through x(c(λ1)).
+        // Each end: y, y/(1 − x²) and the λ1-derivatives P_n′ x′.
         let end = |rho: f64, quarter_inv_rho: f64| {
-            let (sum, rc) = (cc + 2.0 * rho, rho + cc);
-            let r = 1.0 / (sum * rc);
-            let x = cc * rc * r;
-            let inv_rc = sum * r;
-            let z = cc * cc * inv_rc * quarter_inv_rho;
+            let inv_rc = 1.0 / (rho + cc);
+            let e = cc * inv_rc * quarter_inv_rho;
+            let y = e * (2.0 * rho + cc);
+            let z = e * cc;
             let d2 = z * 0.5 * dc * inv_rc;
-            let [p2, p3] = wall_p(x);
-            [p2, p3, d2, z * d2]
+            [y, y * (1.0 + z), d2, z * d2]
         };
-        let [p2i, p3i, d2i, d3i] = end(h.ri2, h.quarter_inv_ri2);
-        let [p2o, p3o, d2o, d3o] = end(h.ro2, h.quarter_inv_ro2);
-        let (dp2, dp3) = (p2i - p2o, p3i - p3o);
+        let [yi, y2i, d2i, d3i] = end(h.ri2, h.quarter_inv_ri2);
+        let [yo, y2o, d2o, d3o] = end(h.ro2, h.quarter_inv_ro2);
+        let dy = yi - yo;
+        let dp2 = 0.5 * dy - 0.25 * log;
+        let dp3 = 0.25 * (y2i - y2o) - 0.625 * dy + 0.1875 * log;
         let c_inv = cc * inv;
         // g2 T2 + k3 T3 = c (σ2 ΔP2 + σ3 ΔP3), σ2 = 8 g2/λ1², σ3 = 32 k3/λ1³; its derivative
         // c′(σ2 ΔP2 + σ3 ΔP3) − (c/λ1)(2σ2 ΔP2 + 3σ3 ΔP3) + c (σ2 ΔP2′ + σ3 ΔP3′).
@@ -424,7 +435,8 @@ impl ChamberGeometry {
         match h.wall_extra {
             WallExtra::None => {}
             WallExtra::Yeoh { k2, k3 } => {
-                let [e, de] = self.yeoh_wall_derivatives(lambda1, cc, dc, radial, dradial, k2, k3);
+                let [e, de] =
+                    self.yeoh_wall_derivatives(lambda1, cc, dc, log, radial, dradial, k2, k3);
                 w += e;
                 dw += de;
             }

@@ -104,6 +104,8 @@ pub struct Section {
     /// Boundary-rule sums `Σ w (X², XZ, Z², X³, X²Z, XZ², Z³)` (pose-independent, for the
     /// moments `M2`, `M3` of the chord section).
     poly_sums: [f64; 7],
+    /// The closed section's constants of the Yeoh powers' gradient (`powers.rs`).
+    closed_power_constants: powers::ClosedPowerConstants,
 }
 
 /// One disc of the closed form, `±2πR² t(u, κ²)`, with its constant factors.
@@ -267,6 +269,7 @@ impl Section {
             slices: std::sync::OnceLock::new(),
             decomposition: Decomposition::default(),
             poly_sums,
+            closed_power_constants: Default::default(),
         };
         if kind == SectionKind::Closed {
             // The exact area and first moment of the discs (the closed form stays independent of
@@ -284,6 +287,7 @@ impl Section {
                 m1[1] -= a * h.centre_m[1];
                 discs.push(disc(-1.0, h.centre_m, h.radius_m));
             }
+            section.closed_power_constants = powers::ClosedPowerConstants::new(&discs);
             section.closed_discs = discs;
             section.area_m2 = area;
             section.first_moment_m3 = m1;

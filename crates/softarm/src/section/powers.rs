@@ -17,7 +17,7 @@
 //! Both carry the scalar type through every operation (any derivative order).
 
 use super::boundary::{phi_log, phi_log1, phi_scalar};
-use super::{Section, SectionKind, Taylor3};
+use super::{ClosedDisc, Section, SectionKind, Taylor3};
 use crate::math::Scalar;
 
 /// Section integrals in `y = (λ1, a_X, a_Z)`: moments and inverse powers (see module docs).
@@ -27,6 +27,85 @@ pub struct SectionPowers<S> {
     pub moments: [S; 4],
     /// `K_m = ∫_Ω (λ1 + 2η)^(−m) dA`, m = 1..=3 \[m²\].
     pub inverse: [S; 3],
+}
+
+/// Pose-independent sums over the discs of a closed section, for
+/// [`Section::closed_invariant_gradient`]: per disc (signed area `A = ±πR²`, centre c, radius R)
+/// the factors of its inverse powers, and the sums that make the polynomial part `∫ s^j dA` a
+/// polynomial in `(λ1, a)`. Built once with the section (empty for the chord kind).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub(super) struct ClosedPowerConstants {
+    discs: Vec<PowerDisc>,
+    /// `Σ A` \[m²\].
+    area_m2: f64,
+    /// `Σ A c` \[m³\].
+    first_moment_m3: [f64; 2],
+    /// `Σ A (c_X², c_X c_Z, c_Z²)` \[m⁴\].
+    second_moment_m4: [f64; 3],
+    /// `Σ A (c_X³, c_X² c_Z, c_X c_Z², c_Z³)` \[m⁵\].
+    third_moment_m5: [f64; 4],
+    /// `Σ A R²` \[m⁴\].
+    radius_moment_m4: f64,
+    /// `Σ A R² c` \[m⁵\].
+    radius_first_moment_m5: [f64; 2],
+}
+
+/// One disc's constant factors in [`ClosedPowerConstants`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PowerDisc {
+    /// `A = ±πR²` and `2A` \[m²\].
+    area_m2: f64,
+    two_area_m2: f64,
+    /// `c` and `2c` \[m\].
+    centre_m: [f64; 2],
+    two_centre_m: [f64; 2],
+    /// `C = 4R²`, `C/2` and `3C/2` \[m²\].
+    four_r2: f64,
+    half_four_r2: f64,
+    three_half_four_r2: f64,
+}
+
+impl ClosedPowerConstants {
+    /// From the discs of the closed form.
+    pub(super) fn new(discs: &[ClosedDisc]) -> Self {
+        let mut out = Self::default();
+        for d in discs {
+            let area = 0.5 * d.weight_m2;
+            let [cx, cz] = d.centre_m;
+            let area_r2 = area * 0.25 * d.four_r2;
+            out.discs.push(PowerDisc {
+                area_m2: area,
+                two_area_m2: d.weight_m2,
+                centre_m: d.centre_m,
+                two_centre_m: [2.0 * cx, 2.0 * cz],
+                four_r2: d.four_r2,
+                half_four_r2: 0.5 * d.four_r2,
+                three_half_four_r2: 1.5 * d.four_r2,
+            });
+            out.area_m2 += area;
+            out.first_moment_m3[0] += area * cx;
+            out.first_moment_m3[1] += area * cz;
+            for (acc, v) in out
+                .second_moment_m4
+                .iter_mut()
+                .zip([cx * cx, cx * cz, cz * cz])
+            {
+                *acc += area * v;
+            }
+            for (acc, v) in out.third_moment_m5.iter_mut().zip([
+                cx * cx * cx,
+                cx * cx * cz,
+                cx * cz * cz,
+                cz * cz * cz,
+            ]) {
+                *acc += area * v;
+            }
+            out.radius_moment_m4 += area_r2;
+            out.radius_first_moment_m5[0] += area_r2 * cx;
+            out.radius_first_moment_m5[1] += area_r2 * cz;
+        }
+        out
+    }
 }
 
 impl<S: Scalar> SectionPowers<S> {
@@ -179,91 +258,129 @@ impl Section {
     /// [`invariant_powers`](SectionPowers::invariant_powers) (the definition; tests compare the
     /// two by AD).
     ///
-    /// One pass over the discs. With `∫t^j = λ1^j ∫s^j` and `∫t^(−j) = λ1^(−j) K_j`, per disc
-    /// (signed area `A = ±πR²`, `u = λ1 + 2a·c`, `k = κ²`, `b = kR²`, `C = 4R²`; `ζ = a·(P − c)`
-    /// has disc moments 0, `AkR²/4`, 0): `∫s = Au`, `∫s² = A(u² + b)`, `∫s³ = Au(u² + 3b)`; and
-    /// with `D = √(u² − Ck)`, `ρ = 1/(D(u + D))` (one square root, one division),
-    /// `t = Dρ = 1/(u + D)`, `1/D = (u + D)ρ`: `K1 = 2At`, `K2 = 2At/D` (`= −∂_u K1`),
-    /// `K3 = A/D³` (`= ½ ∂²_u K1`), `∂_u K3 = −3Au/D⁵`, `∂_k K1 = ACt²/D`,
-    /// `∂_k K2 = ACt(t + 1/D)/D²`, `∂_k K3 = 3AC/(2D⁵)`. The chain to y: `u_y = (1, 2c_X, 2c_Z)`,
-    /// `k_y = (0, 2a_X, 2a_Z)`, plus the explicit `λ1^(±j)` in `∂/∂λ1`. Value and explicit
-    /// λ-derivative come from six sums `Σ A (∫s^j, K_j)` after the loop; the u- and
-    /// k-derivatives are combined per disc. Every power `X_j = ∫t^j + ∫t^(−j)` is large (∼A)
-    /// and the `U_n` are its small Laurent combinations (`U2 = X2 − 4X1 + 6A`, …): they are
-    /// formed first and only then weighted by `c_n`, so that the result is a smooth function of
-    /// each `c_n` (weighting the powers by folded coefficients such as `c1 − 4c2 + 15c3` would
-    /// add a rounding of the size of the largest `c_n` times A, not smooth in the others).
+    /// With `X_j = λ1^j S_j + λ1^(−j) K_j`, `S_j = ∫_Ω s^j dA`, `s = λ1 + 2η`:
+    /// `U1 = X1 − 2A`, `U2 = X2 − 4X1 + 6A`, `U3 = X3 − 6X2 + 15X1 − 20A`.
+    ///
+    /// * The polynomial part `S_j` is a polynomial in `(λ1, a)` whose coefficients are fixed
+    ///   sums over the discs ([`ClosedPowerConstants`], built with the section): with
+    ///   `M1 = a·m`, `Q = aᵀ(Σ A c cᵀ)a`, `O = Σ A (a·c)³`, `r0 = Σ A R²`, `R1 = a·Σ A R² c`,
+    ///   `k = κ²`: `S1 = λ1 A + 2M1`, `S2 = λ1² A + 4λ1 M1 + 4Q + k r0`,
+    ///   `S3 = λ1³ A + 6λ1² M1 + 12λ1 Q + 8O + 3k(λ1 r0 + 2R1)` (per disc `∫s² = A(u² + kR²)`,
+    ///   `∫s³ = Au(u² + 3kR²)`, `u = λ1 + 2a·c`), so it costs nothing per disc.
+    /// * The inverse powers are summed per disc (signed area `A = ±πR²`, `C = 4R²`): with
+    ///   `D = √(u² − Ck)` and `ρ = 1/(D(u + D))` (one square root, one division),
+    ///   `t = Dρ = 1/(u + D)`, `1/D = (u + D)ρ`: `K1 = 2At`, `K2 = 2At/D`, `K3 = A/D³`;
+    ///   `∂_u K1 = −K2`, `∂_u K2 = −2K3`, `∂_u K3 = −3Au/D⁵`; `∂_k K1 = (C/2) K2 t`,
+    ///   `∂_k K2 = (C/2) K2 (t + 1/D)/D`, `∂_k K3 = (3C/2) A/D⁵`. The chain to y:
+    ///   `u_y = (1, 2c_X, 2c_Z)`, `k_y = (0, 2a_X, 2a_Z)`, plus the explicit `λ1^(±j)`.
+    ///
+    /// Every `X_j` and each of its derivatives is large (∼A) and the `U_n` are its small Laurent
+    /// combinations: they are formed first (from sums that do not depend on c) and only then
+    /// weighted by `c_n`, so that the result is a smooth function of each `c_n` (weighting the
+    /// powers by folded coefficients such as `c1 − 4c2 + 15c3` would add a rounding of the size
+    /// of the largest `c_n` times A, not smooth in the others).
     pub fn closed_invariant_gradient(&self, y: [f64; 3], c: [f64; 3]) -> (f64, [f64; 3]) {
         let lam = y[0];
-        let k = y[1] * y[1] + y[2] * y[2];
-        let il = 1.0 / lam;
-        let (l2, il2) = (lam * lam, il * il);
-        let (l3, il3) = (l2 * lam, il2 * il);
-        // The Laurent combinations of (X1, X2, X3) weighted by c: Σ_n c_n U_n(X).
-        let combine = |x1: f64, x2: f64, x3: f64| {
-            c[0] * x1 + c[1] * (x2 - 4.0 * x1) + c[2] * (x3 - 6.0 * x2 + 15.0 * x1)
-        };
-        // Σ A·(∫s, ∫s², ∫s³, K1, K2, K3) per unit A; Σ A ∂_u (·1, ·c_X, ·c_Z); Σ A ∂_k.
-        let mut sums = [0.0; 6];
-        let (mut gu, mut gx, mut gz, mut gk) = (0.0, 0.0, 0.0, 0.0);
-        for d in &self.closed_discs {
-            let area = 0.5 * d.weight_m2; // ±πR²
-            let cr = d.four_r2;
-            let [cx, cz] = d.centre_m;
-            let u = lam + 2.0 * (y[1] * cx + y[2] * cz);
-            let uu = u * u;
-            // ∫s², ∫s³ per unit A (b = kR²).
-            let b = 0.25 * cr * k;
-            let s2 = uu + b;
-            let s3 = u * (s2 + 2.0 * b);
-            // K_j per unit A: 2t, 2t/D, 1/D³.
-            let dd = (uu - cr * k).sqrt();
+        let (ax, az) = (y[1], y[2]);
+        let k = ax * ax + az * az;
+        // Σ K1, K2, K3; Σ (K2, K3, A u/D⁵)·(c_X, c_Z); Σ A u/D⁵; Σ ∂_k K1, K2, K3.
+        let (mut v1, mut v2, mut v3) = (0.0, 0.0, 0.0);
+        let (mut v2x, mut v2z, mut v3x, mut v3z) = (0.0, 0.0, 0.0, 0.0);
+        let (mut w, mut wx, mut wz) = (0.0, 0.0, 0.0);
+        let (mut g1, mut g2, mut g3) = (0.0, 0.0, 0.0);
+        for d in &self.closed_power_constants.discs {
+            let u = lam + ax * d.two_centre_m[0] + az * d.two_centre_m[1];
+            let dd = (u * u - d.four_r2 * k).sqrt();
             let sum = u + dd;
             let rho = 1.0 / (dd * sum);
             let t = dd * rho;
             let id = sum * rho;
             let id2 = id * id;
-            let k1 = 2.0 * t;
+            let k1 = d.two_area_m2 * t;
             let k2 = k1 * id;
-            let k3 = id2 * id;
-            let k3id2 = k3 * id2;
-            for (acc, x) in sums.iter_mut().zip([u, s2, s3, k1, k2, k3]) {
-                *acc += area * x;
-            }
-            // ∂_u X_j and ∂_k X_j/C per unit A, then their Laurent combinations.
-            let du = combine(
-                lam - il * k2,
-                2.0 * l2 * u - 2.0 * il2 * k3,
-                3.0 * l3 * s2 - 3.0 * il3 * u * k3id2,
-            );
-            let dk = combine(
-                0.5 * il * t * k2,
-                0.25 * l2 + 0.5 * il2 * k2 * (t + id) * id,
-                0.75 * l3 * u + 1.5 * il3 * k3id2,
-            );
-            let du = area * du;
-            gu += du;
-            gx += du * cx;
-            gz += du * cz;
-            gk += area * cr * dk;
+            let k3 = d.area_m2 * id2 * id;
+            let k5 = k3 * id2; // A/D⁵
+            let wu = k5 * u;
+            let h = d.half_four_r2 * k2;
+            v1 += k1;
+            v2 += k2;
+            v3 += k3;
+            let [cx, cz] = d.centre_m;
+            v2x += k2 * cx;
+            v2z += k2 * cz;
+            v3x += k3 * cx;
+            v3z += k3 * cz;
+            w += wu;
+            wx += wu * cx;
+            wz += wu * cz;
+            g1 += h * t;
+            g2 += h * (t + id) * id;
+            g3 += d.three_half_four_r2 * k5;
         }
-        let [s1, s2, s3, k1, k2, k3] = sums;
-        let m0: f64 = self.closed_discs.iter().map(|d| 0.5 * d.weight_m2).sum();
-        let (p1, p2, p3) = (lam * s1, l2 * s2, l3 * s3);
-        let (n1, n2, n3) = (il * k1, il2 * k2, il3 * k3);
-        // U_n = X-combinations with the constant terms −2A, 6A, −20A (A = Σ A of the same sums,
-        // so that U_n vanishes at rest to the rounding of the sums themselves).
+        let p = &self.closed_power_constants;
+        let m0 = p.area_m2;
+        let m = p.first_moment_m3;
+        // The polynomial part from M1 = a·m, Qa, Q = a·Qa, oa = Σ A (a·c)² c, O = a·oa,
+        // R1 = a·Σ A R² c.
+        let sm = p.second_moment_m4;
+        let qa = [sm[0] * ax + sm[1] * az, sm[1] * ax + sm[2] * az];
+        let o = p.third_moment_m5;
+        let (axx, axz, azz) = (ax * ax, ax * az, az * az);
+        let oa = [
+            o[0] * axx + o[1] * (2.0 * axz) + o[2] * azz,
+            o[1] * axx + o[2] * (2.0 * axz) + o[3] * azz,
+        ];
+        let r0 = p.radius_moment_m4;
+        let r1v = p.radius_first_moment_m5;
+        let m1 = ax * m[0] + az * m[1];
+        let q = ax * qa[0] + az * qa[1];
+        let o3 = ax * oa[0] + az * oa[1];
+        let r1 = ax * r1v[0] + az * r1v[1];
+        let l2 = lam * lam;
+        let il = 1.0 / lam;
+        let il2 = il * il;
+        let lr = lam * r0 + 2.0 * r1;
+        // S_j = ∫ s^j dA and P_j = λ1^j S_j = ∫ t^j dA.
+        let s1 = lam * m0 + 2.0 * m1;
+        let s2 = l2 * m0 + 4.0 * (lam * m1 + q) + k * r0;
+        let s3 = lam * (l2 * m0 + 6.0 * lam * m1 + 12.0 * q) + 8.0 * o3 + 3.0 * k * lr;
+        let (p1, p2, p3) = (lam * s1, l2 * s2, l2 * lam * s3);
+        let (n1, n2, n3) = (il * v1, il2 * v2, il2 * il * v3);
+        // X_j and the constant terms −2A, 6A, −20A (A = Σ A of the same sums, so that U_n
+        // vanishes at rest to the rounding of the sums themselves).
         let (x1, x2) = (p1 + n1, p2 + n2);
         let u1 = x1 - 2.0 * m0;
         let u2 = x2 - 4.0 * x1 + 6.0 * m0;
         let u3 = p3 + n3 - 6.0 * x2 + 15.0 * x1 - 20.0 * m0;
         let value = c[0] * u1 + c[1] * u2 + c[2] * u3;
-        // λ × the explicit λ-derivative of X_j: j (∫t^j − ∫t^(−j)).
-        let e = combine(p1 - n1, 2.0 * (p2 - n2), 3.0 * (p3 - n3));
-        (
-            value,
-            [e * il + gu, 2.0 * (gx + gk * y[1]), 2.0 * (gz + gk * y[2])],
-        )
+        // The Laurent combinations of (∂X1, ∂X2, ∂X3) weighted by c: Σ_n c_n ∂U_n.
+        let combine = |x1: f64, x2: f64, x3: f64| {
+            c[0] * x1 + c[1] * (x2 - 4.0 * x1) + c[2] * (x3 - 6.0 * x2 + 15.0 * x1)
+        };
+        // ∂S_j/∂λ1 = j S_(j−1), so ∂X_j/∂λ1 = j [(P_j − N_j)/λ1 + λ1 P_(j−1)] + λ1^(−j) Σ ∂_u K_j
+        // (P_0 = A; Σ ∂_u K_j = −V2, −2V3, −3W).
+        let gl = combine(
+            il * (p1 - n1) + lam * (m0 - n2),
+            2.0 * (il * (p2 - n2) + lam * (p1 - n3)),
+            3.0 * (il * (p3 - n3) + lam * p2 - il2 * il * w),
+        );
+        // ∇_a S_j = 2j F_(j−1), F_j = ∫ s^j P dA: F0 = m, F1 = λ1 m + 2Qa + (r0/2) a,
+        // F2 = λ1² m + 4λ1 Qa + 4 oa + k Σ A R² c + (λ1 r0 + 2R1) a; so
+        // ∇_a X_j = 2j [λ1^j F_(j−1) + λ1^(−j) (a G_j/j − Σ ∂_u K_j c/(−j))].
+        let l3 = l2 * lam;
+        let il3 = il2 * il;
+        let grad_a = |i: usize, ai: f64, vx: [f64; 3]| {
+            let f1 = lam * m[i] + 2.0 * qa[i] + 0.5 * r0 * ai;
+            let f2 = lam * (lam * m[i] + 4.0 * qa[i]) + 4.0 * oa[i] + k * r1v[i] + lr * ai;
+            combine(
+                2.0 * (lam * m[i] + il * (ai * g1 - vx[0])),
+                4.0 * (l2 * f1 + il2 * (0.5 * ai * g2 - vx[1])),
+                6.0 * (l3 * f2 + il3 * (ai * g3 * (1.0 / 3.0) - vx[2])),
+            )
+        };
+        let gx = grad_a(0, ax, [v2x, v3x, wx]);
+        let gz = grad_a(1, az, [v2z, v3z, wz]);
+        (value, [gl, gx, gz])
     }
 
     /// [`SectionPowers`] of the chord section by its rule (the closed discs plus the arcs of the
