@@ -162,14 +162,15 @@ impl Material {
             return None;
         }
         let li = body.initial_length_m;
-        let il = 1.0 / q[2];
-        let y = [q[2] / li, -q[0] * il, q[1] * il];
+        // 1/l_i does not depend on q: off the critical path.
+        let (il, ili) = (1.0 / q[2], 1.0 / li);
+        let y = [q[2] * ili, -q[0] * il, q[1] * il];
         let coefficients = [body.youngs_modulus_pa / 6.0 * li, c2_pa * li, c3_pa * li];
         let (value, gy) = body.section.closed_invariant_gradient(y, coefficients);
         let grad = [
             -gy[1] * il,
             gy[2] * il,
-            gy[0] / li - (y[1] * gy[1] + y[2] * gy[2]) * il,
+            gy[0] * ili - (y[1] * gy[1] + y[2] * gy[2]) * il,
         ];
         Some((value, grad))
     }

@@ -35,6 +35,8 @@ pub struct SectionPowers<S> {
 /// polynomial in `(λ1, a)`. Built once with the section (empty for the chord kind).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub(super) struct ClosedPowerConstants {
+    /// The discs centred on the axis (c = 0: the outer disc and the passage) and the others.
+    centred_discs: Vec<PowerDisc>,
     discs: Vec<PowerDisc>,
     /// `Σ A` \[m²\].
     area_m2: f64,
@@ -73,7 +75,7 @@ impl ClosedPowerConstants {
             let area = 0.5 * d.weight_m2;
             let [cx, cz] = d.centre_m;
             let area_r2 = area * 0.25 * d.four_r2;
-            out.discs.push(PowerDisc {
+            let power_disc = PowerDisc {
                 area_m2: area,
                 two_area_m2: d.weight_m2,
                 centre_m: d.centre_m,
@@ -81,7 +83,12 @@ impl ClosedPowerConstants {
                 four_r2: d.four_r2,
                 half_four_r2: 0.5 * d.four_r2,
                 three_half_four_r2: 1.5 * d.four_r2,
-            });
+            };
+            if d.centre_m == [0.0, 0.0] {
+                out.centred_discs.push(power_disc);
+            } else {
+                out.discs.push(power_disc);
+            }
             out.area_m2 += area;
             out.first_moment_m3[0] += area * cx;
             out.first_moment_m3[1] += area * cz;
@@ -284,12 +291,9 @@ impl Section {
         let (ax, az) = (y[1], y[2]);
         let k = ax * ax + az * az;
         // Σ K1, K2, K3; Σ (K2, K3, A u/D⁵)·(c_X, c_Z); Σ A u/D⁵; Σ ∂_k K1, K2, K3.
-        let (mut v1, mut v2, mut v3) = (0.0, 0.0, 0.0);
-        let (mut v2x, mut v2z, mut v3x, mut v3z) = (0.0, 0.0, 0.0, 0.0);
-        let (mut w, mut wx, mut wz) = (0.0, 0.0, 0.0);
-        let (mut g1, mut g2, mut g3) = (0.0, 0.0, 0.0);
-        for d in &self.closed_power_constants.discs {
-            let u = lam + ax * d.two_centre_m[0] + az * d.two_centre_m[1];
+        let p = &self.closed_power_constants;
+        // Per disc: K1, K2, K3 and the factors of their derivatives (see above).
+        let disc = |d: &PowerDisc, u: f64| {
             let dd = (u * u - d.four_r2 * k).sqrt();
             let sum = u + dd;
             let rho = 1.0 / (dd * sum);
@@ -300,24 +304,44 @@ impl Section {
             let k2 = k1 * id;
             let k3 = d.area_m2 * id2 * id;
             let k5 = k3 * id2; // A/D⁵
-            let wu = k5 * u;
             let h = d.half_four_r2 * k2;
-            v1 += k1;
-            v2 += k2;
-            v3 += k3;
+            // K1, K2, K3, A u/D⁵, ∂_k K1, ∂_k K2, ∂_k K3.
+            [
+                k1,
+                k2,
+                k3,
+                k5 * u,
+                h * t,
+                h * (t + id) * id,
+                d.three_half_four_r2 * k5,
+            ]
+        };
+        // Σ K1, K2, K3, A u/D⁵, ∂_k K1, K2, K3 over all discs; Σ (K2, K3, A u/D⁵)·(c_X, c_Z)
+        // over the discs off the centre (the outer disc and the passage have c = 0, u = λ1).
+        let mut sums = [0.0; 7];
+        for d in &p.centred_discs {
+            for (acc, v) in sums.iter_mut().zip(disc(d, lam)) {
+                *acc += v;
+            }
+        }
+        let (mut v2x, mut v2z, mut v3x, mut v3z) = (0.0, 0.0, 0.0, 0.0);
+        let (mut wx, mut wz) = (0.0, 0.0);
+        for d in &p.discs {
+            let u = lam + ax * d.two_centre_m[0] + az * d.two_centre_m[1];
+            let values = disc(d, u);
+            for (acc, v) in sums.iter_mut().zip(values) {
+                *acc += v;
+            }
             let [cx, cz] = d.centre_m;
+            let [_, k2, k3, wu, ..] = values;
             v2x += k2 * cx;
             v2z += k2 * cz;
             v3x += k3 * cx;
             v3z += k3 * cz;
-            w += wu;
             wx += wu * cx;
             wz += wu * cz;
-            g1 += h * t;
-            g2 += h * (t + id) * id;
-            g3 += d.three_half_four_r2 * k5;
         }
-        let p = &self.closed_power_constants;
+        let [v1, v2, v3, w, g1, g2, g3] = sums;
         let m0 = p.area_m2;
         let m = p.first_moment_m3;
         // The polynomial part from M1 = a·m, Qa, Q = a·Qa, oa = Σ A (a·c)² c, O = a·oa,
