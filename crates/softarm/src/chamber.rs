@@ -366,35 +366,40 @@ impl ChamberGeometry {
         let inv = 1.0 / lambda1;
         let a = lambda1 * lambda1 - 3.0 + 2.0 * inv;
         let da = 2.0 * lambda1 - 2.0 * inv * inv;
-        // Each end: y, y/(1 − x²) and the λ1-derivatives P_n′ x′.
+        // Each end: y, y/(1 − x²) and the λ1-derivatives P_n′ x′ without their common factor
+        // c′/2.
         let end = |rho: f64, quarter_inv_rho: f64| {
             let inv_rc = 1.0 / (rho + cc);
             let e = cc * inv_rc * quarter_inv_rho;
-            let y = e * (2.0 * rho + cc);
+            let y = e * (rho + rho + cc);
             let z = e * cc;
-            let d2 = z * 0.5 * dc * inv_rc;
-            [y, y * (1.0 + z), d2, z * d2]
+            let d2 = z * inv_rc;
+            [y, y + y * z, d2, z * d2]
         };
         let [yi, y2i, d2i, d3i] = end(h.ri2, h.quarter_inv_ri2);
         let [yo, y2o, d2o, d3o] = end(h.ro2, h.quarter_inv_ro2);
         let dy = yi - yo;
-        let dp2 = 0.5 * dy - 0.25 * log;
-        let dp3 = 0.25 * (y2i - y2o) - 0.625 * dy + 0.1875 * log;
-        let c_inv = cc * inv;
-        // g2 T2 + k3 T3 = c (σ2 ΔP2 + σ3 ΔP3), σ2 = 8 g2/λ1², σ3 = 32 k3/λ1³; its derivative
-        // c′(σ2 ΔP2 + σ3 ΔP3) − (c/λ1)(2σ2 ΔP2 + 3σ3 ΔP3) + c (σ2 ΔP2′ + σ3 ΔP3′).
-        let inv2 = inv * inv;
+        // 8 ΔP2 and 32 ΔP3/λ1 (T2 = (c/λ1²)·p2, T3 = (c/λ1²)·p3), 8 ΔP2′ x′ and 32 ΔP3′ x′/λ1.
+        let p2 = 4.0 * dy - 2.0 * log;
+        let p3 = inv * (8.0 * (y2i - y2o) - 20.0 * dy + 6.0 * log);
+        let dp2 = 4.0 * dc * (d2i - d2o);
+        let dp3 = 16.0 * inv * dc * (d3i - d3o);
         let k3a = k3 * a;
         let g2 = k2 + 3.0 * k3a;
-        let h1 = a * (2.0 * k2 + 3.0 * k3a);
+        let h1 = a * (k2 + g2);
         let h0 = a * a * (k2 + k3a);
-        let (sp2, sp3) = (8.0 * g2 * inv2 * dp2, 32.0 * k3 * inv2 * inv * dp3);
-        let q = sp2 + sp3;
-        let t2_k3 = 24.0 * k3 * inv2 * cc * dp2; // 3 k3 T2
-        let e = h.wall * h0 + h1 * t1 + cc * q;
-        let de = da * (h.wall * h1 + 2.0 * g2 * t1 + t2_k3) + h1 * dt1 + dc * q
-            - c_inv * (2.0 * sp2 + 3.0 * sp3)
-            + cc * inv2 * (8.0 * g2 * (d2i - d2o) + 32.0 * k3 * inv * (d3i - d3o));
+        // g2 T2 + k3 T3 = (c/λ1²) G and its derivative
+        // (c′/λ1²) G + (c/λ1²)(g2 dp2 + k3 dp3) − (c/λ1³)(2 g2 p2 + 3 k3 p3).
+        let inv2 = inv * inv;
+        let c2 = cc * inv2;
+        let g2p2 = g2 * p2;
+        let k3p3 = k3 * p3;
+        let big_g = g2p2 + k3p3;
+        let e = h.wall * h0 + h1 * t1 + c2 * big_g;
+        let de = da * (h.wall * h1 + 2.0 * g2 * t1 + 3.0 * k3 * c2 * p2)
+            + h1 * dt1
+            + dc * inv2 * big_g
+            + c2 * (g2 * dp2 + k3 * dp3 - inv * (2.0 * big_g + k3p3));
         [e, de]
     }
 
