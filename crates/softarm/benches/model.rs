@@ -7,8 +7,10 @@
 //! | `energy_gradient/closed_yeoh`, `…/chord_yeoh` — the same with a Yeoh body | ≤ 2× the neo-Hookean case |
 //! | `energy_gradient/closed_mooney_rivlin` — the same with a Mooney–Rivlin material (walls) | ≤ 2× the neo-Hookean case |
 //! | `inverse/closed_2_modules` — one pose, tips → pressures | ≤ 2 µs |
+//! | `inverse/closed_yeoh_2_modules` — the same with a Yeoh material (body and walls) | ≤ 2× `closed_2_modules` |
 //! | `inverse/chord_2_modules` — the same on stiff-flop-2016 | — |
 //! | `forward/closed_2_modules` — pressures → equilibrium from the straight pose | ≤ 10 µs |
+//! | `forward/closed_yeoh_2_modules` — the same with a Yeoh material (Hessians by dual numbers) | — |
 //! | `forward/closed_{8,32,64}_modules` — the same on chains of those two modules repeated | ≤ N/2 × the 2-module time |
 //! | `forward/peer_{10,45}_deg` — the peer comparison's module (`benches/peer/module.toml`) under a pure tip moment | 45° ≤ 2× 10° |
 //! | `forward/chord_2_modules` — the same on stiff-flop-2016 | ≤ 30 µs |
@@ -177,6 +179,7 @@ fn inverse(c: &mut Criterion) {
     let none = Loads::none();
     for (name, arm) in [
         ("closed_2_modules", closed_arm()),
+        ("closed_yeoh_2_modules", yeoh(closed_arm())),
         ("chord_2_modules", chord_arm()),
     ] {
         let tips = pose(&arm);
@@ -205,6 +208,11 @@ fn forward(c: &mut Criterion) {
             )
         })
         .collect();
+    cases.push((
+        "closed_yeoh_2_modules".into(),
+        yeoh(closed_arm()),
+        closed_chain_pressures(2),
+    ));
     cases.push((
         "chord_2_modules".into(),
         chord_arm(),

@@ -14,7 +14,8 @@
 //! chamber walls), `energy_closed_mooney_rivlin` (the closed one with a Mooney–Rivlin material),
 //! `inverse_closed`, `inverse_chord` (one two-module pose), `forward_closed`,
 //! `forward_chord` (one two-module pose from the straight pose, the pressures of
-//! `forward/closed_2_modules` and `forward/chord_2_modules`), `bounded_closed_active`,
+//! `forward/closed_2_modules` and `forward/chord_2_modules`), `inverse_closed_yeoh`,
+//! `forward_closed_yeoh` (the closed ones with the Yeoh material of `energy_closed_yeoh`), `bounded_closed_active`,
 //! `bounded_chord_active` (the bounded inverse of `benches/bounded.rs` with bounds active, closed
 //! arm and `stiff-flop-2016`), `track_out_of_reach` (its 1,000-step path out of reach; not in the
 //! smoke run). Without arguments every call runs 20 times (a smoke run in well under a second)
@@ -120,11 +121,15 @@ fn run(call: &str, iterations: usize, closed: &Arm, chord: &Arm) -> f64 {
                 sum += g[0];
             }
         }
-        "inverse_closed" | "inverse_chord" => {
-            let arm = if call == "inverse_closed" {
-                closed
-            } else {
-                chord
+        "inverse_closed" | "inverse_chord" | "inverse_closed_yeoh" => {
+            let yeoh_arm;
+            let arm = match call {
+                "inverse_closed" => closed,
+                "inverse_chord" => chord,
+                _ => {
+                    yeoh_arm = yeoh(&closed_chain_toml(2));
+                    &yeoh_arm
+                }
             };
             let tips = pose(arm);
             for _ in 0..iterations {
@@ -132,12 +137,16 @@ fn run(call: &str, iterations: usize, closed: &Arm, chord: &Arm) -> f64 {
                 sum += s.modules[0].pressures_pa[0];
             }
         }
-        "forward_closed" | "forward_chord" => {
+        "forward_closed" | "forward_chord" | "forward_closed_yeoh" => {
             // The pressures of `forward/closed_2_modules` and `forward/chord_2_modules`.
-            let (arm, p) = if call == "forward_closed" {
-                (closed, [[6e3, 2e3, 4e3], [3e3, 7e3, 1e3]])
-            } else {
-                (chord, [[2e3, 1e3, 0.0], [0.0, 1.5e3, 3e3]])
+            let yeoh_arm;
+            let (arm, p) = match call {
+                "forward_closed" => (closed, [[6e3, 2e3, 4e3], [3e3, 7e3, 1e3]]),
+                "forward_chord" => (chord, [[2e3, 1e3, 0.0], [0.0, 1.5e3, 3e3]]),
+                _ => {
+                    yeoh_arm = yeoh(&closed_chain_toml(2));
+                    (&yeoh_arm, [[6e3, 2e3, 4e3], [3e3, 7e3, 1e3]])
+                }
             };
             let options = ForwardOptions::default();
             for _ in 0..iterations {
@@ -248,8 +257,10 @@ fn main() {
         "energy_closed_mooney_rivlin",
         "inverse_closed",
         "inverse_chord",
+        "inverse_closed_yeoh",
         "forward_closed",
         "forward_chord",
+        "forward_closed_yeoh",
         "bounded_closed_active",
         "bounded_chord_active",
     ] {
