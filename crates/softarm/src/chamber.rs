@@ -925,4 +925,51 @@ mod tests {
         assert!(e.quantity.contains("λ2²"), "{e}");
         assert!(g.check(-0.1).is_err());
     }
+
+    /// The Yeoh wall's f64 path forms `ΔP2`, `ΔP3` from the closed forms with the neo-Hookean
+    /// logarithm, which cancel to `x³`, `x⁵` near rest, where the definition sums their series:
+    /// on a dense grid of stretches, from compression to 45 % and down to 1e-9 from rest, with
+    /// C3 up to 5 C1, value and derivative stay within the tolerances of the AD comparison above
+    /// (1e-14 and 1e-13 of `E l_i r_oi²`), and the derivative is continuous across rest.
+    #[test]
+    fn yeoh_wall_f64_path_is_exact_near_rest_and_across_the_stretch_range() {
+        let mut stretches: Vec<f64> = (0..=120).map(|i| 0.85 + 0.005 * i as f64).collect();
+        for e in [1e-9, 1e-7, 1e-5, 1e-4, 1e-3, 1e-2] {
+            stretches.extend([1.0 - e, 1.0 + e]);
+        }
+        for model in [ChamberModel::Braided, ChamberModel::Simplified] {
+            for deg in [89.9, 80.7] {
+                let g0 = with_braid(deg, model);
+                let scale = g0.youngs_modulus_pa * g0.initial_length_m * g0.outer_radius_m.powi(2);
+                for (c2, c3) in [(0.5, 0.2), (0.0, 5.0), (3.0, 0.0), (-0.5, 1.0)] {
+                    let c1 = 17324.0 / 6.0;
+                    let g = g0.with_material(yeoh(c2 * c1, c3 * c1));
+                    for &l1 in &stretches {
+                        if !g.in_domain(l1) {
+                            continue;
+                        }
+                        let [w, dw, ..] = g.energy_volume_derivatives(l1);
+                        let (w_ad, dw_ad) = num_dual::first_derivative(|x| g.energy(x), l1);
+                        assert!(
+                            (w - w_ad).abs() <= 1e-14 * scale,
+                            "{model:?} {deg} C2 {c2} C3 {c3} λ {l1}: {w} vs {w_ad}"
+                        );
+                        assert!(
+                            (dw - dw_ad).abs() <= 1e-13 * scale,
+                            "{model:?} {deg} C2 {c2} C3 {c3} λ {l1}: {dw} vs {dw_ad}"
+                        );
+                    }
+                    // Across rest the slope moves by the stiffness times the step.
+                    let (_, _, d2w) = num_dual::second_derivative(|x| g.energy(x), 1.0f64);
+                    let below = g.energy_volume_derivatives(1.0 - 1e-9)[1];
+                    let above = g.energy_volume_derivatives(1.0 + 1e-9)[1];
+                    assert!(
+                        ((above - below) / 2e-9 - d2w).abs() <= 1e-6 * d2w.abs(),
+                        "{model:?} {deg}: {} vs {d2w}",
+                        (above - below) / 2e-9
+                    );
+                }
+            }
+        }
+    }
 }
