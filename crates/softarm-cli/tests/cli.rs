@@ -389,6 +389,55 @@ fn actuator_curve_of_a_mooney_rivlin_module_uses_its_wall() {
     assert!(stderr(&o).contains("material.c01_kpa"), "{}", stderr(&o));
 }
 
+/// A Yeoh material whose `dW/dI1 = C1 + 2C2 u + 3C3 u²` would vanish at a reachable strain is
+/// malformed input (exit 2) naming the module and the field: a negative C2 passes only with
+/// `C2² < 3 C1 C3` (C1 = E/6 of the module), a negative C3 never; the accepted one computes.
+#[test]
+fn a_yeoh_material_not_positive_over_every_strain_is_refused_with_the_field_named() {
+    let dir = temp_dir("yeoh-range");
+    let base = softarm::builtin_toml("stiff-flop-2016").unwrap();
+    let c1_kpa =
+        softarm::Robot::load("stiff-flop-2016").unwrap().modules()[0].youngs_modulus_pa() / 6e3;
+    let run = |name: &str, c2_kpa: f64, c3_kpa: f64| {
+        let toml = base.replacen(
+            "[[module]]\n",
+            &format!(
+                "[[module]]\nmaterial = {{ model = \"yeoh\", c2_kpa = {c2_kpa}, c3_kpa = {c3_kpa} }}\n"
+            ),
+            1,
+        );
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(&path, toml).unwrap();
+        softarm(&[
+            "actuator",
+            "--robot",
+            path.to_str().unwrap(),
+            "--module",
+            "1",
+            "--chamber",
+            "1",
+            "--stretch",
+            "1.0:1.5:0.25",
+        ])
+    };
+    // C3 = C1: the bound is C2 > −√3 C1.
+    let o = run("ok", -1.5 * c1_kpa, c1_kpa);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for (name, c2, c3, field, needle) in [
+        ("c2", -1.8 * c1_kpa, c1_kpa, "material.c2_kpa", "C2²"),
+        ("c2-alone", -0.1, 0.0, "material.c2_kpa", "C2²"),
+        ("c3", 1.0, -0.1, "material.c3_kpa", "≥ 0"),
+    ] {
+        let o = run(name, c2, c3);
+        assert_eq!(o.status.code(), Some(2), "{name}: {}", stderr(&o));
+        let err = stderr(&o);
+        assert!(
+            err.contains("module 1") && err.contains(field) && err.contains(needle),
+            "{name}: {err}"
+        );
+    }
+}
+
 #[test]
 fn actuator_marks_rows_out_of_domain_and_rejects_bad_ranges() {
     // The module's braid (γ0 ≈ 86.18°) allows dv_C/dl > 0 only up to λ ≈ 8.7.
