@@ -327,8 +327,89 @@ mod tests {
         }
     }
 
+    /// The closed section's powers by the definition, the scalar carried through every
+    /// operation (the lifted closed forms of `closed_powers` are tested against it).
+    fn definition<S: crate::math::Scalar>(
+        s: &Section,
+        lambda1: S,
+        a: [S; 2],
+    ) -> crate::section::SectionPowers<S> {
+        crate::section::SectionPowers {
+            moments: s.closed_moments(a),
+            inverse: s.closed_inverse_powers(lambda1, a),
+        }
+    }
+
+    /// The closed-form second derivatives of the inverse powers (`closed_inverse_powers_hessian`,
+    /// lifted by `closed_powers` for second-order scalars) against AD of the definition: value,
+    /// gradient and Hessian of each `K_m` in y ≤ 1e-12 of their scale, at rest and up to 80 % of
+    /// the fold limit; and `U_n` through `closed_powers` with second-order duals equal to the
+    /// definition's.
+    #[test]
+    fn closed_form_hessian_of_closed_inverse_powers_matches_ad() {
+        let s = section(SectionKind::Closed, triad(0.008, 0.003, 0.3));
+        for q0 in poses() {
+            let (lambda1, a) = y_of(&q0);
+            let y = [lambda1, a[0], a[1]];
+            let y0 = SVector::from(y);
+            let got = s.closed_inverse_powers_hessian(y);
+            for m in 0..3 {
+                let (v, g, h) = hessian(
+                    |y: SVector<Dual2SVec64<3>, 3>| s.closed_inverse_powers(y[0], [y[1], y[2]])[m],
+                    &y0,
+                );
+                let t = got[m];
+                assert_eq!(t.order, 2);
+                assert!(
+                    (t.value - v).abs() <= 1e-12 * v.abs(),
+                    "K{}: {} vs {v}",
+                    m + 1,
+                    t.value
+                );
+                let gn = SVector::<f64, 3>::from(t.grad);
+                assert!(
+                    (gn - g).norm() <= 1e-12 * g.norm().max(v.abs()),
+                    "K{}: {gn} vs {g}",
+                    m + 1
+                );
+                let mut worst: f64 = 0.0;
+                for i in 0..3 {
+                    for j in 0..3 {
+                        worst = worst.max((t.h(i, j) - h[(i, j)]).abs());
+                    }
+                }
+                assert!(
+                    worst <= 1e-12 * h.norm().max(v.abs()),
+                    "K{} q = {q0:?}: Hessian off by {worst:e} of {:e}",
+                    m + 1,
+                    h.norm()
+                );
+            }
+            for n in 0..3 {
+                let f = |y: SVector<Dual2SVec64<3>, 3>, lifted: bool| {
+                    let p = if lifted {
+                        s.closed_powers(y[0], [y[1], y[2]])
+                    } else {
+                        definition(&s, y[0], [y[1], y[2]])
+                    };
+                    p.invariant_powers(y[0])[n]
+                };
+                let (v, g, h) = hessian(|y| f(y, true), &y0);
+                let (vd, gd, hd) = hessian(|y| f(y, false), &y0);
+                let scale = 1e-1 * s.area_m2();
+                assert!((v - vd).abs() <= 1e-12 * vd.abs().max(scale));
+                assert!((g - gd).norm() <= 1e-12 * gd.norm().max(scale));
+                assert!(
+                    (h - hd).norm() <= 1e-11 * hd.norm().max(scale),
+                    "U{} q = {q0:?}: {h} vs {hd}",
+                    n + 1
+                );
+            }
+        }
+    }
+
     /// First-order duals take the closed-form gradients of the inverse powers (lifted);
-    /// second-order duals carry the scalar through the definition: their gradients agree.
+    /// second-order duals through the definition carry the scalar: their gradients agree.
     #[test]
     fn lifted_closed_powers_equal_the_direct_dual_form() {
         let s = section(SectionKind::Closed, triad(0.008, 0.003, 0.3));
@@ -344,7 +425,7 @@ mod tests {
                 let (vd, gd, _) = hessian(
                     |q: SVector<Dual2SVec64<3>, 3>| {
                         let (lambda1, a) = body(&s).flexure_coordinates(&q);
-                        s.closed_powers(lambda1, a).invariant_powers(lambda1)[n]
+                        definition(&s, lambda1, a).invariant_powers(lambda1)[n]
                     },
                     &q0,
                 );
@@ -384,7 +465,7 @@ mod tests {
                 let (value, grad) = s.closed_invariant_gradient([lambda1, a[0], a[1]], c);
                 let (v, g, _) = hessian(
                     |y: SVector<Dual2SVec64<3>, 3>| {
-                        let u = s.closed_powers(y[0], [y[1], y[2]]).invariant_powers(y[0]);
+                        let u = definition(&s, y[0], [y[1], y[2]]).invariant_powers(y[0]);
                         u[0] * c[0] + u[1] * c[1] + u[2] * c[2]
                     },
                     &y0,

@@ -163,14 +163,19 @@ impl Section {
 
     /// [`SectionPowers`] by full-disc subtraction (closed section only): the moments
     /// ([`closed_moments`](Self::closed_moments)) and the inverse powers
-    /// ([`closed_inverse_powers`](Self::closed_inverse_powers), the definition). For first-order
-    /// scalars (gradients, the hot path) the inverse powers come from their closed-form first
-    /// derivatives in f64 ([`closed_inverse_powers_gradient`](Self::closed_inverse_powers_gradient)),
-    /// lifted once.
+    /// ([`closed_inverse_powers`](Self::closed_inverse_powers), the definition). For first- and
+    /// second-order scalars (gradients, the hot path; Hessians of forward statics) the inverse
+    /// powers come from their closed-form derivatives in f64
+    /// ([`closed_inverse_powers_gradient`](Self::closed_inverse_powers_gradient),
+    /// [`closed_inverse_powers_hessian`](Self::closed_inverse_powers_hessian)), lifted once.
     pub fn closed_powers<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> SectionPowers<S> {
         let inverse = if S::NDERIV == 1 {
             let y = [lambda1.re(), a[0].re(), a[1].re()];
             self.closed_inverse_powers_gradient(y)
+                .map(|t| t.lift(lambda1, a, y))
+        } else if S::NDERIV == 2 {
+            let y = [lambda1.re(), a[0].re(), a[1].re()];
+            self.closed_inverse_powers_hessian(y)
                 .map(|t| t.lift(lambda1, a, y))
         } else {
             self.closed_inverse_powers(lambda1, a)
@@ -254,6 +259,87 @@ impl Section {
                 o.grad[0] += ku;
                 o.grad[1] += ku * 2.0 * cx + kk * 2.0 * y[1];
                 o.grad[2] += ku * 2.0 * cz + kk * 2.0 * y[2];
+            }
+        }
+        out
+    }
+
+    /// `K1, K2, K3` of the closed section with their gradients and Hessians in
+    /// `y = (λ1, a_X, a_Z)` (f64), for second-order scalars (the Hessians of forward statics).
+    /// Per disc (`A = ±πR²`, `C = 4R²`, `u = λ1 + 2a·c`, `k = κ²`, `D = √(u² − Ck)`,
+    /// `t = 1/(u + D)`), beside the first derivatives of
+    /// [`closed_inverse_powers_gradient`](Self::closed_inverse_powers_gradient):
+    /// `∂_uu K1 = 2K3`, `∂_uk K1 = −∂_k K2`, `∂_kk K1 = AC²(t³/D² + t²/(2D³))`;
+    /// `∂_uu K2 = 6Au/D⁵`, `∂_uk K2 = −3AC/D⁵`, `∂_kk K2 = AC²(t³/D³ + 3t²/(2D⁴) + 3t/(2D⁵))`;
+    /// `∂_uu K3 = −3A/D⁵ + 15Au²/D⁷`, `∂_uk K3 = −15ACu/(2D⁷)`, `∂_kk K3 = 15AC²/(4D⁷)`; chained
+    /// by `u_y = (1, 2c_X, 2c_Z)`, `k_y = (0, 2a_X, 2a_Z)`, `k_yy = diag(0, 2, 2)`:
+    /// `H = K_uu u_y u_yᵀ + K_uk (u_y k_yᵀ + k_y u_yᵀ) + K_kk k_y k_yᵀ + K_k k_yy`.
+    pub fn closed_inverse_powers_hessian(&self, y: [f64; 3]) -> [Taylor3; 3] {
+        let k = y[1] * y[1] + y[2] * y[2];
+        let ky = [0.0, 2.0 * y[1], 2.0 * y[2]];
+        let mut out = [Taylor3 {
+            value: 0.0,
+            grad: [0.0; 3],
+            hess: [0.0; 6],
+            order: 2,
+        }; 3];
+        for d in &self.closed_discs {
+            let area = 0.5 * d.weight_m2; // ±πR²
+            let c = d.four_r2;
+            let [cx, cz] = d.centre_m;
+            let u = y[0] + 2.0 * (y[1] * cx + y[2] * cz);
+            let dd = (u * u - c * k).sqrt();
+            let t = 1.0 / (u + dd);
+            let id = 1.0 / dd;
+            let (id2, id3) = (id * id, id * id * id);
+            let (id5, id7) = (id3 * id2, id3 * id2 * id2);
+            let (t2, t3) = (t * t, t * t * t);
+            let ac = area * c;
+            let acc = ac * c;
+            // [value, ∂_u, ∂_k, ∂_uu, ∂_uk, ∂_kk] of K1, K2, K3.
+            let k3 = area * id3;
+            let dk2 = ac * t * (t + id) * id2;
+            let dk3 = 1.5 * ac * id5;
+            let parts = [
+                [
+                    2.0 * area * t,
+                    -2.0 * area * t * id,
+                    ac * t2 * id,
+                    2.0 * k3,
+                    -dk2,
+                    acc * (t3 * id2 + 0.5 * t2 * id3),
+                ],
+                [
+                    2.0 * area * t * id,
+                    -2.0 * k3,
+                    dk2,
+                    6.0 * area * u * id5,
+                    -2.0 * dk3,
+                    acc * (t3 * id3 + 1.5 * t2 * id2 * id2 + 1.5 * t * id5),
+                ],
+                [
+                    k3,
+                    -3.0 * area * u * id5,
+                    dk3,
+                    -3.0 * area * id5 + 15.0 * area * u * u * id7,
+                    -7.5 * ac * u * id7,
+                    3.75 * acc * id7,
+                ],
+            ];
+            let uy = [1.0, 2.0 * cx, 2.0 * cz];
+            for (o, [v, du, dk, duu, duk, dkk]) in out.iter_mut().zip(parts) {
+                o.value += v;
+                let mut n = 0;
+                for i in 0..3 {
+                    o.grad[i] += du * uy[i] + dk * ky[i];
+                    for j in i..3 {
+                        o.hess[n] += duu * uy[i] * uy[j]
+                            + duk * (uy[i] * ky[j] + ky[i] * uy[j])
+                            + dkk * ky[i] * ky[j]
+                            + if i == j && i > 0 { 2.0 * dk } else { 0.0 };
+                        n += 1;
+                    }
+                }
             }
         }
         out
