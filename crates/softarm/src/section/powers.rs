@@ -355,7 +355,7 @@ impl Section {
     /// `U1 = X1 − 2A`, `U2 = X2 − 4X1 + 6A`, `U3 = X3 − 6X2 + 15X1 − 20A`.
     ///
     /// * The polynomial part `S_j` is a polynomial in `(λ1, a)` whose coefficients are fixed
-    ///   sums over the discs ([`ClosedPowerConstants`], built with the section): with
+    ///   sums over the discs (`ClosedPowerConstants`, built with the section): with
     ///   `M1 = a·m`, `Q = aᵀ(Σ A c cᵀ)a`, `O = Σ A (a·c)³`, `r0 = Σ A R²`, `R1 = a·Σ A R² c`,
     ///   `k = κ²`: `S1 = λ1 A + 2M1`, `S2 = λ1² A + 4λ1 M1 + 4Q + k r0`,
     ///   `S3 = λ1³ A + 6λ1² M1 + 12λ1 Q + 8O + 3k(λ1 r0 + 2R1)` (per disc `∫s² = A(u² + kR²)`,
@@ -476,7 +476,8 @@ impl Section {
         );
         // ∇_a S_j = 2j F_(j−1), F_j = ∫ s^j P dA: F0 = m, F1 = λ1 m + 2Qa + (r0/2) a,
         // F2 = λ1² m + 4λ1 Qa + 4 oa + k Σ A R² c + (λ1 r0 + 2R1) a; so
-        // ∇_a X_j = 2j [λ1^j F_(j−1) + λ1^(−j) (a G_j/j − Σ ∂_u K_j c/(−j))].
+        // ∇_a X_j = 2j [λ1^j F_(j−1) + λ1^(−j) (a G_j/j − V_j)] with G_j = Σ ∂_k K_j and
+        // V_j = Σ (K2, K3, A u/D⁵) c (Σ ∂_u K_j c = −j V_j).
         let l3 = l2 * lam;
         let il3 = il2 * il;
         let grad_a = |i: usize, ai: f64, vx: [f64; 3]| {
