@@ -331,14 +331,24 @@ impl ChamberGeometry {
     }
 
     /// `(E_Y, E_Y′)`, `E_Y = k2 U2 + k3 U3` of [`wall_higher_powers`](Self::wall_higher_powers)
-    /// and its derivative in λ1 in closed form (f64), from `c`, `c′`, `T1`, `T1′`, with the
-    /// coefficients folded in first: `E_Y = Δ h0 + h1 T1 + g2 T2 + k3 T3` with
-    /// `h0 = A²(k2 + k3 A)`, `h1 = A(2k2 + 3k3 A) = ∂h0/∂A`, `g2 = k2 + 3k3 A = ½ ∂h1/∂A`, so
+    /// and its derivative in λ1 in closed form (f64), from `c`, `c′`, the neo-Hookean logarithm
+    /// `L`, `T1 = (c/λ1) L` and `T1′`, with the coefficients folded in first:
+    /// `E_Y = Δ h0 + h1 T1 + g2 T2 + k3 T3` with `h0 = A²(k2 + k3 A)`,
+    /// `h1 = A(2k2 + 3k3 A) = ∂h0/∂A`, `g2 = k2 + 3k3 A = ½ ∂h1/∂A`, so
     /// `E_Y′ = A′(Δ h1 + 2 g2 T1 + 3k3 T2) + h1 T1′ + g2 T2′ + k3 T3′`, `A′ = 2λ1 − 2/λ1²`,
-    /// `T_n′ = 2^(2n−1) λ1^(−n) [(c′ − n c/λ1) ΔP_n + c ΔP_n′]`. At each end
-    /// (`x = c/(c + 2ρ)`, `P_n′(x) = x^(2n−2)/(1 − x²)^n`) the chain `P_n′ x′` is formed from
-    /// `z = x²/(1 − x²) = c²/(4ρ(ρ + c))` and `x′/(1 − x²) = c′/(2(ρ + c))`:
-    /// `P2′ x′ = z c′/(2(ρ + c))`, `P3′ x′ = z² c′/(2(ρ + c))` — one division per end.
+    /// `T_n′ = 2^(2n−1) λ1^(−n) [(c′ − n c/λ1) ΔP_n + c ΔP_n′]`.
+    ///
+    /// The differences `ΔP_n = P_n(x_i) − P_n(x_o)` come from the closed forms of [`wall_p`]
+    /// without its logarithm: `atanh x = ½ ln((ρ + c)/ρ)` at each end, so
+    /// `Δ atanh = L/2` is the neo-Hookean wall's own logarithm, and with `y = x/(1 − x²)`,
+    /// `ΔP2 = ½(Δy − L/2)`, `ΔP3 = ¼ Δ(y/(1 − x²)) − (5/8) Δy + (3/16) L`. At each end
+    /// (`x = c/(c + 2ρ)`) one division gives `1/(ρ + c)`, and with `e = c/(4ρ(ρ + c))`:
+    /// `y = e(2ρ + c)`, `z = x²/(1 − x²) = e c`, `1/(1 − x²) = 1 + z`, and the chain
+    /// `P_n′ x′` is `P2′ x′ = z c′/(2(ρ + c))`, `P3′ x′ = z² c′/(2(ρ + c))`. The closed forms
+    /// cancel to `x³` and `x⁵` (where the definition sums the series): their rounding is
+    /// `~ε x` in `P_n`, i.e. `~ε c` in `E_Y` — of the order of the rounding of the neo-Hookean
+    /// wall's own `T1 = (c/λ1) L` times `C3/C1`, not relative to `E_Y` itself (tests hold it to
+    /// the definition by AD at the scale of the neo-Hookean energy, as every wall derivative).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn yeoh_wall_derivatives(
@@ -346,6 +356,7 @@ impl ChamberGeometry {
         lambda1: f64,
         cc: f64,
         dc: f64,
+        log: f64,
         t1: f64,
         dt1: f64,
         k2: f64,
@@ -355,35 +366,40 @@ impl ChamberGeometry {
         let inv = 1.0 / lambda1;
         let a = lambda1 * lambda1 - 3.0 + 2.0 * inv;
         let da = 2.0 * lambda1 - 2.0 * inv * inv;
-        // Each end: P2, P3 and their λ1-derivatives through x(c(λ1)).
+        // Each end: y, y/(1 − x²) and the λ1-derivatives P_n′ x′ without their common factor
+        // c′/2.
         let end = |rho: f64, quarter_inv_rho: f64| {
-            let (sum, rc) = (cc + 2.0 * rho, rho + cc);
-            let r = 1.0 / (sum * rc);
-            let x = cc * rc * r;
-            let inv_rc = sum * r;
-            let z = cc * cc * inv_rc * quarter_inv_rho;
-            let d2 = z * 0.5 * dc * inv_rc;
-            let [p2, p3] = wall_p(x);
-            [p2, p3, d2, z * d2]
+            let inv_rc = 1.0 / (rho + cc);
+            let e = cc * inv_rc * quarter_inv_rho;
+            let y = e * (rho + rho + cc);
+            let z = e * cc;
+            let d2 = z * inv_rc;
+            [y, y + y * z, d2, z * d2]
         };
-        let [p2i, p3i, d2i, d3i] = end(h.ri2, h.quarter_inv_ri2);
-        let [p2o, p3o, d2o, d3o] = end(h.ro2, h.quarter_inv_ro2);
-        let (dp2, dp3) = (p2i - p2o, p3i - p3o);
-        let c_inv = cc * inv;
-        // g2 T2 + k3 T3 = c (σ2 ΔP2 + σ3 ΔP3), σ2 = 8 g2/λ1², σ3 = 32 k3/λ1³; its derivative
-        // c′(σ2 ΔP2 + σ3 ΔP3) − (c/λ1)(2σ2 ΔP2 + 3σ3 ΔP3) + c (σ2 ΔP2′ + σ3 ΔP3′).
-        let inv2 = inv * inv;
+        let [yi, y2i, d2i, d3i] = end(h.ri2, h.quarter_inv_ri2);
+        let [yo, y2o, d2o, d3o] = end(h.ro2, h.quarter_inv_ro2);
+        let dy = yi - yo;
+        // 8 ΔP2 and 32 ΔP3/λ1 (T2 = (c/λ1²)·p2, T3 = (c/λ1²)·p3), 8 ΔP2′ x′ and 32 ΔP3′ x′/λ1.
+        let p2 = 4.0 * dy - 2.0 * log;
+        let p3 = inv * (8.0 * (y2i - y2o) - 20.0 * dy + 6.0 * log);
+        let dp2 = 4.0 * dc * (d2i - d2o);
+        let dp3 = 16.0 * inv * dc * (d3i - d3o);
         let k3a = k3 * a;
         let g2 = k2 + 3.0 * k3a;
-        let h1 = a * (2.0 * k2 + 3.0 * k3a);
+        let h1 = a * (k2 + g2);
         let h0 = a * a * (k2 + k3a);
-        let (sp2, sp3) = (8.0 * g2 * inv2 * dp2, 32.0 * k3 * inv2 * inv * dp3);
-        let q = sp2 + sp3;
-        let t2_k3 = 24.0 * k3 * inv2 * cc * dp2; // 3 k3 T2
-        let e = h.wall * h0 + h1 * t1 + cc * q;
-        let de = da * (h.wall * h1 + 2.0 * g2 * t1 + t2_k3) + h1 * dt1 + dc * q
-            - c_inv * (2.0 * sp2 + 3.0 * sp3)
-            + cc * inv2 * (8.0 * g2 * (d2i - d2o) + 32.0 * k3 * inv * (d3i - d3o));
+        // g2 T2 + k3 T3 = (c/λ1²) G and its derivative
+        // (c′/λ1²) G + (c/λ1²)(g2 dp2 + k3 dp3) − (c/λ1³)(2 g2 p2 + 3 k3 p3).
+        let inv2 = inv * inv;
+        let c2 = cc * inv2;
+        let g2p2 = g2 * p2;
+        let k3p3 = k3 * p3;
+        let big_g = g2p2 + k3p3;
+        let e = h.wall * h0 + h1 * t1 + c2 * big_g;
+        let de = da * (h.wall * h1 + 2.0 * g2 * t1 + 3.0 * k3 * c2 * p2)
+            + h1 * dt1
+            + dc * inv2 * big_g
+            + c2 * (g2 * dp2 + k3 * dp3 - inv * (2.0 * big_g + k3p3));
         [e, de]
     }
 
@@ -424,7 +440,8 @@ impl ChamberGeometry {
         match h.wall_extra {
             WallExtra::None => {}
             WallExtra::Yeoh { k2, k3 } => {
-                let [e, de] = self.yeoh_wall_derivatives(lambda1, cc, dc, radial, dradial, k2, k3);
+                let [e, de] =
+                    self.yeoh_wall_derivatives(lambda1, cc, dc, log, radial, dradial, k2, k3);
                 w += e;
                 dw += de;
             }
@@ -907,5 +924,52 @@ mod tests {
         let e = g.check(2.1).unwrap_err();
         assert!(e.quantity.contains("λ2²"), "{e}");
         assert!(g.check(-0.1).is_err());
+    }
+
+    /// The Yeoh wall's f64 path forms `ΔP2`, `ΔP3` from the closed forms with the neo-Hookean
+    /// logarithm, which cancel to `x³`, `x⁵` near rest, where the definition sums their series:
+    /// on a dense grid of stretches, from compression to 45 % and down to 1e-9 from rest, with
+    /// C3 up to 5 C1, value and derivative stay within the tolerances of the AD comparison above
+    /// (1e-14 and 1e-13 of `E l_i r_oi²`), and the derivative is continuous across rest.
+    #[test]
+    fn yeoh_wall_f64_path_is_exact_near_rest_and_across_the_stretch_range() {
+        let mut stretches: Vec<f64> = (0..=120).map(|i| 0.85 + 0.005 * i as f64).collect();
+        for e in [1e-9, 1e-7, 1e-5, 1e-4, 1e-3, 1e-2] {
+            stretches.extend([1.0 - e, 1.0 + e]);
+        }
+        for model in [ChamberModel::Braided, ChamberModel::Simplified] {
+            for deg in [89.9, 80.7] {
+                let g0 = with_braid(deg, model);
+                let scale = g0.youngs_modulus_pa * g0.initial_length_m * g0.outer_radius_m.powi(2);
+                for (c2, c3) in [(0.5, 0.2), (0.0, 5.0), (3.0, 0.0), (-0.5, 1.0)] {
+                    let c1 = 17324.0 / 6.0;
+                    let g = g0.with_material(yeoh(c2 * c1, c3 * c1));
+                    for &l1 in &stretches {
+                        if !g.in_domain(l1) {
+                            continue;
+                        }
+                        let [w, dw, ..] = g.energy_volume_derivatives(l1);
+                        let (w_ad, dw_ad) = num_dual::first_derivative(|x| g.energy(x), l1);
+                        assert!(
+                            (w - w_ad).abs() <= 1e-14 * scale,
+                            "{model:?} {deg} C2 {c2} C3 {c3} λ {l1}: {w} vs {w_ad}"
+                        );
+                        assert!(
+                            (dw - dw_ad).abs() <= 1e-13 * scale,
+                            "{model:?} {deg} C2 {c2} C3 {c3} λ {l1}: {dw} vs {dw_ad}"
+                        );
+                    }
+                    // Across rest the slope moves by the stiffness times the step.
+                    let (_, _, d2w) = num_dual::second_derivative(|x| g.energy(x), 1.0f64);
+                    let below = g.energy_volume_derivatives(1.0 - 1e-9)[1];
+                    let above = g.energy_volume_derivatives(1.0 + 1e-9)[1];
+                    assert!(
+                        ((above - below) / 2e-9 - d2w).abs() <= 1e-6 * d2w.abs(),
+                        "{model:?} {deg}: {} vs {d2w}",
+                        (above - below) / 2e-9
+                    );
+                }
+            }
+        }
     }
 }
