@@ -80,8 +80,8 @@ impl Section {
         let mut t = if order == 1 {
             // F = φ/α; F_α = −(φ + εφ′)/α²; F_b = φ′ P/α² (∂/∂a = 2 ∂/∂b).
             let mut acc = [0.0f64; 4];
-            if !self.decomposition.visit_columns(y, |xs, zs, ws, terms| {
-                phi_sums_first_block(xs, zs, ws, terms, bx, bz, &mut acc)
+            if !self.decomposition.visit_groups(y, |groups, terms| {
+                phi_sums_first_block(groups, terms, bx, bz, &mut acc)
             }) {
                 phi_sums_first(&self.fallback, bx, bz, &mut acc);
                 return Taylor3::first_order(
@@ -100,8 +100,8 @@ impl Section {
             )
         } else {
             let mut acc = [0.0f64; 10];
-            let closed = if self.decomposition.visit_columns(y, |xs, zs, ws, terms| {
-                phi_sums_second_block(xs, zs, ws, terms, bx, bz, &mut acc)
+            let closed = if self.decomposition.visit_groups(y, |groups, terms| {
+                phi_sums_second_block(groups, terms, bx, bz, &mut acc)
             }) {
                 self.closed_inverse_hessian(y)
             } else {
@@ -351,19 +351,6 @@ pub(super) fn phi_s_terms_or_zero(s_max: f64) -> usize {
     }
 }
 
-/// Four consecutive entries of `v` from `i` as lanes, zero beyond its end (a zero weight pads a
-/// partial last group: ε = 0 there, every term finite).
-#[inline(always)]
-fn lanes(v: &[f64], i: usize) -> wide::f64x4 {
-    let mut a = [0.0; 4];
-    for (l, slot) in a.iter_mut().enumerate() {
-        if let Some(&x) = v.get(i + l) {
-            *slot = x;
-        }
-    }
-    wide::f64x4::from(a)
-}
-
 /// φ and φ′ at four values of ε in s = ε/(2 + ε) (see [`phi_sums_first_columns`]), with the
 /// intermediate quantities the second derivative reuses: the one definition of the lane
 /// kernel, so that both orders sum the same φ and φ′ to the bit.
@@ -413,35 +400,70 @@ fn phi_lanes<const N: usize>(e: wide::f64x4) -> PhiLanes {
 /// with `D = (2 + ε)(1 + ε)`, `s = ε(1 + ε)/D` and `1/(1 + s) = (2 + ε)²/(2D)`.
 #[inline]
 fn phi_sums_first_columns<const N: usize>(
-    xs: &[f64],
-    zs: &[f64],
-    ws: &[f64],
+    groups: &[NodeGroup],
     bx: f64,
     bz: f64,
     acc: &mut [f64; 4],
 ) {
-    // Four nodes at a time in `wide`'s portable vectors (the same IEEE operations per lane); a
-    // partial last group is padded with zero weights (ε = 0 there, every term finite), as in
-    // `phi_sums_second_columns`, so that both orders sum the same numbers in the same order.
+    // Four nodes at a time in `wide`'s portable vectors (the same IEEE operations per lane), as
+    // in `phi_sums_second_columns`, so that both orders sum the same numbers in the same order.
+    // `Σ w(φ + εφ′)` is not summed per node: with `ε = bx X + bz Z` it is `Σ wφ + bx Σ wφ′X +
+    // bz Σ wφ′Z`.
     use wide::f64x4;
-    const L: usize = 4;
-    let (mut s0, mut sa, mut sx, mut sz) = (f64x4::ZERO, f64x4::ZERO, f64x4::ZERO, f64x4::ZERO);
+    let (mut s0, mut sx, mut sz) = (f64x4::ZERO, f64x4::ZERO, f64x4::ZERO);
     let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
-    for i in (0..xs.len()).step_by(L) {
-        let (x, z, w) = (lanes(xs, i), lanes(zs, i), lanes(ws, i));
+    for_each_group(groups, |x, z, w| {
         let e = vbx * x + vbz * z;
         let PhiLanes { f0, f1, .. } = phi_lanes::<N>(e);
         s0 += w * f0;
-        sa += w * (f0 + e * f1);
-        sx += w * f1 * x;
-        sz += w * f1 * z;
+        let wf1 = w * f1;
+        sx += wf1 * x;
+        sz += wf1 * z;
+    });
+    let [s0, sx, sz] = [s0, sx, sz].map(lane_sum);
+    acc[0] += s0;
+    acc[1] += s0 + (bx * sx + bz * sz);
+    acc[2] += sx;
+    acc[3] += sz;
+}
+
+/// The sum of the four lanes, pairwise (the one order every kernel uses).
+#[inline(always)]
+fn lane_sum(v: wide::f64x4) -> f64 {
+    let v = v.to_array();
+    (v[0] + v[1]) + (v[2] + v[3])
+}
+
+/// Calls `step` on the lane groups `[X, Z, w]` of a block.
+#[inline(always)]
+fn for_each_group(
+    groups: &[NodeGroup],
+    mut step: impl FnMut(wide::f64x4, wide::f64x4, wide::f64x4),
+) {
+    use wide::f64x4;
+    for [x, z, w] in groups {
+        step(f64x4::from(*x), f64x4::from(*z), f64x4::from(*w));
     }
-    let (s0, sa, sx, sz) = (s0.to_array(), sa.to_array(), sx.to_array(), sz.to_array());
-    let sum = |v: [f64; L]| (v[0] + v[1]) + (v[2] + v[3]);
-    acc[0] += sum(s0);
-    acc[1] += sum(sa);
-    acc[2] += sum(sx);
-    acc[3] += sum(sz);
+}
+
+/// Four nodes as lanes: X, Z and the weight `±w (P·n) ds` of each (a group padded with
+/// zero-weight nodes at the origin: ε = 0 there, every term finite, each adds exactly zero).
+pub(super) type NodeGroup = [[f64; 4]; 3];
+
+/// Nodes `(X, Z, w)` as lane groups, the last one padded.
+pub(super) fn node_groups(nodes: &[[f64; 3]]) -> Vec<NodeGroup> {
+    nodes
+        .chunks(4)
+        .map(|chunk| {
+            let mut g = [[0.0; 4]; 3];
+            for (l, node) in chunk.iter().enumerate() {
+                for (column, &v) in g.iter_mut().zip(node) {
+                    column[l] = v;
+                }
+            }
+            g
+        })
+        .collect()
 }
 
 /// `T′(x) = Σ k x^(k−1)/(2k + 3)` (k ≥ 1): the coefficients of the derivative of `T`.
@@ -461,21 +483,20 @@ const PHI_S_D1: [f64; 16] = {
 /// (the s-derivative of φ′ times `ds/dε = m²/2`; no cancellation, `φ″(0) = 1/2`).
 #[inline]
 fn phi_sums_second_columns<const N: usize>(
-    xs: &[f64],
-    zs: &[f64],
-    ws: &[f64],
+    groups: &[NodeGroup],
     bx: f64,
     bz: f64,
     acc: &mut [f64; 10],
 ) {
+    // Summed per node: `Σ w (φ, φ′X, φ′Z, φ″X², φ″XZ, φ″Z²)`; the other four sums are their
+    // combinations by `ε = bx X + bz Z`: `Σ w(φ + εφ′) = S0 + bx Sx + bz Sz`,
+    // `Σ w(2φ + 4εφ′ + ε²φ″) = 2S0 + 4(bx Sx + bz Sz) + bx² Sxx + 2bx bz Sxz + bz² Szz`,
+    // `Σ w(εφ″ + 2φ′)(X, Z) = (bx Sxx + bz Sxz + 2Sx, bx Sxz + bz Szz + 2Sz)`.
     use wide::f64x4;
-    const L: usize = 4;
-    let mut sums = [f64x4::ZERO; 10];
+    let mut sums = [f64x4::ZERO; 6];
     let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
     let (two, half) = (f64x4::splat(2.0), f64x4::splat(0.5));
-    // A partial last group is padded with zero weights (ε = 0 there, every term finite).
-    for i in (0..xs.len()).step_by(L) {
-        let (x, z, w) = (lanes(xs, i), lanes(zs, i), lanes(ws, i));
+    for_each_group(groups, |x, z, w| {
         let e = vbx * x + vbz * z;
         let PhiLanes {
             f0,
@@ -494,67 +515,66 @@ fn phi_sums_second_columns<const N: usize>(
         let mtr = m * t - r;
         let f2 = half * m2 * (half * m2 * (two * m * sv * tp + r * r - t) - m * mtr);
         sums[0] += w * f0;
-        sums[1] += w * (f0 + e * f1);
-        sums[2] += w * f1 * x;
-        sums[3] += w * f1 * z;
-        sums[4] += w * (two * f0 + e * (f64x4::splat(4.0) * f1 + e * f2));
-        let tw = w * (e * f2 + two * f1);
-        sums[5] += tw * x;
-        sums[6] += tw * z;
+        let wf1 = w * f1;
+        sums[1] += wf1 * x;
+        sums[2] += wf1 * z;
         let w2 = w * f2;
-        sums[7] += w2 * x * x;
-        sums[8] += w2 * x * z;
-        sums[9] += w2 * z * z;
-    }
-    for (a, s) in acc.iter_mut().zip(sums) {
-        let v = s.to_array();
-        *a += (v[0] + v[1]) + (v[2] + v[3]);
+        let w2x = w2 * x;
+        sums[3] += w2x * x;
+        sums[4] += w2x * z;
+        sums[5] += w2 * z * z;
+    });
+    let [s0, sx, sz, sxx, sxz, szz] = sums.map(lane_sum);
+    let de = bx * sx + bz * sz;
+    let (exx, exz) = (bx * sxx + bz * sxz, bx * sxz + bz * szz);
+    let derived = [
+        s0,
+        s0 + de,
+        sx,
+        sz,
+        2.0 * s0 + 4.0 * de + (bx * exx + bz * exz),
+        exx + 2.0 * sx,
+        exz + 2.0 * sz,
+        sxx,
+        sxz,
+        szz,
+    ];
+    for (a, d) in acc.iter_mut().zip(derived) {
+        *a += d;
     }
 }
 
 /// [`phi_sums_second_columns`] with the block's term count (0: the general per-node rule).
 #[inline]
 fn phi_sums_second_block(
-    xs: &[f64],
-    zs: &[f64],
-    ws: &[f64],
+    groups: &[NodeGroup],
     terms: usize,
     bx: f64,
     bz: f64,
     acc: &mut [f64; 10],
 ) {
     match terms {
-        7 => phi_sums_second_columns::<7>(xs, zs, ws, bx, bz, acc),
-        10 => phi_sums_second_columns::<10>(xs, zs, ws, bx, bz, acc),
-        13 => phi_sums_second_columns::<13>(xs, zs, ws, bx, bz, acc),
-        17 => phi_sums_second_columns::<17>(xs, zs, ws, bx, bz, acc),
+        7 => phi_sums_second_columns::<7>(groups, bx, bz, acc),
+        10 => phi_sums_second_columns::<10>(groups, bx, bz, acc),
+        13 => phi_sums_second_columns::<13>(groups, bx, bz, acc),
+        17 => phi_sums_second_columns::<17>(groups, bx, bz, acc),
         _ => {
-            for ((&x, &z), &w) in xs.iter().zip(zs).zip(ws) {
-                phi_sums_second(&[[x, z, w]], bx, bz, acc);
-            }
+            for_each_node(groups, |x, z, w| phi_sums_second(&[[x, z, w]], bx, bz, acc));
         }
     }
 }
 
 /// [`phi_sums_first_columns`] with the block's term count (0: the general per-node rule).
 #[inline]
-fn phi_sums_first_block(
-    xs: &[f64],
-    zs: &[f64],
-    ws: &[f64],
-    terms: usize,
-    bx: f64,
-    bz: f64,
-    acc: &mut [f64; 4],
-) {
+fn phi_sums_first_block(groups: &[NodeGroup], terms: usize, bx: f64, bz: f64, acc: &mut [f64; 4]) {
     match terms {
-        7 => phi_sums_first_columns::<7>(xs, zs, ws, bx, bz, acc),
-        10 => phi_sums_first_columns::<10>(xs, zs, ws, bx, bz, acc),
-        13 => phi_sums_first_columns::<13>(xs, zs, ws, bx, bz, acc),
-        17 => phi_sums_first_columns::<17>(xs, zs, ws, bx, bz, acc),
+        7 => phi_sums_first_columns::<7>(groups, bx, bz, acc),
+        10 => phi_sums_first_columns::<10>(groups, bx, bz, acc),
+        13 => phi_sums_first_columns::<13>(groups, bx, bz, acc),
+        17 => phi_sums_first_columns::<17>(groups, bx, bz, acc),
         _ => {
             let [mut s0, mut sa, mut sx, mut sz] = *acc;
-            for ((&x, &z), &w) in xs.iter().zip(zs).zip(ws) {
+            for_each_node(groups, |x, z, w| {
                 let e = bx * x + bz * z;
                 let (f0, f1, _) = phi_log1(e);
                 s0 += w * f0;
@@ -562,8 +582,18 @@ fn phi_sums_first_block(
                 let wf1 = w * f1;
                 sx += wf1 * x;
                 sz += wf1 * z;
-            }
+            });
             *acc = [s0, sa, sx, sz];
+        }
+    }
+}
+
+/// Calls `step` on every node `(X, Z, w)` of the groups (the padding included: it adds zero).
+#[inline]
+fn for_each_node(groups: &[NodeGroup], mut step: impl FnMut(f64, f64, f64)) {
+    for [x, z, w] in groups {
+        for l in 0..4 {
+            step(x[l], z[l], w[l]);
         }
     }
 }
@@ -796,9 +826,9 @@ mod tests {
                 // ε from s across [−s_max, s_max].
                 let s = s_max * (k as f64 / 20.0 - 1.0);
                 let e = 2.0 * s / (1.0 - s);
-                let (x, z, w) = ([e], [0.0], [1.0]);
+                let groups = node_groups(&[[e, 0.0, 1.0]]);
                 let mut got = [0.0; 4];
-                phi_sums_first_block(&x, &z, &w, terms, 1.0, 0.3, &mut got);
+                phi_sums_first_block(&groups, terms, 1.0, 0.3, &mut got);
                 let mut want = [0.0; 4];
                 phi_sums_first(&[[e, 0.0, 1.0]], 1.0, 0.3, &mut want);
                 for i in 0..4 {
@@ -812,7 +842,7 @@ mod tests {
                     );
                 }
                 let mut got2 = [0.0; 10];
-                phi_sums_second_block(&x, &z, &w, terms, 1.0, 0.3, &mut got2);
+                phi_sums_second_block(&groups, terms, 1.0, 0.3, &mut got2);
                 // The reference: φ, φ′, φ″ by AD of the generic φ (the per-node rule's φ″ loses
                 // ~1e-14 to cancellation beyond |ε| = 0.1).
                 let (f0, f1, f2) = num_dual::second_derivative(phi_scalar, e);

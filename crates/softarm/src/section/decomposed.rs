@@ -31,7 +31,7 @@
 //! Nothing depends on the bending direction: at κ = 0 every rule is admitted (v = 0) and values
 //! and derivatives stay exact.
 
-use super::boundary::{arc_node, CircleArcs};
+use super::boundary::{arc_node, node_groups, CircleArcs, NodeGroup};
 use super::ClosedDisc;
 use crate::math::gauss_legendre;
 use std::f64::consts::PI;
@@ -67,13 +67,12 @@ pub(super) struct Decomposition {
 }
 
 /// The nodes of one candidate rule: `(X, Z, ±w (P·n) ds)`, the boundary rule's node form
-/// (negative weights on the complement arcs), and the same as columns for the f64 kernels.
+/// (negative weights on the complement arcs), and the same as lane groups of four for the f64
+/// kernels (the last one padded with zero-weight nodes).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub(super) struct LevelNodes {
     pub(super) nodes: Vec<[f64; 3]>,
-    pub(super) xs: Vec<f64>,
-    pub(super) zs: Vec<f64>,
-    pub(super) ws: Vec<f64>,
+    pub(super) groups: Vec<NodeGroup>,
 }
 
 /// A level's nodes, formed on first use; equal whenever the levels are (derived from them).
@@ -147,9 +146,7 @@ impl Split {
                 }
             }
             LevelNodes {
-                xs: nodes.iter().map(|n| n[0]).collect(),
-                zs: nodes.iter().map(|n| n[1]).collect(),
-                ws: nodes.iter().map(|n| n[2]).collect(),
+                groups: node_groups(&nodes),
                 nodes,
             }
         })
@@ -313,18 +310,16 @@ impl Decomposition {
         self.visit_levels(y, |nodes, _| visit(&nodes.nodes))
     }
 
-    /// As [`visit`](Self::visit), the blocks as separate X, Z and weight slices with the number of
+    /// As [`visit`](Self::visit), the blocks as lane groups of four nodes with the number of
     /// terms of `T(s²)` that serves every node of the block to 1e-17 (0 when some node of its
     /// circle lies outside `|s| ≤ 0.35`, `s = ε/(2 + ε)`, see `boundary.rs`).
     #[inline]
-    pub(super) fn visit_columns(
+    pub(super) fn visit_groups(
         &self,
         y: [f64; 3],
-        mut visit: impl FnMut(&[f64], &[f64], &[f64], usize),
+        mut visit: impl FnMut(&[NodeGroup], usize),
     ) -> bool {
-        self.visit_levels(y, |nodes, terms| {
-            visit(&nodes.xs, &nodes.zs, &nodes.ws, terms)
-        })
+        self.visit_levels(y, |nodes, terms| visit(&nodes.groups, terms))
     }
 
     #[inline]
