@@ -328,18 +328,31 @@ const PHI_S: [f64; 17] = {
     a
 };
 
-/// Terms of `T(s²)` for a remainder below 1e-17 relative (`s²` up to `PHI_S_MAX²`).
+/// The tiers of `T(s²)`: `(N, x_N)`, N terms for `s² < x_N` (the last for `s² ≤ PHI_S_MAX²`),
+/// `x_N` a little below the root of `x^N/((2N + 3)(1 − x)) = 1.3e-18`, the remainder bound of the
+/// truncated series (`T ≥ 1/3`: 4e-18 relative).
+pub(super) const PHI_S_TIERS: [(usize, f64); 9] = [
+    (7, 0.0036),
+    (9, 0.013),
+    (10, 0.02),
+    (11, 0.028),
+    (12, 0.038),
+    (13, 0.05),
+    (14, 0.061),
+    (15, 0.073),
+    (17, f64::INFINITY),
+];
+
+/// Terms of `T(s²)` for a remainder below 1e-17 relative (`s²` up to `PHI_S_MAX²`): the first
+/// tier of [`PHI_S_TIERS`] that holds `s²`.
 #[inline(always)]
 fn phi_s_terms(s2: f64) -> usize {
-    if s2 < 0.0036 {
-        7
-    } else if s2 < 0.02 {
-        10
-    } else if s2 < 0.05 {
-        13
-    } else {
-        17
+    for (n, bound) in PHI_S_TIERS {
+        if s2 < bound {
+            return n;
+        }
     }
+    17
 }
 
 /// Terms of `T(s²)` for 1e-17 up to `|s| = s_max`, or 0 beyond [`PHI_S_MAX`].
@@ -555,8 +568,13 @@ fn phi_sums_second_block(
 ) {
     match terms {
         7 => phi_sums_second_columns::<7>(groups, bx, bz, acc),
+        9 => phi_sums_second_columns::<9>(groups, bx, bz, acc),
         10 => phi_sums_second_columns::<10>(groups, bx, bz, acc),
+        11 => phi_sums_second_columns::<11>(groups, bx, bz, acc),
+        12 => phi_sums_second_columns::<12>(groups, bx, bz, acc),
         13 => phi_sums_second_columns::<13>(groups, bx, bz, acc),
+        14 => phi_sums_second_columns::<14>(groups, bx, bz, acc),
+        15 => phi_sums_second_columns::<15>(groups, bx, bz, acc),
         17 => phi_sums_second_columns::<17>(groups, bx, bz, acc),
         _ => {
             for_each_node(groups, |x, z, w| phi_sums_second(&[[x, z, w]], bx, bz, acc));
@@ -569,8 +587,13 @@ fn phi_sums_second_block(
 fn phi_sums_first_block(groups: &[NodeGroup], terms: usize, bx: f64, bz: f64, acc: &mut [f64; 4]) {
     match terms {
         7 => phi_sums_first_columns::<7>(groups, bx, bz, acc),
+        9 => phi_sums_first_columns::<9>(groups, bx, bz, acc),
         10 => phi_sums_first_columns::<10>(groups, bx, bz, acc),
+        11 => phi_sums_first_columns::<11>(groups, bx, bz, acc),
+        12 => phi_sums_first_columns::<12>(groups, bx, bz, acc),
         13 => phi_sums_first_columns::<13>(groups, bx, bz, acc),
+        14 => phi_sums_first_columns::<14>(groups, bx, bz, acc),
+        15 => phi_sums_first_columns::<15>(groups, bx, bz, acc),
         17 => phi_sums_first_columns::<17>(groups, bx, bz, acc),
         _ => {
             let [mut s0, mut sa, mut sx, mut sz] = *acc;
@@ -819,7 +842,13 @@ mod tests {
     /// by node over |s| ≤ 0.35 with each tier's term count at its upper bound of |s|.
     #[test]
     fn column_kernel_equals_the_per_node_rule() {
-        for (terms, s_max) in [(7, 0.0599), (10, 0.141), (13, 0.2236), (17, PHI_S_MAX)] {
+        for (terms, bound) in PHI_S_TIERS {
+            // Each tier at the top of its range of |s|.
+            let s_max = if bound.is_finite() {
+                bound.sqrt() * (1.0 - 1e-9)
+            } else {
+                PHI_S_MAX
+            };
             assert_eq!(phi_s_terms_or_zero(s_max), terms);
             let mut k = 0;
             while k <= 40 {

@@ -97,8 +97,11 @@ struct RuleCircle {
 #[derive(Debug, Clone, PartialEq)]
 struct RuleArc {
     circle: usize,
-    /// The largest `|P|` on the arc \[m\] (bounds `|ε| ≤ 2κ|P|/λ1` there).
-    reach_m: f64,
+    /// Unit vectors to the arc's ends and middle, and the cosine of its half-angle (bound the
+    /// range of ε on it).
+    ends: [[f64; 2]; 2],
+    middle: [f64; 2],
+    cos_half: f64,
     splits: Vec<Split>,
 }
 
@@ -241,16 +244,12 @@ impl Decomposition {
                     .iter()
                     .map(|&pieces| Decomposition::split(circle, weight_sign, a, b, pieces))
                     .collect();
-                // |P|² = |c|² + R² + 2R c·n(t): largest at the angle of c if the arc holds it.
-                let at = |t: f64| (cx + r * t.cos()).hypot(cz + r * t.sin());
-                let toward_c = (cz.atan2(cx) - a).rem_euclid(2.0 * PI) + a;
-                let mut reach_m = at(a).max(at(b));
-                if toward_c <= b && (cx != 0.0 || cz != 0.0) {
-                    reach_m = reach_m.max(at(toward_c));
-                }
+                let unit = |t: f64| [t.cos(), t.sin()];
                 dec.arcs.push(RuleArc {
                     circle: index,
-                    reach_m,
+                    ends: [unit(a), unit(b)],
+                    middle: unit(0.5 * (a + b)),
+                    cos_half: (0.5 * (b - a)).cos(),
                     splits,
                 });
             }
@@ -351,7 +350,7 @@ impl Decomposition {
         let kappa = a[0].hypot(a[1]);
         // Per circle: u, v, and for u < v the offset terms q = u/v, √(1 − q²).
         let mut last = usize::MAX;
-        let (mut u, mut v, mut q, mut g, mut terms) = (0.0, 0.0, 1.0, 0.0, 0);
+        let (mut u, mut v, mut q, mut g) = (0.0, 0.0, 1.0, 0.0);
         for (arc, out) in self.arcs.iter().zip(chosen.iter_mut()) {
             if arc.circle != last {
                 last = arc.circle;
@@ -370,25 +369,22 @@ impl Decomposition {
                     let q = u / v;
                     (q, (1.0 - q * q).sqrt())
                 };
-                // ε = (u − λ1 + v cos)/λ1 on the circle; s = ε/(2 + ε) is monotone in ε.
-                let (lo, hi) = ((u - y[0] - v) / y[0], (u - y[0] + v) / y[0]);
-                terms = if lo > -1.0 {
-                    let s_max = (lo / (2.0 + lo)).abs().max((hi / (2.0 + hi)).abs());
-                    super::boundary::phi_s_terms_or_zero(s_max)
-                } else {
-                    0
-                };
             }
-            // The arc's own bound on |ε| may need fewer terms than its circle's.
-            let e_arc = 2.0 * kappa * arc.reach_m / y[0];
-            let arc_terms = if e_arc < 1.0 {
-                super::boundary::phi_s_terms_or_zero(e_arc / (2.0 - e_arc))
+            // The range of ε = (u − λ1 + 2R a·n(t))/λ1 on the arc: a·n at its ends, or ±κ
+            // where the arc holds the direction ±a/κ (cos of its angle from the arc's middle at
+            // least cos h); s = ε/(2 + ε) is monotone in ε.
+            let dot = |n: [f64; 2]| a[0] * n[0] + a[1] * n[1];
+            let (pa, pb, pm) = (dot(arc.ends[0]), dot(arc.ends[1]), dot(arc.middle));
+            let bound = kappa * arc.cos_half;
+            let hi = if pm >= bound { kappa } else { pa.max(pb) };
+            let lo = if -pm >= bound { -kappa } else { pa.min(pb) };
+            let r2 = self.circles[arc.circle].two_r;
+            let (lo, hi) = ((u - y[0] + r2 * lo) / y[0], (u - y[0] + r2 * hi) / y[0]);
+            let terms = if lo > -1.0 {
+                let s_max = (lo / (2.0 + lo)).abs().max((hi / (2.0 + hi)).abs());
+                super::boundary::phi_s_terms_or_zero(s_max)
             } else {
                 0
-            };
-            let terms = match (terms, arc_terms) {
-                (0, t) | (t, 0) => t,
-                (t, ta) => t.min(ta),
             };
             let mut best: Option<(usize, (u32, u32))> = None;
             for (si, split) in arc.splits.iter().enumerate() {
@@ -549,6 +545,43 @@ mod tests {
                         .max(b.abs());
                     let tol = [4e-15, 1e-14, 1e-14, 1e-14, 1e-13, 1e-13, 1e-13, 1e-13, 1e-13, 1e-13][i];
                     prop_assert!((a - b).abs() <= tol * sc, "sum {i}: {a} vs {b} (rule {pick:?})");
+                }
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 256, .. ProptestConfig::default() })]
+
+        /// The series length chosen per arc from its range of ε serves every node of the arc:
+        /// each node's |s| lies in the range of the arc's tier (or the arc takes the per-node
+        /// rule), at random geometries and poses up to 97 % of the fold limit.
+        #[test]
+        fn each_arc_series_length_serves_its_nodes(
+            g in geometry(),
+            l1 in 0.7f64..1.4,
+            fold in prop_oneof![Just(0.0), Just(1e-9), 0.0f64..0.97],
+            dir in 0.0f64..6.3,
+        ) {
+            let Some(s) = section(&g) else { return Ok(()) };
+            let y = pose(g.0, l1, fold, dir);
+            let dec = &s.decomposition;
+            let mut chosen = vec![(0u32, 0u32, 0u32); dec.arcs.len()];
+            if !dec.select(y, &mut chosen) {
+                return Ok(());
+            }
+            for (arc, &(split, level, terms)) in dec.arcs.iter().zip(&chosen) {
+                if terms == 0 {
+                    continue;
+                }
+                let split = &arc.splits[split as usize];
+                for n in &split.nodes(&split.levels[level as usize]).nodes {
+                    let e = 2.0 * (y[1] * n[0] + y[2] * n[1]) / y[0];
+                    let node_terms = super::super::boundary::phi_s_terms_or_zero((e / (2.0 + e)).abs());
+                    prop_assert!(
+                        node_terms != 0 && node_terms <= terms as usize,
+                        "node at ε = {e} needs {node_terms} terms, its arc takes {terms}"
+                    );
                 }
             }
         }
