@@ -621,6 +621,66 @@ fn for_each_node(groups: &[NodeGroup], mut step: impl FnMut(f64, f64, f64)) {
     }
 }
 
+/// The first-order sums of the Yeoh powers' arc integrands `ψ1 = φ`, `ψ2 = 1/(1 + ε) − φ`,
+/// `ψ3 = 1/(2(1 + ε)²)` over a block (see `powers.rs`): per m, `Σ w (ψ_m, ψ_m′X, ψ_m′Z)`, from the
+/// lanes of [`phi_lanes`] with `1/(1 + ε) = m/(1 + s)` (m = 1 − s); `N` as in
+/// [`phi_sums_first_columns`].
+#[inline]
+fn psi_sums_first_columns<const N: usize>(
+    groups: &[NodeGroup],
+    bx: f64,
+    bz: f64,
+    acc: &mut [[f64; 3]; 3],
+) {
+    use wide::f64x4;
+    let mut sums = [[f64x4::ZERO; 3]; 3];
+    let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
+    let half = f64x4::splat(0.5);
+    for_each_group(groups, |x, z, w| {
+        let e = vbx * x + vbz * z;
+        let PhiLanes { f0, f1, m, r, .. } = phi_lanes::<N>(e);
+        let inv = m * r;
+        let inv2 = inv * inv;
+        let psi = [(f0, f1), (inv - f0, -inv2 - f1), (half * inv2, -inv2 * inv)];
+        for (sum, (p0, p1)) in sums.iter_mut().zip(psi) {
+            sum[0] += w * p0;
+            let wp1 = w * p1;
+            sum[1] += wp1 * x;
+            sum[2] += wp1 * z;
+        }
+    });
+    for (a, sum) in acc.iter_mut().zip(sums) {
+        for (a, s) in a.iter_mut().zip(sum) {
+            *a += lane_sum(s);
+        }
+    }
+}
+
+/// [`psi_sums_first_columns`] with the block's term count; 0: `per_node` on each node `[X, Z, w]`
+/// (the general per-node rule).
+#[inline]
+pub(super) fn psi_sums_first_block(
+    groups: &[NodeGroup],
+    terms: usize,
+    bx: f64,
+    bz: f64,
+    acc: &mut [[f64; 3]; 3],
+    mut per_node: impl FnMut(&[[f64; 3]]),
+) {
+    match terms {
+        7 => psi_sums_first_columns::<7>(groups, bx, bz, acc),
+        9 => psi_sums_first_columns::<9>(groups, bx, bz, acc),
+        10 => psi_sums_first_columns::<10>(groups, bx, bz, acc),
+        11 => psi_sums_first_columns::<11>(groups, bx, bz, acc),
+        12 => psi_sums_first_columns::<12>(groups, bx, bz, acc),
+        13 => psi_sums_first_columns::<13>(groups, bx, bz, acc),
+        14 => psi_sums_first_columns::<14>(groups, bx, bz, acc),
+        15 => psi_sums_first_columns::<15>(groups, bx, bz, acc),
+        17 => psi_sums_first_columns::<17>(groups, bx, bz, acc),
+        _ => for_each_node(groups, |x, z, w| per_node(&[[x, z, w]])),
+    }
+}
+
 /// `φ(ε)` for `|ε| ≥ 0.1` without a logarithm where `|s| ≤ PHI_S_MAX`, `s = ε/(2 + ε)`: with
 /// `ln(1 + ε) = 2 atanh s` and `ε = 2s/(1 − s)`,
 /// `φ = (1 − s)/2 − ((1 − s)²/2) s T(s²)`, `T(x) = Σ x^k/(2k + 3)` — both terms of one sign

@@ -16,7 +16,7 @@
 //!
 //! Both carry the scalar type through every operation (any derivative order).
 
-use super::boundary::{phi_log, phi_log1, phi_scalar};
+use super::boundary::{phi_log, phi_log1, phi_scalar, psi_sums_first_block};
 use super::{Section, SectionKind, Taylor3};
 use crate::math::Scalar;
 
@@ -337,10 +337,28 @@ impl Section {
             hess: [0.0; 6],
             order: order.min(2),
         }; 3];
-        let mut add = |nodes: &[[f64; 3]]| psi_sums(nodes, bx, bz, il, order, &mut out);
-        let decomposed = self.decomposition.visit(y, &mut add);
+        let decomposed = if order == 1 {
+            // The four-lane kernels on blocks whose nodes all take the s-series: per m,
+            // Σ w (ψ, ψ′X, ψ′Z), and Σ w ψ′ε = bx Σ w ψ′X + bz Σ w ψ′Z.
+            let mut sums = [[0.0; 3]; 3];
+            let decomposed = self.decomposition.visit_groups(y, |groups, terms| {
+                psi_sums_first_block(groups, terms, bx, bz, &mut sums, |node| {
+                    psi_sums(node, bx, bz, il, order, &mut out)
+                })
+            });
+            for (t, [s0, sx, sz]) in out.iter_mut().zip(sums) {
+                t.value += s0;
+                t.grad[0] -= (bx * sx + bz * sz) * il;
+                t.grad[1] += 2.0 * sx * il;
+                t.grad[2] += 2.0 * sz * il;
+            }
+            decomposed
+        } else {
+            self.decomposition
+                .visit(y, |nodes| psi_sums(nodes, bx, bz, il, order, &mut out))
+        };
         if !decomposed {
-            add(&self.fallback);
+            psi_sums(&self.fallback, bx, bz, il, order, &mut out);
         }
         (decomposed, out)
     }
@@ -418,5 +436,80 @@ fn psi_sums(nodes: &[[f64; 3]], bx: f64, bz: f64, il: f64, order: usize, out: &m
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{triad, Section, SectionKind};
+    use nalgebra::SVector;
+    use num_dual::{gradient, DualSVec64};
+    use std::f64::consts::PI;
+
+    /// First-order duals take the arc sums of the chord rule from the four-lane ψ kernels
+    /// (lifted once); the definition carries the dual through every node and disc. Their values
+    /// and gradients in y agree to 1e-12 relative on the paper's module 1 (chambers protruding)
+    /// and on a section whose holes overlap and cut the passage, at the straight pose, κ → 0,
+    /// and bends up to 90 % of the fold limit (the fallback rule included) in 24 directions.
+    #[test]
+    fn lane_kernel_chord_powers_equal_the_direct_dual_form() {
+        let mut holes = triad(0.006, 0.004, 0.3);
+        holes.push(super::super::Disc {
+            centre_m: [0.003, 0.002],
+            radius_m: 0.003,
+        });
+        let sections = [
+            Section::new(
+                0.0141,
+                0.0025,
+                triad(0.0122, 0.0092, 0.0),
+                SectionKind::Chord,
+            )
+            .unwrap(),
+            Section::new(0.0100, 0.0030, holes, SectionKind::Chord).unwrap(),
+        ];
+        let mut lanes_used = 0;
+        let mut fallback_used = 0;
+        for s in &sections {
+            let ro = s.outer_radius_m();
+            for fold in [0.0, 1e-9, 0.1, 0.3, 0.5, 0.7, 0.8, 0.9] {
+                for d in 0..24 {
+                    let dir = d as f64 * PI / 12.0 + 0.1;
+                    for l1 in [0.8, 1.05, 1.3] {
+                        let k = fold * 0.5 * l1 / ro;
+                        let y = [l1, k * dir.cos(), k * dir.sin()];
+                        if s.chord_node_count(y).is_some() {
+                            lanes_used += 1;
+                        } else {
+                            fallback_used += 1;
+                        }
+                        for m in 0..3 {
+                            let lifted = |v: SVector<DualSVec64<3>, 3>| {
+                                s.chord_powers(v[0], [v[1], v[2]]).inverse[m]
+                            };
+                            let direct = |v: SVector<DualSVec64<3>, 3>| {
+                                s.chord_powers_direct(v[0], [v[1], v[2]]).inverse[m]
+                            };
+                            let (v1, g1) = gradient(lifted, &SVector::from(y));
+                            let (v2, g2) = gradient(direct, &SVector::from(y));
+                            assert!(
+                                (v1 - v2).abs() <= 1e-12 * v2.abs(),
+                                "K{}: {v1} vs {v2} at {y:?}",
+                                m + 1
+                            );
+                            assert!(
+                                (g1 - g2).norm() <= 1e-12 * g2.norm().max(v2.abs() * ro),
+                                "K{}: {g1} vs {g2} at {y:?}",
+                                m + 1
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            lanes_used > 0 && fallback_used > 0,
+            "{lanes_used} {fallback_used}"
+        );
     }
 }
