@@ -28,6 +28,16 @@
 //! of ∂Ω with 48 nodes per quarter turn, which near the fold limit is the only rule left. Both are accurate to ~1e-15 where the switch
 //! happens, so the integral is continuous there to that level (tested).
 //!
+//! **Series lengths.** The f64 kernels sum φ in `s = ε/(2 + ε)` with N terms of `T(s²)` per block
+//! (`boundary.rs`, tiers N = 7, 9–15, 17). Each arc takes the N its own range of ε needs: on an
+//! arc `ε = (u − λ1 + 2R a·n(t))/λ1`, and `a·n(t)` ranges between its values at the arc's ends,
+//! or up to ±κ where the arc holds the direction ±a/κ — bounds tighter than the circle's
+//! `u ± v`, so that most arcs of the paper's modules take 9–14 terms rather than 17.
+//!
+//! **Lanes.** Each level's nodes are also stored as groups of four lanes `[X, Z, w]` (the last
+//! padded with zero-weight nodes at the origin, each adding exactly zero), loaded without checks
+//! by the four-lane kernels.
+//!
 //! Nothing depends on the bending direction: at κ = 0 every rule is admitted (v = 0) and values
 //! and derivatives stay exact.
 

@@ -16,9 +16,11 @@
 //!     from the distance of the integrand's complex singularity, tabulated conservatively and
 //!     tested): 70–100 nodes on the paper's modules at moderate bends, against 211–364 for all of
 //!     ∂Ω. φ and its derivatives are summed in `s = ε/(2 + ε)` (no logarithm, no cancellation,
-//!     branch-free four-lane kernels in `boundary.rs`). Near the fold limit, where some arc
-//!     admits no rule, it falls back to the boundary rule over all of ∂Ω with 48 nodes per
-//!     quarter turn (continuous to ~1e-13 at the switch, tested).
+//!     branch-free four-lane kernels in `boundary.rs`, the series length per arc from the arc's
+//!     own range of ε; the same kernels give the arc sums of the Yeoh powers' first order).
+//!     Near the fold limit, where some arc admits no rule, it falls back to the boundary rule
+//!     over all of ∂Ω with 48 nodes per quarter turn (continuous to ~1e-13 at the switch,
+//!     tested).
 //!   - the **boundary rule** over all of ∂Ω (20 nodes per quarter turn), a cross-check and the
 //!     source of the polynomial moments of the Yeoh powers (`powers.rs`);
 //!   - the **slice rule**, the independent cross-check: Ω sliced along the fixed X axis; each slice
