@@ -343,6 +343,127 @@ pub(super) const PHI_S_TIERS: [(usize, f64); 9] = [
     (17, f64::INFINITY),
 ];
 
+/// `T(x)` on the range of the tier of N Taylor terms ([`PHI_S_TIERS`], the top tier up to
+/// `PHI_S_MAX²`) as the polynomial the lane kernels evaluate: its Chebyshev interpolant at the
+/// tier's range, of 6–12 terms instead of N (computed once in 50-digit arithmetic, the
+/// coefficients rounded to f64; from x = 0 to the tier's bound it differs from T by at most 4e-18
+/// relative beyond the rounding of `1/3`, the same bound as the truncated series; tested in f64
+/// against the series). The derivative `T′` of the second order keeps the series
+/// ([`PHI_S_D1`]): a derivative of an interpolant is less accurate than the interpolant.
+#[inline(always)]
+fn t_economized<const N: usize>() -> &'static [f64] {
+    const T7: [f64; 6] = [
+        0.3333333333333333,
+        0.20000000000000143,
+        0.1428571428525074,
+        0.11111111660240577,
+        0.09090615179853145,
+        0.0776473861219853,
+    ];
+    const T9: [f64; 7] = [
+        0.3333333333333333,
+        0.19999999999999646,
+        0.14285714286149467,
+        0.11111110910501241,
+        0.09090953087034001,
+        0.07687363148804469,
+        0.06941061927407867,
+    ];
+    const T10: [f64; 8] = [
+        0.3333333333333333,
+        0.2000000000000003,
+        0.1428571428568459,
+        0.11111111122972764,
+        0.09090906766399352,
+        0.07692554681053639,
+        0.06652171121633021,
+        0.06322127696900481,
+    ];
+    const T11: [f64; 8] = [
+        0.3333333333333333,
+        0.20000000000000306,
+        0.14285714285484086,
+        0.11111111176753809,
+        0.0909089991103213,
+        0.07693003327741622,
+        0.06637584468439614,
+        0.06509034197779619,
+    ];
+    const T12: [f64; 9] = [
+        0.3333333333333333,
+        0.1999999999999997,
+        0.14285714285735296,
+        0.11111111105446489,
+        0.0909090985497087,
+        0.07692249910506851,
+        0.06669225407721889,
+        0.05816721676312599,
+        0.061571415184612725,
+    ];
+    const T13: [f64; 10] = [
+        0.3333333333333333,
+        0.20000000000000004,
+        0.14285714285711587,
+        0.11111111111800444,
+        0.09090909001607723,
+        0.07692314325288509,
+        0.06666367538728198,
+        0.05890664306807318,
+        0.05124836287550146,
+        0.06008410635222586,
+    ];
+    const T14: [f64; 10] = [
+        0.3333333333333333,
+        0.20000000000000026,
+        0.1428571428570033,
+        0.1111111111403192,
+        0.09090908780996597,
+        0.07692326538757148,
+        0.06665971216133218,
+        0.05898148885966539,
+        0.0504867545469356,
+        0.06331223983645275,
+    ];
+    const T15: [f64; 10] = [
+        0.3333333333333333,
+        0.20000000000000137,
+        0.14285714285652085,
+        0.11111111121982405,
+        0.09090908127834131,
+        0.07692356570132011,
+        0.0666516235916082,
+        0.059108200404090316,
+        0.049417844254284936,
+        0.06706588798657322,
+    ];
+    const T17: [f64; 12] = [
+        0.3333333333333333,
+        0.20000000000000023,
+        0.14285714285704862,
+        0.11111111112541945,
+        0.09090908978921403,
+        0.07692312850465376,
+        0.0666651656362502,
+        0.05885214573781383,
+        0.05227031404617293,
+        0.05059385246390304,
+        0.028325375578906718,
+        0.08161538066185793,
+    ];
+    match N {
+        7 => &T7,
+        9 => &T9,
+        10 => &T10,
+        11 => &T11,
+        12 => &T12,
+        13 => &T13,
+        14 => &T14,
+        15 => &T15,
+        17 => &T17,
+        _ => &PHI_S[..N],
+    }
+}
+
 /// Terms of `T(s²)` for a remainder below 1e-17 relative (`s²` up to `PHI_S_MAX²`): the first
 /// tier of [`PHI_S_TIERS`] that holds `s²`.
 #[inline(always)]
@@ -386,9 +507,10 @@ fn phi_lanes<const N: usize>(e: wide::f64x4) -> PhiLanes {
     let sv = e * d2 * inv;
     let r = half * d1 * d1 * inv;
     let q = sv * sv;
-    let mut t = f64x4::splat(PHI_S[N - 1]);
-    for k in (0..N - 1).rev() {
-        t = t * q + f64x4::splat(PHI_S[k]);
+    let c = t_economized::<N>();
+    let mut t = f64x4::splat(c[c.len() - 1]);
+    for k in (0..c.len() - 1).rev() {
+        t = t * q + f64x4::splat(c[k]);
     }
     let m = one - sv;
     let m2 = m * m;
@@ -406,7 +528,8 @@ fn phi_lanes<const N: usize>(e: wide::f64x4) -> PhiLanes {
 }
 
 /// The first-order sums `Σ w (φ, φ + εφ′, φ′X, φ′Z)` over a block whose nodes all have
-/// `|s| ≤ PHI_S_MAX` with `N` terms of `T` enough for each (`phi_s_terms`): branch-free, four
+/// `|s| ≤ PHI_S_MAX` in the tier of `N` series terms (`phi_s_terms`; T by the tier's
+/// interpolant, [`t_economized`]): branch-free, four
 /// lanes. In s: `φ = (m − m² s T)/2`, `m = 1 − s`, and since `1/(1 + ε) = m/(1 + s)`,
 /// `φ′ = (1/(1 + ε) − 2φ)/ε = (m²/2)(m T − 1/(1 + s))` — one series for both, free of
 /// cancellation at ε → 0 (`m T → 1/3` against `1/(1 + s) → 1`). One division per node:
@@ -986,5 +1109,49 @@ mod tests {
             }
             e += 0.0173;
         }
+    }
+
+    /// Each tier's polynomial of the lane kernels against the series of T (40 terms) across the
+    /// tier's range of x = s²: the constant terms are both `1/3` rounded, and the rest,
+    /// `x (c1 + c2 x + …)` (below 0.04), agrees to 1.5e-17 of T — the interpolants' own error is
+    /// 4e-18, f64 rounding of the rest ~1e-17 (the sums themselves, each rounded once more, can
+    /// differ by an ulp of T).
+    #[test]
+    fn economized_t_matches_the_series_on_each_tier() {
+        fn check<const N: usize>(top: f64) {
+            let c = t_economized::<N>();
+            assert!(c.len() < N, "tier {N}: {} terms", c.len());
+            assert_eq!(c[0], 1.0 / 3.0, "tier {N}");
+            for i in 0..=400 {
+                let x = top * i as f64 / 400.0;
+                let mut series = 0.0;
+                for k in (1..40).rev() {
+                    series = series * x + 1.0 / (2 * k + 3) as f64;
+                }
+                let series_rest = series * x;
+                let mut p = c[c.len() - 1];
+                for k in (1..c.len() - 1).rev() {
+                    p = p * x + c[k];
+                }
+                let rest = p * x;
+                assert!(
+                    (rest - series_rest).abs() <= 1.5e-17 * (1.0 / 3.0 + series_rest),
+                    "tier {N}, x = {x}: {rest} vs {series_rest}"
+                );
+            }
+        }
+        let top = |n: usize| {
+            let bound = PHI_S_TIERS.iter().find(|t| t.0 == n).unwrap().1;
+            bound.min(PHI_S_MAX * PHI_S_MAX)
+        };
+        check::<7>(top(7));
+        check::<9>(top(9));
+        check::<10>(top(10));
+        check::<11>(top(11));
+        check::<12>(top(12));
+        check::<13>(top(13));
+        check::<14>(top(14));
+        check::<15>(top(15));
+        check::<17>(top(17));
     }
 }

@@ -28,8 +28,9 @@
 //! of ∂Ω with 48 nodes per quarter turn, which near the fold limit is the only rule left. Both are accurate to ~1e-15 where the switch
 //! happens, so the integral is continuous there to that level (tested).
 //!
-//! **Series lengths.** The f64 kernels sum φ in `s = ε/(2 + ε)` with N terms of `T(s²)` per block
-//! (`boundary.rs`, tiers N = 7, 9–15, 17). Each arc takes the N its own range of ε needs: on an
+//! **Series lengths.** The f64 kernels sum φ in `s = ε/(2 + ε)` through `T(s²)` in tiers of N
+//! series terms (`boundary.rs`: N = 7, 9–15, 17, each evaluated by its interpolant of 6–12
+//! terms). Each arc takes the tier its own range of ε needs: on an
 //! arc `ε = (u − λ1 + 2R a·n(t))/λ1`, and `a·n(t)` ranges between its values at the arc's ends,
 //! or up to ±κ where the arc holds the direction ±a/κ — bounds tighter than the circle's
 //! `u ± v`, so that most arcs of the paper's modules take 9–14 terms rather than 17.
