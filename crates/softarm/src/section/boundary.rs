@@ -80,8 +80,8 @@ impl Section {
         let mut t = if order == 1 {
             // F = φ/α; F_α = −(φ + εφ′)/α²; F_b = φ′ P/α² (∂/∂a = 2 ∂/∂b).
             let mut acc = [0.0f64; 4];
-            if !self.decomposition.visit_columns(y, |xs, zs, ws, terms| {
-                phi_sums_first_block(xs, zs, ws, terms, bx, bz, &mut acc)
+            if !self.decomposition.visit_groups(y, |groups, terms| {
+                phi_sums_first_block(groups, terms, bx, bz, &mut acc)
             }) {
                 phi_sums_first(&self.fallback, bx, bz, &mut acc);
                 return Taylor3::first_order(
@@ -100,8 +100,8 @@ impl Section {
             )
         } else {
             let mut acc = [0.0f64; 10];
-            let closed = if self.decomposition.visit_columns(y, |xs, zs, ws, terms| {
-                phi_sums_second_block(xs, zs, ws, terms, bx, bz, &mut acc)
+            let closed = if self.decomposition.visit_groups(y, |groups, terms| {
+                phi_sums_second_block(groups, terms, bx, bz, &mut acc)
             }) {
                 self.closed_inverse_hessian(y)
             } else {
@@ -328,18 +328,152 @@ const PHI_S: [f64; 17] = {
     a
 };
 
-/// Terms of `T(s²)` for a remainder below 1e-17 relative (`s²` up to `PHI_S_MAX²`).
+/// The tiers of `T(s²)`: `(N, x_N)`, N terms for `s² < x_N` (the last for `s² ≤ PHI_S_MAX²`),
+/// `x_N` a little below the root of `x^N/((2N + 3)(1 − x)) = 1.3e-18`, the remainder bound of the
+/// truncated series (`T ≥ 1/3`: 4e-18 relative).
+pub(super) const PHI_S_TIERS: [(usize, f64); 9] = [
+    (7, 0.0036),
+    (9, 0.013),
+    (10, 0.02),
+    (11, 0.028),
+    (12, 0.038),
+    (13, 0.05),
+    (14, 0.061),
+    (15, 0.073),
+    (17, f64::INFINITY),
+];
+
+/// `T(x)` on the range of the tier of N Taylor terms ([`PHI_S_TIERS`], the top tier up to
+/// `PHI_S_MAX²`) as the polynomial the lane kernels evaluate: its Chebyshev interpolant at the
+/// tier's range, of 6–12 terms instead of N (computed once in 50-digit arithmetic, the
+/// coefficients rounded to f64; from x = 0 to the tier's bound it differs from T by at most 4e-18
+/// relative beyond the rounding of `1/3`, the same bound as the truncated series; tested in f64
+/// against the series). The derivative `T′` of the second order keeps the series
+/// ([`PHI_S_D1`]): a derivative of an interpolant is less accurate than the interpolant.
+#[inline(always)]
+fn t_economized<const N: usize>() -> &'static [f64] {
+    const T7: [f64; 6] = [
+        0.3333333333333333,
+        0.20000000000000143,
+        0.1428571428525074,
+        0.11111111660240577,
+        0.09090615179853145,
+        0.0776473861219853,
+    ];
+    const T9: [f64; 7] = [
+        0.3333333333333333,
+        0.19999999999999646,
+        0.14285714286149467,
+        0.11111110910501241,
+        0.09090953087034001,
+        0.07687363148804469,
+        0.06941061927407867,
+    ];
+    const T10: [f64; 8] = [
+        0.3333333333333333,
+        0.2000000000000003,
+        0.1428571428568459,
+        0.11111111122972764,
+        0.09090906766399352,
+        0.07692554681053639,
+        0.06652171121633021,
+        0.06322127696900481,
+    ];
+    const T11: [f64; 8] = [
+        0.3333333333333333,
+        0.20000000000000306,
+        0.14285714285484086,
+        0.11111111176753809,
+        0.0909089991103213,
+        0.07693003327741622,
+        0.06637584468439614,
+        0.06509034197779619,
+    ];
+    const T12: [f64; 9] = [
+        0.3333333333333333,
+        0.1999999999999997,
+        0.14285714285735296,
+        0.11111111105446489,
+        0.0909090985497087,
+        0.07692249910506851,
+        0.06669225407721889,
+        0.05816721676312599,
+        0.061571415184612725,
+    ];
+    const T13: [f64; 10] = [
+        0.3333333333333333,
+        0.20000000000000004,
+        0.14285714285711587,
+        0.11111111111800444,
+        0.09090909001607723,
+        0.07692314325288509,
+        0.06666367538728198,
+        0.05890664306807318,
+        0.05124836287550146,
+        0.06008410635222586,
+    ];
+    const T14: [f64; 10] = [
+        0.3333333333333333,
+        0.20000000000000026,
+        0.1428571428570033,
+        0.1111111111403192,
+        0.09090908780996597,
+        0.07692326538757148,
+        0.06665971216133218,
+        0.05898148885966539,
+        0.0504867545469356,
+        0.06331223983645275,
+    ];
+    const T15: [f64; 10] = [
+        0.3333333333333333,
+        0.20000000000000137,
+        0.14285714285652085,
+        0.11111111121982405,
+        0.09090908127834131,
+        0.07692356570132011,
+        0.0666516235916082,
+        0.059108200404090316,
+        0.049417844254284936,
+        0.06706588798657322,
+    ];
+    const T17: [f64; 12] = [
+        0.3333333333333333,
+        0.20000000000000023,
+        0.14285714285704862,
+        0.11111111112541945,
+        0.09090908978921403,
+        0.07692312850465376,
+        0.0666651656362502,
+        0.05885214573781383,
+        0.05227031404617293,
+        0.05059385246390304,
+        0.028325375578906718,
+        0.08161538066185793,
+    ];
+    match N {
+        7 => &T7,
+        9 => &T9,
+        10 => &T10,
+        11 => &T11,
+        12 => &T12,
+        13 => &T13,
+        14 => &T14,
+        15 => &T15,
+        17 => &T17,
+        _ => &PHI_S[..N],
+    }
+}
+
+/// Terms of `T(s²)` for a remainder below 1e-17 relative (`s²` up to `PHI_S_MAX²`): the first
+/// tier of [`PHI_S_TIERS`] that holds `s²`.
 #[inline(always)]
 fn phi_s_terms(s2: f64) -> usize {
-    if s2 < 0.0036 {
-        7
-    } else if s2 < 0.02 {
-        10
-    } else if s2 < 0.05 {
-        13
-    } else {
-        17
+    for (n, bound) in PHI_S_TIERS {
+        if s2 < bound {
+            return n;
+        }
     }
+    17
 }
 
 /// Terms of `T(s²)` for 1e-17 up to `|s| = s_max`, or 0 beyond [`PHI_S_MAX`].
@@ -349,19 +483,6 @@ pub(super) fn phi_s_terms_or_zero(s_max: f64) -> usize {
     } else {
         0
     }
-}
-
-/// Four consecutive entries of `v` from `i` as lanes, zero beyond its end (a zero weight pads a
-/// partial last group: ε = 0 there, every term finite).
-#[inline(always)]
-fn lanes(v: &[f64], i: usize) -> wide::f64x4 {
-    let mut a = [0.0; 4];
-    for (l, slot) in a.iter_mut().enumerate() {
-        if let Some(&x) = v.get(i + l) {
-            *slot = x;
-        }
-    }
-    wide::f64x4::from(a)
 }
 
 /// φ and φ′ at four values of ε in s = ε/(2 + ε) (see [`phi_sums_first_columns`]), with the
@@ -386,9 +507,10 @@ fn phi_lanes<const N: usize>(e: wide::f64x4) -> PhiLanes {
     let sv = e * d2 * inv;
     let r = half * d1 * d1 * inv;
     let q = sv * sv;
-    let mut t = f64x4::splat(PHI_S[N - 1]);
-    for k in (0..N - 1).rev() {
-        t = t * q + f64x4::splat(PHI_S[k]);
+    let c = t_economized::<N>();
+    let mut t = f64x4::splat(c[c.len() - 1]);
+    for k in (0..c.len() - 1).rev() {
+        t = t * q + f64x4::splat(c[k]);
     }
     let m = one - sv;
     let m2 = m * m;
@@ -406,42 +528,78 @@ fn phi_lanes<const N: usize>(e: wide::f64x4) -> PhiLanes {
 }
 
 /// The first-order sums `Σ w (φ, φ + εφ′, φ′X, φ′Z)` over a block whose nodes all have
-/// `|s| ≤ PHI_S_MAX` with `N` terms of `T` enough for each (`phi_s_terms`): branch-free, four
+/// `|s| ≤ PHI_S_MAX` in the tier of `N` series terms (`phi_s_terms`; T by the tier's
+/// interpolant, [`t_economized`]): branch-free, four
 /// lanes. In s: `φ = (m − m² s T)/2`, `m = 1 − s`, and since `1/(1 + ε) = m/(1 + s)`,
 /// `φ′ = (1/(1 + ε) − 2φ)/ε = (m²/2)(m T − 1/(1 + s))` — one series for both, free of
 /// cancellation at ε → 0 (`m T → 1/3` against `1/(1 + s) → 1`). One division per node:
 /// with `D = (2 + ε)(1 + ε)`, `s = ε(1 + ε)/D` and `1/(1 + s) = (2 + ε)²/(2D)`.
 #[inline]
 fn phi_sums_first_columns<const N: usize>(
-    xs: &[f64],
-    zs: &[f64],
-    ws: &[f64],
+    groups: &[NodeGroup],
     bx: f64,
     bz: f64,
     acc: &mut [f64; 4],
 ) {
-    // Four nodes at a time in `wide`'s portable vectors (the same IEEE operations per lane); a
-    // partial last group is padded with zero weights (ε = 0 there, every term finite), as in
-    // `phi_sums_second_columns`, so that both orders sum the same numbers in the same order.
+    // Four nodes at a time in `wide`'s portable vectors (the same IEEE operations per lane), as
+    // in `phi_sums_second_columns`, so that both orders sum the same numbers in the same order.
+    // `Σ w(φ + εφ′)` is not summed per node: with `ε = bx X + bz Z` it is `Σ wφ + bx Σ wφ′X +
+    // bz Σ wφ′Z`.
     use wide::f64x4;
-    const L: usize = 4;
-    let (mut s0, mut sa, mut sx, mut sz) = (f64x4::ZERO, f64x4::ZERO, f64x4::ZERO, f64x4::ZERO);
+    let (mut s0, mut sx, mut sz) = (f64x4::ZERO, f64x4::ZERO, f64x4::ZERO);
     let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
-    for i in (0..xs.len()).step_by(L) {
-        let (x, z, w) = (lanes(xs, i), lanes(zs, i), lanes(ws, i));
+    for_each_group(groups, |x, z, w| {
         let e = vbx * x + vbz * z;
         let PhiLanes { f0, f1, .. } = phi_lanes::<N>(e);
         s0 += w * f0;
-        sa += w * (f0 + e * f1);
-        sx += w * f1 * x;
-        sz += w * f1 * z;
+        let wf1 = w * f1;
+        sx += wf1 * x;
+        sz += wf1 * z;
+    });
+    let [s0, sx, sz] = [s0, sx, sz].map(lane_sum);
+    acc[0] += s0;
+    acc[1] += s0 + (bx * sx + bz * sz);
+    acc[2] += sx;
+    acc[3] += sz;
+}
+
+/// The sum of the four lanes, pairwise (the one order every kernel uses).
+#[inline(always)]
+fn lane_sum(v: wide::f64x4) -> f64 {
+    let v = v.to_array();
+    (v[0] + v[1]) + (v[2] + v[3])
+}
+
+/// Calls `step` on the lane groups `[X, Z, w]` of a block.
+#[inline(always)]
+fn for_each_group(
+    groups: &[NodeGroup],
+    mut step: impl FnMut(wide::f64x4, wide::f64x4, wide::f64x4),
+) {
+    use wide::f64x4;
+    for [x, z, w] in groups {
+        step(f64x4::from(*x), f64x4::from(*z), f64x4::from(*w));
     }
-    let (s0, sa, sx, sz) = (s0.to_array(), sa.to_array(), sx.to_array(), sz.to_array());
-    let sum = |v: [f64; L]| (v[0] + v[1]) + (v[2] + v[3]);
-    acc[0] += sum(s0);
-    acc[1] += sum(sa);
-    acc[2] += sum(sx);
-    acc[3] += sum(sz);
+}
+
+/// Four nodes as lanes: X, Z and the weight `±w (P·n) ds` of each (a group padded with
+/// zero-weight nodes at the origin: ε = 0 there, every term finite, each adds exactly zero).
+pub(super) type NodeGroup = [[f64; 4]; 3];
+
+/// Nodes `(X, Z, w)` as lane groups, the last one padded.
+pub(super) fn node_groups(nodes: &[[f64; 3]]) -> Vec<NodeGroup> {
+    nodes
+        .chunks(4)
+        .map(|chunk| {
+            let mut g = [[0.0; 4]; 3];
+            for (l, node) in chunk.iter().enumerate() {
+                for (column, &v) in g.iter_mut().zip(node) {
+                    column[l] = v;
+                }
+            }
+            g
+        })
+        .collect()
 }
 
 /// `T′(x) = Σ k x^(k−1)/(2k + 3)` (k ≥ 1): the coefficients of the derivative of `T`.
@@ -461,21 +619,20 @@ const PHI_S_D1: [f64; 16] = {
 /// (the s-derivative of φ′ times `ds/dε = m²/2`; no cancellation, `φ″(0) = 1/2`).
 #[inline]
 fn phi_sums_second_columns<const N: usize>(
-    xs: &[f64],
-    zs: &[f64],
-    ws: &[f64],
+    groups: &[NodeGroup],
     bx: f64,
     bz: f64,
     acc: &mut [f64; 10],
 ) {
+    // Summed per node: `Σ w (φ, φ′X, φ′Z, φ″X², φ″XZ, φ″Z²)`; the other four sums are their
+    // combinations by `ε = bx X + bz Z`: `Σ w(φ + εφ′) = S0 + bx Sx + bz Sz`,
+    // `Σ w(2φ + 4εφ′ + ε²φ″) = 2S0 + 4(bx Sx + bz Sz) + bx² Sxx + 2bx bz Sxz + bz² Szz`,
+    // `Σ w(εφ″ + 2φ′)(X, Z) = (bx Sxx + bz Sxz + 2Sx, bx Sxz + bz Szz + 2Sz)`.
     use wide::f64x4;
-    const L: usize = 4;
-    let mut sums = [f64x4::ZERO; 10];
+    let mut sums = [f64x4::ZERO; 6];
     let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
     let (two, half) = (f64x4::splat(2.0), f64x4::splat(0.5));
-    // A partial last group is padded with zero weights (ε = 0 there, every term finite).
-    for i in (0..xs.len()).step_by(L) {
-        let (x, z, w) = (lanes(xs, i), lanes(zs, i), lanes(ws, i));
+    for_each_group(groups, |x, z, w| {
         let e = vbx * x + vbz * z;
         let PhiLanes {
             f0,
@@ -494,67 +651,76 @@ fn phi_sums_second_columns<const N: usize>(
         let mtr = m * t - r;
         let f2 = half * m2 * (half * m2 * (two * m * sv * tp + r * r - t) - m * mtr);
         sums[0] += w * f0;
-        sums[1] += w * (f0 + e * f1);
-        sums[2] += w * f1 * x;
-        sums[3] += w * f1 * z;
-        sums[4] += w * (two * f0 + e * (f64x4::splat(4.0) * f1 + e * f2));
-        let tw = w * (e * f2 + two * f1);
-        sums[5] += tw * x;
-        sums[6] += tw * z;
+        let wf1 = w * f1;
+        sums[1] += wf1 * x;
+        sums[2] += wf1 * z;
         let w2 = w * f2;
-        sums[7] += w2 * x * x;
-        sums[8] += w2 * x * z;
-        sums[9] += w2 * z * z;
-    }
-    for (a, s) in acc.iter_mut().zip(sums) {
-        let v = s.to_array();
-        *a += (v[0] + v[1]) + (v[2] + v[3]);
+        let w2x = w2 * x;
+        sums[3] += w2x * x;
+        sums[4] += w2x * z;
+        sums[5] += w2 * z * z;
+    });
+    let [s0, sx, sz, sxx, sxz, szz] = sums.map(lane_sum);
+    let de = bx * sx + bz * sz;
+    let (exx, exz) = (bx * sxx + bz * sxz, bx * sxz + bz * szz);
+    let derived = [
+        s0,
+        s0 + de,
+        sx,
+        sz,
+        2.0 * s0 + 4.0 * de + (bx * exx + bz * exz),
+        exx + 2.0 * sx,
+        exz + 2.0 * sz,
+        sxx,
+        sxz,
+        szz,
+    ];
+    for (a, d) in acc.iter_mut().zip(derived) {
+        *a += d;
     }
 }
 
 /// [`phi_sums_second_columns`] with the block's term count (0: the general per-node rule).
 #[inline]
 fn phi_sums_second_block(
-    xs: &[f64],
-    zs: &[f64],
-    ws: &[f64],
+    groups: &[NodeGroup],
     terms: usize,
     bx: f64,
     bz: f64,
     acc: &mut [f64; 10],
 ) {
     match terms {
-        7 => phi_sums_second_columns::<7>(xs, zs, ws, bx, bz, acc),
-        10 => phi_sums_second_columns::<10>(xs, zs, ws, bx, bz, acc),
-        13 => phi_sums_second_columns::<13>(xs, zs, ws, bx, bz, acc),
-        17 => phi_sums_second_columns::<17>(xs, zs, ws, bx, bz, acc),
+        7 => phi_sums_second_columns::<7>(groups, bx, bz, acc),
+        9 => phi_sums_second_columns::<9>(groups, bx, bz, acc),
+        10 => phi_sums_second_columns::<10>(groups, bx, bz, acc),
+        11 => phi_sums_second_columns::<11>(groups, bx, bz, acc),
+        12 => phi_sums_second_columns::<12>(groups, bx, bz, acc),
+        13 => phi_sums_second_columns::<13>(groups, bx, bz, acc),
+        14 => phi_sums_second_columns::<14>(groups, bx, bz, acc),
+        15 => phi_sums_second_columns::<15>(groups, bx, bz, acc),
+        17 => phi_sums_second_columns::<17>(groups, bx, bz, acc),
         _ => {
-            for ((&x, &z), &w) in xs.iter().zip(zs).zip(ws) {
-                phi_sums_second(&[[x, z, w]], bx, bz, acc);
-            }
+            for_each_node(groups, |x, z, w| phi_sums_second(&[[x, z, w]], bx, bz, acc));
         }
     }
 }
 
 /// [`phi_sums_first_columns`] with the block's term count (0: the general per-node rule).
 #[inline]
-fn phi_sums_first_block(
-    xs: &[f64],
-    zs: &[f64],
-    ws: &[f64],
-    terms: usize,
-    bx: f64,
-    bz: f64,
-    acc: &mut [f64; 4],
-) {
+fn phi_sums_first_block(groups: &[NodeGroup], terms: usize, bx: f64, bz: f64, acc: &mut [f64; 4]) {
     match terms {
-        7 => phi_sums_first_columns::<7>(xs, zs, ws, bx, bz, acc),
-        10 => phi_sums_first_columns::<10>(xs, zs, ws, bx, bz, acc),
-        13 => phi_sums_first_columns::<13>(xs, zs, ws, bx, bz, acc),
-        17 => phi_sums_first_columns::<17>(xs, zs, ws, bx, bz, acc),
+        7 => phi_sums_first_columns::<7>(groups, bx, bz, acc),
+        9 => phi_sums_first_columns::<9>(groups, bx, bz, acc),
+        10 => phi_sums_first_columns::<10>(groups, bx, bz, acc),
+        11 => phi_sums_first_columns::<11>(groups, bx, bz, acc),
+        12 => phi_sums_first_columns::<12>(groups, bx, bz, acc),
+        13 => phi_sums_first_columns::<13>(groups, bx, bz, acc),
+        14 => phi_sums_first_columns::<14>(groups, bx, bz, acc),
+        15 => phi_sums_first_columns::<15>(groups, bx, bz, acc),
+        17 => phi_sums_first_columns::<17>(groups, bx, bz, acc),
         _ => {
             let [mut s0, mut sa, mut sx, mut sz] = *acc;
-            for ((&x, &z), &w) in xs.iter().zip(zs).zip(ws) {
+            for_each_node(groups, |x, z, w| {
                 let e = bx * x + bz * z;
                 let (f0, f1, _) = phi_log1(e);
                 s0 += w * f0;
@@ -562,9 +728,79 @@ fn phi_sums_first_block(
                 let wf1 = w * f1;
                 sx += wf1 * x;
                 sz += wf1 * z;
-            }
+            });
             *acc = [s0, sa, sx, sz];
         }
+    }
+}
+
+/// Calls `step` on every node `(X, Z, w)` of the groups (the padding included: it adds zero).
+#[inline]
+fn for_each_node(groups: &[NodeGroup], mut step: impl FnMut(f64, f64, f64)) {
+    for [x, z, w] in groups {
+        for l in 0..4 {
+            step(x[l], z[l], w[l]);
+        }
+    }
+}
+
+/// The first-order sums of the Yeoh powers' arc integrands `ψ1 = φ`, `ψ2 = 1/(1 + ε) − φ`,
+/// `ψ3 = 1/(2(1 + ε)²)` over a block (see `powers.rs`): per m, `Σ w (ψ_m, ψ_m′X, ψ_m′Z)`, from the
+/// lanes of [`phi_lanes`] with `1/(1 + ε) = m/(1 + s)` (m = 1 − s); `N` as in
+/// [`phi_sums_first_columns`].
+#[inline]
+fn psi_sums_first_columns<const N: usize>(
+    groups: &[NodeGroup],
+    bx: f64,
+    bz: f64,
+    acc: &mut [[f64; 3]; 3],
+) {
+    use wide::f64x4;
+    let mut sums = [[f64x4::ZERO; 3]; 3];
+    let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
+    let half = f64x4::splat(0.5);
+    for_each_group(groups, |x, z, w| {
+        let e = vbx * x + vbz * z;
+        let PhiLanes { f0, f1, m, r, .. } = phi_lanes::<N>(e);
+        let inv = m * r;
+        let inv2 = inv * inv;
+        let psi = [(f0, f1), (inv - f0, -inv2 - f1), (half * inv2, -inv2 * inv)];
+        for (sum, (p0, p1)) in sums.iter_mut().zip(psi) {
+            sum[0] += w * p0;
+            let wp1 = w * p1;
+            sum[1] += wp1 * x;
+            sum[2] += wp1 * z;
+        }
+    });
+    for (a, sum) in acc.iter_mut().zip(sums) {
+        for (a, s) in a.iter_mut().zip(sum) {
+            *a += lane_sum(s);
+        }
+    }
+}
+
+/// [`psi_sums_first_columns`] with the block's term count; 0: `per_node` on each node `[X, Z, w]`
+/// (the general per-node rule).
+#[inline]
+pub(super) fn psi_sums_first_block(
+    groups: &[NodeGroup],
+    terms: usize,
+    bx: f64,
+    bz: f64,
+    acc: &mut [[f64; 3]; 3],
+    mut per_node: impl FnMut(&[[f64; 3]]),
+) {
+    match terms {
+        7 => psi_sums_first_columns::<7>(groups, bx, bz, acc),
+        9 => psi_sums_first_columns::<9>(groups, bx, bz, acc),
+        10 => psi_sums_first_columns::<10>(groups, bx, bz, acc),
+        11 => psi_sums_first_columns::<11>(groups, bx, bz, acc),
+        12 => psi_sums_first_columns::<12>(groups, bx, bz, acc),
+        13 => psi_sums_first_columns::<13>(groups, bx, bz, acc),
+        14 => psi_sums_first_columns::<14>(groups, bx, bz, acc),
+        15 => psi_sums_first_columns::<15>(groups, bx, bz, acc),
+        17 => psi_sums_first_columns::<17>(groups, bx, bz, acc),
+        _ => for_each_node(groups, |x, z, w| per_node(&[[x, z, w]])),
     }
 }
 
@@ -789,16 +1025,22 @@ mod tests {
     /// by node over |s| ≤ 0.35 with each tier's term count at its upper bound of |s|.
     #[test]
     fn column_kernel_equals_the_per_node_rule() {
-        for (terms, s_max) in [(7, 0.0599), (10, 0.141), (13, 0.2236), (17, PHI_S_MAX)] {
+        for (terms, bound) in PHI_S_TIERS {
+            // Each tier at the top of its range of |s|.
+            let s_max = if bound.is_finite() {
+                bound.sqrt() * (1.0 - 1e-9)
+            } else {
+                PHI_S_MAX
+            };
             assert_eq!(phi_s_terms_or_zero(s_max), terms);
             let mut k = 0;
             while k <= 40 {
                 // ε from s across [−s_max, s_max].
                 let s = s_max * (k as f64 / 20.0 - 1.0);
                 let e = 2.0 * s / (1.0 - s);
-                let (x, z, w) = ([e], [0.0], [1.0]);
+                let groups = node_groups(&[[e, 0.0, 1.0]]);
                 let mut got = [0.0; 4];
-                phi_sums_first_block(&x, &z, &w, terms, 1.0, 0.3, &mut got);
+                phi_sums_first_block(&groups, terms, 1.0, 0.3, &mut got);
                 let mut want = [0.0; 4];
                 phi_sums_first(&[[e, 0.0, 1.0]], 1.0, 0.3, &mut want);
                 for i in 0..4 {
@@ -812,7 +1054,7 @@ mod tests {
                     );
                 }
                 let mut got2 = [0.0; 10];
-                phi_sums_second_block(&x, &z, &w, terms, 1.0, 0.3, &mut got2);
+                phi_sums_second_block(&groups, terms, 1.0, 0.3, &mut got2);
                 // The reference: φ, φ′, φ″ by AD of the generic φ (the per-node rule's φ″ loses
                 // ~1e-14 to cancellation beyond |ε| = 0.1).
                 let (f0, f1, f2) = num_dual::second_derivative(phi_scalar, e);
@@ -867,5 +1109,49 @@ mod tests {
             }
             e += 0.0173;
         }
+    }
+
+    /// Each tier's polynomial of the lane kernels against the series of T (40 terms) across the
+    /// tier's range of x = s²: the constant terms are both `1/3` rounded, and the rest,
+    /// `x (c1 + c2 x + …)` (below 0.04), agrees to 1.5e-17 of T — the interpolants' own error is
+    /// 4e-18, f64 rounding of the rest ~1e-17 (the sums themselves, each rounded once more, can
+    /// differ by an ulp of T).
+    #[test]
+    fn economized_t_matches_the_series_on_each_tier() {
+        fn check<const N: usize>(top: f64) {
+            let c = t_economized::<N>();
+            assert!(c.len() < N, "tier {N}: {} terms", c.len());
+            assert_eq!(c[0], 1.0 / 3.0, "tier {N}");
+            for i in 0..=400 {
+                let x = top * i as f64 / 400.0;
+                let mut series = 0.0;
+                for k in (1..40).rev() {
+                    series = series * x + 1.0 / (2 * k + 3) as f64;
+                }
+                let series_rest = series * x;
+                let mut p = c[c.len() - 1];
+                for k in (1..c.len() - 1).rev() {
+                    p = p * x + c[k];
+                }
+                let rest = p * x;
+                assert!(
+                    (rest - series_rest).abs() <= 1.5e-17 * (1.0 / 3.0 + series_rest),
+                    "tier {N}, x = {x}: {rest} vs {series_rest}"
+                );
+            }
+        }
+        let top = |n: usize| {
+            let bound = PHI_S_TIERS.iter().find(|t| t.0 == n).unwrap().1;
+            bound.min(PHI_S_MAX * PHI_S_MAX)
+        };
+        check::<7>(top(7));
+        check::<9>(top(9));
+        check::<10>(top(10));
+        check::<11>(top(11));
+        check::<12>(top(12));
+        check::<13>(top(13));
+        check::<14>(top(14));
+        check::<15>(top(15));
+        check::<17>(top(17));
     }
 }

@@ -28,10 +28,21 @@
 //! of ∂Ω with 48 nodes per quarter turn, which near the fold limit is the only rule left. Both are accurate to ~1e-15 where the switch
 //! happens, so the integral is continuous there to that level (tested).
 //!
+//! **Series lengths.** The f64 kernels sum φ in `s = ε/(2 + ε)` through `T(s²)` in tiers of N
+//! series terms (`boundary.rs`: N = 7, 9–15, 17, each evaluated by its interpolant of 6–12
+//! terms). Each arc takes the tier its own range of ε needs: on an
+//! arc `ε = (u − λ1 + 2R a·n(t))/λ1`, and `a·n(t)` ranges between its values at the arc's ends,
+//! or up to ±κ where the arc holds the direction ±a/κ — bounds tighter than the circle's
+//! `u ± v`, so that most arcs of the paper's modules take 9–14 terms rather than 17.
+//!
+//! **Lanes.** Each level's nodes are also stored as groups of four lanes `[X, Z, w]` (the last
+//! padded with zero-weight nodes at the origin, each adding exactly zero), loaded without checks
+//! by the four-lane kernels.
+//!
 //! Nothing depends on the bending direction: at κ = 0 every rule is admitted (v = 0) and values
 //! and derivatives stay exact.
 
-use super::boundary::{arc_node, CircleArcs};
+use super::boundary::{arc_node, node_groups, CircleArcs, NodeGroup};
 use super::ClosedDisc;
 use crate::math::gauss_legendre;
 use std::f64::consts::PI;
@@ -67,13 +78,12 @@ pub(super) struct Decomposition {
 }
 
 /// The nodes of one candidate rule: `(X, Z, ±w (P·n) ds)`, the boundary rule's node form
-/// (negative weights on the complement arcs), and the same as columns for the f64 kernels.
+/// (negative weights on the complement arcs), and the same as lane groups of four for the f64
+/// kernels (the last one padded with zero-weight nodes).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub(super) struct LevelNodes {
     pub(super) nodes: Vec<[f64; 3]>,
-    pub(super) xs: Vec<f64>,
-    pub(super) zs: Vec<f64>,
-    pub(super) ws: Vec<f64>,
+    pub(super) groups: Vec<NodeGroup>,
 }
 
 /// A level's nodes, formed on first use; equal whenever the levels are (derived from them).
@@ -98,8 +108,11 @@ struct RuleCircle {
 #[derive(Debug, Clone, PartialEq)]
 struct RuleArc {
     circle: usize,
-    /// The largest `|P|` on the arc \[m\] (bounds `|ε| ≤ 2κ|P|/λ1` there).
-    reach_m: f64,
+    /// Unit vectors to the arc's ends and middle, and the cosine of its half-angle (bound the
+    /// range of ε on it).
+    ends: [[f64; 2]; 2],
+    middle: [f64; 2],
+    cos_half: f64,
     splits: Vec<Split>,
 }
 
@@ -147,9 +160,7 @@ impl Split {
                 }
             }
             LevelNodes {
-                xs: nodes.iter().map(|n| n[0]).collect(),
-                zs: nodes.iter().map(|n| n[1]).collect(),
-                ws: nodes.iter().map(|n| n[2]).collect(),
+                groups: node_groups(&nodes),
                 nodes,
             }
         })
@@ -244,16 +255,12 @@ impl Decomposition {
                     .iter()
                     .map(|&pieces| Decomposition::split(circle, weight_sign, a, b, pieces))
                     .collect();
-                // |P|² = |c|² + R² + 2R c·n(t): largest at the angle of c if the arc holds it.
-                let at = |t: f64| (cx + r * t.cos()).hypot(cz + r * t.sin());
-                let toward_c = (cz.atan2(cx) - a).rem_euclid(2.0 * PI) + a;
-                let mut reach_m = at(a).max(at(b));
-                if toward_c <= b && (cx != 0.0 || cz != 0.0) {
-                    reach_m = reach_m.max(at(toward_c));
-                }
+                let unit = |t: f64| [t.cos(), t.sin()];
                 dec.arcs.push(RuleArc {
                     circle: index,
-                    reach_m,
+                    ends: [unit(a), unit(b)],
+                    middle: unit(0.5 * (a + b)),
+                    cos_half: (0.5 * (b - a)).cos(),
                     splits,
                 });
             }
@@ -313,18 +320,16 @@ impl Decomposition {
         self.visit_levels(y, |nodes, _| visit(&nodes.nodes))
     }
 
-    /// As [`visit`](Self::visit), the blocks as separate X, Z and weight slices with the number of
+    /// As [`visit`](Self::visit), the blocks as lane groups of four nodes with the number of
     /// terms of `T(s²)` that serves every node of the block to 1e-17 (0 when some node of its
     /// circle lies outside `|s| ≤ 0.35`, `s = ε/(2 + ε)`, see `boundary.rs`).
     #[inline]
-    pub(super) fn visit_columns(
+    pub(super) fn visit_groups(
         &self,
         y: [f64; 3],
-        mut visit: impl FnMut(&[f64], &[f64], &[f64], usize),
+        mut visit: impl FnMut(&[NodeGroup], usize),
     ) -> bool {
-        self.visit_levels(y, |nodes, terms| {
-            visit(&nodes.xs, &nodes.zs, &nodes.ws, terms)
-        })
+        self.visit_levels(y, |nodes, terms| visit(&nodes.groups, terms))
     }
 
     #[inline]
@@ -356,7 +361,7 @@ impl Decomposition {
         let kappa = a[0].hypot(a[1]);
         // Per circle: u, v, and for u < v the offset terms q = u/v, √(1 − q²).
         let mut last = usize::MAX;
-        let (mut u, mut v, mut q, mut g, mut terms) = (0.0, 0.0, 1.0, 0.0, 0);
+        let (mut u, mut v, mut q, mut g) = (0.0, 0.0, 1.0, 0.0);
         for (arc, out) in self.arcs.iter().zip(chosen.iter_mut()) {
             if arc.circle != last {
                 last = arc.circle;
@@ -375,25 +380,22 @@ impl Decomposition {
                     let q = u / v;
                     (q, (1.0 - q * q).sqrt())
                 };
-                // ε = (u − λ1 + v cos)/λ1 on the circle; s = ε/(2 + ε) is monotone in ε.
-                let (lo, hi) = ((u - y[0] - v) / y[0], (u - y[0] + v) / y[0]);
-                terms = if lo > -1.0 {
-                    let s_max = (lo / (2.0 + lo)).abs().max((hi / (2.0 + hi)).abs());
-                    super::boundary::phi_s_terms_or_zero(s_max)
-                } else {
-                    0
-                };
             }
-            // The arc's own bound on |ε| may need fewer terms than its circle's.
-            let e_arc = 2.0 * kappa * arc.reach_m / y[0];
-            let arc_terms = if e_arc < 1.0 {
-                super::boundary::phi_s_terms_or_zero(e_arc / (2.0 - e_arc))
+            // The range of ε = (u − λ1 + 2R a·n(t))/λ1 on the arc: a·n at its ends, or ±κ
+            // where the arc holds the direction ±a/κ (cos of its angle from the arc's middle at
+            // least cos h); s = ε/(2 + ε) is monotone in ε.
+            let dot = |n: [f64; 2]| a[0] * n[0] + a[1] * n[1];
+            let (pa, pb, pm) = (dot(arc.ends[0]), dot(arc.ends[1]), dot(arc.middle));
+            let bound = kappa * arc.cos_half;
+            let hi = if pm >= bound { kappa } else { pa.max(pb) };
+            let lo = if -pm >= bound { -kappa } else { pa.min(pb) };
+            let r2 = self.circles[arc.circle].two_r;
+            let (lo, hi) = ((u - y[0] + r2 * lo) / y[0], (u - y[0] + r2 * hi) / y[0]);
+            let terms = if lo > -1.0 {
+                let s_max = (lo / (2.0 + lo)).abs().max((hi / (2.0 + hi)).abs());
+                super::boundary::phi_s_terms_or_zero(s_max)
             } else {
                 0
-            };
-            let terms = match (terms, arc_terms) {
-                (0, t) | (t, 0) => t,
-                (t, ta) => t.min(ta),
             };
             let mut best: Option<(usize, (u32, u32))> = None;
             for (si, split) in arc.splits.iter().enumerate() {
@@ -554,6 +556,43 @@ mod tests {
                         .max(b.abs());
                     let tol = [4e-15, 1e-14, 1e-14, 1e-14, 1e-13, 1e-13, 1e-13, 1e-13, 1e-13, 1e-13][i];
                     prop_assert!((a - b).abs() <= tol * sc, "sum {i}: {a} vs {b} (rule {pick:?})");
+                }
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 256, .. ProptestConfig::default() })]
+
+        /// The series length chosen per arc from its range of ε serves every node of the arc:
+        /// each node's |s| lies in the range of the arc's tier (or the arc takes the per-node
+        /// rule), at random geometries and poses up to 97 % of the fold limit.
+        #[test]
+        fn each_arc_series_length_serves_its_nodes(
+            g in geometry(),
+            l1 in 0.7f64..1.4,
+            fold in prop_oneof![Just(0.0), Just(1e-9), 0.0f64..0.97],
+            dir in 0.0f64..6.3,
+        ) {
+            let Some(s) = section(&g) else { return Ok(()) };
+            let y = pose(g.0, l1, fold, dir);
+            let dec = &s.decomposition;
+            let mut chosen = vec![(0u32, 0u32, 0u32); dec.arcs.len()];
+            if !dec.select(y, &mut chosen) {
+                return Ok(());
+            }
+            for (arc, &(split, level, terms)) in dec.arcs.iter().zip(&chosen) {
+                if terms == 0 {
+                    continue;
+                }
+                let split = &arc.splits[split as usize];
+                for n in &split.nodes(&split.levels[level as usize]).nodes {
+                    let e = 2.0 * (y[1] * n[0] + y[2] * n[1]) / y[0];
+                    let node_terms = super::super::boundary::phi_s_terms_or_zero((e / (2.0 + e)).abs());
+                    prop_assert!(
+                        node_terms != 0 && node_terms <= terms as usize,
+                        "node at ε = {e} needs {node_terms} terms, its arc takes {terms}"
+                    );
                 }
             }
         }
