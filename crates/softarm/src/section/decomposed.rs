@@ -483,10 +483,12 @@ mod tests {
     proptest! {
         #![proptest_config(ProptestConfig { cases: 256, .. ProptestConfig::default() })]
 
-        /// The decomposed rule against the slice rule and the full boundary rule (both independent
-        /// of it): 1e-12 relative up to 80 % of the validity limit; at 80–95 %, where the
-        /// references themselves degrade, 1e-9 against the slice rule (itself ~4e-11 at 90 %) and
-        /// 1e-7 against the boundary rule; including κ = 0 exactly and κ → 0.
+        /// The decomposed rule against independent rules: the reference
+        /// ([`Section::chord_reference`](super::super::Section::chord_reference)) to 1e-12
+        /// relative in the value, 1e-11 in the gradient and 1e-10 in the Hessian (AD of the rule)
+        /// up to 95 % of the validity limit; the plain slice rule alike up to 50 %; the full
+        /// boundary rule to 1e-12 up to 80 % and 1e-7 beyond, where its fixed nodes degrade;
+        /// including κ = 0 exactly and κ → 0.
         #[test]
         fn decomposed_rule_equals_the_slice_and_boundary_rules(
             g in geometry(),
@@ -497,18 +499,29 @@ mod tests {
             let Some(s) = section(&g) else { return Ok(()) };
             let y = pose(g.0, l1, fold, dir);
             let new: f64 = s.chord_inverse_integral(y[0], [y[1], y[2]]);
-            let slices: f64 = s.chord_inverse_integral_slices(y[0], [y[1], y[2]]);
+            // The reference (slices across the bending direction, graded toward the pole) is
+            // accurate to ~1e-15 up to the limit; the plain slice rule drifts past ~80 % of it
+            // (1.3e-9 seen at 94 %, 1.5e-11 in the gradient at 80 %), so it is the second,
+            // independent check only where it is itself accurate.
+            let reference = s.chord_reference(y).expect("inside the limit");
+            let k = reference.inverse[0];
+            prop_assert!((new - k).abs() <= 1e-12 * k.abs(), "{new} vs reference {k}");
+            let f = |v: SVector<Dual2SVec64<3>, 3>| s.chord_inverse_integral(v[0], [v[1], v[2]]);
+            let (_, g1, h1) = hessian(f, &SVector::from(y));
+            let g_ref = SVector::from(reference.gradient.expect("gradient"));
+            let [h00, h01, h02, h11, h12, h22] = reference.hessian.expect("Hessian");
+            let h_ref = nalgebra::Matrix3::new(h00, h01, h02, h01, h11, h12, h02, h12, h22);
+            prop_assert!((g1 - g_ref).norm() <= 1e-11 * g_ref.norm().max(k), "{g1} vs {g_ref}");
+            prop_assert!((h1 - h_ref).norm() <= 1e-10 * h_ref.norm().max(k), "{h1} vs {h_ref}");
             let boundary: f64 = s.chord_inverse_integral_boundary(y[0], [y[1], y[2]]);
-            let tol = if fold <= 0.8 { 1e-12 } else { 1e-9 };
-            prop_assert!((new - slices).abs() <= tol * slices.abs(), "{new} vs slices {slices}");
             // The full boundary rule's fixed 20 nodes per quarter turn degrade faster near the limit.
             let tol_boundary = if fold <= 0.8 { 1e-12 } else { 1e-7 };
             prop_assert!((new - boundary).abs() <= tol_boundary * boundary.abs(), "{new} vs boundary {boundary}");
-            // Gradient and Hessian (second-order AD of each rule).
-            if fold <= 0.8 {
-                let f = |v: SVector<Dual2SVec64<3>, 3>| s.chord_inverse_integral(v[0], [v[1], v[2]]);
+            // The plain slice rule, value and derivatives by second-order AD.
+            if fold <= 0.5 {
+                let slices: f64 = s.chord_inverse_integral_slices(y[0], [y[1], y[2]]);
+                prop_assert!((new - slices).abs() <= 1e-12 * slices.abs(), "{new} vs slices {slices}");
                 let h = |v: SVector<Dual2SVec64<3>, 3>| s.chord_inverse_integral_slices(v[0], [v[1], v[2]]);
-                let (_, g1, h1) = hessian(f, &SVector::from(y));
                 let (v2, g2, h2) = hessian(h, &SVector::from(y));
                 prop_assert!((g1 - g2).norm() <= 1e-11 * g2.norm().max(v2), "{g1} vs {g2}");
                 prop_assert!((h1 - h2).norm() <= 1e-10 * h2.norm().max(v2), "{h1} vs {h2}");
