@@ -48,7 +48,9 @@ impl Section {
         let il = lambda1.recip();
         let (bx, bz) = (a[0] * il * S::from(2.0), a[1] * il * S::from(2.0));
         let mut sum = S::zero();
-        phi_node_sum(&self.fallback, bx, bz, &mut sum);
+        let y = [lambda1.re(), a[0].re(), a[1].re()];
+        self.fallback
+            .visit(y, |nodes| phi_node_sum(nodes, bx, bz, &mut sum));
         sum * il
     }
 
@@ -83,7 +85,8 @@ impl Section {
             if !self.decomposition.visit_columns(y, |xs, zs, ws, terms| {
                 phi_sums_first_block(xs, zs, ws, terms, bx, bz, &mut acc)
             }) {
-                phi_sums_first(&self.fallback, bx, bz, &mut acc);
+                self.fallback
+                    .visit(y, |nodes| phi_sums_first(nodes, bx, bz, &mut acc));
                 return Taylor3::first_order(
                     acc[0] * inv,
                     [-acc[1] * i2, 2.0 * acc[2] * i2, 2.0 * acc[3] * i2],
@@ -105,7 +108,8 @@ impl Section {
             }) {
                 self.closed_inverse_hessian(y)
             } else {
-                phi_sums_second(&self.fallback, bx, bz, &mut acc);
+                self.fallback
+                    .visit(y, |nodes| phi_sums_second(nodes, bx, bz, &mut acc));
                 Taylor3 {
                     value: 0.0,
                     grad: [0.0; 3],
@@ -192,9 +196,6 @@ fn phi_sums_second(nodes: &[[f64; 3]], bx: f64, bz: f64, acc: &mut [f64; 10]) {
 /// Gauss points per boundary arc (arcs are split to at most a quarter turn) of the boundary
 /// rule of the cross-checks and of the polynomial moments.
 pub const BOUNDARY_POINTS_PER_ARC: usize = 20;
-
-/// Gauss points per quarter-turn arc of the fallback rule near the fold limit.
-pub const FALLBACK_POINTS_PER_ARC: usize = 48;
 
 /// Coefficients of `φ(ε) = Σ c_k ε^k`, `c_k = (−1)^k/(k + 2)`, and of φ′ and φ″.
 pub(super) const PHI: [f64; 20] = {

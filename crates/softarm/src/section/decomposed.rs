@@ -37,18 +37,19 @@ use crate::math::gauss_legendre;
 use std::f64::consts::PI;
 
 /// Gauss points per piece of the arc rules.
-const LEVELS: [usize; 17] = [4, 5, 6, 7, 8, 9, 10, 11, 12, 14, 16, 20, 24, 32, 40, 48, 64];
+pub(super) const LEVELS: [usize; 17] =
+    [4, 5, 6, 7, 8, 9, 10, 11, 12, 14, 16, 20, 24, 32, 40, 48, 64];
 
 /// `L = ½ ln(64/15 · 10¹⁷)`: the Bernstein ellipse `ρ = e^(L/n)` makes Gauss's remainder
 /// `(64/15) ρ^(−2n)` of a bounded analytic integrand 1e-17.
-const BERNSTEIN_LOG: f64 = 20.3;
+pub(super) const BERNSTEIN_LOG: f64 = 20.3;
 
 /// Distances to the integrand's singularities are shrunk by this factor before they are compared
 /// with the ellipse, for the growth of the integrand (and of the derivatives of φ) near it.
 pub(super) const SAFETY: f64 = 0.8;
 
 /// Gauss's remainder for the trigonometric factor alone must stay below this (relative).
-const FLOOR_TOL: f64 = 1e-19;
+pub(super) const FLOOR_TOL: f64 = 1e-19;
 
 /// A complement disc needs `u ≥ COMPLEMENT_MARGIN · v` (its full disc well inside the validity of
 /// `1/(λ1 + 2a·P)`), else the pose takes the full boundary rule.
@@ -157,7 +158,7 @@ impl Split {
 }
 
 /// The Gauss–Legendre rules of [`LEVELS`], indexed by n, computed once.
-fn gauss_rules() -> &'static [Vec<(f64, f64)>] {
+pub(super) fn gauss_rules() -> &'static [Vec<(f64, f64)>] {
     static RULES: std::sync::OnceLock<Vec<Vec<(f64, f64)>>> = std::sync::OnceLock::new();
     RULES.get_or_init(|| {
         (0..=LEVELS[LEVELS.len() - 1])
@@ -174,7 +175,7 @@ fn gauss_rules() -> &'static [Vec<(f64, f64)>] {
 
 /// `ln((n!)⁴/((2n+1)((2n)!)³))`: Gauss's remainder constant for the 2n-th derivative on [−1, 1]
 /// scaled to an interval of length 1.
-fn ln_gauss_remainder(n: usize) -> f64 {
+pub(super) fn ln_gauss_remainder(n: usize) -> f64 {
     static TABLE: std::sync::OnceLock<Vec<f64>> = std::sync::OnceLock::new();
     let table = TABLE.get_or_init(|| {
         let top = 2 * LEVELS[LEVELS.len() - 1];

@@ -58,12 +58,14 @@ pub struct Disc {
 
 mod boundary;
 mod decomposed;
+mod graded;
 mod powers;
 mod slices;
 
+pub use boundary::BOUNDARY_POINTS_PER_ARC;
 use boundary::{boundary_nodes, section_circles};
-pub use boundary::{BOUNDARY_POINTS_PER_ARC, FALLBACK_POINTS_PER_ARC};
 use decomposed::Decomposition;
+use graded::GradedRule;
 pub use powers::SectionPowers;
 use slices::SliceRule;
 pub use slices::{ChordReference, CHORD_POINTS_PER_PIECE};
@@ -101,8 +103,9 @@ pub struct Section {
     /// The full boundary rule of ∂Ω: (X, Z, weight = w·(P·n)·ds) (the chord section's
     /// cross-check and its polynomial moments).
     boundary: Vec<[f64; 3]>,
-    /// The same rule with more nodes: the chord section's fallback near the fold limit.
-    fallback: Vec<[f64; 3]>,
+    /// The boundary rule graded toward the singularity per pose: the chord section's fallback
+    /// near the fold limit (`graded.rs`).
+    fallback: GradedRule,
     /// The discs of the closed form with their constant factors: for the closed kind the outer
     /// disc, the passage and the holes; for the chord kind the discs taken as complements by the
     /// decomposed rule (`decomposed.rs`).
@@ -242,9 +245,9 @@ impl Section {
         }
         let (boundary, _, _) = boundary_nodes(ro, ri, &holes, BOUNDARY_POINTS_PER_ARC);
         let fallback = if kind == SectionKind::Chord {
-            boundary_nodes(ro, ri, &holes, FALLBACK_POINTS_PER_ARC).0
+            GradedRule::new(ro, ri, &holes)
         } else {
-            Vec::new()
+            GradedRule::default()
         };
         let disc = |sign: f64, centre_m: [f64; 2], r: f64| ClosedDisc {
             weight_m2: sign * 2.0 * PI * r * r,

@@ -340,7 +340,7 @@ impl Section {
         let mut add = |nodes: &[[f64; 3]]| psi_sums(nodes, bx, bz, il, order, &mut out);
         let decomposed = self.decomposition.visit(y, &mut add);
         if !decomposed {
-            add(&self.fallback);
+            self.fallback.visit(y, add);
         }
         (decomposed, out)
     }
@@ -364,7 +364,7 @@ impl Section {
         };
         let decomposed = self.decomposition.visit(y, &mut add);
         if !decomposed {
-            add(&self.fallback);
+            self.fallback.visit(y, add);
         }
         let mut inverse = [k[0] * il, k[1] * il * il, k[2] * il * il * il];
         if decomposed {
