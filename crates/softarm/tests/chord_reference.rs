@@ -287,15 +287,16 @@ proptest! {
 
     /// The chord rule the model evaluates against the reference across the gradient, to 1e-12
     /// relative on random sections, from κ = 0 exactly and κ → 0 (1e-12 and 1e-8 of the limit)
-    /// to 95 % of the fold limit: `K` (`chord_inverse_integral`), the Yeoh powers `K1, K2, K3`
+    /// to 99.9 % of the fold limit: `K` (`chord_inverse_integral`), the Yeoh powers `K1, K2, K3`
     /// (`powers`), the gradient and the Hessian of `K` (`inverse_gradient`, `inverse_hessian`).
-    /// Nearer the limit the rule falls back to the full boundary rule, whose fixed nodes lose
-    /// digits as the pole nears (`chord_rule_to_the_fold_limit`, ignored).
+    /// Beyond ~95 % of the limit the rule is the graded rule (`section/graded.rs`).
     #[test]
     fn chord_rule_equals_the_reference(
         u in unit7(),
         l1 in 0.7f64..1.4,
-        fold in prop_oneof![Just(0.0), Just(1e-12), Just(1e-8), 0.0f64..0.8, 0.8f64..0.95],
+        fold in prop_oneof![
+            Just(0.0), Just(1e-12), Just(1e-8), 0.0f64..0.8, 0.8f64..0.95, 0.95f64..0.999
+        ],
         dir in 0.0f64..6.3,
     ) {
         let g = geometry(u);
@@ -328,7 +329,7 @@ fn chord_rule_errors(s: &Section, y: [f64; 3]) -> [f64; 6] {
     ]
 }
 
-/// The paper's two modules in 24 bending directions, λ1 from 0.8 to 1.25, up to 95 % of the
+/// The paper's two modules in 24 bending directions, λ1 from 0.8 to 1.25, up to 99.9 % of the
 /// fold limit: the chord rule to 1e-12 of the reference in K, K1, K2, K3, the gradient and the
 /// Hessian of K.
 #[test]
@@ -339,7 +340,7 @@ fn chord_rule_equals_the_reference_on_the_paper_modules() {
     ] {
         let s = Section::new(ro, ri, holes, SectionKind::Chord).unwrap();
         for l1 in [0.8, 1.0, 1.25] {
-            for fold in [0.0, 1e-12, 1e-8, 0.5, 0.8, 0.9, 0.95] {
+            for fold in [0.0, 1e-12, 1e-8, 0.5, 0.8, 0.9, 0.95, 0.97, 0.99, 0.999] {
                 for d in 0..24 {
                     let y = pose(ro, l1, fold, d as f64 * PI / 12.0);
                     for (i, e) in chord_rule_errors(&s, y).into_iter().enumerate() {
@@ -351,15 +352,6 @@ fn chord_rule_equals_the_reference_on_the_paper_modules() {
     }
 }
 
-/// The criterion up to the fold limit, open, and the heavier sweep: 2,000 random sections and
-/// poses in bands of the fold limit from κ = 0 to 99.9 %; prints the worst relative error per band
-/// of the chord rule (K, K1, K2, K3, gradient, Hessian) and of the fixed-axis reference against
-/// the reference across the gradient, and asserts the chord rule to 1e-12 and the references to
-/// their tolerance everywhere. It fails today beyond ~96 % of the limit, where the chord rule has
-/// fallen back to the full boundary rule (48 Gauss nodes per quarter turn): near the pole the
-/// integrand's log and poles lie within ~√(2(1 − fold)) of the outer arc in angle, and a fixed rule
-/// loses digits — K2, K3, the gradient and the Hessian from ~97 % (up to 3e-11 at 97–98 %), K from
-/// ~98 % (up to 9e-11 at 98–99 %, 2e-5 at 99–99.9 %). Run with `--ignored --nocapture`.
 /// Errors in short exponent form.
 fn short(v: &[f64]) -> String {
     v.iter()
@@ -368,9 +360,32 @@ fn short(v: &[f64]) -> String {
         .join(" ")
 }
 
+/// The criterion up to the fold limit: random sections and poses in bands of the fold limit from
+/// κ = 0 (every 50th case κ = 0, 1e-12 or 1e-8 of the limit) to 99.9 %; the chord rule (K, K1,
+/// K2, K3, gradient, Hessian of K) to 1e-12 of the reference across the gradient, and the
+/// fixed-axis reference to its tolerance. Beyond ~95 % the chord rule takes the graded rule
+/// (`section/graded.rs`). `--nocapture` prints the worst relative error per band (the heavier
+/// sweep to 99.99 %: `chord_rule_to_the_fold_limit_heavy`, ignored).
 #[test]
-#[ignore = "open: the fallback rule's fixed nodes miss 1e-12 beyond ~97 % of the fold limit"]
 fn chord_rule_to_the_fold_limit() {
+    fold_limit_sweep(700, &[0.0, 0.8, 0.95, 0.97, 0.99, 0.999]);
+}
+
+/// [`chord_rule_to_the_fold_limit`] with 4,000 cases and bands to 99.99 % of the limit (beyond
+/// 99.9 % to [`chord_tolerance`]). Run with `--ignored --nocapture`.
+#[test]
+#[ignore = "heavy: 4,000 sections and poses (~25 s unoptimised)"]
+fn chord_rule_to_the_fold_limit_heavy() {
+    fold_limit_sweep(
+        4000,
+        &[0.0, 0.8, 0.95, 0.96, 0.97, 0.98, 0.99, 0.999, 0.9999],
+    );
+}
+
+/// `cases` random sections and poses spread over the bands of the fold limit `bands` (ascending,
+/// from 0): prints the worst errors per band and asserts the chord rule to [`chord_tolerance`]
+/// and the references to theirs everywhere.
+fn fold_limit_sweep(cases: usize, bands: &[f64]) {
     let mut state = 0x9E37_79B9_7F4A_7C15u64;
     let mut next = || {
         state ^= state << 13;
@@ -378,26 +393,36 @@ fn chord_rule_to_the_fold_limit() {
         state ^= state << 17;
         (state >> 11) as f64 / (1u64 << 53) as f64
     };
-    let bands = [0.0, 0.8, 0.95, 0.96, 0.97, 0.98, 0.99, 0.999];
-    let mut worst = [[0.0f64; 6]; 7];
-    let mut worst_references = [[0.0f64; 3]; 7];
-    let mut references_ok = true;
-    for case in 0..2000 {
+    let count = bands.len() - 1;
+    let mut worst = vec![[0.0f64; 6]; count];
+    let mut worst_references = vec![[0.0f64; 3]; count];
+    let (mut references_ok, mut chord_ok) = (true, true);
+    let mut tested = 0;
+    for case in 0..cases {
         let g = geometry(std::array::from_fn(|_| next()));
         let Ok(s) = Section::new(g.0, g.1, g.2.clone(), SectionKind::Chord) else {
             continue;
         };
-        let band = case % 7;
+        let band = case % count;
         let fold = match case % 50 {
             0 => 0.0,
             1 => 1e-12,
             2 => 1e-8,
             _ => bands[band] + (bands[band + 1] - bands[band]) * next(),
         };
-        let band = bands.windows(2).position(|w| fold < w[1]).unwrap_or(6);
+        let band = bands
+            .windows(2)
+            .position(|w| fold < w[1])
+            .unwrap_or(count - 1);
         let y = pose(g.0, 0.7 + 0.7 * next(), fold, 6.3 * next());
-        for (w, e) in worst[band].iter_mut().zip(chord_rule_errors(&s, y)) {
+        let tol = chord_tolerance(fold);
+        for (i, (w, e)) in worst[band]
+            .iter_mut()
+            .zip(chord_rule_errors(&s, y))
+            .enumerate()
+        {
             *w = w.max(e);
+            chord_ok &= e <= tol[i];
         }
         let (across, along) = references(&s, y);
         let tol = fixed_axis_tolerance(fold);
@@ -406,7 +431,9 @@ fn chord_rule_to_the_fold_limit() {
             worst_references[band][m] = worst_references[band][m].max(e);
             references_ok &= e <= tol[m];
         }
+        tested += 1;
     }
+    assert!(tested > cases / 2, "only {tested} valid sections");
     for (b, w) in bands.windows(2).enumerate() {
         println!(
             "fold {}..{}: chord rule K, K1, K2, K3, gradient, Hessian {}; fixed axis K1, K2, K3 {}",
@@ -417,8 +444,18 @@ fn chord_rule_to_the_fold_limit() {
         );
     }
     assert!(references_ok, "the reference rules disagree");
-    assert!(
-        worst.iter().flatten().all(|&e| e <= 1e-12),
-        "the chord rule misses 1e-12"
-    );
+    assert!(chord_ok, "the chord rule misses its tolerance");
+}
+
+/// The chord rule's tolerance against the reference at `fold` of the limit (K, K1, K2, K3,
+/// gradient, Hessian of K): 1e-12 up to 99.9 %; beyond, the rounding of the nodes' position
+/// near the pole (~1e-16 in `ε`, against `1 + ε ~ 1 − fold`) bounds K2, K3 and the derivatives, as
+/// it bounds the fixed-axis reference ([`fixed_axis_tolerance`]): a finer grading leaves those
+/// errors unchanged.
+fn chord_tolerance(fold: f64) -> [f64; 6] {
+    if fold <= 0.999 {
+        [1e-12; 6]
+    } else {
+        [1e-13, 1e-13, 2e-12, 5e-12, 2e-12, 5e-12]
+    }
 }
