@@ -260,7 +260,67 @@ impl Section {
 
 #[cfg(test)]
 mod tests {
+    use super::super::{triad, SectionKind};
     use super::*;
+
+    fn module_1() -> Section {
+        Section::new(
+            0.0141,
+            0.0025,
+            triad(0.0122, 0.0092, 0.0),
+            SectionKind::Chord,
+        )
+        .unwrap()
+    }
+
+    /// `y` at `fold` of the limit `2κ r_So = λ1` on module 1, λ1 = 1, direction `dir`.
+    fn pose(fold: f64, dir: f64) -> [f64; 3] {
+        let k = fold * 0.5 / 0.0141;
+        [1.0, k * dir.cos(), k * dir.sin()]
+    }
+
+    /// The rule's size grows like the log of the singularity's distance: on the paper's module 1
+    /// (chambers protruding), in 24 directions, a few hundred nodes from 95 % to 99.99 % of the
+    /// limit; and at κ = 0 it integrates the area to rounding (the section's
+    /// own area is the decomposed rule's).
+    #[test]
+    fn node_counts_grow_slowly_toward_the_limit() {
+        let s = module_1();
+        let mut most = [0usize; 4];
+        for d in 0..24 {
+            let dir = d as f64 * PI / 12.0 + 0.05;
+            for (m, fold) in most.iter_mut().zip([0.95, 0.99, 0.999, 0.9999]) {
+                *m = (*m).max(s.graded_node_count(pose(fold, dir)));
+            }
+        }
+        // 242, 292, 368 and 427 nodes at most; the fixed rule of 48 nodes per quarter turn
+        // it replaces took 463 at every pose.
+        assert!(most[0] <= 300 && most[3] <= 500, "{most:?}");
+        assert!(most.windows(2).all(|w| w[0] <= w[1]), "{most:?}");
+        let area: f64 = s.chord_inverse_integral_fallback(1.0, [0.0, 0.0]);
+        assert!((area - s.area_m2()).abs() <= 1e-15 * area, "{area}");
+    }
+
+    /// Poses at and past the fold limit (outside the validity domain, refused upstream) still give
+    /// a bounded rule: at most [`MOST_PIECES_PER_SIDE`] pieces per side of every arc.
+    #[test]
+    fn poses_past_the_limit_give_a_bounded_rule() {
+        let s = module_1();
+        let arcs: usize = s.fallback.circles.iter().map(|c| c.arcs.len()).sum();
+        for fold in [1.0, 1.0 + 1e-12, 1.5, 10.0] {
+            for d in 0..8 {
+                let n = s.graded_node_count(pose(fold, d as f64 * 0.8));
+                assert!(n <= arcs * 2 * MOST_PIECES_PER_SIDE * 64, "{n}");
+            }
+        }
+        for y in [
+            [1.0, f64::NAN, 0.0],
+            [f64::INFINITY, 1.0, 1.0],
+            [0.0, 0.0, 0.0],
+        ] {
+            assert!(s.graded_node_count(y) > 0);
+        }
+    }
 
     /// ρ of points on the ellipse of foci ±1 and semi-axes cosh r, sinh r is e^r.
     #[test]
