@@ -41,9 +41,9 @@ impl Section {
     }
 
     /// The chord section's integral near the fold limit, where the decomposed rule admits no
-    /// rule on some arc: the boundary rule over all of ∂Ω with [`FALLBACK_POINTS_PER_ARC`] nodes
-    /// per quarter turn (accurate to ~1e-15 up to ~95 % of the limit, so that the switch is
-    /// continuous to that level), the scalar carried through every node.
+    /// rule on some arc: the boundary rule over all of ∂Ω graded toward the singularity at this
+    /// pose (`graded.rs`; ~1e-15 to the limit, so that the switch is continuous to that level),
+    /// the scalar carried through every node.
     pub fn chord_inverse_integral_fallback<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
         let il = lambda1.recip();
         let (bx, bz) = (a[0] * il * S::from(2.0), a[1] * il * S::from(2.0));
@@ -56,7 +56,7 @@ impl Section {
 
     /// `∫_Ω dA / (λ1 + 2 a·P)` by the full boundary rule over ∂Ω, the scalar carried through every
     /// node, [`BOUNDARY_POINTS_PER_ARC`] nodes per quarter turn: a cross-check in tests (the
-    /// fallback near the fold limit is the same rule with more nodes,
+    /// fallback near the fold limit is the same rule graded toward the singularity,
     /// [`chord_inverse_integral_fallback`](Self::chord_inverse_integral_fallback)).
     ///
     /// With `G = P φ(b·P/λ1)/λ1`, `b = 2a`, `φ(ε) = (ε − ln(1 + ε))/ε²` (analytic at 0), `div G =

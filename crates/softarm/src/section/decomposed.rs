@@ -25,7 +25,7 @@
 //! remainder for the trigonometric factor `P·n` alone (`(n!)⁴ (2h)^(2n)/((2n+1)((2n)!)³) ≤
 //! 1e-17`) is taken. The cheapest admitted rule of each arc is used; a pose where some arc admits
 //! none (or a complement disc has `u < COMPLEMENT_MARGIN v`) falls back to the boundary rule over all
-//! of ∂Ω with 48 nodes per quarter turn, which near the fold limit is the only rule left. Both are accurate to ~1e-15 where the switch
+//! of ∂Ω graded toward the singularity (`graded.rs`), which near the fold limit is the only rule left. Both are accurate to ~1e-15 where the switch
 //! happens, so the integral is continuous there to that level (tested).
 //!
 //! Nothing depends on the bending direction: at κ = 0 every rule is admitted (v = 0) and values

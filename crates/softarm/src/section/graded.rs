@@ -117,7 +117,7 @@ impl Singularity {
         let u = y[0] + 2.0 * (y[1] * c[0] + y[2] * c[1]);
         let v = 2.0 * circle.disc.radius_m * kappa;
         let opposite = beta + PI;
-        if !(v > 0.0) || !(u.is_finite() && v.is_finite()) {
+        if !(v > 0.0 && u.is_finite() && v.is_finite()) {
             Singularity {
                 real: Vec::new(),
                 imag: 0.0,

@@ -17,8 +17,10 @@
 //!     tested): 70–100 nodes on the paper's modules at moderate bends, against 211–364 for all of
 //!     ∂Ω. φ and its derivatives are summed in `s = ε/(2 + ε)` (no logarithm, no cancellation,
 //!     branch-free four-lane kernels in `boundary.rs`). Near the fold limit, where some arc
-//!     admits no rule, it falls back to the boundary rule over all of ∂Ω with 48 nodes per
-//!     quarter turn (continuous to ~1e-13 at the switch, tested).
+//!     admits no rule, it falls back to the **graded rule** (`graded.rs`): the boundary rule
+//!     over all of ∂Ω on pieces graded geometrically toward the singularity, with node counts
+//!     from the same Bernstein-ellipse bound, formed per pose (240–430 nodes on the paper's
+//!     module 1 from 95 % to 99.99 % of the limit; continuous to ~1e-13 at the switch, tested).
 //!   - the **boundary rule** over all of ∂Ω (20 nodes per quarter turn), a cross-check and the
 //!     source of the polynomial moments of the Yeoh powers (`powers.rs`);
 //!   - the **slice rule**, the independent cross-check: Ω sliced along the fixed X axis; each slice
@@ -31,16 +33,18 @@
 //!     Gauss–Legendre graded toward the pole (~1e-15, tested against the closed form to 99.99 %
 //!     of the limit), checked by slices along X with the inner integral in closed form (2e-14 in
 //!     K; in K2, K3 down to 5e-13 and 2e-12 at 99.9 %, where the rounding of the boundary's
-//!     position near the pole shows). Against them the decomposed rule holds 1e-12 in K, its
-//!     gradient and Hessian and the Yeoh powers up to 95 % of the limit, its fallback not
-//!     beyond ~97 % (`tests/chord_reference.rs`).
+//!     position near the pole shows). Against them the chord rule (decomposed, graded past
+//!     ~95 %) holds 1e-12 in K, its gradient and Hessian and the Yeoh powers up to 99.9 % of the
+//!     limit (worst 3e-13); to 99.99 % the rounding of the nodes' positions near the pole
+//!     (~1e-16 in ε against 1 + ε ~ 1 − fold) leaves up to 2e-12 in K3 and the Hessian
+//!     (`tests/chord_reference.rs`).
 //!
 //!   The first three work in fixed section coordinates, not along the Rivlin abscissa, so they
 //!   do not depend on the bending direction φ, which is undefined at the straight pose: values
 //!   and all derivatives stay exact at θ = 0. They agree with each other and with the closed section to
 //!   ~1e-14 (tests: ≤ 1e-12 over random geometries up to 80 % of the fold limit `κ r_So → λ1/2`);
-//!   nearer the limit, where the pole of `1/(λ1 + 2η)` approaches the section, the boundary and
-//!   slice rules degrade first (1e-9 at 97 % of the limit).
+//!   nearer the limit, where the pole of `1/(λ1 + 2η)` approaches the section, the fixed boundary
+//!   and slice rules degrade (1e-9 at 97 % of the limit), the graded rule does not.
 //!
 //! The geometry and the quadrature nodes are f64 constants computed once per module.
 
