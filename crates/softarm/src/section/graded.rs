@@ -90,7 +90,7 @@ impl GradedRule {
             let singularity = Singularity::of(circle, y, kappa, beta);
             if circle.whole {
                 // A whole circle: split at the angle nearest the singularity, half a turn each way.
-                let t0 = singularity.real.first().copied().unwrap_or(0.0);
+                let t0 = singularity.real().first().copied().unwrap_or(0.0);
                 side(circle, &singularity, t0, PI, 1.0, out);
                 side(circle, &singularity, t0, PI, -1.0, out);
                 continue;
@@ -104,10 +104,11 @@ impl GradedRule {
     }
 }
 
-/// Where `u + v cos(t − β)` vanishes on one circle, as offsets in the angle: real parts (mod 2π)
-/// and the common imaginary part; none when κ = 0.
+/// Where `u + v cos(t − β)` vanishes on one circle, as offsets in the angle: real parts (mod 2π,
+/// the first `count` of `real`) and the common imaginary part; none when κ = 0.
 struct Singularity {
-    real: Vec<f64>,
+    real: [f64; 2],
+    count: usize,
     imag: f64,
 }
 
@@ -119,31 +120,43 @@ impl Singularity {
         let opposite = beta + PI;
         if !(v > 0.0 && u.is_finite() && v.is_finite()) {
             Singularity {
-                real: Vec::new(),
+                real: [0.0; 2],
+                count: 0,
                 imag: 0.0,
             }
         } else if u > v {
             // acosh(1 + δ) = ln(1 + δ + √(δ(2 + δ))), δ = (u − v)/v: its digits near the limit.
             let d = (u - v) / v;
             Singularity {
-                real: vec![opposite],
+                real: [opposite, 0.0],
+                count: 1,
                 imag: (d + (d * (2.0 + d)).sqrt()).ln_1p(),
             }
         } else {
             let off = (u / v).max(-1.0).acos();
             Singularity {
-                real: vec![opposite - off, opposite + off],
+                real: [opposite - off, opposite + off],
+                count: 2,
                 imag: 0.0,
             }
         }
     }
 
+    /// The real parts.
+    fn real(&self) -> &[f64] {
+        &self.real[..self.count]
+    }
+
     /// Distance in the complex angle from the real angle `t` to the nearest singularity (∞ if
     /// none).
     fn distance(&self, t: f64) -> f64 {
-        self.real
+        let im2 = self.imag * self.imag;
+        self.real()
             .iter()
-            .map(|&p| wrap(t - p).hypot(self.imag))
+            .map(|&p| {
+                let re = wrap(t - p);
+                (re * re + im2).sqrt()
+            })
             .fold(f64::INFINITY, f64::min)
     }
 
@@ -158,7 +171,7 @@ impl Singularity {
             }
         };
         consider(b);
-        for &p in &self.real {
+        for &p in self.real() {
             let t = a + (p - a).rem_euclid(2.0 * PI);
             if t <= b {
                 consider(t);
@@ -170,7 +183,7 @@ impl Singularity {
     /// The smallest Bernstein-ellipse parameter `ρ` of the singularities for the piece of centre
     /// `m` and half-width `h` \[rad\], their offsets shrunk by [`SAFETY`] (∞ if none).
     fn rho(&self, m: f64, h: f64) -> f64 {
-        self.real
+        self.real()
             .iter()
             .map(|&p| bernstein_rho(SAFETY * wrap(p - m) / h, SAFETY * self.imag / h))
             .fold(f64::INFINITY, f64::min)
