@@ -71,6 +71,9 @@ fn main() {
                 None => format!("g{}", s.graded_node_count(pose(fold, k))),
             })
             .collect();
-        println!("fold {fold}: nodes per direction (g: graded) {}", counts.join(" "));
+        println!(
+            "fold {fold}: nodes per direction (g: graded) {}",
+            counts.join(" ")
+        );
     }
 }

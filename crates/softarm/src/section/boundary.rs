@@ -695,8 +695,12 @@ pub(super) fn section_circles(ro: f64, ri: f64, holes: &[Disc]) -> Vec<CircleArc
 
 /// The boundary-rule node `(X, Z, w (P·n) ds)` at angle `t` of a circle, Gauss weight `wt` (in t).
 pub(super) fn arc_node(circle: &CircleArcs, t: f64, wt: f64) -> [f64; 3] {
+    arc_node_at(circle, t.cos(), t.sin(), wt)
+}
+
+/// [`arc_node`] from `cos t` and `sin t`.
+pub(super) fn arc_node_at(circle: &CircleArcs, ct: f64, st: f64, wt: f64) -> [f64; 3] {
     let ([cx, cz], r) = (circle.disc.centre_m, circle.disc.radius_m);
-    let (ct, st) = (t.cos(), t.sin());
     let (x, z) = (cx + r * ct, cz + r * st);
     let (nx, nz) = (circle.sign * ct, circle.sign * st);
     [x, z, wt * r * (x * nx + z * nz)]

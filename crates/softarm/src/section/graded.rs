@@ -20,7 +20,7 @@
 //! the decomposed rule's table). The nodes depend on `y` only through f64 comparisons, so every
 //! scalar type sees the same nodes.
 
-use super::boundary::{arc_node, section_circles, CircleArcs};
+use super::boundary::{arc_node_at, section_circles, CircleArcs};
 use super::decomposed::{
     gauss_rules, ln_gauss_remainder, BERNSTEIN_LOG, FLOOR_TOL, LEVELS, SAFETY,
 };
@@ -252,8 +252,20 @@ fn side(
         let (p, q) = (t0 + dir * start, t0 + dir * (start + step));
         let (m, h) = (0.5 * (p + q), 0.5 * step);
         let n = points_for(h, singularity.rho(m, h));
-        for &(x, w) in &gauss_rules()[n] {
-            out.push(arc_node(circle, m + h * x, w * h));
+        // The nodes m ± h x of a symmetric pair from one sine and cosine of h x (rule[i] and
+        // rule[n − 1 − i] are −x and x).
+        let rule = &gauss_rules()[n];
+        let (sm, cm) = m.sin_cos();
+        for i in 0..n / 2 {
+            let (x, w) = rule[n - 1 - i];
+            let (s, c) = (h * x).sin_cos();
+            out.push(arc_node_at(circle, cm * c + sm * s, sm * c - cm * s, w * h));
+            out.push(arc_node_at(circle, cm * c - sm * s, sm * c + cm * s, w * h));
+        }
+        if n % 2 == 1 {
+            let (x, w) = rule[n / 2];
+            let (s, c) = (m + h * x).sin_cos();
+            out.push(arc_node_at(circle, c, s, w * h));
         }
         if last {
             return;
