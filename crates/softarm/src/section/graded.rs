@@ -30,7 +30,7 @@ use std::f64::consts::PI;
 
 /// A piece starting at distance D from the singularity (complex, in the angle) is `GRADE · D`
 /// long, so consecutive pieces grow by `1 + GRADE`.
-const GRADE: f64 = 1.5;
+const GRADE: f64 = 2.0;
 
 /// The longest piece \[rad\]: a quarter turn, as the fixed boundary rule.
 const LONGEST_PIECE: f64 = 0.5 * PI;
@@ -318,9 +318,9 @@ mod tests {
                 *m = (*m).max(s.graded_node_count(pose(fold, dir)));
             }
         }
-        // 242, 292, 368 and 427 nodes at most; the fixed rule of 48 nodes per quarter turn
+        // 228, 276, 338 and 386 nodes at most; the fixed rule of 48 nodes per quarter turn
         // it replaces took 463 at every pose.
-        assert!(most[0] <= 300 && most[3] <= 500, "{most:?}");
+        assert!(most[0] <= 260 && most[3] <= 430, "{most:?}");
         assert!(most.windows(2).all(|w| w[0] <= w[1]), "{most:?}");
         let area: f64 = s.chord_inverse_integral_fallback(1.0, [0.0, 0.0]);
         assert!((area - s.area_m2()).abs() <= 1e-15 * area, "{area}");

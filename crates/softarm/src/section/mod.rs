@@ -19,8 +19,8 @@
 //!     branch-free four-lane kernels in `boundary.rs`). Near the fold limit, where some arc
 //!     admits no rule, it falls back to the **graded rule** (`graded.rs`): the boundary rule
 //!     over all of ∂Ω on pieces graded geometrically toward the singularity, with node counts
-//!     from the same Bernstein-ellipse bound, formed per pose (240–430 nodes on the paper's
-//!     module 1 from 95 % to 99.99 % of the limit; continuous to ~1e-13 at the switch, tested).
+//!     from the same Bernstein-ellipse bound, formed per pose (200–400 nodes on the paper's
+//!     module 1 from 90 % to 99.99 % of the limit; continuous to ~1e-13 at the switch, tested).
 //!   - the **boundary rule** over all of ∂Ω (20 nodes per quarter turn), a cross-check and the
 //!     source of the polynomial moments of the Yeoh powers (`powers.rs`);
 //!   - the **slice rule**, the independent cross-check: Ω sliced along the fixed X axis; each slice
