@@ -42,8 +42,8 @@ impl Section {
 
     /// The chord section's integral near the fold limit, where the decomposed rule admits no
     /// rule on some arc: the boundary rule over all of ∂Ω graded toward the singularity at this
-    /// pose (`graded.rs`; ~1e-15 to the limit, so that the switch is continuous to that level),
-    /// the scalar carried through every node.
+    /// pose (`graded.rs`; its quadrature error stays below the rounding of the nodes up to the
+    /// limit, so that the switch is continuous to ~1e-15), the scalar carried through every node.
     pub fn chord_inverse_integral_fallback<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
         let il = lambda1.recip();
         let (bx, bz) = (a[0] * il * S::from(2.0), a[1] * il * S::from(2.0));

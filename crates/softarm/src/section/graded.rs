@@ -19,6 +19,15 @@
 //! and the trigonometric factor `P·n` its remainder floor (the same constants and Gauss rules as
 //! the decomposed rule's table). The nodes depend on `y` only through f64 comparisons, so every
 //! scalar type sees the same nodes.
+//!
+//! Against the reference rule (`tests/chord_reference.rs`) the chord section holds 1e-12 relative
+//! in K, the Yeoh powers, the gradient and the Hessian up to 99.9 % of the limit (worst 3e-13,
+//! in K3 and the Hessian), and to 99.99 % up to 2e-12 there: the rounding of the nodes'
+//! positions (~1e-16 in ε against `1 + ε ~ 1 − fold` near the pole), not the rule — halving
+//! `GRADE` changes none of those errors. On the paper's module 1 the rule takes 200–400 nodes
+//! from 90 % to 99.99 % of the limit; the nodes are formed per pose into a reused thread-local
+//! buffer (one sine and cosine per symmetric pair), ~6–8× the instructions of the decomposed
+//! rule at moderate bends (`examples/fold_cost.rs`).
 
 use super::boundary::{arc_node_at, section_circles, CircleArcs};
 use super::decomposed::{
