@@ -356,6 +356,65 @@ mod tests {
         }
     }
 
+    /// On a section where the closed form applies (passage, three interior chambers, one near the
+    /// outer surface), the graded rule against the library's closed form from 90 % to 99.99 % of
+    /// the limit in 12 directions: K to 2e-14 plus the closed form's own rounding
+    /// (`1e-15/√(1 − fold²)`), and its gradient and Hessian by AD through the rule to the closed
+    /// form's rounding (`1e-14/(1 − fold²)^1.5`).
+    #[test]
+    fn graded_rule_equals_the_closed_form() {
+        use nalgebra::SVector;
+        use num_dual::{hessian, Dual2SVec64};
+        let mut holes = triad(0.008, 0.003, 0.3);
+        holes.push(Disc {
+            centre_m: [-0.0105, 0.004],
+            radius_m: 0.0025,
+        });
+        let chord = Section::new(0.0141, 0.0025, holes.clone(), SectionKind::Chord).unwrap();
+        let closed = Section::new(0.0141, 0.0025, holes, SectionKind::Closed).unwrap();
+        for l1 in [0.8, 1.2] {
+            for fold in [0.9, 0.97, 0.99, 0.999, 0.9999] {
+                for d in 0..12 {
+                    let k = fold * 0.5 * l1 / 0.0141;
+                    let dir = d as f64 * PI / 6.0 + 0.1;
+                    let y = [l1, k * dir.cos(), k * dir.sin()];
+                    let got: f64 = chord.chord_inverse_integral_fallback(y[0], [y[1], y[2]]);
+                    let want = closed.closed_inverse_powers::<f64>(y[0], [y[1], y[2]])[0];
+                    let room = 1.0 - fold * fold;
+                    assert!(
+                        (got - want).abs() <= (2e-14 + 1e-15 / room.sqrt()) * want,
+                        "K at {fold}: {got} vs {want}"
+                    );
+                    let f = |v: SVector<Dual2SVec64<3>, 3>| {
+                        chord.chord_inverse_integral_fallback(v[0], [v[1], v[2]])
+                    };
+                    let (_, g, h) = hessian(f, &SVector::from(y));
+                    let exact = closed.closed_inverse_hessian(y);
+                    let tol = 1e-14 / room.powf(1.5);
+                    let gw = SVector::<f64, 3>::from(exact.grad);
+                    assert!(
+                        (g - gw).norm() <= tol * gw.norm(),
+                        "gradient at {fold}: {g} vs {gw}"
+                    );
+                    let mut idx = 0;
+                    let mut scale: f64 = 0.0;
+                    let mut diff: f64 = 0.0;
+                    for i in 0..3 {
+                        for j in i..3 {
+                            scale = scale.max(exact.hess[idx].abs());
+                            diff = diff.max((h[(i, j)] - exact.hess[idx]).abs());
+                            idx += 1;
+                        }
+                    }
+                    assert!(
+                        diff <= tol * scale,
+                        "Hessian at {fold}: {diff:e} of {scale:e}"
+                    );
+                }
+            }
+        }
+    }
+
     /// ρ of points on the ellipse of foci ±1 and semi-axes cosh r, sinh r is e^r.
     #[test]
     fn bernstein_rho_of_points_on_an_ellipse() {
