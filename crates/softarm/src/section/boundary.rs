@@ -41,20 +41,22 @@ impl Section {
     }
 
     /// The chord section's integral near the fold limit, where the decomposed rule admits no
-    /// rule on some arc: the boundary rule over all of ∂Ω with [`FALLBACK_POINTS_PER_ARC`] nodes
-    /// per quarter turn (accurate to ~1e-15 up to ~95 % of the limit, so that the switch is
-    /// continuous to that level), the scalar carried through every node.
+    /// rule on some arc: the boundary rule over all of ∂Ω graded toward the singularity at this
+    /// pose (`graded.rs`; its quadrature error stays below the rounding of the nodes up to the
+    /// limit, so that the switch is continuous to ~1e-15), the scalar carried through every node.
     pub fn chord_inverse_integral_fallback<S: Scalar>(&self, lambda1: S, a: [S; 2]) -> S {
         let il = lambda1.recip();
         let (bx, bz) = (a[0] * il * S::from(2.0), a[1] * il * S::from(2.0));
         let mut sum = S::zero();
-        phi_node_sum(&self.fallback, bx, bz, &mut sum);
+        let y = [lambda1.re(), a[0].re(), a[1].re()];
+        self.fallback
+            .visit(y, |nodes| phi_node_sum(nodes, bx, bz, &mut sum));
         sum * il
     }
 
     /// `∫_Ω dA / (λ1 + 2 a·P)` by the full boundary rule over ∂Ω, the scalar carried through every
     /// node, [`BOUNDARY_POINTS_PER_ARC`] nodes per quarter turn: a cross-check in tests (the
-    /// fallback near the fold limit is the same rule with more nodes,
+    /// fallback near the fold limit is the same rule graded toward the singularity,
     /// [`chord_inverse_integral_fallback`](Self::chord_inverse_integral_fallback)).
     ///
     /// With `G = P φ(b·P/λ1)/λ1`, `b = 2a`, `φ(ε) = (ε − ln(1 + ε))/ε²` (analytic at 0), `div G =
@@ -83,7 +85,8 @@ impl Section {
             if !self.decomposition.visit_groups(y, |groups, terms| {
                 phi_sums_first_block(groups, terms, bx, bz, &mut acc)
             }) {
-                phi_sums_first(&self.fallback, bx, bz, &mut acc);
+                self.fallback
+                    .visit(y, |nodes| phi_sums_first(nodes, bx, bz, &mut acc));
                 return Taylor3::first_order(
                     acc[0] * inv,
                     [-acc[1] * i2, 2.0 * acc[2] * i2, 2.0 * acc[3] * i2],
@@ -105,7 +108,8 @@ impl Section {
             }) {
                 self.closed_inverse_hessian(y)
             } else {
-                phi_sums_second(&self.fallback, bx, bz, &mut acc);
+                self.fallback
+                    .visit(y, |nodes| phi_sums_second(nodes, bx, bz, &mut acc));
                 Taylor3 {
                     value: 0.0,
                     grad: [0.0; 3],
@@ -192,9 +196,6 @@ fn phi_sums_second(nodes: &[[f64; 3]], bx: f64, bz: f64, acc: &mut [f64; 10]) {
 /// Gauss points per boundary arc (arcs are split to at most a quarter turn) of the boundary
 /// rule of the cross-checks and of the polynomial moments.
 pub const BOUNDARY_POINTS_PER_ARC: usize = 20;
-
-/// Gauss points per quarter-turn arc of the fallback rule near the fold limit.
-pub const FALLBACK_POINTS_PER_ARC: usize = 48;
 
 /// Coefficients of `φ(ε) = Σ c_k ε^k`, `c_k = (−1)^k/(k + 2)`, and of φ′ and φ″.
 pub(super) const PHI: [f64; 20] = {
@@ -930,8 +931,12 @@ pub(super) fn section_circles(ro: f64, ri: f64, holes: &[Disc]) -> Vec<CircleArc
 
 /// The boundary-rule node `(X, Z, w (P·n) ds)` at angle `t` of a circle, Gauss weight `wt` (in t).
 pub(super) fn arc_node(circle: &CircleArcs, t: f64, wt: f64) -> [f64; 3] {
+    arc_node_at(circle, t.cos(), t.sin(), wt)
+}
+
+/// [`arc_node`] from `cos t` and `sin t`.
+pub(super) fn arc_node_at(circle: &CircleArcs, ct: f64, st: f64, wt: f64) -> [f64; 3] {
     let ([cx, cz], r) = (circle.disc.centre_m, circle.disc.radius_m);
-    let (ct, st) = (t.cos(), t.sin());
     let (x, z) = (cx + r * ct, cz + r * st);
     let (nx, nz) = (circle.sign * ct, circle.sign * st);
     [x, z, wt * r * (x * nx + z * nz)]

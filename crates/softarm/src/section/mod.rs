@@ -18,9 +18,11 @@
 //!     ∂Ω. φ and its derivatives are summed in `s = ε/(2 + ε)` (no logarithm, no cancellation,
 //!     branch-free four-lane kernels in `boundary.rs`, the series length per arc from the arc's
 //!     own range of ε; the same kernels give the arc sums of the Yeoh powers' first order).
-//!     Near the fold limit, where some arc admits no rule, it falls back to the boundary rule
-//!     over all of ∂Ω with 48 nodes per quarter turn (continuous to ~1e-13 at the switch,
-//!     tested).
+//!     Near the fold limit, where some arc admits no rule, it falls back to the **graded rule**
+//!     (`graded.rs`): the boundary rule over all of ∂Ω on pieces graded geometrically toward the
+//!     singularity, with node counts from the same Bernstein-ellipse bound, formed per pose
+//!     (200–400 nodes on the paper's module 1 from 90 % to 99.99 % of the limit; continuous to
+//!     ~1e-13 at the switch, tested).
 //!   - the **boundary rule** over all of ∂Ω (20 nodes per quarter turn), a cross-check and the
 //!     source of the polynomial moments of the Yeoh powers (`powers.rs`);
 //!   - the **slice rule**, the independent cross-check: Ω sliced along the fixed X axis; each slice
@@ -33,16 +35,18 @@
 //!     Gauss–Legendre graded toward the pole (~1e-15, tested against the closed form to 99.99 %
 //!     of the limit), checked by slices along X with the inner integral in closed form (2e-14 in
 //!     K; in K2, K3 down to 5e-13 and 2e-12 at 99.9 %, where the rounding of the boundary's
-//!     position near the pole shows). Against them the decomposed rule holds 1e-12 in K, its
-//!     gradient and Hessian and the Yeoh powers up to 95 % of the limit, its fallback not
-//!     beyond ~97 % (`tests/chord_reference.rs`).
+//!     position near the pole shows). Against them the chord rule (decomposed, graded past
+//!     ~95 %) holds 1e-12 in K, its gradient and Hessian and the Yeoh powers up to 99.9 % of the
+//!     limit (worst 3e-13); to 99.99 % the rounding of the nodes' positions near the pole
+//!     (~1e-16 in ε against 1 + ε ~ 1 − fold) leaves up to 2e-12 in K3 and the Hessian
+//!     (`tests/chord_reference.rs`).
 //!
 //!   The first three work in fixed section coordinates, not along the Rivlin abscissa, so they
 //!   do not depend on the bending direction φ, which is undefined at the straight pose: values
 //!   and all derivatives stay exact at θ = 0. They agree with each other and with the closed section to
 //!   ~1e-14 (tests: ≤ 1e-12 over random geometries up to 80 % of the fold limit `κ r_So → λ1/2`);
-//!   nearer the limit, where the pole of `1/(λ1 + 2η)` approaches the section, the boundary and
-//!   slice rules degrade first (1e-9 at 97 % of the limit).
+//!   nearer the limit, where the pole of `1/(λ1 + 2η)` approaches the section, the fixed boundary
+//!   and slice rules degrade (1e-9 at 97 % of the limit), the graded rule does not.
 //!
 //! The geometry and the quadrature nodes are f64 constants computed once per module.
 
@@ -60,12 +64,14 @@ pub struct Disc {
 
 mod boundary;
 mod decomposed;
+mod graded;
 mod powers;
 mod slices;
 
+pub use boundary::BOUNDARY_POINTS_PER_ARC;
 use boundary::{boundary_nodes, section_circles};
-pub use boundary::{BOUNDARY_POINTS_PER_ARC, FALLBACK_POINTS_PER_ARC};
 use decomposed::Decomposition;
+use graded::GradedRule;
 pub use powers::SectionPowers;
 use slices::SliceRule;
 pub use slices::{ChordReference, CHORD_POINTS_PER_PIECE};
@@ -103,8 +109,9 @@ pub struct Section {
     /// The full boundary rule of ∂Ω: (X, Z, weight = w·(P·n)·ds) (the chord section's
     /// cross-check and its polynomial moments).
     boundary: Vec<[f64; 3]>,
-    /// The same rule with more nodes: the chord section's fallback near the fold limit.
-    fallback: Vec<[f64; 3]>,
+    /// The boundary rule graded toward the singularity per pose: the chord section's fallback
+    /// near the fold limit (`graded.rs`).
+    fallback: GradedRule,
     /// The discs of the closed form with their constant factors: for the closed kind the outer
     /// disc, the passage and the holes; for the chord kind the discs taken as complements by the
     /// decomposed rule (`decomposed.rs`).
@@ -246,9 +253,9 @@ impl Section {
         }
         let (boundary, _, _) = boundary_nodes(ro, ri, &holes, BOUNDARY_POINTS_PER_ARC);
         let fallback = if kind == SectionKind::Chord {
-            boundary_nodes(ro, ri, &holes, FALLBACK_POINTS_PER_ARC).0
+            GradedRule::new(ro, ri, &holes)
         } else {
-            Vec::new()
+            GradedRule::default()
         };
         let disc = |sign: f64, centre_m: [f64; 2], r: f64| ClosedDisc {
             weight_m2: sign * 2.0 * PI * r * r,

@@ -586,7 +586,8 @@ impl Section {
                 .visit(y, |nodes| psi_sums(nodes, bx, bz, il, order, &mut out))
         };
         if !decomposed {
-            psi_sums(&self.fallback, bx, bz, il, order, &mut out);
+            self.fallback
+                .visit(y, |nodes| psi_sums(nodes, bx, bz, il, order, &mut out));
         }
         (decomposed, out)
     }
@@ -610,7 +611,7 @@ impl Section {
         };
         let decomposed = self.decomposition.visit(y, &mut add);
         if !decomposed {
-            add(&self.fallback);
+            self.fallback.visit(y, add);
         }
         let mut inverse = [k[0] * il, k[1] * il * il, k[2] * il * il * il];
         if decomposed {
