@@ -468,12 +468,23 @@ fn t_economized<const N: usize>() -> &'static [f64] {
 /// tier of [`PHI_S_TIERS`] that holds `s²`.
 #[inline(always)]
 fn phi_s_terms(s2: f64) -> usize {
-    for (n, bound) in PHI_S_TIERS {
-        if s2 < bound {
-            return n;
+    // The linear scan as a binary search (the same tier for every s², three or four
+    // comparisons instead of up to nine; tested against the scan).
+    const T: [(usize, f64); 9] = PHI_S_TIERS;
+    let tier = |i: usize| if s2 < T[i].1 { T[i].0 } else { T[i + 1].0 };
+    if s2 < T[4].1 {
+        if s2 < T[1].1 {
+            tier(0)
+        } else if s2 < T[2].1 {
+            T[2].0
+        } else {
+            tier(3)
         }
+    } else if s2 < T[6].1 {
+        tier(5)
+    } else {
+        tier(7)
     }
-    17
 }
 
 /// Terms of `T(s²)` for 1e-17 up to `|s| = s_max`, or 0 beyond [`PHI_S_MAX`].
@@ -485,12 +496,14 @@ pub(super) fn phi_s_terms_or_zero(s_max: f64) -> usize {
     }
 }
 
-/// φ and φ′ at four values of ε in s = ε/(2 + ε) (see [`phi_sums_first_columns`]), with the
+/// 2φ and 2φ′ at four values of ε in s = ε/(2 + ε) (see [`phi_sums_first_columns`]), with the
 /// intermediate quantities the second derivative reuses: the one definition of the lane
-/// kernel, so that both orders sum the same φ and φ′ to the bit.
+/// kernel, so that both orders sum the same φ and φ′ to the bit. Doubled because the lane
+/// groups hold half weights ([`NodeGroup`]): `(w/2)(2φ)` is `wφ` to the bit (scaling by 2 is
+/// exact) and saves the two halvings per node.
 struct PhiLanes {
-    f0: wide::f64x4,
-    f1: wide::f64x4,
+    f0x2: wide::f64x4,
+    f1x2: wide::f64x4,
     sv: wide::f64x4,
     m: wide::f64x4,
     r: wide::f64x4,
@@ -514,11 +527,11 @@ fn phi_lanes<const N: usize>(e: wide::f64x4) -> PhiLanes {
     }
     let m = one - sv;
     let m2 = m * m;
-    let f0 = (m - m2 * sv * t) * half;
-    let f1 = half * m2 * (m * t - r);
+    let f0x2 = m - m2 * sv * t;
+    let f1x2 = m2 * (m * t - r);
     PhiLanes {
-        f0,
-        f1,
+        f0x2,
+        f1x2,
         sv,
         m,
         r,
@@ -550,9 +563,10 @@ fn phi_sums_first_columns<const N: usize>(
     let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
     for_each_group(groups, |x, z, w| {
         let e = vbx * x + vbz * z;
-        let PhiLanes { f0, f1, .. } = phi_lanes::<N>(e);
-        s0 += w * f0;
-        let wf1 = w * f1;
+        // Half weights times 2φ, 2φ′.
+        let PhiLanes { f0x2, f1x2, .. } = phi_lanes::<N>(e);
+        s0 += w * f0x2;
+        let wf1 = w * f1x2;
         sx += wf1 * x;
         sz += wf1 * z;
     });
@@ -582,20 +596,22 @@ fn for_each_group(
     }
 }
 
-/// Four nodes as lanes: X, Z and the weight `±w (P·n) ds` of each (a group padded with
-/// zero-weight nodes at the origin: ε = 0 there, every term finite, each adds exactly zero).
+/// Four nodes as lanes: X, Z and **half** the weight `±w (P·n) ds` of each (a group padded with
+/// zero-weight nodes at the origin: ε = 0 there, every term finite, each adds exactly zero). The
+/// lane kernels multiply the half weights by 2φ, 2φ′, 2φ″ ([`PhiLanes`]), which is the same
+/// number to the bit as `w` times φ, φ′, φ″ and spares the halvings of the φ formulas in s.
 pub(super) type NodeGroup = [[f64; 4]; 3];
 
-/// Nodes `(X, Z, w)` as lane groups, the last one padded.
+/// Nodes `(X, Z, w)` as lane groups `(X, Z, w/2)`, the last one padded.
 pub(super) fn node_groups(nodes: &[[f64; 3]]) -> Vec<NodeGroup> {
     nodes
         .chunks(4)
         .map(|chunk| {
             let mut g = [[0.0; 4]; 3];
-            for (l, node) in chunk.iter().enumerate() {
-                for (column, &v) in g.iter_mut().zip(node) {
-                    column[l] = v;
-                }
+            for (l, &[x, z, w]) in chunk.iter().enumerate() {
+                g[0][l] = x;
+                g[1][l] = z;
+                g[2][l] = 0.5 * w;
             }
             g
         })
@@ -635,8 +651,8 @@ fn phi_sums_second_columns<const N: usize>(
     for_each_group(groups, |x, z, w| {
         let e = vbx * x + vbz * z;
         let PhiLanes {
-            f0,
-            f1,
+            f0x2,
+            f1x2,
             sv,
             m,
             r,
@@ -649,12 +665,13 @@ fn phi_sums_second_columns<const N: usize>(
         }
         let m2 = m * m;
         let mtr = m * t - r;
-        let f2 = half * m2 * (half * m2 * (two * m * sv * tp + r * r - t) - m * mtr);
-        sums[0] += w * f0;
-        let wf1 = w * f1;
+        // Half weights times 2φ, 2φ′, 2φ″.
+        let f2x2 = m2 * (half * m2 * (two * m * sv * tp + r * r - t) - m * mtr);
+        sums[0] += w * f0x2;
+        let wf1 = w * f1x2;
         sums[1] += wf1 * x;
         sums[2] += wf1 * z;
-        let w2 = w * f2;
+        let w2 = w * f2x2;
         let w2x = w2 * x;
         sums[3] += w2x * x;
         sums[4] += w2x * z;
@@ -734,12 +751,13 @@ fn phi_sums_first_block(groups: &[NodeGroup], terms: usize, bx: f64, bz: f64, ac
     }
 }
 
-/// Calls `step` on every node `(X, Z, w)` of the groups (the padding included: it adds zero).
+/// Calls `step` on every node `(X, Z, w)` of the groups (the padding included: it adds zero),
+/// the full weight restored from the groups' half weights (exactly).
 #[inline]
 fn for_each_node(groups: &[NodeGroup], mut step: impl FnMut(f64, f64, f64)) {
     for [x, z, w] in groups {
         for l in 0..4 {
-            step(x[l], z[l], w[l]);
+            step(x[l], z[l], 2.0 * w[l]);
         }
     }
 }
@@ -758,13 +776,19 @@ fn psi_sums_first_columns<const N: usize>(
     use wide::f64x4;
     let mut sums = [[f64x4::ZERO; 3]; 3];
     let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
-    let half = f64x4::splat(0.5);
     for_each_group(groups, |x, z, w| {
         let e = vbx * x + vbz * z;
-        let PhiLanes { f0, f1, m, r, .. } = phi_lanes::<N>(e);
+        let PhiLanes { f0x2, f1x2, m, r, .. } = phi_lanes::<N>(e);
         let inv = m * r;
         let inv2 = inv * inv;
-        let psi = [(f0, f1), (inv - f0, -inv2 - f1), (half * inv2, -inv2 * inv)];
+        // Twice each ψ and ψ′ against the half weights (the same products to the bit).
+        let (inv_x2, inv2_x2) = (inv + inv, inv2 + inv2);
+        let inv3 = inv2 * inv;
+        let psi = [
+            (f0x2, f1x2),
+            (inv_x2 - f0x2, -inv2_x2 - f1x2),
+            (inv2, -(inv3 + inv3)),
+        ];
         for (sum, (p0, p1)) in sums.iter_mut().zip(psi) {
             sum[0] += w * p0;
             let wp1 = w * p1;
@@ -1085,6 +1109,27 @@ mod tests {
             }
         }
         assert_eq!(phi_s_terms_or_zero(0.36), 0);
+    }
+
+    /// The tier lookup is the first tier of [`PHI_S_TIERS`] holding s², at and around every bound.
+    #[test]
+    fn tier_lookup_equals_the_linear_scan() {
+        let scan = |s2: f64| {
+            PHI_S_TIERS
+                .iter()
+                .find(|t| s2 < t.1)
+                .map_or(17, |t| t.0)
+        };
+        let mut points = vec![0.0, PHI_S_MAX * PHI_S_MAX, 1.0];
+        for (_, b) in PHI_S_TIERS.iter().filter(|t| t.1.is_finite()) {
+            points.extend([*b, b.next_down(), b.next_up(), 0.5 * b, 1.5 * b]);
+        }
+        for k in 0..=2000 {
+            points.push(0.13 * k as f64 / 2000.0);
+        }
+        for s2 in points {
+            assert_eq!(phi_s_terms(s2), scan(s2), "s² = {s2}");
+        }
     }
 
     #[test]
