@@ -114,6 +114,20 @@ struct RuleArc {
     middle: [f64; 2],
     cos_half: f64,
     splits: Vec<Split>,
+    /// Every level of every split in ascending cost (ties: the split of fewer pieces first): the
+    /// first one admitted is the arc's cheapest admitted rule.
+    candidates: Vec<Candidate>,
+}
+
+/// One level of one split of an arc with its admission thresholds ([`Level`]), for the scan of
+/// [`Decomposition::select`] in cost order.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Candidate {
+    q_min: f64,
+    cos_h: f64,
+    sin_h: f64,
+    split: u32,
+    level: u32,
 }
 
 /// An arc cut into equal pieces: the unit vectors to the pieces' centres and the levels (n
@@ -251,10 +265,28 @@ impl Decomposition {
             let weight_sign = if complement { -1.0 } else { 1.0 };
             for (a, b) in arcs {
                 let splits = if b - a <= PI { [1, 2] } else { [2, 4] };
-                let splits = splits
+                let splits: Vec<Split> = splits
                     .iter()
                     .map(|&pieces| Decomposition::split(circle, weight_sign, a, b, pieces))
                     .collect();
+                let mut candidates: Vec<(usize, Candidate)> = Vec::new();
+                for (si, split) in splits.iter().enumerate() {
+                    for (li, level) in split.levels.iter().enumerate() {
+                        candidates.push((
+                            level.cost,
+                            Candidate {
+                                q_min: level.q_min,
+                                cos_h: level.cos_h,
+                                sin_h: level.sin_h,
+                                split: si as u32,
+                                level: li as u32,
+                            },
+                        ));
+                    }
+                }
+                // Stable: on equal cost the split of fewer pieces stays first.
+                candidates.sort_by_key(|c| c.0);
+                let candidates = candidates.into_iter().map(|c| c.1).collect();
                 let unit = |t: f64| [t.cos(), t.sin()];
                 dec.arcs.push(RuleArc {
                     circle: index,
@@ -262,6 +294,7 @@ impl Decomposition {
                     middle: unit(0.5 * (a + b)),
                     cos_half: (0.5 * (b - a)).cos(),
                     splits,
+                    candidates,
                 });
             }
         }
@@ -358,7 +391,8 @@ impl Decomposition {
     /// The cheapest admitted rule of every arc at `y` (module docs), or false.
     fn select(&self, y: [f64; 3], chosen: &mut [(u32, u32, u32)]) -> bool {
         let a = [y[1], y[2]];
-        let kappa = a[0].hypot(a[1]);
+        // κ = |a| (a square root rather than `hypot`: |a| is far from overflow).
+        let kappa = (a[0] * a[0] + a[1] * a[1]).sqrt();
         // Per circle: u, v, and for u < v the offset terms q = u/v, √(1 − q²).
         let mut last = usize::MAX;
         let (mut u, mut v, mut q, mut g) = (0.0, 0.0, 1.0, 0.0);
@@ -397,31 +431,26 @@ impl Decomposition {
             } else {
                 0
             };
-            let mut best: Option<(usize, (u32, u32))> = None;
-            for (si, split) in arc.splits.iter().enumerate() {
-                for (li, level) in split.levels.iter().enumerate() {
-                    if best.is_some_and(|(cost, _)| level.cost >= cost) {
-                        break;
-                    }
-                    let admitted = u >= level.q_min * v || {
-                        // cos of the smallest admitted distance from the singularity (at −a/κ,
-                        // offset by acos q when u < v): cos(H + γ) = cos H q − sin H √(1 − q²).
-                        let wraps = u < v && level.cos_h < 0.0 && q < -level.cos_h;
-                        let bound = kappa * (level.cos_h * q - level.sin_h * g);
-                        !wraps
-                            && split
-                                .centres
-                                .iter()
-                                .all(|n0| -(a[0] * n0[0] + a[1] * n0[1]) <= bound)
-                    };
-                    if admitted {
-                        best = Some((level.cost, (si as u32, li as u32)));
-                        break;
-                    }
+            let mut pick = None;
+            for c in &arc.candidates {
+                let admitted = u >= c.q_min * v || {
+                    // cos of the smallest admitted distance from the singularity (at −a/κ,
+                    // offset by acos q when u < v): cos(H + γ) = cos H q − sin H √(1 − q²).
+                    let wraps = u < v && c.cos_h < 0.0 && q < -c.cos_h;
+                    let bound = kappa * (c.cos_h * q - c.sin_h * g);
+                    !wraps
+                        && arc.splits[c.split as usize]
+                            .centres
+                            .iter()
+                            .all(|n0| -(a[0] * n0[0] + a[1] * n0[1]) <= bound)
+                };
+                if admitted {
+                    pick = Some((c.split, c.level));
+                    break;
                 }
             }
-            match best {
-                Some((_, range)) => *out = (range.0, range.1, terms as u32),
+            match pick {
+                Some((split, level)) => *out = (split, level, terms as u32),
                 None => return false,
             }
         }
