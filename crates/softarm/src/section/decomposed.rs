@@ -395,13 +395,14 @@ impl Decomposition {
         let kappa = (a[0] * a[0] + a[1] * a[1]).sqrt();
         // Per circle: u, v, and for u < v the offset terms q = u/v, √(1 − q²).
         let mut last = usize::MAX;
-        let (mut u, mut v, mut q, mut g) = (0.0, 0.0, 1.0, 0.0);
+        let (mut u, mut v, mut q, mut g, mut r2) = (0.0, 0.0, 1.0, 0.0, 0.0);
         for (arc, out) in self.arcs.iter().zip(chosen.iter_mut()) {
             if arc.circle != last {
                 last = arc.circle;
                 let c = &self.circles[arc.circle];
                 u = y[0] + 2.0 * (a[0] * c.centre_m[0] + a[1] * c.centre_m[1]);
-                v = c.two_r * kappa;
+                r2 = c.two_r;
+                v = r2 * kappa;
                 if c.complement && u < COMPLEMENT_MARGIN * v {
                     return false;
                 }
@@ -417,17 +418,18 @@ impl Decomposition {
             }
             // The range of ε = (u − λ1 + 2R a·n(t))/λ1 on the arc: a·n at its ends, or ±κ
             // where the arc holds the direction ±a/κ (cos of its angle from the arc's middle at
-            // least cos h); s = ε/(2 + ε) is monotone in ε.
+            // least cos h); s = ε/(2 + ε) = (u − λ1 + 2R a·n)/(u + λ1 + 2R a·n) is monotone in
+            // a·n, one division per end; ε > −1 where u + 2R a·n > 0.
             let dot = |n: [f64; 2]| a[0] * n[0] + a[1] * n[1];
             let (pa, pb, pm) = (dot(arc.ends[0]), dot(arc.ends[1]), dot(arc.middle));
             let bound = kappa * arc.cos_half;
-            let hi = if pm >= bound { kappa } else { pa.max(pb) };
-            let lo = if -pm >= bound { -kappa } else { pa.min(pb) };
-            let r2 = self.circles[arc.circle].two_r;
-            let (lo, hi) = ((u - y[0] + r2 * lo) / y[0], (u - y[0] + r2 * hi) / y[0]);
-            let terms = if lo > -1.0 {
-                let s_max = (lo / (2.0 + lo)).abs().max((hi / (2.0 + hi)).abs());
-                super::boundary::phi_s_terms_or_zero(s_max)
+            let (near, far) = if pa < pb { (pa, pb) } else { (pb, pa) };
+            let hi = if pm >= bound { kappa } else { far };
+            let lo = if -pm >= bound { -kappa } else { near };
+            let (lo, hi) = (u + r2 * lo, u + r2 * hi);
+            let terms = if lo > 0.0 {
+                let (s_lo, s_hi) = ((lo - y[0]) / (lo + y[0]), (hi - y[0]) / (hi + y[0]));
+                super::boundary::phi_s_terms_or_zero(s_lo.abs().max(s_hi.abs()))
             } else {
                 0
             };
