@@ -80,8 +80,9 @@ impl Section {
         let mut t = if order == 1 {
             // F = φ/α; F_α = −(φ + εφ′)/α²; F_b = φ′ P/α² (∂/∂a = 2 ∂/∂b).
             let mut acc = [0.0f64; 4];
+            let mut sums = FirstSums::default();
             if !self.decomposition.visit_groups(y, |groups, terms| {
-                phi_sums_first_block(groups, terms, bx, bz, &mut acc)
+                phi_sums_first_block(groups, terms, bx, bz, &mut sums)
             }) {
                 phi_sums_first(&self.fallback, bx, bz, &mut acc);
                 return Taylor3::first_order(
@@ -89,6 +90,7 @@ impl Section {
                     [-acc[1] * i2, 2.0 * acc[2] * i2, 2.0 * acc[3] * i2],
                 );
             }
+            let acc = sums.finish(bx, bz);
             let (k0, g) = self.closed_inverse_gradient(y);
             Taylor3::first_order(
                 k0 + acc[0] * inv,
@@ -100,9 +102,11 @@ impl Section {
             )
         } else {
             let mut acc = [0.0f64; 10];
+            let mut sums = SecondSums::default();
             let closed = if self.decomposition.visit_groups(y, |groups, terms| {
-                phi_sums_second_block(groups, terms, bx, bz, &mut acc)
+                phi_sums_second_block(groups, terms, bx, bz, &mut sums)
             }) {
+                acc = sums.finish(bx, bz);
                 self.closed_inverse_hessian(y)
             } else {
                 phi_sums_second(&self.fallback, bx, bz, &mut acc);
@@ -552,14 +556,14 @@ fn phi_sums_first_columns<const N: usize>(
     groups: &[NodeGroup],
     bx: f64,
     bz: f64,
-    acc: &mut [f64; 4],
+    lanes: &mut [wide::f64x4; 3],
 ) {
     // Four nodes at a time in `wide`'s portable vectors (the same IEEE operations per lane), as
     // in `phi_sums_second_columns`, so that both orders sum the same numbers in the same order.
     // `Σ w(φ + εφ′)` is not summed per node: with `ε = bx X + bz Z` it is `Σ wφ + bx Σ wφ′X +
-    // bz Σ wφ′Z`.
+    // bz Σ wφ′Z`, formed once over all blocks ([`FirstSums::finish`]).
     use wide::f64x4;
-    let (mut s0, mut sx, mut sz) = (f64x4::ZERO, f64x4::ZERO, f64x4::ZERO);
+    let [mut s0, mut sx, mut sz] = *lanes;
     let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
     for_each_group(groups, |x, z, w| {
         let e = vbx * x + vbz * z;
@@ -570,11 +574,71 @@ fn phi_sums_first_columns<const N: usize>(
         sx += wf1 * x;
         sz += wf1 * z;
     });
-    let [s0, sx, sz] = [s0, sx, sz].map(lane_sum);
-    acc[0] += s0;
-    acc[1] += s0 + (bx * sx + bz * sz);
-    acc[2] += sx;
-    acc[3] += sz;
+    *lanes = [s0, sx, sz];
+}
+
+/// The first-order sums `Σ w (φ, φ + εφ′, φ′X, φ′Z)` of the decomposed rule's blocks, kept as
+/// lanes across the blocks (summed once, [`FirstSums::finish`]), and those of the blocks taken
+/// per node.
+#[derive(Default)]
+struct FirstSums {
+    /// `Σ w (φ, φ′X, φ′Z)` per lane.
+    lanes: [wide::f64x4; 3],
+    /// The four sums of the blocks taken per node.
+    direct: [f64; 4],
+}
+
+impl FirstSums {
+    /// The four sums, the lanes pairwise and `Σ w(φ + εφ′) = Σ wφ + bx Σ wφ′X + bz Σ wφ′Z`.
+    fn finish(&self, bx: f64, bz: f64) -> [f64; 4] {
+        let [s0, sx, sz] = self.lanes.map(lane_sum);
+        let d = self.direct;
+        [
+            s0 + d[0],
+            s0 + (bx * sx + bz * sz) + d[1],
+            sx + d[2],
+            sz + d[3],
+        ]
+    }
+}
+
+/// The second-order sums of [`Section::chord_inverse_taylor`] of the decomposed rule's blocks as
+/// [`FirstSums`]: the six summed per node as lanes across the blocks, the ten of the blocks
+/// taken per node.
+#[derive(Default)]
+struct SecondSums {
+    /// `Σ w (φ, φ′X, φ′Z, φ″X², φ″XZ, φ″Z²)` per lane.
+    lanes: [wide::f64x4; 6],
+    direct: [f64; 10],
+}
+
+impl SecondSums {
+    /// The ten sums, the other four formed from the six per node by `ε = bx X + bz Z`:
+    /// `Σ w(φ + εφ′) = S0 + bx Sx + bz Sz`,
+    /// `Σ w(2φ + 4εφ′ + ε²φ″) = 2S0 + 4(bx Sx + bz Sz) + bx² Sxx + 2bx bz Sxz + bz² Szz`,
+    /// `Σ w(εφ″ + 2φ′)(X, Z) = (bx Sxx + bz Sxz + 2Sx, bx Sxz + bz Szz + 2Sz)`.
+    fn finish(&self, bx: f64, bz: f64) -> [f64; 10] {
+        let [s0, sx, sz, sxx, sxz, szz] = self.lanes.map(lane_sum);
+        let de = bx * sx + bz * sz;
+        let (exx, exz) = (bx * sxx + bz * sxz, bx * sxz + bz * szz);
+        let derived = [
+            s0,
+            s0 + de,
+            sx,
+            sz,
+            2.0 * s0 + 4.0 * de + (bx * exx + bz * exz),
+            exx + 2.0 * sx,
+            exz + 2.0 * sz,
+            sxx,
+            sxz,
+            szz,
+        ];
+        let mut out = self.direct;
+        for (a, d) in out.iter_mut().zip(derived) {
+            *a = d + *a;
+        }
+        out
+    }
 }
 
 /// The sum of the four lanes, pairwise (the one order every kernel uses).
@@ -638,14 +702,12 @@ fn phi_sums_second_columns<const N: usize>(
     groups: &[NodeGroup],
     bx: f64,
     bz: f64,
-    acc: &mut [f64; 10],
+    lanes: &mut [wide::f64x4; 6],
 ) {
     // Summed per node: `Σ w (φ, φ′X, φ′Z, φ″X², φ″XZ, φ″Z²)`; the other four sums are their
-    // combinations by `ε = bx X + bz Z`: `Σ w(φ + εφ′) = S0 + bx Sx + bz Sz`,
-    // `Σ w(2φ + 4εφ′ + ε²φ″) = 2S0 + 4(bx Sx + bz Sz) + bx² Sxx + 2bx bz Sxz + bz² Szz`,
-    // `Σ w(εφ″ + 2φ′)(X, Z) = (bx Sxx + bz Sxz + 2Sx, bx Sxz + bz Szz + 2Sz)`.
+    // combinations by `ε = bx X + bz Z`, formed once over all blocks ([`SecondSums::finish`]).
     use wide::f64x4;
-    let mut sums = [f64x4::ZERO; 6];
+    let mut sums = *lanes;
     let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
     let (two, half) = (f64x4::splat(2.0), f64x4::splat(0.5));
     for_each_group(groups, |x, z, w| {
@@ -677,24 +739,7 @@ fn phi_sums_second_columns<const N: usize>(
         sums[4] += w2x * z;
         sums[5] += w2 * z * z;
     });
-    let [s0, sx, sz, sxx, sxz, szz] = sums.map(lane_sum);
-    let de = bx * sx + bz * sz;
-    let (exx, exz) = (bx * sxx + bz * sxz, bx * sxz + bz * szz);
-    let derived = [
-        s0,
-        s0 + de,
-        sx,
-        sz,
-        2.0 * s0 + 4.0 * de + (bx * exx + bz * exz),
-        exx + 2.0 * sx,
-        exz + 2.0 * sz,
-        sxx,
-        sxz,
-        szz,
-    ];
-    for (a, d) in acc.iter_mut().zip(derived) {
-        *a += d;
-    }
+    *lanes = sums;
 }
 
 /// [`phi_sums_second_columns`] with the block's term count (0: the general per-node rule).
@@ -704,8 +749,9 @@ fn phi_sums_second_block(
     terms: usize,
     bx: f64,
     bz: f64,
-    acc: &mut [f64; 10],
+    sums: &mut SecondSums,
 ) {
+    let acc = &mut sums.lanes;
     match terms {
         7 => phi_sums_second_columns::<7>(groups, bx, bz, acc),
         9 => phi_sums_second_columns::<9>(groups, bx, bz, acc),
@@ -717,14 +763,24 @@ fn phi_sums_second_block(
         15 => phi_sums_second_columns::<15>(groups, bx, bz, acc),
         17 => phi_sums_second_columns::<17>(groups, bx, bz, acc),
         _ => {
-            for_each_node(groups, |x, z, w| phi_sums_second(&[[x, z, w]], bx, bz, acc));
+            let direct = &mut sums.direct;
+            for_each_node(groups, |x, z, w| {
+                phi_sums_second(&[[x, z, w]], bx, bz, direct)
+            });
         }
     }
 }
 
 /// [`phi_sums_first_columns`] with the block's term count (0: the general per-node rule).
 #[inline]
-fn phi_sums_first_block(groups: &[NodeGroup], terms: usize, bx: f64, bz: f64, acc: &mut [f64; 4]) {
+fn phi_sums_first_block(
+    groups: &[NodeGroup],
+    terms: usize,
+    bx: f64,
+    bz: f64,
+    sums: &mut FirstSums,
+) {
+    let acc = &mut sums.lanes;
     match terms {
         7 => phi_sums_first_columns::<7>(groups, bx, bz, acc),
         9 => phi_sums_first_columns::<9>(groups, bx, bz, acc),
@@ -736,7 +792,7 @@ fn phi_sums_first_block(groups: &[NodeGroup], terms: usize, bx: f64, bz: f64, ac
         15 => phi_sums_first_columns::<15>(groups, bx, bz, acc),
         17 => phi_sums_first_columns::<17>(groups, bx, bz, acc),
         _ => {
-            let [mut s0, mut sa, mut sx, mut sz] = *acc;
+            let [mut s0, mut sa, mut sx, mut sz] = sums.direct;
             for_each_node(groups, |x, z, w| {
                 let e = bx * x + bz * z;
                 let (f0, f1, _) = phi_log1(e);
@@ -746,7 +802,7 @@ fn phi_sums_first_block(groups: &[NodeGroup], terms: usize, bx: f64, bz: f64, ac
                 sx += wf1 * x;
                 sz += wf1 * z;
             });
-            *acc = [s0, sa, sx, sz];
+            sums.direct = [s0, sa, sx, sz];
         }
     }
 }
@@ -778,7 +834,9 @@ fn psi_sums_first_columns<const N: usize>(
     let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
     for_each_group(groups, |x, z, w| {
         let e = vbx * x + vbz * z;
-        let PhiLanes { f0x2, f1x2, m, r, .. } = phi_lanes::<N>(e);
+        let PhiLanes {
+            f0x2, f1x2, m, r, ..
+        } = phi_lanes::<N>(e);
         let inv = m * r;
         let inv2 = inv * inv;
         // Twice each ψ and ψ′ against the half weights (the same products to the bit).
@@ -1063,8 +1121,9 @@ mod tests {
                 let s = s_max * (k as f64 / 20.0 - 1.0);
                 let e = 2.0 * s / (1.0 - s);
                 let groups = node_groups(&[[e, 0.0, 1.0]]);
-                let mut got = [0.0; 4];
-                phi_sums_first_block(&groups, terms, 1.0, 0.3, &mut got);
+                let mut sums = FirstSums::default();
+                phi_sums_first_block(&groups, terms, 1.0, 0.3, &mut sums);
+                let got = sums.finish(1.0, 0.3);
                 let mut want = [0.0; 4];
                 phi_sums_first(&[[e, 0.0, 1.0]], 1.0, 0.3, &mut want);
                 for i in 0..4 {
@@ -1077,8 +1136,9 @@ mod tests {
                         want[i]
                     );
                 }
-                let mut got2 = [0.0; 10];
-                phi_sums_second_block(&groups, terms, 1.0, 0.3, &mut got2);
+                let mut sums2 = SecondSums::default();
+                phi_sums_second_block(&groups, terms, 1.0, 0.3, &mut sums2);
+                let got2 = sums2.finish(1.0, 0.3);
                 // The reference: φ, φ′, φ″ by AD of the generic φ (the per-node rule's φ″ loses
                 // ~1e-14 to cancellation beyond |ε| = 0.1).
                 let (f0, f1, f2) = num_dual::second_derivative(phi_scalar, e);
@@ -1114,12 +1174,7 @@ mod tests {
     /// The tier lookup is the first tier of [`PHI_S_TIERS`] holding s², at and around every bound.
     #[test]
     fn tier_lookup_equals_the_linear_scan() {
-        let scan = |s2: f64| {
-            PHI_S_TIERS
-                .iter()
-                .find(|t| s2 < t.1)
-                .map_or(17, |t| t.0)
-        };
+        let scan = |s2: f64| PHI_S_TIERS.iter().find(|t| s2 < t.1).map_or(17, |t| t.0);
         let mut points = vec![0.0, PHI_S_MAX * PHI_S_MAX, 1.0];
         for (_, b) in PHI_S_TIERS.iter().filter(|t| t.1.is_finite()) {
             points.extend([*b, b.next_down(), b.next_up(), 0.5 * b, 1.5 * b]);
