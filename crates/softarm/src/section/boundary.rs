@@ -841,11 +841,10 @@ fn psi_sums_first_columns<const N: usize>(
         let inv2 = inv * inv;
         // Twice each ψ and ψ′ against the half weights (the same products to the bit).
         let (inv_x2, inv2_x2) = (inv + inv, inv2 + inv2);
-        let inv3 = inv2 * inv;
         let psi = [
             (f0x2, f1x2),
             (inv_x2 - f0x2, -inv2_x2 - f1x2),
-            (inv2, -(inv3 + inv3)),
+            (inv2, -inv2_x2 * inv),
         ];
         for (sum, (p0, p1)) in sums.iter_mut().zip(psi) {
             sum[0] += w * p0;
