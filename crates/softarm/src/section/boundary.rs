@@ -635,7 +635,7 @@ impl SecondSums {
         ];
         let mut out = self.direct;
         for (a, d) in out.iter_mut().zip(derived) {
-            *a = d + *a;
+            *a += d;
         }
         out
     }
