@@ -827,10 +827,10 @@ fn psi_sums_first_columns<const N: usize>(
     groups: &[NodeGroup],
     bx: f64,
     bz: f64,
-    acc: &mut [[f64; 3]; 3],
+    lanes: &mut [[wide::f64x4; 3]; 3],
 ) {
     use wide::f64x4;
-    let mut sums = [[f64x4::ZERO; 3]; 3];
+    let mut sums = *lanes;
     let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
     for_each_group(groups, |x, z, w| {
         let e = vbx * x + vbz * z;
@@ -853,10 +853,20 @@ fn psi_sums_first_columns<const N: usize>(
             sum[2] += wp1 * z;
         }
     });
-    for (a, sum) in acc.iter_mut().zip(sums) {
-        for (a, s) in a.iter_mut().zip(sum) {
-            *a += lane_sum(s);
-        }
+    *lanes = sums;
+}
+
+/// Per m the sums `Σ w (ψ_m, ψ_m′X, ψ_m′Z)` of [`psi_sums_first_columns`], kept as lanes across
+/// an evaluation's blocks and summed once ([`PsiSums::finish`]).
+#[derive(Default)]
+pub(super) struct PsiSums {
+    lanes: [[wide::f64x4; 3]; 3],
+}
+
+impl PsiSums {
+    /// The sums, the lanes pairwise.
+    pub(super) fn finish(&self) -> [[f64; 3]; 3] {
+        self.lanes.map(|sum| sum.map(lane_sum))
     }
 }
 
@@ -868,9 +878,10 @@ pub(super) fn psi_sums_first_block(
     terms: usize,
     bx: f64,
     bz: f64,
-    acc: &mut [[f64; 3]; 3],
+    sums: &mut PsiSums,
     mut per_node: impl FnMut(&[[f64; 3]]),
 ) {
+    let acc = &mut sums.lanes;
     match terms {
         7 => psi_sums_first_columns::<7>(groups, bx, bz, acc),
         9 => psi_sums_first_columns::<9>(groups, bx, bz, acc),

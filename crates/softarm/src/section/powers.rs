@@ -16,7 +16,7 @@
 //!
 //! Both carry the scalar type through every operation (any derivative order).
 
-use super::boundary::{phi_log, phi_log1, phi_scalar, psi_sums_first_block};
+use super::boundary::{phi_log, phi_log1, phi_scalar, psi_sums_first_block, PsiSums};
 use super::{ClosedDisc, Section, SectionKind, Taylor3};
 use crate::math::Scalar;
 
@@ -568,13 +568,13 @@ impl Section {
         let decomposed = if order == 1 {
             // The four-lane kernels on blocks whose nodes all take the s-series: per m,
             // Σ w (ψ, ψ′X, ψ′Z), and Σ w ψ′ε = bx Σ w ψ′X + bz Σ w ψ′Z.
-            let mut sums = [[0.0; 3]; 3];
+            let mut sums = PsiSums::default();
             let decomposed = self.decomposition.visit_groups(y, |groups, terms| {
                 psi_sums_first_block(groups, terms, bx, bz, &mut sums, |node| {
                     psi_sums(node, bx, bz, il, order, &mut out)
                 })
             });
-            for (t, [s0, sx, sz]) in out.iter_mut().zip(sums) {
+            for (t, [s0, sx, sz]) in out.iter_mut().zip(sums.finish()) {
                 t.value += s0;
                 t.grad[0] -= (bx * sx + bz * sz) * il;
                 t.grad[1] += 2.0 * sx * il;
