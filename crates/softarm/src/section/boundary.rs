@@ -82,8 +82,9 @@ impl Section {
         let mut t = if order == 1 {
             // F = φ/α; F_α = −(φ + εφ′)/α²; F_b = φ′ P/α² (∂/∂a = 2 ∂/∂b).
             let mut acc = [0.0f64; 4];
+            let mut sums = FirstSums::default();
             if !self.decomposition.visit_groups(y, |groups, terms| {
-                phi_sums_first_block(groups, terms, bx, bz, &mut acc)
+                phi_sums_first_block(groups, terms, bx, bz, &mut sums)
             }) {
                 self.fallback
                     .visit(y, |nodes| phi_sums_first(nodes, bx, bz, &mut acc));
@@ -92,6 +93,7 @@ impl Section {
                     [-acc[1] * i2, 2.0 * acc[2] * i2, 2.0 * acc[3] * i2],
                 );
             }
+            let acc = sums.finish(bx, bz);
             let (k0, g) = self.closed_inverse_gradient(y);
             Taylor3::first_order(
                 k0 + acc[0] * inv,
@@ -103,9 +105,11 @@ impl Section {
             )
         } else {
             let mut acc = [0.0f64; 10];
+            let mut sums = SecondSums::default();
             let closed = if self.decomposition.visit_groups(y, |groups, terms| {
-                phi_sums_second_block(groups, terms, bx, bz, &mut acc)
+                phi_sums_second_block(groups, terms, bx, bz, &mut sums)
             }) {
+                acc = sums.finish(bx, bz);
                 self.closed_inverse_hessian(y)
             } else {
                 self.fallback
@@ -469,12 +473,23 @@ fn t_economized<const N: usize>() -> &'static [f64] {
 /// tier of [`PHI_S_TIERS`] that holds `s²`.
 #[inline(always)]
 fn phi_s_terms(s2: f64) -> usize {
-    for (n, bound) in PHI_S_TIERS {
-        if s2 < bound {
-            return n;
+    // The linear scan as a binary search (the same tier for every s², three or four
+    // comparisons instead of up to nine; tested against the scan).
+    const T: [(usize, f64); 9] = PHI_S_TIERS;
+    let tier = |i: usize| if s2 < T[i].1 { T[i].0 } else { T[i + 1].0 };
+    if s2 < T[4].1 {
+        if s2 < T[1].1 {
+            tier(0)
+        } else if s2 < T[2].1 {
+            T[2].0
+        } else {
+            tier(3)
         }
+    } else if s2 < T[6].1 {
+        tier(5)
+    } else {
+        tier(7)
     }
-    17
 }
 
 /// Terms of `T(s²)` for 1e-17 up to `|s| = s_max`, or 0 beyond [`PHI_S_MAX`].
@@ -486,12 +501,14 @@ pub(super) fn phi_s_terms_or_zero(s_max: f64) -> usize {
     }
 }
 
-/// φ and φ′ at four values of ε in s = ε/(2 + ε) (see [`phi_sums_first_columns`]), with the
+/// 2φ and 2φ′ at four values of ε in s = ε/(2 + ε) (see [`phi_sums_first_columns`]), with the
 /// intermediate quantities the second derivative reuses: the one definition of the lane
-/// kernel, so that both orders sum the same φ and φ′ to the bit.
+/// kernel, so that both orders sum the same φ and φ′ to the bit. Doubled because the lane
+/// groups hold half weights ([`NodeGroup`]): `(w/2)(2φ)` is `wφ` to the bit (scaling by 2 is
+/// exact) and saves the two halvings per node.
 struct PhiLanes {
-    f0: wide::f64x4,
-    f1: wide::f64x4,
+    f0x2: wide::f64x4,
+    f1x2: wide::f64x4,
     sv: wide::f64x4,
     m: wide::f64x4,
     r: wide::f64x4,
@@ -515,11 +532,11 @@ fn phi_lanes<const N: usize>(e: wide::f64x4) -> PhiLanes {
     }
     let m = one - sv;
     let m2 = m * m;
-    let f0 = (m - m2 * sv * t) * half;
-    let f1 = half * m2 * (m * t - r);
+    let f0x2 = m - m2 * sv * t;
+    let f1x2 = m2 * (m * t - r);
     PhiLanes {
-        f0,
-        f1,
+        f0x2,
+        f1x2,
         sv,
         m,
         r,
@@ -540,28 +557,89 @@ fn phi_sums_first_columns<const N: usize>(
     groups: &[NodeGroup],
     bx: f64,
     bz: f64,
-    acc: &mut [f64; 4],
+    lanes: &mut [wide::f64x4; 3],
 ) {
     // Four nodes at a time in `wide`'s portable vectors (the same IEEE operations per lane), as
     // in `phi_sums_second_columns`, so that both orders sum the same numbers in the same order.
     // `Σ w(φ + εφ′)` is not summed per node: with `ε = bx X + bz Z` it is `Σ wφ + bx Σ wφ′X +
-    // bz Σ wφ′Z`.
+    // bz Σ wφ′Z`, formed once over all blocks ([`FirstSums::finish`]).
     use wide::f64x4;
-    let (mut s0, mut sx, mut sz) = (f64x4::ZERO, f64x4::ZERO, f64x4::ZERO);
+    let [mut s0, mut sx, mut sz] = *lanes;
     let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
     for_each_group(groups, |x, z, w| {
         let e = vbx * x + vbz * z;
-        let PhiLanes { f0, f1, .. } = phi_lanes::<N>(e);
-        s0 += w * f0;
-        let wf1 = w * f1;
+        // Half weights times 2φ, 2φ′.
+        let PhiLanes { f0x2, f1x2, .. } = phi_lanes::<N>(e);
+        s0 += w * f0x2;
+        let wf1 = w * f1x2;
         sx += wf1 * x;
         sz += wf1 * z;
     });
-    let [s0, sx, sz] = [s0, sx, sz].map(lane_sum);
-    acc[0] += s0;
-    acc[1] += s0 + (bx * sx + bz * sz);
-    acc[2] += sx;
-    acc[3] += sz;
+    *lanes = [s0, sx, sz];
+}
+
+/// The first-order sums `Σ w (φ, φ + εφ′, φ′X, φ′Z)` of the decomposed rule's blocks, kept as
+/// lanes across the blocks (summed once, [`FirstSums::finish`]), and those of the blocks taken
+/// per node.
+#[derive(Default)]
+struct FirstSums {
+    /// `Σ w (φ, φ′X, φ′Z)` per lane.
+    lanes: [wide::f64x4; 3],
+    /// The four sums of the blocks taken per node.
+    direct: [f64; 4],
+}
+
+impl FirstSums {
+    /// The four sums, the lanes pairwise and `Σ w(φ + εφ′) = Σ wφ + bx Σ wφ′X + bz Σ wφ′Z`.
+    fn finish(&self, bx: f64, bz: f64) -> [f64; 4] {
+        let [s0, sx, sz] = self.lanes.map(lane_sum);
+        let d = self.direct;
+        [
+            s0 + d[0],
+            s0 + (bx * sx + bz * sz) + d[1],
+            sx + d[2],
+            sz + d[3],
+        ]
+    }
+}
+
+/// The second-order sums of [`Section::chord_inverse_taylor`] of the decomposed rule's blocks as
+/// [`FirstSums`]: the six summed per node as lanes across the blocks, the ten of the blocks
+/// taken per node.
+#[derive(Default)]
+struct SecondSums {
+    /// `Σ w (φ, φ′X, φ′Z, φ″X², φ″XZ, φ″Z²)` per lane.
+    lanes: [wide::f64x4; 6],
+    direct: [f64; 10],
+}
+
+impl SecondSums {
+    /// The ten sums, the other four formed from the six per node by `ε = bx X + bz Z`:
+    /// `Σ w(φ + εφ′) = S0 + bx Sx + bz Sz`,
+    /// `Σ w(2φ + 4εφ′ + ε²φ″) = 2S0 + 4(bx Sx + bz Sz) + bx² Sxx + 2bx bz Sxz + bz² Szz`,
+    /// `Σ w(εφ″ + 2φ′)(X, Z) = (bx Sxx + bz Sxz + 2Sx, bx Sxz + bz Szz + 2Sz)`.
+    fn finish(&self, bx: f64, bz: f64) -> [f64; 10] {
+        let [s0, sx, sz, sxx, sxz, szz] = self.lanes.map(lane_sum);
+        let de = bx * sx + bz * sz;
+        let (exx, exz) = (bx * sxx + bz * sxz, bx * sxz + bz * szz);
+        let derived = [
+            s0,
+            s0 + de,
+            sx,
+            sz,
+            2.0 * s0 + 4.0 * de + (bx * exx + bz * exz),
+            exx + 2.0 * sx,
+            exz + 2.0 * sz,
+            sxx,
+            sxz,
+            szz,
+        ];
+        let mut out = self.direct;
+        for (a, d) in out.iter_mut().zip(derived) {
+            *a += d;
+        }
+        out
+    }
 }
 
 /// The sum of the four lanes, pairwise (the one order every kernel uses).
@@ -583,20 +661,22 @@ fn for_each_group(
     }
 }
 
-/// Four nodes as lanes: X, Z and the weight `±w (P·n) ds` of each (a group padded with
-/// zero-weight nodes at the origin: ε = 0 there, every term finite, each adds exactly zero).
+/// Four nodes as lanes: X, Z and **half** the weight `±w (P·n) ds` of each (a group padded with
+/// zero-weight nodes at the origin: ε = 0 there, every term finite, each adds exactly zero). The
+/// lane kernels multiply the half weights by 2φ, 2φ′, 2φ″ ([`PhiLanes`]), which is the same
+/// number to the bit as `w` times φ, φ′, φ″ and spares the halvings of the φ formulas in s.
 pub(super) type NodeGroup = [[f64; 4]; 3];
 
-/// Nodes `(X, Z, w)` as lane groups, the last one padded.
+/// Nodes `(X, Z, w)` as lane groups `(X, Z, w/2)`, the last one padded.
 pub(super) fn node_groups(nodes: &[[f64; 3]]) -> Vec<NodeGroup> {
     nodes
         .chunks(4)
         .map(|chunk| {
             let mut g = [[0.0; 4]; 3];
-            for (l, node) in chunk.iter().enumerate() {
-                for (column, &v) in g.iter_mut().zip(node) {
-                    column[l] = v;
-                }
+            for (l, &[x, z, w]) in chunk.iter().enumerate() {
+                g[0][l] = x;
+                g[1][l] = z;
+                g[2][l] = 0.5 * w;
             }
             g
         })
@@ -623,21 +703,19 @@ fn phi_sums_second_columns<const N: usize>(
     groups: &[NodeGroup],
     bx: f64,
     bz: f64,
-    acc: &mut [f64; 10],
+    lanes: &mut [wide::f64x4; 6],
 ) {
     // Summed per node: `Σ w (φ, φ′X, φ′Z, φ″X², φ″XZ, φ″Z²)`; the other four sums are their
-    // combinations by `ε = bx X + bz Z`: `Σ w(φ + εφ′) = S0 + bx Sx + bz Sz`,
-    // `Σ w(2φ + 4εφ′ + ε²φ″) = 2S0 + 4(bx Sx + bz Sz) + bx² Sxx + 2bx bz Sxz + bz² Szz`,
-    // `Σ w(εφ″ + 2φ′)(X, Z) = (bx Sxx + bz Sxz + 2Sx, bx Sxz + bz Szz + 2Sz)`.
+    // combinations by `ε = bx X + bz Z`, formed once over all blocks ([`SecondSums::finish`]).
     use wide::f64x4;
-    let mut sums = [f64x4::ZERO; 6];
+    let mut sums = *lanes;
     let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
     let (two, half) = (f64x4::splat(2.0), f64x4::splat(0.5));
     for_each_group(groups, |x, z, w| {
         let e = vbx * x + vbz * z;
         let PhiLanes {
-            f0,
-            f1,
+            f0x2,
+            f1x2,
             sv,
             m,
             r,
@@ -650,35 +728,19 @@ fn phi_sums_second_columns<const N: usize>(
         }
         let m2 = m * m;
         let mtr = m * t - r;
-        let f2 = half * m2 * (half * m2 * (two * m * sv * tp + r * r - t) - m * mtr);
-        sums[0] += w * f0;
-        let wf1 = w * f1;
+        // Half weights times 2φ, 2φ′, 2φ″.
+        let f2x2 = m2 * (half * m2 * (two * m * sv * tp + r * r - t) - m * mtr);
+        sums[0] += w * f0x2;
+        let wf1 = w * f1x2;
         sums[1] += wf1 * x;
         sums[2] += wf1 * z;
-        let w2 = w * f2;
+        let w2 = w * f2x2;
         let w2x = w2 * x;
         sums[3] += w2x * x;
         sums[4] += w2x * z;
         sums[5] += w2 * z * z;
     });
-    let [s0, sx, sz, sxx, sxz, szz] = sums.map(lane_sum);
-    let de = bx * sx + bz * sz;
-    let (exx, exz) = (bx * sxx + bz * sxz, bx * sxz + bz * szz);
-    let derived = [
-        s0,
-        s0 + de,
-        sx,
-        sz,
-        2.0 * s0 + 4.0 * de + (bx * exx + bz * exz),
-        exx + 2.0 * sx,
-        exz + 2.0 * sz,
-        sxx,
-        sxz,
-        szz,
-    ];
-    for (a, d) in acc.iter_mut().zip(derived) {
-        *a += d;
-    }
+    *lanes = sums;
 }
 
 /// [`phi_sums_second_columns`] with the block's term count (0: the general per-node rule).
@@ -688,8 +750,9 @@ fn phi_sums_second_block(
     terms: usize,
     bx: f64,
     bz: f64,
-    acc: &mut [f64; 10],
+    sums: &mut SecondSums,
 ) {
+    let acc = &mut sums.lanes;
     match terms {
         7 => phi_sums_second_columns::<7>(groups, bx, bz, acc),
         9 => phi_sums_second_columns::<9>(groups, bx, bz, acc),
@@ -701,14 +764,24 @@ fn phi_sums_second_block(
         15 => phi_sums_second_columns::<15>(groups, bx, bz, acc),
         17 => phi_sums_second_columns::<17>(groups, bx, bz, acc),
         _ => {
-            for_each_node(groups, |x, z, w| phi_sums_second(&[[x, z, w]], bx, bz, acc));
+            let direct = &mut sums.direct;
+            for_each_node(groups, |x, z, w| {
+                phi_sums_second(&[[x, z, w]], bx, bz, direct)
+            });
         }
     }
 }
 
 /// [`phi_sums_first_columns`] with the block's term count (0: the general per-node rule).
 #[inline]
-fn phi_sums_first_block(groups: &[NodeGroup], terms: usize, bx: f64, bz: f64, acc: &mut [f64; 4]) {
+fn phi_sums_first_block(
+    groups: &[NodeGroup],
+    terms: usize,
+    bx: f64,
+    bz: f64,
+    sums: &mut FirstSums,
+) {
+    let acc = &mut sums.lanes;
     match terms {
         7 => phi_sums_first_columns::<7>(groups, bx, bz, acc),
         9 => phi_sums_first_columns::<9>(groups, bx, bz, acc),
@@ -720,7 +793,7 @@ fn phi_sums_first_block(groups: &[NodeGroup], terms: usize, bx: f64, bz: f64, ac
         15 => phi_sums_first_columns::<15>(groups, bx, bz, acc),
         17 => phi_sums_first_columns::<17>(groups, bx, bz, acc),
         _ => {
-            let [mut s0, mut sa, mut sx, mut sz] = *acc;
+            let [mut s0, mut sa, mut sx, mut sz] = sums.direct;
             for_each_node(groups, |x, z, w| {
                 let e = bx * x + bz * z;
                 let (f0, f1, _) = phi_log1(e);
@@ -730,17 +803,18 @@ fn phi_sums_first_block(groups: &[NodeGroup], terms: usize, bx: f64, bz: f64, ac
                 sx += wf1 * x;
                 sz += wf1 * z;
             });
-            *acc = [s0, sa, sx, sz];
+            sums.direct = [s0, sa, sx, sz];
         }
     }
 }
 
-/// Calls `step` on every node `(X, Z, w)` of the groups (the padding included: it adds zero).
+/// Calls `step` on every node `(X, Z, w)` of the groups (the padding included: it adds zero),
+/// the full weight restored from the groups' half weights (exactly).
 #[inline]
 fn for_each_node(groups: &[NodeGroup], mut step: impl FnMut(f64, f64, f64)) {
     for [x, z, w] in groups {
         for l in 0..4 {
-            step(x[l], z[l], w[l]);
+            step(x[l], z[l], 2.0 * w[l]);
         }
     }
 }
@@ -754,18 +828,25 @@ fn psi_sums_first_columns<const N: usize>(
     groups: &[NodeGroup],
     bx: f64,
     bz: f64,
-    acc: &mut [[f64; 3]; 3],
+    lanes: &mut [[wide::f64x4; 3]; 3],
 ) {
     use wide::f64x4;
-    let mut sums = [[f64x4::ZERO; 3]; 3];
+    let mut sums = *lanes;
     let (vbx, vbz) = (f64x4::splat(bx), f64x4::splat(bz));
-    let half = f64x4::splat(0.5);
     for_each_group(groups, |x, z, w| {
         let e = vbx * x + vbz * z;
-        let PhiLanes { f0, f1, m, r, .. } = phi_lanes::<N>(e);
+        let PhiLanes {
+            f0x2, f1x2, m, r, ..
+        } = phi_lanes::<N>(e);
         let inv = m * r;
         let inv2 = inv * inv;
-        let psi = [(f0, f1), (inv - f0, -inv2 - f1), (half * inv2, -inv2 * inv)];
+        // Twice each ψ and ψ′ against the half weights (the same products to the bit).
+        let (inv_x2, inv2_x2) = (inv + inv, inv2 + inv2);
+        let psi = [
+            (f0x2, f1x2),
+            (inv_x2 - f0x2, -inv2_x2 - f1x2),
+            (inv2, -inv2_x2 * inv),
+        ];
         for (sum, (p0, p1)) in sums.iter_mut().zip(psi) {
             sum[0] += w * p0;
             let wp1 = w * p1;
@@ -773,10 +854,20 @@ fn psi_sums_first_columns<const N: usize>(
             sum[2] += wp1 * z;
         }
     });
-    for (a, sum) in acc.iter_mut().zip(sums) {
-        for (a, s) in a.iter_mut().zip(sum) {
-            *a += lane_sum(s);
-        }
+    *lanes = sums;
+}
+
+/// Per m the sums `Σ w (ψ_m, ψ_m′X, ψ_m′Z)` of [`psi_sums_first_columns`], kept as lanes across
+/// an evaluation's blocks and summed once ([`PsiSums::finish`]).
+#[derive(Default)]
+pub(super) struct PsiSums {
+    lanes: [[wide::f64x4; 3]; 3],
+}
+
+impl PsiSums {
+    /// The sums, the lanes pairwise.
+    pub(super) fn finish(&self) -> [[f64; 3]; 3] {
+        self.lanes.map(|sum| sum.map(lane_sum))
     }
 }
 
@@ -788,9 +879,10 @@ pub(super) fn psi_sums_first_block(
     terms: usize,
     bx: f64,
     bz: f64,
-    acc: &mut [[f64; 3]; 3],
+    sums: &mut PsiSums,
     mut per_node: impl FnMut(&[[f64; 3]]),
 ) {
+    let acc = &mut sums.lanes;
     match terms {
         7 => psi_sums_first_columns::<7>(groups, bx, bz, acc),
         9 => psi_sums_first_columns::<9>(groups, bx, bz, acc),
@@ -1044,8 +1136,9 @@ mod tests {
                 let s = s_max * (k as f64 / 20.0 - 1.0);
                 let e = 2.0 * s / (1.0 - s);
                 let groups = node_groups(&[[e, 0.0, 1.0]]);
-                let mut got = [0.0; 4];
-                phi_sums_first_block(&groups, terms, 1.0, 0.3, &mut got);
+                let mut sums = FirstSums::default();
+                phi_sums_first_block(&groups, terms, 1.0, 0.3, &mut sums);
+                let got = sums.finish(1.0, 0.3);
                 let mut want = [0.0; 4];
                 phi_sums_first(&[[e, 0.0, 1.0]], 1.0, 0.3, &mut want);
                 for i in 0..4 {
@@ -1058,8 +1151,9 @@ mod tests {
                         want[i]
                     );
                 }
-                let mut got2 = [0.0; 10];
-                phi_sums_second_block(&groups, terms, 1.0, 0.3, &mut got2);
+                let mut sums2 = SecondSums::default();
+                phi_sums_second_block(&groups, terms, 1.0, 0.3, &mut sums2);
+                let got2 = sums2.finish(1.0, 0.3);
                 // The reference: φ, φ′, φ″ by AD of the generic φ (the per-node rule's φ″ loses
                 // ~1e-14 to cancellation beyond |ε| = 0.1).
                 let (f0, f1, f2) = num_dual::second_derivative(phi_scalar, e);
@@ -1090,6 +1184,22 @@ mod tests {
             }
         }
         assert_eq!(phi_s_terms_or_zero(0.36), 0);
+    }
+
+    /// The tier lookup is the first tier of [`PHI_S_TIERS`] holding s², at and around every bound.
+    #[test]
+    fn tier_lookup_equals_the_linear_scan() {
+        let scan = |s2: f64| PHI_S_TIERS.iter().find(|t| s2 < t.1).map_or(17, |t| t.0);
+        let mut points = vec![0.0, PHI_S_MAX * PHI_S_MAX, 1.0];
+        for (_, b) in PHI_S_TIERS.iter().filter(|t| t.1.is_finite()) {
+            points.extend([*b, b.next_down(), b.next_up(), 0.5 * b, 1.5 * b]);
+        }
+        for k in 0..=2000 {
+            points.push(0.13 * k as f64 / 2000.0);
+        }
+        for s2 in points {
+            assert_eq!(phi_s_terms(s2), scan(s2), "s² = {s2}");
+        }
     }
 
     #[test]
