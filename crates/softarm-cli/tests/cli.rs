@@ -256,40 +256,33 @@ fn actuator_curve_of_stiff_flop_2016_module_1() {
     assert!(stdout(&o).contains("4.3785"), "{}", stdout(&o));
 }
 
-/// A Yeoh module's chamber walls are Yeoh too: the actuator curve is the library's free-chamber
-/// law of the Yeoh wall, equal to the neo-Hookean one at rest and above it at large stretch.
-#[test]
-fn actuator_curve_of_a_yeoh_module_uses_the_yeoh_wall() {
-    let dir = temp_dir("actuator-yeoh");
-    let toml = softarm::builtin_toml("stiff-flop-2016").unwrap().replace(
-        "[[module]]\n",
-        "[[module]]\nmaterial = { model = \"yeoh\", c2_kpa = 20.0, c3_kpa = 5.0 }\n",
-    );
-    let path = dir.join("yeoh.toml");
-    std::fs::write(&path, &toml).unwrap();
-    let curve = |robot: &str| -> Vec<f64> {
-        let o = softarm(&[
-            "actuator",
-            "--robot",
-            robot,
-            "--module",
-            "1",
-            "--chamber",
-            "1",
-            "--stretch",
-            "1.0:1.5:0.25",
-            "--json",
-        ]);
-        assert!(o.status.success(), "{}", stderr(&o));
-        let rows: Value = serde_json::from_str(&stdout(&o)).unwrap();
-        rows.as_array()
-            .unwrap()
-            .iter()
-            .map(|r| r["p_braided_kpa"].as_f64().unwrap())
-            .collect()
-    };
-    let (yeoh, neo) = (curve(path.to_str().unwrap()), curve("stiff-flop-2016"));
-    let robot = softarm::Robot::from_toml_str(&toml, "yeoh").unwrap();
+/// `p_braided_kpa` of `softarm actuator` on chamber 1 of module 1 at stretches 1, 1.25, 1.5.
+fn braided_pressure_curve(robot: &str) -> Vec<f64> {
+    let o = softarm(&[
+        "actuator",
+        "--robot",
+        robot,
+        "--module",
+        "1",
+        "--chamber",
+        "1",
+        "--stretch",
+        "1.0:1.5:0.25",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    rows.as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["p_braided_kpa"].as_f64().unwrap())
+        .collect()
+}
+
+/// The curve of [`braided_pressure_curve`] equals the library's free-chamber law of the wall of
+/// the description `toml` (its module 1, chamber 1) to 1e-9.
+fn assert_curve_is_the_library_wall(toml: &str, curve: &[f64]) {
+    let robot = softarm::Robot::from_toml_str(toml, "wall").unwrap();
     let m = &robot.modules()[0];
     let geo = softarm::chamber::ChamberGeometry::new(
         &m.chambers()[0],
@@ -301,11 +294,29 @@ fn actuator_curve_of_a_yeoh_module_uses_the_yeoh_wall() {
     for (i, l) in [1.0, 1.25, 1.5].into_iter().enumerate() {
         let want = geo.free_pressure(l).unwrap() / 1e3;
         assert!(
-            (yeoh[i] - want).abs() <= 1e-9 * want.abs().max(1.0),
+            (curve[i] - want).abs() <= 1e-9 * want.abs().max(1.0),
             "λ = {l}: {} vs {want}",
-            yeoh[i]
+            curve[i]
         );
     }
+}
+
+/// A Yeoh module's chamber walls are Yeoh too: the actuator curve is the library's free-chamber
+/// law of the Yeoh wall, equal to the neo-Hookean one at rest and above it at large stretch.
+#[test]
+fn actuator_curve_of_a_yeoh_module_uses_the_yeoh_wall() {
+    let dir = temp_dir("actuator-yeoh");
+    let toml = softarm::builtin_toml("stiff-flop-2016").unwrap().replace(
+        "[[module]]\n",
+        "[[module]]\nmaterial = { model = \"yeoh\", c2_kpa = 20.0, c3_kpa = 5.0 }\n",
+    );
+    let path = dir.join("yeoh.toml");
+    std::fs::write(&path, &toml).unwrap();
+    let (yeoh, neo) = (
+        braided_pressure_curve(path.to_str().unwrap()),
+        braided_pressure_curve("stiff-flop-2016"),
+    );
+    assert_curve_is_the_library_wall(&toml, &yeoh);
     assert!(yeoh[0].abs() < 1e-9 && neo[0].abs() < 1e-9);
     assert!(
         yeoh[1] > neo[1] * 1.01 && yeoh[2] > neo[2] * 1.05,
@@ -330,45 +341,11 @@ fn actuator_curve_of_a_mooney_rivlin_module_uses_its_wall() {
     let toml = with(2.0);
     let path = dir.join("mooney.toml");
     std::fs::write(&path, &toml).unwrap();
-    let curve = |robot: &str| -> Vec<f64> {
-        let o = softarm(&[
-            "actuator",
-            "--robot",
-            robot,
-            "--module",
-            "1",
-            "--chamber",
-            "1",
-            "--stretch",
-            "1.0:1.5:0.25",
-            "--json",
-        ]);
-        assert!(o.status.success(), "{}", stderr(&o));
-        let rows: Value = serde_json::from_str(&stdout(&o)).unwrap();
-        rows.as_array()
-            .unwrap()
-            .iter()
-            .map(|r| r["p_braided_kpa"].as_f64().unwrap())
-            .collect()
-    };
-    let (mooney, neo) = (curve(path.to_str().unwrap()), curve("stiff-flop-2016"));
-    let robot = softarm::Robot::from_toml_str(&toml, "mooney").unwrap();
-    let m = &robot.modules()[0];
-    let geo = softarm::chamber::ChamberGeometry::new(
-        &m.chambers()[0],
-        m.length_m(),
-        m.youngs_modulus_pa(),
-        softarm::robot::ChamberModel::Braided,
-    )
-    .with_material(m.material());
-    for (i, l) in [1.0, 1.25, 1.5].into_iter().enumerate() {
-        let want = geo.free_pressure(l).unwrap() / 1e3;
-        assert!(
-            (mooney[i] - want).abs() <= 1e-9 * want.abs().max(1.0),
-            "λ = {l}: {} vs {want}",
-            mooney[i]
-        );
-    }
+    let (mooney, neo) = (
+        braided_pressure_curve(path.to_str().unwrap()),
+        braided_pressure_curve("stiff-flop-2016"),
+    );
+    assert_curve_is_the_library_wall(&toml, &mooney);
     assert!(mooney[0].abs() < 1e-9 && neo[0].abs() < 1e-9);
     assert!(mooney[2] > neo[2] * 1.01, "{mooney:?} vs {neo:?}");
     // E = 17.324 kPa: C01 ≤ E/6 = 2.887 kPa.
