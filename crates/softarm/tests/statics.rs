@@ -1829,19 +1829,34 @@ fn forward_of_inverse_closes_with_a_yeoh_body() {
 /// the energy exceeds the neo-Hookean one away from rest in the walls as in the body.
 #[test]
 fn yeoh_elastic_gradient_fast_path_equals_ad_of_the_definition() {
+    let neo = triad_arm(&ARM3[..2], UPRIGHT);
+    let arm = with_material_everywhere(&neo, |e| softarm::material::Material::Yeoh {
+        c2_pa: 0.3 * e,
+        c3_pa: 0.05 * e,
+    });
+    elastic_gradient_equals_ad_at_sample_poses(&arm, |n, q, theta| {
+        if theta > 0.0 {
+            let e = arm.module_energies(n, q).unwrap();
+            let e0 = neo.module_energies(n, q).unwrap();
+            assert!(e.w_s_j > e0.w_s_j);
+            for (wc, wc0) in e.w_c_j.iter().zip(&e0.w_c_j) {
+                assert!(wc > wc0, "module {n}: W_C {wc} vs neo-Hookean {wc0}");
+            }
+        }
+    });
+}
+
+/// At three poses per module (straight at rest, two bends), `elastic_energy_gradient` equals
+/// second-order AD of `elastic_energy` (the generic definition) to 1e-12: the energy relative, the
+/// gradient relative and floored at rest (g = 0) by the Hessian times a strain of 1e-3. Then
+/// `more(n, q, θ)` for the material's own checks.
+fn elastic_gradient_equals_ad_at_sample_poses(
+    arm: &Arm,
+    mut more: impl FnMut(usize, &Vec3<f64>, f64),
+) {
     use nalgebra::SVector;
     use num_dual::{hessian, Dual2SVec64};
-    let neo = triad_arm(&ARM3[..2], UPRIGHT);
-    let mut robot = neo.robot().clone();
-    for (n, m) in neo.robot().modules().iter().enumerate() {
-        let yeoh = softarm::material::Material::Yeoh {
-            c2_pa: 0.3 * m.youngs_modulus_pa(),
-            c3_pa: 0.05 * m.youngs_modulus_pa(),
-        };
-        robot = robot.with_material(ModuleIndex::new(n), yeoh).unwrap();
-    }
-    let arm = Arm::from_description(robot).unwrap();
-    for n in 0..2 {
+    for n in 0..arm.robot().modules().len() {
         let li = arm.robot().modules()[n].length_m();
         for (theta, phi, stretch) in [(0.0f64, 0.0f64, 1.0), (0.3, 0.7, 1.05), (0.6, -2.1, 0.97)] {
             let q = Vec3::new(theta * phi.cos(), theta * phi.sin(), li * stretch);
@@ -1854,19 +1869,11 @@ fn yeoh_elastic_gradient_fast_path_equals_ad_of_the_definition() {
                 (w - w_ad).abs() <= 1e-12 * w_ad.abs().max(1e-12),
                 "module {n} q = {q:?}: {w} vs {w_ad}"
             );
-            // Floored at rest (g = 0) by the Hessian times a strain of 1e-3.
             assert!(
                 (g - g_ad).norm() <= 1e-12 * g_ad.norm().max(h_ad.norm() * li * 1e-3),
                 "module {n} q = {q:?}: {g} vs {g_ad}"
             );
-            if theta > 0.0 {
-                let e = arm.module_energies(n, &q).unwrap();
-                let e0 = neo.module_energies(n, &q).unwrap();
-                assert!(e.w_s_j > e0.w_s_j);
-                for (wc, wc0) in e.w_c_j.iter().zip(&e0.w_c_j) {
-                    assert!(wc > wc0, "module {n}: W_C {wc} vs neo-Hookean {wc0}");
-                }
-            }
+            more(n, &q, theta);
         }
     }
 }
@@ -1911,42 +1918,23 @@ fn forward_of_inverse_closes_with_a_mooney_rivlin_material() {
 /// away from rest.
 #[test]
 fn mooney_rivlin_elastic_gradient_fast_path_equals_ad_of_the_definition() {
-    use nalgebra::SVector;
-    use num_dual::{hessian, Dual2SVec64};
     let neo = triad_arm(&ARM3[..2], UPRIGHT);
     let arm = with_material_everywhere(&neo, |e| softarm::material::Material::MooneyRivlin {
         c01_pa: 0.5 * e / 6.0,
     });
-    for n in 0..2 {
-        let li = arm.robot().modules()[n].length_m();
-        for (theta, phi, stretch) in [(0.0f64, 0.0f64, 1.0), (0.3, 0.7, 1.05), (0.6, -2.1, 0.97)] {
-            let q = Vec3::new(theta * phi.cos(), theta * phi.sin(), li * stretch);
-            let (w, g) = arm.elastic_energy_gradient(n, &q);
-            let (w_ad, g_ad, h_ad) = hessian(
-                |q: SVector<Dual2SVec64<3>, 3>| arm.elastic_energy(n, &q),
-                &q,
-            );
-            assert!(
-                (w - w_ad).abs() <= 1e-12 * w_ad.abs().max(1e-12),
-                "module {n} q = {q:?}: {w} vs {w_ad}"
-            );
-            assert!(
-                (g - g_ad).norm() <= 1e-12 * g_ad.norm().max(h_ad.norm() * li * 1e-3),
-                "module {n} q = {q:?}: {g} vs {g_ad}"
-            );
-            let e = arm.module_energies(n, &q).unwrap();
-            let e0 = neo.module_energies(n, &q).unwrap();
-            assert_eq!(e.w_s_j, e0.w_s_j);
-            if theta > 0.0 {
-                for (wc, wc0) in e.w_c_j.iter().zip(&e0.w_c_j) {
-                    assert!(
-                        (wc - wc0).abs() > 1e-6 * wc0.abs(),
-                        "module {n}: W_C {wc} vs neo-Hookean {wc0}"
-                    );
-                }
+    elastic_gradient_equals_ad_at_sample_poses(&arm, |n, q, theta| {
+        let e = arm.module_energies(n, q).unwrap();
+        let e0 = neo.module_energies(n, q).unwrap();
+        assert_eq!(e.w_s_j, e0.w_s_j);
+        if theta > 0.0 {
+            for (wc, wc0) in e.w_c_j.iter().zip(&e0.w_c_j) {
+                assert!(
+                    (wc - wc0).abs() > 1e-6 * wc0.abs(),
+                    "module {n}: W_C {wc} vs neo-Hookean {wc0}"
+                );
             }
         }
-    }
+    });
 }
 
 /// The batch entry point `inverse_statics_in` gives `inverse_statics`'s solution bit for bit
